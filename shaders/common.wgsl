@@ -1,0 +1,118 @@
+// Shared structs and functions, prepended to every stage (mirrored in src/cpu/common.rs and
+// src/cpu/trace_rays.rs; the host structs live in src/layout.rs and are checked by tests/layout.rs).
+
+const PI: f32 = 3.14159265358979;
+const NONE: u32 = 0xffffffffu;
+const STACK_SIZE: u32 = 64u;
+
+struct BvhNode { bmin: vec3<f32>, right_or_first: u32, bmax: vec3<f32>, count: u32 }
+struct GpuTriangle { v0: vec3<f32>, id: u32, e1: vec3<f32>, _pad0: u32, e2: vec3<f32>, _pad1: u32 }
+struct TriangleShading { n0: vec4<f32>, n1: vec4<f32>, n2: vec4<f32>, uv01: vec4<f32>, uv2: vec4<f32> }
+struct TexelParams { rho_d: vec3<f32>, rho_s: f32, alpha: f32, _pad: array<f32, 3> }
+struct Photon { pos: vec3<f32>, texel: u32, dir: vec3<f32>, normal_oct: u32, power: vec3<f32>, key: u32 }
+struct GatherQuery { pos: vec3<f32>, texel: u32, normal: vec3<f32>, _pad0: u32, wo: vec3<f32>, _pad1: u32 }
+struct GatherResult { irradiance: vec4<f32>, specular: vec4<f32> }
+struct GpuRay { origin: vec3<f32>, tmax: f32, dir: vec3<f32>, _pad: u32 }
+struct GpuHit { t: f32, u: f32, v: f32, tri: u32 }
+
+// ---- random numbers: PCG hash (Jarzynski & Olano 2020) ----
+fn pcg(v: u32) -> u32 {
+    let state = v * 747796405u + 2891336453u;
+    let word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+    return (word >> 22u) ^ word;
+}
+fn rand(s: ptr<function, u32>) -> f32 {
+    *s = pcg(*s);
+    return f32(*s >> 8u) * (1.0 / 16777216.0);
+}
+
+// ---- geometry ----
+// An orthonormal basis around n (Duff et al. 2017).
+fn basis(n: vec3<f32>) -> mat3x3<f32> {
+    let s = select(-1.0, 1.0, n.z >= 0.0);
+    let a = -1.0 / (s + n.z);
+    let b = n.x * n.y * a;
+    let t = vec3<f32>(1.0 + s * n.x * n.x * a, s * b, -s * n.x);
+    let bt = vec3<f32>(b, s + n.y * n.y * a, -n.y);
+    return mat3x3<f32>(t, bt, n);
+}
+fn oct_encode(n: vec3<f32>) -> u32 {
+    var p = n.xy / (abs(n.x) + abs(n.y) + abs(n.z));
+    if (n.z < 0.0) {
+        p = (1.0 - abs(p.yx)) * select(vec2<f32>(-1.0), vec2<f32>(1.0), p >= vec2<f32>(0.0));
+    }
+    return pack2x16snorm(p);
+}
+fn oct_decode(e: u32) -> vec3<f32> {
+    let p = unpack2x16snorm(e);
+    var n = vec3<f32>(p, 1.0 - abs(p.x) - abs(p.y));
+    let t = max(-n.z, 0.0);
+    n.x += select(t, -t, n.x >= 0.0);
+    n.y += select(t, -t, n.y >= 0.0);
+    return normalize(n);
+}
+
+// ---- isotropic Ward (capture-format.md) ----
+// The specular lobe with ρs = 1.
+fn ward_lobe(n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>, alpha: f32) -> f32 {
+    let ci = dot(n, wi);
+    let co = dot(n, wo);
+    if (ci <= 0.0 || co <= 0.0) { return 0.0; }
+    let h = normalize(wi + wo);
+    let ch = dot(n, h);
+    if (ch <= 0.0) { return 0.0; }
+    let c2 = ch * ch;
+    let tan2 = (1.0 - c2) / c2;
+    let a2 = alpha * alpha;
+    return exp(-tan2 / a2) / (4.0 * PI * a2 * sqrt(ci * co));
+}
+fn ward(p: TexelParams, n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+    if (dot(n, wi) <= 0.0 || dot(n, wo) <= 0.0) { return vec3<f32>(0.0); }
+    return p.rho_d / PI + vec3<f32>(p.rho_s * ward_lobe(n, wi, wo, p.alpha));
+}
+
+// ---- ray–triangle (Möller–Trumbore, two-sided) and BVH traversal ----
+fn intersect_triangle(o: vec3<f32>, d: vec3<f32>, tri: GpuTriangle, tmax: f32) -> vec3<f32> {
+    let p = cross(d, tri.e2);
+    let det = dot(tri.e1, p);
+    if (det == 0.0) { return vec3<f32>(-1.0); }
+    let inv = 1.0 / det;
+    let s = o - tri.v0;
+    let u = dot(s, p) * inv;
+    if (u < 0.0 || u > 1.0) { return vec3<f32>(-1.0); }
+    let q = cross(s, tri.e1);
+    let v = dot(d, q) * inv;
+    if (v < 0.0 || u + v > 1.0) { return vec3<f32>(-1.0); }
+    let t = dot(tri.e2, q) * inv;
+    if (t <= 0.0 || t >= tmax) { return vec3<f32>(-1.0); }
+    return vec3<f32>(t, u, v);
+}
+fn safe_inverse(d: vec3<f32>) -> vec3<f32> {
+    let e = 1e-30;
+    let dd = select(d, select(vec3<f32>(-e), vec3<f32>(e), d >= vec3<f32>(0.0)), abs(d) < vec3<f32>(e));
+    return 1.0 / dd;
+}
+// Entry distance of the ray into a node's box, or a huge value for a miss.
+fn box_entry(o: vec3<f32>, inv_d: vec3<f32>, node: BvhNode, tmax: f32) -> f32 {
+    let t0 = (node.bmin - o) * inv_d;
+    let t1 = (node.bmax - o) * inv_d;
+    let tn = min(t0, t1);
+    let tf = max(t0, t1);
+    let enter = max(max(tn.x, tn.y), max(tn.z, 0.0));
+    let exit = min(min(tf.x, tf.y), min(tf.z, tmax));
+    return select(3.0e38, enter, enter <= exit);
+}
+
+// Index of this invocation in a 1-D launch folded into a 2-D grid (see GpuContext::dispatch).
+fn flat_id(gid: vec3<u32>, nwg: vec3<u32>, wg: u32) -> u32 {
+    return gid.x + gid.y * nwg.x * wg;
+}
+
+// ---- photon hash grid (build_grid.wgsl, gather.wgsl) ----
+fn cell_of(p: vec3<f32>, inv_cell: f32) -> vec3<i32> {
+    return vec3<i32>(floor(p * inv_cell));
+}
+fn cell_hash(c: vec3<i32>, mask: u32) -> u32 {
+    let h = (u32(c.x) * 73856093u) ^ (u32(c.y) * 19349663u) ^ (u32(c.z) * 83492791u);
+    return pcg(h) & mask;
+}

@@ -1,0 +1,175 @@
+//! Triangle meshes from Wavefront OBJ (capture-format.md, Mesh).
+
+use crate::error::{Error, Result};
+use glam::{Vec2, Vec3};
+use std::path::Path;
+
+/// One triangle with its shading normals and texture coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Triangle {
+    /// Vertex positions, counter-clockwise seen from the front.
+    pub p: [Vec3; 3],
+    /// Unit shading normals pointing to the front (the face normal where the OBJ has none).
+    pub n: [Vec3; 3],
+    /// Texture coordinates.
+    pub uv: [Vec2; 3],
+}
+
+impl Triangle {
+    /// The unit face normal (front side).
+    pub fn face_normal(&self) -> Vec3 {
+        (self.p[1] - self.p[0]).cross(self.p[2] - self.p[0]).normalize_or_zero()
+    }
+    /// Area in square metres.
+    pub fn area(&self) -> f32 {
+        0.5 * (self.p[1] - self.p[0]).cross(self.p[2] - self.p[0]).length()
+    }
+    /// Point at barycentrics (u, v) of vertices 1 and 2.
+    pub fn point(&self, u: f32, v: f32) -> Vec3 {
+        self.p[0] * (1.0 - u - v) + self.p[1] * u + self.p[2] * v
+    }
+    /// Interpolated unit shading normal at (u, v).
+    pub fn normal(&self, u: f32, v: f32) -> Vec3 {
+        (self.n[0] * (1.0 - u - v) + self.n[1] * u + self.n[2] * v).normalize_or_zero()
+    }
+    /// Interpolated texture coordinate at (u, v).
+    pub fn uv_at(&self, u: f32, v: f32) -> Vec2 {
+        self.uv[0] * (1.0 - u - v) + self.uv[1] * u + self.uv[2] * v
+    }
+}
+
+/// A triangle soup: the scene's geometry.
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    /// Triangles in file order (degenerate ones dropped).
+    pub triangles: Vec<Triangle>,
+    /// How many degenerate (zero-area) triangles were skipped on load.
+    pub skipped_degenerate: usize,
+    /// How many vertices had texture coordinates outside [0, 1].
+    pub uv_outside: usize,
+}
+
+impl Mesh {
+    /// Builds a mesh from triangles, dropping degenerate ones.
+    pub fn from_triangles(tris: impl IntoIterator<Item = Triangle>) -> Mesh {
+        let mut mesh = Mesh::default();
+        for t in tris {
+            let ok = t.p.iter().all(|p| p.is_finite()) && t.area() > 1e-14;
+            if !ok {
+                mesh.skipped_degenerate += 1;
+                continue;
+            }
+            mesh.uv_outside +=
+                t.uv.iter().filter(|uv| !(0.0..=1.0).contains(&uv.x) || !(0.0..=1.0).contains(&uv.y)).count();
+            mesh.triangles.push(t);
+        }
+        mesh
+    }
+
+    /// Loads an OBJ: triangulates polygons, requires `vt`, takes `vn` where present.
+    pub fn load_obj(path: &Path) -> Result<Mesh> {
+        if !path.is_file() {
+            return Err(Error::invalid(path, "mesh file not found (capture.json \"mesh\" names it)"));
+        }
+        let opts = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
+        let (models, _materials) = tobj::load_obj(path, &opts)
+            .map_err(|e| Error::invalid(path, format!("not a readable OBJ mesh: {e}")))?;
+        let mut tris = Vec::new();
+        for model in &models {
+            let m = &model.mesh;
+            if m.indices.is_empty() {
+                continue;
+            }
+            if m.texcoords.is_empty() || m.texcoord_indices.len() != m.indices.len() {
+                return Err(Error::invalid(
+                    path,
+                    format!(
+                        "object \"{}\" has faces without texture coordinates: every face needs `vt` indices (f v/vt or v/vt/vn)",
+                        model.name
+                    ),
+                ));
+            }
+            let has_normals = !m.normals.is_empty() && m.normal_indices.len() == m.indices.len();
+            let get3 = |data: &[f32], i: u32| -> Option<Vec3> {
+                let i = i as usize * 3;
+                data.get(i..i + 3).map(|s| Vec3::new(s[0], s[1], s[2]))
+            };
+            let get2 = |data: &[f32], i: u32| -> Option<Vec2> {
+                let i = i as usize * 2;
+                data.get(i..i + 2).map(|s| Vec2::new(s[0], s[1]))
+            };
+            for (f, face) in m.indices.chunks_exact(3).enumerate() {
+                let range_err = |what: &str| {
+                    Error::invalid(path, format!("object \"{}\", face {}: {what} index out of range", model.name, f + 1))
+                };
+                let mut t = Triangle { p: [Vec3::ZERO; 3], n: [Vec3::ZERO; 3], uv: [Vec2::ZERO; 3] };
+                for k in 0..3 {
+                    t.p[k] = get3(&m.positions, face[k]).ok_or_else(|| range_err("vertex"))?;
+                    t.uv[k] = get2(&m.texcoords, m.texcoord_indices[f * 3 + k]).ok_or_else(|| range_err("vt"))?;
+                }
+                let face_n = t.face_normal();
+                for k in 0..3 {
+                    t.n[k] = if has_normals {
+                        let n = get3(&m.normals, m.normal_indices[f * 3 + k]).ok_or_else(|| range_err("vn"))?;
+                        let n = n.normalize_or_zero();
+                        if n == Vec3::ZERO || !n.is_finite() {
+                            face_n
+                        } else {
+                            n
+                        }
+                    } else {
+                        face_n
+                    };
+                }
+                tris.push(t);
+            }
+        }
+        let mesh = Mesh::from_triangles(tris);
+        if mesh.triangles.is_empty() {
+            return Err(Error::invalid(path, "the mesh has no (non-degenerate) triangles"));
+        }
+        if mesh.skipped_degenerate > 0 {
+            log::warn!("{}: skipped {} degenerate triangles", path.display(), mesh.skipped_degenerate);
+        }
+        if mesh.uv_outside > 0 {
+            log::warn!(
+                "{}: {} texture coordinates lie outside [0, 1]; they are clamped to the atlas border",
+                path.display(),
+                mesh.uv_outside
+            );
+        }
+        Ok(mesh)
+    }
+
+    /// Writes the mesh as OBJ (one `v`/`vt`/`vn` per corner), atomically.
+    pub fn save_obj(&self, path: &Path) -> Result<()> {
+        use std::fmt::Write;
+        let mut s = String::from("# gpu-reflect mesh\n");
+        for t in &self.triangles {
+            for k in 0..3 {
+                let _ = writeln!(s, "v {} {} {}", t.p[k].x, t.p[k].y, t.p[k].z);
+                let _ = writeln!(s, "vt {} {}", t.uv[k].x, t.uv[k].y);
+                let _ = writeln!(s, "vn {} {} {}", t.n[k].x, t.n[k].y, t.n[k].z);
+            }
+        }
+        for i in 0..self.triangles.len() {
+            let b = i * 3;
+            let _ = writeln!(s, "f {0}/{0}/{0} {1}/{1}/{1} {2}/{2}/{2}", b + 1, b + 2, b + 3);
+        }
+        crate::fsutil::write_atomic(path, s.as_bytes())
+    }
+
+    /// Centre and radius of a sphere that bounds every vertex.
+    pub fn bounding_sphere(&self) -> (Vec3, f32) {
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for t in &self.triangles {
+            for p in t.p {
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        let c = 0.5 * (lo + hi);
+        let r = self.triangles.iter().flat_map(|t| t.p).map(|p| p.distance(c)).fold(0.0, f32::max);
+        (c, r)
+    }
+}

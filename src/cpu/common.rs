@@ -1,0 +1,79 @@
+//! Mirror of `shaders/common.wgsl`: RNG, bases, normal packing and the isotropic Ward BRDF.
+
+use crate::layout::TexelParams;
+use glam::{Mat3, Vec2, Vec3};
+use std::f32::consts::PI;
+
+/// PCG hash (Jarzynski & Olano 2020), as in the shaders.
+pub fn pcg(v: u32) -> u32 {
+    let state = v.wrapping_mul(747796405).wrapping_add(2891336453);
+    let word = ((state >> ((state >> 28) + 4)) ^ state).wrapping_mul(277803737);
+    (word >> 22) ^ word
+}
+
+/// Uniform in [0, 1) from a PCG state, as `rand` in the shaders.
+pub fn rand(s: &mut u32) -> f32 {
+    *s = pcg(*s);
+    (*s >> 8) as f32 * (1.0 / 16777216.0)
+}
+
+/// An orthonormal basis with `n` as the third column (Duff et al. 2017).
+pub fn basis(n: Vec3) -> Mat3 {
+    let s = if n.z >= 0.0 { 1.0 } else { -1.0 };
+    let a = -1.0 / (s + n.z);
+    let b = n.x * n.y * a;
+    Mat3::from_cols(Vec3::new(1.0 + s * n.x * n.x * a, s * b, -s * n.x), Vec3::new(b, s + n.y * n.y * a, -n.y), n)
+}
+
+fn pack_snorm(v: f32) -> u32 {
+    ((v.clamp(-1.0, 1.0) * 32767.0).round() as i32 as u32) & 0xffff
+}
+
+fn unpack_snorm(v: u32) -> f32 {
+    ((v & 0xffff) as u16 as i16 as f32 / 32767.0).max(-1.0)
+}
+
+/// Octahedral normal packing, as `oct_encode` in the shaders.
+pub fn oct_encode(n: Vec3) -> u32 {
+    let mut p = Vec2::new(n.x, n.y) / (n.x.abs() + n.y.abs() + n.z.abs());
+    if n.z < 0.0 {
+        let sign = Vec2::new(if p.x >= 0.0 { 1.0 } else { -1.0 }, if p.y >= 0.0 { 1.0 } else { -1.0 });
+        p = (Vec2::ONE - Vec2::new(p.y.abs(), p.x.abs())) * sign;
+    }
+    pack_snorm(p.x) | (pack_snorm(p.y) << 16)
+}
+
+/// Inverse of [`oct_encode`].
+pub fn oct_decode(e: u32) -> Vec3 {
+    let p = Vec2::new(unpack_snorm(e), unpack_snorm(e >> 16));
+    let mut n = Vec3::new(p.x, p.y, 1.0 - p.x.abs() - p.y.abs());
+    let t = (-n.z).max(0.0);
+    n.x += if n.x >= 0.0 { -t } else { t };
+    n.y += if n.y >= 0.0 { -t } else { t };
+    n.normalize()
+}
+
+/// The Ward specular lobe with ρs = 1.
+pub fn ward_lobe(n: Vec3, wi: Vec3, wo: Vec3, alpha: f32) -> f32 {
+    let (ci, co) = (n.dot(wi), n.dot(wo));
+    if ci <= 0.0 || co <= 0.0 {
+        return 0.0;
+    }
+    let h = (wi + wo).normalize();
+    let ch = n.dot(h);
+    if ch <= 0.0 {
+        return 0.0;
+    }
+    let c2 = ch * ch;
+    let tan2 = (1.0 - c2) / c2;
+    let a2 = alpha * alpha;
+    (-tan2 / a2).exp() / (4.0 * PI * a2 * (ci * co).sqrt())
+}
+
+/// The full isotropic Ward BRDF per RGB channel.
+pub fn ward(p: &TexelParams, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
+    if n.dot(wi) <= 0.0 || n.dot(wo) <= 0.0 {
+        return Vec3::ZERO;
+    }
+    Vec3::from(p.rho_d) / PI + Vec3::splat(p.rho_s * ward_lobe(n, wi, wo, p.alpha))
+}

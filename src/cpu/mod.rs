@@ -1,0 +1,8 @@
+//! Plain CPU references of the GPU stages, each named after its shader and written to read like it.
+
+pub mod build_grid;
+pub mod common;
+pub mod gather;
+pub mod shade_direct;
+pub mod trace_photons;
+pub mod trace_rays;

@@ -1,0 +1,371 @@
+//! The one place that makes the wgpu instance, adapter and device, plus small buffer and
+//! pipeline helpers every stage uses.
+
+use crate::error::{Error, Result};
+use bytemuck::Pod;
+use std::sync::{Arc, Mutex};
+use wgpu::util::DeviceExt;
+
+/// Environment variable naming the adapter to use (substring, case-insensitive).
+pub const ADAPTER_ENV: &str = "GPU_REFLECT_ADAPTER";
+
+/// How to choose the adapter.
+#[derive(Clone, Debug, Default)]
+pub struct AdapterChoice {
+    /// Substring of the adapter name; falls back to `GPU_REFLECT_ADAPTER`, then `WGPU_ADAPTER_NAME`.
+    pub name: Option<String>,
+}
+
+/// A device and queue with the adapter's description and the limits in force.
+pub struct GpuContext {
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    /// What the adapter says about itself.
+    pub info: wgpu::AdapterInfo,
+    /// The limits the device was created with.
+    pub limits: wgpu::Limits,
+    /// Layout of bind group 1 (the scene: BVH nodes, triangles, shading), shared by all tracing stages.
+    pub scene_layout: wgpu::BindGroupLayout,
+    errors: Arc<Mutex<Vec<String>>>,
+}
+
+/// The kind of one binding in a bind group of a kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Slot {
+    /// A uniform buffer.
+    Uniform,
+    /// A read-only storage buffer.
+    Read,
+    /// A read-write storage buffer.
+    ReadWrite,
+}
+
+/// A compute pipeline with the layouts of its bind groups.
+pub struct Kernel {
+    /// The pipeline.
+    pub pipeline: wgpu::ComputePipeline,
+    /// Bind group 0's layout (the stage's own buffers).
+    pub layout: wgpu::BindGroupLayout,
+}
+
+fn bind_group_layout(device: &wgpu::Device, label: &str, slots: &[Slot]) -> wgpu::BindGroupLayout {
+    let entries: Vec<wgpu::BindGroupLayoutEntry> = slots
+        .iter()
+        .enumerate()
+        .map(|(i, s)| wgpu::BindGroupLayoutEntry {
+            binding: i as u32,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: match s {
+                    Slot::Uniform => wgpu::BufferBindingType::Uniform,
+                    Slot::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                    Slot::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        })
+        .collect();
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries: &entries })
+}
+
+fn no_adapter_help() -> String {
+    "no Vulkan adapter found. On Debian/Ubuntu install Mesa's software driver (lavapipe): \
+     `apt-get install -y mesa-vulkan-drivers`; on a workstation install your GPU's Vulkan driver. \
+     WGPU_BACKEND selects another backend."
+        .to_string()
+}
+
+impl GpuContext {
+    /// All adapters of the backends in force (Vulkan unless `WGPU_BACKEND` says otherwise).
+    pub fn adapters() -> Vec<wgpu::Adapter> {
+        let instance = Self::instance();
+        pollster::block_on(instance.enumerate_adapters(Self::backends()))
+    }
+
+    fn backends() -> wgpu::Backends {
+        wgpu::Backends::from_env().unwrap_or(wgpu::Backends::VULKAN)
+    }
+
+    fn instance() -> wgpu::Instance {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = Self::backends();
+        wgpu::Instance::new(desc)
+    }
+
+    /// Opens a device on the chosen adapter with the adapter's full limits.
+    pub fn new(choice: &AdapterChoice) -> Result<GpuContext> {
+        let wanted = choice
+            .name
+            .clone()
+            .or_else(|| std::env::var(ADAPTER_ENV).ok())
+            .or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok())
+            .filter(|s| !s.is_empty());
+        let instance = Self::instance();
+        let adapters = pollster::block_on(instance.enumerate_adapters(Self::backends()));
+        if adapters.is_empty() {
+            return Err(Error::Gpu(no_adapter_help()));
+        }
+        let adapter = match &wanted {
+            Some(name) => {
+                let lower = name.to_lowercase();
+                let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+                adapters.into_iter().find(|a| a.get_info().name.to_lowercase().contains(&lower)).ok_or_else(|| {
+                    Error::Gpu(format!("no adapter matches \"{name}\"; available: {names:?}"))
+                })?
+            }
+            None => {
+                // Prefer a discrete GPU, then integrated, then anything (lavapipe is `Cpu`).
+                let rank = |a: &wgpu::Adapter| match a.get_info().device_type {
+                    wgpu::DeviceType::DiscreteGpu => 0,
+                    wgpu::DeviceType::IntegratedGpu => 1,
+                    wgpu::DeviceType::VirtualGpu => 2,
+                    wgpu::DeviceType::Cpu => 3,
+                    wgpu::DeviceType::Other => 4,
+                };
+                adapters.into_iter().min_by_key(rank).ok_or_else(|| Error::Gpu(no_adapter_help()))?
+            }
+        };
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("gpu-reflect"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits.clone(),
+            ..Default::default()
+        }))
+        .map_err(|e| Error::Gpu(format!("adapter \"{}\": could not open a device: {e}", info.name)))?;
+        let errors = Arc::new(Mutex::new(Vec::new()));
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            log::error!("wgpu: {e}");
+            sink.lock().expect("error sink").push(e.to_string());
+        }));
+        let lost_name = info.name.clone();
+        device.set_device_lost_callback(move |reason, msg| {
+            if reason != wgpu::DeviceLostReason::Destroyed {
+                log::error!("GPU device on adapter \"{lost_name}\" was lost ({reason:?}): {msg}");
+            }
+        });
+        let scene_layout = bind_group_layout(&device, "scene", &[Slot::Read, Slot::Read, Slot::Read]);
+        Ok(GpuContext { device, queue, info, limits, scene_layout, errors })
+    }
+
+    /// Fails with the first device error recorded since the last check.
+    pub fn check(&self) -> Result<()> {
+        let mut errors = self.errors.lock().expect("error sink");
+        if errors.is_empty() {
+            Ok(())
+        } else {
+            let all = errors.join("; ");
+            errors.clear();
+            Err(Error::Gpu(format!("adapter \"{}\": {all}", self.info.name)))
+        }
+    }
+
+    /// A one-line description: adapter, backend, type, driver.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} ({:?}, {:?}, driver {} {})",
+            self.info.name, self.info.backend, self.info.device_type, self.info.driver, self.info.driver_info
+        )
+    }
+
+    /// Builds a compute kernel from `module`'s entry `entry`, with group 0 as `slots` and, where
+    /// `scene` is set, group 1 as the scene.
+    pub fn kernel(&self, label: &str, module: &wgpu::ShaderModule, entry: &str, slots: &[Slot], scene: bool) -> Result<Kernel> {
+        let mut k = self.kernels(label, module, &[entry], slots, scene)?;
+        Ok(k.remove(0))
+    }
+
+    /// Builds several kernels of one module that share one group-0 layout, so one bind group
+    /// serves them all.
+    pub fn kernels(
+        &self,
+        label: &str,
+        module: &wgpu::ShaderModule,
+        entries: &[&str],
+        slots: &[Slot],
+        scene: bool,
+    ) -> Result<Vec<Kernel>> {
+        let layout = bind_group_layout(&self.device, label, slots);
+        let mut groups = vec![Some(&layout)];
+        if scene {
+            groups.push(Some(&self.scene_layout));
+        }
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let pl = self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(label),
+            bind_group_layouts: &groups,
+            immediate_size: 0,
+        });
+        let pipelines: Vec<wgpu::ComputePipeline> = entries
+            .iter()
+            .map(|entry| {
+                self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&pl),
+                    module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            })
+            .collect();
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!("kernel {label} {entries:?}: {e}")));
+        }
+        Ok(pipelines.into_iter().map(|pipeline| Kernel { pipeline, layout: layout.clone() }).collect())
+    }
+
+    /// Compiles a WGSL module made of `parts` joined in order (common code first).
+    pub fn module(&self, label: &str, parts: &[&str]) -> Result<wgpu::ShaderModule> {
+        let source = parts.concat();
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = self
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(source.into()) });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!("shader {label}: {e}")));
+        }
+        Ok(module)
+    }
+
+    /// A bind group for group 0 of `kernel` over `buffers` in binding order.
+    pub fn bind(&self, kernel: &Kernel, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
+            .collect();
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: &kernel.layout, entries: &entries })
+    }
+
+    fn check_binding(&self, label: &str, bytes: u64) -> Result<()> {
+        let max = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
+        if bytes > max {
+            return Err(Error::Limits(format!(
+                "buffer \"{label}\" needs {:.1} MiB but adapter \"{}\" binds at most {:.1} MiB",
+                bytes as f64 / 1048576.0,
+                self.info.name,
+                max as f64 / 1048576.0
+            )));
+        }
+        Ok(())
+    }
+
+    /// A storage buffer holding `data` (at least 16 bytes, so empty inputs still bind).
+    pub fn storage<T: Pod>(&self, label: &str, data: &[T]) -> Result<wgpu::Buffer> {
+        let bytes: &[u8] = bytemuck::cast_slice(data);
+        self.check_binding(label, bytes.len() as u64)?;
+        if bytes.len() < 16 {
+            let mut padded = bytes.to_vec();
+            padded.resize(16, 0);
+            return Ok(self.buffer_init(label, &padded));
+        }
+        Ok(self.buffer_init(label, bytes))
+    }
+
+    fn buffer_init(&self, label: &str, bytes: &[u8]) -> wgpu::Buffer {
+        self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: bytes,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+        })
+    }
+
+    /// A zero-filled storage buffer of `bytes` bytes (at least 16).
+    pub fn storage_zeroed(&self, label: &str, bytes: u64) -> Result<wgpu::Buffer> {
+        let bytes = bytes.max(16).next_multiple_of(4);
+        self.check_binding(label, bytes)?;
+        Ok(self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: bytes,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        }))
+    }
+
+    /// A uniform buffer holding `value`.
+    pub fn uniform<T: Pod>(&self, label: &str, value: &T) -> wgpu::Buffer {
+        self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: bytemuck::bytes_of(value),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        })
+    }
+
+    /// Records one dispatch of `kernel` over `threads` invocations (`wg` per workgroup).
+    pub fn dispatch(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        kernel: &Kernel,
+        groups: &[&wgpu::BindGroup],
+        threads: u32,
+        wg: u32,
+    ) {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: None });
+        pass.set_pipeline(&kernel.pipeline);
+        for (i, g) in groups.iter().enumerate() {
+            pass.set_bind_group(i as u32, *g, &[]);
+        }
+        // Large 1-D dispatches are folded into 2-D grids; shaders rebuild the index from num_workgroups.
+        let n = threads.div_ceil(wg).max(1);
+        let max = self.limits.max_compute_workgroups_per_dimension;
+        if n <= max {
+            pass.dispatch_workgroups(n, 1, 1);
+        } else {
+            pass.dispatch_workgroups(max, n.div_ceil(max), 1);
+        }
+    }
+
+    /// A new command encoder.
+    pub fn encoder(&self) -> wgpu::CommandEncoder {
+        self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None })
+    }
+
+    /// Submits `encoder` and waits until the device is idle.
+    pub fn submit_wait(&self, encoder: wgpu::CommandEncoder) -> Result<()> {
+        self.queue.submit([encoder.finish()]);
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Gpu(format!("adapter \"{}\": {e}", self.info.name)))?;
+        self.check()
+    }
+
+    /// Copies the first `count` elements of `buffer` back to the host.
+    pub fn read<T: Pod>(&self, buffer: &wgpu::Buffer, count: usize) -> Result<Vec<T>> {
+        let bytes = (count * std::mem::size_of::<T>()) as u64;
+        if bytes == 0 {
+            return Ok(Vec::new());
+        }
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self.encoder();
+        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
+        self.submit_wait(encoder)?;
+        let slice = staging.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| Error::Gpu(format!("adapter \"{}\": {e}", self.info.name)))?;
+        rx.recv()
+            .map_err(|_| Error::Gpu("read-back was cancelled".into()))?
+            .map_err(|e| Error::Gpu(format!("adapter \"{}\": map failed: {e}", self.info.name)))?;
+        let view = slice.get_mapped_range().map_err(|e| Error::Gpu(format!("mapped range: {e}")))?;
+        let out = bytemuck::cast_slice(&view).to_vec();
+        drop(view);
+        staging.unmap();
+        Ok(out)
+    }
+}

@@ -1,0 +1,42 @@
+//! The GPU side: one module per compute stage, each owning its pipeline, bind-group layout and
+//! dispatch. Shaders live in `shaders/`; `common.wgsl` (and `bvh.wgsl` for tracing stages) is
+//! prepended to each.
+
+pub mod context;
+pub mod gather;
+pub mod grid;
+pub mod photons;
+pub mod scene;
+pub mod shade;
+pub mod trace_rays;
+
+pub use context::{AdapterChoice, GpuContext};
+
+/// WGSL sources, by stage.
+pub mod shaders {
+    /// Shared structs and functions.
+    pub const COMMON: &str = include_str!("../../shaders/common.wgsl");
+    /// The scene bind group and BVH traversal.
+    pub const BVH: &str = include_str!("../../shaders/bvh.wgsl");
+    /// Ray batches.
+    pub const TRACE_RAYS: &str = include_str!("../../shaders/trace_rays.wgsl");
+    /// Photon tracing.
+    pub const TRACE_PHOTONS: &str = include_str!("../../shaders/trace_photons.wgsl");
+    /// Hash-grid build.
+    pub const BUILD_GRID: &str = include_str!("../../shaders/build_grid.wgsl");
+    /// Radiance estimate.
+    pub const GATHER: &str = include_str!("../../shaders/gather.wgsl");
+    /// Camera rays and direct light.
+    pub const SHADE_DIRECT: &str = include_str!("../../shaders/shade_direct.wgsl");
+
+    /// Every stage as (name, full source) in the order the GPU compiles it.
+    pub fn all() -> Vec<(&'static str, String)> {
+        vec![
+            ("trace_rays", [COMMON, BVH, TRACE_RAYS].concat()),
+            ("trace_photons", [COMMON, BVH, TRACE_PHOTONS].concat()),
+            ("build_grid", [COMMON, BUILD_GRID].concat()),
+            ("gather", [COMMON, GATHER].concat()),
+            ("shade_direct", [COMMON, BVH, SHADE_DIRECT].concat()),
+        ]
+    }
+}

@@ -1,0 +1,219 @@
+//! `trace_photons.wgsl`: photon maps per point light, traced in chunks that each fit one storage
+//! binding, each chunk with its own hash grid (`grid.rs`). Gathers sum over the chunks.
+
+use super::context::{Kernel, Slot};
+use super::grid::{Grid, GridBuilder};
+use super::scene::SceneGpu;
+use super::{shaders, GpuContext};
+use crate::error::{Error, Result};
+use crate::layout::{Photon, PhotonParams};
+use crate::scene::Scene;
+use glam::Vec3;
+use std::collections::VecDeque;
+
+/// How to trace a photon map.
+#[derive(Clone, Debug)]
+pub struct PhotonOptions {
+    /// Photon paths emitted from the light.
+    pub photons: u32,
+    /// Seed of the path RNG.
+    pub seed: u32,
+    /// Gather radius in metres; `None` picks one for ~`target_count` photons per disc.
+    pub radius: Option<f32>,
+    /// Photons expected in a gather disc when the radius is picked automatically.
+    pub target_count: f32,
+    /// Most surface hits per path (≤ 31).
+    pub max_depth: u32,
+    /// Largest number of paths traced in one chunk (also bounded by the device's binding size).
+    pub max_chunk_paths: u32,
+    /// Photon slots per traced path in a chunk's buffer before it overflows and is split.
+    pub slots_per_path: f32,
+}
+
+impl Default for PhotonOptions {
+    fn default() -> Self {
+        PhotonOptions {
+            photons: 1 << 20,
+            seed: 1,
+            radius: None,
+            target_count: 64.0,
+            max_depth: 24,
+            max_chunk_paths: 1 << 20,
+            slots_per_path: 2.0,
+        }
+    }
+}
+
+/// The emission of one point light toward the object's bounding sphere.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Emission {
+    /// 1 − cos θmax of the cone (2 when the light is inside the bounds: the whole sphere).
+    pub one_minus_cos: f32,
+    /// Cone axis, from the light to the bounds' centre.
+    pub axis: Vec3,
+}
+
+impl Emission {
+    /// The cone from `light` that just contains the sphere (`center`, `radius`).
+    pub fn toward(light: Vec3, center: Vec3, radius: f32) -> Emission {
+        let to = center - light;
+        let d = to.length();
+        if d <= radius * 1.0001 {
+            return Emission { one_minus_cos: 2.0, axis: Vec3::Z };
+        }
+        let sin = (radius / d) as f64;
+        let cos = (1.0 - sin * sin).sqrt();
+        // 1 − cos θ = sin²θ / (1 + cos θ): exact for the tiny cones of far lights.
+        Emission { one_minus_cos: (sin * sin / (1.0 + cos)) as f32, axis: to / d }
+    }
+
+    /// Solid angle of the cone.
+    pub fn solid_angle(&self) -> f32 {
+        2.0 * std::f32::consts::PI * self.one_minus_cos
+    }
+}
+
+/// One traced chunk: its photons and their grid.
+pub struct PhotonChunk {
+    /// Photons, tightly sized.
+    pub photons: wgpu::Buffer,
+    /// Number of photons.
+    pub count: u32,
+    /// Its hash grid.
+    pub grid: Grid,
+}
+
+/// A photon map of one light, in chunks.
+pub struct PhotonMap {
+    /// Chunks, in path order.
+    pub chunks: Vec<PhotonChunk>,
+    /// Gather radius.
+    pub radius: f32,
+    /// Paths emitted.
+    pub emitted: u32,
+    /// Photons stored.
+    pub stored: u64,
+    /// Chunks that overflowed and were split.
+    pub overflows: u32,
+}
+
+/// Traces photon maps.
+pub struct PhotonTracer {
+    kernel: Kernel,
+    grid: GridBuilder,
+}
+
+/// The uniforms of a chunk (shared with the CPU reference).
+pub fn photon_params(
+    scene: &Scene,
+    light_pos: Vec3,
+    intensity: Vec3,
+    opts: &PhotonOptions,
+    first_path: u32,
+    count: u32,
+    capacity: u32,
+) -> PhotonParams {
+    let em = Emission::toward(light_pos, scene.center, scene.radius);
+    let power = intensity * em.solid_angle() / opts.photons.max(1) as f32;
+    PhotonParams {
+        light_pos: light_pos.extend(em.one_minus_cos).into(),
+        power: power.extend(0.0).into(),
+        bound: scene.center.extend(scene.radius).into(),
+        axis: em.axis.extend(0.0).into(),
+        count,
+        first_path,
+        seed: opts.seed,
+        capacity,
+        tex_w: scene.tex_w(),
+        tex_h: scene.tex_h(),
+        max_depth: opts.max_depth.min(31),
+        eps: scene.eps,
+        ..Default::default()
+    }
+}
+
+/// The automatic gather radius: `target` photons expected in a disc when `stored` photons
+/// spread over `area`.
+pub fn auto_radius(area: f32, stored: f64, target: f32) -> f32 {
+    ((target as f64 * area as f64) / (std::f64::consts::PI * stored.max(1.0))).sqrt() as f32
+}
+
+impl PhotonTracer {
+    /// Compiles the stage and the grid builder.
+    pub fn new(gpu: &GpuContext) -> Result<PhotonTracer> {
+        let module = gpu.module("trace_photons", &[shaders::COMMON, shaders::BVH, shaders::TRACE_PHOTONS])?;
+        let kernel = gpu.kernel(
+            "trace_photons",
+            &module,
+            "main",
+            &[Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::ReadWrite],
+            true,
+        )?;
+        Ok(PhotonTracer { kernel, grid: GridBuilder::new(gpu)? })
+    }
+
+    /// Traces the photon map of one light with texel parameters `params` (a `TexelParams` buffer).
+    #[expect(clippy::too_many_arguments, reason = "one call per light; grouping would only rename them")]
+    pub fn trace(
+        &self,
+        gpu: &GpuContext,
+        scene: &Scene,
+        scene_gpu: &SceneGpu,
+        params: &wgpu::Buffer,
+        light_pos: Vec3,
+        intensity: Vec3,
+        opts: &PhotonOptions,
+    ) -> Result<PhotonMap> {
+        let photon_size = std::mem::size_of::<Photon>() as u64;
+        let max_slots = (gpu.limits.max_storage_buffer_binding_size.min(gpu.limits.max_buffer_size) / photon_size)
+            .min(1 << 24) as u32;
+        let chunk_paths = opts.max_chunk_paths.max(1).min((max_slots as f32 / opts.slots_per_path) as u32).max(1);
+        let capacity = ((chunk_paths as f32 * opts.slots_per_path) as u32).clamp(1, max_slots);
+        let work = gpu.storage_zeroed("photons (trace)", capacity as u64 * photon_size)?;
+        let counter = gpu.storage_zeroed("photon counter", 8)?;
+        let mut queue: VecDeque<(u32, u32)> =
+            (0..opts.photons).step_by(chunk_paths as usize).map(|f| (f, chunk_paths.min(opts.photons - f))).collect();
+        let mut map = PhotonMap { chunks: Vec::new(), radius: opts.radius.unwrap_or(0.0), emitted: opts.photons, stored: 0, overflows: 0 };
+        while let Some((first, count)) = queue.pop_front() {
+            let uniform = gpu.uniform(
+                "photon params",
+                &photon_params(scene, light_pos, intensity, opts, first, count, capacity),
+            );
+            let group = gpu.bind(&self.kernel, &[&uniform, params, &work, &counter]);
+            let mut enc = gpu.encoder();
+            enc.clear_buffer(&counter, 0, None);
+            gpu.dispatch(&mut enc, &self.kernel, &[&group, &scene_gpu.bind_group], count, 64);
+            gpu.submit_wait(enc)?;
+            let c = gpu.read::<u32>(&counter, 2)?;
+            if c[1] != 0 {
+                if count == 1 {
+                    return Err(Error::Limits(format!(
+                        "one photon path stored more than {capacity} photons; raise slots_per_path"
+                    )));
+                }
+                map.overflows += 1;
+                log::debug!("photon chunk at {first} overflowed ({} > {capacity}); splitting", c[0]);
+                let half = count / 2;
+                queue.push_front((first + half, count - half));
+                queue.push_front((first, half));
+                continue;
+            }
+            let stored = c[0];
+            if map.radius == 0.0 {
+                // Extrapolate the density of this chunk to the whole map.
+                let expected = stored as f64 * opts.photons as f64 / count as f64;
+                map.radius = auto_radius(scene.area, expected, opts.target_count).max(scene.radius * 1e-4);
+            }
+            map.stored += stored as u64;
+            let tight = gpu.storage_zeroed("photons", stored as u64 * photon_size)?;
+            let mut enc = gpu.encoder();
+            if stored > 0 {
+                enc.copy_buffer_to_buffer(&work, 0, &tight, 0, stored as u64 * photon_size);
+            }
+            gpu.submit_wait(enc)?;
+            let grid = self.grid.build(gpu, &tight, stored, map.radius)?;
+            map.chunks.push(PhotonChunk { photons: tight, count: stored, grid });
+        }
+        Ok(map)
+    }
+}

@@ -1,0 +1,80 @@
+//! `shade_direct.wgsl`: camera rays, exact direct light and per-pixel gather queries.
+
+use super::context::{Kernel, Slot};
+use super::scene::SceneGpu;
+use super::{shaders, GpuContext};
+use crate::camera::Frame;
+use crate::error::Result;
+use crate::layout::{GatherQuery, ShadeParams};
+use crate::scene::Scene;
+use glam::Vec3;
+
+/// The direct-shading kernel.
+pub struct DirectShader {
+    kernel: Kernel,
+}
+
+/// Buffers of one shaded view: direct radiance (vec4 per pixel) and gather queries.
+pub struct ShadedView {
+    /// Direct radiance per pixel.
+    pub direct: wgpu::Buffer,
+    /// A gather query per pixel (`texel == NONE` where the pixel sees no front surface).
+    pub queries: wgpu::Buffer,
+    /// Pixels.
+    pub count: u32,
+}
+
+/// The uniforms of one view and light (shared with the CPU reference).
+pub fn shade_params(scene: &Scene, frame: &Frame, light_pos: Vec3, intensity: Vec3) -> ShadeParams {
+    ShadeParams {
+        origin: frame.origin.extend(0.0).into(),
+        right: frame.right.extend(0.0).into(),
+        up: frame.up.extend(0.0).into(),
+        forward: frame.forward.extend(0.0).into(),
+        light_pos: light_pos.extend(0.0).into(),
+        intensity: intensity.extend(0.0).into(),
+        width: frame.width,
+        height: frame.height,
+        tex_w: scene.tex_w(),
+        tex_h: scene.tex_h(),
+        eps: scene.eps,
+        ..Default::default()
+    }
+}
+
+impl DirectShader {
+    /// Compiles the stage.
+    pub fn new(gpu: &GpuContext) -> Result<DirectShader> {
+        let module = gpu.module("shade_direct", &[shaders::COMMON, shaders::BVH, shaders::SHADE_DIRECT])?;
+        let kernel = gpu.kernel(
+            "shade_direct",
+            &module,
+            "main",
+            &[Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::ReadWrite],
+            true,
+        )?;
+        Ok(DirectShader { kernel })
+    }
+
+    /// Shades one view under one light; records into `enc`.
+    #[expect(clippy::too_many_arguments, reason = "a view, a light and the scene: all needed")]
+    pub fn record(
+        &self,
+        gpu: &GpuContext,
+        enc: &mut wgpu::CommandEncoder,
+        scene: &Scene,
+        scene_gpu: &SceneGpu,
+        params: &wgpu::Buffer,
+        frame: &Frame,
+        light_pos: Vec3,
+        intensity: Vec3,
+    ) -> Result<ShadedView> {
+        let count = frame.width * frame.height;
+        let uniform = gpu.uniform("shade params", &shade_params(scene, frame, light_pos, intensity));
+        let direct = gpu.storage_zeroed("direct", count as u64 * 16)?;
+        let queries = gpu.storage_zeroed("queries", count as u64 * std::mem::size_of::<GatherQuery>() as u64)?;
+        let group = gpu.bind(&self.kernel, &[&uniform, params, &direct, &queries]);
+        gpu.dispatch(enc, &self.kernel, &[&group, &scene_gpu.bind_group], count, 64);
+        Ok(ShadedView { direct, queries, count })
+    }
+}

@@ -1,0 +1,276 @@
+//! Structs shared bit-for-bit between the host and the WGSL shaders (`shaders/common.wgsl`).
+//! `tests/layout.rs` checks every size and field offset against naga's reflection of the WGSL.
+
+use bytemuck::{Pod, Zeroable};
+
+/// A flattened BVH node. Leaves have `count > 0` and hold triangles `first..first+count`;
+/// inner nodes have their left child at the next index and the right child at `right_or_first`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct BvhNode {
+    /// Box minimum.
+    pub bmin: [f32; 3],
+    /// Right child (inner) or first triangle (leaf).
+    pub right_or_first: u32,
+    /// Box maximum.
+    pub bmax: [f32; 3],
+    /// Triangle count (leaf) or 0 (inner).
+    pub count: u32,
+}
+
+/// A triangle in BVH order, ready for Möller–Trumbore: vertex 0 and two edges.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GpuTriangle {
+    /// Vertex 0.
+    pub v0: [f32; 3],
+    /// Index of the triangle in the mesh.
+    pub id: u32,
+    /// v1 − v0.
+    pub e1: [f32; 3],
+    /// Padding.
+    pub _pad0: u32,
+    /// v2 − v0.
+    pub e2: [f32; 3],
+    /// Padding.
+    pub _pad1: u32,
+}
+
+/// Shading data of a mesh triangle, indexed by mesh order.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct TriangleShading {
+    /// Normal at vertex 0; w: x of the unit face normal.
+    pub n0: [f32; 4],
+    /// Normal at vertex 1; w: y of the face normal.
+    pub n1: [f32; 4],
+    /// Normal at vertex 2; w: z of the face normal.
+    pub n2: [f32; 4],
+    /// uv0 in xy, uv1 in zw.
+    pub uv01: [f32; 4],
+    /// uv2 in xy; z, w unused.
+    pub uv2: [f32; 4],
+}
+
+/// Reflectance of one texel (capture-format.md, Reflectance model).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct TexelParams {
+    /// ρd per RGB channel.
+    pub rho_d: [f32; 3],
+    /// ρs.
+    pub rho_s: f32,
+    /// α.
+    pub alpha: f32,
+    /// Padding.
+    pub _pad: [f32; 3],
+}
+
+/// A photon stored on a surface after at least one bounce.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct Photon {
+    /// Hit position.
+    pub pos: [f32; 3],
+    /// Texel of the hit (index into the parameter maps).
+    pub texel: u32,
+    /// Unit direction toward where the photon came from.
+    pub dir: [f32; 3],
+    /// Shading normal at the hit, octahedral, packed 2×16 snorm.
+    pub normal_oct: u32,
+    /// Power per RGB channel (watts).
+    pub power: [f32; 3],
+    /// Unique, deterministic key: path index × 32 + bounce.
+    pub key: u32,
+}
+
+/// A point where reflected radiance is estimated from the photon map.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GatherQuery {
+    /// Surface point.
+    pub pos: [f32; 3],
+    /// Texel whose α weights the specular lobe; `u32::MAX` for "no query".
+    pub texel: u32,
+    /// Unit shading normal.
+    pub normal: [f32; 3],
+    /// Padding.
+    pub _pad0: u32,
+    /// Unit direction toward the viewer.
+    pub wo: [f32; 3],
+    /// Padding.
+    pub _pad1: u32,
+}
+
+/// The photon-map estimate at a query: irradiance and the ρs = 1 specular radiance.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GatherResult {
+    /// Indirect irradiance E per channel (w unused).
+    pub irradiance: [f32; 4],
+    /// Σ Φ · f_lobe(α) / (π r²) with ρs = 1, per channel (w unused).
+    pub specular: [f32; 4],
+}
+
+/// A ray for the tracing kernel.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GpuRay {
+    /// Origin.
+    pub origin: [f32; 3],
+    /// Largest t accepted.
+    pub tmax: f32,
+    /// Direction (need not be unit).
+    pub dir: [f32; 3],
+    /// Padding.
+    pub _pad: u32,
+}
+
+/// The closest hit of a ray: `tri == u32::MAX` for a miss.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GpuHit {
+    /// Distance along the ray in units of its direction.
+    pub t: f32,
+    /// Barycentric u.
+    pub u: f32,
+    /// Barycentric v.
+    pub v: f32,
+    /// Mesh triangle index.
+    pub tri: u32,
+}
+
+/// Marks "no triangle" in hits and queries.
+pub const NONE: u32 = u32::MAX;
+
+const _: () = assert!(std::mem::size_of::<BvhNode>() == 32);
+const _: () = assert!(std::mem::size_of::<GpuTriangle>() == 48);
+const _: () = assert!(std::mem::size_of::<TriangleShading>() == 80);
+const _: () = assert!(std::mem::size_of::<TexelParams>() == 32);
+const _: () = assert!(std::mem::size_of::<Photon>() == 48);
+const _: () = assert!(std::mem::size_of::<GatherQuery>() == 48);
+const _: () = assert!(std::mem::size_of::<GatherResult>() == 32);
+const _: () = assert!(std::mem::size_of::<GpuRay>() == 32);
+const _: () = assert!(std::mem::size_of::<GpuHit>() == 16);
+
+/// Uniforms of `trace_rays.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct TraceParams {
+    /// Rays in the batch.
+    pub count: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
+}
+
+/// Uniforms of `trace_photons.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct PhotonParams {
+    /// Light position; w: 1 − cos θmax of the emission cone (2 for the whole sphere).
+    pub light_pos: [f32; 4],
+    /// Power of one photon per channel (w unused).
+    pub power: [f32; 4],
+    /// Bounding sphere centre and radius.
+    pub bound: [f32; 4],
+    /// Cone axis (w unused).
+    pub axis: [f32; 4],
+    /// Photon paths in this chunk.
+    pub count: u32,
+    /// Global index of the chunk's first path.
+    pub first_path: u32,
+    /// Seed.
+    pub seed: u32,
+    /// Photon slots in the buffer.
+    pub capacity: u32,
+    /// Texture width.
+    pub tex_w: u32,
+    /// Texture height.
+    pub tex_h: u32,
+    /// Most surface hits per path.
+    pub max_depth: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Ray offset from surfaces.
+    pub eps: f32,
+    /// Padding.
+    pub _pad1: f32,
+    /// Padding.
+    pub _pad2: f32,
+    /// Padding.
+    pub _pad3: f32,
+}
+
+/// Uniforms of `build_grid.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GridParams {
+    /// Photons in the chunk.
+    pub count: u32,
+    /// Buckets − 1 (a power of two minus one).
+    pub mask: u32,
+    /// 1 / cell size.
+    pub inv_cell: f32,
+    /// Scan blocks (buckets / 1024).
+    pub blocks: u32,
+}
+
+/// Uniforms of `gather.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GatherParams {
+    /// Queries.
+    pub count: u32,
+    /// Buckets − 1.
+    pub mask: u32,
+    /// 1 / cell size (cell = 2 r).
+    pub inv_cell: f32,
+    /// Gather radius r.
+    pub radius: f32,
+    /// 1 / (π r²).
+    pub inv_area: f32,
+    /// Least cosine between photon and query normals.
+    pub cos_normal: f32,
+    /// Non-zero: add to the results instead of overwriting.
+    pub accumulate: u32,
+    /// Padding.
+    pub _pad: u32,
+}
+
+/// Uniforms of `shade_direct.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct ShadeParams {
+    /// Camera origin.
+    pub origin: [f32; 4],
+    /// Right vector scaled by tan(fov/2)·W/H.
+    pub right: [f32; 4],
+    /// Up vector scaled by tan(fov/2).
+    pub up: [f32; 4],
+    /// Forward unit vector.
+    pub forward: [f32; 4],
+    /// Light position.
+    pub light_pos: [f32; 4],
+    /// Light intensity.
+    pub intensity: [f32; 4],
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Texture width.
+    pub tex_w: u32,
+    /// Texture height.
+    pub tex_h: u32,
+    /// Ray offset from surfaces.
+    pub eps: f32,
+    /// Padding.
+    pub _pad0: f32,
+    /// Padding.
+    pub _pad1: f32,
+    /// Padding.
+    pub _pad2: f32,
+}

@@ -1,0 +1,23 @@
+//! gpu-reflect: per-texel Ward reflectance from photographs by inverse global illumination
+//! rendering, with photon tracing, BVH traversal and gathering in WGSL compute shaders.
+//!
+//! Data flows capture → [`scene::Scene`] (mesh, BVH, texel atlas) → GPU stages in [`gpu`]
+//! (photon tracing, hash grid, gathering, direct shading) → images or parameter maps. Every
+//! GPU stage has a plain CPU reference in [`cpu`].
+
+pub mod bvh;
+pub mod camera;
+pub mod capture;
+pub mod cpu;
+pub mod error;
+pub mod fsutil;
+pub mod gpu;
+pub mod layout;
+pub mod maps;
+pub mod pathtrace;
+pub mod render;
+pub mod scene;
+pub mod synth;
+pub mod texels;
+
+pub use error::{Error, Result};

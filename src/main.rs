@@ -1,0 +1,109 @@
+//! The `gpu-reflect` command line.
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use gpu_reflect::capture::{image_io, mesh::Mesh, Capture, ShotList};
+use gpu_reflect::gpu::photons::PhotonOptions;
+use gpu_reflect::gpu::{AdapterChoice, GpuContext};
+use gpu_reflect::maps::ParamMaps;
+use gpu_reflect::render::{Light, Renderer};
+use gpu_reflect::scene::Scene;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "gpu-reflect", version, about = "Per-texel reflectance by inverse global illumination rendering on the GPU")]
+struct Cli {
+    /// Adapter to use (substring of its name); also GPU_REFLECT_ADAPTER or WGPU_ADAPTER_NAME.
+    #[arg(long, global = true)]
+    adapter: Option<String>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print the adapter, driver, backend, device type and the limits gpu-reflect relies on.
+    ///
+    /// Example: gpu-reflect info
+    Info,
+    /// Render every shot of a capture (or of a shot list) with given parameter maps.
+    ///
+    /// Example: gpu-reflect render --capture demo/capture --params demo/capture/truth --out relit
+    Render {
+        /// Capture folder (capture.json, mesh).
+        #[arg(long)]
+        capture: PathBuf,
+        /// Folder with diffuse.exr, specular.exr, roughness.exr.
+        #[arg(long)]
+        params: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// JSON with `cameras`, `lights`, `shots` to render instead of the capture's shots.
+        #[arg(long)]
+        shots: Option<PathBuf>,
+        /// Photon paths per light.
+        #[arg(long, default_value_t = 1_000_000)]
+        photons: u32,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u32,
+        /// Direct light only (no photon map).
+        #[arg(long)]
+        direct_only: bool,
+    },
+}
+
+fn main() -> Result<()> {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let cli = Cli::parse();
+    let choice = AdapterChoice { name: cli.adapter.clone() };
+    match cli.command {
+        Command::Info => {
+            let gpu = GpuContext::new(&choice)?;
+            let i = &gpu.info;
+            println!("adapter:      {}", i.name);
+            println!("backend:      {:?}", i.backend);
+            println!("device type:  {:?}", i.device_type);
+            println!("driver:       {} ({})", i.driver, i.driver_info);
+            let l = &gpu.limits;
+            println!("max storage buffer binding: {} MiB", l.max_storage_buffer_binding_size >> 20);
+            println!("max buffer size:            {} MiB", l.max_buffer_size >> 20);
+            println!("max storage buffers/stage:  {}", l.max_storage_buffers_per_shader_stage);
+            println!("max workgroup storage:      {} KiB", l.max_compute_workgroup_storage_size >> 10);
+            println!("max invocations/workgroup:  {}", l.max_compute_invocations_per_workgroup);
+            println!("max workgroups/dimension:   {}", l.max_compute_workgroups_per_dimension);
+            let others: Vec<String> = GpuContext::adapters().iter().map(|a| a.get_info().name).collect();
+            println!("adapters:     {others:?}");
+        }
+        Command::Render { capture, params, out, shots, photons, seed, direct_only } => {
+            let cap = Capture::load(&capture)?;
+            let mesh = Mesh::load_obj(&cap.path(&cap.desc.mesh))?;
+            let tex = cap.desc.texture;
+            let scene = Scene::new(mesh, tex.width, tex.height);
+            let maps = ParamMaps::load(&params, tex.width, tex.height)?;
+            let list = match &shots {
+                Some(f) => ShotList::load(f)?,
+                None => cap.shot_list(),
+            };
+            let gpu = GpuContext::new(&choice)?;
+            let renderer = Renderer::new(&gpu)?;
+            let opts = PhotonOptions { photons, seed, ..Default::default() };
+            let mode = if direct_only { Light::Direct } else { Light::Global };
+            let images = renderer.render_shots(&gpu, &scene, &maps, &list, mode, &opts, |done, total| {
+                eprint!("\rrendering shot {done}/{total}");
+            })?;
+            eprintln!();
+            for (shot, img) in list.shots.iter().zip(&images) {
+                let name = std::path::Path::new(&shot.image)
+                    .file_name()
+                    .with_context(|| format!("shot image \"{}\" has no file name", shot.image))?;
+                let exr = out.join(name).with_extension("exr");
+                image_io::write_rgb_exr(&exr, img)?;
+                image_io::write_srgb_png(&exr.with_extension("png"), img, image_io::auto_exposure(img))?;
+            }
+            println!("wrote {} images to {}", images.len(), out.display());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,81 @@
+//! Parameter maps (capture-format.md, Parameter maps): ρd (RGB), ρs and α per texel.
+
+use crate::capture::image_io::{self, GreyImage, RgbImage};
+use crate::error::{Error, Result};
+use crate::layout::TexelParams;
+use std::path::Path;
+
+/// Ward parameters for every texel of the atlas.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamMaps {
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+    /// Row-major from the top row.
+    pub texels: Vec<TexelParams>,
+}
+
+/// Smallest roughness accepted: below it the Ward lobe is a spike no texel can resolve.
+pub const MIN_ALPHA: f32 = 0.01;
+
+impl ParamMaps {
+    /// The same parameters everywhere.
+    pub fn uniform(width: u32, height: u32, rho_d: [f32; 3], rho_s: f32, alpha: f32) -> ParamMaps {
+        let t = TexelParams { rho_d, rho_s, alpha: alpha.max(MIN_ALPHA), _pad: [0.0; 3] };
+        ParamMaps { width, height, texels: vec![t; (width * height) as usize] }
+    }
+
+    /// Reads `diffuse.exr`, `specular.exr` and `roughness.exr` from `dir`, checking their size.
+    pub fn load(dir: &Path, width: u32, height: u32) -> Result<ParamMaps> {
+        Self::load_files(&dir.join("diffuse.exr"), &dir.join("specular.exr"), &dir.join("roughness.exr"), width, height)
+    }
+
+    /// Reads three named map files.
+    pub fn load_files(diffuse: &Path, specular: &Path, roughness: &Path, width: u32, height: u32) -> Result<ParamMaps> {
+        let d = image_io::read_rgb(diffuse, Default::default())?;
+        let s = image_io::read_grey(specular)?;
+        let r = image_io::read_grey(roughness)?;
+        for (path, (w, h)) in [(diffuse, (d.width, d.height)), (specular, (s.width, s.height)), (roughness, (r.width, r.height))]
+        {
+            if (w, h) != (width, height) {
+                return Err(Error::invalid(
+                    path,
+                    format!("map is {w}×{h} but the capture's texture is {width}×{height}"),
+                ));
+            }
+        }
+        let bad = |p: &Path, what: &str| Error::invalid(p, format!("{what} values must be finite and ≥ 0"));
+        let mut texels = Vec::with_capacity((width * height) as usize);
+        for i in 0..(width * height) as usize {
+            let (rd, rs, a) = (d.pixels[i], s.values[i], r.values[i]);
+            if rd.iter().any(|v| !v.is_finite() || *v < 0.0) {
+                return Err(bad(diffuse, "diffuse"));
+            }
+            if !rs.is_finite() || rs < 0.0 {
+                return Err(bad(specular, "specular"));
+            }
+            if !a.is_finite() || a < 0.0 {
+                return Err(bad(roughness, "roughness"));
+            }
+            texels.push(TexelParams { rho_d: rd, rho_s: rs, alpha: a.max(MIN_ALPHA), _pad: [0.0; 3] });
+        }
+        Ok(ParamMaps { width, height, texels })
+    }
+
+    /// Writes the three maps into `dir` (float32 EXR) with PNG previews.
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        let (w, h) = (self.width, self.height);
+        let diffuse = RgbImage { width: w, height: h, pixels: self.texels.iter().map(|t| t.rho_d).collect() };
+        let spec = GreyImage { width: w, height: h, values: self.texels.iter().map(|t| t.rho_s).collect() };
+        let rough = GreyImage { width: w, height: h, values: self.texels.iter().map(|t| t.alpha).collect() };
+        image_io::write_rgb_exr(&dir.join("diffuse.exr"), &diffuse)?;
+        image_io::write_grey_exr(&dir.join("specular.exr"), &spec)?;
+        image_io::write_grey_exr(&dir.join("roughness.exr"), &rough)?;
+        image_io::write_srgb_png(&dir.join("diffuse.png"), &diffuse, 1.0)?;
+        let grey = |g: &GreyImage| RgbImage { width: w, height: h, pixels: g.values.iter().map(|&v| [v; 3]).collect() };
+        image_io::write_srgb_png(&dir.join("specular.png"), &grey(&spec), 1.0)?;
+        image_io::write_srgb_png(&dir.join("roughness.png"), &grey(&rough), 1.0)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,123 @@
+//! Forward rendering of shots: exact direct light plus the photon-map estimate of the indirect
+//! light, per camera pixel (GPU); the host only adds the two.
+
+use crate::camera::Frame;
+use crate::capture::image_io::RgbImage;
+use crate::capture::ShotList;
+use crate::error::Result;
+use crate::gpu::gather::Gatherer;
+use crate::gpu::photons::{PhotonMap, PhotonOptions, PhotonTracer};
+use crate::gpu::scene::SceneGpu;
+use crate::gpu::shade::DirectShader;
+use crate::gpu::GpuContext;
+use crate::layout::{GatherQuery, GatherResult, NONE};
+use crate::maps::ParamMaps;
+use crate::scene::Scene;
+use glam::Vec3;
+use std::f32::consts::PI;
+
+/// The compiled stages of the forward renderer.
+pub struct Renderer {
+    shader: DirectShader,
+    /// Photon tracer (shared with the inverse methods).
+    pub tracer: PhotonTracer,
+    /// Gather kernel.
+    pub gatherer: Gatherer,
+}
+
+/// What to include in a rendered image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Light {
+    /// Direct light only.
+    Direct,
+    /// Direct plus photon-mapped indirect.
+    Global,
+}
+
+/// Adds the direct radiance and the indirect estimate `ρd/π·E + ρs·S` per pixel.
+pub fn compose(direct: &[[f32; 4]], queries: &[GatherQuery], gathered: Option<&[GatherResult]>, maps: &ParamMaps) -> Vec<[f32; 3]> {
+    (0..direct.len())
+        .map(|i| {
+            let mut l = Vec3::new(direct[i][0], direct[i][1], direct[i][2]);
+            if let (Some(g), true) = (gathered, queries[i].texel != NONE) {
+                let p = &maps.texels[queries[i].texel as usize];
+                let e = Vec3::new(g[i].irradiance[0], g[i].irradiance[1], g[i].irradiance[2]);
+                let s = Vec3::new(g[i].specular[0], g[i].specular[1], g[i].specular[2]);
+                l += Vec3::from(p.rho_d) / PI * e + p.rho_s * s;
+            }
+            l.into()
+        })
+        .collect()
+}
+
+impl Renderer {
+    /// Compiles the stages.
+    pub fn new(gpu: &GpuContext) -> Result<Renderer> {
+        Ok(Renderer { shader: DirectShader::new(gpu)?, tracer: PhotonTracer::new(gpu)?, gatherer: Gatherer::new(gpu)? })
+    }
+
+    /// Renders one view under one light, with the indirect light from `map` when given.
+    #[expect(clippy::too_many_arguments, reason = "a view, a light, the scene and its maps")]
+    pub fn render_view(
+        &self,
+        gpu: &GpuContext,
+        scene: &Scene,
+        scene_gpu: &SceneGpu,
+        maps: &ParamMaps,
+        params: &wgpu::Buffer,
+        frame: &Frame,
+        light: (Vec3, Vec3),
+        map: Option<&PhotonMap>,
+    ) -> Result<RgbImage> {
+        let mut enc = gpu.encoder();
+        let view = self.shader.record(gpu, &mut enc, scene, scene_gpu, params, frame, light.0, light.1)?;
+        let results = gpu.storage_zeroed("gather results", view.count as u64 * 32)?;
+        if let Some(map) = map {
+            self.gatherer.record(gpu, &mut enc, map, &view.queries, view.count, params, &results);
+        }
+        gpu.submit_wait(enc)?;
+        let direct: Vec<[f32; 4]> = gpu.read(&view.direct, view.count as usize)?;
+        let queries: Vec<GatherQuery> = gpu.read(&view.queries, view.count as usize)?;
+        let gathered: Option<Vec<GatherResult>> = match map {
+            Some(_) => Some(gpu.read(&results, view.count as usize)?),
+            None => None,
+        };
+        let pixels = compose(&direct, &queries, gathered.as_deref(), maps);
+        Ok(RgbImage { width: frame.width, height: frame.height, pixels })
+    }
+
+    /// Renders every shot of `shots`; photon maps are traced once per light.
+    pub fn render_shots(
+        &self,
+        gpu: &GpuContext,
+        scene: &Scene,
+        maps: &ParamMaps,
+        shots: &ShotList,
+        mode: Light,
+        opts: &PhotonOptions,
+        mut progress: impl FnMut(usize, usize),
+    ) -> Result<Vec<RgbImage>> {
+        let scene_gpu = SceneGpu::new(gpu, scene)?;
+        let params = gpu.storage("texel params", &maps.texels)?;
+        let mut images: Vec<Option<RgbImage>> = vec![None; shots.shots.len()];
+        let mut lights: Vec<usize> = shots.shots.iter().map(|s| s.light).collect();
+        lights.sort_unstable();
+        lights.dedup();
+        let mut done = 0;
+        for li in lights {
+            let l = &shots.lights[li];
+            let light = (Vec3::from(l.position), Vec3::from(l.intensity));
+            let map = match mode {
+                Light::Global => Some(self.tracer.trace(gpu, scene, &scene_gpu, &params, light.0, light.1, opts)?),
+                Light::Direct => None,
+            };
+            for (i, shot) in shots.shots.iter().enumerate().filter(|(_, s)| s.light == li) {
+                let frame = Frame::new(&shots.cameras[&shot.camera]);
+                images[i] = Some(self.render_view(gpu, scene, &scene_gpu, maps, &params, &frame, light, map.as_ref())?);
+                done += 1;
+                progress(done, shots.shots.len());
+            }
+        }
+        Ok(images.into_iter().map(|i| i.expect("every shot rendered")).collect())
+    }
+}

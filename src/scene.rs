@@ -1,0 +1,45 @@
+//! The scene the GPU stages work on: the mesh, its BVH and its texel atlas.
+
+use crate::bvh::Bvh;
+use crate::capture::mesh::Mesh;
+use crate::texels::TexelAtlas;
+use glam::Vec3;
+
+/// Mesh + BVH + texel atlas, with the bounds that photon emission aims at.
+pub struct Scene {
+    /// Geometry.
+    pub mesh: Mesh,
+    /// Its BVH.
+    pub bvh: Bvh,
+    /// Per texel: the surface it stands for.
+    pub atlas: TexelAtlas,
+    /// Bounding-sphere centre.
+    pub center: Vec3,
+    /// Bounding-sphere radius.
+    pub radius: f32,
+    /// Offset that moves ray origins off surfaces (scaled to the object).
+    pub eps: f32,
+    /// Total surface area (m²).
+    pub area: f32,
+}
+
+impl Scene {
+    /// Builds the BVH and the texel atlas of `mesh` for a `width × height` texture.
+    pub fn new(mesh: Mesh, width: u32, height: u32) -> Scene {
+        let bvh = Bvh::build(&mesh);
+        let atlas = TexelAtlas::build(&mesh, width, height);
+        let (center, radius) = mesh.bounding_sphere();
+        let area = mesh.triangles.iter().map(|t| t.area()).sum();
+        Scene { mesh, bvh, atlas, center, radius: radius.max(1e-6), eps: radius.max(1e-6) * 1e-5, area }
+    }
+
+    /// Texture width.
+    pub fn tex_w(&self) -> u32 {
+        self.atlas.width
+    }
+
+    /// Texture height.
+    pub fn tex_h(&self) -> u32 {
+        self.atlas.height
+    }
+}

@@ -1,0 +1,42 @@
+#![allow(dead_code)]
+//! Helpers shared by the integration tests.
+
+use gpu_reflect::gpu::{AdapterChoice, GpuContext};
+
+/// A GPU context; fails the test loudly when there is no adapter (CI must have lavapipe).
+pub fn gpu() -> GpuContext {
+    match GpuContext::new(&AdapterChoice::default()) {
+        Ok(g) => g,
+        Err(e) => panic!("no GPU adapter for the tests: {e}"),
+    }
+}
+
+/// Relative RMSE of `a` against `b` over the pixels where `mask` holds.
+pub fn rel_rmse(a: &[[f32; 3]], b: &[[f32; 3]], mask: impl Fn(usize) -> bool) -> f64 {
+    let (mut num, mut den) = (0.0f64, 0.0f64);
+    for i in 0..a.len() {
+        if !mask(i) {
+            continue;
+        }
+        for c in 0..3 {
+            num += ((a[i][c] - b[i][c]) as f64).powi(2);
+            den += (b[i][c] as f64).powi(2);
+        }
+    }
+    (num / den.max(1e-30)).sqrt()
+}
+
+/// Writes `actual` and `expected` previews under target/test-output/NAME for a failed image test.
+pub fn dump(name: &str, actual: &gpu_reflect::capture::image_io::RgbImage, expected: &gpu_reflect::capture::image_io::RgbImage) {
+    use gpu_reflect::capture::image_io::{auto_exposure, write_srgb_png, RgbImage};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-output").join(name);
+    let s = auto_exposure(expected);
+    let _ = write_srgb_png(&dir.join("actual.png"), actual, s);
+    let _ = write_srgb_png(&dir.join("expected.png"), expected, s);
+    let diff = RgbImage {
+        width: actual.width,
+        height: actual.height,
+        pixels: actual.pixels.iter().zip(&expected.pixels).map(|(a, b)| [0, 1, 2].map(|c| (a[c] - b[c]).abs())).collect(),
+    };
+    let _ = write_srgb_png(&dir.join("diff.png"), &diff, s * 4.0);
+}

@@ -1,0 +1,71 @@
+//! Every WGSL stage parses and validates with naga, and every struct shared with the host has the
+//! same size and member offsets on both sides.
+
+use gpu_reflect::gpu::shaders;
+use gpu_reflect::layout::*;
+use std::mem::{offset_of, size_of};
+
+fn parse(name: &str, source: &str) -> naga::Module {
+    let module = naga::front::wgsl::parse_str(source)
+        .unwrap_or_else(|e| panic!("{name}.wgsl does not parse:\n{}", e.emit_to_string(source)));
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{name}.wgsl does not validate:\n{}", e.emit_to_string(source)));
+    module
+}
+
+#[test]
+fn every_stage_validates() {
+    for (name, source) in shaders::all() {
+        parse(name, &source);
+    }
+}
+
+/// Size and (name, offset) of each member of the WGSL struct `name`.
+fn reflect(module: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
+    for (_, ty) in module.types.iter() {
+        if ty.name.as_deref() == Some(name) {
+            if let naga::TypeInner::Struct { members, span } = &ty.inner {
+                return (*span, members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect());
+            }
+        }
+    }
+    panic!("struct {name} not found in WGSL");
+}
+
+macro_rules! check_struct {
+    ($module:expr, $ty:ident, [$($field:ident),* $(,)?]) => {{
+        let (span, members) = reflect($module, stringify!($ty));
+        assert_eq!(span as usize, size_of::<$ty>(), "size of {}", stringify!($ty));
+        let host: Vec<(String, u32)> = vec![$((stringify!($field).to_string(), offset_of!($ty, $field) as u32)),*];
+        assert_eq!(members, host, "member offsets of {}", stringify!($ty));
+    }};
+}
+
+#[test]
+fn shared_structs_match_the_host() {
+    let all: std::collections::HashMap<_, _> = shaders::all().into_iter().map(|(n, s)| (n, parse(n, &s))).collect();
+    let m = &all["trace_photons"];
+    check_struct!(m, BvhNode, [bmin, right_or_first, bmax, count]);
+    check_struct!(m, GpuTriangle, [v0, id, e1, _pad0, e2, _pad1]);
+    check_struct!(m, TriangleShading, [n0, n1, n2, uv01, uv2]);
+    check_struct!(m, TexelParams, [rho_d, rho_s, alpha, _pad]);
+    check_struct!(m, Photon, [pos, texel, dir, normal_oct, power, key]);
+    check_struct!(m, GatherQuery, [pos, texel, normal, _pad0, wo, _pad1]);
+    check_struct!(m, GatherResult, [irradiance, specular]);
+    check_struct!(m, GpuRay, [origin, tmax, dir, _pad]);
+    check_struct!(m, GpuHit, [t, u, v, tri]);
+    check_struct!(
+        m,
+        PhotonParams,
+        [light_pos, power, bound, axis, count, first_path, seed, capacity, tex_w, tex_h, max_depth, _pad0, eps, _pad1, _pad2, _pad3]
+    );
+    check_struct!(&all["trace_rays"], TraceParams, [count, _pad0, _pad1, _pad2]);
+    check_struct!(&all["build_grid"], GridParams, [count, mask, inv_cell, blocks]);
+    check_struct!(&all["gather"], GatherParams, [count, mask, inv_cell, radius, inv_area, cos_normal, accumulate, _pad]);
+    check_struct!(
+        &all["shade_direct"],
+        ShadeParams,
+        [origin, right, up, forward, light_pos, intensity, width, height, tex_w, tex_h, eps, _pad0, _pad1, _pad2]
+    );
+}
