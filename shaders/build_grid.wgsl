@@ -1,5 +1,5 @@
-// A hash grid over the photons by counting sort: count per bucket, exclusive scan, scatter, then a
-// sort inside each bucket by photon key so that gathers sum in a fixed order (seeded runs are
+// A hash grid over the photons by counting sort: count per bucket, exclusive scan, scatter, then photons
+// ranked inside each bucket by key so that gathers sum in a fixed order (seeded runs are
 // bit-identical). CPU mirror: src/cpu/build_grid.rs.
 
 struct GridParams { count: u32, mask: u32, inv_cell: f32, blocks: u32 }
@@ -10,7 +10,8 @@ struct GridParams { count: u32, mask: u32, inv_cell: f32, blocks: u32 }
 @group(0) @binding(3) var<storage, read_write> cell_start: array<u32>;
 @group(0) @binding(4) var<storage, read_write> block_sums: array<u32>;
 @group(0) @binding(5) var<storage, read_write> cursor: array<atomic<u32>>;
-@group(0) @binding(6) var<storage, read_write> sorted: array<u32>;
+@group(0) @binding(6) var<storage, read_write> unsorted: array<u32>;
+@group(0) @binding(7) var<storage, read_write> sorted: array<u32>;
 
 const WG: u32 = 256u;
 const PER_THREAD: u32 = 4u;
@@ -93,27 +94,23 @@ fn add_sums(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
 fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = flat_id(gid, nwg, WG);
     if (i >= G.count) { return; }
-    sorted[atomicAdd(&cursor[bucket_of(i)], 1u)] = i;
+    unsorted[atomicAdd(&cursor[bucket_of(i)], 1u)] = i;
 }
 
-// Insertion sort of each bucket by photon key.
+// Each photon's place in its bucket is its rank by key among the bucket's photons, so the
+// order no longer depends on the atomics above. O(bucket) per photon: loops stay short, which
+// matters on llvmpipe (it caps a shader's loop iterations at 65535 per SIMD group).
 @compute @workgroup_size(256)
-fn sort_cells(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let b = flat_id(gid, nwg, WG);
-    if (b > G.mask) { return; }
+fn rank_cells(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_id(gid, nwg, WG);
+    if (i >= G.count) { return; }
+    let b = bucket_of(i);
     let start = cell_start[b];
-    let n = atomicLoad(&cell_count[b]);
-    for (var i = 1u; i < n; i++) {
-        let item = sorted[start + i];
-        let key = photons[item].key;
-        var j = i;
-        loop {
-            if (j == 0u) { break; }
-            let prev = sorted[start + j - 1u];
-            if (photons[prev].key <= key) { break; }
-            sorted[start + j] = prev;
-            j--;
-        }
-        sorted[start + j] = item;
+    let end = start + atomicLoad(&cell_count[b]);
+    let key = photons[i].key;
+    var rank = 0u;
+    for (var k = start; k < end; k++) {
+        if (photons[unsorted[k]].key < key) { rank++; }
     }
+    sorted[start + rank] = i;
 }

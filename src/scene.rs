@@ -43,3 +43,25 @@ impl Scene {
         self.atlas.height
     }
 }
+
+impl Scene {
+    /// A gather query per texel (viewer along the normal); uncovered texels get `texel == NONE`.
+    pub fn texel_queries(&self) -> Vec<crate::layout::GatherQuery> {
+        use crate::layout::{GatherQuery, NONE};
+        self.atlas
+            .texels
+            .iter()
+            .enumerate()
+            .map(|(i, t)| match t {
+                Some(t) => GatherQuery {
+                    pos: t.pos.into(),
+                    texel: i as u32,
+                    normal: t.normal.into(),
+                    wo: t.normal.into(),
+                    ..Default::default()
+                },
+                None => GatherQuery { texel: NONE, ..Default::default() },
+            })
+            .collect()
+    }
+}

@@ -34,22 +34,30 @@ pub struct GridBuilder {
     scan_sums: Kernel,
     add_sums: Kernel,
     scatter: Kernel,
-    sort: Kernel,
+    rank: Kernel,
 }
 
-const SLOTS: [Slot; 7] =
-    [Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::ReadWrite, Slot::ReadWrite, Slot::ReadWrite, Slot::ReadWrite];
+const SLOTS: [Slot; 8] = [
+    Slot::Uniform,
+    Slot::Read,
+    Slot::ReadWrite,
+    Slot::ReadWrite,
+    Slot::ReadWrite,
+    Slot::ReadWrite,
+    Slot::ReadWrite,
+    Slot::ReadWrite,
+];
 
 impl GridBuilder {
     /// Compiles the stage.
     pub fn new(gpu: &GpuContext) -> Result<GridBuilder> {
         let module = gpu.module("build_grid", &[shaders::COMMON, shaders::BUILD_GRID])?;
-        let entries = ["count_cells", "scan_blocks", "scan_sums", "add_sums", "scatter", "sort_cells"];
-        let [count, scan_blocks, scan_sums, add_sums, scatter, sort]: [Kernel; 6] = gpu
+        let entries = ["count_cells", "scan_blocks", "scan_sums", "add_sums", "scatter", "rank_cells"];
+        let [count, scan_blocks, scan_sums, add_sums, scatter, rank]: [Kernel; 6] = gpu
             .kernels("build_grid", &module, &entries, &SLOTS, false)?
             .try_into()
             .map_err(|_| crate::error::Error::Gpu("build_grid: kernel count".into()))?;
-        Ok(GridBuilder { count, scan_blocks, scan_sums, add_sums, scatter, sort })
+        Ok(GridBuilder { count, scan_blocks, scan_sums, add_sums, scatter, rank })
     }
 
     /// The uniforms for `count` photons and gather radius `radius`.
@@ -67,8 +75,9 @@ impl GridBuilder {
         let cell_start = gpu.storage_zeroed("cell start", table * 4)?;
         let block_sums = gpu.storage_zeroed("block sums", p.blocks as u64 * 4)?;
         let cursor = gpu.storage_zeroed("cell cursor", table * 4)?;
+        let unsorted = gpu.storage_zeroed("bucketed photons", count as u64 * 4)?;
         let sorted = gpu.storage_zeroed("sorted photons", count as u64 * 4)?;
-        let buffers = [&uniform, photons, &cell_count, &cell_start, &block_sums, &cursor, &sorted];
+        let buffers = [&uniform, photons, &cell_count, &cell_start, &block_sums, &cursor, &unsorted, &sorted];
         let group = gpu.bind(&self.count, &buffers);
         let mut enc = gpu.encoder();
         let t = table as u32;
@@ -77,7 +86,7 @@ impl GridBuilder {
         gpu.dispatch(&mut enc, &self.scan_sums, &[&group], 256, 256);
         gpu.dispatch(&mut enc, &self.add_sums, &[&group], t, 256);
         gpu.dispatch(&mut enc, &self.scatter, &[&group], count, 256);
-        gpu.dispatch(&mut enc, &self.sort, &[&group], t, 256);
+        gpu.dispatch(&mut enc, &self.rank, &[&group], count, 256);
         gpu.submit_wait(enc)?;
         Ok(Grid { cell_count, cell_start, sorted, mask: p.mask, inv_cell: p.inv_cell })
     }

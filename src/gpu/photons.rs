@@ -28,6 +28,9 @@ pub struct PhotonOptions {
     pub max_chunk_paths: u32,
     /// Photon slots per traced path in a chunk's buffer before it overflows and is split.
     pub slots_per_path: f32,
+    /// Most photons one chunk may put in an average gather disc; chunks are split to stay below
+    /// it, which keeps every gather loop short (llvmpipe caps loop iterations per shader).
+    pub max_disc_photons: f32,
 }
 
 impl Default for PhotonOptions {
@@ -40,6 +43,7 @@ impl Default for PhotonOptions {
             max_depth: 24,
             max_chunk_paths: 1 << 20,
             slots_per_path: 2.0,
+            max_disc_photons: 256.0,
         }
     }
 }
@@ -203,6 +207,19 @@ impl PhotonTracer {
                 // Extrapolate the density of this chunk to the whole map.
                 let expected = stored as f64 * opts.photons as f64 / count as f64;
                 map.radius = auto_radius(scene.area, expected, opts.target_count).max(scene.radius * 1e-4);
+            }
+            let disc = stored as f64 * std::f64::consts::PI * (map.radius as f64).powi(2) / scene.area as f64;
+            let parts = (disc / opts.max_disc_photons as f64).ceil() as u32;
+            if parts > 1 && count > 1 {
+                // Too dense for short gather loops: trace this range again in smaller chunks.
+                let part = count.div_ceil(parts.min(count));
+                let mut first_part = first + count;
+                while first_part > first {
+                    let f = first_part.saturating_sub(part).max(first);
+                    queue.push_front((f, first_part - f));
+                    first_part = f;
+                }
+                continue;
             }
             map.stored += stored as u64;
             let tight = gpu.storage_zeroed("photons", stored as u64 * photon_size)?;

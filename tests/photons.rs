@@ -1,0 +1,190 @@
+//! Photon tracing, grid and gathering: GPU against the CPU references, determinism, chunking and
+//! overflow, and the closed-sphere furnace.
+
+mod common;
+
+use glam::Vec3;
+use gpu_reflect::cpu;
+use gpu_reflect::gpu::gather::{Gatherer, COS_NORMAL};
+use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
+use gpu_reflect::gpu::scene::SceneGpu;
+use gpu_reflect::gpu::GpuContext;
+use gpu_reflect::layout::{GatherResult, GridParams, Photon, NONE};
+use gpu_reflect::maps::ParamMaps;
+use gpu_reflect::scene::Scene;
+use gpu_reflect::synth;
+
+struct Setup {
+    gpu: GpuContext,
+    scene: Scene,
+    scene_gpu: SceneGpu,
+    maps: ParamMaps,
+    params: wgpu::Buffer,
+    tracer: PhotonTracer,
+    gatherer: Gatherer,
+}
+
+fn setup(scene: Scene, maps: ParamMaps) -> Setup {
+    let gpu = common::gpu();
+    let scene_gpu = SceneGpu::new(&gpu, &scene).unwrap();
+    let params = gpu.storage("params", &maps.texels).unwrap();
+    let tracer = PhotonTracer::new(&gpu).unwrap();
+    let gatherer = Gatherer::new(&gpu).unwrap();
+    Setup { gpu, scene, scene_gpu, maps, params, tracer, gatherer }
+}
+
+fn fold_setup() -> Setup {
+    let scene = Scene::new(synth::fold(0.2, 8, 32), 32, 32);
+    setup(scene, ParamMaps::uniform(32, 32, [0.7, 0.5, 0.3], 0.2, 0.15))
+}
+
+const LIGHT: Vec3 = Vec3::new(0.12, 0.08, 0.35);
+
+fn gather_texels(s: &Setup, opts: &PhotonOptions) -> (Vec<GatherResult>, u32) {
+    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, opts).unwrap();
+    let queries = s.scene.texel_queries();
+    let qbuf = s.gpu.storage("queries", &queries).unwrap();
+    (s.gatherer.gather(&s.gpu, &map, &qbuf, queries.len() as u32, &s.params).unwrap(), map.overflows)
+}
+
+fn sorted_by_key(mut p: Vec<Photon>) -> Vec<Photon> {
+    p.sort_by_key(|p| p.key);
+    p
+}
+
+#[test]
+fn gpu_photons_match_the_cpu_reference() {
+    let s = fold_setup();
+    let opts = PhotonOptions { photons: 120_000, seed: 3, ..Default::default() };
+    let p = photon_params(&s.scene, LIGHT, Vec3::ONE, &opts, 0, opts.photons, 400_000);
+    let cpu_photons = cpu::trace_photons::trace_photons(&s.scene.bvh, &s.maps.texels, &p);
+    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    assert_eq!(map.chunks.len(), 1);
+    let gpu_photons = sorted_by_key(s.gpu.read::<Photon>(&map.chunks[0].photons, map.chunks[0].count as usize).unwrap());
+    assert!(cpu_photons.len() > 5_000, "too few photons stored ({}) for a meaningful test", cpu_photons.len());
+    // Same RNG, same arithmetic: paths agree except where float rounding (FMA contraction on
+    // the GPU) flips a branch; require 98% of photons to match by key and position.
+    let by_key: std::collections::HashMap<u32, &Photon> = gpu_photons.iter().map(|p| (p.key, p)).collect();
+    let matched = cpu_photons
+        .iter()
+        .filter(|c| by_key.get(&c.key).is_some_and(|g| Vec3::from(g.pos).distance(Vec3::from(c.pos)) < 1e-4 && g.texel == c.texel))
+        .count();
+    assert!(
+        matched as f64 >= 0.98 * cpu_photons.len() as f64,
+        "only {matched} of {} CPU photons have a GPU twin (GPU stored {})",
+        cpu_photons.len(),
+        gpu_photons.len()
+    );
+    let power = |v: &[Photon]| v.iter().map(|p| p.power[0] as f64).sum::<f64>();
+    let (pc, pg) = (power(&cpu_photons), power(&gpu_photons));
+    assert!((pc - pg).abs() / pc < 0.02, "stored power CPU {pc} vs GPU {pg}");
+}
+
+#[test]
+fn gpu_grid_matches_the_cpu_reference_exactly() {
+    let s = fold_setup();
+    let opts = PhotonOptions { photons: 30_000, seed: 9, radius: Some(0.01), ..Default::default() };
+    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let chunk = &map.chunks[0];
+    let photons = s.gpu.read::<Photon>(&chunk.photons, chunk.count as usize).unwrap();
+    let g = GridParams { count: chunk.count, mask: chunk.grid.mask, inv_cell: chunk.grid.inv_cell, blocks: (chunk.grid.mask + 1) / 1024 };
+    let reference = cpu::build_grid::build_grid(&photons, &g);
+    let table = chunk.grid.mask as usize + 1;
+    assert_eq!(s.gpu.read::<u32>(&chunk.grid.cell_count, table).unwrap(), reference.cell_count);
+    assert_eq!(s.gpu.read::<u32>(&chunk.grid.cell_start, table).unwrap(), reference.cell_start);
+    assert_eq!(s.gpu.read::<u32>(&chunk.grid.sorted, chunk.count as usize).unwrap(), reference.sorted);
+}
+
+#[test]
+fn gpu_gather_matches_brute_force() {
+    let s = fold_setup();
+    let opts = PhotonOptions { photons: 40_000, seed: 5, radius: Some(0.012), ..Default::default() };
+    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let photons = s.gpu.read::<Photon>(&map.chunks[0].photons, map.chunks[0].count as usize).unwrap();
+    let mut queries = s.scene.texel_queries();
+    // View from a camera-like direction so the specular lobe term is exercised.
+    for q in &mut queries {
+        q.wo = (Vec3::new(0.0, 0.1, 0.5) - Vec3::from(q.pos)).normalize().into();
+    }
+    let qbuf = s.gpu.storage("queries", &queries).unwrap();
+    let got = s.gatherer.gather(&s.gpu, &map, &qbuf, queries.len() as u32, &s.params).unwrap();
+    let mut checked = 0;
+    for (i, q) in queries.iter().enumerate() {
+        let want = cpu::gather::gather_brute_force(&photons, q, &s.maps.texels, map.radius, COS_NORMAL);
+        if q.texel == NONE {
+            assert_eq!(got[i], GatherResult::default());
+            continue;
+        }
+        // Only the summation order differs: 1e-4 relative (plus a tiny absolute floor).
+        for c in 0..3 {
+            for (a, b) in [(got[i].irradiance[c], want.irradiance[c]), (got[i].specular[c], want.specular[c])] {
+                assert!((a - b).abs() <= 1e-4 * b.abs() + 1e-9, "texel {i} channel {c}: GPU {a} vs brute force {b}");
+            }
+        }
+        checked += (want.irradiance[0] > 0.0) as usize;
+    }
+    assert!(checked > 300, "only {checked} texels received photons");
+}
+
+#[test]
+fn seeded_runs_are_identical_and_seeds_differ() {
+    let s = fold_setup();
+    let opts = PhotonOptions { photons: 50_000, seed: 21, ..Default::default() };
+    let (a, _) = gather_texels(&s, &opts);
+    let (b, _) = gather_texels(&s, &opts);
+    assert!(a == b, "same seed, different result");
+    let (c, _) = gather_texels(&s, &PhotonOptions { seed: 22, ..opts });
+    assert!(a != c, "different seeds gave identical results");
+}
+
+#[test]
+fn chunked_and_overflowing_traces_agree_with_one_chunk() {
+    let s = fold_setup();
+    let base = PhotonOptions { photons: 60_000, seed: 4, radius: Some(0.012), ..Default::default() };
+    let (one, _) = gather_texels(&s, &base);
+    // Many small chunks: the same paths, summed chunk by chunk.
+    let (chunked, _) = gather_texels(&s, &PhotonOptions { max_chunk_paths: 7_000, ..base.clone() });
+    // A buffer far too small: every chunk overflows and is split until it fits.
+    let (split, overflows) = gather_texels(&s, &PhotonOptions { max_chunk_paths: 20_000, slots_per_path: 0.02, ..base });
+    assert!(overflows > 0, "the undersized buffer did not overflow");
+    for other in [&chunked, &split] {
+        for (i, (a, b)) in one.iter().zip(other.iter()).enumerate() {
+            for c in 0..3 {
+                let (x, y) = (a.irradiance[c], b.irradiance[c]);
+                assert!((x - y).abs() <= 1e-4 * x.abs() + 1e-9, "texel {i}: one chunk {x} vs chunked {y}");
+            }
+        }
+    }
+}
+
+#[test]
+fn closed_sphere_indirect_irradiance_is_uniform() {
+    // Inside a closed Lambertian sphere of albedo ρ, the indirect irradiance is ρ/(1−ρ) · I/R²
+    // everywhere, wherever the light is.
+    let (r, rho, intensity) = (0.5f32, 0.5f32, 2.0f32);
+    let scene = Scene::new(synth::sphere_inside(r, 48, 96), 64, 32);
+    let maps = ParamMaps::uniform(64, 32, [rho; 3], 0.0, 0.2);
+    let s = setup(scene, maps);
+    let n = 1_000_000u32;
+    let radius = 0.12 * r;
+    let light = Vec3::new(0.13, -0.21, 0.08);
+    let opts = PhotonOptions { photons: n, seed: 17, radius: Some(radius), ..Default::default() };
+    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, light, Vec3::splat(intensity), &opts).unwrap();
+    let queries = s.scene.texel_queries();
+    let qbuf = s.gpu.storage("queries", &queries).unwrap();
+    let got = s.gatherer.gather(&s.gpu, &map, &qbuf, queries.len() as u32, &s.params).unwrap();
+    let expected = rho / (1.0 - rho) * intensity / (r * r);
+    // Noise bound: RR at ρ keeps every stored photon at Φ0 = 4πI/N, so the count in a disc of
+    // radius ρ_g is Poisson with mean λ = E π ρ_g² / Φ0 (the sphere's area within a ball of
+    // radius ρ_g around a surface point is exactly π ρ_g²). Allow 5σ = 5/√λ, plus 1.5% for
+    // the tessellation of the sphere (flat facets, 48 × 96).
+    let lambda = expected * std::f32::consts::PI * radius * radius / (4.0 * std::f32::consts::PI * intensity / n as f32);
+    let bound = 5.0 / lambda.sqrt() + 0.015;
+    let values: Vec<f32> = queries.iter().zip(&got).filter(|(q, _)| q.texel != NONE).map(|(_, g)| g.irradiance[1]).collect();
+    assert!(values.len() > 1500);
+    let mean = values.iter().map(|&v| v as f64).sum::<f64>() / values.len() as f64;
+    let rel = (mean / expected as f64 - 1.0).abs();
+    assert!(rel < 0.02, "mean indirect irradiance {mean} vs {expected} (off by {:.2}%)", rel * 100.0);
+    let worst = values.iter().map(|&v| (v / expected - 1.0).abs()).fold(0.0, f32::max);
+    assert!(worst <= bound, "worst texel off by {:.2}% > bound {:.2}% (λ = {lambda:.0})", worst * 100.0, bound * 100.0);
+}
