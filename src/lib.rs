@@ -5,6 +5,7 @@
 //! (photon tracing, hash grid, gathering, direct shading) → images or parameter maps. Every
 //! GPU stage has a plain CPU reference in [`cpu`].
 
+pub mod bench;
 pub mod bvh;
 pub mod camera;
 pub mod capture;

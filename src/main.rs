@@ -52,6 +52,20 @@ enum Command {
         #[arg(long)]
         direct_only: bool,
     },
+    /// Measure ray and photon throughput on this adapter.
+    ///
+    /// Example: gpu-reflect bench --json
+    Bench {
+        /// Photon paths in the photon pass.
+        #[arg(long, default_value_t = 2_000_000)]
+        photons: u32,
+        /// Incoherent rays traced against the 51k-triangle mesh.
+        #[arg(long, default_value_t = 1_000_000)]
+        rays: u32,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn main() -> Result<()> {
@@ -103,6 +117,15 @@ fn main() -> Result<()> {
                 image_io::write_srgb_png(&exr.with_extension("png"), img, image_io::auto_exposure(img))?;
             }
             println!("wrote {} images to {}", images.len(), out.display());
+        }
+        Command::Bench { photons, rays, json } => {
+            let gpu = GpuContext::new(&choice)?;
+            let report = gpu_reflect::bench::run(&gpu, photons, rays)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!("{report}");
+            }
         }
     }
     Ok(())
