@@ -46,7 +46,13 @@ pub struct BenchReport {
 impl std::fmt::Display for BenchReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(f, "adapter: {}", self.adapter)?;
-        writeln!(f, "rays:    {:.2} M incoherent rays/s ({} rays, {} triangles)", self.rays_per_s / 1e6, self.rays, self.triangles)?;
+        writeln!(
+            f,
+            "rays:    {:.2} M incoherent rays/s ({} rays, {} triangles)",
+            self.rays_per_s / 1e6,
+            self.rays,
+            self.triangles
+        )?;
         writeln!(
             f,
             "photons: {} paths → {} stored in {} chunks; trace + grid {:.2} s, gather at {} texels {:.2} s; {:.2} M paths/s",

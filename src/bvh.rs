@@ -88,12 +88,12 @@ impl Bvh {
             .map(|t| {
                 let f = t.face_normal();
                 TriangleShading {
-                n0: t.n[0].extend(f.x).into(),
-                n1: t.n[1].extend(f.y).into(),
-                n2: t.n[2].extend(f.z).into(),
-                uv01: [t.uv[0].x, t.uv[0].y, t.uv[1].x, t.uv[1].y],
-                uv2: [t.uv[2].x, t.uv[2].y, 0.0, 0.0],
-            }
+                    n0: t.n[0].extend(f.x).into(),
+                    n1: t.n[1].extend(f.y).into(),
+                    n2: t.n[2].extend(f.z).into(),
+                    uv01: [t.uv[0].x, t.uv[0].y, t.uv[1].x, t.uv[1].y],
+                    uv2: [t.uv[2].x, t.uv[2].y, 0.0, 0.0],
+                }
             })
             .collect();
         Bvh { nodes, triangles, shading }

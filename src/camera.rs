@@ -29,7 +29,14 @@ impl Frame {
         let up = right.cross(forward);
         let tan = (cam.fov_y_deg.to_radians() * 0.5).tan();
         let aspect = cam.width as f32 / cam.height as f32;
-        Frame { origin, right: right * tan * aspect, up: up * tan, forward, width: cam.width, height: cam.height }
+        Frame {
+            origin,
+            right: right * tan * aspect,
+            up: up * tan,
+            forward,
+            width: cam.width,
+            height: cam.height,
+        }
     }
 
     /// Unit direction of the ray through the centre of pixel (px, py).

@@ -10,6 +10,7 @@ pub mod bvh;
 pub mod camera;
 pub mod capture;
 pub mod cpu;
+pub mod demo;
 pub mod error;
 pub mod fsutil;
 pub mod gpu;

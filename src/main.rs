@@ -11,7 +11,11 @@ use gpu_reflect::scene::Scene;
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "gpu-reflect", version, about = "Per-texel reflectance by inverse global illumination rendering on the GPU")]
+#[command(
+    name = "gpu-reflect",
+    version,
+    about = "Per-texel reflectance by inverse global illumination rendering on the GPU"
+)]
 struct Cli {
     /// Adapter to use (substring of its name); also GPU_REFLECT_ADAPTER or WGPU_ADAPTER_NAME.
     #[arg(long, global = true)]
@@ -51,6 +55,39 @@ enum Command {
         /// Direct light only (no photon map).
         #[arg(long)]
         direct_only: bool,
+    },
+    /// The main job on a built-in capture: synthesise the glossy fold, re-render it on the GPU, compare.
+    ///
+    /// Example: gpu-reflect demo --out demo-out
+    Demo {
+        /// Output folder (capture, relit previews, report.json).
+        #[arg(long, default_value = "demo-out")]
+        out: PathBuf,
+        /// Smaller images and fewer samples (for smoke tests).
+        #[arg(long)]
+        quick: bool,
+    },
+    /// Write a synthetic capture set of a built-in scene (images path-traced on the CPU).
+    ///
+    /// Example: gpu-reflect synth fold-glossy --out fold
+    Synth {
+        /// fold-diffuse or fold-glossy.
+        scene: String,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Texels per side.
+        #[arg(long, default_value_t = 64)]
+        size: u32,
+        /// Image size in pixels.
+        #[arg(long, default_value_t = 64)]
+        image: u32,
+        /// Path-tracing samples per pixel.
+        #[arg(long, default_value_t = 64)]
+        spp: u32,
+        /// Relative Gaussian noise per pixel.
+        #[arg(long, default_value_t = 0.0)]
+        noise: f32,
     },
     /// Measure ray and photon throughput on this adapter.
     ///
@@ -117,6 +154,35 @@ fn main() -> Result<()> {
                 image_io::write_srgb_png(&exr.with_extension("png"), img, image_io::auto_exposure(img))?;
             }
             println!("wrote {} images to {}", images.len(), out.display());
+        }
+        Command::Demo { out, quick } => {
+            let gpu = GpuContext::new(&choice)?;
+            let r = gpu_reflect::demo::run(&gpu, &out, quick)?;
+            println!(
+                "Real (path-traced) vs synthetic (GPU re-render from the truth maps), {} shots, lit pixels:",
+                r.shots
+            );
+            println!("{:<34} {:>12} {:>12} {:>10}", "model", "avg (8-bit)", "var (8-bit)", "rel RMSE");
+            for (name, d) in [("local (direct only)", &r.local), ("global (photon-mapped)", &r.global)] {
+                println!(
+                    "{:<34} {:>12.3} {:>12.3} {:>9.2}%",
+                    name,
+                    d.average,
+                    d.variance,
+                    d.rel_rmse * 100.0
+                );
+            }
+            println!(
+                "synthesis {:.1} s (CPU path tracer), GPU rendering {:.1} s on {}",
+                r.seconds[0], r.seconds[1], r.adapter
+            );
+            println!("report: {}", out.join("report.json").display());
+        }
+        Command::Synth { scene, out, size, image, spp, noise } => {
+            let opts = gpu_reflect::synth::SynthOptions { size, image, spp, noise, seed: 1 };
+            gpu_reflect::synth::write_capture(&scene, &out, &opts, |d, n| eprint!("\rshot {d}/{n}"))?;
+            eprintln!();
+            println!("wrote capture set {}", out.display());
         }
         Command::Bench { photons, rays, json } => {
             let gpu = GpuContext::new(&choice)?;

@@ -28,16 +28,31 @@ impl ParamMaps {
 
     /// Reads `diffuse.exr`, `specular.exr` and `roughness.exr` from `dir`, checking their size.
     pub fn load(dir: &Path, width: u32, height: u32) -> Result<ParamMaps> {
-        Self::load_files(&dir.join("diffuse.exr"), &dir.join("specular.exr"), &dir.join("roughness.exr"), width, height)
+        Self::load_files(
+            &dir.join("diffuse.exr"),
+            &dir.join("specular.exr"),
+            &dir.join("roughness.exr"),
+            width,
+            height,
+        )
     }
 
     /// Reads three named map files.
-    pub fn load_files(diffuse: &Path, specular: &Path, roughness: &Path, width: u32, height: u32) -> Result<ParamMaps> {
+    pub fn load_files(
+        diffuse: &Path,
+        specular: &Path,
+        roughness: &Path,
+        width: u32,
+        height: u32,
+    ) -> Result<ParamMaps> {
         let d = image_io::read_rgb(diffuse, Default::default())?;
         let s = image_io::read_grey(specular)?;
         let r = image_io::read_grey(roughness)?;
-        for (path, (w, h)) in [(diffuse, (d.width, d.height)), (specular, (s.width, s.height)), (roughness, (r.width, r.height))]
-        {
+        for (path, (w, h)) in [
+            (diffuse, (d.width, d.height)),
+            (specular, (s.width, s.height)),
+            (roughness, (r.width, r.height)),
+        ] {
             if (w, h) != (width, height) {
                 return Err(Error::invalid(
                     path,
@@ -73,7 +88,11 @@ impl ParamMaps {
         image_io::write_grey_exr(&dir.join("specular.exr"), &spec)?;
         image_io::write_grey_exr(&dir.join("roughness.exr"), &rough)?;
         image_io::write_srgb_png(&dir.join("diffuse.png"), &diffuse, 1.0)?;
-        let grey = |g: &GreyImage| RgbImage { width: w, height: h, pixels: g.values.iter().map(|&v| [v; 3]).collect() };
+        let grey = |g: &GreyImage| RgbImage {
+            width: w,
+            height: h,
+            pixels: g.values.iter().map(|&v| [v; 3]).collect(),
+        };
         image_io::write_srgb_png(&dir.join("specular.png"), &grey(&spec), 1.0)?;
         image_io::write_srgb_png(&dir.join("roughness.png"), &grey(&rough), 1.0)?;
         Ok(())

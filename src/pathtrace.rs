@@ -53,7 +53,8 @@ fn brdf(p: &TexelParams, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
     let h = (wi + wo).normalize();
     let cos_h = n.dot(h).clamp(1e-6, 1.0);
     let theta = cos_h.acos();
-    let spec = (-(theta.tan().powi(2)) / (p.alpha * p.alpha)).exp() / (4.0 * PI * p.alpha * p.alpha * (ci * co).sqrt());
+    let spec = (-(theta.tan().powi(2)) / (p.alpha * p.alpha)).exp()
+        / (4.0 * PI * p.alpha * p.alpha * (ci * co).sqrt());
     Vec3::from(p.rho_d) / PI + Vec3::splat(p.rho_s * spec)
 }
 
@@ -94,7 +95,17 @@ fn lookup<'a>(scene: &Scene, maps: &'a ParamMaps, uv: glam::Vec2) -> &'a TexelPa
 }
 
 /// Radiance along the ray (o, d) under one point light.
-fn radiance(scene: &Scene, bvh: &Bvh, maps: &ParamMaps, light: (Vec3, Vec3), o: Vec3, d: Vec3, opts: &PathOptions, rng: &mut SplitMix, direct: bool) -> Vec3 {
+fn radiance(
+    scene: &Scene,
+    bvh: &Bvh,
+    maps: &ParamMaps,
+    light: (Vec3, Vec3),
+    o: Vec3,
+    d: Vec3,
+    opts: &PathOptions,
+    rng: &mut SplitMix,
+    direct: bool,
+) -> Vec3 {
     let (mut o, mut d) = (o, d);
     let mut throughput = Vec3::ONE;
     let mut total = Vec3::ZERO;
@@ -140,12 +151,25 @@ fn radiance(scene: &Scene, bvh: &Bvh, maps: &ParamMaps, light: (Vec3, Vec3), o: 
 
 /// Renders one view under one point light (`position`, `intensity`): pixel-centre rays, as the
 /// capture format defines pixels.
-pub fn render(scene: &Scene, maps: &ParamMaps, frame: &Frame, light: (Vec3, Vec3), opts: &PathOptions) -> RgbImage {
+pub fn render(
+    scene: &Scene,
+    maps: &ParamMaps,
+    frame: &Frame,
+    light: (Vec3, Vec3),
+    opts: &PathOptions,
+) -> RgbImage {
     render_parts(scene, maps, frame, light, opts, true)
 }
 
 /// As [`render`], optionally without the direct light of the first hit (indirect only).
-pub fn render_parts(scene: &Scene, maps: &ParamMaps, frame: &Frame, light: (Vec3, Vec3), opts: &PathOptions, direct: bool) -> RgbImage {
+pub fn render_parts(
+    scene: &Scene,
+    maps: &ParamMaps,
+    frame: &Frame,
+    light: (Vec3, Vec3),
+    opts: &PathOptions,
+    direct: bool,
+) -> RgbImage {
     let bvh = &scene.bvh;
     let pixels = (0..frame.width * frame.height)
         .into_par_iter()

@@ -35,7 +35,12 @@ pub enum Light {
 }
 
 /// Adds the direct radiance and the indirect estimate `ρd/π·E + ρs·S` per pixel.
-pub fn compose(direct: &[[f32; 4]], queries: &[GatherQuery], gathered: Option<&[GatherResult]>, maps: &ParamMaps) -> Vec<[f32; 3]> {
+pub fn compose(
+    direct: &[[f32; 4]],
+    queries: &[GatherQuery],
+    gathered: Option<&[GatherResult]>,
+    maps: &ParamMaps,
+) -> Vec<[f32; 3]> {
     (0..direct.len())
         .map(|i| {
             let mut l = Vec3::new(direct[i][0], direct[i][1], direct[i][2]);
@@ -53,7 +58,11 @@ pub fn compose(direct: &[[f32; 4]], queries: &[GatherQuery], gathered: Option<&[
 impl Renderer {
     /// Compiles the stages.
     pub fn new(gpu: &GpuContext) -> Result<Renderer> {
-        Ok(Renderer { shader: DirectShader::new(gpu)?, tracer: PhotonTracer::new(gpu)?, gatherer: Gatherer::new(gpu)? })
+        Ok(Renderer {
+            shader: DirectShader::new(gpu)?,
+            tracer: PhotonTracer::new(gpu)?,
+            gatherer: Gatherer::new(gpu)?,
+        })
     }
 
     /// Renders one view under one light, with the indirect light from `map` when given.
@@ -108,12 +117,23 @@ impl Renderer {
             let l = &shots.lights[li];
             let light = (Vec3::from(l.position), Vec3::from(l.intensity));
             let map = match mode {
-                Light::Global => Some(self.tracer.trace(gpu, scene, &scene_gpu, &params, light.0, light.1, opts)?),
+                Light::Global => {
+                    Some(self.tracer.trace(gpu, scene, &scene_gpu, &params, light.0, light.1, opts)?)
+                }
                 Light::Direct => None,
             };
             for (i, shot) in shots.shots.iter().enumerate().filter(|(_, s)| s.light == li) {
                 let frame = Frame::new(&shots.cameras[&shot.camera]);
-                images[i] = Some(self.render_view(gpu, scene, &scene_gpu, maps, &params, &frame, light, map.as_ref())?);
+                images[i] = Some(self.render_view(
+                    gpu,
+                    scene,
+                    &scene_gpu,
+                    maps,
+                    &params,
+                    &frame,
+                    light,
+                    map.as_ref(),
+                )?);
                 done += 1;
                 progress(done, shots.shots.len());
             }

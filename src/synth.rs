@@ -7,7 +7,15 @@ use std::f32::consts::PI;
 
 /// A flat rectangular patch `origin + a·s + b·t` (s, t ∈ [0, 1]) split into `nu × nv` quads,
 /// wound so its front faces `front`, mapped onto the UV rectangle `uv0..uv1`.
-pub fn patch(origin: Vec3, a: Vec3, b: Vec3, front: Vec3, n: (u32, u32), uv0: Vec2, uv1: Vec2) -> Vec<Triangle> {
+pub fn patch(
+    origin: Vec3,
+    a: Vec3,
+    b: Vec3,
+    front: Vec3,
+    n: (u32, u32),
+    uv0: Vec2,
+    uv1: Vec2,
+) -> Vec<Triangle> {
     let (nu, nv) = n;
     let normal = front.normalize();
     let flip = a.cross(b).dot(front) < 0.0;
@@ -34,7 +42,15 @@ pub fn patch(origin: Vec3, a: Vec3, b: Vec3, front: Vec3, n: (u32, u32), uv0: Ve
 /// A square plate of side `size` in the z = 0 plane facing +z, centred at the origin.
 pub fn plane(size: f32, n: u32) -> Mesh {
     let h = size * 0.5;
-    Mesh::from_triangles(patch(Vec3::new(-h, -h, 0.0), Vec3::X * size, Vec3::Y * size, Vec3::Z, (n, n), Vec2::ZERO, Vec2::ONE))
+    Mesh::from_triangles(patch(
+        Vec3::new(-h, -h, 0.0),
+        Vec3::X * size,
+        Vec3::Y * size,
+        Vec3::Z,
+        (n, n),
+        Vec2::ZERO,
+        Vec2::ONE,
+    ))
 }
 
 /// A closed UV sphere of radius `r` whose front faces point inward, with smooth inward normals.
@@ -50,7 +66,8 @@ pub fn sphere_inside(r: f32, n_theta: u32, n_phi: u32) -> Mesh {
         for i in 0..n_phi {
             let q = [point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1)];
             for idx in [[0usize, 1, 2], [0, 2, 3]] {
-                let mut t = Triangle { p: idx.map(|k| q[k].0), n: idx.map(|k| q[k].1), uv: idx.map(|k| q[k].2) };
+                let mut t =
+                    Triangle { p: idx.map(|k| q[k].0), n: idx.map(|k| q[k].1), uv: idx.map(|k| q[k].2) };
                 if t.face_normal().dot(t.n[0] + t.n[1] + t.n[2]) < 0.0 {
                     t.p.swap(1, 2);
                     t.n.swap(1, 2);
@@ -90,4 +107,137 @@ pub fn fold(size: f32, n: u32, tex: u32) -> Mesh {
         Vec2::new(1.0 - gap, 1.0 - gap),
     ));
     Mesh::from_triangles(tris)
+}
+
+use crate::camera::Frame;
+use crate::capture::image_io::{self, RgbImage};
+use crate::capture::{Camera, CaptureDesc, ImageEncoding, Light, Shot, TextureSize, Truth, FORMAT};
+use crate::error::{Error, Result};
+use crate::maps::ParamMaps;
+use crate::pathtrace::{self, PathOptions};
+use crate::scene::Scene;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Built-in scenes of `gpu-reflect synth`.
+pub const SCENES: &[&str] = &["fold-diffuse", "fold-glossy"];
+
+/// Settings of a synthetic capture.
+#[derive(Clone, Debug)]
+pub struct SynthOptions {
+    /// Texels per side of the parameter maps.
+    pub size: u32,
+    /// Image width and height in pixels.
+    pub image: u32,
+    /// Path-tracing samples per pixel.
+    pub spp: u32,
+    /// Gaussian noise, relative to each pixel's value.
+    pub noise: f32,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for SynthOptions {
+    fn default() -> Self {
+        SynthOptions { size: 64, image: 64, spp: 64, noise: 0.0, seed: 1 }
+    }
+}
+
+/// Mesh and truth maps of a built-in scene.
+pub fn scene(name: &str, size: u32) -> Result<(crate::capture::mesh::Mesh, ParamMaps, Camera)> {
+    let cam = Camera {
+        origin: [0.0, 0.12, 0.5],
+        target: [0.0, 0.0, 0.07],
+        up: [0.0, 1.0, 0.0],
+        fov_y_deg: 32.0,
+        width: 64,
+        height: 64,
+    };
+    match name {
+        "fold-diffuse" => {
+            Ok((fold(0.2, 16, size), ParamMaps::uniform(size, size, [0.8, 0.8, 0.8], 0.0, 0.2), cam))
+        }
+        "fold-glossy" => {
+            Ok((fold(0.2, 16, size), ParamMaps::uniform(size, size, [0.72, 0.68, 0.62], 0.12, 0.12), cam))
+        }
+        other => {
+            Err(Error::Argument(format!("unknown scene \"{other}\"; built-in scenes: {}", SCENES.join(", "))))
+        }
+    }
+}
+
+/// The paper's rig: 60 point lights on a 10 × 6 grid at 5 cm spacing around the camera.
+pub fn rig(cam: &Camera, intensity: f32) -> Vec<Light> {
+    let frame = Frame::new(cam);
+    let (right, up) = (frame.right.normalize(), frame.up.normalize());
+    let mut lights = Vec::new();
+    for j in 0..6 {
+        for i in 0..10 {
+            let p = frame.origin + right * (i as f32 - 4.5) * 0.05 + up * (j as f32 - 2.5) * 0.05;
+            lights.push(Light { position: p.into(), intensity: [intensity; 3] });
+        }
+    }
+    lights
+}
+
+fn add_noise(img: &mut RgbImage, sigma: f32, seed: u64) {
+    let mut s = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
+    let mut next = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        ((s >> 11) as f64 / (1u64 << 53) as f64).max(1e-300)
+    };
+    for p in &mut img.pixels {
+        for v in p.iter_mut() {
+            let g = (-2.0 * next().ln()).sqrt() * (2.0 * std::f64::consts::PI * next()).cos();
+            *v = (*v * (1.0 + sigma * g as f32)).max(0.0);
+        }
+    }
+}
+
+/// Writes a complete capture set of a built-in scene into `out`, images path-traced.
+pub fn write_capture(
+    name: &str,
+    out: &Path,
+    opts: &SynthOptions,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<()> {
+    let (mesh, truth, mut cam) = scene(name, opts.size)?;
+    cam.width = opts.image;
+    cam.height = opts.image;
+    let lights = rig(&cam, 0.25);
+    let scene = Scene::new(mesh, opts.size, opts.size);
+    scene.mesh.save_obj(&out.join("mesh.obj"))?;
+    truth.save(&out.join("truth"))?;
+    let frame = Frame::new(&cam);
+    let mut shots = Vec::new();
+    for (li, l) in lights.iter().enumerate() {
+        let light = (glam::Vec3::from(l.position), glam::Vec3::from(l.intensity));
+        let popts = PathOptions { spp: opts.spp, seed: opts.seed ^ (li as u64) << 32, ..Default::default() };
+        let mut img = pathtrace::render(&scene, &truth, &frame, light, &popts);
+        if opts.noise > 0.0 {
+            add_noise(&mut img, opts.noise, opts.seed + li as u64);
+        }
+        let rel = format!("images/cam0_l{li:02}.exr");
+        image_io::write_rgb_exr(&out.join(&rel), &img)?;
+        shots.push(Shot { camera: "cam0".into(), light: li, image: rel });
+        progress(li + 1, lights.len());
+    }
+    let desc = CaptureDesc {
+        format: FORMAT.into(),
+        mesh: "mesh.obj".into(),
+        texture: TextureSize { width: opts.size, height: opts.size },
+        cameras: BTreeMap::from([("cam0".to_string(), cam)]),
+        lights,
+        shots,
+        image_encoding: ImageEncoding::Linear,
+        truth: Some(Truth {
+            diffuse: "truth/diffuse.exr".into(),
+            specular: "truth/specular.exr".into(),
+            roughness: "truth/roughness.exr".into(),
+        }),
+    };
+    // capture.json last: a folder without it is visibly unfinished.
+    crate::capture::Capture::save_desc(out, &desc)
 }

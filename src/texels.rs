@@ -85,7 +85,8 @@ impl TexelAtlas {
                     let Some((u, v)) = barycentric(c, q[0], q[1], q[2]) else { continue };
                     let k = (j * width + i) as usize;
                     let inside = u >= 0.0 && v >= 0.0 && u + v <= 1.0;
-                    let (u, v, dist) = if inside { (u, v, 0.0) } else { closest_barycentric(c, q[0], q[1], q[2]) };
+                    let (u, v, dist) =
+                        if inside { (u, v, 0.0) } else { closest_barycentric(c, q[0], q[1], q[2]) };
                     if dist > touch {
                         continue;
                     }

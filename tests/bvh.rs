@@ -85,7 +85,12 @@ fn gpu_traversal_matches_cpu_on_100k_rays_per_mesh() {
                 let near_edge = |h: Option<(f32, f32, f32)>| {
                     h.map(|(_, u, v)| u.min(v).min(1.0 - u - v) < 1e-4).unwrap_or(true)
                 };
-                assert!(near_edge(tg) && near_edge(tc), "{name} ray {i}: different triangles {} vs {} away from an edge", g.tri, c.tri);
+                assert!(
+                    near_edge(tg) && near_edge(tc),
+                    "{name} ray {i}: different triangles {} vs {} away from an edge",
+                    g.tri,
+                    c.tri
+                );
             }
         }
         assert!(hits > 20_000, "{name}: only {hits} of 100k rays hit; the test would prove little");

@@ -60,14 +60,23 @@ fn gpu_photons_match_the_cpu_reference() {
     let cpu_photons = cpu::trace_photons::trace_photons(&s.scene.bvh, &s.maps.texels, &p);
     let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
     assert_eq!(map.chunks.len(), 1);
-    let gpu_photons = sorted_by_key(s.gpu.read::<Photon>(&map.chunks[0].photons, map.chunks[0].count as usize).unwrap());
-    assert!(cpu_photons.len() > 5_000, "too few photons stored ({}) for a meaningful test", cpu_photons.len());
+    let gpu_photons =
+        sorted_by_key(s.gpu.read::<Photon>(&map.chunks[0].photons, map.chunks[0].count as usize).unwrap());
+    assert!(
+        cpu_photons.len() > 5_000,
+        "too few photons stored ({}) for a meaningful test",
+        cpu_photons.len()
+    );
     // Same RNG, same arithmetic: paths agree except where float rounding (FMA contraction on
     // the GPU) flips a branch; require 98% of photons to match by key and position.
     let by_key: std::collections::HashMap<u32, &Photon> = gpu_photons.iter().map(|p| (p.key, p)).collect();
     let matched = cpu_photons
         .iter()
-        .filter(|c| by_key.get(&c.key).is_some_and(|g| Vec3::from(g.pos).distance(Vec3::from(c.pos)) < 1e-4 && g.texel == c.texel))
+        .filter(|c| {
+            by_key
+                .get(&c.key)
+                .is_some_and(|g| Vec3::from(g.pos).distance(Vec3::from(c.pos)) < 1e-4 && g.texel == c.texel)
+        })
         .count();
     assert!(
         matched as f64 >= 0.98 * cpu_photons.len() as f64,
@@ -87,7 +96,12 @@ fn gpu_grid_matches_the_cpu_reference_exactly() {
     let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
     let chunk = &map.chunks[0];
     let photons = s.gpu.read::<Photon>(&chunk.photons, chunk.count as usize).unwrap();
-    let g = GridParams { count: chunk.count, mask: chunk.grid.mask, inv_cell: chunk.grid.inv_cell, blocks: (chunk.grid.mask + 1) / 1024 };
+    let g = GridParams {
+        count: chunk.count,
+        mask: chunk.grid.mask,
+        inv_cell: chunk.grid.inv_cell,
+        blocks: (chunk.grid.mask + 1) / 1024,
+    };
     let reference = cpu::build_grid::build_grid(&photons, &g);
     let table = chunk.grid.mask as usize + 1;
     assert_eq!(s.gpu.read::<u32>(&chunk.grid.cell_count, table).unwrap(), reference.cell_count);
@@ -117,8 +131,12 @@ fn gpu_gather_matches_brute_force() {
         }
         // Only the summation order differs: 1e-4 relative (plus a tiny absolute floor).
         for c in 0..3 {
-            for (a, b) in [(got[i].irradiance[c], want.irradiance[c]), (got[i].specular[c], want.specular[c])] {
-                assert!((a - b).abs() <= 1e-4 * b.abs() + 1e-9, "texel {i} channel {c}: GPU {a} vs brute force {b}");
+            for (a, b) in [(got[i].irradiance[c], want.irradiance[c]), (got[i].specular[c], want.specular[c])]
+            {
+                assert!(
+                    (a - b).abs() <= 1e-4 * b.abs() + 1e-9,
+                    "texel {i} channel {c}: GPU {a} vs brute force {b}"
+                );
             }
         }
         checked += (want.irradiance[0] > 0.0) as usize;
@@ -145,7 +163,8 @@ fn chunked_and_overflowing_traces_agree_with_one_chunk() {
     // Many small chunks: the same paths, summed chunk by chunk.
     let (chunked, _) = gather_texels(&s, &PhotonOptions { max_chunk_paths: 7_000, ..base.clone() });
     // A buffer far too small: every chunk overflows and is split until it fits.
-    let (split, overflows) = gather_texels(&s, &PhotonOptions { max_chunk_paths: 20_000, slots_per_path: 0.02, ..base });
+    let (split, overflows) =
+        gather_texels(&s, &PhotonOptions { max_chunk_paths: 20_000, slots_per_path: 0.02, ..base });
     assert!(overflows > 0, "the undersized buffer did not overflow");
     for other in [&chunked, &split] {
         for (i, (a, b)) in one.iter().zip(other.iter()).enumerate() {
@@ -169,7 +188,10 @@ fn closed_sphere_indirect_irradiance_is_uniform() {
     let radius = 0.12 * r;
     let light = Vec3::new(0.13, -0.21, 0.08);
     let opts = PhotonOptions { photons: n, seed: 17, radius: Some(radius), ..Default::default() };
-    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, light, Vec3::splat(intensity), &opts).unwrap();
+    let map = s
+        .tracer
+        .trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, light, Vec3::splat(intensity), &opts)
+        .unwrap();
     let queries = s.scene.texel_queries();
     let qbuf = s.gpu.storage("queries", &queries).unwrap();
     let got = s.gatherer.gather(&s.gpu, &map, &qbuf, queries.len() as u32, &s.params).unwrap();
@@ -178,13 +200,20 @@ fn closed_sphere_indirect_irradiance_is_uniform() {
     // radius ρ_g is Poisson with mean λ = E π ρ_g² / Φ0 (the sphere's area within a ball of
     // radius ρ_g around a surface point is exactly π ρ_g²). Allow 5σ = 5/√λ, plus 1.5% for
     // the tessellation of the sphere (flat facets, 48 × 96).
-    let lambda = expected * std::f32::consts::PI * radius * radius / (4.0 * std::f32::consts::PI * intensity / n as f32);
+    let lambda = expected * std::f32::consts::PI * radius * radius
+        / (4.0 * std::f32::consts::PI * intensity / n as f32);
     let bound = 5.0 / lambda.sqrt() + 0.015;
-    let values: Vec<f32> = queries.iter().zip(&got).filter(|(q, _)| q.texel != NONE).map(|(_, g)| g.irradiance[1]).collect();
+    let values: Vec<f32> =
+        queries.iter().zip(&got).filter(|(q, _)| q.texel != NONE).map(|(_, g)| g.irradiance[1]).collect();
     assert!(values.len() > 1500);
     let mean = values.iter().map(|&v| v as f64).sum::<f64>() / values.len() as f64;
     let rel = (mean / expected as f64 - 1.0).abs();
     assert!(rel < 0.02, "mean indirect irradiance {mean} vs {expected} (off by {:.2}%)", rel * 100.0);
     let worst = values.iter().map(|&v| (v / expected - 1.0).abs()).fold(0.0, f32::max);
-    assert!(worst <= bound, "worst texel off by {:.2}% > bound {:.2}% (λ = {lambda:.0})", worst * 100.0, bound * 100.0);
+    assert!(
+        worst <= bound,
+        "worst texel off by {:.2}% > bound {:.2}% (λ = {lambda:.0})",
+        worst * 100.0,
+        bound * 100.0
+    );
 }

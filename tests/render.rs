@@ -28,11 +28,20 @@ fn plane_direct_light_equals_the_analytic_ward_value() {
     let gpu = common::gpu();
     let scene = Scene::new(synth::plane(1.0, 4), 16, 16);
     let maps = ParamMaps::uniform(16, 16, [0.5, 0.4, 0.3], 0.25, 0.12);
-    let cam = Camera { origin: [0.2, 0.3, 1.5], target: [0.0, 0.0, 0.0], up: [0.0, 1.0, 0.0], fov_y_deg: 40.0, width: 96, height: 80 };
+    let cam = Camera {
+        origin: [0.2, 0.3, 1.5],
+        target: [0.0, 0.0, 0.0],
+        up: [0.0, 1.0, 0.0],
+        fov_y_deg: 40.0,
+        width: 96,
+        height: 80,
+    };
     let light = CaptureLight { position: [-0.25, 0.3, 0.9], intensity: [1.0, 0.8, 1.2] };
     let list = shot_list(cam.clone(), light.clone());
     let renderer = Renderer::new(&gpu).unwrap();
-    let img = renderer.render_shots(&gpu, &scene, &maps, &list, Light::Direct, &PhotonOptions::default(), |_, _| {}).unwrap();
+    let img = renderer
+        .render_shots(&gpu, &scene, &maps, &list, Light::Direct, &PhotonOptions::default(), |_, _| {})
+        .unwrap();
     let frame = Frame::new(&cam);
     let n = Vec3::Z;
     let (lp, li) = (Vec3::from(light.position), Vec3::from(light.intensity));
@@ -55,9 +64,15 @@ fn plane_direct_light_equals_the_analytic_ward_value() {
             let e = li * n.dot(wl) / to.length_squared();
             let want = ward(&maps.texels[0], n, wl, -d) * e;
             for c in 0..3 {
-                assert!((got[c] - want[c]).abs() <= 1e-3 * want[c], "pixel ({px}, {py}) channel {c}: {} vs analytic {}", got[c], want[c]);
+                assert!(
+                    (got[c] - want[c]).abs() <= 1e-3 * want[c],
+                    "pixel ({px}, {py}) channel {c}: {} vs analytic {}",
+                    got[c],
+                    want[c]
+                );
             }
-            specular_seen = specular_seen.max(maps.texels[0].rho_s * gpu_reflect::cpu::common::ward_lobe(n, wl, -d, 0.12) * e.x);
+            specular_seen = specular_seen
+                .max(maps.texels[0].rho_s * gpu_reflect::cpu::common::ward_lobe(n, wl, -d, 0.12) * e.x);
             checked += 1;
         }
     }
@@ -70,16 +85,26 @@ fn gpu_render_matches_the_independent_path_tracer_on_a_glossy_fold() {
     let gpu = common::gpu();
     let scene = Scene::new(synth::fold(0.2, 8, 32), 32, 32);
     let maps = ParamMaps::uniform(32, 32, [0.75, 0.6, 0.45], 0.2, 0.18);
-    let cam = Camera { origin: [0.05, 0.08, 0.45], target: [0.0, 0.0, 0.06], up: [0.0, 1.0, 0.0], fov_y_deg: 38.0, width: 48, height: 48 };
+    let cam = Camera {
+        origin: [0.05, 0.08, 0.45],
+        target: [0.0, 0.0, 0.06],
+        up: [0.0, 1.0, 0.0],
+        fov_y_deg: 38.0,
+        width: 48,
+        height: 48,
+    };
     let light = CaptureLight { position: [0.16, 0.1, 0.3], intensity: [0.05, 0.05, 0.05] };
     let list = shot_list(cam.clone(), light.clone());
     let renderer = Renderer::new(&gpu).unwrap();
     let opts = PhotonOptions { photons: 2_000_000, seed: 3, target_count: 200.0, ..Default::default() };
-    let ours = renderer.render_shots(&gpu, &scene, &maps, &list, Light::Global, &opts, |_, _| {}).unwrap().remove(0);
-    let direct = renderer.render_shots(&gpu, &scene, &maps, &list, Light::Direct, &opts, |_, _| {}).unwrap().remove(0);
+    let ours =
+        renderer.render_shots(&gpu, &scene, &maps, &list, Light::Global, &opts, |_, _| {}).unwrap().remove(0);
+    let direct =
+        renderer.render_shots(&gpu, &scene, &maps, &list, Light::Direct, &opts, |_, _| {}).unwrap().remove(0);
     let frame = Frame::new(&cam);
     let lights = (Vec3::from(light.position), Vec3::from(light.intensity));
-    let truth = pathtrace::render(&scene, &maps, &frame, lights, &PathOptions { spp: 512, ..Default::default() });
+    let truth =
+        pathtrace::render(&scene, &maps, &frame, lights, &PathOptions { spp: 512, ..Default::default() });
     let lit = |i: usize| truth.pixels[i].iter().any(|&v| v > 0.0);
     let indirect_share = {
         let (mut ind, mut tot) = (0.0, 0.0);
@@ -93,7 +118,16 @@ fn gpu_render_matches_the_independent_path_tracer_on_a_glossy_fold() {
     if e > 0.05 {
         common::dump("glossy_fold", &ours, &truth);
     }
-    assert!(indirect_share > 0.1, "indirect light is only {:.1}% of the image; the scene tests too little", indirect_share * 100.0);
-    assert!(e <= 0.05, "relative RMSE {:.2}% over lit pixels (indirect share {:.0}%)", e * 100.0, indirect_share * 100.0);
+    assert!(
+        indirect_share > 0.1,
+        "indirect light is only {:.1}% of the image; the scene tests too little",
+        indirect_share * 100.0
+    );
+    assert!(
+        e <= 0.05,
+        "relative RMSE {:.2}% over lit pixels (indirect share {:.0}%)",
+        e * 100.0,
+        indirect_share * 100.0
+    );
     eprintln!("relative RMSE {:.2}%, indirect share {:.0}%", e * 100.0, indirect_share * 100.0);
 }

@@ -26,7 +26,10 @@ fn reflect(module: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
     for (_, ty) in module.types.iter() {
         if ty.name.as_deref() == Some(name) {
             if let naga::TypeInner::Struct { members, span } = &ty.inner {
-                return (*span, members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect());
+                return (
+                    *span,
+                    members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect(),
+                );
             }
         }
     }
@@ -44,7 +47,8 @@ macro_rules! check_struct {
 
 #[test]
 fn shared_structs_match_the_host() {
-    let all: std::collections::HashMap<_, _> = shaders::all().into_iter().map(|(n, s)| (n, parse(n, &s))).collect();
+    let all: std::collections::HashMap<_, _> =
+        shaders::all().into_iter().map(|(n, s)| (n, parse(n, &s))).collect();
     let m = &all["trace_photons"];
     check_struct!(m, BvhNode, [bmin, right_or_first, bmax, count]);
     check_struct!(m, GpuTriangle, [v0, id, e1, _pad0, e2, _pad1]);
@@ -58,14 +62,24 @@ fn shared_structs_match_the_host() {
     check_struct!(
         m,
         PhotonParams,
-        [light_pos, power, bound, axis, count, first_path, seed, capacity, tex_w, tex_h, max_depth, _pad0, eps, _pad1, _pad2, _pad3]
+        [
+            light_pos, power, bound, axis, count, first_path, seed, capacity, tex_w, tex_h, max_depth, _pad0,
+            eps, _pad1, _pad2, _pad3
+        ]
     );
     check_struct!(&all["trace_rays"], TraceParams, [count, _pad0, _pad1, _pad2]);
     check_struct!(&all["build_grid"], GridParams, [count, mask, inv_cell, blocks]);
-    check_struct!(&all["gather"], GatherParams, [count, mask, inv_cell, radius, inv_area, cos_normal, accumulate, _pad]);
+    check_struct!(
+        &all["gather"],
+        GatherParams,
+        [count, mask, inv_cell, radius, inv_area, cos_normal, accumulate, _pad]
+    );
     check_struct!(
         &all["shade_direct"],
         ShadeParams,
-        [origin, right, up, forward, light_pos, intensity, width, height, tex_w, tex_h, eps, _pad0, _pad1, _pad2]
+        [
+            origin, right, up, forward, light_pos, intensity, width, height, tex_w, tex_h, eps, _pad0, _pad1,
+            _pad2
+        ]
     );
 }

@@ -113,19 +113,15 @@ pub fn read_rgb(path: &Path, encoding: ImageEncoding) -> Result<RgbImage> {
                 image::DynamicImage::ImageRgb8(_)
                 | image::DynamicImage::ImageRgba8(_)
                 | image::DynamicImage::ImageLuma8(_)
-                | image::DynamicImage::ImageLumaA8(_) => img
-                    .to_rgb8()
-                    .pixels()
-                    .map(|p| p.0.map(|c| decode(c as f32 / 255.0)))
-                    .collect(),
+                | image::DynamicImage::ImageLumaA8(_) => {
+                    img.to_rgb8().pixels().map(|p| p.0.map(|c| decode(c as f32 / 255.0))).collect()
+                }
                 image::DynamicImage::ImageRgb16(_)
                 | image::DynamicImage::ImageRgba16(_)
                 | image::DynamicImage::ImageLuma16(_)
-                | image::DynamicImage::ImageLumaA16(_) => img
-                    .to_rgb16()
-                    .pixels()
-                    .map(|p| p.0.map(|c| decode(c as f32 / 65535.0)))
-                    .collect(),
+                | image::DynamicImage::ImageLumaA16(_) => {
+                    img.to_rgb16().pixels().map(|p| p.0.map(|c| decode(c as f32 / 65535.0))).collect()
+                }
                 other => {
                     return Err(Error::invalid(
                         path,
@@ -149,7 +145,10 @@ pub fn read_grey(path: &Path) -> Result<GreyImage> {
         take_channel(path, &mut channels, "Y")?
     } else {
         take_channel(path, &mut channels, "R").map_err(|_| {
-            Error::invalid(path, "EXR has neither a \"Y\" nor an \"R\" channel: a parameter map needs one of them")
+            Error::invalid(
+                path,
+                "EXR has neither a \"Y\" nor an \"R\" channel: a parameter map needs one of them",
+            )
         })?
     };
     Ok(GreyImage { width, height, values })

@@ -100,17 +100,22 @@ impl Mesh {
             };
             for (f, face) in m.indices.chunks_exact(3).enumerate() {
                 let range_err = |what: &str| {
-                    Error::invalid(path, format!("object \"{}\", face {}: {what} index out of range", model.name, f + 1))
+                    Error::invalid(
+                        path,
+                        format!("object \"{}\", face {}: {what} index out of range", model.name, f + 1),
+                    )
                 };
                 let mut t = Triangle { p: [Vec3::ZERO; 3], n: [Vec3::ZERO; 3], uv: [Vec2::ZERO; 3] };
                 for k in 0..3 {
                     t.p[k] = get3(&m.positions, face[k]).ok_or_else(|| range_err("vertex"))?;
-                    t.uv[k] = get2(&m.texcoords, m.texcoord_indices[f * 3 + k]).ok_or_else(|| range_err("vt"))?;
+                    t.uv[k] =
+                        get2(&m.texcoords, m.texcoord_indices[f * 3 + k]).ok_or_else(|| range_err("vt"))?;
                 }
                 let face_n = t.face_normal();
                 for k in 0..3 {
                     t.n[k] = if has_normals {
-                        let n = get3(&m.normals, m.normal_indices[f * 3 + k]).ok_or_else(|| range_err("vn"))?;
+                        let n =
+                            get3(&m.normals, m.normal_indices[f * 3 + k]).ok_or_else(|| range_err("vn"))?;
                         let n = n.normalize_or_zero();
                         if n == Vec3::ZERO || !n.is_finite() {
                             face_n

@@ -131,10 +131,18 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
 }
 
 /// Checks that every shot names a known camera and light; `path` names the file for errors.
-fn check_shots(path: &Path, cameras: &BTreeMap<String, Camera>, lights: &[Light], shots: &[Shot]) -> Result<()> {
+fn check_shots(
+    path: &Path,
+    cameras: &BTreeMap<String, Camera>,
+    lights: &[Light],
+    shots: &[Shot],
+) -> Result<()> {
     for (name, c) in cameras {
         if c.width == 0 || c.height == 0 {
-            return Err(Error::invalid(path, format!("camera \"{name}\": width and height must be positive")));
+            return Err(Error::invalid(
+                path,
+                format!("camera \"{name}\": width and height must be positive"),
+            ));
         }
         if !(c.fov_y_deg > 0.0 && c.fov_y_deg < 180.0) {
             return Err(Error::invalid(path, format!("camera \"{name}\": fov_y_deg must be in (0, 180)")));
@@ -148,21 +156,34 @@ fn check_shots(path: &Path, cameras: &BTreeMap<String, Camera>, lights: &[Light]
         }
     }
     for (i, l) in lights.iter().enumerate() {
-        if l.position.iter().chain(&l.intensity).any(|v| !v.is_finite()) || l.intensity.iter().any(|&v| v < 0.0) {
-            return Err(Error::invalid(path, format!("lights[{i}]: position and intensity must be finite, intensity ≥ 0")));
+        if l.position.iter().chain(&l.intensity).any(|v| !v.is_finite())
+            || l.intensity.iter().any(|&v| v < 0.0)
+        {
+            return Err(Error::invalid(
+                path,
+                format!("lights[{i}]: position and intensity must be finite, intensity ≥ 0"),
+            ));
         }
     }
     for (i, s) in shots.iter().enumerate() {
         if !cameras.contains_key(&s.camera) {
             return Err(Error::invalid(
                 path,
-                format!("shots[{i}]: camera \"{}\" is not in \"cameras\" (known: {:?})", s.camera, cameras.keys()),
+                format!(
+                    "shots[{i}]: camera \"{}\" is not in \"cameras\" (known: {:?})",
+                    s.camera,
+                    cameras.keys()
+                ),
             ));
         }
         if s.light >= lights.len() {
             return Err(Error::invalid(
                 path,
-                format!("shots[{i}]: light index {} is out of range (the capture has {} lights)", s.light, lights.len()),
+                format!(
+                    "shots[{i}]: light index {} is out of range (the capture has {} lights)",
+                    s.light,
+                    lights.len()
+                ),
             ));
         }
     }
@@ -202,7 +223,11 @@ impl Capture {
 
     /// The shots of this capture as a [`ShotList`].
     pub fn shot_list(&self) -> ShotList {
-        ShotList { cameras: self.desc.cameras.clone(), lights: self.desc.lights.clone(), shots: self.desc.shots.clone() }
+        ShotList {
+            cameras: self.desc.cameras.clone(),
+            lights: self.desc.lights.clone(),
+            shots: self.desc.shots.clone(),
+        }
     }
 
     /// Writes `capture.json` into `root` (creating the folder).

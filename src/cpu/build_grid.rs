@@ -11,7 +11,9 @@ pub fn cell_of(p: Vec3, inv_cell: f32) -> IVec3 {
 
 /// Bucket of a cell, as `cell_hash` in the shaders.
 pub fn cell_hash(c: IVec3, mask: u32) -> u32 {
-    let h = (c.x as u32).wrapping_mul(73856093) ^ (c.y as u32).wrapping_mul(19349663) ^ (c.z as u32).wrapping_mul(83492791);
+    let h = (c.x as u32).wrapping_mul(73856093)
+        ^ (c.y as u32).wrapping_mul(19349663)
+        ^ (c.z as u32).wrapping_mul(83492791);
     pcg(h) & mask
 }
 

@@ -5,7 +5,13 @@ use crate::layout::{GatherQuery, GatherResult, Photon, TexelParams, NONE};
 use glam::Vec3;
 
 /// Estimates E and S at `q` from every photon within `radius` (brute force).
-pub fn gather_brute_force(photons: &[Photon], q: &GatherQuery, params: &[TexelParams], radius: f32, cos_normal: f32) -> GatherResult {
+pub fn gather_brute_force(
+    photons: &[Photon],
+    q: &GatherQuery,
+    params: &[TexelParams],
+    radius: f32,
+    cos_normal: f32,
+) -> GatherResult {
     if q.texel == NONE {
         return GatherResult::default();
     }
@@ -24,5 +30,8 @@ pub fn gather_brute_force(photons: &[Photon], q: &GatherQuery, params: &[TexelPa
         s += Vec3::from(p.power) * ward_lobe(qn, dir, wo, alpha);
     }
     let inv_area = 1.0 / (std::f32::consts::PI * radius * radius);
-    GatherResult { irradiance: (e * inv_area).extend(0.0).into(), specular: (s * inv_area).extend(0.0).into() }
+    GatherResult {
+        irradiance: (e * inv_area).extend(0.0).into(),
+        specular: (s * inv_area).extend(0.0).into(),
+    }
 }

@@ -10,7 +10,8 @@ use glam::Vec3;
 pub fn shade_direct(bvh: &Bvh, params: &[TexelParams], c: &ShadeParams) -> (Vec<[f32; 4]>, Vec<GatherQuery>) {
     let v3 = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
     let n = (c.width * c.height) as usize;
-    let (mut direct, mut queries) = (vec![[0.0; 4]; n], vec![GatherQuery { texel: NONE, ..Default::default() }; n]);
+    let (mut direct, mut queries) =
+        (vec![[0.0; 4]; n], vec![GatherQuery { texel: NONE, ..Default::default() }; n]);
     for i in 0..n {
         let (px, py) = ((i as u32 % c.width) as f32, (i as u32 / c.width) as f32);
         let x = 2.0 * (px + 0.5) / c.width as f32 - 1.0;
@@ -27,7 +28,13 @@ pub fn shade_direct(bvh: &Bvh, params: &[TexelParams], c: &ShadeParams) -> (Vec<
         }
         let wo = -d;
         let texel = texel_of(s.uv, c.tex_w, c.tex_h);
-        queries[i] = GatherQuery { pos: s.pos.into(), texel, normal: s.normal.into(), wo: wo.into(), ..Default::default() };
+        queries[i] = GatherQuery {
+            pos: s.pos.into(),
+            texel,
+            normal: s.normal.into(),
+            wo: wo.into(),
+            ..Default::default()
+        };
         let to_light = v3(c.light_pos) - s.pos;
         let dist = to_light.length();
         let wl = to_light / dist;

@@ -35,7 +35,17 @@ pub fn intersect_triangle(o: Vec3, d: Vec3, tri: &GpuTriangle, tmax: f32) -> Opt
 
 fn safe_inverse(d: Vec3) -> Vec3 {
     let e = 1e-30;
-    let f = |x: f32| if x.abs() < e { if x >= 0.0 { e } else { -e } } else { x };
+    let f = |x: f32| {
+        if x.abs() < e {
+            if x >= 0.0 {
+                e
+            } else {
+                -e
+            }
+        } else {
+            x
+        }
+    };
     Vec3::ONE / Vec3::new(f(d.x), f(d.y), f(d.z))
 }
 
@@ -70,7 +80,9 @@ impl Bvh {
         loop {
             let node = self.nodes[at as usize];
             if node.count > 0 {
-                for tri in &self.triangles[node.right_or_first as usize..(node.right_or_first + node.count) as usize] {
+                for tri in
+                    &self.triangles[node.right_or_first as usize..(node.right_or_first + node.count) as usize]
+                {
                     if let Some((t, u, v)) = intersect_triangle(o, d, tri, hit.t) {
                         hit = GpuHit { t, u, v, tri: tri.id };
                     }
@@ -111,7 +123,8 @@ impl Bvh {
         loop {
             let node = self.nodes[at as usize];
             if node.count > 0 {
-                let tris = &self.triangles[node.right_or_first as usize..(node.right_or_first + node.count) as usize];
+                let tris = &self.triangles
+                    [node.right_or_first as usize..(node.right_or_first + node.count) as usize];
                 if tris.iter().any(|tri| intersect_triangle(o, d, tri, tmax).is_some()) {
                     return true;
                 }

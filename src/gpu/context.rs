@@ -69,7 +69,8 @@ fn bind_group_layout(device: &wgpu::Device, label: &str, slots: &[Slot]) -> wgpu
             count: None,
         })
         .collect();
-    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries: &entries })
+    device
+        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(label), entries: &entries })
 }
 
 fn no_adapter_help() -> String {
@@ -113,9 +114,9 @@ impl GpuContext {
             Some(name) => {
                 let lower = name.to_lowercase();
                 let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
-                adapters.into_iter().find(|a| a.get_info().name.to_lowercase().contains(&lower)).ok_or_else(|| {
-                    Error::Gpu(format!("no adapter matches \"{name}\"; available: {names:?}"))
-                })?
+                adapters.into_iter().find(|a| a.get_info().name.to_lowercase().contains(&lower)).ok_or_else(
+                    || Error::Gpu(format!("no adapter matches \"{name}\"; available: {names:?}")),
+                )?
             }
             None => {
                 // Prefer a discrete GPU, then integrated, then anything (lavapipe is `Cpu`).
@@ -176,7 +177,14 @@ impl GpuContext {
 
     /// Builds a compute kernel from `module`'s entry `entry`, with group 0 as `slots` and, where
     /// `scene` is set, group 1 as the scene.
-    pub fn kernel(&self, label: &str, module: &wgpu::ShaderModule, entry: &str, slots: &[Slot], scene: bool) -> Result<Kernel> {
+    pub fn kernel(
+        &self,
+        label: &str,
+        module: &wgpu::ShaderModule,
+        entry: &str,
+        slots: &[Slot],
+        scene: bool,
+    ) -> Result<Kernel> {
         let mut k = self.kernels(label, module, &[entry], slots, scene)?;
         Ok(k.remove(0))
     }
@@ -225,9 +233,10 @@ impl GpuContext {
     pub fn module(&self, label: &str, parts: &[&str]) -> Result<wgpu::ShaderModule> {
         let source = parts.concat();
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = self
-            .device
-            .create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(label), source: wgpu::ShaderSource::Wgsl(source.into()) });
+        let module = self.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(label),
+            source: wgpu::ShaderSource::Wgsl(source.into()),
+        });
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("shader {label}: {e}")));
         }
@@ -241,7 +250,11 @@ impl GpuContext {
             .enumerate()
             .map(|(i, b)| wgpu::BindGroupEntry { binding: i as u32, resource: b.as_entire_binding() })
             .collect();
-        self.device.create_bind_group(&wgpu::BindGroupDescriptor { label: None, layout: &kernel.layout, entries: &entries })
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: &kernel.layout,
+            entries: &entries,
+        })
     }
 
     fn check_binding(&self, label: &str, bytes: u64) -> Result<()> {
@@ -307,7 +320,8 @@ impl GpuContext {
         threads: u32,
         wg: u32,
     ) {
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: None });
+        let mut pass =
+            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: None });
         pass.set_pipeline(&kernel.pipeline);
         for (i, g) in groups.iter().enumerate() {
             pass.set_bind_group(i as u32, *g, &[]);

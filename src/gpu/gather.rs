@@ -56,10 +56,20 @@ impl Gatherer {
         }
         for (i, chunk) in map.chunks.iter().enumerate() {
             let g = &chunk.grid;
-            let uniform = gpu.uniform("gather params", &gather_params(count, g.mask, g.inv_cell, map.radius, i > 0));
+            let uniform =
+                gpu.uniform("gather params", &gather_params(count, g.mask, g.inv_cell, map.radius, i > 0));
             let group = gpu.bind(
                 &self.kernel,
-                &[&uniform, &chunk.photons, &g.cell_count, &g.cell_start, &g.sorted, queries, params, results],
+                &[
+                    &uniform,
+                    &chunk.photons,
+                    &g.cell_count,
+                    &g.cell_start,
+                    &g.sorted,
+                    queries,
+                    params,
+                    results,
+                ],
             );
             gpu.dispatch(enc, &self.kernel, &[&group], count, 64);
         }
@@ -74,7 +84,8 @@ impl Gatherer {
         count: u32,
         params: &wgpu::Buffer,
     ) -> Result<Vec<GatherResult>> {
-        let results = gpu.storage_zeroed("gather results", count as u64 * std::mem::size_of::<GatherResult>() as u64)?;
+        let results =
+            gpu.storage_zeroed("gather results", count as u64 * std::mem::size_of::<GatherResult>() as u64)?;
         let mut enc = gpu.encoder();
         self.record(gpu, &mut enc, map, queries, count, params, &results);
         gpu.submit_wait(enc)?;

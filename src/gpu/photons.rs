@@ -169,15 +169,25 @@ impl PhotonTracer {
         opts: &PhotonOptions,
     ) -> Result<PhotonMap> {
         let photon_size = std::mem::size_of::<Photon>() as u64;
-        let max_slots = (gpu.limits.max_storage_buffer_binding_size.min(gpu.limits.max_buffer_size) / photon_size)
+        let max_slots = (gpu.limits.max_storage_buffer_binding_size.min(gpu.limits.max_buffer_size)
+            / photon_size)
             .min(1 << 24) as u32;
-        let chunk_paths = opts.max_chunk_paths.max(1).min((max_slots as f32 / opts.slots_per_path) as u32).max(1);
+        let chunk_paths =
+            opts.max_chunk_paths.max(1).min((max_slots as f32 / opts.slots_per_path) as u32).max(1);
         let capacity = ((chunk_paths as f32 * opts.slots_per_path) as u32).clamp(1, max_slots);
         let work = gpu.storage_zeroed("photons (trace)", capacity as u64 * photon_size)?;
         let counter = gpu.storage_zeroed("photon counter", 8)?;
-        let mut queue: VecDeque<(u32, u32)> =
-            (0..opts.photons).step_by(chunk_paths as usize).map(|f| (f, chunk_paths.min(opts.photons - f))).collect();
-        let mut map = PhotonMap { chunks: Vec::new(), radius: opts.radius.unwrap_or(0.0), emitted: opts.photons, stored: 0, overflows: 0 };
+        let mut queue: VecDeque<(u32, u32)> = (0..opts.photons)
+            .step_by(chunk_paths as usize)
+            .map(|f| (f, chunk_paths.min(opts.photons - f)))
+            .collect();
+        let mut map = PhotonMap {
+            chunks: Vec::new(),
+            radius: opts.radius.unwrap_or(0.0),
+            emitted: opts.photons,
+            stored: 0,
+            overflows: 0,
+        };
         while let Some((first, count)) = queue.pop_front() {
             let uniform = gpu.uniform(
                 "photon params",

@@ -72,7 +72,8 @@ impl DirectShader {
         let count = frame.width * frame.height;
         let uniform = gpu.uniform("shade params", &shade_params(scene, frame, light_pos, intensity));
         let direct = gpu.storage_zeroed("direct", count as u64 * 16)?;
-        let queries = gpu.storage_zeroed("queries", count as u64 * std::mem::size_of::<GatherQuery>() as u64)?;
+        let queries =
+            gpu.storage_zeroed("queries", count as u64 * std::mem::size_of::<GatherQuery>() as u64)?;
         let group = gpu.bind(&self.kernel, &[&uniform, params, &direct, &queries]);
         gpu.dispatch(enc, &self.kernel, &[&group, &scene_gpu.bind_group], count, 64);
         Ok(ShadedView { direct, queries, count })

@@ -15,7 +15,8 @@ impl RayTracer {
     /// Compiles the stage.
     pub fn new(gpu: &GpuContext) -> Result<RayTracer> {
         let module = gpu.module("trace_rays", &[shaders::COMMON, shaders::BVH, shaders::TRACE_RAYS])?;
-        let kernel = gpu.kernel("trace_rays", &module, "main", &[Slot::Uniform, Slot::Read, Slot::ReadWrite], true)?;
+        let kernel =
+            gpu.kernel("trace_rays", &module, "main", &[Slot::Uniform, Slot::Read, Slot::ReadWrite], true)?;
         Ok(RayTracer { kernel })
     }
 
@@ -25,7 +26,8 @@ impl RayTracer {
         let chunk = (max_binding / std::mem::size_of::<GpuRay>()).clamp(1, 1 << 22);
         let mut out = Vec::with_capacity(rays.len());
         for part in rays.chunks(chunk) {
-            let uniform = gpu.uniform("trace params", &TraceParams { count: part.len() as u32, ..Default::default() });
+            let uniform =
+                gpu.uniform("trace params", &TraceParams { count: part.len() as u32, ..Default::default() });
             let ray_buf = gpu.storage("rays", part)?;
             let hit_buf = gpu.storage_zeroed("hits", (part.len() * std::mem::size_of::<GpuHit>()) as u64)?;
             let group = gpu.bind(&self.kernel, &[&uniform, &ray_buf, &hit_buf]);

@@ -27,7 +27,11 @@ pub fn rel_rmse(a: &[[f32; 3]], b: &[[f32; 3]], mask: impl Fn(usize) -> bool) ->
 }
 
 /// Writes `actual` and `expected` previews under target/test-output/NAME for a failed image test.
-pub fn dump(name: &str, actual: &gpu_reflect::capture::image_io::RgbImage, expected: &gpu_reflect::capture::image_io::RgbImage) {
+pub fn dump(
+    name: &str,
+    actual: &gpu_reflect::capture::image_io::RgbImage,
+    expected: &gpu_reflect::capture::image_io::RgbImage,
+) {
     use gpu_reflect::capture::image_io::{auto_exposure, write_srgb_png, RgbImage};
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-output").join(name);
     let s = auto_exposure(expected);
@@ -36,7 +40,12 @@ pub fn dump(name: &str, actual: &gpu_reflect::capture::image_io::RgbImage, expec
     let diff = RgbImage {
         width: actual.width,
         height: actual.height,
-        pixels: actual.pixels.iter().zip(&expected.pixels).map(|(a, b)| [0, 1, 2].map(|c| (a[c] - b[c]).abs())).collect(),
+        pixels: actual
+            .pixels
+            .iter()
+            .zip(&expected.pixels)
+            .map(|(a, b)| [0, 1, 2].map(|c| (a[c] - b[c]).abs()))
+            .collect(),
     };
     let _ = write_srgb_png(&dir.join("diff.png"), &diff, s * 4.0);
 }
