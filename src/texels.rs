@@ -66,6 +66,7 @@ impl TexelAtlas {
         let (w, h) = (width as f32, height as f32);
         let mut texels: Vec<Option<Texel>> = vec![None; (width * height) as usize];
         let mut best_dist = vec![f32::MAX; texels.len()];
+        let mut strict = vec![false; texels.len()];
         let mut overlapping = 0;
         // A texel is touched when the triangle comes within half a texel diagonal of its centre.
         let touch = std::f32::consts::FRAC_1_SQRT_2;
@@ -90,10 +91,16 @@ impl TexelAtlas {
                     if dist > touch {
                         continue;
                     }
+                    // Strictly inside (not on a shared edge) of two triangles: the charts overlap.
+                    let m = 1e-4;
+                    let is_strict = u > m && v > m && u + v < 1.0 - m;
                     if inside && best_dist[k] == 0.0 {
-                        overlapping += 1;
+                        if is_strict && strict[k] {
+                            overlapping += 1;
+                        }
                         continue;
                     }
+                    strict[k] = is_strict;
                     if dist < best_dist[k] {
                         best_dist[k] = dist;
                         texels[k] = Some(Texel {

@@ -1,0 +1,127 @@
+//! The capture reader, the texel atlas and the CLI end to end on a tiny synthetic capture.
+
+use gpu_reflect::capture::image_io;
+use gpu_reflect::capture::mesh::Mesh;
+use gpu_reflect::capture::Capture;
+use gpu_reflect::scene::Scene;
+use gpu_reflect::synth::{self, SynthOptions};
+use std::path::{Path, PathBuf};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gpu-reflect-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn plane_atlas_maps_every_texel_to_its_surface_point() {
+    let scene = Scene::new(synth::plane(1.0, 3), 20, 10);
+    assert_eq!(scene.atlas.covered(), 200);
+    for j in 0..10 {
+        for i in 0..20 {
+            let t = scene.atlas.texels[j * 20 + i].expect("covered");
+            // Texel centre u = (i+0.5)/W, v = 1 − (j+0.5)/H; the plane maps uv to (u − ½, v − ½, 0).
+            let (u, v) = ((i as f32 + 0.5) / 20.0, 1.0 - (j as f32 + 0.5) / 10.0);
+            assert!(
+                (t.pos.x - (u - 0.5)).abs() < 1e-5 && (t.pos.y - (v - 0.5)).abs() < 1e-5,
+                "texel ({i}, {j}) at {:?}",
+                t.pos
+            );
+            assert!(t.centre_inside);
+        }
+    }
+}
+
+#[test]
+fn fold_atlas_keeps_charts_apart_and_loses_no_touched_texel() {
+    let mesh = synth::fold(0.2, 4, 32);
+    let scene = Scene::new(mesh, 32, 32);
+    assert_eq!(scene.atlas.overlapping, 0);
+    // Every texel whose square a triangle overlaps is covered (conservative rasterisation).
+    for t in &scene.mesh.triangles {
+        let c = (t.uv[0] + t.uv[1] + t.uv[2]) / 3.0;
+        let k = gpu_reflect::cpu::trace_rays::texel_of(c, 32, 32) as usize;
+        assert!(scene.atlas.texels[k].is_some(), "texel under a triangle centroid is uncovered");
+    }
+    // Each texel stands for the plate of its own chart: plate A (first half of the triangles)
+    // left of u = 0.5, plate B right of it, also for the border texels claimed by touch.
+    let half = scene.mesh.triangles.len() as u32 / 2;
+    for (k, t) in scene.atlas.texels.iter().enumerate() {
+        if let Some(t) = t {
+            assert_eq!(t.tri < half, k % 32 < 16, "texel {k} belongs to the other plate");
+        }
+    }
+}
+
+#[test]
+fn obj_round_trip_and_clear_errors() {
+    let dir = temp_dir("obj");
+    let mesh = synth::fold(0.2, 2, 16);
+    mesh.save_obj(&dir.join("m.obj")).unwrap();
+    let back = Mesh::load_obj(&dir.join("m.obj")).unwrap();
+    assert_eq!(back.triangles.len(), mesh.triangles.len());
+    std::fs::write(dir.join("novt.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let e = Mesh::load_obj(&dir.join("novt.obj")).unwrap_err().to_string();
+    assert!(e.contains("novt.obj") && e.contains("vt"), "{e}");
+    std::fs::write(dir.join("capture.json"), r#"{"format": "gpu-reflect/capture@9"}"#).unwrap();
+    let e = Capture::load(&dir).unwrap_err().to_string();
+    assert!(e.contains("capture.json") && e.contains("unknown format"), "{e}");
+    std::fs::write(dir.join("capture.json"), "{ not json").unwrap();
+    let e = Capture::load(&dir).unwrap_err().to_string();
+    assert!(e.contains("capture.json") && e.contains("malformed JSON"), "{e}");
+}
+
+fn run(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_gpu-reflect")).args(args).output().unwrap()
+}
+
+#[test]
+fn synth_then_render_end_to_end() {
+    let dir = temp_dir("e2e");
+    let cap_dir = dir.join("cap");
+    let opts = SynthOptions { size: 16, image: 24, spp: 4, noise: 0.0, seed: 1 };
+    synth::write_capture("fold-glossy", &cap_dir, &opts, |_, _| {}).unwrap();
+    let cap = Capture::load(&cap_dir).unwrap();
+    assert_eq!(cap.desc.lights.len(), 60);
+    assert_eq!(cap.desc.shots.len(), 60);
+    // Render the first three shots from the truth maps through the CLI.
+    let mut list = cap.shot_list();
+    list.shots.truncate(3);
+    let shots = dir.join("shots.json");
+    std::fs::write(&shots, serde_json::to_string(&list).unwrap()).unwrap();
+    let out = dir.join("out");
+    let o = run(&[
+        "render",
+        "--capture",
+        cap_dir.to_str().unwrap(),
+        "--params",
+        cap_dir.join("truth").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--shots",
+        shots.to_str().unwrap(),
+        "--photons",
+        "50000",
+    ]);
+    assert!(o.status.success(), "render failed: {}", String::from_utf8_lossy(&o.stderr));
+    for s in &list.shots {
+        let name = Path::new(&s.image).file_name().unwrap();
+        let img = image_io::read_rgb(&out.join(name), Default::default()).unwrap();
+        assert_eq!((img.width, img.height), (24, 24));
+        assert!(img.pixels.iter().any(|p| p[0] > 0.0), "rendered image is black");
+        assert!(out.join(name).with_extension("png").is_file());
+    }
+    // A bad parameter folder is refused with the file named.
+    let o = run(&[
+        "render",
+        "--capture",
+        cap_dir.to_str().unwrap(),
+        "--params",
+        dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("diffuse.exr"));
+}
