@@ -95,6 +95,7 @@ fn lookup<'a>(scene: &Scene, maps: &'a ParamMaps, uv: glam::Vec2) -> &'a TexelPa
 }
 
 /// Radiance along the ray (o, d) under one point light.
+#[expect(clippy::too_many_arguments, reason = "the per-path state of a small recursive estimator")]
 fn radiance(
     scene: &Scene,
     bvh: &Bvh,

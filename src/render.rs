@@ -96,6 +96,10 @@ impl Renderer {
     }
 
     /// Renders every shot of `shots`; photon maps are traced once per light.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "scene, maps, shots, mode, options and a progress callback"
+    )]
     pub fn render_shots(
         &self,
         gpu: &GpuContext,

@@ -47,7 +47,7 @@ fn cpu_traversal_matches_brute_force() {
             assert_eq!(a.tri == NONE, b.tri == NONE, "{name} ray {i}: hit/miss differ");
             if a.tri != NONE {
                 assert_eq!(a.t, b.t, "{name} ray {i}: t differs");
-                assert_eq!(scene.bvh.trace_any(o, d, a.t * 1.001), true, "{name} ray {i}: any-hit misses");
+                assert!(scene.bvh.trace_any(o, d, a.t * 1.001), "{name} ray {i}: any-hit misses");
             } else {
                 assert!(!scene.bvh.trace_any(o, d, r.tmax), "{name} ray {i}: any-hit finds a hit on a miss");
             }

@@ -38,8 +38,11 @@ fn extension(path: &Path) -> String {
     path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
 }
 
+/// Named float channels of an image.
+type Channels = Vec<(String, Vec<f32>)>;
+
 /// The channels of an EXR file's first valid layer, by name.
-fn read_exr_channels(path: &Path) -> Result<(u32, u32, Vec<(String, Vec<f32>)>)> {
+fn read_exr_channels(path: &Path) -> Result<(u32, u32, Channels)> {
     use exr::prelude::*;
     let image = read()
         .no_deep_data()
@@ -63,7 +66,7 @@ fn read_exr_channels(path: &Path) -> Result<(u32, u32, Vec<(String, Vec<f32>)>)>
     Ok((size.0 as u32, size.1 as u32, channels))
 }
 
-fn take_channel(path: &Path, channels: &mut Vec<(String, Vec<f32>)>, name: &str) -> Result<Vec<f32>> {
+fn take_channel(path: &Path, channels: &mut Channels, name: &str) -> Result<Vec<f32>> {
     let names: Vec<String> = channels.iter().map(|c| c.0.clone()).collect();
     let at = channels.iter().position(|c| c.0 == name).ok_or_else(|| {
         Error::invalid(path, format!("EXR channel \"{name}\" is missing (the file has {names:?})"))

@@ -106,8 +106,8 @@ impl Mesh {
                     )
                 };
                 let mut t = Triangle { p: [Vec3::ZERO; 3], n: [Vec3::ZERO; 3], uv: [Vec2::ZERO; 3] };
-                for k in 0..3 {
-                    t.p[k] = get3(&m.positions, face[k]).ok_or_else(|| range_err("vertex"))?;
+                for (k, &vi) in face.iter().enumerate() {
+                    t.p[k] = get3(&m.positions, vi).ok_or_else(|| range_err("vertex"))?;
                     t.uv[k] =
                         get2(&m.texcoords, m.texcoord_indices[f * 3 + k]).ok_or_else(|| range_err("vt"))?;
                 }

@@ -40,6 +40,7 @@ impl Gatherer {
 
     /// Estimates at `count` queries in `queries` (texel α from `params`) into `results`,
     /// summing over the map's chunks; records into `enc`.
+    #[expect(clippy::too_many_arguments, reason = "buffers of one dispatch; a struct would only rename them")]
     pub fn record(
         &self,
         gpu: &GpuContext,
