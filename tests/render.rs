@@ -131,3 +131,47 @@ fn gpu_render_matches_the_independent_path_tracer_on_a_glossy_fold() {
     );
     eprintln!("relative RMSE {:.2}%, indirect share {:.0}%", e * 100.0, indirect_share * 100.0);
 }
+
+#[test]
+fn gpu_direct_shading_matches_the_cpu_reference() {
+    use gpu_reflect::gpu::scene::SceneGpu;
+    use gpu_reflect::gpu::shade::{shade_params, DirectShader};
+    use gpu_reflect::layout::GatherQuery;
+    let gpu = common::gpu();
+    let scene = Scene::new(synth::fold(0.2, 8, 32), 32, 32);
+    let maps = ParamMaps::uniform(32, 32, [0.6, 0.5, 0.4], 0.3, 0.1);
+    let cam = Camera {
+        origin: [0.03, 0.1, 0.45],
+        target: [0.0, 0.0, 0.06],
+        up: [0.0, 1.0, 0.0],
+        fov_y_deg: 40.0,
+        width: 40,
+        height: 36,
+    };
+    let frame = Frame::new(&cam);
+    let (lp, li) = (Vec3::new(0.14, 0.12, 0.3), Vec3::new(0.05, 0.04, 0.06));
+    let scene_gpu = SceneGpu::new(&gpu, &scene).unwrap();
+    let params = gpu.storage("params", &maps.texels).unwrap();
+    let shader = DirectShader::new(&gpu).unwrap();
+    let mut enc = gpu.encoder();
+    let view = shader.record(&gpu, &mut enc, &scene, &scene_gpu, &params, &frame, lp, li).unwrap();
+    gpu.submit_wait(enc).unwrap();
+    let direct: Vec<[f32; 4]> = gpu.read(&view.direct, view.count as usize).unwrap();
+    let queries: Vec<GatherQuery> = gpu.read(&view.queries, view.count as usize).unwrap();
+    let (cpu_direct, cpu_queries) = gpu_reflect::cpu::shade_direct::shade_direct(
+        &scene.bvh,
+        &maps.texels,
+        &shade_params(&scene, &frame, lp, li),
+    );
+    let mut lit = 0;
+    for i in 0..direct.len() {
+        assert_eq!(queries[i].texel, cpu_queries[i].texel, "pixel {i}: texel");
+        for c in 0..3 {
+            let (g, r) = (direct[i][c], cpu_direct[i][c]);
+            // Same formula in f32; FMA contraction on the GPU changes the last bits only.
+            assert!((g - r).abs() <= 1e-4 * r.abs() + 1e-7, "pixel {i} channel {c}: GPU {g} vs CPU {r}");
+        }
+        lit += (cpu_direct[i][0] > 0.0) as usize;
+    }
+    assert!(lit > 500, "only {lit} lit pixels");
+}
