@@ -142,6 +142,21 @@ pub fn auto_radius(area: f32, stored: f64, target: f32) -> f32 {
     ((target as f64 * area as f64) / (std::f64::consts::PI * stored.max(1.0))).sqrt() as f32
 }
 
+/// The path ranges `(first, count)` that cover `first..first + count` in pieces of `part`.
+fn ranges(first: u32, count: u32, part: u32) -> impl Iterator<Item = (u32, u32)> {
+    let end = first + count;
+    (first..end).step_by(part.max(1) as usize).map(move |f| (f, part.max(1).min(end - f)))
+}
+
+/// Puts `first..first + count` back at the front of `queue` as `parts` chunks, in path order.
+fn requeue_split(queue: &mut VecDeque<(u32, u32)>, first: u32, count: u32, parts: u32) {
+    let part = count.div_ceil(parts.clamp(1, count.max(1)));
+    let pieces: Vec<(u32, u32)> = ranges(first, count, part).collect();
+    for piece in pieces.into_iter().rev() {
+        queue.push_front(piece);
+    }
+}
+
 impl PhotonTracer {
     /// Compiles the stage and the grid builder.
     pub fn new(gpu: &GpuContext) -> Result<PhotonTracer> {
@@ -177,10 +192,7 @@ impl PhotonTracer {
         let capacity = ((chunk_paths as f32 * opts.slots_per_path) as u32).clamp(1, max_slots);
         let work = gpu.storage_zeroed("photons (trace)", capacity as u64 * photon_size)?;
         let counter = gpu.storage_zeroed("photon counter", 8)?;
-        let mut queue: VecDeque<(u32, u32)> = (0..opts.photons)
-            .step_by(chunk_paths as usize)
-            .map(|f| (f, chunk_paths.min(opts.photons - f)))
-            .collect();
+        let mut queue: VecDeque<(u32, u32)> = ranges(0, opts.photons, chunk_paths).collect();
         let mut map = PhotonMap {
             chunks: Vec::new(),
             radius: opts.radius.unwrap_or(0.0),
@@ -207,9 +219,7 @@ impl PhotonTracer {
                 }
                 map.overflows += 1;
                 log::debug!("photon chunk at {first} overflowed ({} > {capacity}); splitting", c[0]);
-                let half = count / 2;
-                queue.push_front((first + half, count - half));
-                queue.push_front((first, half));
+                requeue_split(&mut queue, first, count, 2);
                 continue;
             }
             let stored = c[0];
@@ -222,13 +232,7 @@ impl PhotonTracer {
             let parts = (disc / opts.max_disc_photons as f64).ceil() as u32;
             if parts > 1 && count > 1 {
                 // Too dense for short gather loops: trace this range again in smaller chunks.
-                let part = count.div_ceil(parts.min(count));
-                let mut first_part = first + count;
-                while first_part > first {
-                    let f = first_part.saturating_sub(part).max(first);
-                    queue.push_front((f, first_part - f));
-                    first_part = f;
-                }
+                requeue_split(&mut queue, first, count, parts);
                 continue;
             }
             map.stored += stored as u64;
