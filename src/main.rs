@@ -3,9 +3,12 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use gpu_reflect::capture::{image_io, mesh::Mesh, Capture, ShotList};
+use gpu_reflect::estimate::{self, EstimateOptions, LightChoice, Method};
 use gpu_reflect::gpu::photons::PhotonOptions;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
 use gpu_reflect::maps::ParamMaps;
+use gpu_reflect::observe::Geometry;
+use gpu_reflect::plan::PlanOptions;
 use gpu_reflect::render::{Light, Renderer};
 use gpu_reflect::scene::Scene;
 use std::path::PathBuf;
@@ -89,6 +92,54 @@ enum Command {
         #[arg(long, default_value_t = 0.0)]
         noise: f32,
     },
+    /// Choose the lights from the capture's candidates so nearly every texel is measurable
+    /// (≥1 diffuse-only and ≥2 specular observations), from geometry alone; prints Fig. 4(d).
+    ///
+    /// Example: gpu-reflect plan fold --out fold-plan.json
+    Plan {
+        /// Capture folder.
+        capture: PathBuf,
+        /// Write the plan as JSON here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Roughness assumed when classifying observations.
+        #[arg(long, default_value_t = 0.15)]
+        alpha: f32,
+        /// Most lights to select.
+        #[arg(long, default_value_t = 16)]
+        max_lights: usize,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Estimate ρd, ρs and α per texel (Method III by default, after Methods I and II).
+    ///
+    /// Example: gpu-reflect estimate fold --out fold-est --iterations 20
+    Estimate {
+        /// Capture folder.
+        capture: PathBuf,
+        /// Output folder (maps, status.png, previews, residuals.png, report.json).
+        #[arg(long)]
+        out: PathBuf,
+        /// local (Method I), radiosity (Method II) or photon (Method III).
+        #[arg(long, value_enum, default_value_t = MethodArg::Photon)]
+        method: MethodArg,
+        /// plan, all, or a comma-separated list of light indices.
+        #[arg(long, default_value = "plan")]
+        lights: String,
+        /// Method III iterations (th).
+        #[arg(long, default_value_t = 50)]
+        iterations: usize,
+        /// Photon paths per light and iteration.
+        #[arg(long, default_value_t = 1_000_000)]
+        photons: u32,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u32,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Measure ray and photon throughput on this adapter.
     ///
     /// Example: gpu-reflect bench --json
@@ -103,6 +154,29 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum MethodArg {
+    Local,
+    Radiosity,
+    Photon,
+}
+
+fn parse_lights(s: &str) -> Result<LightChoice> {
+    Ok(match s {
+        "plan" => LightChoice::Plan,
+        "all" => LightChoice::All,
+        list => LightChoice::List(
+            list.split(',')
+                .map(|x| {
+                    x.trim()
+                        .parse::<usize>()
+                        .with_context(|| format!("--lights: \"{x}\" is not a light index"))
+                })
+                .collect::<Result<_>>()?,
+        ),
+    })
 }
 
 fn main() -> Result<()> {
@@ -183,6 +257,72 @@ fn main() -> Result<()> {
             gpu_reflect::synth::write_capture(&scene, &out, &opts, |d, n| eprint!("\rshot {d}/{n}"))?;
             eprintln!();
             println!("wrote capture set {}", out.display());
+        }
+        Command::Plan { capture, out, alpha, max_lights, json } => {
+            let cap = Capture::load(&capture)?;
+            let scene = estimate::load_scene(&cap)?;
+            let gpu = GpuContext::new(&choice)?;
+            let tracer = gpu_reflect::gpu::trace_rays::RayTracer::new(&gpu)?;
+            let scene_gpu = gpu_reflect::gpu::scene::SceneGpu::new(&gpu, &scene)?;
+            let candidates = estimate::shot_lights(&cap);
+            let geo = Geometry::build(&gpu, &tracer, &scene, &scene_gpu, &cap, &candidates)?;
+            let opts = PlanOptions { alpha, max_lights, ..Default::default() };
+            let p = gpu_reflect::plan::plan(&scene, &cap, &geo, &candidates, &opts);
+            if json {
+                println!("{}", serde_json::to_string_pretty(&p)?);
+            } else {
+                println!("{}", p.summary());
+                println!("lights: {:?}", p.lights);
+            }
+            if let Some(out) = out {
+                gpu_reflect::fsutil::write_atomic(&out, serde_json::to_string_pretty(&p)?.as_bytes())?;
+            }
+        }
+        Command::Estimate { capture, out, method, lights, iterations, photons, seed, json } => {
+            let cap = Capture::load(&capture)?;
+            let scene = estimate::load_scene(&cap)?;
+            let gpu = GpuContext::new(&choice)?;
+            let mut opts = EstimateOptions {
+                method: match method {
+                    MethodArg::Local => Method::Local,
+                    MethodArg::Radiosity => Method::Radiosity,
+                    MethodArg::Photon => Method::Photon,
+                },
+                lights: parse_lights(&lights)?,
+                ..Default::default()
+            };
+            opts.photon.iterations = iterations;
+            opts.photon.photons.photons = photons;
+            opts.photon.photons.seed = seed;
+            let outcome = estimate::run(&gpu, &cap, &scene, &opts, |line| eprintln!("{line}"))?;
+            estimate::write(&out, &outcome)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&outcome.report)?);
+            } else {
+                let r = &outcome.report;
+                println!("lights used: {:?}", r.lights);
+                println!(
+                    "residual: Method I {:.3}%{}",
+                    r.residual_local * 100.0,
+                    r.residual_radiosity
+                        .map(|v| format!(", Method II {:.3}%", v * 100.0))
+                        .unwrap_or_default()
+                );
+                if let Some(c) = r.chosen_iteration {
+                    println!(
+                        "Method III: kept iteration {} of {} (residual {:.3}%)",
+                        c + 1,
+                        r.residuals.len(),
+                        r.residuals[c] * 100.0
+                    );
+                }
+                let s = &r.status;
+                println!(
+                    "texels: {} fully estimated, {} specular interpolated, {} unobserved, {} uncovered",
+                    s.full, s.diffuse_only, s.unobserved, s.uncovered
+                );
+                println!("wrote {}", out.display());
+            }
         }
         Command::Bench { photons, rays, json } => {
             let gpu = GpuContext::new(&choice)?;

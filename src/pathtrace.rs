@@ -65,10 +65,11 @@ fn frame_of(n: Vec3) -> (Vec3, Vec3) {
 }
 
 /// Mixture of cosine and Ward half-vector sampling; returns (direction, pdf).
-fn sample(p: &TexelParams, n: Vec3, wo: Vec3, rng: &mut SplitMix) -> Option<(Vec3, f32)> {
+/// `u` are three uniform numbers: the lobe choice and the 2-D direction.
+fn sample(p: &TexelParams, n: Vec3, wo: Vec3, u: [f32; 3]) -> Option<(Vec3, f32)> {
     let spec_prob = if p.rho_s > 0.0 { 0.5 } else { 0.0 };
     let (t, b) = frame_of(n);
-    let (u1, u2, u3) = (rng.next(), rng.next(), rng.next());
+    let [u1, u2, u3] = u;
     let wi = if u1 < spec_prob {
         let theta = (p.alpha * (-(1.0 - u2).ln()).sqrt()).atan();
         let phi = 2.0 * PI * u3;
@@ -106,6 +107,7 @@ fn radiance(
     opts: &PathOptions,
     rng: &mut SplitMix,
     direct: bool,
+    first: Option<[f32; 3]>,
 ) -> Vec3 {
     let (mut o, mut d) = (o, d);
     let mut throughput = Vec3::ONE;
@@ -132,7 +134,11 @@ fn radiance(
                 total += throughput * brdf(p, n, wl, wo) * light.1 * n.dot(wl) / (dist * dist);
             }
         }
-        let Some((wi, pdf)) = sample(p, n, wo, rng) else { break };
+        let u = match (depth, first) {
+            (0, Some(u)) => u,
+            _ => [rng.next(), rng.next(), rng.next()],
+        };
+        let Some((wi, pdf)) = sample(p, n, wo, u) else { break };
         if wi.dot(s.geo_normal) <= 0.0 || pdf <= 0.0 {
             break;
         }
@@ -148,6 +154,23 @@ fn radiance(
         d = wi;
     }
     total
+}
+
+/// Sample `k` of `n` for the first bounce: alternate lobes (half the samples each, matching the
+/// mixture's probability ½, so the mixture-pdf estimator stays unbiased) and stratify the 2-D
+/// direction on a √(n/2) grid per lobe; samples beyond the grid are uniform.
+fn stratified(k: u32, n: u32, rng: &mut SplitMix) -> [f32; 3] {
+    let lobe = k % 2;
+    let j = k / 2;
+    let per = n.div_ceil(2);
+    let m = (per as f32).sqrt().floor().max(1.0) as u32;
+    let u1 = if lobe == 0 { 0.25 } else { 0.75 };
+    if j < m * m {
+        let (cx, cy) = (j % m, j / m);
+        [u1, (cx as f32 + rng.next()) / m as f32, (cy as f32 + rng.next()) / m as f32]
+    } else {
+        [u1, rng.next(), rng.next()]
+    }
 }
 
 /// Renders one view under one point light (`position`, `intensity`): pixel-centre rays, as the
@@ -178,11 +201,22 @@ pub fn render_parts(
             let (px, py) = (i % frame.width, i / frame.width);
             let d = frame.ray(px, py);
             let mut rng = SplitMix(opts.seed ^ (i as u64).wrapping_mul(0x2545F4914F6CDD1D));
+            // The direct light at the pixel-centre hit is deterministic: computed once.
+            let once = PathOptions { max_depth: 1, ..*opts };
+            let lit = if direct {
+                radiance(scene, bvh, maps, light, frame.origin, d, &once, &mut rng, true, Some([0.0; 3]))
+            } else {
+                Vec3::ZERO
+            };
+            // Every sample goes to the indirect light, the first bounce stratified; an even count
+            // keeps the two lobes' shares at exactly ½.
+            let spp = opts.spp.max(2).next_multiple_of(2);
             let mut sum = Vec3::ZERO;
-            for _ in 0..opts.spp {
-                sum += radiance(scene, bvh, maps, light, frame.origin, d, opts, &mut rng, direct);
+            for k in 0..spp {
+                let u = stratified(k, spp, &mut rng);
+                sum += radiance(scene, bvh, maps, light, frame.origin, d, opts, &mut rng, false, Some(u));
             }
-            (sum / opts.spp as f32).into()
+            (lit + sum / spp as f32).into()
         })
         .collect();
     RgbImage { width: frame.width, height: frame.height, pixels }

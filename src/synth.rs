@@ -1,9 +1,18 @@
 //! Procedural scenes with UV atlases: a plane, a closed sphere seen from inside, and the paper's
 //! Object A (two plates folded at 90°).
 
+use crate::camera::Frame;
+use crate::capture::image_io::{self, RgbImage};
 use crate::capture::mesh::{Mesh, Triangle};
+use crate::capture::{Camera, CaptureDesc, ImageEncoding, Light, Shot, TextureSize, Truth, FORMAT};
+use crate::error::{Error, Result};
+use crate::maps::ParamMaps;
+use crate::pathtrace::{self, PathOptions};
+use crate::scene::Scene;
 use glam::{Vec2, Vec3};
+use std::collections::BTreeMap;
 use std::f32::consts::PI;
+use std::path::Path;
 
 /// A flat rectangular patch `origin + a·s + b·t` (s, t ∈ [0, 1]) split into `nu × nv` quads,
 /// wound so its front faces `front`, mapped onto the UV rectangle `uv0..uv1`.
@@ -109,16 +118,6 @@ pub fn fold(size: f32, n: u32, tex: u32) -> Mesh {
     Mesh::from_triangles(tris)
 }
 
-use crate::camera::Frame;
-use crate::capture::image_io::{self, RgbImage};
-use crate::capture::{Camera, CaptureDesc, ImageEncoding, Light, Shot, TextureSize, Truth, FORMAT};
-use crate::error::{Error, Result};
-use crate::maps::ParamMaps;
-use crate::pathtrace::{self, PathOptions};
-use crate::scene::Scene;
-use std::collections::BTreeMap;
-use std::path::Path;
-
 /// Built-in scenes of `gpu-reflect synth`.
 pub const SCENES: &[&str] = &["fold-diffuse", "fold-glossy"];
 
@@ -143,27 +142,59 @@ impl Default for SynthOptions {
     }
 }
 
-/// Mesh and truth maps of a built-in scene.
-pub fn scene(name: &str, size: u32) -> Result<(crate::capture::mesh::Mesh, ParamMaps, Camera)> {
-    let cam = Camera {
-        origin: [0.0, 0.12, 0.5],
-        target: [0.0, 0.0, 0.07],
+/// A built-in scene: mesh, truth maps and camera stations (each with its own light rig).
+pub struct SynthScene {
+    /// Geometry with its UV atlas.
+    pub mesh: Mesh,
+    /// True reflectance.
+    pub truth: ParamMaps,
+    /// Camera stations by name.
+    pub cameras: Vec<(String, Camera)>,
+}
+
+fn look(origin: Vec3, target: Vec3, fov_y_deg: f32) -> Camera {
+    Camera {
+        origin: origin.into(),
+        target: target.into(),
         up: [0.0, 1.0, 0.0],
-        fov_y_deg: 32.0,
+        fov_y_deg,
         width: 64,
         height: 64,
+    }
+}
+
+/// The fold's three stations: one on the bisector that sees both plates at 45° (diffuse-only
+/// light), and one 8° off each plate's normal (highlights within the rig's reach).
+fn fold_cameras() -> Vec<(String, Camera)> {
+    let centre = Vec3::new(0.0, 0.0, 0.07);
+    let plate = |side: f32| {
+        let c = Vec3::new(side * 0.0707, 0.0, 0.0707);
+        let az = (-side * (45.0f32 - 8.0)).to_radians();
+        let dir = Vec3::new(az.sin(), 0.1, az.cos()).normalize();
+        look(c + dir * 0.45, c, 30.0)
     };
-    match name {
-        "fold-diffuse" => {
-            Ok((fold(0.2, 16, size), ParamMaps::uniform(size, size, [0.8, 0.8, 0.8], 0.0, 0.2), cam))
-        }
+    vec![
+        ("mid".into(), look(Vec3::new(0.0, 0.12, 0.5), centre, 44.0)),
+        ("a".into(), plate(-1.0)),
+        ("b".into(), plate(1.0)),
+    ]
+}
+
+/// Mesh, truth maps and cameras of a built-in scene with `size × size` texels.
+pub fn scene(name: &str, size: u32) -> Result<SynthScene> {
+    let (mesh, truth) = match name {
+        "fold-diffuse" => (fold(0.2, 16, size), ParamMaps::uniform(size, size, [0.8, 0.8, 0.8], 0.0, 0.2)),
         "fold-glossy" => {
-            Ok((fold(0.2, 16, size), ParamMaps::uniform(size, size, [0.72, 0.68, 0.62], 0.12, 0.12), cam))
+            (fold(0.2, 16, size), ParamMaps::uniform(size, size, [0.72, 0.68, 0.62], 0.12, 0.12))
         }
         other => {
-            Err(Error::Argument(format!("unknown scene \"{other}\"; built-in scenes: {}", SCENES.join(", "))))
+            return Err(Error::Argument(format!(
+                "unknown scene \"{other}\"; built-in scenes: {}",
+                SCENES.join(", ")
+            )))
         }
-    }
+    };
+    Ok(SynthScene { mesh, truth, cameras: fold_cameras() })
 }
 
 /// The paper's rig: 60 point lights on a 10 × 6 grid at 5 cm spacing around the camera.
@@ -196,39 +227,52 @@ fn add_noise(img: &mut RgbImage, sigma: f32, seed: u64) {
     }
 }
 
-/// Writes a complete capture set of a built-in scene into `out`, images path-traced.
+/// Writes a complete capture set of a built-in scene into `out`, images path-traced: every
+/// camera station is shot under each light of its own rig.
 pub fn write_capture(
     name: &str,
     out: &Path,
     opts: &SynthOptions,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<()> {
-    let (mesh, truth, mut cam) = scene(name, opts.size)?;
-    cam.width = opts.image;
-    cam.height = opts.image;
-    let lights = rig(&cam, 0.25);
+    let SynthScene { mesh, truth, cameras: stations } = scene(name, opts.size)?;
     let scene = Scene::new(mesh, opts.size, opts.size);
     scene.mesh.save_obj(&out.join("mesh.obj"))?;
     truth.save(&out.join("truth"))?;
-    let frame = Frame::new(&cam);
+    let mut cameras = BTreeMap::new();
+    let mut lights = Vec::new();
     let mut shots = Vec::new();
-    for (li, l) in lights.iter().enumerate() {
+    for (name, mut cam) in stations {
+        cam.width = opts.image;
+        cam.height = opts.image;
+        let first = lights.len();
+        lights.extend(rig(&cam, 0.25));
+        for li in first..lights.len() {
+            shots.push(Shot {
+                camera: name.clone(),
+                light: li,
+                image: format!("images/{name}_l{li:03}.exr"),
+            });
+        }
+        cameras.insert(name, cam);
+    }
+    for (k, shot) in shots.iter().enumerate() {
+        let frame = Frame::new(&cameras[&shot.camera]);
+        let l = &lights[shot.light];
         let light = (glam::Vec3::from(l.position), glam::Vec3::from(l.intensity));
-        let popts = PathOptions { spp: opts.spp, seed: opts.seed ^ (li as u64) << 32, ..Default::default() };
+        let popts = PathOptions { spp: opts.spp, seed: opts.seed ^ (k as u64) << 32, ..Default::default() };
         let mut img = pathtrace::render(&scene, &truth, &frame, light, &popts);
         if opts.noise > 0.0 {
-            add_noise(&mut img, opts.noise, opts.seed + li as u64);
+            add_noise(&mut img, opts.noise, opts.seed + k as u64);
         }
-        let rel = format!("images/cam0_l{li:02}.exr");
-        image_io::write_rgb_exr(&out.join(&rel), &img)?;
-        shots.push(Shot { camera: "cam0".into(), light: li, image: rel });
-        progress(li + 1, lights.len());
+        image_io::write_rgb_exr(&out.join(&shot.image), &img)?;
+        progress(k + 1, shots.len());
     }
     let desc = CaptureDesc {
         format: FORMAT.into(),
         mesh: "mesh.obj".into(),
         texture: TextureSize { width: opts.size, height: opts.size },
-        cameras: BTreeMap::from([("cam0".to_string(), cam)]),
+        cameras,
         lights,
         shots,
         image_encoding: ImageEncoding::Linear,

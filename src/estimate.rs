@@ -1,0 +1,403 @@
+//! `gpu-reflect estimate`: capture → geometry (GPU) → light plan → observations → Method I →
+//! Method II → Method III → maps, status, plots and `report.json`.
+
+use crate::capture::image_io;
+use crate::capture::mesh::Mesh;
+use crate::capture::Capture;
+use crate::error::{Error, Result};
+use crate::gpu::gather::Gatherer;
+use crate::gpu::photons::PhotonTracer;
+use crate::gpu::scene::SceneGpu;
+use crate::gpu::trace_rays::RayTracer;
+use crate::gpu::GpuContext;
+use crate::layout::TexelParams;
+use crate::maps::ParamMaps;
+use crate::methods::photon::{IterationStats, PhotonMethodOptions};
+use crate::methods::radiosity::{Links, RadiosityOptions};
+use crate::methods::{self, Estimate, FitOptions, Status};
+use crate::observe::{Geometry, Observations};
+use crate::plan::{self, Plan, PlanOptions};
+use crate::plot::{Plot, Series, COLORS};
+use crate::scene::Scene;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+/// The inverse method whose result is written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Method I: inverse local rendering.
+    Local,
+    /// Method II: inverse radiosity.
+    Radiosity,
+    /// Method III: inverse photon mapping.
+    Photon,
+}
+
+/// Which lights' shots to estimate from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum LightChoice {
+    /// The planner's choice among the lights that have shots.
+    Plan,
+    /// Every light that has a shot.
+    All,
+    /// These light indices.
+    List(Vec<usize>),
+}
+
+/// Everything `estimate` can be told.
+#[derive(Clone, Debug)]
+pub struct EstimateOptions {
+    /// Method whose result is final.
+    pub method: Method,
+    /// Lights used.
+    pub lights: LightChoice,
+    /// Planner settings.
+    pub plan: PlanOptions,
+    /// Fitting settings.
+    pub fit: FitOptions,
+    /// Method II settings.
+    pub radiosity: RadiosityOptions,
+    /// Method III settings.
+    pub photon: PhotonMethodOptions,
+}
+
+impl Default for EstimateOptions {
+    fn default() -> Self {
+        EstimateOptions {
+            method: Method::Photon,
+            lights: LightChoice::Plan,
+            plan: PlanOptions::default(),
+            fit: FitOptions::default(),
+            radiosity: RadiosityOptions::default(),
+            photon: PhotonMethodOptions::default(),
+        }
+    }
+}
+
+/// Texels per status.
+#[derive(Clone, Debug, Serialize)]
+pub struct StatusCounts {
+    /// No triangle.
+    pub uncovered: usize,
+    /// No diffuse-only observation.
+    pub unobserved: usize,
+    /// Specular interpolated.
+    pub diffuse_only: usize,
+    /// Everything measured.
+    pub full: usize,
+}
+
+/// `report.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    /// Always `gpu-reflect/estimate-report@1`.
+    pub format: &'static str,
+    /// Written last: a report exists only for a finished run.
+    pub complete: bool,
+    /// Method of the written maps.
+    pub method: Method,
+    /// Adapter.
+    pub adapter: String,
+    /// Light indices used.
+    pub lights: Vec<usize>,
+    /// The plan (when lights were planned).
+    pub plan: Option<Plan>,
+    /// Observations used.
+    pub observations: usize,
+    /// Pixels masked for NaN, infinite or negative values.
+    pub bad_pixels: usize,
+    /// Relative residual of Method I and Method II.
+    pub residual_local: f64,
+    /// Relative residual of Method II.
+    pub residual_radiosity: Option<f64>,
+    /// Method III: relative residual per iteration (Fig. 9).
+    pub residuals: Vec<f64>,
+    /// Method III: the iteration kept (least residual).
+    pub chosen_iteration: Option<usize>,
+    /// Method III: per-iteration details.
+    pub iterations: Vec<IterationStats>,
+    /// Seconds per stage.
+    pub timings: BTreeMap<String, f64>,
+    /// Texels per status.
+    pub status: StatusCounts,
+    /// Simplex objective evaluations.
+    pub simplex_evals: u64,
+}
+
+/// All methods' results of one run.
+pub struct Outcome {
+    /// Method I.
+    pub local: Estimate,
+    /// Method II (when run).
+    pub radiosity: Option<Estimate>,
+    /// Method III (when run).
+    pub photon: Option<Estimate>,
+    /// The report.
+    pub report: Report,
+}
+
+impl Outcome {
+    /// The estimate of the requested method.
+    pub fn final_estimate(&self) -> &Estimate {
+        self.photon.as_ref().or(self.radiosity.as_ref()).unwrap_or(&self.local)
+    }
+}
+
+/// Loads the capture's mesh and builds its scene.
+pub fn load_scene(capture: &Capture) -> Result<Scene> {
+    let mesh = Mesh::load_obj(&capture.path(&capture.desc.mesh))?;
+    let tex = capture.desc.texture;
+    Ok(Scene::new(mesh, tex.width, tex.height))
+}
+
+/// Lights that have at least one shot, ascending.
+pub fn shot_lights(capture: &Capture) -> Vec<usize> {
+    let mut l: Vec<usize> = capture.desc.shots.iter().map(|s| s.light).collect();
+    l.sort_unstable();
+    l.dedup();
+    l
+}
+
+/// Runs the pipeline up to `opts.method`; `progress` gets one line per stage.
+pub fn run(
+    gpu: &GpuContext,
+    capture: &Capture,
+    scene: &Scene,
+    opts: &EstimateOptions,
+    mut progress: impl FnMut(&str),
+) -> Result<Outcome> {
+    let mut timings = BTreeMap::new();
+    let mut clock = Instant::now();
+    let mut lap = |name: &str, timings: &mut BTreeMap<String, f64>| {
+        timings.insert(name.to_string(), clock.elapsed().as_secs_f64());
+        clock = Instant::now();
+    };
+    let json = capture.root.join("capture.json");
+    let candidates = shot_lights(capture);
+    if candidates.is_empty() {
+        return Err(Error::invalid(&json, "the capture has no shots"));
+    }
+    if scene.atlas.covered() == 0 {
+        return Err(Error::invalid(
+            &capture.path(&capture.desc.mesh),
+            "no triangle covers any texel of the atlas",
+        ));
+    }
+    let tracer = RayTracer::new(gpu)?;
+    let scene_gpu = SceneGpu::new(gpu, scene)?;
+    let traced: Vec<usize> = match &opts.lights {
+        LightChoice::List(l) => {
+            for &i in l {
+                if !candidates.contains(&i) {
+                    return Err(Error::Argument(format!(
+                        "light {i} has no shot in {} (lights with shots: {:?})",
+                        json.display(),
+                        candidates
+                    )));
+                }
+            }
+            l.clone()
+        }
+        _ => candidates.clone(),
+    };
+    progress(&format!(
+        "tracing visibility of {} texels for {} cameras and {} lights",
+        scene.atlas.covered(),
+        capture.desc.cameras.len(),
+        traced.len()
+    ));
+    let geo = Geometry::build(gpu, &tracer, scene, &scene_gpu, capture, &traced)?;
+    if geo.cameras.iter().all(|c| !c.visible.iter().any(|v| *v)) {
+        return Err(Error::invalid(&json, "no camera sees any texel of the object"));
+    }
+    lap("visibility", &mut timings);
+    let (lights, plan) = match &opts.lights {
+        LightChoice::Plan => {
+            let p = plan::plan(scene, capture, &geo, &candidates, &opts.plan);
+            progress(&p.summary());
+            (p.lights.clone(), Some(p))
+        }
+        LightChoice::All => (candidates.clone(), None),
+        LightChoice::List(l) => (l.clone(), None),
+    };
+    lap("plan", &mut timings);
+    progress(&format!("reading the shots of lights {lights:?}"));
+    let obs = Observations::build(scene, capture, &geo, &lights)?;
+    lap("observations", &mut timings);
+    progress(&format!("{} observations; Method I (inverse local rendering)", obs.obs.len()));
+    let (local, mut evals, residual_local) = methods::local::estimate(scene, &obs, &opts.fit);
+    lap("method_local", &mut timings);
+    let mut radiosity = None;
+    let mut residual_radiosity = None;
+    let mut photon = None;
+    let (mut residuals, mut chosen, mut iterations) = (Vec::new(), None, Vec::new());
+    if opts.method != Method::Local {
+        progress("Method II (inverse radiosity)");
+        let links = Links::build(gpu, &tracer, scene, &scene_gpu, opts.radiosity.rays)?;
+        let (r, e, res) = methods::radiosity::estimate(
+            scene,
+            capture,
+            &geo,
+            &obs,
+            &links,
+            &lights,
+            &local,
+            &opts.fit,
+            &opts.radiosity,
+        );
+        evals += e;
+        residual_radiosity = Some(res);
+        radiosity = Some(r);
+        lap("method_radiosity", &mut timings);
+    }
+    if opts.method == Method::Photon {
+        progress(&format!(
+            "Method III (inverse photon mapping): {} iterations, {} photon paths per light",
+            opts.photon.iterations, opts.photon.photons.photons
+        ));
+        let photons = PhotonTracer::new(gpu)?;
+        let gatherer = Gatherer::new(gpu)?;
+        let start = radiosity.as_ref().expect("Method II ran");
+        let r = methods::photon::estimate(
+            gpu,
+            &photons,
+            &gatherer,
+            scene,
+            &scene_gpu,
+            capture,
+            &obs,
+            &lights,
+            start,
+            &opts.photon,
+            &opts.fit,
+            |done, total, res| progress(&format!("  iteration {done}/{total}: residual {:.4}%", res * 100.0)),
+        )?;
+        evals += r.evals;
+        residuals = r.iterations.iter().map(|i| i.residual).collect();
+        chosen = Some(r.chosen);
+        iterations = r.iterations;
+        photon = Some(r.best);
+        lap("method_photon", &mut timings);
+    }
+    let mut outcome = Outcome {
+        local,
+        radiosity,
+        photon,
+        report: Report {
+            format: "gpu-reflect/estimate-report@1",
+            complete: true,
+            method: opts.method,
+            adapter: gpu.describe(),
+            lights,
+            plan,
+            observations: obs.obs.len(),
+            bad_pixels: obs.bad_pixels,
+            residual_local,
+            residual_radiosity,
+            residuals,
+            chosen_iteration: chosen,
+            iterations,
+            timings,
+            status: StatusCounts { uncovered: 0, unobserved: 0, diffuse_only: 0, full: 0 },
+            simplex_evals: evals,
+        },
+    };
+    for e in
+        [Some(&mut outcome.local), outcome.radiosity.as_mut(), outcome.photon.as_mut()].into_iter().flatten()
+    {
+        clear_uncovered(e);
+    }
+    let c = outcome.final_estimate().status_counts();
+    outcome.report.status =
+        StatusCounts { uncovered: c[0], unobserved: c[1], diffuse_only: c[2], full: c[3] };
+    Ok(outcome)
+}
+
+/// Uncovered texels hold 0 (capture-format.md).
+fn clear_uncovered(e: &mut Estimate) {
+    for (p, s) in e.maps.texels.iter_mut().zip(&e.status) {
+        if *s == Status::Uncovered {
+            *p = TexelParams::default();
+        }
+    }
+}
+
+/// Writes the maps, `status.png`, previews and the plots of `e` into `out` (no report).
+pub fn write_maps(out: &Path, e: &Estimate) -> Result<()> {
+    e.maps.save(out)?;
+    let (w, h) = (e.maps.width, e.maps.height);
+    let status = image::GrayImage::from_raw(w, h, e.status_bytes()).expect("status has one byte per texel");
+    image_io::write_png(&out.join("status.png"), image::DynamicImage::ImageLuma8(status))
+}
+
+/// The Fig. 9 plot: relative residual per iteration, the kept one ringed.
+pub fn residual_plot(report: &Report) -> Plot {
+    let points: Vec<(f64, f64)> =
+        report.residuals.iter().enumerate().map(|(i, r)| ((i + 1) as f64, r * 100.0)).collect();
+    let mut series = vec![Series { label: "METHOD III".into(), color: COLORS[0], points, dashed: false }];
+    for (name, v, c) in [
+        ("METHOD I", Some(report.residual_local), COLORS[1]),
+        ("METHOD II", report.residual_radiosity, COLORS[2]),
+    ] {
+        if let (Some(v), true) = (v, !report.residuals.is_empty()) {
+            let n = report.residuals.len().max(2) as f64;
+            series.push(Series {
+                label: name.into(),
+                color: c,
+                points: vec![(1.0, v * 100.0), (n, v * 100.0)],
+                dashed: true,
+            });
+        }
+    }
+    Plot {
+        title: "RESIDUAL PER ITERATION".into(),
+        x_label: "ITERATION".into(),
+        y_label: "RESIDUAL (%)".into(),
+        marker: report.chosen_iteration.map(|c| ((c + 1) as f64, report.residuals[c] * 100.0)),
+        series,
+    }
+}
+
+/// Writes everything `estimate` promises into `out`; `report.json` goes last, so a folder with
+/// a report is complete.
+pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
+    let report_path = out.join("report.json");
+    // A re-run must never leave the previous report beside half-written maps.
+    if report_path.exists() {
+        std::fs::remove_file(&report_path).map_err(|e| Error::io(&report_path, e))?;
+    }
+    write_maps(out, outcome.final_estimate())?;
+    // The earlier methods' maps, for comparison.
+    let fin = outcome.report.method;
+    if fin != Method::Local {
+        write_maps(&out.join("methods/local"), &outcome.local)?;
+    }
+    if let (Some(r), Method::Photon) = (&outcome.radiosity, fin) {
+        write_maps(&out.join("methods/radiosity"), r)?;
+    }
+    if !outcome.report.residuals.is_empty() {
+        residual_plot(&outcome.report).save(&out.join("residuals.png"), 720, 420)?;
+    }
+    if let Some(p) = &outcome.report.plan {
+        let (w, h) = (outcome.local.maps.width, outcome.local.maps.height);
+        let g = image::GrayImage::from_raw(w, h, p.measurability_map()).expect("one byte per texel");
+        image_io::write_png(&out.join("measurability.png"), image::DynamicImage::ImageLuma8(g))?;
+    }
+    let json = serde_json::to_string_pretty(&outcome.report).expect("report serialises");
+    crate::fsutil::write_atomic(&report_path, json.as_bytes())
+}
+
+/// The three methods' maps side by side for comparison runs.
+pub fn maps_of(outcome: &Outcome) -> Vec<(&'static str, &ParamMaps)> {
+    let mut v = vec![("local", &outcome.local.maps)];
+    if let Some(r) = &outcome.radiosity {
+        v.push(("radiosity", &r.maps));
+    }
+    if let Some(p) = &outcome.photon {
+        v.push(("photon", &p.maps));
+    }
+    v
+}

@@ -1,0 +1,441 @@
+//! The inverse methods and what they share: the per-observation forward model, stage (a) (ρd by
+//! linear least squares on T_diff observations), stage (b) (ρs and α by downhill simplex), the
+//! residual of Eq. (5), and the interpolation of parameters a texel could not measure.
+//!
+//! Forward model of one observation (light l, camera c) at a texel with normal n:
+//!
+//! ```text
+//! L = ρd/π · (E_direct + E_ind) + ρs · (lobe(ωi, ωo; α) · E_direct + S_ind)
+//! ```
+//!
+//! with `lobe` the Ward specular term for ρs = 1, `E_ind` the indirect irradiance and `S_ind` the
+//! indirect radiance through the ρs = 1 lobe toward the camera. Method I sets both indirect terms
+//! to 0, Method II takes `E_ind` from inverse radiosity (`S_ind` = 0), Method III gathers both
+//! from photon maps traced with the current estimate.
+
+pub mod local;
+pub mod photon;
+pub mod radiosity;
+
+use crate::layout::TexelParams;
+use crate::maps::{ParamMaps, MIN_ALPHA};
+use crate::observe::{classify, Class, ClassifyOptions, Observation, Observations};
+use crate::plan::{NEED_DIFFUSE, NEED_SPECULAR};
+use crate::scene::Scene;
+use crate::simplex::{self, SimplexOptions};
+use glam::Vec3;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::f32::consts::PI;
+
+/// Indirect light of one observation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Indirect {
+    /// Indirect irradiance (RGB).
+    pub e: Vec3,
+    /// Indirect radiance through the ρs = 1 lobe toward the camera (RGB).
+    pub s: Vec3,
+}
+
+/// What a texel's parameters rest on (the values of `status.png`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Status {
+    /// No triangle covers the texel.
+    Uncovered = 0,
+    /// Covered but without a diffuse-only observation: every parameter interpolated.
+    Unobserved = 64,
+    /// ρd measured; ρs and α interpolated (the highlight was not observable).
+    DiffuseOnly = 128,
+    /// ρd, ρs and α all measured.
+    Full = 255,
+}
+
+/// Largest roughness the fit accepts.
+pub const MAX_ALPHA: f32 = 1.0;
+
+/// Largest ρs the fit accepts (a passive surface reflects at most what it receives).
+pub const MAX_RHO_S: f32 = 1.0;
+
+/// Settings shared by the methods.
+#[derive(Clone, Copy, Debug)]
+pub struct FitOptions {
+    /// Observation classes.
+    pub classify: ClassifyOptions,
+    /// Roughness assumed before anything is fitted.
+    pub alpha_guess: f32,
+    /// The simplex's stopping rule.
+    pub simplex: SimplexOptions,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            classify: ClassifyOptions::default(),
+            alpha_guess: 0.15,
+            simplex: SimplexOptions { max_evals: 300, f_tol: 1e-7, f_abs: 1e-14, x_tol: 1e-5 },
+        }
+    }
+}
+
+/// An estimate: the maps and what each texel rests on.
+#[derive(Clone, Debug)]
+pub struct Estimate {
+    /// Parameter maps.
+    pub maps: ParamMaps,
+    /// Per texel.
+    pub status: Vec<Status>,
+}
+
+impl Estimate {
+    /// Texels per status: uncovered, unobserved, diffuse only, full.
+    pub fn status_counts(&self) -> [usize; 4] {
+        let mut c = [0; 4];
+        for s in &self.status {
+            c[match s {
+                Status::Uncovered => 0,
+                Status::Unobserved => 1,
+                Status::DiffuseOnly => 2,
+                Status::Full => 3,
+            }] += 1;
+        }
+        c
+    }
+
+    /// `status.png` values.
+    pub fn status_bytes(&self) -> Vec<u8> {
+        self.status.iter().map(|s| *s as u8).collect()
+    }
+}
+
+/// Largest albedo the forward simulations use: an estimate above it (noise, or a local model's
+/// overestimate) would make light multiply between surfaces.
+pub const MAX_ALBEDO: f32 = 0.98;
+
+/// `p` limited to what a passive surface can do, for the forward simulations (radiosity solve,
+/// photon tracing); the maps themselves keep the fitted values.
+pub fn physical(p: &TexelParams) -> TexelParams {
+    TexelParams {
+        rho_d: p.rho_d.map(|v| v.clamp(0.0, MAX_ALBEDO)),
+        rho_s: p.rho_s.clamp(0.0, MAX_ALBEDO),
+        alpha: p.alpha.clamp(MIN_ALPHA, MAX_ALPHA),
+        _pad: p._pad,
+    }
+}
+
+/// The ρs = 1 Ward specular term, from precomputed cosines and tan²θh.
+fn lobe(ci: f32, co: f32, tan2: f32, alpha: f32) -> f32 {
+    if ci <= 0.0 || co <= 0.0 {
+        return 0.0;
+    }
+    let a2 = alpha * alpha;
+    (-tan2 / a2).exp() / (4.0 * PI * a2 * (ci * co).sqrt())
+}
+
+/// Geometry of one observation for the specular term.
+#[derive(Clone, Copy)]
+struct LobeGeometry {
+    ci: f32,
+    co: f32,
+    tan2: f32,
+}
+
+fn lobe_geometry(n: Vec3, o: &Observation) -> LobeGeometry {
+    let h = (o.wi + o.wo).normalize_or_zero();
+    let c = n.dot(h).max(1e-6);
+    LobeGeometry { ci: n.dot(o.wi), co: n.dot(o.wo), tan2: (1.0 - c * c).max(0.0) / (c * c) }
+}
+
+/// Modelled radiance of an observation.
+pub fn model(p: &TexelParams, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 {
+    let g = lobe_geometry(n, o);
+    Vec3::from(p.rho_d) / PI * (o.e_direct + ind.e)
+        + p.rho_s * (lobe(g.ci, g.co, g.tan2, p.alpha) * o.e_direct + ind.s)
+}
+
+/// Class of every observation under the current roughness (or `alpha_guess` where `maps` is `None`).
+pub fn classify_all(
+    scene: &Scene,
+    obs: &Observations,
+    maps: Option<&ParamMaps>,
+    opts: &FitOptions,
+) -> Vec<Class> {
+    (0..obs.texels())
+        .into_par_iter()
+        .flat_map_iter(|t| {
+            let n = scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z);
+            let a = maps.map(|m| m.texels[t].alpha).unwrap_or(opts.alpha_guess);
+            obs.of(t).iter().map(move |o| classify(n, o.wi, o.wo, a, &opts.classify)).collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// Per texel: (T_diff, T_spec) counts.
+pub fn class_counts(obs: &Observations, classes: &[Class]) -> Vec<(u32, u32)> {
+    (0..obs.texels())
+        .map(|t| {
+            let r = obs.start[t] as usize..obs.start[t + 1] as usize;
+            let c = &classes[r];
+            (
+                c.iter().filter(|c| **c == Class::Diffuse).count() as u32,
+                c.iter().filter(|c| **c == Class::Specular).count() as u32,
+            )
+        })
+        .collect()
+}
+
+/// Status of each texel from its class counts.
+pub fn statuses(scene: &Scene, counts: &[(u32, u32)]) -> Vec<Status> {
+    counts
+        .iter()
+        .zip(&scene.atlas.texels)
+        .map(|(c, t)| match t {
+            None => Status::Uncovered,
+            Some(_) if c.0 < NEED_DIFFUSE => Status::Unobserved,
+            Some(_) if c.1 < NEED_SPECULAR => Status::DiffuseOnly,
+            Some(_) => Status::Full,
+        })
+        .collect()
+}
+
+/// Stage (a): ρd per channel by linear least squares over the T_diff observations of every texel
+/// with status ≥ diffuse-only, the specular terms (direct and indirect) of the current ρs and α
+/// taken off first.
+pub fn fit_diffuse(
+    scene: &Scene,
+    obs: &Observations,
+    classes: &[Class],
+    indirect: &[Indirect],
+    status: &[Status],
+    maps: &mut ParamMaps,
+) {
+    maps.texels.par_iter_mut().enumerate().for_each(|(t, p)| {
+        if !matches!(status[t], Status::DiffuseOnly | Status::Full) {
+            return;
+        }
+        let n = scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z);
+        let (mut num, mut den) = (Vec3::ZERO, Vec3::ZERO);
+        let first = obs.start[t] as usize;
+        for (k, o) in obs.of(t).iter().enumerate() {
+            if classes[first + k] != Class::Diffuse {
+                continue;
+            }
+            let ind = &indirect[first + k];
+            let g = lobe_geometry(n, o);
+            let spec = p.rho_s * (lobe(g.ci, g.co, g.tan2, p.alpha) * o.e_direct + ind.s);
+            let x = (o.e_direct + ind.e) / PI;
+            num += x * (o.radiance - spec);
+            den += x * x;
+        }
+        let rd = Vec3::select(den.cmpgt(Vec3::ZERO), num / den.max(Vec3::splat(1e-30)), Vec3::ZERO);
+        p.rho_d = rd.max(Vec3::ZERO).into();
+    });
+}
+
+/// Stage (b): ρs and α per fully observed texel by downhill simplex over (ρs, ln α) on the squared
+/// error of all its observations with ρd fixed; started from the better of the current values
+/// and a coarse scan of α (ρs in closed form at each α).
+pub fn fit_specular(
+    scene: &Scene,
+    obs: &Observations,
+    indirect: &[Indirect],
+    status: &[Status],
+    maps: &mut ParamMaps,
+    opts: &FitOptions,
+) -> u64 {
+    let evals: Vec<u32> = maps
+        .texels
+        .par_iter_mut()
+        .enumerate()
+        .map(|(t, p)| {
+            if status[t] != Status::Full {
+                return 0;
+            }
+            let n = scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z);
+            let first = obs.start[t] as usize;
+            let rd = Vec3::from(p.rho_d) / PI;
+            // Residual radiance after the diffuse part, and what the specular part multiplies.
+            let terms: Vec<(Vec3, LobeGeometry, Vec3, Vec3)> = obs
+                .of(t)
+                .iter()
+                .enumerate()
+                .map(|(k, o)| {
+                    let ind = &indirect[first + k];
+                    (o.radiance - rd * (o.e_direct + ind.e), lobe_geometry(n, o), o.e_direct, ind.s)
+                })
+                .collect();
+            let sse = |rho_s: f32, alpha: f32| -> f64 {
+                terms
+                    .iter()
+                    .map(|(r, g, e, s)| {
+                        let d = *r - rho_s * (lobe(g.ci, g.co, g.tan2, alpha) * *e + *s);
+                        d.length_squared() as f64
+                    })
+                    .sum()
+            };
+            let closed_form = |alpha: f32| -> f32 {
+                let (mut num, mut den) = (0.0f32, 0.0f32);
+                for (r, g, e, s) in &terms {
+                    let x = lobe(g.ci, g.co, g.tan2, alpha) * *e + *s;
+                    num += x.dot(*r);
+                    den += x.dot(x);
+                }
+                if den > 0.0 {
+                    (num / den).clamp(0.0, MAX_RHO_S)
+                } else {
+                    0.0
+                }
+            };
+            let mut start = (p.rho_s.clamp(0.0, MAX_RHO_S), p.alpha.clamp(MIN_ALPHA, MAX_ALPHA));
+            let mut best = sse(start.0, start.1);
+            for k in 0..12 {
+                let a = 0.02 * (MAX_ALPHA / 0.02).powf(k as f32 / 11.0) * 0.6;
+                let rs = closed_form(a);
+                let f = sse(rs, a);
+                if f < best {
+                    best = f;
+                    start = (rs, a);
+                }
+            }
+            let (lo, hi) = ((MIN_ALPHA as f64).ln(), (MAX_ALPHA as f64).ln());
+            let objective = |x: &[f64; 2]| {
+                if x[0] < 0.0 || x[0] > MAX_RHO_S as f64 || x[1] < lo || x[1] > hi {
+                    return f64::INFINITY;
+                }
+                sse(x[0] as f32, x[1].exp() as f32)
+            };
+            let x0 = [start.0 as f64, (start.1 as f64).ln()];
+            let m = simplex::minimize(objective, x0, [0.25 * x0[0] + 0.01, 0.2], &opts.simplex);
+            if m.f <= best {
+                p.rho_s = m.x[0] as f32;
+                p.alpha = (m.x[1].exp() as f32).clamp(MIN_ALPHA, MAX_ALPHA);
+            } else {
+                p.rho_s = start.0;
+                p.alpha = start.1;
+            }
+            m.evals + 12
+        })
+        .collect();
+    evals.iter().map(|e| *e as u64).sum()
+}
+
+/// Sum of squared differences (Eq. 5) between observed and modelled radiance over every
+/// observation of texels with status ≥ diffuse-only, and the sum of squared observations.
+pub fn residual(
+    scene: &Scene,
+    obs: &Observations,
+    indirect: &[Indirect],
+    status: &[Status],
+    maps: &ParamMaps,
+) -> (f64, f64) {
+    (0..obs.texels())
+        .into_par_iter()
+        .filter(|t| matches!(status[*t], Status::DiffuseOnly | Status::Full))
+        .map(|t| {
+            let n = scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z);
+            let first = obs.start[t] as usize;
+            obs.of(t).iter().enumerate().fold((0.0, 0.0), |acc, (k, o)| {
+                let d = o.radiance - model(&maps.texels[t], n, o, &indirect[first + k]);
+                (acc.0 + d.length_squared() as f64, acc.1 + o.radiance.length_squared() as f64)
+            })
+        })
+        .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
+}
+
+/// Which parameters [`fill`] interpolates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fill {
+    /// ρd (texels without a diffuse measurement).
+    Diffuse,
+    /// ρs and α (texels without a specular measurement).
+    Specular,
+}
+
+/// Fills the texels where `known` is false (and a triangle covers them) from the nearest known
+/// texels of the same chart along their row and their column, linearly between the two sides
+/// (the paper interpolates along rows), weighting row and column by inverse distance; texels
+/// with no known texel in either line take the median of all known texels.
+pub fn fill(scene: &Scene, maps: &mut ParamMaps, known: &[bool], what: Fill) {
+    let (w, h) = (maps.width as usize, maps.height as usize);
+    let covered = |i: usize| scene.atlas.texels[i].is_some();
+    let get = |p: &TexelParams| -> [f32; 3] {
+        match what {
+            Fill::Diffuse => p.rho_d,
+            Fill::Specular => [p.rho_s, p.alpha.ln(), 0.0],
+        }
+    };
+    let src = maps.texels.clone();
+    // Nearest known texel walking from (x, y) by (dx, dy) without leaving the chart.
+    let walk = |x: usize, y: usize, dx: i64, dy: i64| -> Option<(usize, f32)> {
+        let (mut cx, mut cy, mut steps) = (x as i64, y as i64, 0usize);
+        loop {
+            cx += dx;
+            cy += dy;
+            steps += 1;
+            if cx < 0 || cy < 0 || cx >= w as i64 || cy >= h as i64 {
+                return None;
+            }
+            let i = cy as usize * w + cx as usize;
+            if !covered(i) {
+                return None;
+            }
+            if known[i] {
+                return Some((i, steps as f32));
+            }
+        }
+    };
+    let line = |x: usize, y: usize, dx: i64, dy: i64| -> Option<([f32; 3], f32)> {
+        let a = walk(x, y, -dx, -dy);
+        let b = walk(x, y, dx, dy);
+        let v = |i: usize| get(&src[i]);
+        match (a, b) {
+            (Some((i, da)), Some((j, db))) => {
+                let t = da / (da + db);
+                let (va, vb) = (v(i), v(j));
+                Some(([0, 1, 2].map(|c| va[c] + (vb[c] - va[c]) * t), da.min(db)))
+            }
+            (Some((i, d)), None) | (None, Some((i, d))) => Some((v(i), d)),
+            (None, None) => None,
+        }
+    };
+    let mut known_vals: Vec<[f32; 3]> = (0..w * h).filter(|&i| known[i]).map(|i| get(&src[i])).collect();
+    let median: [f32; 3] = [0, 1, 2].map(|c| {
+        if known_vals.is_empty() {
+            return match (what, c) {
+                (Fill::Specular, 1) => 0.15f32.ln(),
+                _ => 0.0,
+            };
+        }
+        known_vals.sort_by(|a, b| a[c].total_cmp(&b[c]));
+        known_vals[known_vals.len() / 2][c]
+    });
+    maps.texels.par_iter_mut().enumerate().for_each(|(i, p)| {
+        if known[i] || !covered(i) {
+            return;
+        }
+        let (x, y) = (i % w, i / w);
+        let v = match (line(x, y, 1, 0), line(x, y, 0, 1)) {
+            (Some((a, da)), Some((b, db))) => {
+                let (wa, wb) = (1.0 / da, 1.0 / db);
+                [0, 1, 2].map(|c| (a[c] * wa + b[c] * wb) / (wa + wb))
+            }
+            (Some((a, _)), None) | (None, Some((a, _))) => a,
+            (None, None) => median,
+        };
+        match what {
+            Fill::Diffuse => p.rho_d = v,
+            Fill::Specular => {
+                p.rho_s = v[0].max(0.0);
+                p.alpha = v[1].exp().clamp(MIN_ALPHA, MAX_ALPHA);
+            }
+        }
+    });
+}
+
+/// Fills what each texel's status says was not measured.
+pub fn fill_unmeasured(scene: &Scene, maps: &mut ParamMaps, status: &[Status]) {
+    let has_diffuse: Vec<bool> =
+        status.iter().map(|s| matches!(s, Status::DiffuseOnly | Status::Full)).collect();
+    fill(scene, maps, &has_diffuse, Fill::Diffuse);
+    let has_specular: Vec<bool> = status.iter().map(|s| *s == Status::Full).collect();
+    fill(scene, maps, &has_specular, Fill::Specular);
+}

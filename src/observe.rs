@@ -1,0 +1,377 @@
+//! Observations in texel space: for every shot, each texel the camera sees and the light
+//! reaches becomes one observation (radiance, light and view directions, direct irradiance).
+//!
+//! The geometry part runs on the GPU as ray batches (`trace_rays.wgsl`): the camera's primary
+//! hits per pixel, camera visibility per texel (a ray from the texel to the camera meets nothing)
+//! and light visibility per texel (a shadow ray). The host projects each texel into the image
+//! and takes the radiance bilinearly from the *clean* pixels around it: pixels that see the
+//! texel's own surface, whose neighbours see the same surface (so pixels straddling a silhouette
+//! or a crease, whose values mix two surfaces, are left out) and whose value is finite and ≥ 0.
+
+use crate::camera::Frame;
+use crate::capture::image_io::{self, RgbImage};
+use crate::capture::Capture;
+use crate::error::{Error, Result};
+use crate::gpu::scene::SceneGpu;
+use crate::gpu::trace_rays::RayTracer;
+use crate::gpu::GpuContext;
+use crate::layout::{GpuRay, NONE};
+use crate::scene::Scene;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Least cosine between the normal and the view or light direction for an observation.
+pub const MIN_COS: f32 = 0.1;
+
+/// Least share of the bilinear weight that clean pixels must carry for a sample.
+pub const MIN_WEIGHT: f32 = 0.3;
+
+/// What one camera's pixels see.
+pub struct CameraView {
+    /// Camera name in the capture.
+    pub name: String,
+    /// Its frame.
+    pub frame: Frame,
+    /// Per pixel: the surface point and normal seen, `None` for background.
+    pub hits: Vec<Option<(Vec3, Vec3)>>,
+    /// Per pixel: sees one surface together with its 4-neighbours.
+    pub clean: Vec<bool>,
+    /// Per texel: the texel is in front of and unoccluded from the camera, at a usable angle.
+    pub visible: Vec<bool>,
+}
+
+/// Geometry of a capture: what every camera sees and what every light reaches, per texel.
+pub struct Geometry {
+    /// Cameras in the capture's (sorted) order.
+    pub cameras: Vec<CameraView>,
+    /// Per light of the capture: per texel, lit at a usable angle (empty for lights not traced).
+    pub lit: Vec<Vec<bool>>,
+}
+
+fn offset_ray(pos: Vec3, normal: Vec3, target: Vec3, off: f32) -> GpuRay {
+    let o = pos + normal * off;
+    let d = target - o;
+    GpuRay { origin: o.into(), tmax: 1.0, dir: d.into(), _pad: 0 }
+}
+
+/// Same surface: normals within ~25° and `q` near the tangent plane at `p`.
+fn same_surface(p: Vec3, n: Vec3, q: Vec3, m: Vec3, footprint: f32) -> bool {
+    n.dot(m) >= 0.9 && n.dot(q - p).abs() <= (0.1 * (q - p).length()).max(footprint)
+}
+
+impl Geometry {
+    /// Traces camera and light visibility for `lights` (indices into the capture's lights).
+    pub fn build(
+        gpu: &GpuContext,
+        tracer: &RayTracer,
+        scene: &Scene,
+        scene_gpu: &SceneGpu,
+        capture: &Capture,
+        lights: &[usize],
+    ) -> Result<Geometry> {
+        let off = scene.radius * 1e-4;
+        let covered: Vec<(usize, Vec3, Vec3)> = scene
+            .atlas
+            .texels
+            .iter()
+            .enumerate()
+            .filter_map(|(i, t)| t.map(|t| (i, t.pos, t.normal)))
+            .collect();
+        let n_texels = scene.atlas.texels.len();
+        let mut cameras = Vec::new();
+        for (name, cam) in &capture.desc.cameras {
+            let frame = Frame::new(cam);
+            let (w, h) = (frame.width, frame.height);
+            let rays: Vec<GpuRay> = (0..w * h)
+                .map(|i| GpuRay {
+                    origin: frame.origin.into(),
+                    tmax: f32::MAX,
+                    dir: frame.ray(i % w, i / w).into(),
+                    _pad: 0,
+                })
+                .collect();
+            let hits_raw = tracer.trace(gpu, scene_gpu, &rays)?;
+            let hits: Vec<Option<(Vec3, Vec3)>> = hits_raw
+                .iter()
+                .zip(&rays)
+                .map(|(hit, r)| {
+                    (hit.tri != NONE).then(|| {
+                        let t = &scene.mesh.triangles[hit.tri as usize];
+                        (Vec3::from(r.origin) + Vec3::from(r.dir) * hit.t, t.normal(hit.u, hit.v))
+                    })
+                })
+                .collect();
+            let pixel_angle = 2.0 * (cam.fov_y_deg.to_radians() * 0.5).tan() / h as f32;
+            let clean: Vec<bool> = (0..(w * h) as usize)
+                .map(|i| {
+                    let Some((p, n)) = hits[i] else { return false };
+                    let fp = pixel_angle * (p - frame.origin).length();
+                    let (x, y) = ((i as u32 % w) as i64, (i as u32 / w) as i64);
+                    [(-1, 0), (1, 0), (0, -1), (0, 1)].iter().all(|(dx, dy)| {
+                        let (nx, ny) = (x + dx, y + dy);
+                        if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                            return true;
+                        }
+                        match hits[(ny * w as i64 + nx) as usize] {
+                            Some((q, m)) => same_surface(p, n, q, m, fp),
+                            None => false,
+                        }
+                    })
+                })
+                .collect();
+            let facing: Vec<&(usize, Vec3, Vec3)> = covered
+                .iter()
+                .filter(|(_, p, n)| n.dot((frame.origin - *p).normalize_or_zero()) >= MIN_COS)
+                .collect();
+            let rays: Vec<GpuRay> =
+                facing.iter().map(|(_, p, n)| offset_ray(*p, *n, frame.origin, off)).collect();
+            let vis = tracer.trace(gpu, scene_gpu, &rays)?;
+            let mut visible = vec![false; n_texels];
+            for ((i, _, _), hit) in facing.iter().zip(&vis) {
+                visible[*i] = hit.tri == NONE;
+            }
+            cameras.push(CameraView { name: name.clone(), frame, hits, clean, visible });
+        }
+        let mut lit = vec![Vec::new(); capture.desc.lights.len()];
+        for &l in lights {
+            let lp = Vec3::from(capture.desc.lights[l].position);
+            let facing: Vec<&(usize, Vec3, Vec3)> =
+                covered.iter().filter(|(_, p, n)| n.dot((lp - *p).normalize_or_zero()) >= MIN_COS).collect();
+            let rays: Vec<GpuRay> = facing.iter().map(|(_, p, n)| offset_ray(*p, *n, lp, off)).collect();
+            let vis = tracer.trace(gpu, scene_gpu, &rays)?;
+            let mut v = vec![false; n_texels];
+            for ((i, _, _), hit) in facing.iter().zip(&vis) {
+                v[*i] = hit.tri == NONE;
+            }
+            lit[l] = v;
+        }
+        Ok(Geometry { cameras, lit })
+    }
+
+    /// Index of a camera by name.
+    pub fn camera_index(&self, name: &str) -> Option<usize> {
+        self.cameras.iter().position(|c| c.name == name)
+    }
+}
+
+/// One texel seen in one shot.
+#[derive(Clone, Copy, Debug)]
+pub struct Observation {
+    /// Shot index in the capture.
+    pub shot: u32,
+    /// Light index in the capture.
+    pub light: u32,
+    /// Camera index in [`Geometry::cameras`].
+    pub camera: u32,
+    /// Observed radiance (RGB).
+    pub radiance: Vec3,
+    /// Unit direction toward the light.
+    pub wi: Vec3,
+    /// Unit direction toward the camera.
+    pub wo: Vec3,
+    /// Irradiance of the direct light, I·cosθi/d² (RGB).
+    pub e_direct: Vec3,
+}
+
+/// Every observation, grouped by texel.
+pub struct Observations {
+    /// `obs[start[t]..start[t + 1]]` are texel t's.
+    pub start: Vec<u32>,
+    /// All observations.
+    pub obs: Vec<Observation>,
+    /// Pixels masked because their value was NaN, infinite or negative.
+    pub bad_pixels: usize,
+}
+
+impl Observations {
+    /// Texel `t`'s observations.
+    pub fn of(&self, t: usize) -> &[Observation] {
+        &self.obs[self.start[t] as usize..self.start[t + 1] as usize]
+    }
+
+    /// Number of texels.
+    pub fn texels(&self) -> usize {
+        self.start.len() - 1
+    }
+
+    /// Samples every shot of `capture` whose light is in `lights` (indices into the capture's
+    /// lights, each traced in `geo`).
+    pub fn build(scene: &Scene, capture: &Capture, geo: &Geometry, lights: &[usize]) -> Result<Observations> {
+        let n_texels = scene.atlas.texels.len();
+        let shots: Vec<(usize, &crate::capture::Shot)> =
+            capture.desc.shots.iter().enumerate().filter(|(_, s)| lights.contains(&s.light)).collect();
+        let per_shot: Vec<(Vec<(u32, Observation)>, usize)> = shots
+            .par_iter()
+            .map(|&(si, shot)| -> Result<(Vec<(u32, Observation)>, usize)> {
+                let path = capture.path(&shot.image);
+                let ci = geo.camera_index(&shot.camera).ok_or_else(|| {
+                    Error::invalid(
+                        &capture.root.join("capture.json"),
+                        format!("shot {si} names unknown camera \"{}\"", shot.camera),
+                    )
+                })?;
+                let view = &geo.cameras[ci];
+                let img = image_io::read_rgb(&path, capture.desc.image_encoding)?;
+                if (img.width, img.height) != (view.frame.width, view.frame.height) {
+                    return Err(Error::invalid(
+                        &path,
+                        format!(
+                            "image is {}×{} but camera \"{}\" is {}×{}",
+                            img.width, img.height, shot.camera, view.frame.width, view.frame.height
+                        ),
+                    ));
+                }
+                let bad = img.pixels.iter().filter(|p| p.iter().any(|v| !v.is_finite() || *v < 0.0)).count();
+                let light = &capture.desc.lights[shot.light];
+                let (lp, li) = (Vec3::from(light.position), Vec3::from(light.intensity));
+                let lit = &geo.lit[shot.light];
+                let mut out = Vec::new();
+                for (t, texel) in scene.atlas.texels.iter().enumerate() {
+                    let Some(texel) = texel else { continue };
+                    if !view.visible[t] || !lit[t] {
+                        continue;
+                    }
+                    let Some(radiance) = sample(&img, view, texel.pos, texel.normal) else { continue };
+                    let to_light = lp - texel.pos;
+                    let d2 = to_light.length_squared();
+                    let wi = to_light / d2.sqrt();
+                    let wo = (view.frame.origin - texel.pos).normalize();
+                    let e_direct = li * texel.normal.dot(wi) / d2;
+                    out.push((
+                        t as u32,
+                        Observation {
+                            shot: si as u32,
+                            light: shot.light as u32,
+                            camera: ci as u32,
+                            radiance,
+                            wi,
+                            wo,
+                            e_direct,
+                        },
+                    ));
+                }
+                Ok((out, bad))
+            })
+            .collect::<Result<_>>()?;
+        let mut counts = vec![0u32; n_texels + 1];
+        for (list, _) in &per_shot {
+            for (t, _) in list {
+                counts[*t as usize + 1] += 1;
+            }
+        }
+        for i in 0..n_texels {
+            counts[i + 1] += counts[i];
+        }
+        let start = counts.clone();
+        let mut fill = counts;
+        let total = start[n_texels] as usize;
+        let mut obs = vec![
+            Observation {
+                shot: 0,
+                light: 0,
+                camera: 0,
+                radiance: Vec3::ZERO,
+                wi: Vec3::Z,
+                wo: Vec3::Z,
+                e_direct: Vec3::ZERO
+            };
+            total
+        ];
+        let mut bad_pixels = 0;
+        for (list, bad) in per_shot {
+            bad_pixels += bad;
+            for (t, o) in list {
+                obs[fill[t as usize] as usize] = o;
+                fill[t as usize] += 1;
+            }
+        }
+        Ok(Observations { start, obs, bad_pixels })
+    }
+}
+
+/// Radiance at the projection of `pos`, bilinear over the clean pixels that see its surface.
+fn sample(img: &RgbImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option<Vec3> {
+    let f = &view.frame;
+    let d = pos - f.origin;
+    let z = d.dot(f.forward);
+    if z <= 0.0 {
+        return None;
+    }
+    let (w, h) = (f.width as f32, f.height as f32);
+    let x = d.dot(f.right) / (z * f.right.length_squared());
+    let y = d.dot(f.up) / (z * f.up.length_squared());
+    let (px, py) = ((x + 1.0) * 0.5 * w - 0.5, (1.0 - y) * 0.5 * h - 0.5);
+    let (x0, y0) = (px.floor(), py.floor());
+    let (fx, fy) = (px - x0, py - y0);
+    let footprint = 2.0 * f.up.length() / h * z;
+    let (mut sum, mut weight) = (Vec3::ZERO, 0.0f32);
+    for (dx, dy, wgt) in
+        [(0, 0, (1.0 - fx) * (1.0 - fy)), (1, 0, fx * (1.0 - fy)), (0, 1, (1.0 - fx) * fy), (1, 1, fx * fy)]
+    {
+        let (ix, iy) = (x0 as i64 + dx, y0 as i64 + dy);
+        if ix < 0 || iy < 0 || ix >= f.width as i64 || iy >= f.height as i64 || wgt <= 0.0 {
+            continue;
+        }
+        let i = (iy * f.width as i64 + ix) as usize;
+        if !view.clean[i] {
+            continue;
+        }
+        let Some((q, m)) = view.hits[i] else { continue };
+        if !same_surface(pos, normal, q, m, footprint) {
+            continue;
+        }
+        let v = img.pixels[i];
+        if v.iter().any(|c| !c.is_finite() || *c < 0.0) {
+            continue;
+        }
+        sum += Vec3::from(v) * wgt;
+        weight += wgt;
+    }
+    (weight >= MIN_WEIGHT).then(|| sum / weight)
+}
+
+/// How an observation can be used (the paper's T_diff, T_spec, T_none).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Class {
+    /// The specular lobe is negligible: ρd alone explains the radiance.
+    Diffuse,
+    /// A strong highlight is expected.
+    Specular,
+    /// Neither: in the lobe's tail.
+    None,
+}
+
+/// Thresholds of the classification, on the lobe's shape exp(−tan²θh/α²) (1 at the peak).
+#[derive(Clone, Copy, Debug)]
+pub struct ClassifyOptions {
+    /// T_diff when tanθh ≥ `diffuse_tan` · α (lobe ≤ e^(−9) ≈ 1.2·10⁻⁴ of its peak at 3).
+    pub diffuse_tan: f32,
+    /// T_spec when tanθh ≤ `specular_tan` · α (lobe ≥ e^(−2) ≈ 14% of its peak at √2).
+    pub specular_tan: f32,
+    /// Range the roughness guess is clamped to before classifying.
+    pub alpha_range: (f32, f32),
+}
+
+impl Default for ClassifyOptions {
+    fn default() -> Self {
+        ClassifyOptions { diffuse_tan: 3.0, specular_tan: std::f32::consts::SQRT_2, alpha_range: (0.03, 0.3) }
+    }
+}
+
+/// Class of an observation at normal `n` given the roughness guess `alpha`.
+pub fn classify(n: Vec3, wi: Vec3, wo: Vec3, alpha: f32, opts: &ClassifyOptions) -> Class {
+    let a = alpha.clamp(opts.alpha_range.0, opts.alpha_range.1);
+    let h = (wi + wo).normalize_or_zero();
+    let c = n.dot(h).clamp(-1.0, 1.0);
+    if c <= 0.0 {
+        return Class::Diffuse;
+    }
+    let tan = (1.0 - c * c).max(0.0).sqrt() / c;
+    if tan >= opts.diffuse_tan * a {
+        Class::Diffuse
+    } else if tan <= opts.specular_tan * a {
+        Class::Specular
+    } else {
+        Class::None
+    }
+}
