@@ -182,7 +182,7 @@ pub fn run(
     }
     if scene.atlas.covered() == 0 {
         return Err(Error::invalid(
-            &capture.path(&capture.desc.mesh),
+            capture.path(&capture.desc.mesh),
             "no triangle covers any texel of the atlas",
         ));
     }

@@ -206,7 +206,7 @@ impl Observations {
                 let path = capture.path(&shot.image);
                 let ci = geo.camera_index(&shot.camera).ok_or_else(|| {
                     Error::invalid(
-                        &capture.root.join("capture.json"),
+                        capture.root.join("capture.json"),
                         format!("shot {si} names unknown camera \"{}\"", shot.camera),
                     )
                 })?;

@@ -364,9 +364,16 @@ pub fn fill(scene: &Scene, maps: &mut ParamMaps, known: &[bool], what: Fill) {
         }
     };
     let src = maps.texels.clone();
+    let spacing = texel_spacing(scene);
+    // Neighbouring texels of one chart: close on the surface and facing alike.
+    let joined = |a: usize, b: usize| match (scene.atlas.texels[a], scene.atlas.texels[b]) {
+        (Some(p), Some(q)) => p.pos.distance(q.pos) <= 4.0 * spacing && p.normal.dot(q.normal) >= 0.5,
+        _ => false,
+    };
     // Nearest known texel walking from (x, y) by (dx, dy) without leaving the chart.
     let walk = |x: usize, y: usize, dx: i64, dy: i64| -> Option<(usize, f32)> {
         let (mut cx, mut cy, mut steps) = (x as i64, y as i64, 0usize);
+        let mut prev = y * w + x;
         loop {
             cx += dx;
             cy += dy;
@@ -375,12 +382,13 @@ pub fn fill(scene: &Scene, maps: &mut ParamMaps, known: &[bool], what: Fill) {
                 return None;
             }
             let i = cy as usize * w + cx as usize;
-            if !covered(i) {
+            if !covered(i) || !joined(prev, i) {
                 return None;
             }
             if known[i] {
                 return Some((i, steps as f32));
             }
+            prev = i;
         }
     };
     let line = |x: usize, y: usize, dx: i64, dy: i64| -> Option<([f32; 3], f32)> {
@@ -429,6 +437,24 @@ pub fn fill(scene: &Scene, maps: &mut ParamMaps, known: &[bool], what: Fill) {
             }
         }
     });
+}
+
+/// Median distance on the surface between horizontally adjacent covered texels.
+fn texel_spacing(scene: &Scene) -> f32 {
+    let w = scene.tex_w() as usize;
+    let t = &scene.atlas.texels;
+    let mut d: Vec<f32> = (0..t.len())
+        .filter(|i| (i + 1) % w != 0)
+        .filter_map(|i| match (t[i], t[i + 1]) {
+            (Some(a), Some(b)) => Some(a.pos.distance(b.pos)),
+            _ => None,
+        })
+        .collect();
+    if d.is_empty() {
+        return f32::MAX;
+    }
+    d.sort_by(f32::total_cmp);
+    d[d.len() / 2]
 }
 
 /// Fills what each texel's status says was not measured.

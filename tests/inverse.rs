@@ -1,0 +1,182 @@
+//! Round trips of the inverse methods: truth maps → independent CPU path tracer → capture →
+//! estimate → maps back, on the paper's Object A (uniform glossy fold, Setup 2).
+
+mod common;
+
+use gpu_reflect::capture::Capture;
+use gpu_reflect::compare::{param_errors, ParamErrors};
+use gpu_reflect::estimate::{self, EstimateOptions, LightChoice, Method, Outcome};
+use gpu_reflect::maps::ParamMaps;
+use gpu_reflect::methods::Status;
+use gpu_reflect::scene::Scene;
+use gpu_reflect::synth::{self, SynthOptions};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// The glossy fold at 64² texels, 48² images, 512 paths per pixel (≈1–2% noise) plus 0.5%
+/// sensor noise; synthesised once per test run.
+fn fold_capture() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("inverse-fold-glossy");
+        let _ = std::fs::remove_dir_all(&dir);
+        let opts = SynthOptions { size: 64, image: 48, spp: 512, noise: 0.005, seed: 3 };
+        synth::write_capture("fold-glossy", &dir, &opts, |_, _| {}).expect("synthesise the fold");
+        dir
+    })
+}
+
+struct Run {
+    scene: Scene,
+    truth: ParamMaps,
+    outcome: Outcome,
+}
+
+fn truth_of(cap: &Capture) -> ParamMaps {
+    let t = cap.desc.truth.as_ref().expect("synthetic captures carry truth");
+    let tex = cap.desc.texture;
+    ParamMaps::load_files(
+        &cap.path(&t.diffuse),
+        &cap.path(&t.specular),
+        &cap.path(&t.roughness),
+        tex.width,
+        tex.height,
+    )
+    .expect("truth maps")
+}
+
+fn estimate_fold(lights: LightChoice, iterations: usize) -> Run {
+    let gpu = common::gpu();
+    let cap = Capture::load(fold_capture()).expect("capture");
+    let scene = estimate::load_scene(&cap).expect("scene");
+    let mut opts = EstimateOptions { method: Method::Photon, lights, ..Default::default() };
+    opts.photon.iterations = iterations;
+    opts.photon.photons.photons = 200_000;
+    let outcome = estimate::run(&gpu, &cap, &scene, &opts, |l| eprintln!("{l}")).expect("estimate");
+    Run { truth: truth_of(&cap), scene, outcome }
+}
+
+fn planned() -> &'static Run {
+    static RUN: OnceLock<Run> = OnceLock::new();
+    RUN.get_or_init(|| estimate_fold(LightChoice::Plan, 10))
+}
+
+fn errors(run: &Run, maps: &ParamMaps, status: &[Status], band: Option<f32>) -> ParamErrors {
+    param_errors(maps, &run.truth, |i| {
+        let near = match (band, run.scene.atlas.texels[i]) {
+            (Some(d), Some(t)) => glam::Vec2::new(t.pos.x, t.pos.z).length() <= d,
+            (Some(_), None) => false,
+            (None, _) => true,
+        };
+        status[i] == Status::Full && near
+    })
+}
+
+#[test]
+fn photon_mapping_recovers_the_glossy_fold() {
+    let run = planned();
+    let est = run.outcome.photon.as_ref().expect("Method III ran");
+    let e = errors(run, &est.maps, &est.status, None);
+    eprintln!("Method III over {} fully estimated texels: {e:?}", e.texels);
+    let covered = run.scene.atlas.covered();
+    assert!(e.texels * 2 > covered, "only {} of {covered} texels fully estimated", e.texels);
+    assert!(e.diffuse.rmse <= 0.02, "ρd RMSE {:.4} > 0.02", e.diffuse.rmse);
+    assert!(e.specular.median_rel <= 0.20, "ρs median relative error {:.3} > 20%", e.specular.median_rel);
+    assert!(e.roughness.median_rel <= 0.15, "α median relative error {:.3} > 15%", e.roughness.median_rel);
+}
+
+#[test]
+fn interreflection_bias_near_the_fold_is_removed() {
+    let run = planned();
+    let photon = run.outcome.photon.as_ref().expect("Method III ran");
+    let radiosity = run.outcome.radiosity.as_ref().expect("Method II ran");
+    // The same texels for all three methods: those whose ρd Method III measured, within 2 cm.
+    let bias = |maps: &ParamMaps| {
+        let (mut sum, mut sum2, mut n) = (0f64, 0f64, 0f64);
+        for (i, t) in run.scene.atlas.texels.iter().enumerate() {
+            let Some(t) = t else { continue };
+            let measured = matches!(photon.status[i], Status::Full | Status::DiffuseOnly);
+            if !measured || glam::Vec2::new(t.pos.x, t.pos.z).length() > 0.02 {
+                continue;
+            }
+            for c in 0..3 {
+                let d = (maps.texels[i].rho_d[c] - run.truth.texels[i].rho_d[c]) as f64;
+                sum += d;
+                sum2 += d * d;
+                n += 1.0;
+            }
+        }
+        assert!(n >= 60.0, "only {} texel channels in the band", n);
+        (sum / n, (sum2 / n).sqrt())
+    };
+    let (b1, r1) = bias(&run.outcome.local.maps);
+    let (b2, r2) = bias(&radiosity.maps);
+    let (b3, r3) = bias(&photon.maps);
+    eprintln!("ρd within 2 cm of the fold: mean error / RMSE  I {b1:.4}/{r1:.4}  II {b2:.4}/{r2:.4}  III {b3:.4}/{r3:.4}");
+    assert!(b1 > 0.02 && b2 > 0.01, "Methods I and II should overestimate near the fold: {b1:.4}, {b2:.4}");
+    assert!(r3 <= r2 / 3.0, "Method III RMSE {r3:.4} > 1/3 of Method II's {r2:.4}");
+    assert!(r3 <= r1 / 5.0, "Method III RMSE {r3:.4} > 1/5 of Method I's {r1:.4}");
+}
+
+#[test]
+fn the_kept_iteration_has_the_least_residual_and_residuals_fall() {
+    let r = &planned().outcome.report;
+    let res = &r.residuals;
+    assert_eq!(res.len(), 10);
+    let chosen = r.chosen_iteration.expect("Method III chose an iteration");
+    let min = res.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert_eq!(res[chosen], min, "kept iteration {chosen} of {res:?}");
+    let radiosity = r.residual_radiosity.expect("Method II residual");
+    assert!(radiosity < r.residual_local, "Method II {radiosity} ≥ Method I {}", r.residual_local);
+    assert!(
+        min < radiosity * 0.8,
+        "Method III's best residual {min} is not clearly below Method II's {radiosity}"
+    );
+    let late = res[res.len() / 2..].iter().sum::<f64>() / (res.len() - res.len() / 2) as f64;
+    assert!(late < res[0], "residuals do not fall: {res:?}");
+}
+
+#[test]
+fn plan_makes_nearly_every_texel_measurable() {
+    let p = planned().outcome.report.plan.as_ref().expect("lights were planned");
+    eprintln!("{}", p.summary());
+    assert!(p.measurable_diffuse >= 99.0, "{}", p.summary());
+    assert!(p.measurable_specular >= 85.0, "{}", p.summary());
+    assert!(p.diffuse_lights <= p.lights.len() && p.lights.len() <= 16, "{}", p.summary());
+}
+
+#[test]
+fn unobservable_highlights_are_interpolated_not_fitted() {
+    // Only the bisector station (all diffuse-only) and plate A's station: plate B never shows a
+    // highlight, so its texels must come out as "specular interpolated".
+    let cap = Capture::load(fold_capture()).expect("capture");
+    let light_of =
+        |cam: &str, k: usize| cap.desc.shots.iter().filter(|s| s.camera == cam).nth(k).unwrap().light;
+    let lights: Vec<usize> = (0..60)
+        .step_by(7)
+        .map(|k| light_of("mid", k))
+        .chain((0..60).step_by(3).map(|k| light_of("a", k)))
+        .collect();
+    let run = estimate_fold(LightChoice::List(lights), 2);
+    let est = run.outcome.photon.as_ref().expect("Method III ran");
+    let (mut b_observed, mut b_interpolated, mut a_full) = (0, 0, 0);
+    for (i, t) in run.scene.atlas.texels.iter().enumerate() {
+        let Some(t) = t else { continue };
+        let on_b = t.pos.x > 0.005;
+        match (on_b, est.status[i]) {
+            (true, Status::DiffuseOnly) => {
+                b_observed += 1;
+                b_interpolated += 1;
+                let p = &est.maps.texels[i];
+                assert!((p.rho_s - 0.12).abs() <= 0.12 * 0.25, "interpolated ρs {} at texel {i}", p.rho_s);
+                assert!((p.alpha - 0.12).abs() <= 0.12 * 0.25, "interpolated α {} at texel {i}", p.alpha);
+            }
+            (true, Status::Full) => b_observed += 1,
+            (false, Status::Full) => a_full += 1,
+            _ => {}
+        }
+    }
+    eprintln!("plate B: {b_interpolated} of {b_observed} observed texels interpolated; plate A: {a_full} fully estimated");
+    assert!(b_observed > 1000 && b_interpolated * 100 >= b_observed * 98, "{b_interpolated} of {b_observed}");
+    assert!(a_full > 1000, "plate A has only {a_full} fully estimated texels");
+}
