@@ -58,3 +58,102 @@ pub fn param_errors(est: &ParamMaps, truth: &ParamMaps, mask: impl Fn(usize) -> 
     let roughness = errors(idx.iter().map(|&i| (est.texels[i].alpha as f64, truth.texels[i].alpha as f64)));
     ParamErrors { texels: idx.len(), diffuse, specular, roughness }
 }
+
+/// `gpu-reflect compare`: the estimate's parameter errors (when the capture has truth) and its
+/// relit-vs-real image differences.
+#[derive(Clone, Debug, Serialize)]
+pub struct CompareReport {
+    /// Parameter errors over all covered texels (`None` without truth maps).
+    pub params_all: Option<ParamErrors>,
+    /// Parameter errors over the texels of each `status.png` value (fully estimated, specular
+    /// interpolated, unobserved), when the estimate has a status map.
+    pub params_by_status: Vec<(String, ParamErrors)>,
+    /// Shots re-rendered.
+    pub shots: usize,
+    /// Table-1 figures and relative RMSE of the re-rendered shots against their images.
+    pub images: crate::demo::Differences,
+}
+
+/// Compares the estimate in `estimate_dir` with `capture`: its truth maps and, for `shots`
+/// (the capture's own by default), re-rendered images against the real ones.
+pub fn compare(
+    gpu: &crate::gpu::GpuContext,
+    capture: &crate::capture::Capture,
+    estimate_dir: &std::path::Path,
+    shots: Option<crate::capture::ShotList>,
+    photons: &crate::gpu::photons::PhotonOptions,
+) -> crate::Result<CompareReport> {
+    use crate::capture::image_io;
+    let tex = capture.desc.texture;
+    let scene = crate::estimate::load_scene(capture)?;
+    let est = ParamMaps::load(estimate_dir, tex.width, tex.height)?;
+    let status_path = estimate_dir.join("status.png");
+    let status: Option<Vec<u8>> = if status_path.is_file() {
+        let g = image::open(&status_path)
+            .map_err(|e| crate::Error::invalid(&status_path, format!("cannot read the status map: {e}")))?
+            .to_luma8();
+        if (g.width(), g.height()) != (tex.width, tex.height) {
+            return Err(crate::Error::invalid(
+                &status_path,
+                format!(
+                    "status map is {}×{}, texture is {}×{}",
+                    g.width(),
+                    g.height(),
+                    tex.width,
+                    tex.height
+                ),
+            ));
+        }
+        Some(g.into_raw())
+    } else {
+        None
+    };
+    let truth = match &capture.desc.truth {
+        Some(t) => Some(ParamMaps::load_files(
+            &capture.path(&t.diffuse),
+            &capture.path(&t.specular),
+            &capture.path(&t.roughness),
+            tex.width,
+            tex.height,
+        )?),
+        None => None,
+    };
+    let covered = |i: usize| scene.atlas.texels[i].is_some();
+    let params_all = truth.as_ref().map(|t| param_errors(&est, t, covered));
+    let mut params_by_status = Vec::new();
+    if let (Some(t), Some(s)) = (&truth, &status) {
+        for (name, v) in [("full", 255u8), ("diffuse_only", 128), ("unobserved", 64)] {
+            params_by_status.push((name.to_string(), param_errors(&est, t, |i| covered(i) && s[i] == v)));
+        }
+    }
+    let list = shots.unwrap_or_else(|| capture.shot_list());
+    let real: Vec<image_io::RgbImage> = list
+        .shots
+        .iter()
+        .map(|s| image_io::read_rgb(&capture.path(&s.image), capture.desc.image_encoding))
+        .collect::<crate::Result<_>>()?;
+    let renderer = crate::render::Renderer::new(gpu)?;
+    let images = renderer.render_shots(
+        gpu,
+        &scene,
+        &est,
+        &list,
+        crate::render::Light::Global,
+        photons,
+        crate::progress::counter("rendering shot"),
+    )?;
+    for (r, (s, i)) in real.iter().zip(list.shots.iter().zip(&images)) {
+        if (r.width, r.height) != (i.width, i.height) {
+            return Err(crate::Error::invalid(
+                &capture.path(&s.image),
+                "image size does not match its camera",
+            ));
+        }
+    }
+    Ok(CompareReport {
+        params_all,
+        params_by_status,
+        shots: list.shots.len(),
+        images: crate::demo::differences(&real, &images),
+    })
+}

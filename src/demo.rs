@@ -1,21 +1,26 @@
 //! `gpu-reflect demo`: the main job on a built-in capture. It synthesises the glossy fold (the
-//! paper's Object A) with the independent path tracer, reads it back through the capture reader,
-//! re-renders every shot on the GPU from the truth maps — once with direct light only (a local
-//! model, as inverse local rendering assumes) and once with photon-mapped interreflection — and
-//! reports the real-vs-synthetic differences in the paper's Table-1 terms.
+//! paper's Object A, Setup 2) with the independent CPU path tracer, plans the lights, estimates
+//! with Methods I, II and III, relights each estimate under lights that were *not* used for
+//! estimation and compares with the path-traced images (the paper's Table 1), and writes the
+//! figures: ρd across the fold (Fig. 5/6), the residual per iteration (Fig. 9) and the
+//! measurability (Fig. 4d).
 
 use crate::capture::image_io::{self, RgbImage};
-use crate::capture::mesh::Mesh;
-use crate::capture::Capture;
+use crate::capture::{Capture, ShotList};
+use crate::compare::{param_errors, ParamErrors};
 use crate::error::{Error, Result};
+use crate::estimate::{self, EstimateOptions, LightChoice, Method};
 use crate::gpu::photons::PhotonOptions;
 use crate::gpu::GpuContext;
 use crate::maps::ParamMaps;
+use crate::methods::Status;
+use crate::plot::{Plot, Series, COLORS};
 use crate::render::{Light, Renderer};
 use crate::scene::Scene;
 use crate::synth::{self, SynthOptions};
 use serde::Serialize;
 use std::path::Path;
+use std::time::Instant;
 
 /// Real-vs-synthetic differences over the lit pixels of a set of shots.
 #[derive(Clone, Debug, Default, Serialize)]
@@ -56,90 +61,219 @@ pub fn differences(real: &[RgbImage], synthetic: &[RgbImage]) -> Differences {
     }
 }
 
+/// One method's row of the demo's tables.
+#[derive(Clone, Debug, Serialize)]
+pub struct MethodRow {
+    /// "I (local)", "II (radiosity)", "III (photon)".
+    pub method: String,
+    /// Relit vs real under the held-out lights.
+    pub relit: Differences,
+    /// Parameter errors over the texels Method III fully estimated.
+    pub params: ParamErrors,
+    /// ρd RMSE within 2 cm of the fold over texels with measured ρd.
+    pub fold_band_rmse: f64,
+}
+
 /// What the demo measured.
 #[derive(Debug, Serialize)]
 pub struct DemoReport {
     /// Adapter used.
     pub adapter: String,
-    /// Shots compared.
-    pub shots: usize,
-    /// Direct light only (a local model) vs the path-traced capture.
-    pub local: Differences,
-    /// Direct + photon-mapped interreflection vs the path-traced capture.
-    pub global: Differences,
-    /// Seconds: synthesis (CPU path tracer), GPU rendering.
-    pub seconds: [f64; 2],
+    /// Lights chosen by the plan.
+    pub lights: Vec<usize>,
+    /// Fig. 4(d) line.
+    pub plan: String,
+    /// Held-out shots relit.
+    pub held_out_shots: usize,
+    /// Methods I, II, III.
+    pub methods: Vec<MethodRow>,
+    /// Method III residual per iteration.
+    pub residuals: Vec<f64>,
+    /// Kept iteration.
+    pub chosen_iteration: Option<usize>,
+    /// Seconds: synthesis (CPU path tracer), estimation, relighting.
+    pub seconds: [f64; 3],
+}
+
+/// Settings of one demo run.
+#[derive(Clone, Debug)]
+pub struct DemoOptions {
+    /// Synthetic capture.
+    pub synth: SynthOptions,
+    /// Method III iterations.
+    pub iterations: usize,
+    /// Photon paths per light and iteration.
+    pub photons: u32,
+    /// Every `held_out_stride`-th unused light of each station is relit.
+    pub held_out_stride: usize,
+}
+
+impl DemoOptions {
+    /// The default demo (a few minutes on lavapipe with two cores) or a quick smoke run.
+    pub fn new(quick: bool) -> DemoOptions {
+        DemoOptions {
+            synth: SynthOptions {
+                size: if quick { 48 } else { 64 },
+                image: 48,
+                spp: if quick { 96 } else { 256 },
+                noise: 0.005,
+                seed: 1,
+            },
+            iterations: if quick { 4 } else { 20 },
+            photons: if quick { 100_000 } else { 300_000 },
+            held_out_stride: if quick { 12 } else { 6 },
+        }
+    }
+}
+
+/// Mean ρd per texel column across the fold: (signed distance from the crease, RGB).
+fn fold_profile(scene: &Scene, maps: &ParamMaps, measured: &[bool]) -> Vec<(f64, [f64; 3])> {
+    let (w, h) = (scene.tex_w() as usize, scene.tex_h() as usize);
+    let mut out = Vec::new();
+    for x in 0..w {
+        let (mut s, mut sum, mut n) = (0f64, [0f64; 3], 0f64);
+        for y in 0..h {
+            let i = y * w + x;
+            let Some(t) = scene.atlas.texels[i] else { continue };
+            if !measured[i] {
+                continue;
+            }
+            let d = glam::Vec2::new(t.pos.x, t.pos.z).length() as f64;
+            s += if t.pos.x < 0.0 { -d } else { d };
+            for c in 0..3 {
+                sum[c] += maps.texels[i].rho_d[c] as f64;
+            }
+            n += 1.0;
+        }
+        if n > 0.0 {
+            out.push((s / n, sum.map(|v| v / n)));
+        }
+    }
+    out
 }
 
 /// Runs the demo into `out`.
-pub fn run(gpu: &GpuContext, out: &Path, quick: bool) -> Result<DemoReport> {
+pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoReport> {
     let capture_dir = out.join("capture");
-    let opts = SynthOptions {
-        size: 64,
-        image: if quick { 48 } else { 64 },
-        spp: if quick { 32 } else { 64 },
-        noise: 0.005,
-        seed: 1,
-    };
-    let t0 = std::time::Instant::now();
+    let t0 = Instant::now();
     eprintln!("synthesising fold-glossy with the CPU path tracer → {}", capture_dir.display());
-    synth::write_capture("fold-glossy", &capture_dir, &opts, |d, n| eprint!("\r  shot {d}/{n}"))?;
-    eprintln!();
+    synth::write_capture("fold-glossy", &capture_dir, &opts.synth, crate::progress::counter("  shot"))?;
     let synth_s = t0.elapsed().as_secs_f64();
 
+    let t1 = Instant::now();
     let cap = Capture::load(&capture_dir)?;
+    let scene = estimate::load_scene(&cap)?;
     let tex = cap.desc.texture;
-    let scene = Scene::new(Mesh::load_obj(&cap.path(&cap.desc.mesh))?, tex.width, tex.height);
-    let truth =
+    let truth_desc =
         cap.desc.truth.as_ref().ok_or_else(|| Error::invalid(&capture_dir, "demo capture lacks truth"))?;
-    let maps = ParamMaps::load_files(
-        &cap.path(&truth.diffuse),
-        &cap.path(&truth.specular),
-        &cap.path(&truth.roughness),
+    let truth = ParamMaps::load_files(
+        &cap.path(&truth_desc.diffuse),
+        &cap.path(&truth_desc.specular),
+        &cap.path(&truth_desc.roughness),
         tex.width,
         tex.height,
     )?;
-    let real: Vec<RgbImage> = cap
-        .desc
+    let mut eopts =
+        EstimateOptions { method: Method::Photon, lights: LightChoice::Plan, ..Default::default() };
+    eopts.photon.iterations = opts.iterations;
+    eopts.photon.photons.photons = opts.photons;
+    let outcome = estimate::run(gpu, &cap, &scene, &eopts, |l| eprintln!("{l}"))?;
+    estimate::write(&out.join("estimate"), &outcome)?;
+    let estimate_s = t1.elapsed().as_secs_f64();
+
+    // Relight under held-out lights: every n-th light of each station that the plan did not use.
+    let t2 = Instant::now();
+    let used = &outcome.report.lights;
+    let mut held = Vec::new();
+    for cam in cap.desc.cameras.keys() {
+        let unused: Vec<_> =
+            cap.desc.shots.iter().filter(|s| &s.camera == cam && !used.contains(&s.light)).collect();
+        held.extend(unused.into_iter().step_by(opts.held_out_stride.max(1)).cloned());
+    }
+    let list = ShotList { cameras: cap.desc.cameras.clone(), lights: cap.desc.lights.clone(), shots: held };
+    let real: Vec<RgbImage> = list
         .shots
         .iter()
         .map(|s| image_io::read_rgb(&cap.path(&s.image), cap.desc.image_encoding))
         .collect::<Result<_>>()?;
-
-    let t1 = std::time::Instant::now();
     let renderer = Renderer::new(gpu)?;
-    let list = cap.shot_list();
-    let popts = PhotonOptions {
-        photons: if quick { 300_000 } else { 1_000_000 },
-        seed: 2,
-        target_count: 150.0,
-        ..Default::default()
-    };
-    eprintln!("rendering {} shots on {}", list.shots.len(), gpu.info.name);
-    let local = renderer.render_shots(gpu, &scene, &maps, &list, Light::Direct, &popts, |_, _| {})?;
-    let global = renderer
-        .render_shots(gpu, &scene, &maps, &list, Light::Global, &popts, |d, n| eprint!("\r  shot {d}/{n}"))?;
-    eprintln!();
-    let render_s = t1.elapsed().as_secs_f64();
-
-    let relit = out.join("relit");
-    for (k, (shot, img)) in list.shots.iter().zip(&global).enumerate() {
-        if k % 10 != 0 {
-            continue;
+    let popts = PhotonOptions { photons: opts.photons.max(200_000) * 2, seed: 99, ..Default::default() };
+    let photon = outcome.photon.as_ref().expect("Method III ran");
+    let radiosity = outcome.radiosity.as_ref().expect("Method II ran");
+    let methods = [("I (local)", &outcome.local), ("II (radiosity)", radiosity), ("III (photon)", photon)];
+    let full: Vec<bool> = photon.status.iter().map(|s| *s == Status::Full).collect();
+    let measured: Vec<bool> =
+        photon.status.iter().map(|s| matches!(s, Status::Full | Status::DiffuseOnly)).collect();
+    let mut rows = Vec::new();
+    let relit_dir = out.join("relit");
+    for (k, (name, est)) in methods.iter().enumerate() {
+        eprintln!("relighting Method {name} under {} held-out shots", list.shots.len());
+        let images =
+            renderer.render_shots(gpu, &scene, &est.maps, &list, Light::Global, &popts, |_, _| {})?;
+        for (j, (shot, img)) in list.shots.iter().zip(&images).enumerate().step_by(4) {
+            let stem = Path::new(&shot.image)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let scale = image_io::auto_exposure(&real[j]);
+            if k == 0 {
+                image_io::write_srgb_png(&relit_dir.join(format!("{stem}_real.png")), &real[j], scale)?;
+            }
+            let tag = ["local", "radiosity", "photon"][k];
+            image_io::write_srgb_png(&relit_dir.join(format!("{stem}_{tag}.png")), img, scale)?;
         }
-        let stem =
-            Path::new(&shot.image).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        let scale = image_io::auto_exposure(&real[k]);
-        image_io::write_srgb_png(&relit.join(format!("{stem}_real.png")), &real[k], scale)?;
-        image_io::write_srgb_png(&relit.join(format!("{stem}_global.png")), img, scale)?;
-        image_io::write_srgb_png(&relit.join(format!("{stem}_local.png")), &local[k], scale)?;
+        let band = param_errors(&est.maps, &truth, |i| {
+            measured[i]
+                && scene.atlas.texels[i].is_some_and(|t| glam::Vec2::new(t.pos.x, t.pos.z).length() <= 0.02)
+        });
+        rows.push(MethodRow {
+            method: name.to_string(),
+            relit: differences(&real, &images),
+            params: param_errors(&est.maps, &truth, |i| full[i]),
+            fold_band_rmse: band.diffuse.rmse,
+        });
+    }
+    let relight_s = t2.elapsed().as_secs_f64();
+
+    // Fig. 5/6: ρd across the fold, per channel.
+    for (c, ch) in ["R", "G", "B"].iter().enumerate() {
+        let mut series: Vec<Series> = methods
+            .iter()
+            .enumerate()
+            .map(|(k, (name, est))| Series {
+                label: format!("METHOD {}", name.split(' ').next().unwrap_or("")),
+                color: COLORS[k],
+                points: fold_profile(&scene, &est.maps, &measured)
+                    .iter()
+                    .map(|(s, v)| (s * 100.0, v[c]))
+                    .collect(),
+                dashed: false,
+            })
+            .collect();
+        series.push(Series {
+            label: "TRUTH".into(),
+            color: COLORS[5],
+            points: fold_profile(&scene, &truth, &measured).iter().map(|(s, v)| (s * 100.0, v[c])).collect(),
+            dashed: true,
+        });
+        let plot = Plot {
+            title: format!("RHO D ({ch}) ACROSS THE FOLD"),
+            x_label: "DISTANCE FROM THE FOLD (CM)".into(),
+            y_label: format!("RHO D {ch}"),
+            series,
+            marker: None,
+        };
+        plot.save(&out.join(format!("fold_profile_{ch}.png")), 720, 420)?;
     }
     let report = DemoReport {
         adapter: gpu.describe(),
-        shots: real.len(),
-        local: differences(&real, &local),
-        global: differences(&real, &global),
-        seconds: [synth_s, render_s],
+        lights: outcome.report.lights.clone(),
+        plan: outcome.report.plan.as_ref().map(|p| p.summary()).unwrap_or_default(),
+        held_out_shots: list.shots.len(),
+        methods: rows,
+        residuals: outcome.report.residuals.clone(),
+        chosen_iteration: outcome.report.chosen_iteration,
+        seconds: [synth_s, estimate_s, relight_s],
     };
     let json = serde_json::to_string_pretty(&report).expect("report serialises");
     crate::fsutil::write_atomic(&out.join("report.json"), json.as_bytes())?;

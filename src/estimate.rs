@@ -337,7 +337,7 @@ pub fn write_maps(out: &Path, e: &Estimate) -> Result<()> {
 pub fn residual_plot(report: &Report) -> Plot {
     let points: Vec<(f64, f64)> =
         report.residuals.iter().enumerate().map(|(i, r)| ((i + 1) as f64, r * 100.0)).collect();
-    let mut series = vec![Series { label: "METHOD III".into(), color: COLORS[0], points, dashed: false }];
+    let mut series = vec![Series { label: "METHOD III".into(), color: COLORS[2], points, dashed: false }];
     for (name, v, c) in [
         ("METHOD I", Some(report.residual_local), COLORS[1]),
         ("METHOD II", report.residual_radiosity, COLORS[2]),

@@ -23,6 +23,7 @@ pub mod observe;
 pub mod pathtrace;
 pub mod plan;
 pub mod plot;
+pub mod progress;
 pub mod render;
 pub mod scene;
 pub mod simplex;

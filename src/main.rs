@@ -140,6 +140,27 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Errors of an estimate against the capture's truth maps, and its re-rendered shots against
+    /// the real images (Table 1: average and variance of differences in 8-bit units).
+    ///
+    /// Example: gpu-reflect compare --capture fold --estimate fold-est --json
+    Compare {
+        /// Capture folder.
+        #[arg(long)]
+        capture: PathBuf,
+        /// Folder with diffuse.exr, specular.exr, roughness.exr (and status.png).
+        #[arg(long)]
+        estimate: PathBuf,
+        /// JSON with `cameras`, `lights`, `shots` (paths relative to the capture) to compare instead of all shots.
+        #[arg(long)]
+        shots: Option<PathBuf>,
+        /// Photon paths per light for the re-render.
+        #[arg(long, default_value_t = 1_000_000)]
+        photons: u32,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Measure ray and photon throughput on this adapter.
     ///
     /// Example: gpu-reflect bench --json
@@ -179,7 +200,17 @@ fn parse_lights(s: &str) -> Result<LightChoice> {
     })
 }
 
-fn main() -> Result<()> {
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<()> {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
     let choice = AdapterChoice { name: cli.adapter.clone() };
@@ -215,10 +246,15 @@ fn main() -> Result<()> {
             let renderer = Renderer::new(&gpu)?;
             let opts = PhotonOptions { photons, seed, ..Default::default() };
             let mode = if direct_only { Light::Direct } else { Light::Global };
-            let images = renderer.render_shots(&gpu, &scene, &maps, &list, mode, &opts, |done, total| {
-                eprint!("\rrendering shot {done}/{total}");
-            })?;
-            eprintln!();
+            let images = renderer.render_shots(
+                &gpu,
+                &scene,
+                &maps,
+                &list,
+                mode,
+                &opts,
+                gpu_reflect::progress::counter("rendering shot"),
+            )?;
             for (shot, img) in list.shots.iter().zip(&images) {
                 let name = std::path::Path::new(&shot.image)
                     .file_name()
@@ -231,31 +267,48 @@ fn main() -> Result<()> {
         }
         Command::Demo { out, quick } => {
             let gpu = GpuContext::new(&choice)?;
-            let r = gpu_reflect::demo::run(&gpu, &out, quick)?;
+            let r = gpu_reflect::demo::run(&gpu, &out, &gpu_reflect::demo::DemoOptions::new(quick))?;
+            println!("{}", r.plan);
+            println!("lights used: {:?}", r.lights);
+            println!();
             println!(
-                "Real (path-traced) vs synthetic (GPU re-render from the truth maps), {} shots, lit pixels:",
-                r.shots
+                "Table 1 — relit vs path-traced images under {} held-out shots (8-bit units):",
+                r.held_out_shots
             );
-            println!("{:<34} {:>12} {:>12} {:>10}", "model", "avg (8-bit)", "var (8-bit)", "rel RMSE");
-            for (name, d) in [("local (direct only)", &r.local), ("global (photon-mapped)", &r.global)] {
+            println!(
+                "{:<16} {:>10} {:>10} {:>9} | {:>9} {:>9} {:>9} {:>12}",
+                "method", "average", "variance", "rel RMSE", "ρd RMSE", "ρs med.%", "α med.%", "ρd@fold RMSE"
+            );
+            for m in &r.methods {
                 println!(
-                    "{:<34} {:>12.3} {:>12.3} {:>9.2}%",
-                    name,
-                    d.average,
-                    d.variance,
-                    d.rel_rmse * 100.0
+                    "{:<16} {:>10.3} {:>10.3} {:>8.2}% | {:>9.4} {:>9.1} {:>9.1} {:>12.4}",
+                    m.method,
+                    m.relit.average,
+                    m.relit.variance,
+                    m.relit.rel_rmse * 100.0,
+                    m.params.diffuse.rmse,
+                    m.params.specular.median_rel * 100.0,
+                    m.params.roughness.median_rel * 100.0,
+                    m.fold_band_rmse
+                );
+            }
+            if let Some(c) = r.chosen_iteration {
+                println!(
+                    "Method III kept iteration {} of {} (residual {:.3}%)",
+                    c + 1,
+                    r.residuals.len(),
+                    r.residuals[c] * 100.0
                 );
             }
             println!(
-                "synthesis {:.1} s (CPU path tracer), GPU rendering {:.1} s on {}",
-                r.seconds[0], r.seconds[1], r.adapter
+                "synthesis {:.1} s (CPU path tracer), estimation {:.1} s, relighting {:.1} s on {}",
+                r.seconds[0], r.seconds[1], r.seconds[2], r.adapter
             );
-            println!("report: {}", out.join("report.json").display());
+            println!("report: {} (figures: fold_profile_*.png, estimate/residuals.png, estimate/measurability.png)", out.join("report.json").display());
         }
         Command::Synth { scene, out, size, image, spp, noise } => {
             let opts = gpu_reflect::synth::SynthOptions { size, image, spp, noise, seed: 1 };
-            gpu_reflect::synth::write_capture(&scene, &out, &opts, |d, n| eprint!("\rshot {d}/{n}"))?;
-            eprintln!();
+            gpu_reflect::synth::write_capture(&scene, &out, &opts, gpu_reflect::progress::counter("shot"))?;
             println!("wrote capture set {}", out.display());
         }
         Command::Plan { capture, out, alpha, max_lights, json } => {
@@ -322,6 +375,41 @@ fn main() -> Result<()> {
                     s.full, s.diffuse_only, s.unobserved, s.uncovered
                 );
                 println!("wrote {}", out.display());
+            }
+        }
+        Command::Compare { capture, estimate: est, shots, photons, json } => {
+            let cap = Capture::load(&capture)?;
+            let list = shots.as_deref().map(ShotList::load).transpose()?;
+            let gpu = GpuContext::new(&choice)?;
+            let popts = PhotonOptions { photons, ..Default::default() };
+            let r = gpu_reflect::compare::compare(&gpu, &cap, &est, list, &popts)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                let row = |name: &str, e: &gpu_reflect::compare::ParamErrors| {
+                    println!(
+                        "{:<14} {:>7} | ρd RMSE {:.4} MAE {:.4} med {:>5.1}% | ρs RMSE {:.4} med {:>5.1}% | α RMSE {:.4} med {:>5.1}%",
+                        name, e.texels, e.diffuse.rmse, e.diffuse.mae, e.diffuse.median_rel * 100.0,
+                        e.specular.rmse, e.specular.median_rel * 100.0, e.roughness.rmse, e.roughness.median_rel * 100.0
+                    )
+                };
+                match &r.params_all {
+                    Some(all) => {
+                        row("all covered", all);
+                        for (name, e) in &r.params_by_status {
+                            row(name, e);
+                        }
+                    }
+                    None => println!("no truth maps in the capture: parameter errors skipped"),
+                }
+                let d = &r.images;
+                println!(
+                    "{} shots re-rendered: average {:.3}, variance {:.3} (8-bit units), relative RMSE {:.2}%",
+                    r.shots,
+                    d.average,
+                    d.variance,
+                    d.rel_rmse * 100.0
+                );
             }
         }
         Command::Bench { photons, rays, json } => {

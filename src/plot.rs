@@ -196,7 +196,7 @@ impl Plot {
         }
         let pad = ((y1 - y0) * 0.08).max(y1.abs() * 1e-3).max(1e-12);
         let (y0, y1) = (y0 - pad, y1 + pad);
-        let (left, right, top, bottom) = (80i64, w as i64 - 20, 40i64, h as i64 - 50);
+        let (left, right, top, bottom) = (80i64, w as i64 - 20, 62i64, h as i64 - 50);
         let sx = |x: f64| left as f64 + (x - x0) / (x1 - x0) * (right - left) as f64;
         let sy = |y: f64| bottom as f64 - (y - y0) / (y1 - y0) * (bottom - top) as f64;
         let grey = [200, 200, 200];
@@ -244,7 +244,7 @@ impl Plot {
         text(&mut img, left, 12, &self.title, 3, black);
         let xl = text_width(&self.x_label, 2);
         text(&mut img, (left + right) / 2 - xl / 2, h as i64 - 20, &self.x_label, 2, black);
-        text(&mut img, 6, top - 18, &self.y_label, 2, black);
+        text(&mut img, 6, top - 20, &self.y_label, 2, black);
         let mut ly = top + 8;
         for s in &self.series {
             let lx = right - text_width(&s.label, 2) - 40;

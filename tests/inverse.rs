@@ -180,3 +180,23 @@ fn unobservable_highlights_are_interpolated_not_fitted() {
     assert!(b_observed > 1000 && b_interpolated * 100 >= b_observed * 98, "{b_interpolated} of {b_observed}");
     assert!(a_full > 1000, "plate A has only {a_full} fully estimated texels");
 }
+
+#[test]
+fn compare_truth_as_estimate_has_zero_map_errors_and_noise_floor_images() {
+    let gpu = common::gpu();
+    let cap = Capture::load(fold_capture()).expect("capture");
+    let mut list = cap.shot_list();
+    list.shots = list.shots.into_iter().step_by(15).collect();
+    let popts = gpu_reflect::gpu::photons::PhotonOptions { photons: 400_000, ..Default::default() };
+    let truth_dir = cap.path("truth");
+    let r = gpu_reflect::compare::compare(&gpu, &cap, &truth_dir, Some(list), &popts).expect("compare");
+    let all = r.params_all.expect("the capture has truth");
+    assert_eq!(all.texels, estimate::load_scene(&cap).unwrap().atlas.covered());
+    for e in [all.diffuse, all.specular, all.roughness] {
+        assert_eq!((e.rmse, e.mae), (0.0, 0.0), "{all:?}");
+    }
+    // Truth re-rendered by the photon mapper vs the path tracer: only the two renderers' noise.
+    eprintln!("{} shots: {:?}", r.shots, r.images);
+    assert_eq!(r.shots, 12);
+    assert!(r.images.rel_rmse < 0.05 && r.images.average.abs() < 1.0, "{:?}", r.images);
+}
