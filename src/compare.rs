@@ -145,7 +145,7 @@ pub fn compare(
     for (r, (s, i)) in real.iter().zip(list.shots.iter().zip(&images)) {
         if (r.width, r.height) != (i.width, i.height) {
             return Err(crate::Error::invalid(
-                &capture.path(&s.image),
+                capture.path(&s.image),
                 "image size does not match its camera",
             ));
         }

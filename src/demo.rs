@@ -140,8 +140,8 @@ fn fold_profile(scene: &Scene, maps: &ParamMaps, measured: &[bool]) -> Vec<(f64,
             }
             let d = glam::Vec2::new(t.pos.x, t.pos.z).length() as f64;
             s += if t.pos.x < 0.0 { -d } else { d };
-            for c in 0..3 {
-                sum[c] += maps.texels[i].rho_d[c] as f64;
+            for (acc, v) in sum.iter_mut().zip(maps.texels[i].rho_d) {
+                *acc += v as f64;
             }
             n += 1.0;
         }
