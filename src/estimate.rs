@@ -265,6 +265,7 @@ pub fn run(
             gpu,
             &photons,
             &gatherer,
+            &tracer,
             scene,
             &scene_gpu,
             capture,

@@ -10,6 +10,7 @@ pub mod bvh;
 pub mod camera;
 pub mod capture;
 pub mod compare;
+pub mod coverage;
 pub mod cpu;
 pub mod demo;
 pub mod error;

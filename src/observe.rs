@@ -4,9 +4,11 @@
 //! The geometry part runs on the GPU as ray batches (`trace_rays.wgsl`): the camera's primary
 //! hits per pixel, camera visibility per texel (a ray from the texel to the camera meets nothing)
 //! and light visibility per texel (a shadow ray). The host projects each texel into the image
-//! and takes the radiance bilinearly from the *clean* pixels around it: pixels that see the
-//! texel's own surface, whose neighbours see the same surface (so pixels straddling a silhouette
-//! or a crease, whose values mix two surfaces, are left out) and whose value is finite and ≥ 0.
+//! and takes the radiance bilinearly from the pixels around it whose centre ray (the format
+//! defines a pixel's value as the radiance along it) sees the texel's own surface — so pixels
+//! across a silhouette or a crease are left out — and whose value is finite and ≥ 0. Pixels
+//! whose four neighbours all see the same surface are marked `clean` (kept for diagnostics and
+//! for captures whose renderer mixes surfaces at silhouettes).
 
 use crate::camera::Frame;
 use crate::capture::image_io::{self, RgbImage};
@@ -228,7 +230,10 @@ impl Observations {
                 let mut out = Vec::new();
                 for (t, texel) in scene.atlas.texels.iter().enumerate() {
                     let Some(texel) = texel else { continue };
-                    if !view.visible[t] || !lit[t] {
+                    // Border texels that a chart only touches stand for a point on its edge (a
+                    // crease, a rim): their neighbourhood is half another surface. They are
+                    // filled from the chart's inner texels instead.
+                    if !texel.centre_inside || !view.visible[t] || !lit[t] {
                         continue;
                     }
                     let Some(radiance) = sample(&img, view, texel.pos, texel.normal) else { continue };
@@ -313,9 +318,6 @@ fn sample(img: &RgbImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option<
             continue;
         }
         let i = (iy * f.width as i64 + ix) as usize;
-        if !view.clean[i] {
-            continue;
-        }
         let Some((q, m)) = view.hits[i] else { continue };
         if !same_surface(pos, normal, q, m, footprint) {
             continue;

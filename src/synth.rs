@@ -6,6 +6,7 @@ use crate::capture::image_io::{self, RgbImage};
 use crate::capture::mesh::{Mesh, Triangle};
 use crate::capture::{Camera, CaptureDesc, ImageEncoding, Light, Shot, TextureSize, Truth, FORMAT};
 use crate::error::{Error, Result};
+use crate::layout::TexelParams;
 use crate::maps::ParamMaps;
 use crate::pathtrace::{self, PathOptions};
 use crate::scene::Scene;
@@ -119,7 +120,7 @@ pub fn fold(size: f32, n: u32, tex: u32) -> Mesh {
 }
 
 /// Built-in scenes of `gpu-reflect synth`.
-pub const SCENES: &[&str] = &["fold-diffuse", "fold-glossy"];
+pub const SCENES: &[&str] = &["fold-diffuse", "fold-glossy", "duck", "pig"];
 
 /// Settings of a synthetic capture.
 #[derive(Clone, Debug)]
@@ -140,6 +141,224 @@ impl Default for SynthOptions {
     fn default() -> Self {
         SynthOptions { size: 64, image: 64, spp: 64, noise: 0.0, seed: 1 }
     }
+}
+
+/// A parametric surface `point(s, t)`, (s, t) ∈ [0, 1]², with unit front normals `normal(s, t)`,
+/// split into `n.0 × n.1` quads and mapped onto the UV rectangle `uv0..uv1`; each triangle is
+/// wound so its front faces the given normal.
+pub fn param_surface(
+    point: impl Fn(f32, f32) -> Vec3,
+    normal: impl Fn(f32, f32) -> Vec3,
+    n: (u32, u32),
+    uv0: Vec2,
+    uv1: Vec2,
+) -> Vec<Triangle> {
+    let vert = |i: u32, j: u32| {
+        let (s, t) = (i as f32 / n.0 as f32, j as f32 / n.1 as f32);
+        (point(s, t), normal(s, t), uv0 + (uv1 - uv0) * Vec2::new(s, t))
+    };
+    let mut tris = Vec::new();
+    for j in 0..n.1 {
+        for i in 0..n.0 {
+            let q = [vert(i, j), vert(i + 1, j), vert(i + 1, j + 1), vert(i, j + 1)];
+            for idx in [[0usize, 1, 2], [0, 2, 3]] {
+                let mut t =
+                    Triangle { p: idx.map(|k| q[k].0), n: idx.map(|k| q[k].1), uv: idx.map(|k| q[k].2) };
+                if t.face_normal().dot(t.n[0] + t.n[1] + t.n[2]) < 0.0 {
+                    t.p.swap(1, 2);
+                    t.n.swap(1, 2);
+                    t.uv.swap(1, 2);
+                }
+                tris.push(t);
+            }
+        }
+    }
+    tris
+}
+
+/// A rectangle of the UV atlas: a chart's `uv0..uv1`, inset by `gap`.
+#[derive(Clone, Copy)]
+struct Chart(Vec2, Vec2);
+
+fn chart(u0: f32, v0: f32, u1: f32, v1: f32, gap: f32) -> Chart {
+    Chart(Vec2::new(u0 + gap, v0 + gap), Vec2::new(u1 - gap, v1 - gap))
+}
+
+/// An ellipsoid with centre `c` and radii `r`, outward-facing; s runs around (φ), t from top to bottom (θ).
+fn ellipsoid(c: Vec3, r: Vec3, n: (u32, u32), ch: Chart) -> Vec<Triangle> {
+    let dir = |s: f32, t: f32| {
+        let (theta, phi) = (PI * t, 2.0 * PI * s);
+        Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin())
+    };
+    param_surface(|s, t| c + r * dir(s, t), |s, t| (dir(s, t) / r).normalize(), n, ch.0, ch.1)
+}
+
+/// An open vertical cylinder (a leg) of radius `rad` from height `y0` to `y1` at (x, z), outward-facing.
+fn cylinder_y(x: f32, z: f32, rad: f32, y0: f32, y1: f32, n: (u32, u32), ch: Chart) -> Vec<Triangle> {
+    let around = |s: f32| Vec3::new((2.0 * PI * s).cos(), 0.0, (2.0 * PI * s).sin());
+    param_surface(
+        |s, t| Vec3::new(x, y0 + (y1 - y0) * t, z) + around(s) * rad,
+        |s, _| around(s),
+        n,
+        ch.0,
+        ch.1,
+    )
+}
+
+/// An open cylinder along +x (a snout) of radius `rad` from `x0` to `x1` at height `y`, outward-facing.
+fn cylinder_x(y: f32, rad: f32, x0: f32, x1: f32, n: (u32, u32), ch: Chart) -> Vec<Triangle> {
+    let around = |s: f32| Vec3::new(0.0, (2.0 * PI * s).cos(), (2.0 * PI * s).sin());
+    param_surface(
+        |s, t| Vec3::new(x0 + (x1 - x0) * t, y, 0.0) + around(s) * rad,
+        |s, _| around(s),
+        n,
+        ch.0,
+        ch.1,
+    )
+}
+
+/// A disc of radius `rad` at `c` facing +x (the snout's end).
+fn disc_x(c: Vec3, rad: f32, n: (u32, u32), ch: Chart) -> Vec<Triangle> {
+    param_surface(
+        |s, t| c + Vec3::new(0.0, (2.0 * PI * s).cos(), (2.0 * PI * s).sin()) * rad * t.max(1e-3),
+        |_, _| Vec3::X,
+        n,
+        ch.0,
+        ch.1,
+    )
+}
+
+/// The ground plate the animals stand on: side `size`, at y = 0, facing up.
+fn ground(size: f32, n: u32, ch: Chart) -> Vec<Triangle> {
+    let h = size * 0.5;
+    patch(Vec3::new(-h, 0.0, -h), Vec3::X * size, Vec3::Z * size, Vec3::Y, (n, n), ch.0, ch.1)
+}
+
+/// Regions of a non-uniform object: which chart (by UV rectangle) gets which material, with an
+/// optional pattern inside the chart.
+struct Region {
+    chart: Chart,
+    /// (u, v) within the chart in [0, 1]² → parameters.
+    material: Box<dyn Fn(f32, f32) -> TexelParams>,
+}
+
+fn mat(rho_d: [f32; 3], rho_s: f32, alpha: f32) -> TexelParams {
+    TexelParams { rho_d, rho_s, alpha, _pad: [0.0; 3] }
+}
+
+fn paint(size: u32, regions: &[Region]) -> ParamMaps {
+    let mut maps = ParamMaps::uniform(size, size, [0.0; 3], 0.0, 0.1);
+    for j in 0..size {
+        for i in 0..size {
+            let uv = Vec2::new((i as f32 + 0.5) / size as f32, 1.0 - (j as f32 + 0.5) / size as f32);
+            // The chart whose rectangle (grown by a texel, so edge texels get its material) holds uv.
+            let grow = Vec2::splat(1.5 / size as f32);
+            if let Some(r) =
+                regions.iter().find(|r| uv.cmpge(r.chart.0 - grow).all() && uv.cmple(r.chart.1 + grow).all())
+            {
+                let local = ((uv - r.chart.0) / (r.chart.1 - r.chart.0)).clamp(Vec2::ZERO, Vec2::ONE);
+                maps.texels[(j * size + i) as usize] = (r.material)(local.x, local.y);
+            }
+        }
+    }
+    maps
+}
+
+/// A duck-like object: an ellipsoid body with a head, a beak and two legs standing on a ground
+/// plate — concave where the head meets the body, under the body and around the legs. The body
+/// is striped; every part has its own ρd, ρs and α.
+pub fn duck(size: u32) -> (Mesh, ParamMaps) {
+    let g = 1.5 / size as f32;
+    let body_c = chart(0.0, 0.5, 0.5, 1.0, g);
+    let ground_c = chart(0.5, 0.5, 1.0, 1.0, g);
+    let head_c = chart(0.0, 0.0, 0.34, 0.5, g);
+    let beak_c = chart(0.34, 0.25, 0.5, 0.5, g);
+    let leg1_c = chart(0.5, 0.0, 0.75, 0.5, g);
+    let leg2_c = chart(0.75, 0.0, 1.0, 0.5, g);
+    let mut tris = ellipsoid(Vec3::new(0.0, 0.085, 0.0), Vec3::new(0.09, 0.05, 0.06), (32, 16), body_c);
+    tris.extend(ellipsoid(Vec3::new(0.075, 0.15, 0.0), Vec3::splat(0.038), (24, 12), head_c));
+    tris.extend(ellipsoid(Vec3::new(0.118, 0.148, 0.0), Vec3::new(0.03, 0.009, 0.016), (12, 6), beak_c));
+    tris.extend(cylinder_y(0.0, 0.028, 0.011, 0.0, 0.05, (12, 4), leg1_c));
+    tris.extend(cylinder_y(0.0, -0.028, 0.011, 0.0, 0.05, (12, 4), leg2_c));
+    tris.extend(ground(0.32, 8, ground_c));
+    let regions = vec![
+        Region {
+            chart: body_c,
+            material: Box::new(|_, t| {
+                if ((t * 6.0) as i32) % 2 == 0 {
+                    mat([0.85, 0.72, 0.22], 0.06, 0.15)
+                } else {
+                    mat([0.75, 0.35, 0.18], 0.10, 0.09)
+                }
+            }),
+        },
+        Region { chart: head_c, material: Box::new(|_, _| mat([0.18, 0.45, 0.25], 0.12, 0.07)) },
+        Region { chart: beak_c, material: Box::new(|_, _| mat([0.9, 0.5, 0.1], 0.15, 0.1)) },
+        Region { chart: leg1_c, material: Box::new(|_, _| mat([0.9, 0.55, 0.15], 0.03, 0.25)) },
+        Region { chart: leg2_c, material: Box::new(|_, _| mat([0.9, 0.55, 0.15], 0.03, 0.25)) },
+        Region { chart: ground_c, material: Box::new(|_, _| mat([0.6, 0.6, 0.62], 0.05, 0.2)) },
+    ];
+    (Mesh::from_triangles(tris), paint(size, &regions))
+}
+
+/// A pig-like object: an ellipsoid body and head with a cylindrical snout (concave where it
+/// meets the head), four legs on a ground plate, and dark spots on the pink body.
+pub fn pig(size: u32) -> (Mesh, ParamMaps) {
+    let g = 1.5 / size as f32;
+    let body_c = chart(0.0, 0.5, 0.5, 1.0, g);
+    let ground_c = chart(0.5, 0.5, 1.0, 1.0, g);
+    let head_c = chart(0.0, 0.2, 0.3, 0.5, g);
+    let snout_c = chart(0.3, 0.35, 0.5, 0.5, g);
+    let cap_c = chart(0.3, 0.2, 0.4, 0.35, g);
+    let legs_c: Vec<Chart> =
+        (0..4).map(|k| chart(0.5 + 0.125 * k as f32, 0.0, 0.625 + 0.125 * k as f32, 0.5, g)).collect();
+    let mut tris = ellipsoid(Vec3::new(0.0, 0.09, 0.0), Vec3::new(0.1, 0.055, 0.06), (32, 16), body_c);
+    tris.extend(ellipsoid(Vec3::new(0.095, 0.11, 0.0), Vec3::splat(0.045), (24, 12), head_c));
+    tris.extend(cylinder_x(0.105, 0.02, 0.125, 0.16, (16, 3), snout_c));
+    tris.extend(disc_x(Vec3::new(0.16, 0.105, 0.0), 0.02, (16, 3), cap_c));
+    for (k, (x, z)) in
+        [(0.055, 0.032), (0.055, -0.032), (-0.055, 0.032), (-0.055, -0.032)].into_iter().enumerate()
+    {
+        tris.extend(cylinder_y(x, z, 0.012, 0.0, 0.06, (12, 4), legs_c[k]));
+    }
+    tris.extend(ground(0.34, 8, ground_c));
+    let mut regions = vec![
+        Region {
+            chart: body_c,
+            material: Box::new(|s, t| {
+                let spot = [(0.3, 0.4), (0.6, 0.55), (0.8, 0.3)]
+                    .iter()
+                    .any(|(a, b)| Vec2::new((s - a) * 2.0, t - b).length() < 0.12);
+                if spot {
+                    mat([0.35, 0.22, 0.2], 0.04, 0.2)
+                } else {
+                    mat([0.92, 0.62, 0.6], 0.08, 0.12)
+                }
+            }),
+        },
+        Region { chart: head_c, material: Box::new(|_, _| mat([0.92, 0.62, 0.6], 0.08, 0.12)) },
+        Region { chart: snout_c, material: Box::new(|_, _| mat([0.8, 0.45, 0.45], 0.12, 0.08)) },
+        Region { chart: cap_c, material: Box::new(|_, _| mat([0.7, 0.35, 0.38], 0.12, 0.08)) },
+        Region { chart: ground_c, material: Box::new(|_, _| mat([0.5, 0.55, 0.5], 0.04, 0.25)) },
+    ];
+    for c in legs_c {
+        regions.push(Region { chart: c, material: Box::new(|_, _| mat([0.6, 0.4, 0.4], 0.03, 0.25)) });
+    }
+    (Mesh::from_triangles(tris), paint(size, &regions))
+}
+
+/// Twelve stations around an animal on its plate, every 30° at 35° elevation: on a curved
+/// object a station's rig puts highlights only where the normal is within ~20° of its view, so
+/// covering most of the surface with ≥ 2 highlights takes many viewpoints (a turntable).
+fn animal_cameras() -> Vec<(String, Camera)> {
+    let target = Vec3::new(0.02, 0.07, 0.0);
+    (0..12)
+        .map(|k| {
+            let (a, el) = ((k as f32 * 30.0).to_radians(), 35f32.to_radians());
+            let dir = Vec3::new(a.cos() * el.cos(), el.sin(), a.sin() * el.cos());
+            (format!("az{:03}", k * 30), look(target + dir * 0.55, target, 34.0))
+        })
+        .collect()
 }
 
 /// A built-in scene: mesh, truth maps and camera stations (each with its own light rig).
@@ -182,6 +401,10 @@ fn fold_cameras() -> Vec<(String, Camera)> {
 
 /// Mesh, truth maps and cameras of a built-in scene with `size × size` texels.
 pub fn scene(name: &str, size: u32) -> Result<SynthScene> {
+    if name == "duck" || name == "pig" {
+        let (mesh, truth) = if name == "duck" { duck(size) } else { pig(size) };
+        return Ok(SynthScene { mesh, truth, cameras: animal_cameras() });
+    }
     let (mesh, truth) = match name {
         "fold-diffuse" => (fold(0.2, 16, size), ParamMaps::uniform(size, size, [0.8, 0.8, 0.8], 0.0, 0.2)),
         "fold-glossy" => {

@@ -83,8 +83,10 @@ fn synth_then_render_end_to_end() {
     let opts = SynthOptions { size: 16, image: 24, spp: 4, noise: 0.0, seed: 1 };
     synth::write_capture("fold-glossy", &cap_dir, &opts, |_, _| {}).unwrap();
     let cap = Capture::load(&cap_dir).unwrap();
-    assert_eq!(cap.desc.lights.len(), 60);
-    assert_eq!(cap.desc.shots.len(), 60);
+    // Three camera stations, each shot under every light of its own 60-light rig.
+    assert_eq!(cap.desc.cameras.len(), 3);
+    assert_eq!(cap.desc.lights.len(), 180);
+    assert_eq!(cap.desc.shots.len(), 180);
     // Render the first three shots from the truth maps through the CLI.
     let mut list = cap.shot_list();
     list.shots.truncate(3);
@@ -124,4 +126,62 @@ fn synth_then_render_end_to_end() {
     ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("diffuse.exr"));
+}
+
+#[test]
+fn plan_and_estimate_through_the_cli() {
+    let dir = temp_dir("cli-estimate");
+    let cap_dir = dir.join("cap");
+    let opts = SynthOptions { size: 16, image: 24, spp: 8, noise: 0.0, seed: 2 };
+    synth::write_capture("fold-glossy", &cap_dir, &opts, |_, _| {}).unwrap();
+    let plan = dir.join("plan.json");
+    let o = run(&["plan", cap_dir.to_str().unwrap(), "--out", plan.to_str().unwrap()]);
+    assert!(o.status.success(), "plan failed: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("lights selected"));
+    let p: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    assert!(!p["lights"].as_array().unwrap().is_empty());
+    let out = dir.join("est");
+    let o = run(&[
+        "estimate",
+        cap_dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--iterations",
+        "2",
+        "--photons",
+        "20000",
+    ]);
+    assert!(o.status.success(), "estimate failed: {}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "diffuse.exr",
+        "specular.exr",
+        "roughness.exr",
+        "status.png",
+        "diffuse.png",
+        "residuals.png",
+        "measurability.png",
+        "report.json",
+        "methods/local/diffuse.exr",
+        "methods/radiosity/diffuse.exr",
+    ] {
+        assert!(out.join(f).is_file(), "estimate did not write {f}");
+    }
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(r["complete"], true);
+    assert_eq!(r["method"], "photon");
+    assert_eq!(r["residuals"].as_array().unwrap().len(), 2);
+    let status = image::open(out.join("status.png")).unwrap().to_luma8();
+    assert_eq!(status.dimensions(), (16, 16));
+    assert!(status.as_raw().iter().all(|v| [0u8, 64, 128, 255].contains(v)));
+    // The maps read back through the capture-format reader.
+    gpu_reflect::maps::ParamMaps::load(&out, 16, 16).unwrap();
+    // A light without a shot is refused by name.
+    let o = run(&["estimate", cap_dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--lights", "999"]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("light 999"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }

@@ -18,7 +18,7 @@ pub fn estimate(scene: &Scene, obs: &Observations, opts: &FitOptions) -> (Estima
     let mut evals = 0;
     let mut status = Vec::new();
     for round in 0..2 {
-        let classes = classify_all(scene, obs, (round > 0).then_some(&maps), opts);
+        let classes = classify_all(scene, obs, (round > 0).then_some((&maps, &status[..])), opts);
         status = statuses(scene, &class_counts(obs, &classes));
         fit_diffuse(scene, obs, &classes, &indirect, &status, &mut maps);
         evals += fit_specular(scene, obs, &indirect, &status, &mut maps, opts);

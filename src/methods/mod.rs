@@ -152,18 +152,23 @@ pub fn model(p: &TexelParams, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 
         + p.rho_s * (lobe(g.ci, g.co, g.tan2, p.alpha) * o.e_direct + ind.s)
 }
 
-/// Class of every observation under the current roughness (or `alpha_guess` where `maps` is `None`).
+/// Class of every observation under the current roughness: the fitted α of fully estimated
+/// texels, `alpha_guess` elsewhere (an interpolated α must not decide what is measured, or a poor
+/// fill could take a texel's diffuse-only observations away).
 pub fn classify_all(
     scene: &Scene,
     obs: &Observations,
-    maps: Option<&ParamMaps>,
+    current: Option<(&ParamMaps, &[Status])>,
     opts: &FitOptions,
 ) -> Vec<Class> {
     (0..obs.texels())
         .into_par_iter()
         .flat_map_iter(|t| {
             let n = scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z);
-            let a = maps.map(|m| m.texels[t].alpha).unwrap_or(opts.alpha_guess);
+            let a = match current {
+                Some((m, s)) if s[t] == Status::Full => m.texels[t].alpha,
+                _ => opts.alpha_guess,
+            };
             obs.of(t).iter().map(move |o| classify(n, o.wi, o.wo, a, &opts.classify)).collect::<Vec<_>>()
         })
         .collect()
@@ -353,7 +358,8 @@ pub enum Fill {
 /// Fills the texels where `known` is false (and a triangle covers them) from the nearest known
 /// texels of the same chart along their row and their column, linearly between the two sides
 /// (the paper interpolates along rows), weighting row and column by inverse distance; texels
-/// with no known texel in either line take the median of all known texels.
+/// with no known texel in either line take the median of all known texels when there are enough
+/// of them (1% of the covered texels, at least 16), else ρs = 0 (ρd = 0) and α = 0.15.
 pub fn fill(scene: &Scene, maps: &mut ParamMaps, known: &[bool], what: Fill) {
     let (w, h) = (maps.width as usize, maps.height as usize);
     let covered = |i: usize| scene.atlas.texels[i].is_some();
@@ -406,8 +412,11 @@ pub fn fill(scene: &Scene, maps: &mut ParamMaps, known: &[bool], what: Fill) {
         }
     };
     let mut known_vals: Vec<[f32; 3]> = (0..w * h).filter(|&i| known[i]).map(|i| get(&src[i])).collect();
+    // A median of a handful of texels is no estimate: below this many, unmeasured texels get no
+    // specular lobe (and no ρd) rather than a few texels' noise.
+    let enough = (scene.atlas.covered() / 100).max(16);
     let median: [f32; 3] = [0, 1, 2].map(|c| {
-        if known_vals.is_empty() {
+        if known_vals.len() < enough {
             return match (what, c) {
                 (Fill::Specular, 1) => 0.15f32.ln(),
                 _ => 0.0,

@@ -8,10 +8,12 @@ use super::{
     FitOptions, Indirect,
 };
 use crate::capture::Capture;
+use crate::coverage::disc_coverage;
 use crate::error::Result;
 use crate::gpu::gather::Gatherer;
 use crate::gpu::photons::{PhotonOptions, PhotonTracer};
 use crate::gpu::scene::SceneGpu;
+use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
 use crate::layout::{GatherQuery, GatherResult};
 use crate::observe::Observations;
@@ -77,7 +79,10 @@ struct LightQueries {
     light: u32,
     /// Observation indices, in query order.
     obs: Vec<usize>,
+    queries: Vec<GatherQuery>,
     buffers: Vec<(wgpu::Buffer, u32)>,
+    /// Disc coverage per query and the radius it was measured for.
+    coverage: Option<(f32, Vec<f32>)>,
 }
 
 const QUERIES_PER_BUFFER: usize = 1 << 20;
@@ -88,6 +93,7 @@ pub fn estimate(
     gpu: &GpuContext,
     tracer: &PhotonTracer,
     gatherer: &Gatherer,
+    rays: &RayTracer,
     scene: &Scene,
     scene_gpu: &SceneGpu,
     capture: &Capture,
@@ -123,7 +129,7 @@ pub fn estimate(
             .chunks(QUERIES_PER_BUFFER)
             .map(|c| Ok((gpu.storage("gather queries", c)?, c.len() as u32)))
             .collect::<Result<Vec<_>>>()?;
-        per_light.push(LightQueries { light: l as u32, obs: idx, buffers });
+        per_light.push(LightQueries { light: l as u32, obs: idx, queries, buffers, coverage: None });
     }
     let mut current = start.clone();
     let params = gpu.storage("texel params", &current.maps.texels)?;
@@ -136,7 +142,7 @@ pub fn estimate(
         gpu.queue.write_buffer(&params, 0, bytemuck::cast_slice(&physical));
         let weight = (1.0 / (it + 1) as f32).max(opts.min_weight.clamp(0.0, 1.0));
         let (mut trace_s, mut gather_s, mut stored) = (0.0, 0.0, 0u64);
-        for (li, q) in per_light.iter().enumerate() {
+        for (li, q) in per_light.iter_mut().enumerate() {
             let light = &capture.desc.lights[q.light as usize];
             let mut popts = opts.photons.clone();
             popts.seed = opts.photons.seed.wrapping_add((it * lights.len() + li) as u32 * 7919);
@@ -156,9 +162,15 @@ pub fn estimate(
             for (buf, count) in &q.buffers {
                 results.extend(gatherer.gather(gpu, &map, buf, *count, &params)?);
             }
-            for (&oi, r) in q.obs.iter().zip(&results) {
-                let e = Vec3::new(r.irradiance[0], r.irradiance[1], r.irradiance[2]);
-                let s = Vec3::new(r.specular[0], r.specular[1], r.specular[2]);
+            // Boundary correction: measured once per light (again if the radius changes).
+            if q.coverage.as_ref().is_none_or(|(r, _)| (r / map.radius - 1.0).abs() > 0.05) {
+                let c = disc_coverage(gpu, rays, scene, scene_gpu, &q.queries, map.radius)?;
+                q.coverage = Some((map.radius, c));
+            }
+            let coverage = &q.coverage.as_ref().expect("coverage measured").1;
+            for ((&oi, r), f) in q.obs.iter().zip(&results).zip(coverage) {
+                let e = Vec3::new(r.irradiance[0], r.irradiance[1], r.irradiance[2]) / *f;
+                let s = Vec3::new(r.specular[0], r.specular[1], r.specular[2]) / *f;
                 let old = indirect[oi];
                 indirect[oi] = Indirect { e: old.e + (e - old.e) * weight, s: old.s + (s - old.s) * weight };
             }
@@ -166,7 +178,7 @@ pub fn estimate(
             gather_s += t1.elapsed().as_secs_f64();
         }
         let t2 = Instant::now();
-        let classes = classify_all(scene, obs, Some(&current.maps), fit);
+        let classes = classify_all(scene, obs, Some((&current.maps, &current.status[..])), fit);
         let status = statuses(scene, &class_counts(obs, &classes));
         let mut maps = current.maps.clone();
         // Stage (a): ρd with the specular terms of the current ρs, α.

@@ -182,7 +182,7 @@ pub fn estimate(
                 indirect[first + k] = Indirect { e, s: Vec3::ZERO };
             }
         }
-        let classes = classify_all(scene, obs, Some(&maps), opts);
+        let classes = classify_all(scene, obs, Some((&maps, &status[..])), opts);
         status = statuses(scene, &class_counts(obs, &classes));
         fit_diffuse(scene, obs, &classes, &indirect, &status, &mut maps);
         fill_unmeasured(scene, &mut maps, &status);
