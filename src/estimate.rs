@@ -340,8 +340,8 @@ pub fn residual_plot(report: &Report) -> Plot {
         report.residuals.iter().enumerate().map(|(i, r)| ((i + 1) as f64, r * 100.0)).collect();
     let mut series = vec![Series { label: "METHOD III".into(), color: COLORS[2], points, dashed: false }];
     for (name, v, c) in [
-        ("METHOD I", Some(report.residual_local), COLORS[1]),
-        ("METHOD II", report.residual_radiosity, COLORS[2]),
+        ("METHOD I", Some(report.residual_local), COLORS[0]),
+        ("METHOD II", report.residual_radiosity, COLORS[1]),
     ] {
         if let (Some(v), true) = (v, !report.residuals.is_empty()) {
             let n = report.residuals.len().max(2) as f64;
