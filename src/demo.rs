@@ -118,6 +118,7 @@ impl DemoOptions {
                 spp: if quick { 96 } else { 256 },
                 noise: 0.005,
                 seed: 1,
+                images: synth::ImageKind::Exr,
             },
             iterations: if quick { 4 } else { 20 },
             photons: if quick { 100_000 } else { 300_000 },

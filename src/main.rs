@@ -74,7 +74,7 @@ enum Command {
     ///
     /// Example: gpu-reflect synth fold-glossy --out fold
     Synth {
-        /// fold-diffuse or fold-glossy.
+        /// fold-diffuse, fold-glossy, duck or pig.
         scene: String,
         /// Output folder.
         #[arg(long)]
@@ -91,6 +91,10 @@ enum Command {
         /// Relative Gaussian noise per pixel.
         #[arg(long, default_value_t = 0.0)]
         noise: f32,
+        /// Write PNG images instead of EXR: 8 (sRGB curve) or 16 (linear); lights are scaled so
+        /// the brightest pixel fits [0, 1].
+        #[arg(long)]
+        png: Option<u8>,
     },
     /// Choose the lights from the capture's candidates so nearly every texel is measurable
     /// (≥1 diffuse-only and ≥2 specular observations), from geometry alone; prints Fig. 4(d).
@@ -306,8 +310,14 @@ fn run() -> Result<()> {
             );
             println!("report: {} (figures: fold_profile_*.png, estimate/residuals.png, estimate/measurability.png)", out.join("report.json").display());
         }
-        Command::Synth { scene, out, size, image, spp, noise } => {
-            let opts = gpu_reflect::synth::SynthOptions { size, image, spp, noise, seed: 1 };
+        Command::Synth { scene, out, size, image, spp, noise, png } => {
+            let images = match png {
+                None => gpu_reflect::synth::ImageKind::Exr,
+                Some(8) => gpu_reflect::synth::ImageKind::Png8,
+                Some(16) => gpu_reflect::synth::ImageKind::Png16,
+                Some(b) => anyhow::bail!("--png {b}: use 8 (sRGB) or 16 (linear)"),
+            };
+            let opts = gpu_reflect::synth::SynthOptions { size, image, spp, noise, seed: 1, images };
             gpu_reflect::synth::write_capture(&scene, &out, &opts, gpu_reflect::progress::counter("shot"))?;
             println!("wrote capture set {}", out.display());
         }

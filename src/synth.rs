@@ -135,12 +135,48 @@ pub struct SynthOptions {
     pub noise: f32,
     /// Seed.
     pub seed: u64,
+    /// How the images are stored.
+    pub images: ImageKind,
+}
+
+/// Image files of a synthetic capture.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ImageKind {
+    /// Float32 linear OpenEXR.
+    #[default]
+    Exr,
+    /// 8-bit PNG with the sRGB curve (`image_encoding: "srgb"`).
+    Png8,
+    /// 16-bit linear PNG.
+    Png16,
 }
 
 impl Default for SynthOptions {
     fn default() -> Self {
-        SynthOptions { size: 64, image: 64, spp: 64, noise: 0.0, seed: 1 }
+        SynthOptions { size: 64, image: 64, spp: 64, noise: 0.0, seed: 1, images: ImageKind::Exr }
     }
+}
+
+/// Writes `img` as a PNG of `kind` (values clipped to [0, 1]).
+fn write_png_image(path: &Path, img: &RgbImage, kind: ImageKind) -> Result<()> {
+    let q = |v: f32, max: f32| (v.clamp(0.0, 1.0) * max + 0.5) as u32;
+    let dynimg = match kind {
+        ImageKind::Png16 => {
+            let mut buf = image::ImageBuffer::<image::Rgb<u16>, Vec<u16>>::new(img.width, img.height);
+            for (d, p) in buf.pixels_mut().zip(&img.pixels) {
+                d.0 = p.map(|v| q(v, 65535.0) as u16);
+            }
+            image::DynamicImage::ImageRgb16(buf)
+        }
+        _ => {
+            let mut buf = image::RgbImage::new(img.width, img.height);
+            for (d, p) in buf.pixels_mut().zip(&img.pixels) {
+                d.0 = p.map(|v| q(image_io::linear_to_srgb(v), 255.0) as u8);
+            }
+            image::DynamicImage::ImageRgb8(buf)
+        }
+    };
+    image_io::write_png(path, dynimg)
 }
 
 /// A parametric surface `point(s, t)`, (s, t) ∈ [0, 1]², with unit front normals `normal(s, t)`,
@@ -474,11 +510,15 @@ pub fn write_capture(
             shots.push(Shot {
                 camera: name.clone(),
                 light: li,
-                image: format!("images/{name}_l{li:03}.exr"),
+                image: format!(
+                    "images/{name}_l{li:03}.{}",
+                    if opts.images == ImageKind::Exr { "exr" } else { "png" }
+                ),
             });
         }
         cameras.insert(name, cam);
     }
+    let mut rendered = Vec::new();
     for (k, shot) in shots.iter().enumerate() {
         let frame = Frame::new(&cameras[&shot.camera]);
         let l = &lights[shot.light];
@@ -488,8 +528,25 @@ pub fn write_capture(
         if opts.noise > 0.0 {
             add_noise(&mut img, opts.noise, opts.seed + k as u64);
         }
-        image_io::write_rgb_exr(&out.join(&shot.image), &img)?;
+        if opts.images == ImageKind::Exr {
+            image_io::write_rgb_exr(&out.join(&shot.image), &img)?;
+        } else {
+            rendered.push(img);
+        }
         progress(k + 1, shots.len());
+    }
+    if opts.images != ImageKind::Exr {
+        // PNG holds [0, 1]: scale every image and every light alike (radiance is linear in the
+        // intensity) so the brightest pixel fits.
+        let max = rendered.iter().flat_map(|i| i.pixels.iter().flatten()).fold(0.0f32, |m, v| m.max(*v));
+        let scale = if max > 0.98 { 0.98 / max } else { 1.0 };
+        for l in &mut lights {
+            l.intensity = l.intensity.map(|v| v * scale);
+        }
+        for (shot, img) in shots.iter().zip(&mut rendered) {
+            img.pixels.iter_mut().flatten().for_each(|v| *v *= scale);
+            write_png_image(&out.join(&shot.image), img, opts.images)?;
+        }
     }
     let desc = CaptureDesc {
         format: FORMAT.into(),
@@ -498,7 +555,11 @@ pub fn write_capture(
         cameras,
         lights,
         shots,
-        image_encoding: ImageEncoding::Linear,
+        image_encoding: if opts.images == ImageKind::Png8 {
+            ImageEncoding::Srgb
+        } else {
+            ImageEncoding::Linear
+        },
         truth: Some(Truth {
             diffuse: "truth/diffuse.exr".into(),
             specular: "truth/specular.exr".into(),

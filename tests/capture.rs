@@ -80,7 +80,7 @@ fn run(args: &[&str]) -> std::process::Output {
 fn synth_then_render_end_to_end() {
     let dir = temp_dir("e2e");
     let cap_dir = dir.join("cap");
-    let opts = SynthOptions { size: 16, image: 24, spp: 4, noise: 0.0, seed: 1 };
+    let opts = SynthOptions { size: 16, image: 24, spp: 4, noise: 0.0, seed: 1, ..Default::default() };
     synth::write_capture("fold-glossy", &cap_dir, &opts, |_, _| {}).unwrap();
     let cap = Capture::load(&cap_dir).unwrap();
     // Three camera stations, each shot under every light of its own 60-light rig.
@@ -132,7 +132,7 @@ fn synth_then_render_end_to_end() {
 fn plan_and_estimate_through_the_cli() {
     let dir = temp_dir("cli-estimate");
     let cap_dir = dir.join("cap");
-    let opts = SynthOptions { size: 16, image: 24, spp: 8, noise: 0.0, seed: 2 };
+    let opts = SynthOptions { size: 16, image: 24, spp: 8, noise: 0.0, seed: 2, ..Default::default() };
     synth::write_capture("fold-glossy", &cap_dir, &opts, |_, _| {}).unwrap();
     let plan = dir.join("plan.json");
     let o = run(&["plan", cap_dir.to_str().unwrap(), "--out", plan.to_str().unwrap()]);
@@ -184,4 +184,38 @@ fn plan_and_estimate_through_the_cli() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+}
+
+#[test]
+fn synth_png_captures_match_the_exr_capture() {
+    let dir = temp_dir("png");
+    let base = SynthOptions { size: 16, image: 20, spp: 4, noise: 0.0, seed: 5, ..Default::default() };
+    let exr_dir = dir.join("exr");
+    synth::write_capture("fold-glossy", &exr_dir, &base, |_, _| {}).unwrap();
+    let exr = Capture::load(&exr_dir).unwrap();
+    for (kind, tol) in [(synth::ImageKind::Png16, 2e-4f32), (synth::ImageKind::Png8, 0.03)] {
+        let d = dir.join(format!("{kind:?}"));
+        synth::write_capture("fold-glossy", &d, &SynthOptions { images: kind, ..base.clone() }, |_, _| {})
+            .unwrap();
+        let png = Capture::load(&d).unwrap();
+        // The lights were scaled so the images fit; the radiance scaled with them.
+        let scale = png.desc.lights[0].intensity[0] / exr.desc.lights[0].intensity[0];
+        assert!(scale > 0.0 && scale <= 1.0, "{kind:?}: scale {scale}");
+        for (a, b) in exr.desc.shots.iter().zip(&png.desc.shots).step_by(37) {
+            assert!(b.image.ends_with(".png"));
+            let x = image_io::read_rgb(&exr.path(&a.image), exr.desc.image_encoding).unwrap();
+            let y = image_io::read_rgb(&png.path(&b.image), png.desc.image_encoding).unwrap();
+            for (p, q) in x.pixels.iter().zip(&y.pixels) {
+                for c in 0..3 {
+                    let want = p[c] * scale;
+                    assert!(
+                        (q[c] - want).abs() <= tol * want.max(0.05),
+                        "{kind:?} {}: {} vs {want}",
+                        b.image,
+                        q[c]
+                    );
+                }
+            }
+        }
+    }
 }

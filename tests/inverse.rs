@@ -20,7 +20,8 @@ fn fold_capture() -> &'static Path {
     DIR.get_or_init(|| {
         let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("inverse-fold-glossy");
         let _ = std::fs::remove_dir_all(&dir);
-        let opts = SynthOptions { size: 64, image: 48, spp: 512, noise: 0.005, seed: 3 };
+        let opts =
+            SynthOptions { size: 64, image: 48, spp: 512, noise: 0.005, seed: 3, ..Default::default() };
         synth::write_capture("fold-glossy", &dir, &opts, |_, _| {}).expect("synthesise the fold");
         dir
     })

@@ -358,8 +358,9 @@ pub enum Fill {
 /// Fills the texels where `known` is false (and a triangle covers them) from the nearest known
 /// texels of the same chart along their row and their column, linearly between the two sides
 /// (the paper interpolates along rows), weighting row and column by inverse distance; texels
-/// with no known texel in either line take the median of all known texels when there are enough
-/// of them (1% of the covered texels, at least 16), else ρs = 0 (ρd = 0) and α = 0.15.
+/// with no known texel in either line take the median of their chart's known texels, else of
+/// all known texels — each only with enough of them (1% of the covered texels, at least 16) —
+/// else ρs = 0 (ρd = 0) and α = 0.15.
 pub fn fill(scene: &Scene, maps: &mut ParamMaps, known: &[bool], what: Fill) {
     let (w, h) = (maps.width as usize, maps.height as usize);
     let covered = |i: usize| scene.atlas.texels[i].is_some();
@@ -411,20 +412,61 @@ pub fn fill(scene: &Scene, maps: &mut ParamMaps, known: &[bool], what: Fill) {
             (None, None) => None,
         }
     };
-    let mut known_vals: Vec<[f32; 3]> = (0..w * h).filter(|&i| known[i]).map(|i| get(&src[i])).collect();
     // A median of a handful of texels is no estimate: below this many, unmeasured texels get no
     // specular lobe (and no ρd) rather than a few texels' noise.
     let enough = (scene.atlas.covered() / 100).max(16);
-    let median: [f32; 3] = [0, 1, 2].map(|c| {
-        if known_vals.len() < enough {
-            return match (what, c) {
-                (Fill::Specular, 1) => 0.15f32.ln(),
-                _ => 0.0,
-            };
+    let median_of = |mut vals: Vec<[f32; 3]>| -> Option<[f32; 3]> {
+        (vals.len() >= enough).then(|| {
+            [0, 1, 2].map(|c| {
+                vals.sort_by(|a, b| a[c].total_cmp(&b[c]));
+                vals[vals.len() / 2][c]
+            })
+        })
+    };
+    let default = match what {
+        Fill::Specular => [0.0, 0.15f32.ln(), 0.0],
+        Fill::Diffuse => [0.0; 3],
+    };
+    let global =
+        median_of((0..w * h).filter(|&i| known[i]).map(|i| get(&src[i])).collect()).unwrap_or(default);
+    // Charts: connected texels (4-neighbours joined on the surface); each falls back to its own
+    // median before the global one.
+    let mut chart = vec![u32::MAX; w * h];
+    let mut chart_median: Vec<[f32; 3]> = Vec::new();
+    for seed in 0..w * h {
+        if chart[seed] != u32::MAX || !covered(seed) {
+            continue;
         }
-        known_vals.sort_by(|a, b| a[c].total_cmp(&b[c]));
-        known_vals[known_vals.len() / 2][c]
-    });
+        let id = chart_median.len() as u32;
+        let (mut stack, mut vals) = (vec![seed], Vec::new());
+        chart[seed] = id;
+        while let Some(i) = stack.pop() {
+            if known[i] {
+                vals.push(get(&src[i]));
+            }
+            let (x, y) = (i % w, i / w);
+            let mut nb = Vec::with_capacity(4);
+            if x > 0 {
+                nb.push(i - 1);
+            }
+            if x + 1 < w {
+                nb.push(i + 1);
+            }
+            if y > 0 {
+                nb.push(i - w);
+            }
+            if y + 1 < h {
+                nb.push(i + w);
+            }
+            for j in nb {
+                if chart[j] == u32::MAX && covered(j) && joined(i, j) {
+                    chart[j] = id;
+                    stack.push(j);
+                }
+            }
+        }
+        chart_median.push(median_of(vals).unwrap_or(global));
+    }
     maps.texels.par_iter_mut().enumerate().for_each(|(i, p)| {
         if known[i] || !covered(i) {
             return;
@@ -436,7 +478,7 @@ pub fn fill(scene: &Scene, maps: &mut ParamMaps, known: &[bool], what: Fill) {
                 [0, 1, 2].map(|c| (a[c] * wa + b[c] * wb) / (wa + wb))
             }
             (Some((a, _)), None) | (None, Some((a, _))) => a,
-            (None, None) => median,
+            (None, None) => chart_median[chart[i] as usize],
         };
         match what {
             Fill::Diffuse => p.rho_d = v,
