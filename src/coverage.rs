@@ -16,7 +16,7 @@ use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
 
-/// Rays per query (a 6 × 6 stratified grid over the disc).
+/// Rays per query (points of a Fibonacci spiral over the disc).
 pub const SAMPLES: usize = 36;
 
 /// Smallest coverage divided by: below it the estimate rests on too little surface to scale up.
@@ -33,7 +33,6 @@ pub fn disc_coverage(
     queries: &[GatherQuery],
     radius: f32,
 ) -> Result<Vec<f32>> {
-    let side = (SAMPLES as f32).sqrt() as usize;
     let rays: Vec<GpuRay> = queries
         .par_iter()
         .flat_map_iter(|q| {
@@ -43,10 +42,9 @@ pub fn disc_coverage(
                 if q.texel == NONE {
                     return GpuRay { tmax: 0.0, dir: [0.0, 0.0, 1.0], ..Default::default() };
                 }
-                // Stratified, area-uniform in the disc.
-                let (u, v) =
-                    (((k % side) as f32 + 0.5) / side as f32, ((k / side) as f32 + 0.5) / side as f32);
-                let (r, phi) = (radius * u.sqrt(), std::f32::consts::TAU * v);
+                // A Fibonacci spiral: area-uniform, and aligned with no axis or edge.
+                let r = radius * ((k as f32 + 0.5) / SAMPLES as f32).sqrt();
+                let phi = k as f32 * 2.399_963_2;
                 let target = p + b * Vec3::new(r * phi.cos(), r * phi.sin(), 0.0);
                 GpuRay { origin: (target + n * radius).into(), tmax: 2.0 * radius, dir: (-n).into(), _pad: 0 }
             })

@@ -70,7 +70,7 @@ pub struct MethodRow {
     pub relit: Differences,
     /// Parameter errors over the texels Method III fully estimated.
     pub params: ParamErrors,
-    /// ρd RMSE within 2 cm of the fold over texels with measured ρd.
+    /// ρd RMSE within 2 cm of the fold over texels with measured ρd (0 for scenes without a fold).
     pub fold_band_rmse: f64,
 }
 
@@ -98,6 +98,8 @@ pub struct DemoReport {
 /// Settings of one demo run.
 #[derive(Clone, Debug)]
 pub struct DemoOptions {
+    /// Built-in scene (`synth::SCENES`).
+    pub scene: String,
     /// Synthetic capture.
     pub synth: SynthOptions,
     /// Method III iterations.
@@ -112,6 +114,7 @@ impl DemoOptions {
     /// The default demo (a few minutes on lavapipe with two cores) or a quick smoke run.
     pub fn new(quick: bool) -> DemoOptions {
         DemoOptions {
+            scene: "fold-glossy".into(),
             synth: SynthOptions {
                 size: if quick { 48 } else { 64 },
                 image: 48,
@@ -157,8 +160,9 @@ fn fold_profile(scene: &Scene, maps: &ParamMaps, measured: &[bool]) -> Vec<(f64,
 pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoReport> {
     let capture_dir = out.join("capture");
     let t0 = Instant::now();
-    eprintln!("synthesising fold-glossy with the CPU path tracer → {}", capture_dir.display());
-    synth::write_capture("fold-glossy", &capture_dir, &opts.synth, crate::progress::counter("  shot"))?;
+    eprintln!("synthesising {} with the CPU path tracer → {}", opts.scene, capture_dir.display());
+    synth::write_capture(&opts.scene, &capture_dir, &opts.synth, crate::progress::counter("  shot"))?;
+    let is_fold = opts.scene.starts_with("fold");
     let synth_s = t0.elapsed().as_secs_f64();
 
     let t1 = Instant::now();
@@ -237,7 +241,7 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
     let relight_s = t2.elapsed().as_secs_f64();
 
     // Fig. 5/6: ρd across the fold, per channel.
-    for (c, ch) in ["R", "G", "B"].iter().enumerate() {
+    for (c, ch) in ["R", "G", "B"].iter().enumerate().filter(|_| is_fold) {
         let mut series: Vec<Series> = methods
             .iter()
             .enumerate()
@@ -279,4 +283,26 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
     let json = serde_json::to_string_pretty(&report).expect("report serialises");
     crate::fsutil::write_atomic(&out.join("report.json"), json.as_bytes())?;
     Ok(report)
+}
+
+/// Table 1 of several scenes as Markdown.
+pub fn table_markdown(reports: &[(String, DemoReport)]) -> String {
+    let mut md = String::from(
+        "| scene | method | average diff (8-bit) | variance | relit rel. RMSE | ρd RMSE | ρs median rel. | α median rel. |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    );
+    for (scene, r) in reports {
+        for m in &r.methods {
+            md += &format!(
+                "| {scene} | {} | {:.2} | {:.1} | {:.2}% | {:.4} | {:.1}% | {:.1}% |\n",
+                m.method,
+                m.relit.average,
+                m.relit.variance,
+                m.relit.rel_rmse * 100.0,
+                m.params.diffuse.rmse,
+                m.params.specular.median_rel * 100.0,
+                m.params.roughness.median_rel * 100.0
+            );
+        }
+    }
+    md
 }

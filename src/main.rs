@@ -70,6 +70,30 @@ enum Command {
         #[arg(long)]
         quick: bool,
     },
+    /// Run the demo's study (synthesise, plan, Methods I–III, held-out relighting) on every
+    /// built-in scene and write Table 1 for all of them (OUT/table1.md, OUT/<scene>/...).
+    ///
+    /// Example: gpu-reflect reproduce --out study --scenes fold-glossy,duck
+    Reproduce {
+        /// Output folder.
+        #[arg(long, default_value = "reproduce-out")]
+        out: PathBuf,
+        /// Comma-separated scenes (default: all built-in scenes).
+        #[arg(long)]
+        scenes: Option<String>,
+        /// Texels per side.
+        #[arg(long, default_value_t = 64)]
+        size: u32,
+        /// Path-tracing samples per pixel of the synthetic images.
+        #[arg(long, default_value_t = 256)]
+        spp: u32,
+        /// Method III iterations.
+        #[arg(long, default_value_t = 50)]
+        iterations: usize,
+        /// Photon paths per light and iteration.
+        #[arg(long, default_value_t = 1_000_000)]
+        photons: u32,
+    },
     /// Write a synthetic capture set of a built-in scene (images path-traced on the CPU).
     ///
     /// Example: gpu-reflect synth fold-glossy --out fold
@@ -309,6 +333,29 @@ fn run() -> Result<()> {
                 r.seconds[0], r.seconds[1], r.seconds[2], r.adapter
             );
             println!("report: {} (figures: fold_profile_*.png, estimate/residuals.png, estimate/measurability.png)", out.join("report.json").display());
+        }
+        Command::Reproduce { out, scenes, size, spp, iterations, photons } => {
+            let gpu = GpuContext::new(&choice)?;
+            let names: Vec<String> = match scenes {
+                Some(list) => list.split(',').map(|s| s.trim().to_string()).collect(),
+                None => gpu_reflect::synth::SCENES.iter().map(|s| s.to_string()).collect(),
+            };
+            let mut reports = Vec::new();
+            for name in names {
+                let mut opts = gpu_reflect::demo::DemoOptions::new(false);
+                opts.scene = name.clone();
+                opts.synth.size = size;
+                opts.synth.spp = spp;
+                opts.iterations = iterations;
+                opts.photons = photons;
+                eprintln!("== {name}");
+                let r = gpu_reflect::demo::run(&gpu, &out.join(&name), &opts)?;
+                reports.push((name, r));
+            }
+            let md = gpu_reflect::demo::table_markdown(&reports);
+            gpu_reflect::fsutil::write_atomic(&out.join("table1.md"), md.as_bytes())?;
+            print!("{md}");
+            println!("wrote {}", out.join("table1.md").display());
         }
         Command::Synth { scene, out, size, image, spp, noise, png } => {
             let images = match png {

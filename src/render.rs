@@ -1,14 +1,16 @@
 //! Forward rendering of shots: exact direct light plus the photon-map estimate of the indirect
-//! light, per camera pixel (GPU); the host only adds the two.
+//! light (boundary-corrected, `coverage.rs`), per camera pixel (GPU); the host adds the two.
 
 use crate::camera::Frame;
 use crate::capture::image_io::RgbImage;
 use crate::capture::ShotList;
+use crate::coverage::disc_coverage;
 use crate::error::Result;
 use crate::gpu::gather::Gatherer;
 use crate::gpu::photons::{PhotonMap, PhotonOptions, PhotonTracer};
 use crate::gpu::scene::SceneGpu;
 use crate::gpu::shade::DirectShader;
+use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
 use crate::layout::{GatherQuery, GatherResult, NONE};
 use crate::maps::ParamMaps;
@@ -23,6 +25,8 @@ pub struct Renderer {
     pub tracer: PhotonTracer,
     /// Gather kernel.
     pub gatherer: Gatherer,
+    /// Ray batches (disc coverage of the gathers).
+    rays: RayTracer,
 }
 
 /// What to include in a rendered image.
@@ -62,6 +66,7 @@ impl Renderer {
             shader: DirectShader::new(gpu)?,
             tracer: PhotonTracer::new(gpu)?,
             gatherer: Gatherer::new(gpu)?,
+            rays: RayTracer::new(gpu)?,
         })
     }
 
@@ -88,7 +93,16 @@ impl Renderer {
         let direct: Vec<[f32; 4]> = gpu.read(&view.direct, view.count as usize)?;
         let queries: Vec<GatherQuery> = gpu.read(&view.queries, view.count as usize)?;
         let gathered: Option<Vec<GatherResult>> = match map {
-            Some(_) => Some(gpu.read(&results, view.count as usize)?),
+            Some(map) => {
+                let mut g: Vec<GatherResult> = gpu.read(&results, view.count as usize)?;
+                // Boundary correction, as the estimator applies it (coverage.rs).
+                let cover = disc_coverage(gpu, &self.rays, scene, scene_gpu, &queries, map.radius)?;
+                for (r, f) in g.iter_mut().zip(&cover) {
+                    r.irradiance = r.irradiance.map(|v| v / f);
+                    r.specular = r.specular.map(|v| v / f);
+                }
+                Some(g)
+            }
             None => None,
         };
         let pixels = compose(&direct, &queries, gathered.as_deref(), maps);
