@@ -66,28 +66,17 @@ pub fn plane(size: f32, n: u32) -> Mesh {
 /// A closed UV sphere of radius `r` whose front faces point inward, with smooth inward normals.
 /// u = φ / 2π, v = 1 − θ / π.
 pub fn sphere_inside(r: f32, n_theta: u32, n_phi: u32) -> Mesh {
-    let point = |i: u32, j: u32| {
-        let (theta, phi) = (PI * j as f32 / n_theta as f32, 2.0 * PI * i as f32 / n_phi as f32);
-        let dir = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
-        (dir * r, -dir, Vec2::new(i as f32 / n_phi as f32, 1.0 - j as f32 / n_theta as f32))
+    let dir = |s: f32, t: f32| {
+        let (theta, phi) = (PI * t, 2.0 * PI * s);
+        Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin())
     };
-    let mut tris = Vec::new();
-    for j in 0..n_theta {
-        for i in 0..n_phi {
-            let q = [point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1)];
-            for idx in [[0usize, 1, 2], [0, 2, 3]] {
-                let mut t =
-                    Triangle { p: idx.map(|k| q[k].0), n: idx.map(|k| q[k].1), uv: idx.map(|k| q[k].2) };
-                if t.face_normal().dot(t.n[0] + t.n[1] + t.n[2]) < 0.0 {
-                    t.p.swap(1, 2);
-                    t.n.swap(1, 2);
-                    t.uv.swap(1, 2);
-                }
-                tris.push(t);
-            }
-        }
-    }
-    Mesh::from_triangles(tris)
+    Mesh::from_triangles(param_surface(
+        |s, t| dir(s, t) * r,
+        |s, t| -dir(s, t),
+        (n_phi, n_theta),
+        Vec2::new(0.0, 1.0),
+        Vec2::new(1.0, 0.0),
+    ))
 }
 
 /// The paper's Object A: two square plates of side `size` meeting at 90° along the y axis,
