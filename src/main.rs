@@ -348,6 +348,7 @@ fn run() -> Result<()> {
                 opts.synth.spp = spp;
                 opts.iterations = iterations;
                 opts.photons = photons;
+                opts.held_out_stride = 12;
                 eprintln!("== {name}");
                 let r = gpu_reflect::demo::run(&gpu, &out.join(&name), &opts)?;
                 reports.push((name, r));
