@@ -53,6 +53,10 @@ pub enum Status {
 /// Largest roughness the fit accepts.
 pub const MAX_ALPHA: f32 = 1.0;
 
+/// Least F statistic (explained variance of the two specular parameters over the residual
+/// variance) for a fitted lobe to be kept; below it the texel is measured as ρs = 0.
+pub const MIN_SPECULAR_F: f64 = 20.0;
+
 /// Largest ρs the fit accepts (a passive surface reflects at most what it receives).
 pub const MAX_RHO_S: f32 = 1.0;
 
@@ -238,7 +242,8 @@ pub fn fit_diffuse(
 
 /// Stage (b): ρs and α per fully observed texel by downhill simplex over (ρs, ln α) on the squared
 /// error of all its observations with ρd fixed; started from the better of the current values
-/// and a coarse scan of α (ρs in closed form at each α).
+/// and a coarse scan of α (ρs in closed form at each α). A lobe that fails the F test against
+/// ρs = 0 ([`MIN_SPECULAR_F`]) is dropped.
 pub fn fit_specular(
     scene: &Scene,
     obs: &Observations,
@@ -310,14 +315,25 @@ pub fn fit_specular(
             };
             let x0 = [start.0 as f64, (start.1 as f64).ln()];
             let m = simplex::minimize(objective, x0, [0.25 * x0[0] + 0.01, 0.2], &opts.simplex);
-            if m.f <= best {
-                p.rho_s = m.x[0] as f32;
-                p.alpha = (m.x[1].exp() as f32).clamp(MIN_ALPHA, MAX_ALPHA);
+            let (rho_s, alpha, fitted) = if m.f <= best {
+                (m.x[0] as f32, (m.x[1].exp() as f32).clamp(MIN_ALPHA, MAX_ALPHA), m.f)
             } else {
-                p.rho_s = start.0;
-                p.alpha = start.1;
+                (start.0, start.1, best)
+            };
+            // Keep the lobe only if it explains clearly more than noise would: an F test of the
+            // two specular parameters against ρs = 0 (a sharp lobe can always explain one noisy
+            // observation; a real highlight explains many times the residual variance).
+            let without = sse(0.0, alpha);
+            let dof = (3 * terms.len()).saturating_sub(2).max(1) as f64;
+            let f_stat = (without - fitted).max(0.0) / 2.0 / (fitted / dof).max(1e-30);
+            if f_stat >= MIN_SPECULAR_F {
+                p.rho_s = rho_s;
+                p.alpha = alpha;
+            } else {
+                p.rho_s = 0.0;
+                p.alpha = opts.alpha_guess;
             }
-            m.evals + 12
+            m.evals + 13
         })
         .collect();
     evals.iter().map(|e| *e as u64).sum()
