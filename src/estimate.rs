@@ -11,7 +11,6 @@ use crate::gpu::scene::SceneGpu;
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
 use crate::layout::TexelParams;
-use crate::maps::ParamMaps;
 use crate::methods::photon::{IterationStats, PhotonMethodOptions};
 use crate::methods::radiosity::{Links, RadiosityOptions};
 use crate::methods::{self, Estimate, FitOptions, Status};
@@ -389,16 +388,4 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
     }
     let json = serde_json::to_string_pretty(&outcome.report).expect("report serialises");
     crate::fsutil::write_atomic(&report_path, json.as_bytes())
-}
-
-/// The three methods' maps side by side for comparison runs.
-pub fn maps_of(outcome: &Outcome) -> Vec<(&'static str, &ParamMaps)> {
-    let mut v = vec![("local", &outcome.local.maps)];
-    if let Some(r) = &outcome.radiosity {
-        v.push(("radiosity", &r.maps));
-    }
-    if let Some(p) = &outcome.photon {
-        v.push(("photon", &p.maps));
-    }
-    v
 }

@@ -6,9 +6,7 @@
 //! and light visibility per texel (a shadow ray). The host projects each texel into the image
 //! and takes the radiance bilinearly from the pixels around it whose centre ray (the format
 //! defines a pixel's value as the radiance along it) sees the texel's own surface — so pixels
-//! across a silhouette or a crease are left out — and whose value is finite and ≥ 0. Pixels
-//! whose four neighbours all see the same surface are marked `clean` (kept for diagnostics and
-//! for captures whose renderer mixes surfaces at silhouettes).
+//! across a silhouette or a crease are left out — and whose value is finite and ≥ 0.
 
 use crate::camera::Frame;
 use crate::capture::image_io::{self, RgbImage};
@@ -25,7 +23,7 @@ use rayon::prelude::*;
 /// Least cosine between the normal and the view or light direction for an observation.
 pub const MIN_COS: f32 = 0.1;
 
-/// Least share of the bilinear weight that clean pixels must carry for a sample.
+/// Least share of the bilinear weight that usable pixels must carry for a sample.
 pub const MIN_WEIGHT: f32 = 0.3;
 
 /// What one camera's pixels see.
@@ -36,8 +34,6 @@ pub struct CameraView {
     pub frame: Frame,
     /// Per pixel: the surface point and normal seen, `None` for background.
     pub hits: Vec<Option<(Vec3, Vec3)>>,
-    /// Per pixel: sees one surface together with its 4-neighbours.
-    pub clean: Vec<bool>,
     /// Per texel: the texel is in front of and unoccluded from the camera, at a usable angle.
     pub visible: Vec<bool>,
 }
@@ -80,6 +76,20 @@ impl Geometry {
             .filter_map(|(i, t)| t.map(|t| (i, t.pos, t.normal)))
             .collect();
         let n_texels = scene.atlas.texels.len();
+        // Per texel: faces `target` at a usable angle and a ray to it meets nothing.
+        let visible_from = |target: Vec3| -> Result<Vec<bool>> {
+            let facing: Vec<&(usize, Vec3, Vec3)> = covered
+                .iter()
+                .filter(|(_, p, n)| n.dot((target - *p).normalize_or_zero()) >= MIN_COS)
+                .collect();
+            let rays: Vec<GpuRay> = facing.iter().map(|(_, p, n)| offset_ray(*p, *n, target, off)).collect();
+            let hits = tracer.trace(gpu, scene_gpu, &rays)?;
+            let mut visible = vec![false; n_texels];
+            for ((i, _, _), hit) in facing.iter().zip(&hits) {
+                visible[*i] = hit.tri == NONE;
+            }
+            Ok(visible)
+        };
         let mut cameras = Vec::new();
         for (name, cam) in &capture.desc.cameras {
             let frame = Frame::new(cam);
@@ -103,49 +113,12 @@ impl Geometry {
                     })
                 })
                 .collect();
-            let pixel_angle = 2.0 * (cam.fov_y_deg.to_radians() * 0.5).tan() / h as f32;
-            let clean: Vec<bool> = (0..(w * h) as usize)
-                .map(|i| {
-                    let Some((p, n)) = hits[i] else { return false };
-                    let fp = pixel_angle * (p - frame.origin).length();
-                    let (x, y) = ((i as u32 % w) as i64, (i as u32 / w) as i64);
-                    [(-1, 0), (1, 0), (0, -1), (0, 1)].iter().all(|(dx, dy)| {
-                        let (nx, ny) = (x + dx, y + dy);
-                        if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
-                            return true;
-                        }
-                        match hits[(ny * w as i64 + nx) as usize] {
-                            Some((q, m)) => same_surface(p, n, q, m, fp),
-                            None => false,
-                        }
-                    })
-                })
-                .collect();
-            let facing: Vec<&(usize, Vec3, Vec3)> = covered
-                .iter()
-                .filter(|(_, p, n)| n.dot((frame.origin - *p).normalize_or_zero()) >= MIN_COS)
-                .collect();
-            let rays: Vec<GpuRay> =
-                facing.iter().map(|(_, p, n)| offset_ray(*p, *n, frame.origin, off)).collect();
-            let vis = tracer.trace(gpu, scene_gpu, &rays)?;
-            let mut visible = vec![false; n_texels];
-            for ((i, _, _), hit) in facing.iter().zip(&vis) {
-                visible[*i] = hit.tri == NONE;
-            }
-            cameras.push(CameraView { name: name.clone(), frame, hits, clean, visible });
+            let visible = visible_from(frame.origin)?;
+            cameras.push(CameraView { name: name.clone(), frame, hits, visible });
         }
         let mut lit = vec![Vec::new(); capture.desc.lights.len()];
         for &l in lights {
-            let lp = Vec3::from(capture.desc.lights[l].position);
-            let facing: Vec<&(usize, Vec3, Vec3)> =
-                covered.iter().filter(|(_, p, n)| n.dot((lp - *p).normalize_or_zero()) >= MIN_COS).collect();
-            let rays: Vec<GpuRay> = facing.iter().map(|(_, p, n)| offset_ray(*p, *n, lp, off)).collect();
-            let vis = tracer.trace(gpu, scene_gpu, &rays)?;
-            let mut v = vec![false; n_texels];
-            for ((i, _, _), hit) in facing.iter().zip(&vis) {
-                v[*i] = hit.tri == NONE;
-            }
-            lit[l] = v;
+            lit[l] = visible_from(Vec3::from(capture.desc.lights[l].position))?;
         }
         Ok(Geometry { cameras, lit })
     }

@@ -3,8 +3,8 @@
 //! the fitted roughness.
 
 use super::{
-    class_counts, classify_all, fill_unmeasured, fit_diffuse, fit_specular, residual, statuses, Estimate,
-    FitOptions, Indirect,
+    classify_texels, fill_unmeasured, fit_diffuse, fit_specular, residual, Estimate, Fill, FitOptions,
+    Indirect,
 };
 use crate::maps::ParamMaps;
 use crate::observe::Observations;
@@ -18,12 +18,13 @@ pub fn estimate(scene: &Scene, obs: &Observations, opts: &FitOptions) -> (Estima
     let mut evals = 0;
     let mut status = Vec::new();
     for round in 0..2 {
-        let classes = classify_all(scene, obs, (round > 0).then_some((&maps, &status[..])), opts);
-        status = statuses(scene, &class_counts(obs, &classes));
+        let classes;
+        (classes, status) = classify_texels(scene, obs, (round > 0).then_some((&maps, &status[..])), opts);
         fit_diffuse(scene, obs, &classes, &indirect, &status, &mut maps);
         evals += fit_specular(scene, obs, &indirect, &status, &mut maps, opts);
-        fill_unmeasured(scene, &mut maps, &status);
+        fill_unmeasured(scene, &mut maps, &status, Fill::Diffuse);
+        fill_unmeasured(scene, &mut maps, &status, Fill::Specular);
     }
-    let (sse, norm) = residual(scene, obs, &indirect, &status, &maps);
-    (Estimate { maps, status }, evals, (sse / norm.max(1e-30)).sqrt())
+    let res = residual(scene, obs, &indirect, &status, &maps);
+    (Estimate { maps, status }, evals, res)
 }

@@ -156,16 +156,17 @@ pub fn model(p: &TexelParams, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 
         + p.rho_s * (lobe(g.ci, g.co, g.tan2, p.alpha) * o.e_direct + ind.s)
 }
 
-/// Class of every observation under the current roughness: the fitted α of fully estimated
+/// Class of every observation under the current roughness — the fitted α of fully estimated
 /// texels, `alpha_guess` elsewhere (an interpolated α must not decide what is measured, or a poor
-/// fill could take a texel's diffuse-only observations away).
-pub fn classify_all(
+/// fill could take a texel's diffuse-only observations away) — and the status each texel's class
+/// counts give it.
+pub fn classify_texels(
     scene: &Scene,
     obs: &Observations,
     current: Option<(&ParamMaps, &[Status])>,
     opts: &FitOptions,
-) -> Vec<Class> {
-    (0..obs.texels())
+) -> (Vec<Class>, Vec<Status>) {
+    let classes: Vec<Class> = (0..obs.texels())
         .into_par_iter()
         .flat_map_iter(|t| {
             let n = scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z);
@@ -175,35 +176,21 @@ pub fn classify_all(
             };
             obs.of(t).iter().map(move |o| classify(n, o.wi, o.wo, a, &opts.classify)).collect::<Vec<_>>()
         })
-        .collect()
-}
-
-/// Per texel: (T_diff, T_spec) counts.
-pub fn class_counts(obs: &Observations, classes: &[Class]) -> Vec<(u32, u32)> {
-    (0..obs.texels())
+        .collect();
+    let status = (0..obs.texels())
         .map(|t| {
-            let r = obs.start[t] as usize..obs.start[t + 1] as usize;
-            let c = &classes[r];
-            (
-                c.iter().filter(|c| **c == Class::Diffuse).count() as u32,
-                c.iter().filter(|c| **c == Class::Specular).count() as u32,
-            )
+            let c = &classes[obs.start[t] as usize..obs.start[t + 1] as usize];
+            let diffuse = c.iter().filter(|c| **c == Class::Diffuse).count() as u32;
+            let specular = c.iter().filter(|c| **c == Class::Specular).count() as u32;
+            match scene.atlas.texels[t] {
+                None => Status::Uncovered,
+                Some(_) if diffuse < NEED_DIFFUSE => Status::Unobserved,
+                Some(_) if specular < NEED_SPECULAR => Status::DiffuseOnly,
+                Some(_) => Status::Full,
+            }
         })
-        .collect()
-}
-
-/// Status of each texel from its class counts.
-pub fn statuses(scene: &Scene, counts: &[(u32, u32)]) -> Vec<Status> {
-    counts
-        .iter()
-        .zip(&scene.atlas.texels)
-        .map(|(c, t)| match t {
-            None => Status::Uncovered,
-            Some(_) if c.0 < NEED_DIFFUSE => Status::Unobserved,
-            Some(_) if c.1 < NEED_SPECULAR => Status::DiffuseOnly,
-            Some(_) => Status::Full,
-        })
-        .collect()
+        .collect();
+    (classes, status)
 }
 
 /// Stage (a): ρd per channel by linear least squares over the T_diff observations of every texel
@@ -339,16 +326,16 @@ pub fn fit_specular(
     evals.iter().map(|e| *e as u64).sum()
 }
 
-/// Sum of squared differences (Eq. 5) between observed and modelled radiance over every
-/// observation of texels with status ≥ diffuse-only, and the sum of squared observations.
+/// Relative residual √(Σ‖L − L̂‖² / Σ‖L‖²): the squared differences of Eq. (5) between observed
+/// and modelled radiance over every observation of texels with status ≥ diffuse-only.
 pub fn residual(
     scene: &Scene,
     obs: &Observations,
     indirect: &[Indirect],
     status: &[Status],
     maps: &ParamMaps,
-) -> (f64, f64) {
-    (0..obs.texels())
+) -> f64 {
+    let (sse, norm) = (0..obs.texels())
         .into_par_iter()
         .filter(|t| matches!(status[*t], Status::DiffuseOnly | Status::Full))
         .map(|t| {
@@ -359,7 +346,8 @@ pub fn residual(
                 (acc.0 + d.length_squared() as f64, acc.1 + o.radiance.length_squared() as f64)
             })
         })
-        .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
+        .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+    (sse / norm.max(1e-30)).sqrt()
 }
 
 /// Which parameters [`fill`] interpolates.
@@ -524,11 +512,14 @@ fn texel_spacing(scene: &Scene) -> f32 {
     d[d.len() / 2]
 }
 
-/// Fills what each texel's status says was not measured.
-pub fn fill_unmeasured(scene: &Scene, maps: &mut ParamMaps, status: &[Status]) {
-    let has_diffuse: Vec<bool> =
-        status.iter().map(|s| matches!(s, Status::DiffuseOnly | Status::Full)).collect();
-    fill(scene, maps, &has_diffuse, Fill::Diffuse);
-    let has_specular: Vec<bool> = status.iter().map(|s| *s == Status::Full).collect();
-    fill(scene, maps, &has_specular, Fill::Specular);
+/// Fills the parameters `what` of the texels whose status says they were not measured.
+pub fn fill_unmeasured(scene: &Scene, maps: &mut ParamMaps, status: &[Status], what: Fill) {
+    let known: Vec<bool> = status
+        .iter()
+        .map(|s| match what {
+            Fill::Diffuse => matches!(s, Status::DiffuseOnly | Status::Full),
+            Fill::Specular => *s == Status::Full,
+        })
+        .collect();
+    fill(scene, maps, &known, what);
 }

@@ -4,8 +4,8 @@
 //! stage (b) ρs and α. The iteration with the least residual is kept.
 
 use super::{
-    class_counts, classify_all, fill_unmeasured, fit_diffuse, fit_specular, residual, statuses, Estimate,
-    FitOptions, Indirect,
+    classify_texels, fill_unmeasured, fit_diffuse, fit_specular, residual, Estimate, Fill, FitOptions,
+    Indirect,
 };
 use crate::capture::Capture;
 use crate::coverage::disc_coverage;
@@ -178,17 +178,15 @@ pub fn estimate(
             gather_s += t1.elapsed().as_secs_f64();
         }
         let t2 = Instant::now();
-        let classes = classify_all(scene, obs, Some((&current.maps, &current.status[..])), fit);
-        let status = statuses(scene, &class_counts(obs, &classes));
+        let (classes, status) = classify_texels(scene, obs, Some((&current.maps, &current.status[..])), fit);
         let mut maps = current.maps.clone();
         // Stage (a): ρd with the specular terms of the current ρs, α.
         fit_diffuse(scene, obs, &classes, &indirect, &status, &mut maps);
-        fill_unmeasured(scene, &mut maps, &status);
+        fill_unmeasured(scene, &mut maps, &status, Fill::Diffuse);
         // Stage (b): ρs and α with the new ρd, warm-started.
         evals += fit_specular(scene, obs, &indirect, &status, &mut maps, fit);
-        fill_unmeasured(scene, &mut maps, &status);
-        let (sse, norm) = residual(scene, obs, &indirect, &status, &maps);
-        let rel = (sse / norm.max(1e-30)).sqrt();
+        fill_unmeasured(scene, &mut maps, &status, Fill::Specular);
+        let rel = residual(scene, obs, &indirect, &status, &maps);
         current = Estimate { maps, status };
         if best.as_ref().is_none_or(|b| rel < b.0) {
             best = Some((rel, current.clone(), it));

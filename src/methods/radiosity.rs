@@ -6,8 +6,8 @@
 //! and α then follow as in Method I.
 
 use super::{
-    class_counts, classify_all, fill_unmeasured, fit_diffuse, fit_specular, residual, statuses, Estimate,
-    FitOptions, Indirect, Status,
+    classify_texels, fill_unmeasured, fit_diffuse, fit_specular, residual, Estimate, Fill, FitOptions,
+    Indirect, Status,
 };
 use crate::capture::Capture;
 use crate::cpu::common::basis;
@@ -182,13 +182,15 @@ pub fn estimate(
                 indirect[first + k] = Indirect { e, s: Vec3::ZERO };
             }
         }
-        let classes = classify_all(scene, obs, Some((&maps, &status[..])), opts);
-        status = statuses(scene, &class_counts(obs, &classes));
+        let classes;
+        (classes, status) = classify_texels(scene, obs, Some((&maps, &status[..])), opts);
         fit_diffuse(scene, obs, &classes, &indirect, &status, &mut maps);
-        fill_unmeasured(scene, &mut maps, &status);
+        // The next round's stage (a) takes the specular terms of the filled texels off too.
+        fill_unmeasured(scene, &mut maps, &status, Fill::Diffuse);
+        fill_unmeasured(scene, &mut maps, &status, Fill::Specular);
     }
     evals += fit_specular(scene, obs, &indirect, &status, &mut maps, opts);
-    fill_unmeasured(scene, &mut maps, &status);
-    let (sse, norm) = residual(scene, obs, &indirect, &status, &maps);
-    (Estimate { maps, status }, evals, (sse / norm.max(1e-30)).sqrt())
+    fill_unmeasured(scene, &mut maps, &status, Fill::Specular);
+    let res = residual(scene, obs, &indirect, &status, &maps);
+    (Estimate { maps, status }, evals, res)
 }
