@@ -10,6 +10,12 @@ struct GpuTriangle { v0: vec3<f32>, id: u32, e1: vec3<f32>, _pad0: u32, e2: vec3
 struct TriangleShading { n0: vec4<f32>, n1: vec4<f32>, n2: vec4<f32>, uv01: vec4<f32>, uv2: vec4<f32> }
 struct TexelParams { rho_d: vec3<f32>, rho_s: f32, alpha: f32, _pad: array<f32, 3> }
 struct Photon { pos: vec3<f32>, texel: u32, dir: vec3<f32>, normal_oct: u32, power: vec3<f32>, key: u32 }
+struct PhotonLink { prev: u32, texel: u32, wi_oct: u32, normal_oct: u32, g: f32 }
+const LINK_SPECULAR: u32 = 0x80000000u;
+// Least probabilities of continuing a photon path diffusely and specularly, so that re-weighting
+// a traced path to other parameters stays unbiased wherever those reflect light.
+const MIN_PD: f32 = 0.05;
+const MIN_PS: f32 = 0.05;
 struct GatherQuery { pos: vec3<f32>, texel: u32, normal: vec3<f32>, _pad0: u32, wo: vec3<f32>, _pad1: u32 }
 struct GatherResult { irradiance: vec4<f32>, specular: vec4<f32> }
 struct GpuRay { origin: vec3<f32>, tmax: f32, dir: vec3<f32>, _pad: u32 }

@@ -1,5 +1,6 @@
 // Photon emission and tracing from one point light. Photons are stored at every front-facing hit
-// after the first (direct light is computed exactly elsewhere). CPU mirror: src/cpu/trace_photons.rs.
+// after the first (direct light is computed exactly elsewhere), each with the link that lets
+// reweight.wgsl recompute its power for new parameters. CPU mirror: src/cpu/trace_photons.rs.
 
 struct PhotonParams {
     light_pos: vec4<f32>,   // xyz; w: 1 − cos θmax of the emission cone (2 = whole sphere)
@@ -25,6 +26,8 @@ struct PhotonParams {
 @group(0) @binding(2) var<storage, read_write> photons: array<Photon>;
 // [0]: photons written (may exceed capacity), [1]: overflow flag.
 @group(0) @binding(3) var<storage, read_write> counter: array<atomic<u32>, 2>;
+// Beside each photon: how its path left the hit before it (for re-weighting, reweight.wgsl).
+@group(0) @binding(4) var<storage, read_write> links: array<PhotonLink>;
 
 // Uniform direction in the cone around `axis` with 1 − cos θmax = omc (omc = 2: the sphere).
 fn sample_cone(axis: vec3<f32>, omc: f32, u1: f32, u2: f32) -> vec3<f32> {
@@ -67,6 +70,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let t0 = -b - sqrt(disc);
     if (t0 > 0.0) { o = o + d * max(0.0, t0 - P.bound.w * 1e-3); }
     var power = P.power.xyz;
+    var link = PhotonLink(NONE, 0u, 0u, 0u, 0.0);
     for (var bounce = 0u; bounce < P.max_depth; bounce++) {
         let hit = trace_closest(o, d, 3.0e38);
         if (hit.tri == NONE) { break; }
@@ -80,23 +84,30 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             let slot = atomicAdd(&counter[0], 1u);
             if (slot < P.capacity) {
                 photons[slot] = Photon(s.pos, texel, wi, oct_encode(n), power, idx * 32u + bounce);
+                links[slot] = link;
+                link.prev = slot;
             } else {
                 atomicStore(&counter[1], 1u);
             }
         }
-        // Scatter by the texel's Ward BRDF; what is not reflected ends the path (Russian roulette).
+        // Scatter by the texel's Ward BRDF, one component chosen with probability pd or ps (each
+        // at least MIN_PD, MIN_PS); what is not reflected ends the path (Russian roulette).
         let m = params[texel];
-        var pd = (m.rho_d.x + m.rho_d.y + m.rho_d.z) / 3.0;
-        var ps = m.rho_s;
+        var pd = max((m.rho_d.x + m.rho_d.y + m.rho_d.z) / 3.0, MIN_PD);
+        var ps = max(m.rho_s, MIN_PS);
         let total = pd + ps;
         if (total > 1.0) { pd /= total; ps /= total; }
         let xi = rand(&rng);
         let v1 = rand(&rng);
         let v2 = rand(&rng);
         var wo: vec3<f32>;
+        link.wi_oct = oct_encode(wi);
+        link.normal_oct = oct_encode(n);
         if (xi < pd) {
             wo = sample_cosine(n, v1, v2);
             power *= m.rho_d / pd;
+            link.texel = texel;
+            link.g = PI / pd;
         } else if (xi < pd + ps) {
             let h = sample_ward_h(n, m.alpha, v1, v2);
             let ih = dot(wi, h);
@@ -106,6 +117,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             if (co <= 0.0) { break; }
             let ch = dot(n, h);
             power *= m.rho_s / ps * ih * ch * ch * ch * sqrt(co / dot(n, wi));
+            // cos θo / (ps · pdf(wo)), pdf(wo) = pdf(h) / (4 wi·h), pdf(h) = (1 − v1) / (π α² cos³θh).
+            link.texel = texel | LINK_SPECULAR;
+            link.g = co * 4.0 * ih * PI * m.alpha * m.alpha * ch * ch * ch / (ps * (1.0 - v1));
         } else {
             break;
         }

@@ -84,6 +84,28 @@ pub struct Photon {
     pub key: u32,
 }
 
+/// How a stored photon's path left the surface hit before it: enough to recompute the photon's
+/// power for other texel parameters without re-tracing (`shaders/reweight.wgsl`). Stored beside
+/// the photon, at the same index.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct PhotonLink {
+    /// Index of the same path's previous stored photon in the chunk (`NONE` for the first).
+    pub prev: u32,
+    /// Texel of the scattering hit; bit 31 set when the specular component was sampled.
+    pub texel: u32,
+    /// Incoming direction at the scattering hit (toward where the light came from), octahedral.
+    pub wi_oct: u32,
+    /// Shading normal used at the scattering hit, octahedral.
+    pub normal_oct: u32,
+    /// The sampling weight without the BRDF: cos θo / (component probability · direction pdf).
+    /// The photon's power is the emitted power times Π f_component · g over its path.
+    pub g: f32,
+}
+
+/// Bit of `PhotonLink::texel` marking a specular scattering.
+pub const LINK_SPECULAR: u32 = 1 << 31;
+
 /// A point where reflected radiance is estimated from the photon map.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
@@ -148,6 +170,7 @@ const _: () = assert!(std::mem::size_of::<GpuTriangle>() == 48);
 const _: () = assert!(std::mem::size_of::<TriangleShading>() == 80);
 const _: () = assert!(std::mem::size_of::<TexelParams>() == 32);
 const _: () = assert!(std::mem::size_of::<Photon>() == 48);
+const _: () = assert!(std::mem::size_of::<PhotonLink>() == 20);
 const _: () = assert!(std::mem::size_of::<GatherQuery>() == 48);
 const _: () = assert!(std::mem::size_of::<GatherResult>() == 32);
 const _: () = assert!(std::mem::size_of::<GpuRay>() == 32);
@@ -203,6 +226,22 @@ pub struct PhotonParams {
     pub _pad2: f32,
     /// Padding.
     pub _pad3: f32,
+}
+
+/// Uniforms of `reweight.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct ReweightParams {
+    /// Emitted power of one photon path per channel (w unused).
+    pub power: [f32; 4],
+    /// Photons in the chunk.
+    pub count: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
 }
 
 /// Uniforms of `build_grid.wgsl`.

@@ -9,7 +9,7 @@ use gpu_reflect::gpu::gather::{Gatherer, COS_NORMAL};
 use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::GpuContext;
-use gpu_reflect::layout::{GatherResult, GridParams, Photon, NONE};
+use gpu_reflect::layout::{GatherResult, GridParams, Photon, PhotonLink, NONE};
 use gpu_reflect::maps::ParamMaps;
 use gpu_reflect::scene::Scene;
 use gpu_reflect::synth;
@@ -57,7 +57,7 @@ fn gpu_photons_match_the_cpu_reference() {
     let s = fold_setup();
     let opts = PhotonOptions { photons: 120_000, seed: 3, ..Default::default() };
     let p = photon_params(&s.scene, LIGHT, Vec3::ONE, &opts, 0, opts.photons, 400_000);
-    let cpu_photons = cpu::trace_photons::trace_photons(&s.scene.bvh, &s.maps.texels, &p);
+    let (cpu_photons, cpu_links) = cpu::trace_photons::trace_photons(&s.scene.bvh, &s.maps.texels, &p);
     let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
     assert_eq!(map.chunks.len(), 1);
     let gpu_photons =
@@ -87,6 +87,107 @@ fn gpu_photons_match_the_cpu_reference() {
     let power = |v: &[Photon]| v.iter().map(|p| p.power[0] as f64).sum::<f64>();
     let (pc, pg) = (power(&cpu_photons), power(&gpu_photons));
     assert!((pc - pg).abs() / pc < 0.02, "stored power CPU {pc} vs GPU {pg}");
+
+    // Links: the same scattering record, and `prev` names the same path's previous photon.
+    let chunk = &map.chunks[0];
+    let raw = s.gpu.read::<Photon>(&chunk.photons, chunk.count as usize).unwrap();
+    let gpu_links = s.gpu.read::<PhotonLink>(&chunk.links, chunk.count as usize).unwrap();
+    let gpu_by_key: std::collections::HashMap<u32, usize> =
+        raw.iter().enumerate().map(|(i, p)| (p.key, i)).collect();
+    let prev_key = |prev: u32, photons: &[Photon]| (prev != NONE).then(|| photons[prev as usize].key);
+    let mut same = 0;
+    for (c, cl) in cpu_photons.iter().zip(&cpu_links) {
+        let Some(&gi) = gpu_by_key.get(&c.key) else { continue };
+        let gl = &gpu_links[gi];
+        let agree = gl.texel == cl.texel
+            && prev_key(gl.prev, &raw) == prev_key(cl.prev, &cpu_photons)
+            && (gl.g - cl.g).abs() <= 1e-3 * cl.g.abs()
+            && cpu::common::oct_decode(gl.wi_oct).dot(cpu::common::oct_decode(cl.wi_oct)) > 0.9999;
+        same += agree as usize;
+    }
+    assert!(same as f64 >= 0.98 * cpu_photons.len() as f64, "only {same} links agree");
+}
+
+/// Parameters unlike `fold_setup`'s: other albedo per channel, a stronger and wider lobe.
+fn other_maps() -> ParamMaps {
+    let mut m = ParamMaps::uniform(32, 32, [0.3, 0.6, 0.8], 0.35, 0.22);
+    for (i, t) in m.texels.iter_mut().enumerate() {
+        t.rho_d[0] += 0.3 * ((i % 32) as f32 / 31.0);
+    }
+    m
+}
+
+#[test]
+fn gpu_reweighting_matches_the_cpu_reference() {
+    let s = fold_setup();
+    let opts = PhotonOptions { photons: 60_000, seed: 8, ..Default::default() };
+    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let chunk = &map.chunks[0];
+    let n = chunk.count as usize;
+    let traced = s.gpu.read::<Photon>(&chunk.photons, n).unwrap();
+    let links = s.gpu.read::<PhotonLink>(&chunk.links, n).unwrap();
+    let emitted = Vec3::new(map.path_power[0], map.path_power[1], map.path_power[2]);
+    // To the tracing parameters: the traced powers again (up to the octahedral directions).
+    let same = cpu::reweight::reweight(&s.maps.texels, &traced, &links, emitted);
+    let mut worst = 0f32;
+    for (p, w) in traced.iter().zip(&same) {
+        let v = Vec3::from(p.power);
+        worst = worst.max((v - *w).abs().max_element() / v.max_element().max(1e-12));
+    }
+    assert!(worst < 2e-3, "re-weighting to the tracing parameters is off by {worst}");
+    // To other parameters: GPU against CPU.
+    let other = other_maps();
+    let params = s.gpu.storage("other params", &other.texels).unwrap();
+    let mut enc = s.gpu.encoder();
+    s.tracer.record_reweight(&s.gpu, &mut enc, &map, &params);
+    s.gpu.submit_wait(enc).unwrap();
+    let gpu = s.gpu.read::<Photon>(&chunk.photons, n).unwrap();
+    let cpu = cpu::reweight::reweight(&other.texels, &traced, &links, emitted);
+    let moved = gpu.iter().zip(&traced).filter(|(a, b)| a.power != b.power).count();
+    assert!(moved > n / 2, "only {moved} of {n} powers changed");
+    for (i, (g, c)) in gpu.iter().zip(&cpu).enumerate() {
+        let g = Vec3::from(g.power);
+        assert!(
+            (g - *c).abs().max_element() <= 1e-4 * c.max_element() + 1e-12,
+            "photon {i}: GPU {g} vs CPU {c}"
+        );
+    }
+}
+
+#[test]
+fn a_reweighted_map_estimates_the_new_parameters() {
+    // Trace with one set of parameters, re-weight to another, and compare with a map traced
+    // with the other set directly: the same expected indirect light, within photon noise.
+    let s = fold_setup();
+    let other = other_maps();
+    let other_params = s.gpu.storage("other params", &other.texels).unwrap();
+    let radius = Some(0.015);
+    let queries = s.scene.texel_queries();
+    let qbuf = s.gpu.storage("queries", &queries).unwrap();
+    let opts = PhotonOptions { photons: 400_000, seed: 31, radius, ..Default::default() };
+    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let mut enc = s.gpu.encoder();
+    s.tracer.record_reweight(&s.gpu, &mut enc, &map, &other_params);
+    s.gpu.submit_wait(enc).unwrap();
+    let reweighted = s.gatherer.gather(&s.gpu, &map, &qbuf, queries.len() as u32, &other_params).unwrap();
+    let direct_opts = PhotonOptions { seed: 32, ..opts };
+    let direct_map = s
+        .tracer
+        .trace(&s.gpu, &s.scene, &s.scene_gpu, &other_params, LIGHT, Vec3::ONE, &direct_opts)
+        .unwrap();
+    let direct = s.gatherer.gather(&s.gpu, &direct_map, &qbuf, queries.len() as u32, &other_params).unwrap();
+    // Compare sums over all texels per channel (irradiance and lobe radiance).
+    let sum = |r: &[GatherResult], spec: bool, c: usize| {
+        r.iter().map(|g| if spec { g.specular[c] } else { g.irradiance[c] } as f64).sum::<f64>()
+    };
+    for spec in [false, true] {
+        for c in 0..3 {
+            let (a, b) = (sum(&reweighted, spec, c), sum(&direct, spec, c));
+            assert!(b > 0.0);
+            let rel = (a / b - 1.0).abs();
+            assert!(rel < 0.03, "channel {c} (specular: {spec}): re-weighted {a} vs traced {b} ({rel:.4})");
+        }
+    }
 }
 
 #[test]

@@ -55,6 +55,7 @@ fn shared_structs_match_the_host() {
     check_struct!(m, TriangleShading, [n0, n1, n2, uv01, uv2]);
     check_struct!(m, TexelParams, [rho_d, rho_s, alpha, _pad]);
     check_struct!(m, Photon, [pos, texel, dir, normal_oct, power, key]);
+    check_struct!(m, PhotonLink, [prev, texel, wi_oct, normal_oct, g]);
     check_struct!(m, GatherQuery, [pos, texel, normal, _pad0, wo, _pad1]);
     check_struct!(m, GatherResult, [irradiance, specular]);
     check_struct!(m, GpuRay, [origin, tmax, dir, _pad]);
@@ -68,6 +69,7 @@ fn shared_structs_match_the_host() {
         ]
     );
     check_struct!(&all["trace_rays"], TraceParams, [count, _pad0, _pad1, _pad2]);
+    check_struct!(&all["reweight"], ReweightParams, [power, count, _pad0, _pad1, _pad2]);
     check_struct!(&all["build_grid"], GridParams, [count, mask, inv_cell, blocks]);
     check_struct!(
         &all["gather"],

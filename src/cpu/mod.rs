@@ -3,6 +3,7 @@
 pub mod build_grid;
 pub mod common;
 pub mod gather;
+pub mod reweight;
 pub mod shade_direct;
 pub mod trace_photons;
 pub mod trace_rays;

@@ -1,10 +1,10 @@
 //! Mirror of `shaders/trace_photons.wgsl`: the same paths, the same RNG, traced one after the
-//! other; photons come out in path order.
+//! other; photons come out in path order, each with its link (`prev` indexes this order).
 
 use super::common::{basis, oct_encode, pcg, rand};
 use super::trace_rays::texel_of;
 use crate::bvh::Bvh;
-use crate::layout::{Photon, PhotonParams, TexelParams, NONE};
+use crate::layout::{Photon, PhotonLink, PhotonParams, TexelParams, LINK_SPECULAR, NONE};
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -28,9 +28,15 @@ fn sample_ward_h(n: Vec3, alpha: f32, u1: f32, u2: f32) -> Vec3 {
     basis(n) * Vec3::new(sin_h * phi.cos(), sin_h * phi.sin(), cos_h)
 }
 
-/// Traces the chunk described by `p` and returns its photons in path order.
-pub fn trace_photons(bvh: &Bvh, params: &[TexelParams], p: &PhotonParams) -> Vec<Photon> {
+/// Least probabilities of a diffuse and a specular continuation (`MIN_PD`, `MIN_PS` in WGSL).
+pub const MIN_PD: f32 = 0.05;
+/// See [`MIN_PD`].
+pub const MIN_PS: f32 = 0.05;
+
+/// Traces the chunk described by `p` and returns its photons and their links in path order.
+pub fn trace_photons(bvh: &Bvh, params: &[TexelParams], p: &PhotonParams) -> (Vec<Photon>, Vec<PhotonLink>) {
     let mut out = Vec::new();
+    let mut links = Vec::new();
     let v3 = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
     for idx in 0..p.count {
         let mut rng = pcg((p.first_path + idx) ^ pcg(p.seed));
@@ -49,6 +55,7 @@ pub fn trace_photons(bvh: &Bvh, params: &[TexelParams], p: &PhotonParams) -> Vec
             o += d * (t0 - p.bound[3] * 1e-3).max(0.0);
         }
         let mut power = v3(p.power);
+        let mut link = PhotonLink { prev: NONE, ..Default::default() };
         for bounce in 0..p.max_depth {
             let hit = bvh.trace_closest(o, d, 3.0e38);
             if hit.tri == NONE {
@@ -70,9 +77,12 @@ pub fn trace_photons(bvh: &Bvh, params: &[TexelParams], p: &PhotonParams) -> Vec
                     power: power.into(),
                     key: idx * 32 + bounce,
                 });
+                links.push(link);
+                link.prev = out.len() as u32 - 1;
             }
             let m = &params[texel as usize];
-            let (mut pd, mut ps) = ((m.rho_d[0] + m.rho_d[1] + m.rho_d[2]) / 3.0, m.rho_s);
+            let mut pd = ((m.rho_d[0] + m.rho_d[1] + m.rho_d[2]) / 3.0).max(MIN_PD);
+            let mut ps = m.rho_s.max(MIN_PS);
             let total = pd + ps;
             if total > 1.0 {
                 pd /= total;
@@ -82,9 +92,13 @@ pub fn trace_photons(bvh: &Bvh, params: &[TexelParams], p: &PhotonParams) -> Vec
             let v1 = rand(&mut rng);
             let v2 = rand(&mut rng);
             let wo;
+            link.wi_oct = oct_encode(wi);
+            link.normal_oct = oct_encode(n);
             if xi < pd {
                 wo = sample_cosine(n, v1, v2);
                 power *= Vec3::from(m.rho_d) / pd;
+                link.texel = texel;
+                link.g = PI / pd;
             } else if xi < pd + ps {
                 let h = sample_ward_h(n, m.alpha, v1, v2);
                 let ih = wi.dot(h);
@@ -98,6 +112,8 @@ pub fn trace_photons(bvh: &Bvh, params: &[TexelParams], p: &PhotonParams) -> Vec
                 }
                 let ch = n.dot(h);
                 power *= m.rho_s / ps * ih * ch * ch * ch * (co / n.dot(wi)).sqrt();
+                link.texel = texel | LINK_SPECULAR;
+                link.g = co * 4.0 * ih * PI * m.alpha * m.alpha * ch * ch * ch / (ps * (1.0 - v1));
             } else {
                 break;
             }
@@ -108,5 +124,5 @@ pub fn trace_photons(bvh: &Bvh, params: &[TexelParams], p: &PhotonParams) -> Vec
             d = wo;
         }
     }
-    out
+    (out, links)
 }

@@ -22,6 +22,8 @@ pub mod shaders {
     pub const TRACE_RAYS: &str = include_str!("../../shaders/trace_rays.wgsl");
     /// Photon tracing.
     pub const TRACE_PHOTONS: &str = include_str!("../../shaders/trace_photons.wgsl");
+    /// Photon re-weighting.
+    pub const REWEIGHT: &str = include_str!("../../shaders/reweight.wgsl");
     /// Hash-grid build.
     pub const BUILD_GRID: &str = include_str!("../../shaders/build_grid.wgsl");
     /// Radiance estimate.
@@ -34,6 +36,7 @@ pub mod shaders {
         vec![
             ("trace_rays", [COMMON, BVH, TRACE_RAYS].concat()),
             ("trace_photons", [COMMON, BVH, TRACE_PHOTONS].concat()),
+            ("reweight", [COMMON, REWEIGHT].concat()),
             ("build_grid", [COMMON, BUILD_GRID].concat()),
             ("gather", [COMMON, GATHER].concat()),
             ("shade_direct", [COMMON, BVH, SHADE_DIRECT].concat()),

@@ -1,15 +1,18 @@
 //! `trace_photons.wgsl`: photon maps per point light, traced in chunks that each fit one storage
 //! binding, each chunk with its own hash grid (`grid.rs`). Gathers sum over the chunks.
+//! `reweight.wgsl`: the powers of traced photons recomputed for new texel parameters, so a map
+//! can follow the estimate without re-tracing its paths.
 
 use super::context::{Kernel, Slot};
 use super::grid::{Grid, GridBuilder};
 use super::scene::SceneGpu;
 use super::{shaders, GpuContext};
 use crate::error::{Error, Result};
-use crate::layout::{Photon, PhotonParams};
+use crate::layout::{Photon, PhotonLink, PhotonParams, ReweightParams};
 use crate::scene::Scene;
 use glam::Vec3;
 use std::collections::VecDeque;
+use std::time::Instant;
 
 /// How to trace a photon map.
 #[derive(Clone, Debug)]
@@ -77,10 +80,12 @@ impl Emission {
     }
 }
 
-/// One traced chunk: its photons and their grid.
+/// One traced chunk: its photons, their links and their grid.
 pub struct PhotonChunk {
     /// Photons, tightly sized.
     pub photons: wgpu::Buffer,
+    /// The link of each photon (same index).
+    pub links: wgpu::Buffer,
     /// Number of photons.
     pub count: u32,
     /// Its hash grid.
@@ -99,11 +104,34 @@ pub struct PhotonMap {
     pub stored: u64,
     /// Chunks that overflowed and were split.
     pub overflows: u32,
+    /// Emitted power of one path (what the powers are re-weighted from).
+    pub path_power: [f32; 4],
+    /// Seconds spent tracing (kernel and read-back of the counters).
+    pub trace_s: f64,
+    /// Seconds spent building grids.
+    pub grid_s: f64,
 }
 
-/// Traces photon maps.
+impl PhotonMap {
+    /// Bytes the map holds on the device (photons, links and grids).
+    pub fn device_bytes(&self) -> u64 {
+        self.chunks
+            .iter()
+            .map(|c| {
+                c.photons.size()
+                    + c.links.size()
+                    + c.grid.cell_count.size()
+                    + c.grid.cell_start.size()
+                    + c.grid.sorted.size()
+            })
+            .sum()
+    }
+}
+
+/// Traces and re-weights photon maps.
 pub struct PhotonTracer {
     kernel: Kernel,
+    reweight: Kernel,
     grid: GridBuilder,
 }
 
@@ -165,10 +193,37 @@ impl PhotonTracer {
             "trace_photons",
             &module,
             "main",
-            &[Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::ReadWrite],
+            &[Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::ReadWrite, Slot::ReadWrite],
             true,
         )?;
-        Ok(PhotonTracer { kernel, grid: GridBuilder::new(gpu)? })
+        let module = gpu.module("reweight", &[shaders::COMMON, shaders::REWEIGHT])?;
+        let reweight = gpu.kernel(
+            "reweight",
+            &module,
+            "main",
+            &[Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::Read],
+            false,
+        )?;
+        Ok(PhotonTracer { kernel, reweight, grid: GridBuilder::new(gpu)? })
+    }
+
+    /// Recomputes the powers of every photon of `map` for the texel parameters in `params`
+    /// (the positions, and so the grids, stay). Records into `enc`.
+    pub fn record_reweight(
+        &self,
+        gpu: &GpuContext,
+        enc: &mut wgpu::CommandEncoder,
+        map: &PhotonMap,
+        params: &wgpu::Buffer,
+    ) {
+        for chunk in map.chunks.iter().filter(|c| c.count > 0) {
+            let uniform = gpu.uniform(
+                "reweight params",
+                &ReweightParams { power: map.path_power, count: chunk.count, ..Default::default() },
+            );
+            let group = gpu.bind(&self.reweight, &[&uniform, params, &chunk.photons, &chunk.links]);
+            gpu.dispatch(enc, &self.reweight, &[&group], chunk.count, 64);
+        }
     }
 
     /// Traces the photon map of one light with texel parameters `params` (a `TexelParams` buffer).
@@ -183,6 +238,23 @@ impl PhotonTracer {
         intensity: Vec3,
         opts: &PhotonOptions,
     ) -> Result<PhotonMap> {
+        self.trace_paths(gpu, scene, scene_gpu, params, light_pos, intensity, opts, 0..opts.photons)
+    }
+
+    /// Traces the paths `paths` of the `opts.photons`-path map of one light: a part of the map,
+    /// with the power of every path as in the whole map (parts gather together to the whole).
+    #[expect(clippy::too_many_arguments, reason = "one call per light; grouping would only rename them")]
+    pub fn trace_paths(
+        &self,
+        gpu: &GpuContext,
+        scene: &Scene,
+        scene_gpu: &SceneGpu,
+        params: &wgpu::Buffer,
+        light_pos: Vec3,
+        intensity: Vec3,
+        opts: &PhotonOptions,
+        paths: std::ops::Range<u32>,
+    ) -> Result<PhotonMap> {
         let photon_size = std::mem::size_of::<Photon>() as u64;
         let max_slots = (gpu.limits.max_storage_buffer_binding_size.min(gpu.limits.max_buffer_size)
             / photon_size)
@@ -190,27 +262,35 @@ impl PhotonTracer {
         let chunk_paths =
             opts.max_chunk_paths.max(1).min((max_slots as f32 / opts.slots_per_path) as u32).max(1);
         let capacity = ((chunk_paths as f32 * opts.slots_per_path) as u32).clamp(1, max_slots);
+        let link_size = std::mem::size_of::<PhotonLink>() as u64;
         let work = gpu.storage_zeroed("photons (trace)", capacity as u64 * photon_size)?;
+        let work_links = gpu.storage_zeroed("photon links (trace)", capacity as u64 * link_size)?;
         let counter = gpu.storage_zeroed("photon counter", 8)?;
-        let mut queue: VecDeque<(u32, u32)> = ranges(0, opts.photons, chunk_paths).collect();
+        let paths = paths.start.min(opts.photons)..paths.end.min(opts.photons);
+        let mut queue: VecDeque<(u32, u32)> = ranges(paths.start, paths.len() as u32, chunk_paths).collect();
         let mut map = PhotonMap {
             chunks: Vec::new(),
             radius: opts.radius.unwrap_or(0.0),
-            emitted: opts.photons,
+            emitted: paths.len() as u32,
             stored: 0,
             overflows: 0,
+            path_power: photon_params(scene, light_pos, intensity, opts, 0, 0, 0).power,
+            trace_s: 0.0,
+            grid_s: 0.0,
         };
         while let Some((first, count)) = queue.pop_front() {
+            let t0 = Instant::now();
             let uniform = gpu.uniform(
                 "photon params",
                 &photon_params(scene, light_pos, intensity, opts, first, count, capacity),
             );
-            let group = gpu.bind(&self.kernel, &[&uniform, params, &work, &counter]);
+            let group = gpu.bind(&self.kernel, &[&uniform, params, &work, &counter, &work_links]);
             let mut enc = gpu.encoder();
             enc.clear_buffer(&counter, 0, None);
             gpu.dispatch(&mut enc, &self.kernel, &[&group, &scene_gpu.bind_group], count, 64);
             gpu.submit_wait(enc)?;
             let c = gpu.read::<u32>(&counter, 2)?;
+            map.trace_s += t0.elapsed().as_secs_f64();
             if c[1] != 0 {
                 if count == 1 {
                     return Err(Error::Limits(format!(
@@ -235,15 +315,19 @@ impl PhotonTracer {
                 requeue_split(&mut queue, first, count, parts);
                 continue;
             }
+            let t0 = Instant::now();
             map.stored += stored as u64;
             let tight = gpu.storage_zeroed("photons", stored as u64 * photon_size)?;
+            let links = gpu.storage_zeroed("photon links", stored as u64 * link_size)?;
             let mut enc = gpu.encoder();
             if stored > 0 {
                 enc.copy_buffer_to_buffer(&work, 0, &tight, 0, stored as u64 * photon_size);
+                enc.copy_buffer_to_buffer(&work_links, 0, &links, 0, stored as u64 * link_size);
             }
             gpu.submit_wait(enc)?;
             let grid = self.grid.build(gpu, &tight, stored, map.radius)?;
-            map.chunks.push(PhotonChunk { photons: tight, count: stored, grid });
+            map.chunks.push(PhotonChunk { photons: tight, links, count: stored, grid });
+            map.grid_s += t0.elapsed().as_secs_f64();
         }
         Ok(map)
     }

@@ -1,0 +1,34 @@
+//! Mirror of `shaders/reweight.wgsl`: each photon's power recomputed from the emitted power and
+//! the links of its path, for the texel parameters `params`.
+
+use super::common::{oct_decode, ward_lobe};
+use crate::layout::{Photon, PhotonLink, TexelParams, LINK_SPECULAR, NONE};
+use glam::Vec3;
+use std::f32::consts::PI;
+
+/// The powers of `photons` (linked by `links`, same indices) for emitted power `power`.
+pub fn reweight(params: &[TexelParams], photons: &[Photon], links: &[PhotonLink], power: Vec3) -> Vec<Vec3> {
+    (0..photons.len())
+        .map(|i| {
+            let mut w = power;
+            let mut j = i;
+            for _ in 0..32 {
+                let l = &links[j];
+                let m = &params[(l.texel & !LINK_SPECULAR) as usize];
+                if l.texel & LINK_SPECULAR != 0 {
+                    let wo = -Vec3::from(photons[j].dir);
+                    w *= m.rho_s
+                        * ward_lobe(oct_decode(l.normal_oct), oct_decode(l.wi_oct), wo, m.alpha)
+                        * l.g;
+                } else {
+                    w *= Vec3::from(m.rho_d) * (l.g / PI);
+                }
+                if l.prev == NONE {
+                    break;
+                }
+                j = l.prev as usize;
+            }
+            w
+        })
+        .collect()
+}
