@@ -1,8 +1,12 @@
-//! `gpu-reflect bench`: ray throughput on a ≥50k-triangle mesh and one photon pass (trace, grid,
-//! gather per texel) on the glossy fold, timed on the adapter in use.
+//! `gpu-reflect bench`: the kernels (ray throughput on a ≥50k-triangle mesh, one photon pass on
+//! the glossy fold) and the paper-scale workload (Method III on a concave, non-uniform scene),
+//! with a breakdown per stage, timed on the adapter in use.
 
+use crate::capture::Capture;
+use crate::compare::{param_errors, ParamErrors};
 use crate::cpu::common::{pcg, rand};
-use crate::error::Result;
+use crate::error::{Error, Result};
+use crate::estimate::{self, EstimateOptions, LightChoice};
 use crate::gpu::gather::Gatherer;
 use crate::gpu::photons::{PhotonOptions, PhotonTracer};
 use crate::gpu::scene::SceneGpu;
@@ -10,15 +14,21 @@ use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
 use crate::layout::GpuRay;
 use crate::maps::ParamMaps;
+use crate::methods::photon::{IterationStats, PhotonMethodOptions};
+use crate::methods::Status;
+use crate::observe::Geometry;
+use crate::plan::{self, PlanOptions};
 use crate::scene::Scene;
-use crate::synth;
+use crate::synth::{self, SynthOptions};
 use glam::Vec3;
 use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
 use std::time::Instant;
 
-/// Measured figures.
+/// Measured kernel figures.
 #[derive(Debug, Serialize)]
-pub struct BenchReport {
+pub struct KernelReport {
     /// Adapter description.
     pub adapter: String,
     /// Triangles of the ray-test mesh.
@@ -43,7 +53,7 @@ pub struct BenchReport {
     pub photons_per_s: f64,
 }
 
-impl std::fmt::Display for BenchReport {
+impl std::fmt::Display for KernelReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(f, "adapter: {}", self.adapter)?;
         writeln!(
@@ -67,8 +77,8 @@ impl std::fmt::Display for BenchReport {
     }
 }
 
-/// Runs the benchmark.
-pub fn run(gpu: &GpuContext, photons: u32, rays: u32) -> Result<BenchReport> {
+/// Runs the kernel benchmark.
+pub fn kernels(gpu: &GpuContext, photons: u32, rays: u32) -> Result<KernelReport> {
     // Rays: random chords through a 51k-triangle closed sphere (incoherent by construction).
     let sphere = Scene::new(synth::sphere_inside(0.5, 160, 160), 64, 64);
     let sphere_gpu = SceneGpu::new(gpu, &sphere)?;
@@ -103,7 +113,7 @@ pub fn run(gpu: &GpuContext, photons: u32, rays: u32) -> Result<BenchReport> {
     let t = Instant::now();
     gatherer.gather(gpu, &map, &qbuf, queries.len() as u32, &params)?;
     let gather_s = t.elapsed().as_secs_f64();
-    Ok(BenchReport {
+    Ok(KernelReport {
         adapter: gpu.describe(),
         triangles: sphere.mesh.triangles.len(),
         rays,
@@ -115,5 +125,302 @@ pub fn run(gpu: &GpuContext, photons: u32, rays: u32) -> Result<BenchReport> {
         gather_s,
         texels: fold.atlas.covered(),
         photons_per_s: photons as f64 / (trace_and_grid_s + gather_s),
+    })
+}
+
+/// The workload of `bench` (defaults: the paper's scale).
+#[derive(Clone, Debug)]
+pub struct WorkloadOptions {
+    /// Built-in scene (concave and non-uniform: `pig` or `duck`).
+    pub scene: String,
+    /// Texels per side.
+    pub size: u32,
+    /// Lights selected by the planner.
+    pub lights: usize,
+    /// Photon paths per light and pass.
+    pub photons: u32,
+    /// Method III iterations.
+    pub iterations: usize,
+    /// Parts of each light's photon map (1: re-trace everything every iteration).
+    pub parts: u32,
+    /// Least weight of a new gather in the running average of the optimised run.
+    pub min_weight: f32,
+    /// Also run the unoptimised path (`parts` = 1, latest map only) on the same capture.
+    pub baseline: bool,
+    /// Image side in pixels and path-tracing samples of the synthetic capture.
+    pub image: u32,
+    /// Samples per pixel of the synthetic capture.
+    pub spp: u32,
+}
+
+impl Default for WorkloadOptions {
+    fn default() -> Self {
+        WorkloadOptions {
+            scene: "pig".into(),
+            size: 256,
+            lights: 10,
+            photons: 2_000_000,
+            iterations: 50,
+            parts: PhotonMethodOptions::default().parts,
+            min_weight: PhotonMethodOptions::default().min_weight,
+            baseline: false,
+            image: 256,
+            spp: 16,
+        }
+    }
+}
+
+/// One timed run of the estimate.
+#[derive(Debug, Serialize)]
+pub struct WorkloadRun {
+    /// Parts per photon map (1: every path re-traced every iteration).
+    pub parts: u32,
+    /// Least weight of a new gather in the running average (1: the latest map only, as the
+    /// paper).
+    pub min_weight: f32,
+    /// Seconds per stage: visibility, observations, Methods I and II, and within Method III
+    /// photon tracing, grid build, re-weighting, gathering, transfers, coverage, host fitting.
+    pub stages: BTreeMap<String, f64>,
+    /// Wall time of the whole estimate, seconds.
+    pub total_s: f64,
+    /// Photon paths traced, all iterations and lights.
+    pub paths_traced: u64,
+    /// Traced photon paths per second of tracing.
+    pub paths_per_s: f64,
+    /// Photons re-weighted per second of re-weighting.
+    pub reweighted_per_s: f64,
+    /// Gather queries per second of gathering.
+    pub queries_per_s: f64,
+    /// Stage-(b) simplex fits per second of host fitting (which also holds stage (a), the
+    /// fills and the residual).
+    pub fits_per_s: f64,
+    /// Most device bytes held by kept photon maps and gather queries.
+    pub device_bytes: u64,
+    /// Errors against the truth over the texels both runs fully estimated.
+    pub errors: ParamErrors,
+    /// Residual of the kept iteration.
+    pub residual: f64,
+}
+
+/// What the workload benchmark measured.
+#[derive(Debug, Serialize)]
+pub struct WorkloadReport {
+    /// Adapter.
+    pub adapter: String,
+    /// Scene, texels, lights, photons and iterations as run.
+    pub scene: String,
+    /// Texels per side.
+    pub size: u32,
+    /// Lights used (chosen by the planner).
+    pub lights: Vec<usize>,
+    /// Photon paths per light and pass.
+    pub photons: u32,
+    /// Iterations.
+    pub iterations: usize,
+    /// Observations.
+    pub observations: usize,
+    /// Seconds to plan and synthesise the capture (not part of the estimate).
+    pub setup_s: f64,
+    /// The optimised run, then the baseline when asked for.
+    pub runs: Vec<WorkloadRun>,
+    /// Peak resident memory of the process (bytes), when the OS reports it.
+    pub host_peak_bytes: Option<u64>,
+}
+
+impl std::fmt::Display for WorkloadReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "adapter: {}", self.adapter)?;
+        writeln!(
+            f,
+            "workload: {}, {}² texels, lights {:?}, {} photon paths per light and pass, {} iterations, {} observations",
+            self.scene, self.size, self.lights, self.photons, self.iterations, self.observations
+        )?;
+        for r in &self.runs {
+            let label = match (r.parts, r.min_weight) {
+                (1, w) if w >= 1.0 => "baseline, the paper's brute force (every path re-traced every iteration, latest map only)".to_string(),
+                (p, w) => format!("{p} part(s) per map, one re-traced per iteration, running average ≥ {w}"),
+            };
+            writeln!(f, "{label}: {:.1} s", r.total_s)?;
+            for (k, v) in &r.stages {
+                writeln!(f, "  {k:<24} {v:>8.2} s")?;
+            }
+            writeln!(
+                f,
+                "  {:.2} M paths/s traced ({} paths), {:.1} M photons/s re-weighted, {:.2} M queries/s gathered, {:.0} fits/s",
+                r.paths_per_s / 1e6,
+                r.paths_traced,
+                r.reweighted_per_s / 1e6,
+                r.queries_per_s / 1e6,
+                r.fits_per_s
+            )?;
+            writeln!(
+                f,
+                "  device memory (photon maps + queries): {:.0} MiB; residual {:.3}%",
+                r.device_bytes as f64 / (1 << 20) as f64,
+                r.residual * 100.0
+            )?;
+            writeln!(
+                f,
+                "  errors over {} texels: ρd RMSE {:.4}, ρs median rel {:.1}%, α median rel {:.1}%",
+                r.errors.texels,
+                r.errors.diffuse.rmse,
+                r.errors.specular.median_rel * 100.0,
+                r.errors.roughness.median_rel * 100.0
+            )?;
+        }
+        if let Some(b) = self.host_peak_bytes {
+            writeln!(f, "host peak resident memory: {:.0} MiB", b as f64 / (1 << 20) as f64)?;
+        }
+        Ok(())
+    }
+}
+
+/// Peak resident set of this process, from `/proc/self/status` (Linux).
+pub fn host_peak_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// A scratch folder removed when dropped.
+struct Scratch(PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Plans `opts.lights` lights on the scene's geometry, synthesises their shots, and times the
+/// estimate (and the baseline when asked). `progress` gets one line per step.
+pub fn workload(
+    gpu: &GpuContext,
+    opts: &WorkloadOptions,
+    mut progress: impl FnMut(&str),
+) -> Result<WorkloadReport> {
+    let t0 = Instant::now();
+    let root = Scratch(std::env::temp_dir().join(format!("gpu-reflect-bench-{}", std::process::id())));
+    let _ = std::fs::remove_dir_all(&root.0);
+    // Step B on geometry alone, at 64² texels (a plan needs no images).
+    let plan_dir = root.0.join("plan");
+    std::fs::create_dir_all(&plan_dir).map_err(|e| Error::io(&plan_dir, e))?;
+    let plan_synth = SynthOptions { size: 64, plan_only: true, ..Default::default() };
+    synth::write_capture(&opts.scene, &plan_dir, &plan_synth, |_, _| {})?;
+    let capture = Capture::load(&plan_dir)?;
+    let scene = estimate::load_scene(&capture)?;
+    let candidates = estimate::shot_lights(&capture);
+    progress(&format!("planning {} of {} candidate lights on the geometry", opts.lights, candidates.len()));
+    let tracer = RayTracer::new(gpu)?;
+    let scene_gpu = SceneGpu::new(gpu, &scene)?;
+    let geo = Geometry::build(gpu, &tracer, &scene, &scene_gpu, &capture, &candidates)?;
+    let popts = PlanOptions { max_lights: opts.lights, min_gain: 0.0, ..Default::default() };
+    let lights = plan::plan(&scene, &capture, &geo, &candidates, &popts).lights;
+    drop((geo, scene_gpu, scene));
+    // The capture: only the planned lights' shots are photographed.
+    let dir = root.0.join("capture");
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    progress(&format!(
+        "synthesising {} shots at {}² texels ({} px, {} spp)",
+        lights.len(),
+        opts.size,
+        opts.image,
+        opts.spp
+    ));
+    let synth_opts = SynthOptions {
+        size: opts.size,
+        image: opts.image,
+        spp: opts.spp,
+        noise: 0.005,
+        seed: 11,
+        lights: Some(lights.clone()),
+        ..Default::default()
+    };
+    synth::write_capture(&opts.scene, &dir, &synth_opts, |_, _| {})?;
+    let capture = Capture::load(&dir)?;
+    let scene = estimate::load_scene(&capture)?;
+    let truth = ParamMaps::load(&dir.join("truth"), opts.size, opts.size)?;
+    let setup_s = t0.elapsed().as_secs_f64();
+    // The optimised path, then the paper's brute force: every path re-traced every iteration and
+    // only the latest map used.
+    let mut variants = vec![(opts.parts.max(1), opts.min_weight)];
+    if opts.baseline {
+        variants.push((1, 1.0));
+    }
+    let mut outcomes = Vec::new();
+    for &(parts, min_weight) in &variants {
+        progress(&format!(
+            "estimating with {parts} part(s) per photon map, running-average weight ≥ {min_weight}"
+        ));
+        let mut eopts = EstimateOptions { lights: LightChoice::List(lights.clone()), ..Default::default() };
+        eopts.photon.iterations = opts.iterations;
+        eopts.photon.photons.photons = opts.photons;
+        eopts.photon.parts = parts;
+        eopts.photon.min_weight = min_weight;
+        let t = Instant::now();
+        let outcome = estimate::run(gpu, &capture, &scene, &eopts, |line| log::info!("{line}"))?;
+        outcomes.push(((parts, min_weight), t.elapsed().as_secs_f64(), outcome));
+    }
+    // Errors over the texels every run estimated fully.
+    let full =
+        |i: usize| outcomes.iter().all(|(_, _, o)| o.final_estimate().status.get(i) == Some(&Status::Full));
+    let observations = outcomes[0].2.report.observations;
+    let runs = outcomes
+        .iter()
+        .map(|((parts, min_weight), total_s, o)| {
+            let r = &o.report;
+            let sum = |f: fn(&IterationStats) -> f64| r.iterations.iter().map(f).sum::<f64>();
+            let mut stages: BTreeMap<String, f64> = r
+                .timings
+                .iter()
+                .filter(|(k, _)| k.as_str() != "method_photon")
+                .map(|(k, v)| (k.clone(), *v))
+                .collect();
+            let inner = [
+                ("photon_trace", sum(|i| i.trace_s)),
+                ("photon_grid", sum(|i| i.grid_s)),
+                ("photon_reweight", sum(|i| i.reweight_s)),
+                ("photon_gather", sum(|i| i.gather_s)),
+                ("photon_transfers", sum(|i| i.transfer_s)),
+                ("photon_coverage", sum(|i| i.coverage_s)),
+                ("host_fit", sum(|i| i.fit_s)),
+            ];
+            let photon_total = r.timings.get("method_photon").copied().unwrap_or(0.0);
+            let accounted: f64 = inner.iter().map(|(_, v)| v).sum();
+            for (k, v) in inner {
+                stages.insert(k.into(), v);
+            }
+            stages.insert("photon_other".into(), (photon_total - accounted).max(0.0));
+            let (trace, reweight, gather, fit) =
+                (sum(|i| i.trace_s), sum(|i| i.reweight_s), sum(|i| i.gather_s), sum(|i| i.fit_s));
+            let paths_traced = r.iterations.iter().map(|i| i.paths_traced).sum::<u64>();
+            let rate = |n: f64, s: f64| if s > 0.0 { n / s } else { 0.0 };
+            WorkloadRun {
+                parts: *parts,
+                min_weight: *min_weight,
+                stages,
+                total_s: *total_s,
+                paths_traced,
+                paths_per_s: rate(paths_traced as f64, trace),
+                reweighted_per_s: rate(sum(|i| i.photons_reweighted as f64), reweight),
+                queries_per_s: rate(sum(|i| i.queries as f64), gather),
+                fits_per_s: rate(sum(|i| i.simplex_fits as f64), fit),
+                device_bytes: r.iterations.iter().map(|i| i.device_bytes).max().unwrap_or(0),
+                errors: param_errors(&o.final_estimate().maps, &truth, full),
+                residual: r.chosen_iteration.map(|c| r.residuals[c]).unwrap_or(f64::NAN),
+            }
+        })
+        .collect();
+    Ok(WorkloadReport {
+        adapter: gpu.describe(),
+        scene: opts.scene.clone(),
+        size: opts.size,
+        lights,
+        photons: opts.photons,
+        iterations: opts.iterations,
+        observations,
+        setup_s,
+        runs,
+        host_peak_bytes: host_peak_bytes(),
     })
 }

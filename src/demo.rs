@@ -122,6 +122,7 @@ impl DemoOptions {
                 noise: 0.005,
                 seed: 1,
                 images: synth::ImageKind::Exr,
+                ..Default::default()
             },
             iterations: if quick { 4 } else { 20 },
             photons: if quick { 100_000 } else { 300_000 },

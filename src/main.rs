@@ -158,9 +158,17 @@ enum Command {
         /// Method III iterations (th).
         #[arg(long, default_value_t = 50)]
         iterations: usize,
-        /// Photon paths per light and iteration.
+        /// Photon paths per light (the size of each light's photon map).
         #[arg(long, default_value_t = 1_000_000)]
         photons: u32,
+        /// Parts per photon map: one part is re-traced per iteration and the rest re-weighted to
+        /// the new estimate; 1 re-traces every path every iteration (the paper's way).
+        #[arg(long, default_value_t = 8)]
+        parts: u32,
+        /// Least weight of each new gather in the running average of indirect light (1: the
+        /// latest map only).
+        #[arg(long, default_value_t = 0.2)]
+        min_weight: f32,
         /// Seed.
         #[arg(long, default_value_t = 1)]
         seed: u32,
@@ -189,13 +197,46 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Measure ray and photon throughput on this adapter.
+    /// Time the paper-scale workload (Method III on a concave, non-uniform scene: 256² texels, 10
+    /// planned lights, 2 M photon paths per light and pass, 50 iterations) with a breakdown per
+    /// stage, then the kernels (rays/s, one photon pass).
     ///
-    /// Example: gpu-reflect bench --json
+    /// Example: gpu-reflect bench --baseline --json
+    /// Example (small): gpu-reflect bench --size 64 --photons 200000 --iterations 10
     Bench {
-        /// Photon paths in the photon pass.
+        /// Built-in scene of the workload.
+        #[arg(long, default_value = "pig")]
+        scene: String,
+        /// Texels per side.
+        #[arg(long, default_value_t = 256)]
+        size: u32,
+        /// Lights the planner selects.
+        #[arg(long, default_value_t = 10)]
+        lights: usize,
+        /// Photon paths per light and pass.
         #[arg(long, default_value_t = 2_000_000)]
         photons: u32,
+        /// Method III iterations.
+        #[arg(long, default_value_t = 50)]
+        iterations: usize,
+        /// Parts per photon map: one is re-traced per iteration, the rest re-weighted.
+        #[arg(long, default_value_t = 8)]
+        parts: u32,
+        /// Least weight of each new gather in the running average (optimised run).
+        #[arg(long, default_value_t = 0.2)]
+        min_weight: f32,
+        /// Also run the unoptimised path (every photon re-traced every iteration).
+        #[arg(long)]
+        baseline: bool,
+        /// Image side of the synthetic capture, pixels.
+        #[arg(long, default_value_t = 256)]
+        image: u32,
+        /// Path-tracing samples per pixel of the synthetic capture.
+        #[arg(long, default_value_t = 16)]
+        spp: u32,
+        /// Only the kernels, not the workload.
+        #[arg(long)]
+        kernels_only: bool,
         /// Incoherent rays traced against the 51k-triangle mesh.
         #[arg(long, default_value_t = 1_000_000)]
         rays: u32,
@@ -365,7 +406,15 @@ fn run() -> Result<()> {
                 Some(16) => gpu_reflect::synth::ImageKind::Png16,
                 Some(b) => anyhow::bail!("--png {b}: use 8 (sRGB) or 16 (linear)"),
             };
-            let opts = gpu_reflect::synth::SynthOptions { size, image, spp, noise, seed: 1, images };
+            let opts = gpu_reflect::synth::SynthOptions {
+                size,
+                image,
+                spp,
+                noise,
+                seed: 1,
+                images,
+                ..Default::default()
+            };
             gpu_reflect::synth::write_capture(&scene, &out, &opts, gpu_reflect::progress::counter("shot"))?;
             println!("wrote capture set {}", out.display());
         }
@@ -389,7 +438,18 @@ fn run() -> Result<()> {
                 gpu_reflect::fsutil::write_atomic(&out, serde_json::to_string_pretty(&p)?.as_bytes())?;
             }
         }
-        Command::Estimate { capture, out, method, lights, iterations, photons, seed, json } => {
+        Command::Estimate {
+            capture,
+            out,
+            method,
+            lights,
+            iterations,
+            photons,
+            parts,
+            min_weight,
+            seed,
+            json,
+        } => {
             let cap = Capture::load(&capture)?;
             let scene = estimate::load_scene(&cap)?;
             let gpu = GpuContext::new(&choice)?;
@@ -404,6 +464,8 @@ fn run() -> Result<()> {
             };
             opts.photon.iterations = iterations;
             opts.photon.photons.photons = photons;
+            opts.photon.parts = parts;
+            opts.photon.min_weight = min_weight;
             opts.photon.photons.seed = seed;
             let outcome = estimate::run(&gpu, &cap, &scene, &opts, |line| eprintln!("{line}"))?;
             estimate::write(&out, &outcome)?;
@@ -470,13 +532,53 @@ fn run() -> Result<()> {
                 );
             }
         }
-        Command::Bench { photons, rays, json } => {
+        Command::Bench {
+            scene,
+            size,
+            lights,
+            photons,
+            iterations,
+            parts,
+            min_weight,
+            baseline,
+            image,
+            spp,
+            kernels_only,
+            rays,
+            json,
+        } => {
             let gpu = GpuContext::new(&choice)?;
-            let report = gpu_reflect::bench::run(&gpu, photons, rays)?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(&report)?);
+            let workload = if kernels_only {
+                None
             } else {
-                println!("{report}");
+                let opts = gpu_reflect::bench::WorkloadOptions {
+                    scene,
+                    size,
+                    lights,
+                    photons,
+                    iterations,
+                    parts,
+                    min_weight,
+                    baseline,
+                    image,
+                    spp,
+                };
+                let w = gpu_reflect::bench::workload(&gpu, &opts, |line| {
+                    if !json {
+                        eprintln!("{line}")
+                    }
+                })?;
+                if !json {
+                    println!("{w}");
+                }
+                Some(w)
+            };
+            let kernels = gpu_reflect::bench::kernels(&gpu, photons, rays)?;
+            if json {
+                let all = serde_json::json!({ "workload": workload, "kernels": kernels });
+                println!("{}", serde_json::to_string_pretty(&all)?);
+            } else {
+                println!("{kernels}");
             }
         }
     }

@@ -126,6 +126,13 @@ pub struct SynthOptions {
     pub seed: u64,
     /// How the images are stored.
     pub images: ImageKind,
+    /// Only the shots of these lights (indices into the full rig list); `None`: every shot.
+    /// Unrendered shots are left out of `capture.json`; the lights all stay.
+    pub lights: Option<Vec<usize>>,
+    /// Write `capture.json` (all shots) and `mesh.obj` only, without rendering any image: for
+    /// planning from geometry before anything is photographed. `capture.json` then names
+    /// images that do not exist.
+    pub plan_only: bool,
 }
 
 /// Image files of a synthetic capture.
@@ -142,7 +149,16 @@ pub enum ImageKind {
 
 impl Default for SynthOptions {
     fn default() -> Self {
-        SynthOptions { size: 64, image: 64, spp: 64, noise: 0.0, seed: 1, images: ImageKind::Exr }
+        SynthOptions {
+            size: 64,
+            image: 64,
+            spp: 64,
+            noise: 0.0,
+            seed: 1,
+            images: ImageKind::Exr,
+            lights: None,
+            plan_only: false,
+        }
     }
 }
 
@@ -496,6 +512,9 @@ pub fn write_capture(
         let first = lights.len();
         lights.extend(rig(&cam, 0.25));
         for li in first..lights.len() {
+            if opts.lights.as_ref().is_some_and(|l| !l.contains(&li)) {
+                continue;
+            }
             shots.push(Shot {
                 camera: name.clone(),
                 light: li,
@@ -508,7 +527,8 @@ pub fn write_capture(
         cameras.insert(name, cam);
     }
     let mut rendered = Vec::new();
-    for (k, shot) in shots.iter().enumerate() {
+    let render = if opts.plan_only { &shots[..0] } else { &shots[..] };
+    for (k, shot) in render.iter().enumerate() {
         let frame = Frame::new(&cameras[&shot.camera]);
         let l = &lights[shot.light];
         let light = (glam::Vec3::from(l.position), glam::Vec3::from(l.intensity));
@@ -522,9 +542,9 @@ pub fn write_capture(
         } else {
             rendered.push(img);
         }
-        progress(k + 1, shots.len());
+        progress(k + 1, render.len());
     }
-    if opts.images != ImageKind::Exr {
+    if opts.images != ImageKind::Exr && !opts.plan_only {
         // PNG holds [0, 1]: scale every image and every light alike (radiance is linear in the
         // intensity) so the brightest pixel fits.
         let max = rendered.iter().flat_map(|i| i.pixels.iter().flatten()).fold(0.0f32, |m, v| m.max(*v));

@@ -39,26 +39,29 @@ impl Gatherer {
     }
 
     /// Estimates at `count` queries in `queries` (texel α from `params`) into `results`,
-    /// summing over the map's chunks; records into `enc`.
+    /// summing over the chunks of `maps` (parts of one light's map, all with the same radius);
+    /// records into `enc`.
     #[expect(clippy::too_many_arguments, reason = "buffers of one dispatch; a struct would only rename them")]
     pub fn record(
         &self,
         gpu: &GpuContext,
         enc: &mut wgpu::CommandEncoder,
-        map: &PhotonMap,
+        maps: &[&PhotonMap],
         queries: &wgpu::Buffer,
         count: u32,
         params: &wgpu::Buffer,
         results: &wgpu::Buffer,
     ) {
-        if map.chunks.is_empty() {
+        let chunks: Vec<_> = maps.iter().flat_map(|m| m.chunks.iter().map(move |c| (m.radius, c))).collect();
+        if chunks.is_empty() {
             enc.clear_buffer(results, 0, None);
             return;
         }
-        for (i, chunk) in map.chunks.iter().enumerate() {
+        for (i, (radius, chunk)) in chunks.into_iter().enumerate() {
+            debug_assert_eq!(radius, maps[0].radius, "parts of a map share one radius");
             let g = &chunk.grid;
             let uniform =
-                gpu.uniform("gather params", &gather_params(count, g.mask, g.inv_cell, map.radius, i > 0));
+                gpu.uniform("gather params", &gather_params(count, g.mask, g.inv_cell, radius, i > 0));
             let group = gpu.bind(
                 &self.kernel,
                 &[
@@ -88,7 +91,7 @@ impl Gatherer {
         let results =
             gpu.storage_zeroed("gather results", count as u64 * std::mem::size_of::<GatherResult>() as u64)?;
         let mut enc = gpu.encoder();
-        self.record(gpu, &mut enc, map, queries, count, params, &results);
+        self.record(gpu, &mut enc, &[map], queries, count, params, &results);
         gpu.submit_wait(enc)?;
         gpu.read(&results, count as usize)
     }

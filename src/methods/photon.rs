@@ -1,7 +1,13 @@
-//! Method III — inverse photon mapping (the paper's step E). Each iteration traces a photon map
-//! per selected light with the current estimate (GPU), gathers each observation's indirect
+//! Method III — inverse photon mapping (the paper's step E). Each iteration brings a photon map
+//! per selected light up to the current estimate (GPU), gathers each observation's indirect
 //! irradiance and its ρs = 1 lobe radiance toward the camera (GPU), then refits: stage (a) ρd,
 //! stage (b) ρs and α. The iteration with the least residual is kept.
+//!
+//! The paper re-traces every photon every iteration. Here each light's paths are kept in
+//! `parts` parts: an iteration re-traces one part with the current estimate and re-weights the
+//! others to it (`reweight.wgsl`: exact for any parameters, since each photon keeps its path's
+//! sampling weights). Every gather thus sees a whole map valid for the current parameters, and
+//! every part is fresh again after `parts` iterations, so re-weighting never reaches far.
 
 use super::{
     classify_texels, fill_unmeasured, fit_diffuse, fit_specular, residual, Estimate, Fill, FitOptions,
@@ -11,7 +17,7 @@ use crate::capture::Capture;
 use crate::coverage::disc_coverage;
 use crate::error::Result;
 use crate::gpu::gather::Gatherer;
-use crate::gpu::photons::{PhotonOptions, PhotonTracer};
+use crate::gpu::photons::{PhotonMap, PhotonOptions, PhotonTracer};
 use crate::gpu::scene::SceneGpu;
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
@@ -20,6 +26,7 @@ use crate::observe::Observations;
 use crate::scene::Scene;
 use glam::Vec3;
 use serde::Serialize;
+use std::mem::size_of;
 use std::time::Instant;
 
 /// Settings of Method III.
@@ -35,6 +42,12 @@ pub struct PhotonMethodOptions {
     /// iterations) while averaging out photon noise over ~2/`min_weight` maps. 1 uses only the
     /// latest map, as the paper does.
     pub min_weight: f32,
+    /// Parts each light's photon paths are kept in; one part is re-traced per iteration and the
+    /// rest re-weighted. 1 re-traces every path every iteration, as the paper does.
+    pub parts: u32,
+    /// Most device memory the kept photon maps may hold; lights beyond it are re-traced whole
+    /// every iteration instead of kept.
+    pub keep_bytes: u64,
 }
 
 impl Default for PhotonMethodOptions {
@@ -43,23 +56,43 @@ impl Default for PhotonMethodOptions {
             iterations: 50,
             photons: PhotonOptions { photons: 1_000_000, ..Default::default() },
             min_weight: 0.2,
+            parts: 8,
+            keep_bytes: 1 << 30,
         }
     }
 }
 
 /// What one iteration measured.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize)]
 pub struct IterationStats {
     /// Relative residual √(Σ‖L − L̂‖² / Σ‖L‖²) after the iteration's fit.
     pub residual: f64,
-    /// Seconds tracing photons and building their grids.
+    /// Seconds tracing photons (kernel and counter read-back).
     pub trace_s: f64,
-    /// Seconds gathering.
+    /// Seconds building photon grids.
+    pub grid_s: f64,
+    /// Seconds re-weighting kept photons.
+    pub reweight_s: f64,
+    /// Seconds gathering (kernel).
     pub gather_s: f64,
+    /// Seconds moving data between host and device (parameters up, gather results down).
+    pub transfer_s: f64,
+    /// Seconds measuring gather-disc coverage (once per light).
+    pub coverage_s: f64,
     /// Seconds fitting on the host.
     pub fit_s: f64,
-    /// Photons stored over all lights.
+    /// Photon paths traced over all lights.
+    pub paths_traced: u64,
+    /// Photons in the maps gathered from, over all lights.
     pub photons_stored: u64,
+    /// Photons re-weighted.
+    pub photons_reweighted: u64,
+    /// Gather queries.
+    pub queries: u64,
+    /// Texels fitted by the simplex in stage (b).
+    pub simplex_fits: u64,
+    /// Device bytes held by photon maps and queries at the end of the iteration.
+    pub device_bytes: u64,
 }
 
 /// Method III's result.
@@ -83,6 +116,10 @@ struct LightQueries {
     buffers: Vec<(wgpu::Buffer, u32)>,
     /// Disc coverage per query and the radius it was measured for.
     coverage: Option<(f32, Vec<f32>)>,
+    /// The parts of the light's photon map, kept between iterations (empty when not kept).
+    parts: Vec<PhotonMap>,
+    /// Whether the parts fit the memory budget and are kept.
+    keep: bool,
 }
 
 const QUERIES_PER_BUFFER: usize = 1 << 20;
@@ -129,7 +166,15 @@ pub fn estimate(
             .chunks(QUERIES_PER_BUFFER)
             .map(|c| Ok((gpu.storage("gather queries", c)?, c.len() as u32)))
             .collect::<Result<Vec<_>>>()?;
-        per_light.push(LightQueries { light: l as u32, obs: idx, queries, buffers, coverage: None });
+        per_light.push(LightQueries {
+            light: l as u32,
+            obs: idx,
+            queries,
+            buffers,
+            coverage: None,
+            parts: Vec::new(),
+            keep: true,
+        });
     }
     let mut current = start.clone();
     let params = gpu.storage("texel params", &current.maps.texels)?;
@@ -137,36 +182,94 @@ pub fn estimate(
     let mut best: Option<(f64, Estimate, usize)> = None;
     let mut iterations = Vec::new();
     let mut evals = 0;
+    let parts = opts.parts.clamp(1, opts.photons.photons.max(1));
+    let part_paths = opts.photons.photons.div_ceil(parts);
+    let mut radius = opts.photons.radius;
+    let query_bytes: u64 = per_light.iter().flat_map(|q| q.buffers.iter().map(|(b, _)| b.size())).sum();
+    let mut kept_bytes = 0u64;
     for it in 0..opts.iterations {
+        let mut st = IterationStats::default();
+        let t = Instant::now();
         let physical: Vec<_> = current.maps.texels.iter().map(super::physical).collect();
         gpu.queue.write_buffer(&params, 0, bytemuck::cast_slice(&physical));
+        st.transfer_s += t.elapsed().as_secs_f64();
         let weight = (1.0 / (it + 1) as f32).max(opts.min_weight.clamp(0.0, 1.0));
-        let (mut trace_s, mut gather_s, mut stored) = (0.0, 0.0, 0u64);
         for (li, q) in per_light.iter_mut().enumerate() {
             let light = &capture.desc.lights[q.light as usize];
             let mut popts = opts.photons.clone();
             popts.seed = opts.photons.seed.wrapping_add((it * lights.len() + li) as u32 * 7919);
-            let t0 = Instant::now();
-            let map = tracer.trace(
-                gpu,
-                scene,
-                scene_gpu,
-                &params,
-                Vec3::from(light.position),
-                Vec3::from(light.intensity),
-                &popts,
-            )?;
-            stored += map.stored;
-            let t1 = Instant::now();
-            let mut results: Vec<GatherResult> = Vec::with_capacity(q.obs.len());
+            let mut trace = |part: u32, radius: &mut Option<f32>| -> Result<PhotonMap> {
+                popts.radius = *radius;
+                let first = part * part_paths;
+                let map = tracer.trace_paths(
+                    gpu,
+                    scene,
+                    scene_gpu,
+                    &params,
+                    Vec3::from(light.position),
+                    Vec3::from(light.intensity),
+                    &popts,
+                    first..first + part_paths,
+                )?;
+                *radius = Some(map.radius);
+                Ok(map)
+            };
+            // Bring the map up to the current parameters: re-trace one part (all of them at
+            // first, or when the map is not kept) and re-weight the rest.
+            let fresh: Vec<u32> =
+                if q.parts.is_empty() { (0..parts).collect() } else { vec![(it as u32 - 1) % parts] };
+            if !q.parts.is_empty() && parts > 1 {
+                let t = Instant::now();
+                let mut enc = gpu.encoder();
+                for (p, map) in q.parts.iter().enumerate() {
+                    if !fresh.contains(&(p as u32)) {
+                        tracer.record_reweight(gpu, &mut enc, map, &params);
+                        st.photons_reweighted += map.stored;
+                    }
+                }
+                gpu.submit_wait(enc)?;
+                st.reweight_s += t.elapsed().as_secs_f64();
+            }
+            for &p in &fresh {
+                let map = trace(p, &mut radius)?;
+                st.trace_s += map.trace_s;
+                st.grid_s += map.grid_s;
+                st.paths_traced += map.emitted as u64;
+                if (p as usize) < q.parts.len() {
+                    q.parts[p as usize] = map;
+                } else {
+                    q.parts.push(map);
+                }
+            }
+            let radius = q.parts[0].radius;
+            st.photons_stored += q.parts.iter().map(|m| m.stored).sum::<u64>();
+            // Gather the whole map at this light's observations.
+            let t = Instant::now();
+            let maps: Vec<&PhotonMap> = q.parts.iter().collect();
+            let mut pending = Vec::new();
+            let mut enc = gpu.encoder();
             for (buf, count) in &q.buffers {
-                results.extend(gatherer.gather(gpu, &map, buf, *count, &params)?);
+                let out =
+                    gpu.storage_zeroed("gather results", *count as u64 * size_of::<GatherResult>() as u64)?;
+                gatherer.record(gpu, &mut enc, &maps, buf, *count, &params, &out);
+                pending.push((out, *count));
             }
+            gpu.submit_wait(enc)?;
+            st.gather_s += t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let mut results: Vec<GatherResult> = Vec::with_capacity(q.obs.len());
+            for (out, count) in &pending {
+                results.extend(gpu.read::<GatherResult>(out, *count as usize)?);
+            }
+            st.transfer_s += t.elapsed().as_secs_f64();
+            st.queries += q.obs.len() as u64;
             // Boundary correction: measured once per light (again if the radius changes).
-            if q.coverage.as_ref().is_none_or(|(r, _)| (r / map.radius - 1.0).abs() > 0.05) {
-                let c = disc_coverage(gpu, rays, scene, scene_gpu, &q.queries, map.radius)?;
-                q.coverage = Some((map.radius, c));
+            let t = Instant::now();
+            if q.coverage.as_ref().is_none_or(|(r, _)| (r / radius - 1.0).abs() > 0.05) {
+                let c = disc_coverage(gpu, rays, scene, scene_gpu, &q.queries, radius)?;
+                q.coverage = Some((radius, c));
             }
+            st.coverage_s += t.elapsed().as_secs_f64();
             let coverage = &q.coverage.as_ref().expect("coverage measured").1;
             for ((&oi, r), f) in q.obs.iter().zip(&results).zip(coverage) {
                 let e = Vec3::new(r.irradiance[0], r.irradiance[1], r.irradiance[2]) / *f;
@@ -174,10 +277,27 @@ pub fn estimate(
                 let old = indirect[oi];
                 indirect[oi] = Indirect { e: old.e + (e - old.e) * weight, s: old.s + (s - old.s) * weight };
             }
-            trace_s += (t1 - t0).as_secs_f64();
-            gather_s += t1.elapsed().as_secs_f64();
+            // Keep the parts while they fit the budget (decided once, on the first iteration).
+            if it == 0 {
+                let bytes: u64 = q.parts.iter().map(PhotonMap::device_bytes).sum();
+                q.keep = parts > 1 && kept_bytes + bytes <= opts.keep_bytes;
+                if q.keep {
+                    kept_bytes += bytes;
+                } else if parts > 1 {
+                    log::info!(
+                        "light {}: its photon map ({} MiB) does not fit the {} MiB budget; re-traced every iteration",
+                        q.light,
+                        bytes >> 20,
+                        opts.keep_bytes >> 20
+                    );
+                }
+            }
+            if !q.keep {
+                q.parts.clear();
+            }
         }
-        let t2 = Instant::now();
+        st.device_bytes = kept_bytes + query_bytes;
+        let t = Instant::now();
         let (classes, status) = classify_texels(scene, obs, Some((&current.maps, &current.status[..])), fit);
         let mut maps = current.maps.clone();
         // Stage (a): ρd with the specular terms of the current ρs, α.
@@ -185,19 +305,16 @@ pub fn estimate(
         fill_unmeasured(scene, &mut maps, &status, Fill::Diffuse);
         // Stage (b): ρs and α with the new ρd, warm-started.
         evals += fit_specular(scene, obs, &indirect, &status, &mut maps, fit);
+        st.simplex_fits = status.iter().filter(|s| **s == super::Status::Full).count() as u64;
         fill_unmeasured(scene, &mut maps, &status, Fill::Specular);
         let rel = residual(scene, obs, &indirect, &status, &maps);
         current = Estimate { maps, status };
         if best.as_ref().is_none_or(|b| rel < b.0) {
             best = Some((rel, current.clone(), it));
         }
-        iterations.push(IterationStats {
-            residual: rel,
-            trace_s,
-            gather_s,
-            fit_s: t2.elapsed().as_secs_f64(),
-            photons_stored: stored,
-        });
+        st.fit_s = t.elapsed().as_secs_f64();
+        st.residual = rel;
+        iterations.push(st);
         progress(it + 1, opts.iterations, rel);
     }
     let (_, best, chosen) = best.unwrap_or((0.0, start.clone(), 0));
