@@ -161,7 +161,7 @@ impl Default for WorkloadOptions {
             lights: 10,
             photons: 2_000_000,
             iterations: 50,
-            parts: PhotonMethodOptions::default().parts,
+            parts: 8,
             min_weight: PhotonMethodOptions::default().min_weight,
             baseline: false,
             image: 256,

@@ -30,6 +30,9 @@ pub enum Error {
     /// A bad argument from the caller.
     #[error("{0}")]
     Argument(String),
+    /// The run was interrupted (Ctrl-C); nothing was written as complete.
+    #[error("interrupted")]
+    Interrupted,
 }
 
 /// The library's result type.

@@ -170,9 +170,10 @@ pub fn run(
 ) -> Result<Outcome> {
     let mut timings = BTreeMap::new();
     let mut clock = Instant::now();
-    let mut lap = |name: &str, timings: &mut BTreeMap<String, f64>| {
+    let mut lap = |name: &str, timings: &mut BTreeMap<String, f64>| -> Result<()> {
         timings.insert(name.to_string(), clock.elapsed().as_secs_f64());
         clock = Instant::now();
+        crate::cancel::check()
     };
     let json = capture.root.join("capture.json");
     let candidates = shot_lights(capture);
@@ -212,7 +213,7 @@ pub fn run(
     if geo.cameras.iter().all(|c| !c.visible.iter().any(|v| *v)) {
         return Err(Error::invalid(&json, "no camera sees any texel of the object"));
     }
-    lap("visibility", &mut timings);
+    lap("visibility", &mut timings)?;
     let (lights, plan) = match &opts.lights {
         LightChoice::Plan => {
             let p = plan::plan(scene, capture, &geo, &candidates, &opts.plan);
@@ -222,13 +223,13 @@ pub fn run(
         LightChoice::All => (candidates.clone(), None),
         LightChoice::List(l) => (l.clone(), None),
     };
-    lap("plan", &mut timings);
+    lap("plan", &mut timings)?;
     progress(&format!("reading the shots of lights {lights:?}"));
     let obs = Observations::build(scene, capture, &geo, &lights)?;
-    lap("observations", &mut timings);
+    lap("observations", &mut timings)?;
     progress(&format!("{} observations; Method I (inverse local rendering)", obs.obs.len()));
     let (local, mut evals, residual_local) = methods::local::estimate(scene, &obs, &opts.fit);
-    lap("method_local", &mut timings);
+    lap("method_local", &mut timings)?;
     let mut radiosity = None;
     let mut residual_radiosity = None;
     let mut photon = None;
@@ -250,7 +251,7 @@ pub fn run(
         evals += e;
         residual_radiosity = Some(res);
         radiosity = Some(r);
-        lap("method_radiosity", &mut timings);
+        lap("method_radiosity", &mut timings)?;
     }
     if opts.method == Method::Photon {
         progress(&format!(
@@ -280,7 +281,7 @@ pub fn run(
         chosen = Some(r.chosen);
         iterations = r.iterations;
         photon = Some(r.best);
-        lap("method_photon", &mut timings);
+        lap("method_photon", &mut timings)?;
     }
     let mut outcome = Outcome {
         local,

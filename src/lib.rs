@@ -8,6 +8,7 @@
 pub mod bench;
 pub mod bvh;
 pub mod camera;
+pub mod cancel;
 pub mod capture;
 pub mod compare;
 pub mod coverage;

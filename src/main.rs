@@ -162,8 +162,10 @@ enum Command {
         #[arg(long, default_value_t = 1_000_000)]
         photons: u32,
         /// Parts per photon map: one part is re-traced per iteration and the rest re-weighted to
-        /// the new estimate; 1 re-traces every path every iteration (the paper's way).
-        #[arg(long, default_value_t = 8)]
+        /// the new estimate (the tracing per iteration falls by this factor). 1 (the default)
+        /// re-traces every path every iteration, which at equal time averages out more photon
+        /// noise (README, Benchmarks).
+        #[arg(long, default_value_t = 1)]
         parts: u32,
         /// Least weight of each new gather in the running average of indirect light (1: the
         /// latest map only).
@@ -272,6 +274,10 @@ fn parse_lights(s: &str) -> Result<LightChoice> {
 fn main() -> std::process::ExitCode {
     match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) if matches!(e.downcast_ref(), Some(gpu_reflect::Error::Interrupted)) => {
+            eprintln!("error: interrupted; nothing was written as complete");
+            std::process::ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE
@@ -282,6 +288,7 @@ fn main() -> std::process::ExitCode {
 fn run() -> Result<()> {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
+    gpu_reflect::cancel::install_handler();
     let choice = AdapterChoice { name: cli.adapter.clone() };
     match cli.command {
         Command::Info => {

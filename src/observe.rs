@@ -178,6 +178,7 @@ impl Observations {
         let per_shot: Vec<(Vec<(u32, Observation)>, usize)> = shots
             .par_iter()
             .map(|&(si, shot)| -> Result<(Vec<(u32, Observation)>, usize)> {
+                crate::cancel::check()?;
                 let path = capture.path(&shot.image);
                 let ci = geo.camera_index(&shot.camera).ok_or_else(|| {
                     Error::invalid(

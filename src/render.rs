@@ -141,6 +141,7 @@ impl Renderer {
                 Light::Direct => None,
             };
             for (i, shot) in shots.shots.iter().enumerate().filter(|(_, s)| s.light == li) {
+                crate::cancel::check()?;
                 let frame = Frame::new(&shots.cameras[&shot.camera]);
                 images[i] = Some(self.render_view(
                     gpu,

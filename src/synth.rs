@@ -529,6 +529,7 @@ pub fn write_capture(
     let mut rendered = Vec::new();
     let render = if opts.plan_only { &shots[..0] } else { &shots[..] };
     for (k, shot) in render.iter().enumerate() {
+        crate::cancel::check()?;
         let frame = Frame::new(&cameras[&shot.camera]);
         let l = &lights[shot.light];
         let light = (glam::Vec3::from(l.position), glam::Vec3::from(l.intensity));

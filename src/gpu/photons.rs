@@ -133,6 +133,38 @@ pub struct PhotonTracer {
     kernel: Kernel,
     reweight: Kernel,
     grid: GridBuilder,
+    /// Trace buffers kept between calls (grown on demand).
+    scratch: std::sync::Mutex<Scratch>,
+}
+
+/// The buffers a trace writes into before its photons are copied out tightly.
+#[derive(Default)]
+struct Scratch {
+    /// Photons, links, counter; and the photon slots they hold.
+    buffers: Option<(wgpu::Buffer, wgpu::Buffer, wgpu::Buffer, u32)>,
+}
+
+impl Scratch {
+    /// Buffers with room for at least `capacity` photons.
+    fn get(
+        &mut self,
+        gpu: &GpuContext,
+        capacity: u32,
+    ) -> Result<(&wgpu::Buffer, &wgpu::Buffer, &wgpu::Buffer)> {
+        if self.buffers.as_ref().is_none_or(|b| b.3 < capacity) {
+            self.buffers = None;
+            let photons = gpu
+                .storage_zeroed("photons (trace)", capacity as u64 * std::mem::size_of::<Photon>() as u64)?;
+            let links = gpu.storage_zeroed(
+                "photon links (trace)",
+                capacity as u64 * std::mem::size_of::<PhotonLink>() as u64,
+            )?;
+            let counter = gpu.storage_zeroed("photon counter", 8)?;
+            self.buffers = Some((photons, links, counter, capacity));
+        }
+        let b = self.buffers.as_ref().expect("just made");
+        Ok((&b.0, &b.1, &b.2))
+    }
 }
 
 /// The uniforms of a chunk (shared with the CPU reference).
@@ -204,7 +236,7 @@ impl PhotonTracer {
             &[Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::Read],
             false,
         )?;
-        Ok(PhotonTracer { kernel, reweight, grid: GridBuilder::new(gpu)? })
+        Ok(PhotonTracer { kernel, reweight, grid: GridBuilder::new(gpu)?, scratch: Default::default() })
     }
 
     /// Recomputes the powers of every photon of `map` for the texel parameters in `params`
@@ -259,14 +291,17 @@ impl PhotonTracer {
         let max_slots = (gpu.limits.max_storage_buffer_binding_size.min(gpu.limits.max_buffer_size)
             / photon_size)
             .min(1 << 24) as u32;
-        let chunk_paths =
-            opts.max_chunk_paths.max(1).min((max_slots as f32 / opts.slots_per_path) as u32).max(1);
+        let paths = paths.start.min(opts.photons)..paths.end.min(opts.photons);
+        let chunk_paths = opts
+            .max_chunk_paths
+            .max(1)
+            .min((max_slots as f32 / opts.slots_per_path) as u32)
+            .min(paths.len() as u32)
+            .max(1);
         let capacity = ((chunk_paths as f32 * opts.slots_per_path) as u32).clamp(1, max_slots);
         let link_size = std::mem::size_of::<PhotonLink>() as u64;
-        let work = gpu.storage_zeroed("photons (trace)", capacity as u64 * photon_size)?;
-        let work_links = gpu.storage_zeroed("photon links (trace)", capacity as u64 * link_size)?;
-        let counter = gpu.storage_zeroed("photon counter", 8)?;
-        let paths = paths.start.min(opts.photons)..paths.end.min(opts.photons);
+        let mut scratch = self.scratch.lock().expect("photon scratch");
+        let (work, work_links, counter) = scratch.get(gpu, capacity)?;
         let mut queue: VecDeque<(u32, u32)> = ranges(paths.start, paths.len() as u32, chunk_paths).collect();
         let mut map = PhotonMap {
             chunks: Vec::new(),
@@ -284,12 +319,12 @@ impl PhotonTracer {
                 "photon params",
                 &photon_params(scene, light_pos, intensity, opts, first, count, capacity),
             );
-            let group = gpu.bind(&self.kernel, &[&uniform, params, &work, &counter, &work_links]);
+            let group = gpu.bind(&self.kernel, &[&uniform, params, work, counter, work_links]);
             let mut enc = gpu.encoder();
-            enc.clear_buffer(&counter, 0, None);
+            enc.clear_buffer(counter, 0, None);
             gpu.dispatch(&mut enc, &self.kernel, &[&group, &scene_gpu.bind_group], count, 64);
             gpu.submit_wait(enc)?;
-            let c = gpu.read::<u32>(&counter, 2)?;
+            let c = gpu.read::<u32>(counter, 2)?;
             map.trace_s += t0.elapsed().as_secs_f64();
             if c[1] != 0 {
                 if count == 1 {
@@ -321,8 +356,8 @@ impl PhotonTracer {
             let links = gpu.storage_zeroed("photon links", stored as u64 * link_size)?;
             let mut enc = gpu.encoder();
             if stored > 0 {
-                enc.copy_buffer_to_buffer(&work, 0, &tight, 0, stored as u64 * photon_size);
-                enc.copy_buffer_to_buffer(&work_links, 0, &links, 0, stored as u64 * link_size);
+                enc.copy_buffer_to_buffer(work, 0, &tight, 0, stored as u64 * photon_size);
+                enc.copy_buffer_to_buffer(work_links, 0, &links, 0, stored as u64 * link_size);
             }
             gpu.submit_wait(enc)?;
             let grid = self.grid.build(gpu, &tight, stored, map.radius)?;

@@ -56,7 +56,7 @@ impl Default for PhotonMethodOptions {
             iterations: 50,
             photons: PhotonOptions { photons: 1_000_000, ..Default::default() },
             min_weight: 0.2,
-            parts: 8,
+            parts: 1,
             keep_bytes: 1 << 30,
         }
     }
@@ -195,6 +195,7 @@ pub fn estimate(
         st.transfer_s += t.elapsed().as_secs_f64();
         let weight = (1.0 / (it + 1) as f32).max(opts.min_weight.clamp(0.0, 1.0));
         for (li, q) in per_light.iter_mut().enumerate() {
+            crate::cancel::check()?;
             let light = &capture.desc.lights[q.light as usize];
             let mut popts = opts.photons.clone();
             popts.seed = opts.photons.seed.wrapping_add((it * lights.len() + li) as u32 * 7919);
