@@ -39,6 +39,26 @@ impl Frame {
         }
     }
 
+    /// Continuous pixel coordinates of `pos` (pixel centres at integer + 0.5) and its depth
+    /// along the view; `None` behind the camera.
+    pub fn project(&self, pos: Vec3) -> Option<(f32, f32, f32)> {
+        let d = pos - self.origin;
+        let z = d.dot(self.forward);
+        if z <= 0.0 {
+            return None;
+        }
+        let x = d.dot(self.right) / (z * self.right.length_squared());
+        let y = d.dot(self.up) / (z * self.up.length_squared());
+        Some(((x + 1.0) * 0.5 * self.width as f32, (1.0 - y) * 0.5 * self.height as f32, z))
+    }
+
+    /// Whether `pos` projects inside the image.
+    pub fn in_frame(&self, pos: Vec3) -> bool {
+        self.project(pos).is_some_and(|(x, y, _)| {
+            (0.0..self.width as f32).contains(&x) && (0.0..self.height as f32).contains(&y)
+        })
+    }
+
     /// Unit direction of the ray through the centre of pixel (px, py).
     pub fn ray(&self, px: u32, py: u32) -> Vec3 {
         let x = 2.0 * (px as f32 + 0.5) / self.width as f32 - 1.0;

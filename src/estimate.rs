@@ -147,9 +147,43 @@ impl Outcome {
 
 /// Loads the capture's mesh and builds its scene.
 pub fn load_scene(capture: &Capture) -> Result<Scene> {
-    let mesh = Mesh::load_obj(&capture.path(&capture.desc.mesh))?;
+    let path = capture.path(&capture.desc.mesh);
+    let mesh = Mesh::load_obj(&path)?;
     let tex = capture.desc.texture;
-    Ok(Scene::new(mesh, tex.width, tex.height))
+    let scene = Scene::new(mesh, tex.width, tex.height);
+    let covered = scene.atlas.covered();
+    if scene.atlas.overlapping > 0 {
+        log::warn!(
+            "{}: {} of {covered} covered texels ({:.1}%) lie inside more than one triangle (overlapping UV charts); each such texel stands for the first triangle only",
+            path.display(),
+            scene.atlas.overlapping,
+            scene.atlas.overlapping as f64 * 100.0 / covered.max(1) as f64
+        );
+    }
+    Ok(scene)
+}
+
+/// Refuses, before anything is allocated, a capture whose texel maps cannot be bound on `gpu`
+/// (one `TexelParams` per texel in one storage binding).
+pub fn check_texture_fits(gpu: &GpuContext, capture: &Capture) -> Result<()> {
+    let tex = capture.desc.texture;
+    let bytes = tex.width as u64 * tex.height as u64 * std::mem::size_of::<TexelParams>() as u64;
+    let max = gpu.limits.max_storage_buffer_binding_size.min(gpu.limits.max_buffer_size);
+    if bytes > max {
+        let side = ((max / std::mem::size_of::<TexelParams>() as u64) as f64).sqrt() as u64;
+        return Err(Error::invalid(
+            capture.root.join("capture.json"),
+            format!(
+                "texture {}×{} needs {:.0} MiB of texel parameters in one GPU binding, but adapter \"{}\" binds at most {:.0} MiB: use at most about {side}×{side} texels",
+                tex.width,
+                tex.height,
+                bytes as f64 / 1048576.0,
+                gpu.info.name,
+                max as f64 / 1048576.0
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Lights that have at least one shot, ascending.

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use gpu_reflect::capture::{image_io, mesh::Mesh, Capture, ShotList};
+use gpu_reflect::capture::{image_io, Capture, ShotList};
 use gpu_reflect::estimate::{self, EstimateOptions, LightChoice, Method};
 use gpu_reflect::gpu::photons::PhotonOptions;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
@@ -10,7 +10,6 @@ use gpu_reflect::maps::ParamMaps;
 use gpu_reflect::observe::Geometry;
 use gpu_reflect::plan::PlanOptions;
 use gpu_reflect::render::{Light, Renderer};
-use gpu_reflect::scene::Scene;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -285,6 +284,20 @@ fn main() -> std::process::ExitCode {
     }
 }
 
+/// Most photon paths per light a command accepts: beyond it a light's photon map alone would
+/// outgrow any device's memory (about 20 GiB at one stored photon per path).
+const MAX_PHOTONS: u32 = 1 << 28;
+
+fn check_photons(photons: u32) -> Result<()> {
+    if photons == 0 || photons > MAX_PHOTONS {
+        anyhow::bail!(
+            "--photons {photons}: use 1 to {MAX_PHOTONS} photon paths per light (a map of {photons} paths could need up to {:.0} GiB of GPU memory)",
+            photons as f64 * 68.0 / (1u64 << 30) as f64
+        );
+    }
+    Ok(())
+}
+
 fn run() -> Result<()> {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
@@ -310,15 +323,16 @@ fn run() -> Result<()> {
         }
         Command::Render { capture, params, out, shots, photons, seed, direct_only } => {
             let cap = Capture::load(&capture)?;
-            let mesh = Mesh::load_obj(&cap.path(&cap.desc.mesh))?;
+            let gpu = GpuContext::new(&choice)?;
+            estimate::check_texture_fits(&gpu, &cap)?;
+            check_photons(photons)?;
+            let scene = estimate::load_scene(&cap)?;
             let tex = cap.desc.texture;
-            let scene = Scene::new(mesh, tex.width, tex.height);
             let maps = ParamMaps::load(&params, tex.width, tex.height)?;
             let list = match &shots {
                 Some(f) => ShotList::load(f)?,
                 None => cap.shot_list(),
             };
-            let gpu = GpuContext::new(&choice)?;
             let renderer = Renderer::new(&gpu)?;
             let opts = PhotonOptions { photons, seed, ..Default::default() };
             let mode = if direct_only { Light::Direct } else { Light::Global };
@@ -427,8 +441,9 @@ fn run() -> Result<()> {
         }
         Command::Plan { capture, out, alpha, max_lights, json } => {
             let cap = Capture::load(&capture)?;
-            let scene = estimate::load_scene(&cap)?;
             let gpu = GpuContext::new(&choice)?;
+            estimate::check_texture_fits(&gpu, &cap)?;
+            let scene = estimate::load_scene(&cap)?;
             let tracer = gpu_reflect::gpu::trace_rays::RayTracer::new(&gpu)?;
             let scene_gpu = gpu_reflect::gpu::scene::SceneGpu::new(&gpu, &scene)?;
             let candidates = estimate::shot_lights(&cap);
@@ -458,8 +473,16 @@ fn run() -> Result<()> {
             json,
         } => {
             let cap = Capture::load(&capture)?;
-            let scene = estimate::load_scene(&cap)?;
+            check_photons(photons)?;
+            // From here on the folder is being rewritten: a report left from an earlier run must
+            // not make it look finished (the new one is written last).
+            let report = out.join("report.json");
+            if report.exists() {
+                std::fs::remove_file(&report).map_err(|e| gpu_reflect::Error::io(&report, e))?;
+            }
             let gpu = GpuContext::new(&choice)?;
+            estimate::check_texture_fits(&gpu, &cap)?;
+            let scene = estimate::load_scene(&cap)?;
             let mut opts = EstimateOptions {
                 method: match method {
                     MethodArg::Local => Method::Local,
@@ -506,8 +529,10 @@ fn run() -> Result<()> {
         }
         Command::Compare { capture, estimate: est, shots, photons, json } => {
             let cap = Capture::load(&capture)?;
+            check_photons(photons)?;
             let list = shots.as_deref().map(ShotList::load).transpose()?;
             let gpu = GpuContext::new(&choice)?;
+            estimate::check_texture_fits(&gpu, &cap)?;
             let popts = PhotonOptions { photons, ..Default::default() };
             let r = gpu_reflect::compare::compare(&gpu, &cap, &est, list, &popts)?;
             if json {

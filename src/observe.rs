@@ -26,6 +26,63 @@ pub const MIN_COS: f32 = 0.1;
 /// Least share of the bilinear weight that usable pixels must carry for a sample.
 pub const MIN_WEIGHT: f32 = 0.3;
 
+/// Rays cast from each light to tell whether it sits inside the object.
+const INSIDE_RAYS: u32 = 256;
+
+/// `n` directions spread evenly over the sphere (Fibonacci lattice).
+pub fn sphere_directions(n: u32) -> Vec<Vec3> {
+    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+    (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let phi = golden * i as f32;
+            Vec3::new(r * phi.cos(), r * phi.sin(), z)
+        })
+        .collect()
+}
+
+/// Checks that none of `lights` is enclosed by the object: a light whose rays meet the back of
+/// the surface in (almost) every direction lights nothing (backs absorb, capture-format.md).
+fn check_lights_outside(
+    gpu: &GpuContext,
+    tracer: &RayTracer,
+    scene: &Scene,
+    scene_gpu: &SceneGpu,
+    capture: &Capture,
+    lights: &[usize],
+) -> Result<()> {
+    let dirs = sphere_directions(INSIDE_RAYS);
+    for &l in lights {
+        let p = Vec3::from(capture.desc.lights[l].position);
+        let rays: Vec<GpuRay> = dirs
+            .iter()
+            .map(|d| GpuRay { origin: p.into(), tmax: f32::MAX, dir: (*d).into(), _pad: 0 })
+            .collect();
+        let hits = tracer.trace(gpu, scene_gpu, &rays)?;
+        let backs = hits
+            .iter()
+            .zip(&dirs)
+            .filter(|(h, d)| {
+                h.tri != NONE && scene.mesh.triangles[h.tri as usize].face_normal().dot(**d) > 0.0
+            })
+            .count();
+        if backs as f32 >= 0.95 * INSIDE_RAYS as f32 {
+            return Err(Error::invalid(
+                capture.root.join("capture.json"),
+                format!(
+                    "lights[{l}] at ({:.3}, {:.3}, {:.3}) is inside the object: {:.0}% of its rays meet the back of the surface, so it lights nothing; move it outside the mesh or drop its shots",
+                    p.x,
+                    p.y,
+                    p.z,
+                    backs as f32 * 100.0 / INSIDE_RAYS as f32
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// What one camera's pixels see.
 pub struct CameraView {
     /// Camera name in the capture.
@@ -34,7 +91,7 @@ pub struct CameraView {
     pub frame: Frame,
     /// Per pixel: the surface point and normal seen, `None` for background.
     pub hits: Vec<Option<(Vec3, Vec3)>>,
-    /// Per texel: the texel is in front of and unoccluded from the camera, at a usable angle.
+    /// Per texel: in the image, unoccluded from the camera and facing it at a usable angle.
     pub visible: Vec<bool>,
 }
 
@@ -67,6 +124,7 @@ impl Geometry {
         capture: &Capture,
         lights: &[usize],
     ) -> Result<Geometry> {
+        check_lights_outside(gpu, tracer, scene, scene_gpu, capture, lights)?;
         let off = scene.radius * 1e-4;
         let covered: Vec<(usize, Vec3, Vec3)> = scene
             .atlas
@@ -113,8 +171,25 @@ impl Geometry {
                     })
                 })
                 .collect();
-            let visible = visible_from(frame.origin)?;
+            let mut visible = visible_from(frame.origin)?;
+            for (v, t) in visible.iter_mut().zip(&scene.atlas.texels) {
+                *v = *v && t.is_some_and(|t| frame.in_frame(t.pos));
+            }
             cameras.push(CameraView { name: name.clone(), frame, hits, visible });
+        }
+        // A camera that a used shot names must see some of the object.
+        for view in &cameras {
+            let used = capture.desc.shots.iter().any(|s| s.camera == view.name && lights.contains(&s.light));
+            if used && !view.visible.iter().any(|v| *v) {
+                let c = &capture.desc.cameras[&view.name];
+                return Err(Error::invalid(
+                    capture.root.join("capture.json"),
+                    format!(
+                        "camera \"{}\" (origin {:?}, target {:?}, fov_y_deg {}) sees no texel of the object; check its pose and field of view, or drop its shots",
+                        view.name, c.origin, c.target, c.fov_y_deg
+                    ),
+                ));
+            }
         }
         let mut lit = vec![Vec::new(); capture.desc.lights.len()];
         for &l in lights {
@@ -198,6 +273,13 @@ impl Observations {
                     ));
                 }
                 let bad = img.pixels.iter().filter(|p| p.iter().any(|v| !v.is_finite() || *v < 0.0)).count();
+                if bad > 0 {
+                    log::warn!(
+                        "{}: {bad} of {} pixels are NaN, infinite or negative; they are masked (not used)",
+                        path.display(),
+                        img.pixels.len()
+                    );
+                }
                 let light = &capture.desc.lights[shot.light];
                 let (lp, li) = (Vec3::from(light.position), Vec3::from(light.intensity));
                 let lit = &geo.lit[shot.light];
@@ -271,15 +353,9 @@ impl Observations {
 /// Radiance at the projection of `pos`, bilinear over the clean pixels that see its surface.
 fn sample(img: &RgbImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option<Vec3> {
     let f = &view.frame;
-    let d = pos - f.origin;
-    let z = d.dot(f.forward);
-    if z <= 0.0 {
-        return None;
-    }
-    let (w, h) = (f.width as f32, f.height as f32);
-    let x = d.dot(f.right) / (z * f.right.length_squared());
-    let y = d.dot(f.up) / (z * f.up.length_squared());
-    let (px, py) = ((x + 1.0) * 0.5 * w - 0.5, (1.0 - y) * 0.5 * h - 0.5);
+    let (px, py, z) = f.project(pos)?;
+    let h = f.height as f32;
+    let (px, py) = (px - 0.5, py - 0.5);
     let (x0, y0) = (px.floor(), py.floor());
     let (fx, fy) = (px - x0, py - y0);
     let footprint = 2.0 * f.up.length() / h * z;

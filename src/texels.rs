@@ -28,7 +28,7 @@ pub struct TexelAtlas {
     pub height: u32,
     /// Row-major from the top row.
     pub texels: Vec<Option<Texel>>,
-    /// Texels that more than one triangle claims by centre (overlapping charts).
+    /// Texels whose centre lies in triangles at different surface points (overlapping charts).
     pub overlapping: usize,
 }
 
@@ -66,13 +66,14 @@ impl TexelAtlas {
         let (w, h) = (width as f32, height as f32);
         let mut texels: Vec<Option<Texel>> = vec![None; (width * height) as usize];
         let mut best_dist = vec![f32::MAX; texels.len()];
-        let mut strict = vec![false; texels.len()];
+        let mut overlap = vec![false; texels.len()];
         let mut overlapping = 0;
         // A texel is touched when the triangle comes within half a texel diagonal of its centre.
         let touch = std::f32::consts::FRAC_1_SQRT_2;
         for (ti, t) in mesh.triangles.iter().enumerate() {
             // Texel-space coordinates: x = u·W, y = (1 − v)·H; centres at integer + 0.5.
             let q: [Vec2; 3] = t.uv.map(|uv| Vec2::new(uv.x * w, (1.0 - uv.y) * h));
+            let size = t.p[0].distance(t.p[1]).max(t.p[1].distance(t.p[2])).max(t.p[2].distance(t.p[0]));
             let lo = q[0].min(q[1]).min(q[2]) - Vec2::splat(1.0);
             let hi = q[0].max(q[1]).max(q[2]) + Vec2::splat(1.0);
             let (i0, j0) = (lo.x.floor().max(0.0) as u32, lo.y.floor().max(0.0) as u32);
@@ -91,16 +92,17 @@ impl TexelAtlas {
                     if dist > touch {
                         continue;
                     }
-                    // Strictly inside (not on a shared edge) of two triangles: the charts overlap.
-                    let m = 1e-4;
-                    let is_strict = u > m && v > m && u + v < 1.0 - m;
                     if inside && best_dist[k] == 0.0 {
-                        if is_strict && strict[k] {
+                        // Inside two triangles that put it at different surface points (not a
+                        // shared edge, not a duplicated face): the charts overlap.
+                        let elsewhere =
+                            texels[k].is_some_and(|x| x.pos.distance(t.point(u, v)) > 0.01 * size);
+                        if elsewhere && !overlap[k] {
+                            overlap[k] = true;
                             overlapping += 1;
                         }
                         continue;
                     }
-                    strict[k] = is_strict;
                     if dist < best_dist[k] {
                         best_dist[k] = dist;
                         texels[k] = Some(Texel {

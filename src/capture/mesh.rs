@@ -43,7 +43,7 @@ impl Triangle {
 pub struct Mesh {
     /// Triangles in file order (degenerate ones dropped).
     pub triangles: Vec<Triangle>,
-    /// How many degenerate (zero-area) triangles were skipped on load.
+    /// How many degenerate (zero-area, or with non-finite coordinates) triangles were skipped.
     pub skipped_degenerate: usize,
     /// How many vertices had texture coordinates outside [0, 1].
     pub uv_outside: usize,
@@ -54,7 +54,8 @@ impl Mesh {
     pub fn from_triangles(tris: impl IntoIterator<Item = Triangle>) -> Mesh {
         let mut mesh = Mesh::default();
         for t in tris {
-            let ok = t.p.iter().all(|p| p.is_finite()) && t.area() > 1e-14;
+            let ok =
+                t.p.iter().all(|p| p.is_finite()) && t.uv.iter().all(|uv| uv.is_finite()) && t.area() > 1e-14;
             if !ok {
                 mesh.skipped_degenerate += 1;
                 continue;
@@ -134,13 +135,25 @@ impl Mesh {
             return Err(Error::invalid(path, "the mesh has no (non-degenerate) triangles"));
         }
         if mesh.skipped_degenerate > 0 {
-            log::warn!("{}: skipped {} degenerate triangles", path.display(), mesh.skipped_degenerate);
+            log::warn!(
+                "{}: skipped {} degenerate triangles (zero area or non-finite coordinates)",
+                path.display(),
+                mesh.skipped_degenerate
+            );
         }
         if mesh.uv_outside > 0 {
+            let n = mesh.triangles.len();
+            let affected = mesh
+                .triangles
+                .iter()
+                .filter(|t| {
+                    t.uv.iter().any(|uv| !(0.0..=1.0).contains(&uv.x) || !(0.0..=1.0).contains(&uv.y))
+                })
+                .count();
             log::warn!(
-                "{}: {} texture coordinates lie outside [0, 1]; they are clamped to the atlas border",
+                "{}: {affected} of {n} triangles ({:.1}%) have texture coordinates outside [0, 1]; their texels are clipped at the atlas border",
                 path.display(),
-                mesh.uv_outside
+                affected as f64 * 100.0 / n as f64
             );
         }
         Ok(mesh)

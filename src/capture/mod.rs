@@ -123,6 +123,10 @@ pub struct Capture {
     pub desc: CaptureDesc,
 }
 
+/// Largest texture side a capture may ask for (the GPU's binding limit may allow less; see
+/// `estimate::check_texture_fits`).
+pub const MAX_TEXTURE_SIDE: u32 = 16384;
+
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     serde_json::from_str(&text).map_err(|e| {
@@ -211,6 +215,15 @@ impl Capture {
             .map_err(|e| Error::invalid(&json, format!("does not match capture format 1: {e}")))?;
         if desc.texture.width == 0 || desc.texture.height == 0 {
             return Err(Error::invalid(&json, "texture: width and height must be positive"));
+        }
+        if desc.texture.width > MAX_TEXTURE_SIDE || desc.texture.height > MAX_TEXTURE_SIDE {
+            return Err(Error::invalid(
+                &json,
+                format!(
+                    "texture: {}×{} texels is larger than gpu-reflect handles (at most {MAX_TEXTURE_SIDE} per side)",
+                    desc.texture.width, desc.texture.height
+                ),
+            ));
         }
         check_shots(&json, &desc.cameras, &desc.lights, &desc.shots)?;
         Ok(Capture { root, desc })

@@ -4,7 +4,6 @@
 use crate::error::{Error, Result};
 use bytemuck::Pod;
 use std::sync::{Arc, Mutex};
-use wgpu::util::DeviceExt;
 
 /// Environment variable naming the adapter to use (substring, case-insensitive).
 pub const ADAPTER_ENV: &str = "GPU_REFLECT_ADAPTER";
@@ -146,10 +145,10 @@ impl GpuContext {
             sink.lock().expect("error sink").push(e.to_string());
         }));
         let lost_name = info.name.clone();
+        let lost_sink = errors.clone();
         device.set_device_lost_callback(move |reason, msg| {
-            if reason != wgpu::DeviceLostReason::Destroyed {
-                log::error!("GPU device on adapter \"{lost_name}\" was lost ({reason:?}): {msg}");
-            }
+            log::error!("GPU device on adapter \"{lost_name}\" was lost ({reason:?}): {msg}");
+            lost_sink.lock().expect("error sink").push(format!("the device was lost ({reason:?}): {msg}"));
         });
         let scene_layout = bind_group_layout(&device, "scene", &[Slot::Read, Slot::Read, Slot::Read]);
         Ok(GpuContext { device, queue, info, limits, scene_layout, errors })
@@ -282,12 +281,28 @@ impl GpuContext {
         Ok(self.buffer_init(label, bytes))
     }
 
+    // Buffers are created unmapped and filled through the queue: `create_buffer_init` maps at
+    // creation, which panics on a lost device; this way a lost device is an error at the next
+    // submission instead.
     fn buffer_init(&self, label: &str, bytes: &[u8]) -> wgpu::Buffer {
-        self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
-            contents: bytes,
+            size: (bytes.len() as u64).next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT),
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
-        })
+            mapped_at_creation: false,
+        });
+        self.write_padded(&buffer, bytes);
+        buffer
+    }
+
+    fn write_padded(&self, buffer: &wgpu::Buffer, bytes: &[u8]) {
+        if bytes.len() % wgpu::COPY_BUFFER_ALIGNMENT as usize == 0 {
+            self.queue.write_buffer(buffer, 0, bytes);
+        } else {
+            let mut padded = bytes.to_vec();
+            padded.resize(bytes.len().next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT as usize), 0);
+            self.queue.write_buffer(buffer, 0, &padded);
+        }
     }
 
     /// A zero-filled storage buffer of `bytes` bytes (at least 16).
@@ -304,11 +319,15 @@ impl GpuContext {
 
     /// A uniform buffer holding `value`.
     pub fn uniform<T: Pod>(&self, label: &str, value: &T) -> wgpu::Buffer {
-        self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        let bytes = bytemuck::bytes_of(value);
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
-            contents: bytemuck::bytes_of(value),
+            size: (bytes.len() as u64).next_multiple_of(16),
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        })
+            mapped_at_creation: false,
+        });
+        self.write_padded(&buffer, bytes);
+        buffer
     }
 
     /// Records one dispatch of `kernel` over `threads` invocations (`wg` per workgroup).
