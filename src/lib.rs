@@ -17,6 +17,7 @@ pub mod demo;
 pub mod error;
 pub mod estimate;
 pub mod fsutil;
+pub mod fuzzing;
 pub mod gpu;
 pub mod layout;
 pub mod maps;

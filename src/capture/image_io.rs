@@ -41,20 +41,35 @@ fn extension(path: &Path) -> String {
 /// Named float channels of an image.
 type Channels = Vec<(String, Vec<f32>)>;
 
-/// The channels of an EXR file's first valid layer, by name.
-fn read_exr_channels(path: &Path) -> Result<(u32, u32, Channels)> {
+/// Most pixels an input image may have (checked from its header, before decoding).
+pub const MAX_PIXELS: u64 = 1 << 28;
+
+/// The channels of an EXR file's first valid layer, by name (`path` names it in errors).
+fn read_exr_channels(path: &Path, bytes: &[u8]) -> Result<(u32, u32, Channels)> {
     use exr::prelude::*;
+    let unreadable = |e: exr::error::Error| {
+        crate::error::Error::invalid(path, format!("not a readable OpenEXR file: {e}"))
+    };
+    // Refuse absurd sizes from the header before anything is allocated for the pixels.
+    let meta =
+        exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false).map_err(unreadable)?;
+    for h in &meta.headers {
+        let (w, hgt) = (h.layer_size.width() as u64, h.layer_size.height() as u64);
+        if w * hgt > MAX_PIXELS {
+            return Err(crate::error::Error::invalid(
+                path,
+                format!("EXR layer of {w}×{hgt} pixels is larger than gpu-reflect reads"),
+            ));
+        }
+    }
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
         .all_channels()
         .first_valid_layer()
         .all_attributes()
-        .from_file(path)
-        .map_err(|e| match e {
-            exr::error::Error::Io(io) => crate::error::Error::io(path, io),
-            other => crate::error::Error::invalid(path, format!("not a readable OpenEXR file: {other}")),
-        })?;
+        .from_buffered(std::io::Cursor::new(bytes))
+        .map_err(unreadable)?;
     let size = image.layer_data.size;
     let channels = image
         .layer_data
@@ -92,17 +107,36 @@ pub fn linear_to_srgb(v: f32) -> f32 {
     }
 }
 
-fn read_png(path: &Path) -> Result<image::DynamicImage> {
-    let reader = image::ImageReader::open(path).map_err(|e| Error::io(path, e))?;
-    let reader = reader.with_guessed_format().map_err(|e| Error::io(path, e))?;
+fn read_png(path: &Path, bytes: &[u8]) -> Result<image::DynamicImage> {
+    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), image::ImageFormat::Png);
+    // Refuse absurd sizes from the header before anything is allocated for the pixels.
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(1 << 16);
+    limits.max_image_height = Some(1 << 16);
+    limits.max_alloc = Some(MAX_PIXELS * 8);
+    reader.limits(limits);
     reader.decode().map_err(|e| Error::invalid(path, format!("not a readable PNG image: {e}")))
+}
+
+fn read_file(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| Error::io(path, e))
 }
 
 /// Reads a linear RGB image (EXR, or PNG with `encoding`).
 pub fn read_rgb(path: &Path, encoding: ImageEncoding) -> Result<RgbImage> {
+    let ext = extension(path);
+    if ext != "exr" && ext != "png" {
+        return Err(Error::invalid(path, format!("unsupported image type \".{ext}\": use .exr or .png")));
+    }
+    decode_rgb(path, &read_file(path)?, encoding)
+}
+
+/// Decodes the bytes of an image file named `path` (its extension picks the format; the path
+/// names it in errors). What `read_rgb` does after reading the file; fuzzed.
+pub fn decode_rgb(path: &Path, bytes: &[u8], encoding: ImageEncoding) -> Result<RgbImage> {
     match extension(path).as_str() {
         "exr" => {
-            let (width, height, mut channels) = read_exr_channels(path)?;
+            let (width, height, mut channels) = read_exr_channels(path, bytes)?;
             let r = take_channel(path, &mut channels, "R")?;
             let g = take_channel(path, &mut channels, "G")?;
             let b = take_channel(path, &mut channels, "B")?;
@@ -110,7 +144,7 @@ pub fn read_rgb(path: &Path, encoding: ImageEncoding) -> Result<RgbImage> {
             Ok(RgbImage { width, height, pixels })
         }
         "png" => {
-            let img = read_png(path)?;
+            let img = read_png(path, bytes)?;
             let decode = |v: f32| if encoding == ImageEncoding::Srgb { srgb_to_linear(v) } else { v };
             let (width, height) = (img.width(), img.height());
             let pixels = match img {
@@ -144,7 +178,7 @@ pub fn read_grey(path: &Path) -> Result<GreyImage> {
     if extension(path) != "exr" {
         return Err(Error::invalid(path, "parameter maps must be OpenEXR (.exr)"));
     }
-    let (width, height, mut channels) = read_exr_channels(path)?;
+    let (width, height, mut channels) = read_exr_channels(path, &read_file(path)?)?;
     let values = if channels.iter().any(|c| c.0 == "Y") {
         take_channel(path, &mut channels, "Y")?
     } else {

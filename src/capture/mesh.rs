@@ -72,9 +72,17 @@ impl Mesh {
         if !path.is_file() {
             return Err(Error::invalid(path, "mesh file not found (capture.json \"mesh\" names it)"));
         }
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Mesh::parse_obj(path, &bytes)
+    }
+
+    /// Parses the bytes of an OBJ file (`path` names it in errors; materials are ignored). What
+    /// `load_obj` does after reading the file; fuzzed.
+    pub fn parse_obj(path: &Path, bytes: &[u8]) -> Result<Mesh> {
         let opts = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
-        let (models, _materials) = tobj::load_obj(path, &opts)
-            .map_err(|e| Error::invalid(path, format!("not a readable OBJ mesh: {e}")))?;
+        let (models, _materials) =
+            tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &opts, |_| Ok(Default::default()))
+                .map_err(|e| Error::invalid(path, format!("not a readable OBJ mesh: {e}")))?;
         let mut tris = Vec::new();
         for model in &models {
             let m = &model.mesh;

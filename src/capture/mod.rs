@@ -200,7 +200,17 @@ impl Capture {
         let path = path.as_ref();
         let json = if path.is_dir() { path.join("capture.json") } else { path.to_path_buf() };
         let root = json.parent().map(Path::to_path_buf).unwrap_or_default();
-        let value: serde_json::Value = read_json(&json)?;
+        let text = std::fs::read_to_string(&json).map_err(|e| Error::io(&json, e))?;
+        Ok(Capture { root, desc: Capture::parse(&json, &text)? })
+    }
+
+    /// Parses and checks the text of a `capture.json` (`json` names it in errors). What `load`
+    /// does after reading the file; fuzzed.
+    pub fn parse(json: &Path, text: &str) -> Result<CaptureDesc> {
+        let json = json.to_path_buf();
+        let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+            Error::invalid(&json, format!("malformed JSON at line {}, column {}: {e}", e.line(), e.column()))
+        })?;
         match value.get("format").and_then(|f| f.as_str()) {
             Some(FORMAT) => {}
             Some(other) => {
@@ -226,7 +236,7 @@ impl Capture {
             ));
         }
         check_shots(&json, &desc.cameras, &desc.lights, &desc.shots)?;
-        Ok(Capture { root, desc })
+        Ok(desc)
     }
 
     /// Path of a file named relative to the capture folder.

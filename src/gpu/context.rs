@@ -296,7 +296,7 @@ impl GpuContext {
     }
 
     fn write_padded(&self, buffer: &wgpu::Buffer, bytes: &[u8]) {
-        if bytes.len() % wgpu::COPY_BUFFER_ALIGNMENT as usize == 0 {
+        if bytes.len().is_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT as usize) {
             self.queue.write_buffer(buffer, 0, bytes);
         } else {
             let mut padded = bytes.to_vec();
