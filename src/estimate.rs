@@ -363,6 +363,7 @@ fn clear_uncovered(e: &mut Estimate) {
 /// Writes the maps, `status.png`, previews and the plots of `e` into `out` (no report).
 pub fn write_maps(out: &Path, e: &Estimate) -> Result<()> {
     e.maps.save(out)?;
+    e.maps.save_png16(out)?;
     let (w, h) = (e.maps.width, e.maps.height);
     let status = image::GrayImage::from_raw(w, h, e.status_bytes()).expect("status has one byte per texel");
     image_io::write_png(&out.join("status.png"), image::DynamicImage::ImageLuma8(status))

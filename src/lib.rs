@@ -16,6 +16,7 @@ pub mod cpu;
 pub mod demo;
 pub mod error;
 pub mod estimate;
+pub mod export;
 pub mod fsutil;
 pub mod fuzzing;
 pub mod gpu;

@@ -198,6 +198,24 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Export the mesh and an estimate's maps as a glTF 2.0 binary with a PBR material
+    /// (baseColor = ρd, roughness fitted from α, KHR_materials_specular from ρs).
+    ///
+    /// Example: gpu-reflect export --capture fold --estimate fold-est --gltf fold.glb
+    Export {
+        /// Capture folder (mesh and texture size).
+        #[arg(long)]
+        capture: PathBuf,
+        /// Folder with diffuse.exr, specular.exr, roughness.exr.
+        #[arg(long)]
+        estimate: PathBuf,
+        /// Output .glb file.
+        #[arg(long)]
+        gltf: PathBuf,
+        /// Print what was written as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Time the paper-scale workload (Method III on a concave, non-uniform scene: 256² texels, 10
     /// planned lights, 2 M photon paths per light and pass, 50 iterations) with a breakdown per
     /// stage, then the kernels (rays/s, one photon pass).
@@ -561,6 +579,22 @@ fn run() -> Result<()> {
                     d.average,
                     d.variance,
                     d.rel_rmse * 100.0
+                );
+            }
+        }
+        Command::Export { capture, estimate, gltf, json } => {
+            let cap = Capture::load(&capture)?;
+            let report = gpu_reflect::export::export(&cap, &estimate, &gltf)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                println!(
+                    "wrote {} ({} triangles, {}×{} textures, {} bytes)",
+                    gltf.display(),
+                    report.triangles,
+                    report.texture[0],
+                    report.texture[1],
+                    report.bytes
                 );
             }
         }

@@ -26,6 +26,22 @@ impl ParamMaps {
         ParamMaps { width, height, texels: vec![t; (width * height) as usize] }
     }
 
+    /// Writes `diffuse16.png` (RGB), `specular16.png` and `roughness16.png` (grey): 16-bit
+    /// linear PNGs holding value × 65535, clamped to [0, 1] (for tools without EXR).
+    pub fn save_png16(&self, dir: &Path) -> Result<()> {
+        let q = |v: f32| (v.clamp(0.0, 1.0) * 65535.0 + 0.5) as u16;
+        let (w, h) = (self.width, self.height);
+        let rgb: Vec<u16> = self.texels.iter().flat_map(|t| t.rho_d.map(q)).collect();
+        let grey = |f: fn(&TexelParams) -> f32| -> Vec<u16> { self.texels.iter().map(|t| q(f(t))).collect() };
+        let rgb = image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(w, h, rgb).expect("3 values per texel");
+        image_io::write_png(&dir.join("diffuse16.png"), image::DynamicImage::ImageRgb16(rgb))?;
+        for (name, f) in [("specular16.png", (|t: &TexelParams| t.rho_s) as fn(&TexelParams) -> f32), ("roughness16.png", |t| t.alpha)] {
+            let g = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, grey(f)).expect("1 value per texel");
+            image_io::write_png(&dir.join(name), image::DynamicImage::ImageLuma16(g))?;
+        }
+        Ok(())
+    }
+
     /// Reads `diffuse.exr`, `specular.exr` and `roughness.exr` from `dir`, checking their size.
     pub fn load(dir: &Path, width: u32, height: u32) -> Result<ParamMaps> {
         Self::load_files(

@@ -1,0 +1,138 @@
+//! glTF export: the file passes the Khronos glTF validator with zero errors, its textures hold
+//! the documented conversions of the Ward maps, and the roughness mapping is checked on lobes.
+
+use gpu_reflect::capture::image_io::linear_to_srgb;
+use gpu_reflect::capture::Capture;
+use gpu_reflect::export::{ggx_alpha_for_ward, glb, lobe_fit_error};
+use gpu_reflect::maps::ParamMaps;
+use gpu_reflect::synth::{self, SynthOptions};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A tiny capture whose truth maps vary per texel, exported with the truth as the estimate.
+fn exported(name: &str) -> (PathBuf, PathBuf, ParamMaps) {
+    let d = std::env::temp_dir().join(format!("gpu-reflect-export-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let opts = SynthOptions { size: 32, plan_only: true, ..Default::default() };
+    synth::write_capture("pig", &d, &opts, |_, _| {}).unwrap();
+    let truth = ParamMaps::load(&d.join("truth"), 32, 32).unwrap();
+    let glb_path = d.join("pig.glb");
+    let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+        .args(["export", "--capture", d.to_str().unwrap(), "--estimate"])
+        .arg(d.join("truth"))
+        .arg("--gltf")
+        .arg(&glb_path)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (d, glb_path, truth)
+}
+
+/// Runs the Khronos validator (npm gltf-validator), installing it under target/npm when missing.
+fn validate(glb: &Path) -> Option<serde_json::Value> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    if Command::new("node").arg("--version").output().is_err() {
+        assert!(
+            std::env::var_os("GPU_REFLECT_REQUIRE_NODE").is_none(),
+            "node is required (GPU_REFLECT_REQUIRE_NODE is set) but not installed"
+        );
+        eprintln!("SKIPPED: the glTF validator needs Node.js (apt-get install nodejs npm)");
+        return None;
+    }
+    let modules = root.join("target/npm/node_modules");
+    if !modules.join("gltf-validator").exists() {
+        let ok = Command::new("npm")
+            .args(["install", "--no-audit", "--no-fund", "--prefix"])
+            .arg(root.join("target/npm"))
+            .arg("gltf-validator@2")
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "npm install gltf-validator failed");
+    }
+    let o = Command::new("node")
+        .arg(root.join("tests/tools/validate_gltf.js"))
+        .arg(glb)
+        .env("NODE_PATH", &modules)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "validator: {}", String::from_utf8_lossy(&o.stderr));
+    Some(serde_json::from_slice(&o.stdout).unwrap())
+}
+
+#[test]
+fn the_export_passes_the_khronos_validator() {
+    let (_, glb_path, _) = exported("validate");
+    if let Some(report) = validate(&glb_path) {
+        assert_eq!(report["errors"], 0, "validator: {report}");
+        assert_eq!(report["warnings"], 0, "validator: {report}");
+    }
+}
+
+fn glb_parts(bytes: &[u8]) -> (serde_json::Value, &[u8]) {
+    let u32_at = |i: usize| u32::from_le_bytes(bytes[i..i + 4].try_into().unwrap()) as usize;
+    assert_eq!(&bytes[0..4], b"glTF");
+    assert_eq!(u32_at(8), bytes.len());
+    let json_len = u32_at(12);
+    let json = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let bin_at = 20 + json_len;
+    (json, &bytes[bin_at + 8..bin_at + 8 + u32_at(bin_at)])
+}
+
+#[test]
+fn textures_hold_the_converted_maps() {
+    let (d, glb_path, truth) = exported("textures");
+    let bytes = std::fs::read(&glb_path).unwrap();
+    let (json, bin) = glb_parts(&bytes);
+    let image = |i: usize| {
+        let view = &json["bufferViews"][json["images"][i]["bufferView"].as_u64().unwrap() as usize];
+        let (o, l) = (view["byteOffset"].as_u64().unwrap() as usize, view["byteLength"].as_u64().unwrap() as usize);
+        image::load_from_memory(&bin[o..o + l]).unwrap().to_rgba8()
+    };
+    let (base, mr, spec) = (image(0), image(1), image(2));
+    let cap = Capture::load(&d).unwrap();
+    let scene = gpu_reflect::estimate::load_scene(&cap).unwrap();
+    let mut checked = 0;
+    for (i, t) in truth.texels.iter().enumerate() {
+        if scene.atlas.texels[i].is_none() {
+            continue;
+        }
+        let (x, y) = ((i % 32) as u32, (i / 32) as u32);
+        let q = |v: f32| (v * 255.0 + 0.5) as i32;
+        for c in 0..3 {
+            assert!((base.get_pixel(x, y)[c] as i32 - q(linear_to_srgb(t.rho_d[c]))).abs() <= 1);
+        }
+        let r = ggx_alpha_for_ward(t.alpha).sqrt();
+        assert!((mr.get_pixel(x, y)[1] as i32 - q(r)).abs() <= 2, "roughness at {i}");
+        assert_eq!(mr.get_pixel(x, y)[2], 0, "metallic at {i}");
+        assert!((spec.get_pixel(x, y)[3] as i32 - q(t.rho_s)).abs() <= 1, "specular at {i}");
+        checked += 1;
+    }
+    assert!(checked > 100);
+    let m = &json["materials"][0]["extensions"]["KHR_materials_specular"];
+    // F0 = min(0.04 · specularColor, 1) · specular = ρs.
+    assert_eq!(m["specularColorFactor"][0].as_f64().unwrap() * 0.04, 1.0);
+    assert_eq!(json["accessors"][0]["count"].as_u64().unwrap() as usize, scene.mesh.triangles.len() * 3);
+}
+
+#[test]
+fn the_roughness_mapping_matches_ward_lobes() {
+    for a in [0.03f32, 0.1, 0.2, 0.4] {
+        let g = ggx_alpha_for_ward(a);
+        let (fit, naive) = (lobe_fit_error(a, g), lobe_fit_error(a, a));
+        // GGX has longer tails than the Ward (Beckmann-shaped) lobe: about 21% of the lobe's L2
+        // norm stays different whatever the width; the fit must beat the identity mapping and
+        // sit at the least-squares optimum.
+        assert!(fit < naive, "α {a}: fit {fit} vs naive {naive}");
+        assert!(fit < 0.27, "α {a}: lobe error {fit}");
+        for s in [0.97f32, 1.03] {
+            assert!(lobe_fit_error(a, g * s) > fit, "α {a}: {g} is not the least-squares width");
+        }
+        assert!((0.85..0.97).contains(&(g / a)), "α {a}: GGX {g}");
+    }
+    // The conversion is also exact for a uniform surface: export of uniform maps.
+    let scene = gpu_reflect::scene::Scene::new(synth::fold(0.2, 2, 8), 8, 8);
+    let maps = ParamMaps::uniform(8, 8, [0.5, 0.25, 0.125], 0.3, 0.2);
+    let (bytes, report) = glb(&scene, &maps, "fold").unwrap();
+    assert_eq!(report.bytes, bytes.len());
+    assert!(report.roughness_fit.iter().all(|(_, _, e)| *e < 0.27));
+}
