@@ -211,6 +211,7 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
     let measured: Vec<bool> =
         photon.status.iter().map(|s| matches!(s, Status::Full | Status::DiffuseOnly)).collect();
     let mut rows = Vec::new();
+    let mut relit_rows: Vec<crate::html::RelitRow> = Vec::new();
     let relit_dir = out.join("relit");
     for (k, (name, est)) in methods.iter().enumerate() {
         eprintln!("relighting Method {name} under {} held-out shots", list.shots.len());
@@ -227,6 +228,25 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
             }
             let tag = ["local", "radiosity", "photon"][k];
             image_io::write_srgb_png(&relit_dir.join(format!("{stem}_{tag}.png")), img, scale)?;
+            if k == 2 {
+                let diff = RgbImage {
+                    width: img.width,
+                    height: img.height,
+                    pixels: img
+                        .pixels
+                        .iter()
+                        .zip(&real[j].pixels)
+                        .map(|(a, b)| [0, 1, 2].map(|c| (a[c] - b[c]).abs()))
+                        .collect(),
+                };
+                image_io::write_srgb_png(&relit_dir.join(format!("{stem}_diff.png")), &diff, scale * 4.0)?;
+                relit_rows.push(crate::html::RelitRow {
+                    shot: stem.clone(),
+                    real: format!("relit/{stem}_real.png"),
+                    methods: ["local", "radiosity", "photon"].map(|t| format!("relit/{stem}_{t}.png")),
+                    diff: format!("relit/{stem}_diff.png"),
+                });
+            }
         }
         let band = param_errors(&est.maps, &truth, |i| {
             measured[i]
@@ -281,6 +301,7 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
         chosen_iteration: outcome.report.chosen_iteration,
         seconds: [synth_s, estimate_s, relight_s],
     };
+    crate::html::write_demo(out, &report, &outcome.report, &relit_rows, is_fold)?;
     let json = serde_json::to_string_pretty(&report).expect("report serialises");
     crate::fsutil::write_atomic(&out.join("report.json"), json.as_bytes())?;
     Ok(report)

@@ -422,6 +422,7 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
         let g = image::GrayImage::from_raw(w, h, p.measurability_map()).expect("one byte per texel");
         image_io::write_png(&out.join("measurability.png"), image::DynamicImage::ImageLuma8(g))?;
     }
+    crate::html::write_estimate(out, &outcome.report)?;
     let json = serde_json::to_string_pretty(&outcome.report).expect("report serialises");
     crate::fsutil::write_atomic(&report_path, json.as_bytes())
 }

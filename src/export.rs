@@ -144,7 +144,8 @@ fn dilate<T: Copy>(values: &mut [T], known: &mut [bool], w: usize, h: usize, rou
 
 fn png(img: image::DynamicImage) -> Result<Vec<u8>> {
     let mut out = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut out, image::ImageFormat::Png).map_err(|e| Error::Argument(format!("PNG encoding: {e}")))?;
+    img.write_to(&mut out, image::ImageFormat::Png)
+        .map_err(|e| Error::Argument(format!("PNG encoding: {e}")))?;
     Ok(out.into_inner())
 }
 
@@ -170,7 +171,7 @@ fn textures(scene: &Scene, maps: &ParamMaps, table: &RoughnessTable) -> Result<[
 
 /// Appends `bytes` to `bin` at a 4-byte boundary; returns (offset, length).
 fn push(bin: &mut Vec<u8>, bytes: &[u8]) -> (usize, usize) {
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let at = bin.len();
@@ -206,14 +207,15 @@ pub fn glb(scene: &Scene, maps: &ParamMaps, name: &str) -> Result<(Vec<u8>, Expo
     ];
     let pngs = textures(scene, maps, &table)?;
     let image_views: Vec<(usize, usize)> = pngs.iter().map(|p| push(&mut bin, p)).collect();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let mut buffer_views: Vec<serde_json::Value> = views
         .iter()
         .map(|&(o, l)| json!({"buffer": 0, "byteOffset": o, "byteLength": l, "target": 34962}))
         .collect();
-    buffer_views.extend(image_views.iter().map(|&(o, l)| json!({"buffer": 0, "byteOffset": o, "byteLength": l})));
+    buffer_views
+        .extend(image_views.iter().map(|&(o, l)| json!({"buffer": 0, "byteOffset": o, "byteLength": l})));
     let doc = json!({
         "asset": {"version": "2.0", "generator": concat!("gpu-reflect ", env!("CARGO_PKG_VERSION"))},
         "extensionsUsed": ["KHR_materials_specular"],
@@ -255,7 +257,7 @@ pub fn glb(scene: &Scene, maps: &ParamMaps, name: &str) -> Result<(Vec<u8>, Expo
         }]
     });
     let mut text = serde_json::to_vec(&doc).expect("glTF JSON serialises");
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let total = 12 + 8 + text.len() + 8 + bin.len();

@@ -4,6 +4,35 @@
 //! Data flows capture → [`scene::Scene`] (mesh, BVH, texel atlas) → GPU stages in [`gpu`]
 //! (photon tracing, hash grid, gathering, direct shading) → images or parameter maps. Every
 //! GPU stage has a plain CPU reference in [`cpu`].
+//!
+//! # Using the library
+//!
+//! Load a capture set ([`Capture::load`], the format in `docs/capture-format.md`), estimate its
+//! reflectance ([`estimate()`], Methods I–III) and relight it ([`render()`]):
+//!
+//! ```
+//! use gpu_reflect::{estimate::EstimateOptions, synth, Capture};
+//! # fn main() -> gpu_reflect::Result<()> {
+//! // A tiny synthetic capture (the glossy fold, two shots) to stand for your own folder.
+//! let dir = std::env::temp_dir().join(format!("gpu-reflect-doc-{}", std::process::id()));
+//! let synth_opts = synth::SynthOptions { size: 16, image: 24, spp: 4, lights: Some(vec![0, 67]), ..Default::default() };
+//! synth::write_capture("fold-glossy", &dir, &synth_opts, |_, _| {})?;
+//!
+//! let capture = Capture::load(&dir)?;
+//! let mut opts = EstimateOptions::default(); // Method III, planned lights
+//! opts.lights = gpu_reflect::estimate::LightChoice::All;
+//! opts.photon.iterations = 2;
+//! opts.photon.photons.photons = 20_000;
+//! let outcome = gpu_reflect::estimate(&capture, &opts)?;
+//! let maps = &outcome.final_estimate().maps; // ρd, ρs, α per texel
+//! assert_eq!(maps.texels.len(), 16 * 16);
+//!
+//! // Relight every shot of the capture with the estimate.
+//! let images = gpu_reflect::render(&capture, maps, &capture.shot_list(), 20_000)?;
+//! assert_eq!(images.len(), capture.desc.shots.len());
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod bench;
 pub mod bvh;
@@ -20,6 +49,7 @@ pub mod export;
 pub mod fsutil;
 pub mod fuzzing;
 pub mod gpu;
+pub mod html;
 pub mod layout;
 pub mod maps;
 pub mod methods;
@@ -34,4 +64,32 @@ pub mod simplex;
 pub mod synth;
 pub mod texels;
 
+pub use capture::Capture;
 pub use error::{Error, Result};
+
+/// Estimates the reflectance of `capture` on the preferred adapter (a discrete GPU, else
+/// lavapipe; `GPU_REFLECT_ADAPTER` picks another): the whole pipeline of `gpu-reflect estimate`
+/// without writing anything. `Outcome::final_estimate` holds the maps of `opts.method`.
+pub fn estimate(capture: &Capture, opts: &estimate::EstimateOptions) -> Result<estimate::Outcome> {
+    let gpu = gpu::GpuContext::new(&Default::default())?;
+    estimate::check_texture_fits(&gpu, capture)?;
+    let scene = estimate::load_scene(capture)?;
+    estimate::run(&gpu, capture, &scene, opts, |line| log::info!("{line}"))
+}
+
+/// Renders `shots` (cameras, lights, shots in the capture format) of the capture's mesh with the
+/// parameter maps `maps`: direct light exact, indirect light from a photon map of `photons`
+/// paths per light. Returns linear RGB images in shot order.
+pub fn render(
+    capture: &Capture,
+    maps: &maps::ParamMaps,
+    shots: &capture::ShotList,
+    photons: u32,
+) -> Result<Vec<capture::image_io::RgbImage>> {
+    let gpu = gpu::GpuContext::new(&Default::default())?;
+    estimate::check_texture_fits(&gpu, capture)?;
+    let scene = estimate::load_scene(capture)?;
+    let renderer = render::Renderer::new(&gpu)?;
+    let opts = gpu::photons::PhotonOptions { photons, ..Default::default() };
+    renderer.render_shots(&gpu, &scene, maps, shots, render::Light::Global, &opts, |_, _| {})
+}

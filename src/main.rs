@@ -16,12 +16,19 @@ use std::path::PathBuf;
 #[command(
     name = "gpu-reflect",
     version,
-    about = "Per-texel reflectance by inverse global illumination rendering on the GPU"
+    about = "Per-texel reflectance by inverse global illumination rendering on the GPU",
+    after_help = "Exit codes: 0 success, 1 error (the message names the file and the problem), 2 bad command line, 130 interrupted (Ctrl-C).\nRUST_LOG=info (or -v) shows diagnostics; --json on commands that report prints machine-readable output."
 )]
 struct Cli {
     /// Adapter to use (substring of its name); also GPU_REFLECT_ADAPTER or WGPU_ADAPTER_NAME.
     #[arg(long, global = true)]
     adapter: Option<String>,
+    /// Print only results and errors: no progress, no warnings.
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    /// More diagnostics on stderr: -v info, -vv debug (RUST_LOG, when set, decides instead).
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
     #[command(subcommand)]
     command: Command,
 }
@@ -31,7 +38,18 @@ enum Command {
     /// Print the adapter, driver, backend, device type and the limits gpu-reflect relies on.
     ///
     /// Example: gpu-reflect info
-    Info,
+    Info {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    ///
+    /// Example: gpu-reflect completions bash > /etc/bash_completion.d/gpu-reflect
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
     /// Render every shot of a capture (or of a shot list) with given parameter maps.
     ///
     /// Example: gpu-reflect render --capture demo/capture --params demo/capture/truth --out relit
@@ -68,6 +86,9 @@ enum Command {
         /// Smaller images and fewer samples (for smoke tests).
         #[arg(long)]
         quick: bool,
+        /// Print the demo's report (the table, plan, timings) as JSON instead of text.
+        #[arg(long)]
+        json: bool,
     },
     /// Run the demo's study (synthesise, plan, Methods I–III, held-out relighting) on every
     /// built-in scene and write Table 1 for all of them (OUT/table1.md, OUT/<scene>/...).
@@ -317,19 +338,50 @@ fn check_photons(photons: u32) -> Result<()> {
 }
 
 fn run() -> Result<()> {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
+    let level = match (cli.quiet, cli.verbose) {
+        (true, _) => "error",
+        (false, 0) => "warn",
+        (false, 1) => "info",
+        _ => "debug",
+    };
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level)).init();
+    gpu_reflect::progress::set_quiet(cli.quiet);
     gpu_reflect::cancel::install_handler();
     let choice = AdapterChoice { name: cli.adapter.clone() };
     match cli.command {
-        Command::Info => {
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(shell, &mut Cli::command(), "gpu-reflect", &mut std::io::stdout());
+        }
+        Command::Info { json } => {
             let gpu = GpuContext::new(&choice)?;
             let i = &gpu.info;
+            let l = &gpu.limits;
+            if json {
+                let adapters: Vec<String> =
+                    GpuContext::adapters().iter().map(|a| a.get_info().name).collect();
+                let v = serde_json::json!({
+                    "adapter": i.name,
+                    "backend": format!("{:?}", i.backend),
+                    "device_type": format!("{:?}", i.device_type),
+                    "driver": i.driver,
+                    "driver_info": i.driver_info,
+                    "max_storage_buffer_binding_size": l.max_storage_buffer_binding_size,
+                    "max_buffer_size": l.max_buffer_size,
+                    "max_storage_buffers_per_shader_stage": l.max_storage_buffers_per_shader_stage,
+                    "max_compute_workgroup_storage_size": l.max_compute_workgroup_storage_size,
+                    "max_compute_invocations_per_workgroup": l.max_compute_invocations_per_workgroup,
+                    "max_compute_workgroups_per_dimension": l.max_compute_workgroups_per_dimension,
+                    "adapters": adapters,
+                });
+                println!("{}", serde_json::to_string_pretty(&v)?);
+                return Ok(());
+            }
             println!("adapter:      {}", i.name);
             println!("backend:      {:?}", i.backend);
             println!("device type:  {:?}", i.device_type);
             println!("driver:       {} ({})", i.driver, i.driver_info);
-            let l = &gpu.limits;
             println!("max storage buffer binding: {} MiB", l.max_storage_buffer_binding_size >> 20);
             println!("max buffer size:            {} MiB", l.max_buffer_size >> 20);
             println!("max storage buffers/stage:  {}", l.max_storage_buffers_per_shader_stage);
@@ -373,9 +425,13 @@ fn run() -> Result<()> {
             }
             println!("wrote {} images to {}", images.len(), out.display());
         }
-        Command::Demo { out, quick } => {
+        Command::Demo { out, quick, json } => {
             let gpu = GpuContext::new(&choice)?;
             let r = gpu_reflect::demo::run(&gpu, &out, &gpu_reflect::demo::DemoOptions::new(quick))?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+                return Ok(());
+            }
             println!("{}", r.plan);
             println!("lights used: {:?}", r.lights);
             println!();
@@ -515,7 +571,7 @@ fn run() -> Result<()> {
             opts.photon.parts = parts;
             opts.photon.min_weight = min_weight;
             opts.photon.photons.seed = seed;
-            let outcome = estimate::run(&gpu, &cap, &scene, &opts, |line| eprintln!("{line}"))?;
+            let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::progress::line)?;
             estimate::write(&out, &outcome)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&outcome.report)?);

@@ -35,8 +35,12 @@ impl ParamMaps {
         let grey = |f: fn(&TexelParams) -> f32| -> Vec<u16> { self.texels.iter().map(|t| q(f(t))).collect() };
         let rgb = image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(w, h, rgb).expect("3 values per texel");
         image_io::write_png(&dir.join("diffuse16.png"), image::DynamicImage::ImageRgb16(rgb))?;
-        for (name, f) in [("specular16.png", (|t: &TexelParams| t.rho_s) as fn(&TexelParams) -> f32), ("roughness16.png", |t| t.alpha)] {
-            let g = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, grey(f)).expect("1 value per texel");
+        for (name, f) in [
+            ("specular16.png", (|t: &TexelParams| t.rho_s) as fn(&TexelParams) -> f32),
+            ("roughness16.png", |t| t.alpha),
+        ] {
+            let g = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, grey(f))
+                .expect("1 value per texel");
             image_io::write_png(&dir.join(name), image::DynamicImage::ImageLuma16(g))?;
         }
         Ok(())

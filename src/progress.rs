@@ -1,18 +1,45 @@
-//! Terminal progress: a counter redrawn in place on a terminal, silent otherwise (logs and CI
-//! output stay readable).
+//! Terminal progress: bars on stderr that draw only when stderr is a terminal (logs and CI output
+//! stay readable) and not at all under `--quiet`.
 
-use std::io::{IsTerminal, Write};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::sync::atomic::{AtomicBool, Ordering};
 
-/// A `done/total` counter on stderr, shown only when stderr is a terminal.
-pub fn counter(label: &str) -> impl FnMut(usize, usize) + '_ {
-    let tty = std::io::stderr().is_terminal();
+static QUIET: AtomicBool = AtomicBool::new(false);
+
+/// Silences every progress bar and line (`--quiet`).
+pub fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, Ordering::SeqCst);
+}
+
+/// Whether `--quiet` is in force.
+pub fn quiet() -> bool {
+    QUIET.load(Ordering::SeqCst)
+}
+
+/// A bar for `done/total` steps labelled `label`; returns the callback the long stages take.
+pub fn counter(label: &str) -> impl FnMut(usize, usize) {
+    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+    if quiet() {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} ({elapsed}, ETA {eta})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(label.to_string());
     move |done, total| {
-        if tty {
-            eprint!("\r{label} {done}/{total}");
-            if done == total {
-                eprintln!();
-            }
-            let _ = std::io::stderr().flush();
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        if done >= total {
+            bar.finish_and_clear();
         }
+    }
+}
+
+/// A stage line (`estimate`'s progress): printed to stderr unless `--quiet`.
+pub fn line(text: &str) {
+    if !quiet() {
+        eprintln!("{text}");
     }
 }

@@ -85,7 +85,8 @@ fn textures_hold_the_converted_maps() {
     let (json, bin) = glb_parts(&bytes);
     let image = |i: usize| {
         let view = &json["bufferViews"][json["images"][i]["bufferView"].as_u64().unwrap() as usize];
-        let (o, l) = (view["byteOffset"].as_u64().unwrap() as usize, view["byteLength"].as_u64().unwrap() as usize);
+        let (o, l) =
+            (view["byteOffset"].as_u64().unwrap() as usize, view["byteLength"].as_u64().unwrap() as usize);
         image::load_from_memory(&bin[o..o + l]).unwrap().to_rgba8()
     };
     let (base, mr, spec) = (image(0), image(1), image(2));
