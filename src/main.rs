@@ -113,6 +113,9 @@ enum Command {
         /// Photon paths per light and iteration.
         #[arg(long, default_value_t = 1_000_000)]
         photons: u32,
+        /// Print every scene's demo report as JSON instead of the table.
+        #[arg(long)]
+        json: bool,
     },
     /// Write a synthetic capture set of a built-in scene (images path-traced on the CPU).
     ///
@@ -470,7 +473,7 @@ fn run() -> Result<()> {
             );
             println!("report: {} (figures: fold_profile_*.png, estimate/residuals.png, estimate/measurability.png)", out.join("report.json").display());
         }
-        Command::Reproduce { out, scenes, size, spp, iterations, photons } => {
+        Command::Reproduce { out, scenes, size, spp, iterations, photons, json } => {
             let gpu = GpuContext::new(&choice)?;
             let names: Vec<String> = match scenes {
                 Some(list) => list.split(',').map(|s| s.trim().to_string()).collect(),
@@ -485,12 +488,20 @@ fn run() -> Result<()> {
                 opts.iterations = iterations;
                 opts.photons = photons;
                 opts.held_out_stride = 12;
-                eprintln!("== {name}");
+                gpu_reflect::progress::line(&format!("== {name}"));
                 let r = gpu_reflect::demo::run(&gpu, &out.join(&name), &opts)?;
                 reports.push((name, r));
             }
             let md = gpu_reflect::demo::table_markdown(&reports);
             gpu_reflect::fsutil::write_atomic(&out.join("table1.md"), md.as_bytes())?;
+            if json {
+                let all: serde_json::Map<String, serde_json::Value> = reports
+                    .iter()
+                    .map(|(n, r)| Ok((n.clone(), serde_json::to_value(r)?)))
+                    .collect::<Result<_>>()?;
+                println!("{}", serde_json::to_string_pretty(&all)?);
+                return Ok(());
+            }
             print!("{md}");
             println!("wrote {}", out.join("table1.md").display());
         }
