@@ -74,6 +74,22 @@ pub struct MethodRow {
     pub fold_band_rmse: f64,
 }
 
+impl MethodRow {
+    /// Table 1's cells: method, average, variance, relit rel. RMSE, ρd RMSE, ρs and α median
+    /// relative errors (the Markdown table and the HTML report share them).
+    pub fn cells(&self) -> [String; 7] {
+        [
+            self.method.clone(),
+            format!("{:.2}", self.relit.average),
+            format!("{:.1}", self.relit.variance),
+            format!("{:.2}%", self.relit.rel_rmse * 100.0),
+            format!("{:.4}", self.params.diffuse.rmse),
+            format!("{:.1}%", self.params.specular.median_rel * 100.0),
+            format!("{:.1}%", self.params.roughness.median_rel * 100.0),
+        ]
+    }
+}
+
 /// What the demo measured.
 #[derive(Debug, Serialize)]
 pub struct DemoReport {
@@ -314,16 +330,7 @@ pub fn table_markdown(reports: &[(String, DemoReport)]) -> String {
     );
     for (scene, r) in reports {
         for m in &r.methods {
-            md += &format!(
-                "| {scene} | {} | {:.2} | {:.1} | {:.2}% | {:.4} | {:.1}% | {:.1}% |\n",
-                m.method,
-                m.relit.average,
-                m.relit.variance,
-                m.relit.rel_rmse * 100.0,
-                m.params.diffuse.rmse,
-                m.params.specular.median_rel * 100.0,
-                m.params.roughness.median_rel * 100.0
-            );
+            md += &format!("| {scene} | {} |\n", m.cells().join(" | "));
         }
     }
     md

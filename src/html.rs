@@ -125,17 +125,10 @@ pub fn write_demo(
     }
     b.push_str("</tr>");
     for m in &demo.methods {
-        let _ = write!(
-            b,
-            "<tr><td>{}</td><td>{:.1}</td><td>{:.1}</td><td>{:.1}%</td><td>{:.3}</td><td>{:.1}%</td><td>{:.1}%</td>",
-            escape(&m.method),
-            m.relit.average,
-            m.relit.variance,
-            m.relit.rel_rmse * 100.0,
-            m.params.diffuse.rmse,
-            m.params.specular.median_rel * 100.0,
-            m.params.roughness.median_rel * 100.0
-        );
+        b.push_str("<tr>");
+        for cell in m.cells() {
+            let _ = write!(b, "<td>{}</td>", escape(&cell));
+        }
         if fold {
             let _ = write!(b, "<td>{:.3}</td>", m.fold_band_rmse);
         }
