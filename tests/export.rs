@@ -44,7 +44,7 @@ fn validate(glb: &Path) -> Option<serde_json::Value> {
         let ok = Command::new("npm")
             .args(["install", "--no-audit", "--no-fund", "--prefix"])
             .arg(root.join("target/npm"))
-            .arg("gltf-validator@2")
+            .arg("gltf-validator@2.0.0-dev.3.10")
             .status()
             .is_ok_and(|s| s.success());
         assert!(ok, "npm install gltf-validator failed");
