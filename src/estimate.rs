@@ -168,7 +168,7 @@ pub fn load_scene(capture: &Capture) -> Result<Scene> {
 pub fn check_texture_fits(gpu: &GpuContext, capture: &Capture) -> Result<()> {
     let tex = capture.desc.texture;
     let bytes = tex.width as u64 * tex.height as u64 * std::mem::size_of::<TexelParams>() as u64;
-    let max = gpu.limits.max_storage_buffer_binding_size.min(gpu.limits.max_buffer_size);
+    let max = gpu.max_binding();
     if bytes > max {
         let side = ((max / std::mem::size_of::<TexelParams>() as u64) as f64).sqrt() as u64;
         return Err(Error::invalid(

@@ -256,8 +256,13 @@ impl GpuContext {
         })
     }
 
+    /// Largest storage buffer one binding can hold on this adapter, in bytes.
+    pub fn max_binding(&self) -> u64 {
+        self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size)
+    }
+
     fn check_binding(&self, label: &str, bytes: u64) -> Result<()> {
-        let max = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
+        let max = self.max_binding();
         if bytes > max {
             return Err(Error::Limits(format!(
                 "buffer \"{label}\" needs {:.1} MiB but adapter \"{}\" binds at most {:.1} MiB",

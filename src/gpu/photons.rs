@@ -288,9 +288,7 @@ impl PhotonTracer {
         paths: std::ops::Range<u32>,
     ) -> Result<PhotonMap> {
         let photon_size = std::mem::size_of::<Photon>() as u64;
-        let max_slots = (gpu.limits.max_storage_buffer_binding_size.min(gpu.limits.max_buffer_size)
-            / photon_size)
-            .min(1 << 24) as u32;
+        let max_slots = (gpu.max_binding() / photon_size).min(1 << 24) as u32;
         let paths = paths.start.min(opts.photons)..paths.end.min(opts.photons);
         let chunk_paths = opts
             .max_chunk_paths

@@ -114,8 +114,8 @@ struct LightQueries {
     obs: Vec<usize>,
     queries: Vec<GatherQuery>,
     buffers: Vec<(wgpu::Buffer, u32)>,
-    /// Disc coverage per query and the radius it was measured for.
-    coverage: Option<(f32, Vec<f32>)>,
+    /// Disc coverage per query (the radius is fixed by the first trace).
+    coverage: Option<Vec<f32>>,
     /// The parts of the light's photon map, kept between iterations (empty when not kept).
     parts: Vec<PhotonMap>,
     /// Whether the parts fit the memory budget and are kept.
@@ -264,14 +264,13 @@ pub fn estimate(
             }
             st.transfer_s += t.elapsed().as_secs_f64();
             st.queries += q.obs.len() as u64;
-            // Boundary correction: measured once per light (again if the radius changes).
+            // Boundary correction: measured once per light (the radius stays fixed).
             let t = Instant::now();
-            if q.coverage.as_ref().is_none_or(|(r, _)| (r / radius - 1.0).abs() > 0.05) {
-                let c = disc_coverage(gpu, rays, scene, scene_gpu, &q.queries, radius)?;
-                q.coverage = Some((radius, c));
+            if q.coverage.is_none() {
+                q.coverage = Some(disc_coverage(gpu, rays, scene, scene_gpu, &q.queries, radius)?);
             }
             st.coverage_s += t.elapsed().as_secs_f64();
-            let coverage = &q.coverage.as_ref().expect("coverage measured").1;
+            let coverage = q.coverage.as_ref().expect("coverage measured");
             for ((&oi, r), f) in q.obs.iter().zip(&results).zip(coverage) {
                 let e = Vec3::new(r.irradiance[0], r.irradiance[1], r.irradiance[2]) / *f;
                 let s = Vec3::new(r.specular[0], r.specular[1], r.specular[2]) / *f;
