@@ -11,6 +11,7 @@ use crate::gpu::scene::SceneGpu;
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
 use crate::layout::TexelParams;
+use crate::methods::materials::{Material, SpecularFill};
 use crate::methods::photon::{IterationStats, PhotonMethodOptions};
 use crate::methods::radiosity::{Links, RadiosityOptions};
 use crate::methods::{self, Estimate, FitOptions, Status};
@@ -124,6 +125,10 @@ pub struct Report {
     pub status: StatusCounts,
     /// Simplex objective evaluations.
     pub simplex_evals: u64,
+    /// How texels without a specular measurement of their own got ρs and α.
+    pub specular_fill: SpecularFill,
+    /// The materials (clusters of like ρd) and their pooled lobes, for `specular_fill` materials.
+    pub materials: Vec<Material>,
 }
 
 /// All methods' results of one run.
@@ -338,6 +343,8 @@ pub fn run(
             timings,
             status: StatusCounts { uncovered: 0, unobserved: 0, diffuse_only: 0, full: 0 },
             simplex_evals: evals,
+            specular_fill: opts.fit.specular_fill,
+            materials: Vec::new(),
         },
     };
     for e in
@@ -345,6 +352,7 @@ pub fn run(
     {
         clear_uncovered(e);
     }
+    outcome.report.materials = outcome.final_estimate().materials.clone();
     let c = outcome.final_estimate().status_counts();
     outcome.report.status =
         StatusCounts { uncovered: c[0], unobserved: c[1], diffuse_only: c[2], full: c[3] };

@@ -7,6 +7,7 @@ use gpu_reflect::estimate::{self, EstimateOptions, LightChoice, Method};
 use gpu_reflect::gpu::photons::PhotonOptions;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
 use gpu_reflect::maps::ParamMaps;
+use gpu_reflect::methods::materials::SpecularFill;
 use gpu_reflect::observe::Geometry;
 use gpu_reflect::plan::PlanOptions;
 use gpu_reflect::render::{Light, Renderer};
@@ -69,6 +70,10 @@ enum Command {
         /// Photon paths per light.
         #[arg(long, default_value_t = 1_000_000)]
         photons: u32,
+        /// Photons expected in a gather disc (the radius follows): more is less noise and more
+        /// blur of the indirect light.
+        #[arg(long, default_value_t = 64.0)]
+        gather: f32,
         /// Seed.
         #[arg(long, default_value_t = 1)]
         seed: u32,
@@ -121,7 +126,7 @@ enum Command {
     ///
     /// Example: gpu-reflect synth fold-glossy --out fold
     Synth {
-        /// fold-diffuse, fold-glossy, duck or pig.
+        /// fold-diffuse, fold-glossy, corner, duck or pig.
         scene: String,
         /// Output folder.
         #[arg(long)]
@@ -194,6 +199,11 @@ enum Command {
         /// latest map only).
         #[arg(long, default_value_t = 0.2)]
         min_weight: f32,
+        /// How texels without ≥ 2 specular observations of their own get ρs and α: materials
+        /// (the lobe fitted to all texels of like diffuse colour) or rows (interpolated along
+        /// texel rows and columns of the chart, the paper's way).
+        #[arg(long, value_enum, default_value_t = SpecularFill::Materials)]
+        specular_fill: SpecularFill,
         /// Seed.
         #[arg(long, default_value_t = 1)]
         seed: u32,
@@ -218,6 +228,9 @@ enum Command {
         /// Photon paths per light for the re-render.
         #[arg(long, default_value_t = 1_000_000)]
         photons: u32,
+        /// Photons expected in a gather disc of the re-render (more: less noise, more blur).
+        #[arg(long, default_value_t = 64.0)]
+        gather: f32,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -394,7 +407,7 @@ fn run() -> Result<()> {
             let others: Vec<String> = GpuContext::adapters().iter().map(|a| a.get_info().name).collect();
             println!("adapters:     {others:?}");
         }
-        Command::Render { capture, params, out, shots, photons, seed, direct_only } => {
+        Command::Render { capture, params, out, shots, photons, gather, seed, direct_only } => {
             let cap = Capture::load(&capture)?;
             let gpu = GpuContext::new(&choice)?;
             estimate::check_texture_fits(&gpu, &cap)?;
@@ -407,7 +420,7 @@ fn run() -> Result<()> {
                 None => cap.shot_list(),
             };
             let renderer = Renderer::new(&gpu)?;
-            let opts = PhotonOptions { photons, seed, ..Default::default() };
+            let opts = PhotonOptions { photons, seed, target_count: gather, ..Default::default() };
             let mode = if direct_only { Light::Direct } else { Light::Global };
             let images = renderer.render_shots(
                 &gpu,
@@ -554,6 +567,7 @@ fn run() -> Result<()> {
             photons,
             parts,
             min_weight,
+            specular_fill,
             seed,
             json,
         } => {
@@ -582,6 +596,7 @@ fn run() -> Result<()> {
             opts.photon.parts = parts;
             opts.photon.min_weight = min_weight;
             opts.photon.photons.seed = seed;
+            opts.fit.specular_fill = specular_fill;
             let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::progress::line)?;
             estimate::write(&out, &outcome)?;
             if json {
@@ -612,13 +627,13 @@ fn run() -> Result<()> {
                 println!("wrote {}", out.display());
             }
         }
-        Command::Compare { capture, estimate: est, shots, photons, json } => {
+        Command::Compare { capture, estimate: est, shots, photons, gather, json } => {
             let cap = Capture::load(&capture)?;
             check_photons(photons)?;
             let list = shots.as_deref().map(ShotList::load).transpose()?;
             let gpu = GpuContext::new(&choice)?;
             estimate::check_texture_fits(&gpu, &cap)?;
-            let popts = PhotonOptions { photons, ..Default::default() };
+            let popts = PhotonOptions { photons, target_count: gather, ..Default::default() };
             let r = gpu_reflect::compare::compare(&gpu, &cap, &est, list, &popts)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);

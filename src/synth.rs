@@ -109,7 +109,7 @@ pub fn fold(size: f32, n: u32, tex: u32) -> Mesh {
 }
 
 /// Built-in scenes of `gpu-reflect synth`.
-pub const SCENES: &[&str] = &["fold-diffuse", "fold-glossy", "duck", "pig"];
+pub const SCENES: &[&str] = &["fold-diffuse", "fold-glossy", "corner", "duck", "pig"];
 
 /// Settings of a synthetic capture.
 #[derive(Clone, Debug)]
@@ -297,7 +297,9 @@ fn paint(size: u32, regions: &[Region]) -> ParamMaps {
             if let Some(r) =
                 regions.iter().find(|r| uv.cmpge(r.chart.0 - grow).all() && uv.cmple(r.chart.1 + grow).all())
             {
-                let local = ((uv - r.chart.0) / (r.chart.1 - r.chart.0)).clamp(Vec2::ZERO, Vec2::ONE);
+                // Within [0, 1): the texels grown past the far edge continue its pattern.
+                let local =
+                    ((uv - r.chart.0) / (r.chart.1 - r.chart.0)).clamp(Vec2::ZERO, Vec2::splat(0.9999));
                 maps.texels[(j * size + i) as usize] = (r.material)(local.x, local.y);
             }
         }
@@ -388,6 +390,88 @@ pub fn pig(size: u32) -> (Mesh, ParamMaps) {
     (Mesh::from_triangles(tris), paint(size, &regions))
 }
 
+/// Side of the painted corner's plates (m).
+const CORNER_SIDE: f32 = 0.2;
+
+/// A painted box corner: a floor and two walls meeting at right angles at the origin (concave
+/// everywhere: each plate sees the other two), each painted in two materials with their own ρd,
+/// ρs and α — a checkerboard on the floor, stripes on one wall, a disc on the other. Glossy
+/// plates facing each other make strong diffuse and specular interreflections, as the paper's
+/// fold does, on a non-uniform object.
+pub fn corner(size: u32) -> (Mesh, ParamMaps) {
+    let s = CORNER_SIDE;
+    let g = 1.5 / size as f32;
+    let floor_c = chart(0.0, 0.0, 0.5, 0.5, g);
+    let wall_x_c = chart(0.5, 0.0, 1.0, 0.5, g);
+    let wall_z_c = chart(0.0, 0.5, 0.5, 1.0, g);
+    let n = (16, 16);
+    let mut tris = patch(Vec3::ZERO, Vec3::X * s, Vec3::Z * s, Vec3::Y, n, floor_c.0, floor_c.1);
+    tris.extend(patch(Vec3::ZERO, Vec3::Z * s, Vec3::Y * s, Vec3::X, n, wall_x_c.0, wall_x_c.1));
+    tris.extend(patch(Vec3::ZERO, Vec3::X * s, Vec3::Y * s, Vec3::Z, n, wall_z_c.0, wall_z_c.1));
+    let red = mat([0.7, 0.2, 0.15], 0.15, 0.08);
+    let cream = mat([0.8, 0.75, 0.6], 0.08, 0.15);
+    let blue = mat([0.2, 0.3, 0.7], 0.1, 0.1);
+    let green = mat([0.25, 0.6, 0.3], 0.12, 0.12);
+    let grey = mat([0.55, 0.55, 0.55], 0.05, 0.2);
+    let regions = vec![
+        Region {
+            chart: floor_c,
+            material: Box::new(
+                move |u, v| {
+                    if ((u * 4.0) as i32 + (v * 4.0) as i32) % 2 == 0 {
+                        red
+                    } else {
+                        cream
+                    }
+                },
+            ),
+        },
+        Region {
+            chart: wall_x_c,
+            material: Box::new(move |u, _| if ((u * 5.0) as i32) % 2 == 0 { blue } else { cream }),
+        },
+        Region {
+            chart: wall_z_c,
+            material: Box::new(
+                move |u, v| {
+                    if Vec2::new(u - 0.55, v - 0.5).length() < 0.3 {
+                        green
+                    } else {
+                        grey
+                    }
+                },
+            ),
+        },
+    ];
+    (Mesh::from_triangles(tris), paint(size, &regions))
+}
+
+/// The corner's four stations: one on its diagonal that sees every plate at 55° (diffuse-only
+/// light) and one 8° off each plate's normal, leaning toward the open side (highlights within
+/// the rig's reach), as the fold's stations are.
+fn corner_cameras() -> Vec<(String, Camera)> {
+    let s = CORNER_SIDE;
+    let diagonal = Vec3::ONE.normalize();
+    let centre = Vec3::splat(0.35 * s);
+    let station = |normal: Vec3, centre: Vec3| {
+        let lean = (diagonal - normal * diagonal.dot(normal)).normalize();
+        let dir = normal * 8f32.to_radians().cos() + lean * 8f32.to_radians().sin();
+        let mut cam = look(centre + dir * 0.45, centre, 30.0);
+        if normal.y > 0.5 {
+            // Looking down at the floor: "up" is along the walls' diagonal, not the view.
+            cam.up = (-lean).into();
+        }
+        cam
+    };
+    let h = 0.5 * s;
+    vec![
+        ("diagonal".into(), look(centre + diagonal * 0.55, centre, 40.0)),
+        ("floor".into(), station(Vec3::Y, Vec3::new(h, 0.0, h))),
+        ("wall_x".into(), station(Vec3::X, Vec3::new(0.0, h, h))),
+        ("wall_z".into(), station(Vec3::Z, Vec3::new(h, h, 0.0))),
+    ]
+}
+
 /// Twelve stations around an animal on its plate, every 30° at 35° elevation: on a curved
 /// object a station's rig puts highlights only where the normal is within ~20° of its view, so
 /// covering most of the surface with ≥ 2 highlights takes many viewpoints (a turntable).
@@ -442,6 +526,10 @@ fn fold_cameras() -> Vec<(String, Camera)> {
 
 /// Mesh, truth maps and cameras of a built-in scene with `size × size` texels.
 pub fn scene(name: &str, size: u32) -> Result<SynthScene> {
+    if name == "corner" {
+        let (mesh, truth) = corner(size);
+        return Ok(SynthScene { mesh, truth, cameras: corner_cameras() });
+    }
     if name == "duck" || name == "pig" {
         let (mesh, truth) = if name == "duck" { duck(size) } else { pig(size) };
         return Ok(SynthScene { mesh, truth, cameras: animal_cameras() });

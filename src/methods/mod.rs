@@ -14,6 +14,7 @@
 //! from photon maps traced with the current estimate.
 
 pub mod local;
+pub mod materials;
 pub mod photon;
 pub mod radiosity;
 
@@ -69,6 +70,8 @@ pub struct FitOptions {
     pub alpha_guess: f32,
     /// The simplex's stopping rule.
     pub simplex: SimplexOptions,
+    /// How texels without a specular measurement of their own get ρs and α.
+    pub specular_fill: materials::SpecularFill,
 }
 
 impl Default for FitOptions {
@@ -77,6 +80,7 @@ impl Default for FitOptions {
             classify: ClassifyOptions::default(),
             alpha_guess: 0.15,
             simplex: SimplexOptions { max_evals: 300, f_tol: 1e-7, f_abs: 1e-14, x_tol: 1e-5 },
+            specular_fill: materials::SpecularFill::default(),
         }
     }
 }
@@ -88,6 +92,9 @@ pub struct Estimate {
     pub maps: ParamMaps,
     /// Per texel.
     pub status: Vec<Status>,
+    /// The materials whose pooled lobes filled the texels without a specular measurement (empty
+    /// when they were interpolated along rows).
+    pub materials: Vec<materials::Material>,
 }
 
 impl Estimate {
@@ -227,10 +234,127 @@ pub fn fit_diffuse(
     });
 }
 
-/// Stage (b): ρs and α per fully observed texel by downhill simplex over (ρs, ln α) on the squared
-/// error of all its observations with ρd fixed; started from the better of the current values
-/// and a coarse scan of α (ρs in closed form at each α). A lobe that fails the F test against
-/// ρs = 0 ([`MIN_SPECULAR_F`]) is dropped.
+/// One observation as stage (b) sees it: the radiance left after the diffuse part, the lobe's
+/// geometry, the direct irradiance and the indirect radiance through the ρs = 1 lobe.
+#[derive(Clone, Copy)]
+pub(crate) struct SpecularTerm {
+    rest: Vec3,
+    geometry: LobeGeometry,
+    e_direct: Vec3,
+    s_ind: Vec3,
+}
+
+/// Texel `t`'s observations as stage (b) terms, with its current ρd.
+pub(crate) fn specular_terms<'a>(
+    scene: &'a Scene,
+    obs: &'a Observations,
+    indirect: &'a [Indirect],
+    t: usize,
+    rho_d: [f32; 3],
+) -> impl Iterator<Item = SpecularTerm> + 'a {
+    let n = scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z);
+    let first = obs.start[t] as usize;
+    let rd = Vec3::from(rho_d) / PI;
+    obs.of(t).iter().enumerate().map(move |(k, o)| {
+        let ind = &indirect[first + k];
+        SpecularTerm {
+            rest: o.radiance - rd * (o.e_direct + ind.e),
+            geometry: lobe_geometry(n, o),
+            e_direct: o.e_direct,
+            s_ind: ind.s,
+        }
+    })
+}
+
+/// Squared error of `terms` under the lobe (ρs, α).
+pub(crate) fn lobe_sse(terms: &[SpecularTerm], rho_s: f32, alpha: f32) -> f64 {
+    terms
+        .iter()
+        .map(|t| {
+            let g = &t.geometry;
+            let d = t.rest - rho_s * (lobe(g.ci, g.co, g.tan2, alpha) * t.e_direct + t.s_ind);
+            d.length_squared() as f64
+        })
+        .sum()
+}
+
+/// F statistic of a model with two more free parameters (`sse_free`, fitted to `n` terms of 3
+/// channels) against a fixed one (`sse_fixed`).
+pub(crate) fn f_statistic(sse_fixed: f64, sse_free: f64, n: usize) -> f64 {
+    let dof = (3 * n).saturating_sub(2).max(1) as f64;
+    (sse_fixed - sse_free).max(0.0) / 2.0 / (sse_free / dof).max(1e-30)
+}
+
+/// A fitted specular lobe.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LobeFit {
+    pub rho_s: f32,
+    pub alpha: f32,
+    /// F statistic of the two specular parameters against ρs = 0.
+    pub f_stat: f64,
+    /// Objective evaluations spent.
+    pub evals: u32,
+}
+
+impl LobeFit {
+    /// Whether the lobe explains clearly more than noise would ([`MIN_SPECULAR_F`]).
+    pub fn significant(&self) -> bool {
+        self.f_stat >= MIN_SPECULAR_F
+    }
+}
+
+/// ρs and α by downhill simplex over (ρs, ln α) on the squared error of `terms`, started from
+/// the better of `start` and a coarse scan of α (ρs in closed form at each α), with the F test
+/// of the lobe against ρs = 0 (a sharp lobe can always explain one noisy observation; a real
+/// highlight explains many times the residual variance).
+pub(crate) fn fit_lobe(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOptions) -> LobeFit {
+    let sse = |rho_s: f32, alpha: f32| lobe_sse(terms, rho_s, alpha);
+    let closed_form = |alpha: f32| -> f32 {
+        let (mut num, mut den) = (0.0f64, 0.0f64);
+        for t in terms {
+            let g = &t.geometry;
+            let x = lobe(g.ci, g.co, g.tan2, alpha) * t.e_direct + t.s_ind;
+            num += x.dot(t.rest) as f64;
+            den += x.dot(x) as f64;
+        }
+        if den > 0.0 {
+            ((num / den) as f32).clamp(0.0, MAX_RHO_S)
+        } else {
+            0.0
+        }
+    };
+    let mut start = (start.0.clamp(0.0, MAX_RHO_S), start.1.clamp(MIN_ALPHA, MAX_ALPHA));
+    let mut best = sse(start.0, start.1);
+    for k in 0..12 {
+        let a = 0.02 * (MAX_ALPHA / 0.02).powf(k as f32 / 11.0) * 0.6;
+        let rs = closed_form(a);
+        let f = sse(rs, a);
+        if f < best {
+            best = f;
+            start = (rs, a);
+        }
+    }
+    let (lo, hi) = ((MIN_ALPHA as f64).ln(), (MAX_ALPHA as f64).ln());
+    let objective = |x: &[f64; 2]| {
+        if x[0] < 0.0 || x[0] > MAX_RHO_S as f64 || x[1] < lo || x[1] > hi {
+            return f64::INFINITY;
+        }
+        sse(x[0] as f32, x[1].exp() as f32)
+    };
+    let x0 = [start.0 as f64, (start.1 as f64).ln()];
+    let m = simplex::minimize(objective, x0, [0.25 * x0[0] + 0.01, 0.2], &opts.simplex);
+    let (rho_s, alpha, fitted) = if m.f <= best {
+        (m.x[0] as f32, (m.x[1].exp() as f32).clamp(MIN_ALPHA, MAX_ALPHA), m.f)
+    } else {
+        (start.0, start.1, best)
+    };
+    let f_stat = f_statistic(sse(0.0, alpha), fitted, terms.len());
+    LobeFit { rho_s, alpha, f_stat, evals: m.evals + 13 }
+}
+
+/// Stage (b): ρs and α per fully observed texel by [`fit_lobe`] on all its observations with ρd
+/// fixed, warm-started from the current values. A lobe that fails the F test against ρs = 0
+/// ([`MIN_SPECULAR_F`]) is dropped.
 pub fn fit_specular(
     scene: &Scene,
     obs: &Observations,
@@ -247,80 +371,16 @@ pub fn fit_specular(
             if status[t] != Status::Full {
                 return 0;
             }
-            let n = scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z);
-            let first = obs.start[t] as usize;
-            let rd = Vec3::from(p.rho_d) / PI;
-            // Residual radiance after the diffuse part, and what the specular part multiplies.
-            let terms: Vec<(Vec3, LobeGeometry, Vec3, Vec3)> = obs
-                .of(t)
-                .iter()
-                .enumerate()
-                .map(|(k, o)| {
-                    let ind = &indirect[first + k];
-                    (o.radiance - rd * (o.e_direct + ind.e), lobe_geometry(n, o), o.e_direct, ind.s)
-                })
-                .collect();
-            let sse = |rho_s: f32, alpha: f32| -> f64 {
-                terms
-                    .iter()
-                    .map(|(r, g, e, s)| {
-                        let d = *r - rho_s * (lobe(g.ci, g.co, g.tan2, alpha) * *e + *s);
-                        d.length_squared() as f64
-                    })
-                    .sum()
-            };
-            let closed_form = |alpha: f32| -> f32 {
-                let (mut num, mut den) = (0.0f32, 0.0f32);
-                for (r, g, e, s) in &terms {
-                    let x = lobe(g.ci, g.co, g.tan2, alpha) * *e + *s;
-                    num += x.dot(*r);
-                    den += x.dot(x);
-                }
-                if den > 0.0 {
-                    (num / den).clamp(0.0, MAX_RHO_S)
-                } else {
-                    0.0
-                }
-            };
-            let mut start = (p.rho_s.clamp(0.0, MAX_RHO_S), p.alpha.clamp(MIN_ALPHA, MAX_ALPHA));
-            let mut best = sse(start.0, start.1);
-            for k in 0..12 {
-                let a = 0.02 * (MAX_ALPHA / 0.02).powf(k as f32 / 11.0) * 0.6;
-                let rs = closed_form(a);
-                let f = sse(rs, a);
-                if f < best {
-                    best = f;
-                    start = (rs, a);
-                }
-            }
-            let (lo, hi) = ((MIN_ALPHA as f64).ln(), (MAX_ALPHA as f64).ln());
-            let objective = |x: &[f64; 2]| {
-                if x[0] < 0.0 || x[0] > MAX_RHO_S as f64 || x[1] < lo || x[1] > hi {
-                    return f64::INFINITY;
-                }
-                sse(x[0] as f32, x[1].exp() as f32)
-            };
-            let x0 = [start.0 as f64, (start.1 as f64).ln()];
-            let m = simplex::minimize(objective, x0, [0.25 * x0[0] + 0.01, 0.2], &opts.simplex);
-            let (rho_s, alpha, fitted) = if m.f <= best {
-                (m.x[0] as f32, (m.x[1].exp() as f32).clamp(MIN_ALPHA, MAX_ALPHA), m.f)
-            } else {
-                (start.0, start.1, best)
-            };
-            // Keep the lobe only if it explains clearly more than noise would: an F test of the
-            // two specular parameters against ρs = 0 (a sharp lobe can always explain one noisy
-            // observation; a real highlight explains many times the residual variance).
-            let without = sse(0.0, alpha);
-            let dof = (3 * terms.len()).saturating_sub(2).max(1) as f64;
-            let f_stat = (without - fitted).max(0.0) / 2.0 / (fitted / dof).max(1e-30);
-            if f_stat >= MIN_SPECULAR_F {
-                p.rho_s = rho_s;
-                p.alpha = alpha;
+            let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
+            let fit = fit_lobe(&terms, (p.rho_s, p.alpha), opts);
+            if fit.significant() {
+                p.rho_s = fit.rho_s;
+                p.alpha = fit.alpha;
             } else {
                 p.rho_s = 0.0;
                 p.alpha = opts.alpha_guess;
             }
-            m.evals + 13
+            fit.evals
         })
         .collect();
     evals.iter().map(|e| *e as u64).sum()
@@ -360,11 +420,14 @@ pub enum Fill {
 }
 
 /// Fills the texels where `known` is false (and a triangle covers them) from the nearest known
-/// texels of the same chart along their row and their column, linearly between the two sides
-/// (the paper interpolates along rows), weighting row and column by inverse distance; texels
-/// with no known texel in either line take the median of their chart's known texels, else of
-/// all known texels — each only with enough of them (1% of the covered texels, at least 16) —
-/// else ρs = 0 (ρd = 0) and α = 0.15.
+/// texels of the same chart along their row and their column. ρs and α are interpolated
+/// linearly between the two sides of each line (the paper interpolates along rows), row and
+/// column weighted by inverse distance. ρd takes the nearest known texel of the four directions
+/// (the mean of those at the same distance): an unobserved texel is mostly one at a chart's edge
+/// whose neighbour inward is measured, and a linear blend along the edge would mix materials.
+/// Texels with no known texel in either line take the median of their chart's known texels,
+/// else of all known texels — each only with enough of them (1% of the covered texels, at least
+/// 16) — else ρs = 0 (ρd = 0) and α = 0.15.
 pub fn fill(scene: &Scene, maps: &mut ParamMaps, known: &[bool], what: Fill) {
     let (w, h) = (maps.width as usize, maps.height as usize);
     let covered = |i: usize| scene.atlas.texels[i].is_some();
@@ -471,19 +534,32 @@ pub fn fill(scene: &Scene, maps: &mut ParamMaps, known: &[bool], what: Fill) {
         }
         chart_median.push(median_of(vals).unwrap_or(global));
     }
+    // ρd: the nearest known texel along the four directions (the mean of ties).
+    let nearest = |x: usize, y: usize| -> Option<[f32; 3]> {
+        let found: Vec<(usize, f32)> =
+            [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().filter_map(|&(dx, dy)| walk(x, y, dx, dy)).collect();
+        let d = found.iter().map(|f| f.1).fold(f32::INFINITY, f32::min);
+        let near: Vec<[f32; 3]> = found.iter().filter(|f| f.1 <= d).map(|f| get(&src[f.0])).collect();
+        (!near.is_empty())
+            .then(|| [0, 1, 2].map(|c| near.iter().map(|v| v[c]).sum::<f32>() / near.len() as f32))
+    };
     maps.texels.par_iter_mut().enumerate().for_each(|(i, p)| {
         if known[i] || !covered(i) {
             return;
         }
         let (x, y) = (i % w, i / w);
-        let v = match (line(x, y, 1, 0), line(x, y, 0, 1)) {
-            (Some((a, da)), Some((b, db))) => {
-                let (wa, wb) = (1.0 / da, 1.0 / db);
-                [0, 1, 2].map(|c| (a[c] * wa + b[c] * wb) / (wa + wb))
-            }
-            (Some((a, _)), None) | (None, Some((a, _))) => a,
-            (None, None) => chart_median[chart[i] as usize],
-        };
+        let v = match what {
+            Fill::Diffuse => nearest(x, y),
+            Fill::Specular => match (line(x, y, 1, 0), line(x, y, 0, 1)) {
+                (Some((a, da)), Some((b, db))) => {
+                    let (wa, wb) = (1.0 / da, 1.0 / db);
+                    Some([0, 1, 2].map(|c| (a[c] * wa + b[c] * wb) / (wa + wb)))
+                }
+                (Some((a, _)), None) | (None, Some((a, _))) => Some(a),
+                (None, None) => None,
+            },
+        }
+        .unwrap_or(chart_median[chart[i] as usize]);
         match what {
             Fill::Diffuse => p.rho_d = v,
             Fill::Specular => {

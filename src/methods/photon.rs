@@ -10,8 +10,8 @@
 //! every part is fresh again after `parts` iterations, so re-weighting never reaches far.
 
 use super::{
-    classify_texels, fill_unmeasured, fit_diffuse, fit_specular, residual, Estimate, Fill, FitOptions,
-    Indirect,
+    classify_texels, fill_unmeasured, fit_diffuse, fit_specular, materials, residual, Estimate, Fill,
+    FitOptions, Indirect,
 };
 use crate::capture::Capture;
 use crate::coverage::disc_coverage;
@@ -306,9 +306,10 @@ pub fn estimate(
         // Stage (b): ρs and α with the new ρd, warm-started.
         evals += fit_specular(scene, obs, &indirect, &status, &mut maps, fit);
         st.simplex_fits = status.iter().filter(|s| **s == super::Status::Full).count() as u64;
-        fill_unmeasured(scene, &mut maps, &status, Fill::Specular);
+        let (e, found) = materials::fill_specular(scene, obs, &indirect, &status, &mut maps, fit);
+        evals += e;
         let rel = residual(scene, obs, &indirect, &status, &maps);
-        current = Estimate { maps, status };
+        current = Estimate { maps, status, materials: found };
         if best.as_ref().is_none_or(|b| rel < b.0) {
             best = Some((rel, current.clone(), it));
         }

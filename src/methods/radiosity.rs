@@ -6,8 +6,8 @@
 //! and α then follow as in Method I.
 
 use super::{
-    classify_texels, fill_unmeasured, fit_diffuse, fit_specular, residual, Estimate, Fill, FitOptions,
-    Indirect, Status,
+    classify_texels, fill_unmeasured, fit_diffuse, fit_specular, materials, residual, Estimate, Fill,
+    FitOptions, Indirect, Status,
 };
 use crate::capture::Capture;
 use crate::cpu::common::basis;
@@ -187,10 +187,10 @@ pub fn estimate(
         fit_diffuse(scene, obs, &classes, &indirect, &status, &mut maps);
         // The next round's stage (a) takes the specular terms of the filled texels off too.
         fill_unmeasured(scene, &mut maps, &status, Fill::Diffuse);
-        fill_unmeasured(scene, &mut maps, &status, Fill::Specular);
+        evals += materials::fill_specular(scene, obs, &indirect, &status, &mut maps, opts).0;
     }
     evals += fit_specular(scene, obs, &indirect, &status, &mut maps, opts);
-    fill_unmeasured(scene, &mut maps, &status, Fill::Specular);
+    let (e, found) = materials::fill_specular(scene, obs, &indirect, &status, &mut maps, opts);
     let res = residual(scene, obs, &indirect, &status, &maps);
-    (Estimate { maps, status }, evals, res)
+    (Estimate { maps, status, materials: found }, evals + e, res)
 }

@@ -1,0 +1,293 @@
+//! Specular lobes shared by the texels of one material.
+//!
+//! On a curved object a rig of lights around the camera puts a highlight on a texel only where
+//! the normal is near the camera's view, so few texels get the ≥ 2 T_spec observations of their
+//! own that stage (b) needs (about 1% of a turntable animal's texels), and their neighbours
+//! along a row (the paper's interpolation) are mostly unmeasured too. Where a texel does have
+//! two or three highlights, two parameters fitted to them follow their noise. But objects are
+//! made of a few materials, and texels of one diffuse colour usually share a specular lobe (the
+//! assumption of Lensch et al., *Image-based reconstruction of spatial appearance*). So:
+//!
+//! 1. the texels with a measured ρd are clustered by ρd (k-means: the fewest clusters, up to
+//!    [`MAX_MATERIALS`], that put 90% of the texels within [`MATERIAL_TOL`] of their centre);
+//! 2. each cluster's (ρs, α) is fitted by stage (b)'s simplex to the observations of all its
+//!    texels, each with its own ρd taken off;
+//! 3. a cluster whose pooled lobe fails the F test against ρs = 0 has ρs = 0 if it was seen
+//!    near the mirror direction at least [`MIN_MATERIAL_SPECULAR`] times (where a highlight
+//!    would show; nothing is fitted to noise); with fewer it has no say and takes the lobe of the
+//!    nearest cluster (in ρd) that decided its own;
+//! 4. a texel without a specular measurement of its own (status 128, which it keeps) takes its
+//!    cluster's lobe; a fully measured texel keeps its own lobe only where its observations
+//!    reject the cluster's (F test of its two parameters against the shared lobe), so texels
+//!    that differ from their material keep what they measured.
+
+use super::{
+    f_statistic, fill_unmeasured, fit_lobe, lobe_sse, specular_terms, Fill, FitOptions, Indirect,
+    SpecularTerm, Status, MIN_SPECULAR_F,
+};
+use crate::maps::{ParamMaps, MIN_ALPHA};
+use crate::observe::Observations;
+use crate::scene::Scene;
+use glam::Vec3;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// How texels without a specular measurement of their own get ρs and α.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SpecularFill {
+    /// The lobe fitted to all observations of the texels of like diffuse colour.
+    #[default]
+    Materials,
+    /// Interpolated from the nearest measured texels of the same chart along rows and columns
+    /// (the paper's way).
+    Rows,
+}
+
+/// Most clusters (materials) the k-means tries.
+pub const MAX_MATERIALS: usize = 12;
+
+/// Distance in ρd (RGB) within which 90% of the texels must lie of their cluster's centre.
+pub const MATERIAL_TOL: f32 = 0.04;
+
+/// Least T_spec observations (under the roughness guess) a material without a significant
+/// pooled lobe must hold for its ρs = 0 to count as measured; a material with fewer takes the
+/// lobe of the nearest material (in ρd) that decided its own.
+pub const MIN_MATERIAL_SPECULAR: usize = 8;
+
+/// Most observations one material's pooled fit uses (an even subsample beyond).
+const MAX_POOLED: usize = 1 << 18;
+
+/// Texels the clustering looks at (an even subsample beyond).
+const MAX_CLUSTERED: usize = 1 << 14;
+
+/// One material: its diffuse colour and the lobe fitted to its texels' observations.
+#[derive(Clone, Debug, Serialize)]
+pub struct Material {
+    /// Cluster centre (mean ρd).
+    pub rho_d: [f32; 3],
+    /// Covered texels assigned to it.
+    pub texels: usize,
+    /// Observations the pooled fit used.
+    pub observations: usize,
+    /// Of them, T_spec under the roughness guess (near the mirror direction).
+    pub specular_observations: usize,
+    /// The material whose lobe it took for want of its own T_spec observations (an index into
+    /// the list), if any.
+    pub borrowed_from: Option<usize>,
+    /// The pooled lobe's ρs (0 when it failed the F test).
+    pub rho_s: f32,
+    /// The pooled lobe's α.
+    pub alpha: f32,
+    /// F statistic of the pooled lobe against ρs = 0.
+    pub f_stat: f64,
+}
+
+/// Deterministic k-means on `points`: k-means++ seeding from a fixed xorshift, then Lloyd
+/// iterations. Returns the centres.
+pub fn kmeans(points: &[Vec3], k: usize, seed: u64) -> Vec<Vec3> {
+    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let k = k.min(points.len());
+    if k == 0 {
+        return Vec::new();
+    }
+    let mut centres = vec![points[(next() * points.len() as f64) as usize % points.len()]];
+    let mut d2: Vec<f32> = points.iter().map(|p| p.distance_squared(centres[0])).collect();
+    while centres.len() < k {
+        let total: f64 = d2.iter().map(|d| *d as f64).sum();
+        if total <= 0.0 {
+            break;
+        }
+        let mut r = next() * total;
+        let mut pick = points.len() - 1;
+        for (i, d) in d2.iter().enumerate() {
+            r -= *d as f64;
+            if r <= 0.0 {
+                pick = i;
+                break;
+            }
+        }
+        centres.push(points[pick]);
+        for (d, p) in d2.iter_mut().zip(points) {
+            *d = d.min(p.distance_squared(points[pick]));
+        }
+    }
+    for _ in 0..50 {
+        let mut sum = vec![(Vec3::ZERO, 0usize); centres.len()];
+        for p in points {
+            let c = nearest(&centres, *p);
+            sum[c].0 += *p;
+            sum[c].1 += 1;
+        }
+        let moved: Vec<Vec3> =
+            sum.iter().zip(&centres).map(|((s, n), c)| if *n > 0 { *s / *n as f32 } else { *c }).collect();
+        let shift = moved.iter().zip(&centres).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+        centres = moved;
+        if shift < 1e-6 {
+            break;
+        }
+    }
+    centres
+}
+
+/// Index of the centre nearest `p`.
+fn nearest(centres: &[Vec3], p: Vec3) -> usize {
+    let mut best = (0, f32::INFINITY);
+    for (i, c) in centres.iter().enumerate() {
+        let d = c.distance_squared(p);
+        if d < best.1 {
+            best = (i, d);
+        }
+    }
+    best.0
+}
+
+/// The fewest k-means centres (up to [`MAX_MATERIALS`]) that put 90% of `points` within
+/// [`MATERIAL_TOL`] of their centre.
+pub fn cluster(points: &[Vec3]) -> Vec<Vec3> {
+    let stride = points.len().div_ceil(MAX_CLUSTERED).max(1);
+    let sample: Vec<Vec3> = points.iter().step_by(stride).copied().collect();
+    let mut centres = Vec::new();
+    for k in 1..=MAX_MATERIALS {
+        centres = kmeans(&sample, k, 0x5EED + k as u64);
+        let mut d: Vec<f32> = sample.iter().map(|p| p.distance(centres[nearest(&centres, *p)])).collect();
+        if d.is_empty() {
+            break;
+        }
+        d.sort_by(f32::total_cmp);
+        if d[(d.len() * 9 / 10).min(d.len() - 1)] <= MATERIAL_TOL {
+            break;
+        }
+    }
+    centres
+}
+
+/// Gives the texels without a specular measurement of their own (status below full) their ρs and
+/// α by `opts.specular_fill`; returns the simplex evaluations spent and the materials found
+/// (none for [`SpecularFill::Rows`]).
+pub fn fill_specular(
+    scene: &Scene,
+    obs: &Observations,
+    indirect: &[Indirect],
+    status: &[Status],
+    maps: &mut ParamMaps,
+    opts: &FitOptions,
+) -> (u64, Vec<Material>) {
+    let measured_d = |t: usize| matches!(status[t], Status::DiffuseOnly | Status::Full);
+    let points: Vec<Vec3> =
+        (0..status.len()).filter(|&t| measured_d(t)).map(|t| Vec3::from(maps.texels[t].rho_d)).collect();
+    if opts.specular_fill == SpecularFill::Rows || points.is_empty() {
+        fill_unmeasured(scene, maps, status, Fill::Specular);
+        return (0, Vec::new());
+    }
+    let centres = cluster(&points);
+    let of: Vec<Option<usize>> = (0..status.len())
+        .map(|t| scene.atlas.texels[t].map(|_| nearest(&centres, Vec3::from(maps.texels[t].rho_d))))
+        .collect();
+    let fits: Vec<(Material, u32)> = centres
+        .par_iter()
+        .enumerate()
+        .map(|(c, centre)| {
+            let members: Vec<usize> = (0..status.len()).filter(|&t| of[t] == Some(c)).collect();
+            let pooled: Vec<SpecularTerm> = members
+                .iter()
+                .filter(|&&t| measured_d(t))
+                .flat_map(|&t| specular_terms(scene, obs, indirect, t, maps.texels[t].rho_d))
+                .collect();
+            let stride = pooled.len().div_ceil(MAX_POOLED).max(1);
+            let pooled: Vec<SpecularTerm> = pooled.into_iter().step_by(stride).collect();
+            let fit = fit_lobe(&pooled, (0.05, opts.alpha_guess), opts);
+            let keep = fit.significant();
+            let near = (opts.classify.specular_tan * opts.alpha_guess).powi(2);
+            let material = Material {
+                rho_d: (*centre).into(),
+                texels: members.len(),
+                observations: pooled.len(),
+                specular_observations: pooled.iter().filter(|t| t.geometry.tan2 <= near).count(),
+                borrowed_from: None,
+                rho_s: if keep { fit.rho_s } else { 0.0 },
+                alpha: if keep { fit.alpha } else { opts.alpha_guess },
+                f_stat: fit.f_stat,
+            };
+            (material, fit.evals)
+        })
+        .collect();
+    let (mut materials, evals): (Vec<Material>, Vec<u32>) = fits.into_iter().unzip();
+    // A material decides its own lobe when the pooled fit found one, or when it was seen near the
+    // mirror direction often enough to tell that it has none.
+    let decided =
+        |m: &Material| m.f_stat >= MIN_SPECULAR_F || m.specular_observations >= MIN_MATERIAL_SPECULAR;
+    let own: Vec<usize> = (0..materials.len()).filter(|&c| decided(&materials[c])).collect();
+    for c in 0..materials.len() {
+        if decided(&materials[c]) {
+            continue;
+        }
+        let centre = Vec3::from(materials[c].rho_d);
+        let d = |m: usize| Vec3::from(materials[m].rho_d).distance_squared(centre);
+        match own.iter().copied().min_by(|a, b| d(*a).total_cmp(&d(*b))) {
+            Some(m) => {
+                materials[c].rho_s = materials[m].rho_s;
+                materials[c].alpha = materials[m].alpha;
+                materials[c].borrowed_from = Some(m);
+            }
+            None => {
+                materials[c].rho_s = 0.0;
+                materials[c].alpha = opts.alpha_guess;
+            }
+        }
+    }
+    maps.texels.par_iter_mut().enumerate().for_each(|(t, p)| {
+        let Some(c) = of[t] else { return };
+        let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha.max(MIN_ALPHA));
+        if status[t] == Status::Full {
+            // A texel's own lobe stands only where its observations reject its material's: two
+            // parameters fitted to a handful of observations otherwise follow their noise.
+            let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
+            let own = lobe_sse(&terms, p.rho_s, p.alpha);
+            let shared = lobe_sse(&terms, rho_s, alpha);
+            if shared > own && f_statistic(shared, own, terms.len()) >= MIN_SPECULAR_F {
+                return;
+            }
+        }
+        p.rho_s = rho_s;
+        p.alpha = alpha;
+    });
+    (evals.iter().map(|e| *e as u64).sum(), materials)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kmeans_separates_distinct_colours_and_stops_at_their_number() {
+        let mut points = Vec::new();
+        for i in 0..300 {
+            let j = (i % 7) as f32 * 0.002;
+            points.push(Vec3::new(0.9 + j, 0.6, 0.6));
+            if i % 3 == 0 {
+                points.push(Vec3::new(0.35, 0.22 + j, 0.2));
+            }
+            if i % 5 == 0 {
+                points.push(Vec3::new(0.5, 0.55, 0.5 + j));
+            }
+        }
+        let c = cluster(&points);
+        assert_eq!(c.len(), 3, "{c:?}");
+        for want in [Vec3::new(0.906, 0.6, 0.6), Vec3::new(0.35, 0.226, 0.2), Vec3::new(0.5, 0.55, 0.506)] {
+            assert!(c.iter().any(|x| x.distance(want) < 0.01), "{want} not among {c:?}");
+        }
+    }
+
+    #[test]
+    fn one_colour_is_one_material() {
+        let points: Vec<Vec3> = (0..100).map(|i| Vec3::splat(0.5 + (i % 5) as f32 * 0.004)).collect();
+        assert_eq!(cluster(&points).len(), 1);
+    }
+}
