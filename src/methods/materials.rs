@@ -19,18 +19,22 @@
 //! 4. a texel without a specular measurement of its own (status 128, which it keeps) takes its
 //!    cluster's lobe; a fully measured texel keeps its own lobe only where its observations
 //!    reject the cluster's (F test of its two parameters against the shared lobe), so texels
-//!    that differ from their material keep what they measured.
+//!    that differ from their material keep what they measured;
+//! 5. a texel without a diffuse-only observation (status 64, which it keeps) but with
+//!    observations in a lobe's tail takes the material, and the ρd under it, that explains those
+//!    best, rather than its neighbours' ρd.
 
 use super::{
-    f_statistic, fill_unmeasured, fit_lobe, lobe_sse, specular_terms, Fill, FitOptions, Indirect,
-    SpecularTerm, Status, MIN_SPECULAR_F,
+    f_statistic, fill_unmeasured, fit_lobe, lobe, lobe_geometry, lobe_sse, specular_terms, Fill, FitOptions,
+    Indirect, SpecularTerm, Status, MIN_SPECULAR_F,
 };
 use crate::maps::{ParamMaps, MIN_ALPHA};
-use crate::observe::Observations;
+use crate::observe::{classify, Class, Observation, Observations};
 use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::f32::consts::PI;
 
 /// How texels without a specular measurement of their own get ρs and α.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
@@ -257,8 +261,64 @@ pub fn fill_specular(
         }
         p.rho_s = rho_s;
         p.alpha = alpha;
+        if status[t] == Status::Unobserved {
+            if let Some((rho_d, c)) = unobserved_material(scene, obs, indirect, t, &centres, &materials, opts)
+            {
+                p.rho_d = rho_d;
+                p.rho_s = materials[c].rho_s;
+                p.alpha = materials[c].alpha.max(MIN_ALPHA);
+            }
+        }
     });
     (evals.iter().map(|e| *e as u64).sum(), materials)
+}
+
+/// A texel without a diffuse-only observation but with observations in a lobe's tail (T_none
+/// under the roughness guess): ρd by least squares on those observations with a lobe taken off
+/// — first none, then that of the material nearest the ρd found, twice; returns the ρd and the
+/// material. (Its ρd would otherwise be interpolated from its neighbours, which on a chart's
+/// edge or at a material's border may be another material.)
+fn unobserved_material(
+    scene: &Scene,
+    obs: &Observations,
+    indirect: &[Indirect],
+    t: usize,
+    centres: &[Vec3],
+    materials: &[Material],
+    opts: &FitOptions,
+) -> Option<([f32; 3], usize)> {
+    let n = scene.atlas.texels[t]?.normal;
+    let first = obs.start[t] as usize;
+    let tails: Vec<(&Observation, &Indirect)> = obs
+        .of(t)
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| classify(n, o.wi, o.wo, opts.alpha_guess, &opts.classify) == Class::None)
+        .map(|(k, o)| (o, &indirect[first + k]))
+        .collect();
+    if tails.is_empty() || materials.is_empty() {
+        return None;
+    }
+    let fit = |m: Option<&Material>| -> Vec3 {
+        let (mut num, mut den) = (Vec3::ZERO, Vec3::ZERO);
+        for (o, ind) in &tails {
+            let spec = m.map_or(Vec3::ZERO, |m| {
+                let g = lobe_geometry(n, o);
+                m.rho_s * (lobe(g.ci, g.co, g.tan2, m.alpha.max(MIN_ALPHA)) * o.e_direct + ind.s)
+            });
+            let x = (o.e_direct + ind.e) / PI;
+            num += x * (o.radiance - spec);
+            den += x * x;
+        }
+        Vec3::select(den.cmpgt(Vec3::ZERO), num / den.max(Vec3::splat(1e-30)), Vec3::ZERO).max(Vec3::ZERO)
+    };
+    let mut rd = fit(None);
+    let mut c = nearest(centres, rd);
+    for _ in 0..2 {
+        rd = fit(Some(&materials[c]));
+        c = nearest(centres, rd);
+    }
+    Some((rd.into(), c))
 }
 
 #[cfg(test)]
