@@ -273,11 +273,13 @@ pub fn fill_specular(
     (evals.iter().map(|e| *e as u64).sum(), materials)
 }
 
-/// A texel without a diffuse-only observation but with observations in a lobe's tail (T_none
-/// under the roughness guess): ρd by least squares on those observations with a lobe taken off
-/// — first none, then that of the material nearest the ρd found, twice; returns the ρd and the
-/// material. (Its ρd would otherwise be interpolated from its neighbours, which on a chart's
-/// edge or at a material's border may be another material.)
+/// A texel without a diffuse-only observation: its material and its ρd under that material's
+/// lobe, from the observations it has. With a highlight among them (T_spec under the roughness
+/// guess), the material whose lobe, with ρd fitted by least squares, explains all of them best
+/// (lobes differ most there); with observations in a lobe's tail only, ρd from those with no
+/// lobe taken off, then with the lobe of the material nearest that ρd, twice. (Its ρd would
+/// otherwise be interpolated from its neighbours, which at a chart's edge or a material's border
+/// may be another material.) `None` without observations.
 fn unobserved_material(
     scene: &Scene,
     obs: &Observations,
@@ -289,33 +291,58 @@ fn unobserved_material(
 ) -> Option<([f32; 3], usize)> {
     let n = scene.atlas.texels[t]?.normal;
     let first = obs.start[t] as usize;
-    let tails: Vec<(&Observation, &Indirect)> = obs
+    let all: Vec<(&Observation, &Indirect, Class)> = obs
         .of(t)
         .iter()
         .enumerate()
-        .filter(|(_, o)| classify(n, o.wi, o.wo, opts.alpha_guess, &opts.classify) == Class::None)
-        .map(|(k, o)| (o, &indirect[first + k]))
+        .map(|(k, o)| (o, &indirect[first + k], classify(n, o.wi, o.wo, opts.alpha_guess, &opts.classify)))
         .collect();
-    if tails.is_empty() || materials.is_empty() {
+    if all.is_empty() || materials.is_empty() {
         return None;
     }
-    let fit = |m: Option<&Material>| -> Vec3 {
+    let spec = |m: Option<&Material>, o: &Observation, ind: &Indirect| {
+        m.map_or(Vec3::ZERO, |m| {
+            let g = lobe_geometry(n, o);
+            m.rho_s * (lobe(g.ci, g.co, g.tan2, m.alpha.max(MIN_ALPHA)) * o.e_direct + ind.s)
+        })
+    };
+    // ρd under material `m` (none: no lobe) by least squares on the observations `use_it` keeps,
+    // and their squared error.
+    let fit = |m: Option<&Material>, use_it: &dyn Fn(Class) -> bool| -> (Vec3, f64) {
         let (mut num, mut den) = (Vec3::ZERO, Vec3::ZERO);
-        for (o, ind) in &tails {
-            let spec = m.map_or(Vec3::ZERO, |m| {
-                let g = lobe_geometry(n, o);
-                m.rho_s * (lobe(g.ci, g.co, g.tan2, m.alpha.max(MIN_ALPHA)) * o.e_direct + ind.s)
-            });
+        for (o, ind, _) in all.iter().filter(|x| use_it(x.2)) {
             let x = (o.e_direct + ind.e) / PI;
-            num += x * (o.radiance - spec);
+            num += x * (o.radiance - spec(m, o, ind));
             den += x * x;
         }
-        Vec3::select(den.cmpgt(Vec3::ZERO), num / den.max(Vec3::splat(1e-30)), Vec3::ZERO).max(Vec3::ZERO)
+        let rd = Vec3::select(den.cmpgt(Vec3::ZERO), num / den.max(Vec3::splat(1e-30)), Vec3::ZERO)
+            .max(Vec3::ZERO);
+        let sse = all
+            .iter()
+            .filter(|x| use_it(x.2))
+            .map(|(o, ind, _)| {
+                (o.radiance - rd * (o.e_direct + ind.e) / PI - spec(m, o, ind)).length_squared() as f64
+            })
+            .sum();
+        (rd, sse)
     };
-    let mut rd = fit(None);
+    if all.iter().any(|x| x.2 == Class::Specular) {
+        let every = |_: Class| true;
+        let (c, (rd, _)) = materials
+            .iter()
+            .enumerate()
+            .map(|(c, m)| (c, fit(Some(m), &every)))
+            .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1))?;
+        return Some((rd.into(), c));
+    }
+    let tail = |c: Class| c == Class::None;
+    if !all.iter().any(|x| tail(x.2)) {
+        return None;
+    }
+    let mut rd = fit(None, &tail).0;
     let mut c = nearest(centres, rd);
     for _ in 0..2 {
-        rd = fit(Some(&materials[c]));
+        rd = fit(Some(&materials[c]), &tail).0;
         c = nearest(centres, rd);
     }
     Some((rd.into(), c))
