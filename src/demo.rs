@@ -219,7 +219,14 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
         .map(|s| image_io::read_rgb(&cap.path(&s.image), cap.desc.image_encoding))
         .collect::<Result<_>>()?;
     let renderer = Renderer::new(gpu)?;
-    let popts = PhotonOptions { photons: opts.photons.max(200_000) * 2, seed: 99, ..Default::default() };
+    // Relit finer than the estimate traces (more photons per disc): the relit images' own photon
+    // noise stays well below the differences they measure.
+    let popts = PhotonOptions {
+        photons: (opts.photons * 4).max(1_000_000),
+        target_count: 256.0,
+        seed: 99,
+        ..Default::default()
+    };
     let photon = outcome.photon.as_ref().expect("Method III ran");
     let radiosity = outcome.radiosity.as_ref().expect("Method II ran");
     let methods = [("I (local)", &outcome.local), ("II (radiosity)", radiosity), ("III (photon)", photon)];

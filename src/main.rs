@@ -109,6 +109,10 @@ enum Command {
         /// Texels per side.
         #[arg(long, default_value_t = 64)]
         size: u32,
+        /// Image width and height in pixels (about two per texel keeps each texel's observation
+        /// its own surface: at one, it blends with its neighbours' materials).
+        #[arg(long, default_value_t = 48)]
+        image: u32,
         /// Path-tracing samples per pixel of the synthetic images.
         #[arg(long, default_value_t = 256)]
         spp: u32,
@@ -486,7 +490,7 @@ fn run() -> Result<()> {
             );
             println!("report: {} (figures: fold_profile_*.png, estimate/residuals.png, estimate/measurability.png)", out.join("report.json").display());
         }
-        Command::Reproduce { out, scenes, size, spp, iterations, photons, json } => {
+        Command::Reproduce { out, scenes, size, image, spp, iterations, photons, json } => {
             let gpu = GpuContext::new(&choice)?;
             let names: Vec<String> = match scenes {
                 Some(list) => list.split(',').map(|s| s.trim().to_string()).collect(),
@@ -497,6 +501,7 @@ fn run() -> Result<()> {
                 let mut opts = gpu_reflect::demo::DemoOptions::new(false);
                 opts.scene = name.clone();
                 opts.synth.size = size;
+                opts.synth.image = image;
                 opts.synth.spp = spp;
                 opts.iterations = iterations;
                 opts.photons = photons;
@@ -624,6 +629,18 @@ fn run() -> Result<()> {
                     "texels: {} fully estimated, {} specular interpolated, {} unobserved, {} uncovered",
                     s.full, s.diffuse_only, s.unobserved, s.uncovered
                 );
+                if !r.materials.is_empty() {
+                    println!("materials (ρd → ρs, α; texels):");
+                    for (k, m) in r.materials.iter().enumerate() {
+                        let [r0, g0, b0] = m.rho_d;
+                        let from =
+                            m.borrowed_from.map(|k| format!(" (lobe of material {k})")).unwrap_or_default();
+                        println!(
+                            "  {k}: ({r0:.3}, {g0:.3}, {b0:.3}) → {:.3}, {:.3}; {}{from}",
+                            m.rho_s, m.alpha, m.texels
+                        );
+                    }
+                }
                 println!("wrote {}", out.display());
             }
         }

@@ -54,10 +54,14 @@ pub const MAX_MATERIALS: usize = 12;
 /// Distance in ρd (RGB) within which 90% of the texels must lie of their cluster's centre.
 pub const MATERIAL_TOL: f32 = 0.04;
 
-/// Least T_spec observations (under the roughness guess) a material without a significant
-/// pooled lobe must hold for its ρs = 0 to count as measured; a material with fewer takes the
-/// lobe of the nearest material (in ρd) that decided its own.
+/// Least observations near the mirror direction (T_spec under the pooled lobe's α, or under the
+/// roughness guess when it has none) for a material's pooled fit, lobe or ρs = 0, to count; a
+/// material with fewer takes the lobe of the nearest material (in ρd) that has them.
 pub const MIN_MATERIAL_SPECULAR: usize = 8;
+
+/// Least T_spec observations (under its own α) for a fully estimated texel's own lobe to stand
+/// against its material's.
+pub const MIN_OWN_HIGHLIGHTS: usize = 3;
 
 /// Most observations one material's pooled fit uses (an even subsample beyond).
 const MAX_POOLED: usize = 1 << 18;
@@ -199,16 +203,17 @@ pub fn fill_specular(
         .enumerate()
         .map(|(c, centre)| {
             let members: Vec<usize> = (0..status.len()).filter(|&t| of[t] == Some(c)).collect();
-            let pooled: Vec<SpecularTerm> = members
+            let measured: Vec<usize> = members.iter().copied().filter(|&t| measured_d(t)).collect();
+            let count: usize = measured.iter().map(|&t| obs.of(t).len()).sum();
+            let pooled: Vec<SpecularTerm> = measured
                 .iter()
-                .filter(|&&t| measured_d(t))
                 .flat_map(|&t| specular_terms(scene, obs, indirect, t, maps.texels[t].rho_d))
+                .step_by(count.div_ceil(MAX_POOLED).max(1))
                 .collect();
-            let stride = pooled.len().div_ceil(MAX_POOLED).max(1);
-            let pooled: Vec<SpecularTerm> = pooled.into_iter().step_by(stride).collect();
             let fit = fit_lobe(&pooled, (0.05, opts.alpha_guess), opts);
             let keep = fit.significant();
-            let near = (opts.classify.specular_tan * opts.alpha_guess).powi(2);
+            // Near the mirror direction: T_spec under the pooled lobe's α (the guess without one).
+            let near = (opts.classify.specular_tan * if keep { fit.alpha } else { opts.alpha_guess }).powi(2);
             let material = Material {
                 rho_d: (*centre).into(),
                 texels: members.len(),
@@ -223,10 +228,9 @@ pub fn fill_specular(
         })
         .collect();
     let (mut materials, evals): (Vec<Material>, Vec<u32>) = fits.into_iter().unzip();
-    // A material decides its own lobe when the pooled fit found one, or when it was seen near the
-    // mirror direction often enough to tell that it has none.
-    let decided =
-        |m: &Material| m.f_stat >= MIN_SPECULAR_F || m.specular_observations >= MIN_MATERIAL_SPECULAR;
+    // A material decides its own lobe, or its lack of one, only when it was seen near the mirror
+    // direction often enough: a small cluster's few observations fit a sharp lobe to noise.
+    let decided = |m: &Material| m.specular_observations >= MIN_MATERIAL_SPECULAR;
     let own: Vec<usize> = (0..materials.len()).filter(|&c| decided(&materials[c])).collect();
     for c in 0..materials.len() {
         if decided(&materials[c]) {
@@ -253,9 +257,15 @@ pub fn fill_specular(
             // A texel's own lobe stands only where its observations reject its material's: two
             // parameters fitted to a handful of observations otherwise follow their noise.
             let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
+            let near = (opts.classify.specular_tan * p.alpha).powi(2);
+            let highlights = terms.iter().filter(|x| x.geometry.tan2 <= near).count();
             let own = lobe_sse(&terms, p.rho_s, p.alpha);
             let shared = lobe_sse(&terms, rho_s, alpha);
-            if shared > own && f_statistic(shared, own, terms.len()) >= MIN_SPECULAR_F {
+            if p.rho_s > 0.0
+                && highlights >= MIN_OWN_HIGHLIGHTS
+                && shared > own
+                && f_statistic(shared, own, terms.len()) >= MIN_SPECULAR_F
+            {
                 return;
             }
         }
@@ -279,7 +289,8 @@ pub fn fill_specular(
 /// (lobes differ most there); with observations in a lobe's tail only, ρd from those with no
 /// lobe taken off, then with the lobe of the material nearest that ρd, twice. (Its ρd would
 /// otherwise be interpolated from its neighbours, which at a chart's edge or a material's border
-/// may be another material.) `None` without observations.
+/// may be another material.) `None` without observations, or when the ρd found exceeds what a
+/// passive surface reflects.
 fn unobserved_material(
     scene: &Scene,
     obs: &Observations,
@@ -326,6 +337,8 @@ fn unobserved_material(
             .sum();
         (rd, sse)
     };
+    // Grazing or dim observations can ask for more light than a passive surface returns.
+    let plausible = |rd: Vec3| rd.max_element() <= super::MAX_ALBEDO;
     if all.iter().any(|x| x.2 == Class::Specular) {
         let every = |_: Class| true;
         let (c, (rd, _)) = materials
@@ -333,7 +346,7 @@ fn unobserved_material(
             .enumerate()
             .map(|(c, m)| (c, fit(Some(m), &every)))
             .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1))?;
-        return Some((rd.into(), c));
+        return plausible(rd).then_some((rd.into(), c));
     }
     let tail = |c: Class| c == Class::None;
     if !all.iter().any(|x| tail(x.2)) {
@@ -345,7 +358,7 @@ fn unobserved_material(
         rd = fit(Some(&materials[c]), &tail).0;
         c = nearest(centres, rd);
     }
-    Some((rd.into(), c))
+    plausible(rd).then_some((rd.into(), c))
 }
 
 #[cfg(test)]
