@@ -18,6 +18,7 @@ const MIN_PD: f32 = 0.05;
 const MIN_PS: f32 = 0.05;
 struct GatherQuery { pos: vec3<f32>, texel: u32, normal: vec3<f32>, _pad0: u32, wo: vec3<f32>, _pad1: u32 }
 struct GatherResult { irradiance: vec4<f32>, specular: vec4<f32> }
+struct DiscEntry { photon: u32, tan2: f32, k: f32 }
 struct GpuRay { origin: vec3<f32>, tmax: f32, dir: vec3<f32>, _pad: u32 }
 struct GpuHit { t: f32, u: f32, v: f32, tri: u32 }
 
@@ -59,18 +60,24 @@ fn oct_decode(e: u32) -> vec3<f32> {
 }
 
 // ---- isotropic Ward (capture-format.md) ----
-// The specular lobe with ρs = 1.
-fn ward_lobe(n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>, alpha: f32) -> f32 {
+// The specular lobe with ρs = 1, in two factors: what depends on the directions only,
+// (tan²θh, 1 / (4π √(cos θi cos θo))) with (0, 0) where the lobe vanishes, and α's part.
+fn lobe_geometry(n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec2<f32> {
     let ci = dot(n, wi);
     let co = dot(n, wo);
-    if (ci <= 0.0 || co <= 0.0) { return 0.0; }
+    if (ci <= 0.0 || co <= 0.0) { return vec2<f32>(0.0); }
     let h = normalize(wi + wo);
     let ch = dot(n, h);
-    if (ch <= 0.0) { return 0.0; }
+    if (ch <= 0.0) { return vec2<f32>(0.0); }
     let c2 = ch * ch;
-    let tan2 = (1.0 - c2) / c2;
+    return vec2<f32>((1.0 - c2) / c2, 1.0 / (4.0 * PI * sqrt(ci * co)));
+}
+fn lobe_at(g: vec2<f32>, alpha: f32) -> f32 {
     let a2 = alpha * alpha;
-    return exp(-tan2 / a2) / (4.0 * PI * a2 * sqrt(ci * co));
+    return g.y * exp(-g.x / a2) / a2;
+}
+fn ward_lobe(n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>, alpha: f32) -> f32 {
+    return lobe_at(lobe_geometry(n, wi, wo), alpha);
 }
 fn ward(p: TexelParams, n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
     if (dot(n, wi) <= 0.0 || dot(n, wo) <= 0.0) { return vec3<f32>(0.0); }
@@ -121,4 +128,10 @@ fn cell_of(p: vec3<f32>, inv_cell: f32) -> vec3<i32> {
 fn cell_hash(c: vec3<i32>, mask: u32) -> u32 {
     let h = (u32(c.x) * 73856093u) ^ (u32(c.y) * 19349663u) ^ (u32(c.z) * 83492791u);
     return pcg(h) & mask;
+}
+// Whether photon p counts toward query q's disc (radius² r2): within it, arriving at the front
+// and lying on a surface that faces the same way.
+fn in_disc(p: Photon, q: GatherQuery, r2: f32, cos_normal: f32) -> bool {
+    let dv = p.pos - q.pos;
+    return dot(dv, dv) <= r2 && dot(p.dir, q.normal) > 0.0 && dot(oct_decode(p.normal_oct), q.normal) >= cos_normal;
 }

@@ -2,6 +2,10 @@
 // lobe radiance S = Σ Φ f_lobe / (π r²) toward the query's viewer, from photons within r that
 // arrive at the front and lie on a surface facing the same way. Sums over chunks when
 // `accumulate` is set. CPU mirror: src/cpu/gather.rs.
+//
+// `main` searches the chunk's hash grid. When only the photons' powers change between gathers
+// (re-weighting), `count_lists` and `fill_lists` record once which photons each query's disc
+// holds (offsets and entries, in the grid's order), and `gather_lists` then sums just those.
 
 struct GatherParams { count: u32, mask: u32, inv_cell: f32, radius: f32, inv_area: f32, cos_normal: f32, accumulate: u32, _pad: u32 }
 
@@ -13,14 +17,25 @@ struct GatherParams { count: u32, mask: u32, inv_cell: f32, radius: f32, inv_are
 @group(0) @binding(5) var<storage, read> queries: array<GatherQuery>;
 @group(0) @binding(6) var<storage, read> params: array<TexelParams>;
 @group(0) @binding(7) var<storage, read_write> results: array<GatherResult>;
+// Per query: its photon count (count_lists), then the exclusive prefix sums (count + 1 values).
+@group(0) @binding(8) var<storage, read_write> offsets: array<u32>;
+// The discs' photons, query after query, each with its lobe's α-free factor toward the query's
+// viewer (so a gather evaluates only α's part).
+@group(0) @binding(9) var<storage, read_write> entries: array<DiscEntry>;
 
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = flat_id(gid, nwg, 64u);
-    if (i >= Q.count) { return; }
+const SUM: u32 = 0u;
+const COUNT: u32 = 1u;
+const FILL: u32 = 2u;
+
+// Walks the grid cells around query i: SUM adds each disc photon to its estimate, COUNT counts
+// them into offsets[i], FILL writes them from entries[offsets[i]].
+fn walk(i: u32, mode: u32) {
     let q = queries[i];
     var e = vec3<f32>(0.0);
     var s = vec3<f32>(0.0);
+    var n = 0u;
+    var at = 0u;
+    if (mode == FILL) { at = offsets[i]; }
     if (q.texel != NONE) {
         let alpha = params[q.texel].alpha;
         let r2 = Q.radius * Q.radius;
@@ -33,15 +48,26 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             for (var k = start; k < end; k++) {
                 let p = photons[sorted[k]];
                 if (any(cell_of(p.pos, Q.inv_cell) != cell)) { continue; }
-                let dv = p.pos - q.pos;
-                if (dot(dv, dv) > r2) { continue; }
-                if (dot(p.dir, q.normal) <= 0.0) { continue; }
-                if (dot(oct_decode(p.normal_oct), q.normal) < Q.cos_normal) { continue; }
-                e += p.power;
-                s += p.power * ward_lobe(q.normal, p.dir, q.wo, alpha);
+                if (!in_disc(p, q, r2, Q.cos_normal)) { continue; }
+                if (mode == SUM) {
+                    e += p.power;
+                    s += p.power * ward_lobe(q.normal, p.dir, q.wo, alpha);
+                } else if (mode == FILL) {
+                    let g = lobe_geometry(q.normal, p.dir, q.wo);
+                    entries[at + n] = DiscEntry(sorted[k], g.x, g.y);
+                }
+                n++;
             }
         }
     }
+    if (mode == SUM) {
+        store(i, e, s);
+    } else if (mode == COUNT) {
+        offsets[i] = n;
+    }
+}
+
+fn store(i: u32, e: vec3<f32>, s: vec3<f32>) {
     var out = GatherResult(vec4<f32>(e * Q.inv_area, 0.0), vec4<f32>(s * Q.inv_area, 0.0));
     if (Q.accumulate != 0u) {
         let prev = results[i];
@@ -49,4 +75,42 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         out.specular += prev.specular;
     }
     results[i] = out;
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_id(gid, nwg, 64u);
+    if (i < Q.count) { walk(i, SUM); }
+}
+
+@compute @workgroup_size(64)
+fn count_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_id(gid, nwg, 64u);
+    if (i < Q.count) { walk(i, COUNT); }
+}
+
+@compute @workgroup_size(64)
+fn fill_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_id(gid, nwg, 64u);
+    if (i < Q.count) { walk(i, FILL); }
+}
+
+// The estimate from the recorded discs: the same photons, in the same order, as `main`.
+@compute @workgroup_size(64)
+fn gather_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_id(gid, nwg, 64u);
+    if (i >= Q.count) { return; }
+    let q = queries[i];
+    var e = vec3<f32>(0.0);
+    var s = vec3<f32>(0.0);
+    if (q.texel != NONE) {
+        let alpha = params[q.texel].alpha;
+        for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
+            let d = entries[k];
+            let power = photons[d.photon].power;
+            e += power;
+            s += power * lobe_at(vec2<f32>(d.tan2, d.k), alpha);
+        }
+    }
+    store(i, e, s);
 }

@@ -2,19 +2,24 @@
 // times Π f_c(wi, wo) · g over the scatterings of its path, where f_c is the BRDF component that
 // was sampled there (ρd/π, or ρs times the Ward lobe) and g the sampling weight stored in its
 // link. The paths (and so the photon positions and the grid) stay; only the powers change.
-// CPU mirror: src/cpu/reweight.rs.
+//
+// How noisy the re-weighted map is: each workgroup writes (n, ΣY, ΣY²) of its photons' powers
+// (Y the mean of the channels), from which the host forms the effective sample size
+// (ΣY)² / (n ΣY²): 1 when all photons carry the same power, small when a few carry most of it.
+// A snapshot pass, run with the tracing parameters, leaves the powers as traced and writes the
+// same sums as the reference. CPU mirror: src/cpu/reweight.rs.
 
-struct ReweightParams { power: vec4<f32>, count: u32, _pad0: u32, _pad1: u32, _pad2: u32 }
+struct ReweightParams { power: vec4<f32>, count: u32, snapshot: u32, _pad1: u32, _pad2: u32 }
 
 @group(0) @binding(0) var<uniform> R: ReweightParams;
 @group(0) @binding(1) var<storage, read> params: array<TexelParams>;
 @group(0) @binding(2) var<storage, read_write> photons: array<Photon>;
 @group(0) @binding(3) var<storage, read> links: array<PhotonLink>;
+@group(0) @binding(4) var<storage, read_write> sums: array<vec4<f32>>;
 
-@compute @workgroup_size(64)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = flat_id(gid, nwg, 64u);
-    if (i >= R.count) { return; }
+var<workgroup> acc: array<vec3<f32>, 64>;
+
+fn path_power(i: u32) -> vec3<f32> {
     var power = R.power.xyz;
     var j = i;
     // A path has at most 31 hits, so at most 31 scatterings before a photon.
@@ -30,5 +35,32 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         if (l.prev == NONE) { break; }
         j = l.prev;
     }
-    photons[i].power = power;
+    return power;
+}
+
+@compute @workgroup_size(64)
+fn main(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+) {
+    let i = flat_id(gid, nwg, 64u);
+    var r = vec3<f32>(0.0);
+    if (i < R.count) {
+        let power = path_power(i);
+        if (R.snapshot == 0u) {
+            photons[i].power = power;
+        }
+        let y = (power.x + power.y + power.z) / 3.0;
+        r = vec3<f32>(1.0, y, y * y);
+    }
+    acc[lid] = r;
+    // One barrier and a serial sum (lavapipe pays per barrier, not per add).
+    workgroupBarrier();
+    if (lid == 0u) {
+        var t = vec3<f32>(0.0);
+        for (var k = 0u; k < 64u; k++) { t += acc[k]; }
+        sums[wid.x + wid.y * nwg.x] = vec4<f32>(t, 0.0);
+    }
 }

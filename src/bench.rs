@@ -143,6 +143,9 @@ pub struct WorkloadOptions {
     pub iterations: usize,
     /// Parts of each light's photon map (1: re-trace everything every iteration).
     pub parts: u32,
+    /// Re-trace a part when its re-weighting's effective sample size is below this (`None`: one
+    /// part every iteration).
+    pub retrace_ess: Option<f32>,
     /// Least weight of a new gather in the running average of the optimised run.
     pub min_weight: f32,
     /// Also run the unoptimised path (`parts` = 1, latest map only) on the same capture.
@@ -162,6 +165,7 @@ impl Default for WorkloadOptions {
             photons: 2_000_000,
             iterations: 50,
             parts: 8,
+            retrace_ess: Some(0.9),
             min_weight: PhotonMethodOptions::default().min_weight,
             baseline: false,
             image: 256,
@@ -170,11 +174,22 @@ impl Default for WorkloadOptions {
     }
 }
 
+/// How a run re-traces its photon maps, in words.
+fn retrace_label(parts: u32, retrace_ess: Option<f32>) -> String {
+    match (parts, retrace_ess) {
+        (1, None) => "every iteration".into(),
+        (_, None) => "one part per iteration".into(),
+        (_, Some(e)) => format!("when the effective sample size is below {e}"),
+    }
+}
+
 /// One timed run of the estimate.
 #[derive(Debug, Serialize)]
 pub struct WorkloadRun {
     /// Parts per photon map (1: every path re-traced every iteration).
     pub parts: u32,
+    /// Effective sample size below which a part is re-traced (`None`: one part per iteration).
+    pub retrace_ess: Option<f32>,
     /// Least weight of a new gather in the running average (1: the latest map only, as the
     /// paper).
     pub min_weight: f32,
@@ -196,8 +211,11 @@ pub struct WorkloadRun {
     pub fits_per_s: f64,
     /// Most device bytes held by kept photon maps and gather queries.
     pub device_bytes: u64,
-    /// Errors against the truth over the texels both runs fully estimated.
+    /// Errors against the truth over the texels every run fully estimated.
     pub errors: ParamErrors,
+    /// Errors against the truth over the texels every run measured ρd at (fully estimated or
+    /// diffuse only; ρs and α there are partly the materials').
+    pub errors_measured: ParamErrors,
     /// Residual of the kept iteration.
     pub residual: f64,
 }
@@ -236,9 +254,9 @@ impl std::fmt::Display for WorkloadReport {
             self.scene, self.size, self.lights, self.photons, self.iterations, self.observations
         )?;
         for r in &self.runs {
-            let label = match (r.parts, r.min_weight) {
-                (1, w) if w >= 1.0 => "baseline, the paper's brute force (every path re-traced every iteration, latest map only)".to_string(),
-                (p, w) => format!("{p} part(s) per map, one re-traced per iteration, running average ≥ {w}"),
+            let label = match (r.parts, r.retrace_ess, r.min_weight) {
+                (1, None, w) if w >= 1.0 => "baseline, the paper's brute force (every path re-traced every iteration, latest map only)".to_string(),
+                (p, e, w) => format!("{p} part(s) per map, re-traced {}, running average ≥ {w}", retrace_label(p, e)),
             };
             writeln!(f, "{label}: {:.1} s", r.total_s)?;
             for (k, v) in &r.stages {
@@ -266,6 +284,14 @@ impl std::fmt::Display for WorkloadReport {
                 r.errors.diffuse.rmse,
                 r.errors.specular.median_rel * 100.0,
                 r.errors.roughness.median_rel * 100.0
+            )?;
+            writeln!(
+                f,
+                "  errors over {} texels with ρd measured: ρd RMSE {:.4}, ρs MAE {:.4}, α MAE {:.4}",
+                r.errors_measured.texels,
+                r.errors_measured.diffuse.rmse,
+                r.errors_measured.specular.mae,
+                r.errors_measured.roughness.mae
             )?;
         }
         if let Some(b) = self.host_peak_bytes {
@@ -343,31 +369,38 @@ pub fn workload(
     let setup_s = t0.elapsed().as_secs_f64();
     // The optimised path, then the paper's brute force: every path re-traced every iteration and
     // only the latest map used.
-    let mut variants = vec![(opts.parts.max(1), opts.min_weight)];
+    let mut variants = vec![(opts.parts.max(1), opts.retrace_ess, opts.min_weight)];
     if opts.baseline {
-        variants.push((1, 1.0));
+        variants.push((1, None, 1.0));
     }
     let mut outcomes = Vec::new();
-    for &(parts, min_weight) in &variants {
+    for &(parts, retrace_ess, min_weight) in &variants {
         progress(&format!(
-            "estimating with {parts} part(s) per photon map, running-average weight ≥ {min_weight}"
+            "estimating with {parts} part(s) per photon map, re-traced {}, running-average weight ≥ {min_weight}",
+            retrace_label(parts, retrace_ess)
         ));
         let mut eopts = EstimateOptions { lights: LightChoice::List(lights.clone()), ..Default::default() };
         eopts.photon.iterations = opts.iterations;
         eopts.photon.photons.photons = opts.photons;
         eopts.photon.parts = parts;
+        eopts.photon.retrace_ess = retrace_ess;
         eopts.photon.min_weight = min_weight;
         let t = Instant::now();
         let outcome = estimate::run(gpu, &capture, &scene, &eopts, |line| log::info!("{line}"))?;
-        outcomes.push(((parts, min_weight), t.elapsed().as_secs_f64(), outcome));
+        outcomes.push(((parts, retrace_ess, min_weight), t.elapsed().as_secs_f64(), outcome));
     }
     // Errors over the texels every run estimated fully.
     let full =
         |i: usize| outcomes.iter().all(|(_, _, o)| o.final_estimate().status.get(i) == Some(&Status::Full));
+    let measured = |i: usize| {
+        outcomes.iter().all(|(_, _, o)| {
+            matches!(o.final_estimate().status.get(i), Some(Status::Full | Status::DiffuseOnly))
+        })
+    };
     let observations = outcomes[0].2.report.observations;
     let runs = outcomes
         .iter()
-        .map(|((parts, min_weight), total_s, o)| {
+        .map(|((parts, retrace_ess, min_weight), total_s, o)| {
             let r = &o.report;
             let sum = |f: fn(&IterationStats) -> f64| r.iterations.iter().map(f).sum::<f64>();
             let mut stages: BTreeMap<String, f64> = r
@@ -380,6 +413,7 @@ pub fn workload(
                 ("photon_trace", sum(|i| i.trace_s)),
                 ("photon_grid", sum(|i| i.grid_s)),
                 ("photon_reweight", sum(|i| i.reweight_s)),
+                ("photon_lists", sum(|i| i.lists_s)),
                 ("photon_gather", sum(|i| i.gather_s)),
                 ("photon_transfers", sum(|i| i.transfer_s)),
                 ("photon_coverage", sum(|i| i.coverage_s)),
@@ -397,6 +431,7 @@ pub fn workload(
             let rate = |n: f64, s: f64| if s > 0.0 { n / s } else { 0.0 };
             WorkloadRun {
                 parts: *parts,
+                retrace_ess: *retrace_ess,
                 min_weight: *min_weight,
                 stages,
                 total_s: *total_s,
@@ -407,6 +442,7 @@ pub fn workload(
                 fits_per_s: rate(sum(|i| i.simplex_fits as f64), fit),
                 device_bytes: r.iterations.iter().map(|i| i.device_bytes).max().unwrap_or(0),
                 errors: param_errors(&o.final_estimate().maps, &truth, full),
+                errors_measured: param_errors(&o.final_estimate().maps, &truth, measured),
                 residual: r.chosen_iteration.map(|c| r.residuals[c]).unwrap_or(f64::NAN),
             }
         })

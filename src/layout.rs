@@ -236,8 +236,9 @@ pub struct ReweightParams {
     pub power: [f32; 4],
     /// Photons in the chunk.
     pub count: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// Non-zero: these are the parameters the photons were traced with; record each photon's
+    /// power under them as the reference of later re-weightings.
+    pub snapshot: u32,
     /// Padding.
     pub _pad1: u32,
     /// Padding.
@@ -278,6 +279,19 @@ pub struct GatherParams {
     pub accumulate: u32,
     /// Padding.
     pub _pad: u32,
+}
+
+/// One photon of a gather disc (`gather.wgsl`'s disc lists): its index in the chunk and the
+/// α-free factor of its ρs = 1 lobe toward the query's viewer (`lobe_geometry`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct DiscEntry {
+    /// Photon index in its chunk.
+    pub photon: u32,
+    /// tan²θh of the half vector between the photon's direction and the viewer's.
+    pub tan2: f32,
+    /// 1 / (4π √(cos θi cos θo)), or 0 where the lobe vanishes.
+    pub k: f32,
 }
 
 /// Uniforms of `shade_direct.wgsl`.

@@ -193,12 +193,16 @@ enum Command {
         /// Photon paths per light (the size of each light's photon map).
         #[arg(long, default_value_t = 1_000_000)]
         photons: u32,
-        /// Parts per photon map: one part is re-traced per iteration and the rest re-weighted to
-        /// the new estimate (the tracing per iteration falls by this factor). 1 (the default)
-        /// re-traces every path every iteration, which at equal time averages out more photon
-        /// noise (README, Benchmarks).
+        /// Parts per photon map: kept between iterations and re-weighted to the new estimate;
+        /// one part is re-traced per iteration (or, with --retrace-ess, only when re-weighting
+        /// gets noisy). 1 (the default) without --retrace-ess re-traces every path every
+        /// iteration, which at equal time averages out more photon noise (README, Benchmarks).
         #[arg(long, default_value_t = 1)]
         parts: u32,
+        /// Keep the photon maps and re-trace a part only when its re-weighting's effective
+        /// sample size falls below this fraction of its photons (e.g. 0.9).
+        #[arg(long)]
+        retrace_ess: Option<f32>,
         /// Least weight of each new gather in the running average of indirect light (1: the
         /// latest map only).
         #[arg(long, default_value_t = 0.2)]
@@ -279,9 +283,13 @@ enum Command {
         /// Method III iterations.
         #[arg(long, default_value_t = 50)]
         iterations: usize,
-        /// Parts per photon map: one is re-traced per iteration, the rest re-weighted.
+        /// Parts per photon map, kept and re-weighted.
         #[arg(long, default_value_t = 8)]
         parts: u32,
+        /// Re-trace a part when its re-weighting's effective sample size falls below this
+        /// fraction of its photons; 0 re-traces one part every iteration, in turn.
+        #[arg(long, default_value_t = 0.9)]
+        retrace_ess: f32,
         /// Least weight of each new gather in the running average (optimised run).
         #[arg(long, default_value_t = 0.2)]
         min_weight: f32,
@@ -571,6 +579,7 @@ fn run() -> Result<()> {
             iterations,
             photons,
             parts,
+            retrace_ess,
             min_weight,
             specular_fill,
             seed,
@@ -599,6 +608,7 @@ fn run() -> Result<()> {
             opts.photon.iterations = iterations;
             opts.photon.photons.photons = photons;
             opts.photon.parts = parts;
+            opts.photon.retrace_ess = retrace_ess;
             opts.photon.min_weight = min_weight;
             opts.photon.photons.seed = seed;
             opts.fit.specular_fill = specular_fill;
@@ -704,6 +714,7 @@ fn run() -> Result<()> {
             photons,
             iterations,
             parts,
+            retrace_ess,
             min_weight,
             baseline,
             image,
@@ -723,6 +734,7 @@ fn run() -> Result<()> {
                     photons,
                     iterations,
                     parts,
+                    retrace_ess: (retrace_ess > 0.0).then_some(retrace_ess),
                     min_weight,
                     baseline,
                     image,

@@ -87,7 +87,7 @@ impl Renderer {
         let view = self.shader.record(gpu, &mut enc, scene, scene_gpu, params, frame, light.0, light.1)?;
         let results = gpu.storage_zeroed("gather results", view.count as u64 * 32)?;
         if let Some(map) = map {
-            self.gatherer.record(gpu, &mut enc, &[map], &view.queries, view.count, params, &results);
+            self.gatherer.record(gpu, &mut enc, &[(map, None)], &view.queries, view.count, params, &results);
         }
         gpu.submit_wait(enc)?;
         let direct: Vec<[f32; 4]> = gpu.read(&view.direct, view.count as usize)?;

@@ -9,7 +9,7 @@ use gpu_reflect::gpu::gather::{Gatherer, COS_NORMAL};
 use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::GpuContext;
-use gpu_reflect::layout::{GatherResult, GridParams, Photon, PhotonLink, NONE};
+use gpu_reflect::layout::{DiscEntry, GatherResult, GridParams, Photon, PhotonLink, NONE};
 use gpu_reflect::maps::ParamMaps;
 use gpu_reflect::scene::Scene;
 use gpu_reflect::synth;
@@ -243,6 +243,114 @@ fn gpu_gather_matches_brute_force() {
         checked += (want.irradiance[0] > 0.0) as usize;
     }
     assert!(checked > 300, "only {checked} texels received photons");
+}
+
+/// Texel queries seen from a camera-like point, so the lobe term is exercised.
+fn viewed_queries(s: &Setup) -> Vec<gpu_reflect::layout::GatherQuery> {
+    let mut queries = s.scene.texel_queries();
+    for q in &mut queries {
+        q.wo = (Vec3::new(0.0, 0.1, 0.5) - Vec3::from(q.pos)).normalize().into();
+    }
+    queries
+}
+
+#[test]
+fn gpu_disc_lists_match_the_cpu_reference_and_the_grid_gather() {
+    let s = fold_setup();
+    let opts = PhotonOptions { photons: 40_000, seed: 6, radius: Some(0.012), ..Default::default() };
+    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let queries = viewed_queries(&s);
+    let n = queries.len() as u32;
+    let qbuf = s.gpu.storage("queries", &queries).unwrap();
+    let lists = s.gatherer.build_lists(&s.gpu, &map, &qbuf, n, &s.params).unwrap();
+    assert_eq!(lists.len(), map.chunks.len());
+    let chunk = &map.chunks[0];
+    let list = lists[0].as_ref().expect("the lists fit one binding");
+    let offsets = s.gpu.read::<u32>(&list.offsets, n as usize + 1).unwrap();
+    let entries = s.gpu.read::<DiscEntry>(&list.entries, list.len as usize).unwrap();
+    assert_eq!(offsets[n as usize] as u64, list.len);
+    let photons = s.gpu.read::<Photon>(&chunk.photons, chunk.count as usize).unwrap();
+    // The same photons as the brute-force disc (the GPU lists them in grid order).
+    let mut nonempty = 0;
+    for (i, q) in queries.iter().enumerate() {
+        let mut got = entries[offsets[i] as usize..offsets[i + 1] as usize].to_vec();
+        got.sort_by_key(|e| e.photon);
+        let want = cpu::gather::disc_list(&photons, q, map.radius, COS_NORMAL);
+        assert_eq!(
+            got.iter().map(|e| e.photon).collect::<Vec<_>>(),
+            want.iter().map(|e| e.photon).collect::<Vec<_>>(),
+            "texel {i}: disc photons differ"
+        );
+        for (a, b) in got.iter().zip(&want) {
+            assert!(
+                (a.tan2 - b.tan2).abs() <= 1e-4 * b.tan2.abs() + 1e-6
+                    && (a.k - b.k).abs() <= 1e-4 * b.k.abs()
+            );
+        }
+        nonempty += !want.is_empty() as usize;
+    }
+    assert!(nonempty > 300, "only {nonempty} discs hold photons");
+    // Re-weighted to other parameters, the lists give the grid's estimate, and the CPU's.
+    let other = other_maps();
+    let other_params = s.gpu.storage("other params", &other.texels).unwrap();
+    let mut enc = s.gpu.encoder();
+    s.tracer.record_reweight(&s.gpu, &mut enc, &map, &other_params);
+    s.gpu.submit_wait(enc).unwrap();
+    let grid = s.gatherer.gather(&s.gpu, &map, &qbuf, n, &other_params).unwrap();
+    let out = s.gpu.storage_zeroed("results", n as u64 * 32).unwrap();
+    let mut enc = s.gpu.encoder();
+    s.gatherer.record(&s.gpu, &mut enc, &[(&map, Some(&lists))], &qbuf, n, &other_params, &out);
+    s.gpu.submit_wait(enc).unwrap();
+    let from_lists = s.gpu.read::<GatherResult>(&out, n as usize).unwrap();
+    let photons = s.gpu.read::<Photon>(&chunk.photons, chunk.count as usize).unwrap();
+    for (i, q) in queries.iter().enumerate() {
+        let list = &entries[offsets[i] as usize..offsets[i + 1] as usize];
+        let cpu = cpu::gather::gather_list(&photons, list, q, &other.texels, map.radius);
+        for c in 0..3 {
+            for (a, b, r) in [
+                (from_lists[i].irradiance[c], grid[i].irradiance[c], cpu.irradiance[c]),
+                (from_lists[i].specular[c], grid[i].specular[c], cpu.specular[c]),
+            ] {
+                assert!(
+                    (a - b).abs() <= 1e-5 * b.abs() + 1e-12,
+                    "texel {i} channel {c}: lists {a} vs grid {b}"
+                );
+                assert!((a - r).abs() <= 1e-4 * r.abs() + 1e-9, "texel {i} channel {c}: GPU {a} vs CPU {r}");
+            }
+        }
+    }
+}
+
+#[test]
+fn effective_sample_size_matches_the_cpu_reference() {
+    let s = fold_setup();
+    let opts = PhotonOptions { photons: 60_000, seed: 12, ..Default::default() };
+    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let chunk = &map.chunks[0];
+    let n = chunk.count as usize;
+    let traced = s.gpu.read::<Photon>(&chunk.photons, n).unwrap();
+    let links = s.gpu.read::<PhotonLink>(&chunk.links, n).unwrap();
+    let emitted = Vec3::new(map.path_power[0], map.path_power[1], map.path_power[2]);
+    // As traced: the snapshot's sums, over the powers the links give for the tracing parameters.
+    let at_trace =
+        cpu::reweight::effective_size(&cpu::reweight::reweight(&s.maps.texels, &traced, &links, emitted));
+    assert!((map.traced_ess - at_trace).abs() < 1e-4, "traced: GPU {} vs CPU {at_trace}", map.traced_ess);
+    assert!(at_trace > 0.05 && at_trace < 1.0, "a traced map's powers vary: {at_trace}");
+    // Re-weighted to parameters with a much narrower lobe: a few photons carry the highlight.
+    let mut narrow = other_maps();
+    for t in &mut narrow.texels {
+        t.alpha = 0.03;
+        t.rho_s = 0.6;
+    }
+    let params = s.gpu.storage("narrow params", &narrow.texels).unwrap();
+    let mut enc = s.gpu.encoder();
+    s.tracer.record_reweight(&s.gpu, &mut enc, &map, &params);
+    s.gpu.submit_wait(enc).unwrap();
+    let gpu = s.tracer.effective_sizes(&s.gpu, &[&map]).unwrap()[0];
+    let cpu =
+        cpu::reweight::effective_size(&cpu::reweight::reweight(&narrow.texels, &traced, &links, emitted));
+    assert!((gpu - cpu).abs() <= 1e-3 * cpu + 1e-6, "re-weighted: GPU {gpu} vs CPU {cpu}");
+    assert!(cpu < 0.5 * at_trace, "a much narrower lobe should make the powers uneven: {cpu} vs {at_trace}");
 }
 
 #[test]

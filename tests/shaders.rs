@@ -58,6 +58,7 @@ fn shared_structs_match_the_host() {
     check_struct!(m, PhotonLink, [prev, texel, wi_oct, normal_oct, g]);
     check_struct!(m, GatherQuery, [pos, texel, normal, _pad0, wo, _pad1]);
     check_struct!(m, GatherResult, [irradiance, specular]);
+    check_struct!(m, DiscEntry, [photon, tan2, k]);
     check_struct!(m, GpuRay, [origin, tmax, dir, _pad]);
     check_struct!(m, GpuHit, [t, u, v, tri]);
     check_struct!(
@@ -69,7 +70,7 @@ fn shared_structs_match_the_host() {
         ]
     );
     check_struct!(&all["trace_rays"], TraceParams, [count, _pad0, _pad1, _pad2]);
-    check_struct!(&all["reweight"], ReweightParams, [power, count, _pad0, _pad1, _pad2]);
+    check_struct!(&all["reweight"], ReweightParams, [power, count, snapshot, _pad1, _pad2]);
     check_struct!(&all["build_grid"], GridParams, [count, mask, inv_cell, blocks]);
     check_struct!(
         &all["gather"],

@@ -59,19 +59,29 @@ pub fn oct_decode(e: u32) -> Vec3 {
 
 /// The Ward specular lobe with ρs = 1.
 pub fn ward_lobe(n: Vec3, wi: Vec3, wo: Vec3, alpha: f32) -> f32 {
+    lobe_at(lobe_geometry(n, wi, wo), alpha)
+}
+
+/// The factor of the ρs = 1 lobe that depends on the directions only: (tan²θh, 1 / (4π
+/// √(cos θi cos θo))), or (0, 0) where the lobe vanishes.
+pub fn lobe_geometry(n: Vec3, wi: Vec3, wo: Vec3) -> [f32; 2] {
     let (ci, co) = (n.dot(wi), n.dot(wo));
     if ci <= 0.0 || co <= 0.0 {
-        return 0.0;
+        return [0.0; 2];
     }
     let h = (wi + wo).normalize();
     let ch = n.dot(h);
     if ch <= 0.0 {
-        return 0.0;
+        return [0.0; 2];
     }
     let c2 = ch * ch;
-    let tan2 = (1.0 - c2) / c2;
+    [(1.0 - c2) / c2, 1.0 / (4.0 * PI * (ci * co).sqrt())]
+}
+
+/// The lobe from its geometric factor `g` (`lobe_geometry`) and α.
+pub fn lobe_at(g: [f32; 2], alpha: f32) -> f32 {
     let a2 = alpha * alpha;
-    (-tan2 / a2).exp() / (4.0 * PI * a2 * (ci * co).sqrt())
+    g[1] * (-g[0] / a2).exp() / a2
 }
 
 /// The full isotropic Ward BRDF per RGB channel.

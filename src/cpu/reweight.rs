@@ -1,5 +1,6 @@
 //! Mirror of `shaders/reweight.wgsl`: each photon's power recomputed from the emitted power and
-//! the links of its path, for the texel parameters `params`.
+//! the links of its path, for the texel parameters `params`, and the effective sample size of
+//! the powers.
 
 use super::common::{oct_decode, ward_lobe};
 use crate::layout::{Photon, PhotonLink, TexelParams, LINK_SPECULAR, NONE};
@@ -31,4 +32,15 @@ pub fn reweight(params: &[TexelParams], photons: &[Photon], links: &[PhotonLink]
             w
         })
         .collect()
+}
+
+/// (ΣY)² / (n ΣY²) of the powers' channel means Y (`PhotonTracer::effective_sizes`).
+pub fn effective_size(powers: &[Vec3]) -> f64 {
+    let (mut sy, mut syy) = (0f64, 0f64);
+    for p in powers {
+        let y = (p.x + p.y + p.z) as f64 / 3.0;
+        sy += y;
+        syy += y * y;
+    }
+    crate::gpu::photons::effective_size(powers.len() as f64, sy, syy)
 }

@@ -350,14 +350,27 @@ impl GpuContext {
         for (i, g) in groups.iter().enumerate() {
             pass.set_bind_group(i as u32, *g, &[]);
         }
-        // Large 1-D dispatches are folded into 2-D grids; shaders rebuild the index from num_workgroups.
+        let (x, y) = self.grid_of(threads, wg);
+        pass.dispatch_workgroups(x, y, 1);
+    }
+
+    /// The workgroups `dispatch` launches for `threads` invocations, `wg` per workgroup: large
+    /// 1-D launches are folded into 2-D grids, and shaders rebuild the index from
+    /// num_workgroups.
+    fn grid_of(&self, threads: u32, wg: u32) -> (u32, u32) {
         let n = threads.div_ceil(wg).max(1);
         let max = self.limits.max_compute_workgroups_per_dimension;
         if n <= max {
-            pass.dispatch_workgroups(n, 1, 1);
+            (n, 1)
         } else {
-            pass.dispatch_workgroups(max, n.div_ceil(max), 1);
+            (max, n.div_ceil(max))
         }
+    }
+
+    /// How many workgroups `dispatch` launches for `threads` invocations, `wg` per workgroup.
+    pub fn workgroups(&self, threads: u32, wg: u32) -> u32 {
+        let (x, y) = self.grid_of(threads, wg);
+        x * y
     }
 
     /// A new command encoder.
@@ -376,18 +389,35 @@ impl GpuContext {
 
     /// Copies the first `count` elements of `buffer` back to the host.
     pub fn read<T: Pod>(&self, buffer: &wgpu::Buffer, count: usize) -> Result<Vec<T>> {
-        let bytes = (count * std::mem::size_of::<T>()) as u64;
-        if bytes == 0 {
-            return Ok(Vec::new());
+        Ok(self.read_many(&[(buffer, count)])?.pop().unwrap_or_default())
+    }
+
+    /// Copies the first `count` elements of each buffer back to the host, through one staging
+    /// buffer and one submit.
+    pub fn read_many<T: Pod>(&self, buffers: &[(&wgpu::Buffer, usize)]) -> Result<Vec<Vec<T>>> {
+        let size = std::mem::size_of::<T>() as u64;
+        let mut at = Vec::with_capacity(buffers.len());
+        let mut total = 0u64;
+        for (_, count) in buffers {
+            at.push(total);
+            total += (*count as u64 * size).next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT);
+        }
+        if total == 0 {
+            return Ok(buffers.iter().map(|_| Vec::new()).collect());
         }
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
-            size: bytes,
+            size: total,
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let mut encoder = self.encoder();
-        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
+        for ((buffer, count), &offset) in buffers.iter().zip(&at) {
+            let bytes = *count as u64 * size;
+            if bytes > 0 {
+                encoder.copy_buffer_to_buffer(buffer, 0, &staging, offset, bytes);
+            }
+        }
         self.submit_wait(encoder)?;
         let slice = staging.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
@@ -401,7 +431,14 @@ impl GpuContext {
             .map_err(|_| Error::Gpu("read-back was cancelled".into()))?
             .map_err(|e| Error::Gpu(format!("adapter \"{}\": map failed: {e}", self.info.name)))?;
         let view = slice.get_mapped_range().map_err(|e| Error::Gpu(format!("mapped range: {e}")))?;
-        let out = bytemuck::cast_slice(&view).to_vec();
+        let out = buffers
+            .iter()
+            .zip(&at)
+            .map(|((_, count), &offset)| {
+                let bytes = &view[offset as usize..(offset + *count as u64 * size) as usize];
+                bytemuck::pod_collect_to_vec(bytes)
+            })
+            .collect();
         drop(view);
         staging.unmap();
         Ok(out)

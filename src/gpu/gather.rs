@@ -1,18 +1,61 @@
-//! `gather.wgsl`: photon-map estimates at query points (camera pixels or texels).
+//! `gather.wgsl`: photon-map estimates at query points (camera pixels or texels), from a chunk's
+//! hash grid or from disc lists recorded once for a fixed set of queries.
 
 use super::context::{Kernel, Slot};
 use super::photons::PhotonMap;
 use super::{shaders, GpuContext};
-use crate::error::Result;
-use crate::layout::{GatherParams, GatherResult};
+use crate::error::{Error, Result};
+use crate::layout::{DiscEntry, GatherParams, GatherResult};
 
 /// Least cosine between a photon's surface normal and the query's for the photon to count.
 pub const COS_NORMAL: f32 = 0.5;
 
-/// The gather kernel.
+/// The gather kernels: grid search, the two list passes, and the list sum.
 pub struct Gatherer {
-    kernel: Kernel,
+    grid: Kernel,
+    count: Kernel,
+    fill: Kernel,
+    lists: Kernel,
+    /// Bound where a kernel does not use the list buffers.
+    unused: wgpu::Buffer,
 }
+
+/// The photons of one chunk that each query's disc holds, for one query buffer: `entries`
+/// (`DiscEntry`), query after query, from `offsets` (count + 1 values).
+pub struct DiscLists {
+    /// Per query the first entry, then the end (count + 1 values).
+    pub offsets: wgpu::Buffer,
+    /// The entries.
+    pub entries: wgpu::Buffer,
+    /// Entries recorded.
+    pub len: u64,
+}
+
+impl DiscLists {
+    /// Device bytes held.
+    pub fn device_bytes(&self) -> u64 {
+        self.offsets.size() + self.entries.size()
+    }
+}
+
+/// One gather dispatch, bound (see [`Gatherer::prepare`]).
+pub struct PreparedGather {
+    /// From disc lists (else from the grid).
+    lists: bool,
+    group: wgpu::BindGroup,
+    count: u32,
+}
+
+impl PreparedGather {
+    /// Whether it sums disc lists rather than searching a grid.
+    pub fn from_lists(&self) -> bool {
+        self.lists
+    }
+}
+
+/// The lists of every chunk of one map (`None` where a chunk's would not fit one binding; that
+/// chunk is searched in its grid instead).
+pub type MapLists = Vec<Option<DiscLists>>;
 
 /// The uniforms for `count` queries against one chunk's grid.
 pub fn gather_params(count: u32, mask: u32, inv_cell: f32, radius: f32, accumulate: bool) -> GatherParams {
@@ -34,49 +77,190 @@ impl Gatherer {
         let module = gpu.module("gather", &[shaders::COMMON, shaders::GATHER])?;
         let mut slots = vec![Slot::Uniform];
         slots.extend([Slot::Read; 6]);
-        slots.push(Slot::ReadWrite);
-        Ok(Gatherer { kernel: gpu.kernel("gather", &module, "main", &slots, false)? })
+        slots.extend([Slot::ReadWrite; 3]);
+        let entries = ["main", "count_lists", "fill_lists", "gather_lists"];
+        let [grid, count, fill, lists]: [Kernel; 4] = gpu
+            .kernels("gather", &module, &entries, &slots, false)?
+            .try_into()
+            .map_err(|_| Error::Gpu("gather: kernel count".into()))?;
+        let unused = gpu.storage_zeroed("gather: unused buffer", 64)?;
+        Ok(Gatherer { grid, count, fill, lists, unused })
     }
 
     /// Estimates at `count` queries in `queries` (texel α from `params`) into `results`,
-    /// summing over the chunks of `maps` (parts of one light's map, all with the same radius);
+    /// summing over the chunks of `maps` (parts of one light's map, all with the same radius),
+    /// each from its disc lists when given (recorded for these queries), else from its grid;
     /// records into `enc`.
     #[expect(clippy::too_many_arguments, reason = "buffers of one dispatch; a struct would only rename them")]
     pub fn record(
         &self,
         gpu: &GpuContext,
         enc: &mut wgpu::CommandEncoder,
-        maps: &[&PhotonMap],
+        maps: &[(&PhotonMap, Option<&MapLists>)],
         queries: &wgpu::Buffer,
         count: u32,
         params: &wgpu::Buffer,
         results: &wgpu::Buffer,
     ) {
-        let chunks: Vec<_> = maps.iter().flat_map(|m| m.chunks.iter().map(move |c| (m.radius, c))).collect();
-        if chunks.is_empty() {
+        let prepared = self.prepare(gpu, maps, queries, count, params, results);
+        if prepared.is_empty() {
             enc.clear_buffer(results, 0, None);
-            return;
         }
-        for (i, (radius, chunk)) in chunks.into_iter().enumerate() {
-            debug_assert_eq!(radius, maps[0].radius, "parts of a map share one radius");
-            let g = &chunk.grid;
-            let uniform =
-                gpu.uniform("gather params", &gather_params(count, g.mask, g.inv_cell, radius, i > 0));
-            let group = gpu.bind(
-                &self.kernel,
-                &[
-                    &uniform,
-                    &chunk.photons,
-                    &g.cell_count,
-                    &g.cell_start,
-                    &g.sorted,
-                    queries,
-                    params,
-                    results,
-                ],
-            );
-            gpu.dispatch(enc, &self.kernel, &[&group], count, 64);
+        self.record_prepared(gpu, enc, &prepared);
+    }
+
+    /// The dispatches of [`Gatherer::record`], bound once: recording them again gathers anew
+    /// whatever the photons' powers and the texel parameters now hold (their buffers' contents
+    /// may change, not the buffers). Empty when the maps hold no chunk.
+    pub fn prepare(
+        &self,
+        gpu: &GpuContext,
+        maps: &[(&PhotonMap, Option<&MapLists>)],
+        queries: &wgpu::Buffer,
+        count: u32,
+        params: &wgpu::Buffer,
+        results: &wgpu::Buffer,
+    ) -> Vec<PreparedGather> {
+        let mut prepared = Vec::new();
+        for (map, lists) in maps {
+            debug_assert_eq!(map.radius, maps[0].0.radius, "parts of a map share one radius");
+            for (ci, chunk) in map.chunks.iter().enumerate() {
+                let g = &chunk.grid;
+                let list = lists.and_then(|l| l.get(ci)).and_then(Option::as_ref);
+                let first = prepared.is_empty();
+                let uniform = gpu
+                    .uniform("gather params", &gather_params(count, g.mask, g.inv_cell, map.radius, !first));
+                let (kernel, offsets, entries) = match list {
+                    Some(l) => (&self.lists, &l.offsets, &l.entries),
+                    None => (&self.grid, &self.unused, &self.unused),
+                };
+                let group = gpu.bind(
+                    kernel,
+                    &[
+                        &uniform,
+                        &chunk.photons,
+                        &g.cell_count,
+                        &g.cell_start,
+                        &g.sorted,
+                        queries,
+                        params,
+                        results,
+                        offsets,
+                        entries,
+                    ],
+                );
+                prepared.push(PreparedGather { lists: list.is_some(), group, count });
+            }
         }
+        prepared
+    }
+
+    /// Records prepared dispatches into `enc`.
+    pub fn record_prepared(
+        &self,
+        gpu: &GpuContext,
+        enc: &mut wgpu::CommandEncoder,
+        prepared: &[PreparedGather],
+    ) {
+        for p in prepared {
+            let kernel = if p.lists { &self.lists } else { &self.grid };
+            gpu.dispatch(enc, kernel, &[&p.group], p.count, 64);
+        }
+    }
+
+    /// Records, for every chunk of `map`, which photons each of `count` queries' discs holds,
+    /// so later gathers with re-weighted powers need no grid search.
+    pub fn build_lists(
+        &self,
+        gpu: &GpuContext,
+        map: &PhotonMap,
+        queries: &wgpu::Buffer,
+        count: u32,
+        params: &wgpu::Buffer,
+    ) -> Result<MapLists> {
+        let offsets: Vec<wgpu::Buffer> = map
+            .chunks
+            .iter()
+            .map(|_| gpu.storage_zeroed("disc offsets", (count as u64 + 1) * 4))
+            .collect::<Result<_>>()?;
+        let groups = |kernel: &Kernel, lists: &[(&wgpu::Buffer, &wgpu::Buffer)]| -> Vec<wgpu::BindGroup> {
+            map.chunks
+                .iter()
+                .zip(lists)
+                .map(|(chunk, (offsets, entries))| {
+                    let g = &chunk.grid;
+                    let uniform = gpu.uniform(
+                        "gather params",
+                        &gather_params(count, g.mask, g.inv_cell, map.radius, false),
+                    );
+                    gpu.bind(
+                        kernel,
+                        &[
+                            &uniform,
+                            &chunk.photons,
+                            &g.cell_count,
+                            &g.cell_start,
+                            &g.sorted,
+                            queries,
+                            params,
+                            &self.unused,
+                            offsets,
+                            entries,
+                        ],
+                    )
+                })
+                .collect()
+        };
+        // Pass 1: the photons per disc.
+        let tc = std::time::Instant::now();
+        let unused: Vec<_> = offsets.iter().map(|o| (o, &self.unused)).collect();
+        let mut enc = gpu.encoder();
+        for group in groups(&self.count, &unused) {
+            gpu.dispatch(&mut enc, &self.count, &[&group], count, 64);
+        }
+        gpu.submit_wait(enc)?;
+        log::debug!("lists: count {:.4} s", tc.elapsed().as_secs_f64());
+        let t0 = std::time::Instant::now();
+        let counts =
+            gpu.read_many::<u32>(&offsets.iter().map(|o| (o, count as usize)).collect::<Vec<_>>())?;
+        // Offsets on the host; a chunk whose entries would not fit one binding keeps its grid.
+        let mut lists: Vec<Option<(wgpu::Buffer, u64)>> = Vec::new();
+        for (c, o) in counts.iter().zip(&offsets) {
+            let mut at = Vec::with_capacity(c.len() + 1);
+            let mut total = 0u64;
+            for &n in c {
+                at.push(total as u32);
+                total += n as u64;
+            }
+            at.push(total as u32);
+            let entry = std::mem::size_of::<DiscEntry>() as u64;
+            if total * entry > gpu.max_binding() || total > u32::MAX as u64 {
+                lists.push(None);
+                continue;
+            }
+            gpu.queue.write_buffer(o, 0, bytemuck::cast_slice(&at));
+            lists.push(Some((gpu.storage_zeroed("disc entries", total.max(1) * entry)?, total)));
+        }
+        let t1 = t0.elapsed().as_secs_f64();
+        // Pass 2: the photon indices.
+        let pairs: Vec<(&wgpu::Buffer, &wgpu::Buffer)> = offsets
+            .iter()
+            .zip(&lists)
+            .map(|(o, l)| (o, l.as_ref().map_or(&self.unused, |(e, _)| e)))
+            .collect();
+        let mut enc = gpu.encoder();
+        for (group, l) in groups(&self.fill, &pairs).iter().zip(&lists) {
+            if l.is_some() {
+                gpu.dispatch(&mut enc, &self.fill, &[group], count, 64);
+            }
+        }
+        gpu.submit_wait(enc)?;
+        log::debug!("lists: read+offsets {t1:.4} s, fill {:.4} s", t0.elapsed().as_secs_f64() - t1);
+        Ok(offsets
+            .into_iter()
+            .zip(lists)
+            .map(|(offsets, l)| l.map(|(entries, len)| DiscLists { offsets, entries, len }))
+            .collect())
     }
 
     /// Gathers and reads the results back.
@@ -91,7 +275,7 @@ impl Gatherer {
         let results =
             gpu.storage_zeroed("gather results", count as u64 * std::mem::size_of::<GatherResult>() as u64)?;
         let mut enc = gpu.encoder();
-        self.record(gpu, &mut enc, &[map], queries, count, params, &results);
+        self.record(gpu, &mut enc, &[(map, None)], queries, count, params, &results);
         gpu.submit_wait(enc)?;
         gpu.read(&results, count as usize)
     }

@@ -90,6 +90,9 @@ pub struct PhotonChunk {
     pub count: u32,
     /// Its hash grid.
     pub grid: Grid,
+    /// Per re-weighting workgroup: (n, ΣY, ΣY², 0) of its photons' powers Y (the mean of the
+    /// channels) after the latest re-weighting.
+    pub sums: wgpu::Buffer,
 }
 
 /// A photon map of one light, in chunks.
@@ -106,6 +109,8 @@ pub struct PhotonMap {
     pub overflows: u32,
     /// Emitted power of one path (what the powers are re-weighted from).
     pub path_power: [f32; 4],
+    /// Effective sample size of the powers as traced (see `PhotonTracer::effective_sizes`).
+    pub traced_ess: f64,
     /// Seconds spent tracing (kernel and read-back of the counters).
     pub trace_s: f64,
     /// Seconds spent building grids.
@@ -120,12 +125,18 @@ impl PhotonMap {
             .map(|c| {
                 c.photons.size()
                     + c.links.size()
+                    + c.sums.size()
                     + c.grid.cell_count.size()
                     + c.grid.cell_start.size()
                     + c.grid.sorted.size()
             })
             .sum()
     }
+}
+
+/// The re-weighting dispatches of one map, bound (see [`PhotonTracer::prepare_reweight`]).
+pub struct PreparedReweight {
+    groups: Vec<(wgpu::BindGroup, u32)>,
 }
 
 /// Traces and re-weights photon maps.
@@ -202,6 +213,15 @@ pub fn auto_radius(area: f32, stored: f64, target: f32) -> f32 {
     ((target as f64 * area as f64) / (std::f64::consts::PI * stored.max(1.0))).sqrt() as f32
 }
 
+/// (Σy)² / (n Σy²) of `n` values with sum `sy` and sum of squares `syy`: 1 when all are
+/// equal, 1/n when one carries everything (1 when there are none).
+pub fn effective_size(n: f64, sy: f64, syy: f64) -> f64 {
+    if n <= 0.0 || syy <= 0.0 {
+        return 1.0;
+    }
+    (sy * sy / (n * syy)).clamp(0.0, 1.0)
+}
+
 /// The path ranges `(first, count)` that cover `first..first + count` in pieces of `part`.
 fn ranges(first: u32, count: u32, part: u32) -> impl Iterator<Item = (u32, u32)> {
     let end = first + count;
@@ -233,14 +253,15 @@ impl PhotonTracer {
             "reweight",
             &module,
             "main",
-            &[Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::Read],
+            &[Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::Read, Slot::ReadWrite],
             false,
         )?;
         Ok(PhotonTracer { kernel, reweight, grid: GridBuilder::new(gpu)?, scratch: Default::default() })
     }
 
     /// Recomputes the powers of every photon of `map` for the texel parameters in `params`
-    /// (the positions, and so the grids, stay). Records into `enc`.
+    /// (the positions, and so the grids, stay), and the sums `effective_sizes` reads. Records
+    /// into `enc`.
     pub fn record_reweight(
         &self,
         gpu: &GpuContext,
@@ -248,14 +269,77 @@ impl PhotonTracer {
         map: &PhotonMap,
         params: &wgpu::Buffer,
     ) {
-        for chunk in map.chunks.iter().filter(|c| c.count > 0) {
-            let uniform = gpu.uniform(
-                "reweight params",
-                &ReweightParams { power: map.path_power, count: chunk.count, ..Default::default() },
-            );
-            let group = gpu.bind(&self.reweight, &[&uniform, params, &chunk.photons, &chunk.links]);
-            gpu.dispatch(enc, &self.reweight, &[&group], chunk.count, 64);
+        self.record_prepared(gpu, enc, &self.prepare_reweight(gpu, map, params));
+    }
+
+    /// The dispatches of [`PhotonTracer::record_reweight`], bound once: recording them again
+    /// re-weights to whatever `params` then holds.
+    pub fn prepare_reweight(
+        &self,
+        gpu: &GpuContext,
+        map: &PhotonMap,
+        params: &wgpu::Buffer,
+    ) -> PreparedReweight {
+        let groups = map
+            .chunks
+            .iter()
+            .filter(|c| c.count > 0)
+            .map(|chunk| (self.reweight_group(gpu, map.path_power, chunk, params, false), chunk.count))
+            .collect();
+        PreparedReweight { groups }
+    }
+
+    /// Records prepared re-weightings into `enc`.
+    pub fn record_prepared(
+        &self,
+        gpu: &GpuContext,
+        enc: &mut wgpu::CommandEncoder,
+        prepared: &PreparedReweight,
+    ) {
+        for (group, count) in &prepared.groups {
+            gpu.dispatch(enc, &self.reweight, &[group], *count, 64);
         }
+    }
+
+    fn reweight_group(
+        &self,
+        gpu: &GpuContext,
+        power: [f32; 4],
+        chunk: &PhotonChunk,
+        params: &wgpu::Buffer,
+        snapshot: bool,
+    ) -> wgpu::BindGroup {
+        let uniform = gpu.uniform(
+            "reweight params",
+            &ReweightParams { power, count: chunk.count, snapshot: snapshot as u32, ..Default::default() },
+        );
+        gpu.bind(&self.reweight, &[&uniform, params, &chunk.photons, &chunk.links, &chunk.sums])
+    }
+
+    /// The effective sample size of each map's photon powers after its latest re-weighting (or
+    /// trace), as a fraction of its photons: (ΣY)² / (n ΣY²). A map re-weighted far from its
+    /// tracing parameters has a few photons carrying much of the power, and this falls below
+    /// the map's `traced_ess`.
+    pub fn effective_sizes(&self, gpu: &GpuContext, maps: &[&PhotonMap]) -> Result<Vec<f64>> {
+        let chunks: Vec<(&wgpu::Buffer, usize)> = maps
+            .iter()
+            .flat_map(|m| m.chunks.iter())
+            .map(|c| (&c.sums, (c.sums.size() / 16) as usize))
+            .collect();
+        let sums = gpu.read_many::<[f32; 4]>(&chunks)?;
+        let mut sums = sums.into_iter();
+        Ok(maps
+            .iter()
+            .map(|m| {
+                let (mut n, mut sy, mut syy) = (0f64, 0f64, 0f64);
+                for s in sums.by_ref().take(m.chunks.len()).flatten() {
+                    n += s[0] as f64;
+                    sy += s[1] as f64;
+                    syy += s[2] as f64;
+                }
+                effective_size(n, sy, syy)
+            })
+            .collect())
     }
 
     /// Traces the photon map of one light with texel parameters `params` (a `TexelParams` buffer).
@@ -308,6 +392,7 @@ impl PhotonTracer {
             stored: 0,
             overflows: 0,
             path_power: photon_params(scene, light_pos, intensity, opts, 0, 0, 0).power,
+            traced_ess: 1.0,
             trace_s: 0.0,
             grid_s: 0.0,
         };
@@ -352,6 +437,7 @@ impl PhotonTracer {
             map.stored += stored as u64;
             let tight = gpu.storage_zeroed("photons", stored as u64 * photon_size)?;
             let links = gpu.storage_zeroed("photon links", stored as u64 * link_size)?;
+            let sums = gpu.storage_zeroed("re-weighting sums", gpu.workgroups(stored, 64) as u64 * 16)?;
             let mut enc = gpu.encoder();
             if stored > 0 {
                 enc.copy_buffer_to_buffer(work, 0, &tight, 0, stored as u64 * photon_size);
@@ -359,9 +445,17 @@ impl PhotonTracer {
             }
             gpu.submit_wait(enc)?;
             let grid = self.grid.build(gpu, &tight, stored, map.radius)?;
-            map.chunks.push(PhotonChunk { photons: tight, links, count: stored, grid });
+            let chunk = PhotonChunk { photons: tight, links, count: stored, grid, sums };
+            if stored > 0 {
+                let mut enc = gpu.encoder();
+                let group = self.reweight_group(gpu, map.path_power, &chunk, params, true);
+                gpu.dispatch(&mut enc, &self.reweight, &[&group], stored, 64);
+                gpu.submit_wait(enc)?;
+            }
+            map.chunks.push(chunk);
             map.grid_s += t0.elapsed().as_secs_f64();
         }
+        map.traced_ess = self.effective_sizes(gpu, &[&map])?[0];
         Ok(map)
     }
 }

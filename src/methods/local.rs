@@ -25,7 +25,7 @@ pub fn estimate(scene: &Scene, obs: &Observations, opts: &FitOptions) -> (Estima
         evals += fit_specular(scene, obs, &indirect, &status, &mut maps, opts);
         fill_unmeasured(scene, &mut maps, &status, Fill::Diffuse);
         let e;
-        (e, found) = materials::fill_specular(scene, obs, &indirect, &status, &mut maps, opts);
+        (e, found) = materials::fill_specular(scene, obs, &indirect, &status, &mut maps, opts, &[]);
         evals += e;
     }
     let res = residual(scene, obs, &indirect, &status, &maps);

@@ -176,9 +176,25 @@ pub fn cluster(points: &[Vec3]) -> Vec<Vec3> {
     centres
 }
 
+/// One Lloyd step from `prior`'s centres over `points`: the same number of materials, each
+/// moved to the mean of the points nearest it (kept where none is).
+fn follow(prior: &[Material], points: &[Vec3]) -> Vec<Vec3> {
+    let centres: Vec<Vec3> = prior.iter().map(|m| Vec3::from(m.rho_d)).collect();
+    let mut sum = vec![(Vec3::ZERO, 0usize); centres.len()];
+    for p in points {
+        let c = nearest(&centres, *p);
+        sum[c].0 += *p;
+        sum[c].1 += 1;
+    }
+    sum.iter().zip(&centres).map(|((s, n), c)| if *n > 0 { *s / *n as f32 } else { *c }).collect()
+}
+
 /// Gives the texels without a specular measurement of their own (status below full) their ρs and
 /// α by `opts.specular_fill`; returns the simplex evaluations spent and the materials found
-/// (none for [`SpecularFill::Rows`]).
+/// (none for [`SpecularFill::Rows`]). With `prior` (the previous iteration's materials) the
+/// materials are those, their centres following the new ρd by one Lloyd step and their lobes
+/// refitted from the previous ones: re-clustering every iteration can change their number and
+/// make the lobes, and the estimate, jump between iterations.
 pub fn fill_specular(
     scene: &Scene,
     obs: &Observations,
@@ -186,6 +202,7 @@ pub fn fill_specular(
     status: &[Status],
     maps: &mut ParamMaps,
     opts: &FitOptions,
+    prior: &[Material],
 ) -> (u64, Vec<Material>) {
     let measured_d = |t: usize| matches!(status[t], Status::DiffuseOnly | Status::Full);
     let points: Vec<Vec3> =
@@ -194,7 +211,7 @@ pub fn fill_specular(
         fill_unmeasured(scene, maps, status, Fill::Specular);
         return (0, Vec::new());
     }
-    let centres = cluster(&points);
+    let centres = if prior.is_empty() { cluster(&points) } else { follow(prior, &points) };
     let of: Vec<Option<usize>> = (0..status.len())
         .map(|t| scene.atlas.texels[t].map(|_| nearest(&centres, Vec3::from(maps.texels[t].rho_d))))
         .collect();
@@ -210,7 +227,8 @@ pub fn fill_specular(
                 .flat_map(|&t| specular_terms(scene, obs, indirect, t, maps.texels[t].rho_d))
                 .step_by(count.div_ceil(MAX_POOLED).max(1))
                 .collect();
-            let fit = fit_lobe(&pooled, (0.05, opts.alpha_guess), opts);
+            let start = prior.get(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
+            let fit = fit_lobe(&pooled, start, opts);
             let keep = fit.significant();
             // Near the mirror direction: T_spec under the pooled lobe's α (the guess without one).
             let near = (opts.classify.specular_tan * if keep { fit.alpha } else { opts.alpha_guess }).powi(2);

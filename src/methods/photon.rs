@@ -3,11 +3,13 @@
 //! irradiance and its ρs = 1 lobe radiance toward the camera (GPU), then refits: stage (a) ρd,
 //! stage (b) ρs and α. The iteration with the least residual is kept.
 //!
-//! The paper re-traces every photon every iteration. Here each light's paths are kept in
-//! `parts` parts: an iteration re-traces one part with the current estimate and re-weights the
-//! others to it (`reweight.wgsl`: exact for any parameters, since each photon keeps its path's
-//! sampling weights). Every gather thus sees a whole map valid for the current parameters, and
-//! every part is fresh again after `parts` iterations, so re-weighting never reaches far.
+//! The paper re-traces every photon every iteration. Here each light's paths can be kept, in
+//! `parts` parts, and re-weighted to each new estimate (`reweight.wgsl`: exact for any
+//! parameters, since each photon keeps its path's sampling weights). Only the photons' powers
+//! change then, so which photons each observation's gather disc holds is recorded once per part
+//! (disc lists) and a gather only sums them. A part is re-traced when re-weighting would get
+//! noisy: when its photons' power ratios to the tracing parameters' have an effective sample
+//! size below `retrace_ess` (or, without it, one part every iteration, in turn).
 
 use super::{
     classify_texels, fill_unmeasured, fit_diffuse, fit_specular, materials, residual, Estimate, Fill,
@@ -16,8 +18,8 @@ use super::{
 use crate::capture::Capture;
 use crate::coverage::disc_coverage;
 use crate::error::Result;
-use crate::gpu::gather::Gatherer;
-use crate::gpu::photons::{PhotonMap, PhotonOptions, PhotonTracer};
+use crate::gpu::gather::{Gatherer, MapLists, PreparedGather};
+use crate::gpu::photons::{PhotonMap, PhotonOptions, PhotonTracer, PreparedReweight};
 use crate::gpu::scene::SceneGpu;
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
@@ -42,9 +44,13 @@ pub struct PhotonMethodOptions {
     /// iterations) while averaging out photon noise over ~2/`min_weight` maps. 1 uses only the
     /// latest map, as the paper does.
     pub min_weight: f32,
-    /// Parts each light's photon paths are kept in; one part is re-traced per iteration and the
-    /// rest re-weighted. 1 re-traces every path every iteration, as the paper does.
+    /// Parts each light's photon paths are kept in. 1 with `retrace_ess` `None` re-traces every
+    /// path every iteration, as the paper does.
     pub parts: u32,
+    /// Re-trace a kept part only when its re-weighting's effective sample size (a fraction of
+    /// its photons, 1 = as good as a fresh trace) is below this, the lowest part first, one per
+    /// iteration and light. `None`: one part every iteration, in turn.
+    pub retrace_ess: Option<f32>,
     /// Most device memory the kept photon maps may hold; lights beyond it are re-traced whole
     /// every iteration instead of kept.
     pub keep_bytes: u64,
@@ -57,6 +63,7 @@ impl Default for PhotonMethodOptions {
             photons: PhotonOptions { photons: 1_000_000, ..Default::default() },
             min_weight: 0.2,
             parts: 1,
+            retrace_ess: None,
             keep_bytes: 1 << 30,
         }
     }
@@ -71,8 +78,10 @@ pub struct IterationStats {
     pub trace_s: f64,
     /// Seconds building photon grids.
     pub grid_s: f64,
-    /// Seconds re-weighting kept photons.
+    /// Seconds re-weighting kept photons (and reading back their effective sample sizes).
     pub reweight_s: f64,
+    /// Seconds recording which photons each gather disc holds (once per traced part).
+    pub lists_s: f64,
     /// Seconds gathering (kernel).
     pub gather_s: f64,
     /// Seconds moving data between host and device (parameters up, gather results down).
@@ -87,6 +96,13 @@ pub struct IterationStats {
     pub photons_stored: u64,
     /// Photons re-weighted.
     pub photons_reweighted: u64,
+    /// Lowest effective sample size of a re-weighted part, as a fraction of its photons
+    /// (before re-tracing; 1 when none was re-weighted).
+    pub effective_size: f64,
+    /// Parts re-traced over all lights.
+    pub parts_traced: u64,
+    /// Gather queries answered from disc lists rather than a grid search.
+    pub list_queries: u64,
     /// Gather queries.
     pub queries: u64,
     /// Texels fitted by the simplex in stage (b).
@@ -117,9 +133,34 @@ struct LightQueries {
     /// Disc coverage per query (the radius is fixed by the first trace).
     coverage: Option<Vec<f32>>,
     /// The parts of the light's photon map, kept between iterations (empty when not kept).
-    parts: Vec<PhotonMap>,
+    parts: Vec<Part>,
     /// Whether the parts fit the memory budget and are kept.
     keep: bool,
+    /// Whether their disc lists fit it too and are kept.
+    lists: bool,
+    /// Per query buffer: the gather results, and the gather's dispatches over the parts (bound
+    /// again when a part is re-traced).
+    results: Vec<wgpu::Buffer>,
+    gathers: Vec<Vec<PreparedGather>>,
+}
+
+/// One part of a light's photon map.
+struct Part {
+    map: PhotonMap,
+    /// Disc lists per query buffer (empty where the part is not kept).
+    lists: Vec<MapLists>,
+    /// Its re-weighting's dispatches.
+    reweight: PreparedReweight,
+    /// Iteration it was traced at.
+    traced_at: usize,
+    /// Effective sample size of its latest re-weighting.
+    ess: f64,
+}
+
+impl Part {
+    fn device_bytes(&self) -> u64 {
+        self.map.device_bytes() + self.lists.iter().flatten().flatten().map(|l| l.device_bytes()).sum::<u64>()
+    }
 }
 
 const QUERIES_PER_BUFFER: usize = 1 << 20;
@@ -166,6 +207,10 @@ pub fn estimate(
             .chunks(QUERIES_PER_BUFFER)
             .map(|c| Ok((gpu.storage("gather queries", c)?, c.len() as u32)))
             .collect::<Result<Vec<_>>>()?;
+        let results = buffers
+            .iter()
+            .map(|(_, n)| gpu.storage_zeroed("gather results", *n as u64 * size_of::<GatherResult>() as u64))
+            .collect::<Result<Vec<_>>>()?;
         per_light.push(LightQueries {
             light: l as u32,
             obs: idx,
@@ -174,6 +219,9 @@ pub fn estimate(
             coverage: None,
             parts: Vec::new(),
             keep: true,
+            lists: true,
+            results,
+            gathers: Vec::new(),
         });
     }
     let mut current = start.clone();
@@ -184,24 +232,65 @@ pub fn estimate(
     let mut evals = 0;
     let parts = opts.parts.clamp(1, opts.photons.photons.max(1));
     let part_paths = opts.photons.photons.div_ceil(parts);
+    // The paper's way (one part, re-traced every iteration) keeps nothing.
+    let may_keep = parts > 1 || opts.retrace_ess.is_some();
     let mut radius = opts.photons.radius;
     let query_bytes: u64 = per_light.iter().flat_map(|q| q.buffers.iter().map(|(b, _)| b.size())).sum();
     let mut kept_bytes = 0u64;
     for it in 0..opts.iterations {
-        let mut st = IterationStats::default();
+        let mut st = IterationStats { effective_size: 1.0, ..Default::default() };
         let t = Instant::now();
         let physical: Vec<_> = current.maps.texels.iter().map(super::physical).collect();
         gpu.queue.write_buffer(&params, 0, bytemuck::cast_slice(&physical));
         st.transfer_s += t.elapsed().as_secs_f64();
         let weight = (1.0 / (it + 1) as f32).max(opts.min_weight.clamp(0.0, 1.0));
+        // Re-weight every kept part to the current parameters, all lights in one submit.
+        let t = Instant::now();
+        let kept: Vec<&PhotonMap> = per_light.iter().flat_map(|q| q.parts.iter().map(|p| &p.map)).collect();
+        if !kept.is_empty() {
+            let mut enc = gpu.encoder();
+            for part in per_light.iter().flat_map(|q| q.parts.iter()) {
+                tracer.record_prepared(gpu, &mut enc, &part.reweight);
+                st.photons_reweighted += part.map.stored;
+            }
+            gpu.submit_wait(enc)?;
+            log::debug!("re-weighting kernels {:.3} s", t.elapsed().as_secs_f64());
+            let mut ess = tracer.effective_sizes(gpu, &kept)?.into_iter();
+            for part in per_light.iter_mut().flat_map(|q| q.parts.iter_mut()) {
+                // Relative to the map as traced: photon powers differ by nature (colour, depth),
+                // re-weighting far from the tracing parameters makes them differ more.
+                part.ess = ess.next().unwrap_or(1.0) / part.map.traced_ess.max(1e-12);
+                st.effective_size = st.effective_size.min(part.ess);
+            }
+        }
+        st.reweight_s += t.elapsed().as_secs_f64();
         for (li, q) in per_light.iter_mut().enumerate() {
             crate::cancel::check()?;
             let light = &capture.desc.lights[q.light as usize];
             let mut popts = opts.photons.clone();
             popts.seed = opts.photons.seed.wrapping_add((it * lights.len() + li) as u32 * 7919);
-            let mut trace = |part: u32, radius: &mut Option<f32>| -> Result<PhotonMap> {
-                popts.radius = *radius;
-                let first = part * part_paths;
+            // Which parts to trace: all of them at first (or when the map is not kept), then
+            // the one whose re-weighting is noisiest (or the oldest, in turn).
+            let fresh: Vec<usize> = if q.parts.is_empty() {
+                (0..parts as usize).collect()
+            } else {
+                let worst = (0..q.parts.len())
+                    .min_by(|&a, &b| {
+                        let (pa, pb) = (&q.parts[a], &q.parts[b]);
+                        pa.ess.total_cmp(&pb.ess).then(pa.traced_at.cmp(&pb.traced_at))
+                    })
+                    .expect("parts kept");
+                match opts.retrace_ess {
+                    Some(limit) if q.parts[worst].ess >= limit as f64 => Vec::new(),
+                    Some(_) => vec![worst],
+                    None => {
+                        vec![(0..q.parts.len()).min_by_key(|&p| q.parts[p].traced_at).expect("parts kept")]
+                    }
+                }
+            };
+            for &p in &fresh {
+                popts.radius = radius;
+                let first = p as u32 * part_paths;
                 let map = tracer.trace_paths(
                     gpu,
                     scene,
@@ -212,56 +301,67 @@ pub fn estimate(
                     &popts,
                     first..first + part_paths,
                 )?;
-                *radius = Some(map.radius);
-                Ok(map)
-            };
-            // Bring the map up to the current parameters: re-trace one part (all of them at
-            // first, or when the map is not kept) and re-weight the rest.
-            let fresh: Vec<u32> =
-                if q.parts.is_empty() { (0..parts).collect() } else { vec![(it as u32 - 1) % parts] };
-            if !q.parts.is_empty() && parts > 1 {
-                let t = Instant::now();
-                let mut enc = gpu.encoder();
-                for (p, map) in q.parts.iter().enumerate() {
-                    if !fresh.contains(&(p as u32)) {
-                        tracer.record_reweight(gpu, &mut enc, map, &params);
-                        st.photons_reweighted += map.stored;
-                    }
-                }
-                gpu.submit_wait(enc)?;
-                st.reweight_s += t.elapsed().as_secs_f64();
-            }
-            for &p in &fresh {
-                let map = trace(p, &mut radius)?;
+                radius = Some(map.radius);
                 st.trace_s += map.trace_s;
                 st.grid_s += map.grid_s;
                 st.paths_traced += map.emitted as u64;
-                if (p as usize) < q.parts.len() {
-                    q.parts[p as usize] = map;
+                st.parts_traced += 1;
+                // Disc lists pay off where the part is kept for later gathers.
+                let t = Instant::now();
+                let lists = if q.keep && q.lists && may_keep {
+                    q.buffers
+                        .iter()
+                        .map(|(buf, count)| gatherer.build_lists(gpu, &map, buf, *count, &params))
+                        .collect::<Result<Vec<_>>>()?
                 } else {
-                    q.parts.push(map);
+                    Vec::new()
+                };
+                st.lists_s += t.elapsed().as_secs_f64();
+                log::debug!(
+                    "light {} part {p}: {} photons, {} disc entries for {} queries",
+                    q.light,
+                    map.stored,
+                    lists.iter().flatten().flatten().map(|l| l.len).sum::<u64>(),
+                    q.obs.len()
+                );
+                let reweight = tracer.prepare_reweight(gpu, &map, &params);
+                let part = Part { map, lists, reweight, traced_at: it, ess: 1.0 };
+                if p < q.parts.len() {
+                    q.parts[p] = part;
+                } else {
+                    q.parts.push(part);
                 }
             }
-            let radius = q.parts[0].radius;
-            st.photons_stored += q.parts.iter().map(|m| m.stored).sum::<u64>();
+            let radius = q.parts[0].map.radius;
+            st.photons_stored += q.parts.iter().map(|p| p.map.stored).sum::<u64>();
             // Gather the whole map at this light's observations.
             let t = Instant::now();
-            let maps: Vec<&PhotonMap> = q.parts.iter().collect();
-            let mut pending = Vec::new();
+            if !fresh.is_empty() || q.gathers.is_empty() {
+                q.gathers = q
+                    .buffers
+                    .iter()
+                    .zip(&q.results)
+                    .enumerate()
+                    .map(|(bi, ((buf, count), out))| {
+                        let sources: Vec<_> = q.parts.iter().map(|p| (&p.map, p.lists.get(bi))).collect();
+                        gatherer.prepare(gpu, &sources, buf, *count, &params, out)
+                    })
+                    .collect();
+            }
             let mut enc = gpu.encoder();
-            for (buf, count) in &q.buffers {
-                let out =
-                    gpu.storage_zeroed("gather results", *count as u64 * size_of::<GatherResult>() as u64)?;
-                gatherer.record(gpu, &mut enc, &maps, buf, *count, &params, &out);
-                pending.push((out, *count));
+            for ((gathers, out), (_, count)) in q.gathers.iter().zip(&q.results).zip(&q.buffers) {
+                if gathers.is_empty() {
+                    enc.clear_buffer(out, 0, None);
+                }
+                gatherer.record_prepared(gpu, &mut enc, gathers);
+                st.list_queries += gathers.iter().all(PreparedGather::from_lists) as u64 * *count as u64;
             }
             gpu.submit_wait(enc)?;
             st.gather_s += t.elapsed().as_secs_f64();
             let t = Instant::now();
-            let mut results: Vec<GatherResult> = Vec::with_capacity(q.obs.len());
-            for (out, count) in &pending {
-                results.extend(gpu.read::<GatherResult>(out, *count as usize)?);
-            }
+            let pending: Vec<_> =
+                q.results.iter().zip(&q.buffers).map(|(out, (_, n))| (out, *n as usize)).collect();
+            let results: Vec<GatherResult> = gpu.read_many(&pending)?.concat();
             st.transfer_s += t.elapsed().as_secs_f64();
             st.queries += q.obs.len() as u64;
             // Boundary correction: measured once per light (the radius stays fixed).
@@ -277,23 +377,35 @@ pub fn estimate(
                 let old = indirect[oi];
                 indirect[oi] = Indirect { e: old.e + (e - old.e) * weight, s: old.s + (s - old.s) * weight };
             }
-            // Keep the parts while they fit the budget (decided once, on the first iteration).
+            // Keep the parts, with their lists, while they fit the budget (decided once, on the
+            // first iteration).
             if it == 0 {
-                let bytes: u64 = q.parts.iter().map(PhotonMap::device_bytes).sum();
-                q.keep = parts > 1 && kept_bytes + bytes <= opts.keep_bytes;
+                let maps: u64 = q.parts.iter().map(|p| p.map.device_bytes()).sum();
+                let all: u64 = q.parts.iter().map(Part::device_bytes).sum();
+                q.keep = may_keep && kept_bytes + maps <= opts.keep_bytes;
+                q.lists = q.keep && kept_bytes + all <= opts.keep_bytes;
+                if !q.lists {
+                    for p in &mut q.parts {
+                        p.lists.clear();
+                    }
+                }
                 if q.keep {
-                    kept_bytes += bytes;
-                } else if parts > 1 {
+                    kept_bytes += if q.lists { all } else { maps };
+                }
+                if may_keep && !q.lists {
                     log::info!(
-                        "light {}: its photon map ({} MiB) does not fit the {} MiB budget; re-traced every iteration",
+                        "light {}: its photon map ({} MiB, {} MiB with disc lists) does not fit the {} MiB budget; {}",
                         q.light,
-                        bytes >> 20,
-                        opts.keep_bytes >> 20
+                        maps >> 20,
+                        all >> 20,
+                        opts.keep_bytes >> 20,
+                        if q.keep { "gathered from its grids" } else { "re-traced every iteration" }
                     );
                 }
             }
             if !q.keep {
                 q.parts.clear();
+                q.gathers.clear();
             }
         }
         st.device_bytes = kept_bytes + query_bytes;
@@ -306,7 +418,8 @@ pub fn estimate(
         // Stage (b): ρs and α with the new ρd, warm-started.
         evals += fit_specular(scene, obs, &indirect, &status, &mut maps, fit);
         st.simplex_fits = status.iter().filter(|s| **s == super::Status::Full).count() as u64;
-        let (e, found) = materials::fill_specular(scene, obs, &indirect, &status, &mut maps, fit);
+        let (e, found) =
+            materials::fill_specular(scene, obs, &indirect, &status, &mut maps, fit, &current.materials);
         evals += e;
         let rel = residual(scene, obs, &indirect, &status, &maps);
         current = Estimate { maps, status, materials: found };
@@ -315,6 +428,13 @@ pub fn estimate(
         }
         st.fit_s = t.elapsed().as_secs_f64();
         st.residual = rel;
+        log::info!(
+            "iteration {}: residual {:.4}%, lowest effective sample size {:.4}, {} part(s) re-traced",
+            it + 1,
+            rel * 100.0,
+            st.effective_size,
+            st.parts_traced
+        );
         iterations.push(st);
         progress(it + 1, opts.iterations, rel);
     }

@@ -187,10 +187,10 @@ pub fn estimate(
         fit_diffuse(scene, obs, &classes, &indirect, &status, &mut maps);
         // The next round's stage (a) takes the specular terms of the filled texels off too.
         fill_unmeasured(scene, &mut maps, &status, Fill::Diffuse);
-        evals += materials::fill_specular(scene, obs, &indirect, &status, &mut maps, opts).0;
+        evals += materials::fill_specular(scene, obs, &indirect, &status, &mut maps, opts, &[]).0;
     }
     evals += fit_specular(scene, obs, &indirect, &status, &mut maps, opts);
-    let (e, found) = materials::fill_specular(scene, obs, &indirect, &status, &mut maps, opts);
+    let (e, found) = materials::fill_specular(scene, obs, &indirect, &status, &mut maps, opts, &[]);
     let res = residual(scene, obs, &indirect, &status, &maps);
     (Estimate { maps, status, materials: found }, evals + e, res)
 }
