@@ -7,7 +7,14 @@
 // (re-weighting), `count_lists` and `fill_lists` record once which photons each query's disc
 // holds (offsets and entries, in the grid's order), and `gather_lists` then sums just those.
 
-struct GatherParams { count: u32, mask: u32, inv_cell: f32, radius: f32, inv_area: f32, cos_normal: f32, accumulate: u32, _pad: u32 }
+struct GatherParams {
+    count: u32, mask: u32, inv_cell: f32, radius: f32, inv_area: f32, cos_normal: f32, accumulate: u32,
+    // gather_lists: the list segments to sum, from first_segment (offsets hold count + 1
+    // values per segment)
+    segments: u32,
+    // fill_lists: added to the photon indices written (their chunk's first slot in a store)
+    base: u32, first_segment: u32, _pad1: u32, _pad2: u32,
+}
 
 @group(0) @binding(0) var<uniform> Q: GatherParams;
 @group(0) @binding(1) var<storage, read> photons: array<Photon>;
@@ -54,7 +61,7 @@ fn walk(i: u32, mode: u32) {
                     s += p.power * ward_lobe(q.normal, p.dir, q.wo, alpha);
                 } else if (mode == FILL) {
                     let g = lobe_geometry(q.normal, p.dir, q.wo);
-                    entries[at + n] = DiscEntry(sorted[k], g.x, g.y);
+                    entries[at + n] = DiscEntry(Q.base + sorted[k], g.x, g.y);
                 }
                 n++;
             }
@@ -95,7 +102,9 @@ fn fill_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     if (i < Q.count) { walk(i, FILL); }
 }
 
-// The estimate from the recorded discs: the same photons, in the same order, as `main`.
+// The estimate from the recorded discs: the same photons, in the same order, as `main`; from
+// `segments` lists in turn from `first_segment` (the chunks of a store's parts, `offsets`
+// segment after segment).
 @compute @workgroup_size(64)
 fn gather_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = flat_id(gid, nwg, 64u);
@@ -105,11 +114,14 @@ fn gather_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     var s = vec3<f32>(0.0);
     if (q.texel != NONE) {
         let alpha = params[q.texel].alpha;
-        for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
-            let d = entries[k];
-            let power = photons[d.photon].power;
-            e += power;
-            s += power * lobe_at(vec2<f32>(d.tan2, d.k), alpha);
+        for (var seg = Q.first_segment; seg < Q.first_segment + Q.segments; seg++) {
+            let at = seg * (Q.count + 1u) + i;
+            for (var k = offsets[at]; k < offsets[at + 1u]; k++) {
+                let d = entries[k];
+                let power = photons[d.photon].power;
+                e += power;
+                s += power * lobe_at(vec2<f32>(d.tan2, d.k), alpha);
+            }
         }
     }
     store(i, e, s);

@@ -47,7 +47,8 @@ fn main(
 ) {
     let i = flat_id(gid, nwg, 64u);
     var r = vec3<f32>(0.0);
-    if (i < R.count) {
+    // A zero link (g = 0) is a gap in a store's slot range (a real link has g > 0).
+    if (i < R.count && links[i].g > 0.0) {
         let power = path_power(i);
         if (R.snapshot == 0u) {
             photons[i].power = power;

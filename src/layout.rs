@@ -277,8 +277,16 @@ pub struct GatherParams {
     pub cos_normal: f32,
     /// Non-zero: add to the results instead of overwriting.
     pub accumulate: u32,
+    /// List segments per query (`gather_lists`).
+    pub segments: u32,
+    /// Added to the photon indices the lists record (`fill_lists`).
+    pub base: u32,
+    /// First list segment summed (`gather_lists`).
+    pub first_segment: u32,
     /// Padding.
-    pub _pad: u32,
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
 }
 
 /// One photon of a gather disc (`gather.wgsl`'s disc lists): its index in the chunk and the

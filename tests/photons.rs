@@ -262,7 +262,7 @@ fn gpu_disc_lists_match_the_cpu_reference_and_the_grid_gather() {
     let queries = viewed_queries(&s);
     let n = queries.len() as u32;
     let qbuf = s.gpu.storage("queries", &queries).unwrap();
-    let lists = s.gatherer.build_lists(&s.gpu, &map, &qbuf, n, &s.params).unwrap();
+    let lists = s.gatherer.build_lists(&s.gpu, &map, &qbuf, n, &s.params, None).unwrap();
     assert_eq!(lists.len(), map.chunks.len());
     let chunk = &map.chunks[0];
     let list = lists[0].as_ref().expect("the lists fit one binding");
@@ -425,4 +425,117 @@ fn closed_sphere_indirect_irradiance_is_uniform() {
         worst * 100.0,
         bound * 100.0
     );
+}
+
+#[test]
+fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
+    use gpu_reflect::gpu::gather::SegmentLists;
+    use gpu_reflect::gpu::store::PhotonStore;
+    let s = fold_setup();
+    let opts = PhotonOptions { photons: 60_000, seed: 17, radius: Some(0.012), ..Default::default() };
+    let part = |k: u32| {
+        s.tracer
+            .trace_paths(
+                &s.gpu,
+                &s.scene,
+                &s.scene_gpu,
+                &s.params,
+                LIGHT,
+                Vec3::ONE,
+                &opts,
+                k * 20_000..(k + 1) * 20_000,
+            )
+            .unwrap()
+    };
+    let maps: Vec<_> = (0..3).map(part).collect();
+    let queries = viewed_queries(&s);
+    let n = queries.len() as u32;
+    let qbuf = s.gpu.storage("queries", &queries).unwrap();
+    let mut store = PhotonStore::new(&s.gpu, &maps).unwrap().expect("the store fits");
+    let lists: Vec<_> = maps
+        .iter()
+        .zip(&store.parts)
+        .map(|(m, p)| s.gatherer.build_lists(&s.gpu, m, &qbuf, n, &s.params, Some(p.base)).unwrap())
+        .collect();
+    let mut segments = SegmentLists::new(&s.gpu, &lists, n).unwrap().expect("the lists fit");
+    let other = other_maps();
+    let other_params = s.gpu.storage("other params", &other.texels).unwrap();
+    // Re-weighted to other parameters: the store (one dispatch each) against its parts.
+    let from_store = |store: &PhotonStore, segments: &SegmentLists| {
+        let out = s.gpu.storage_zeroed("results", n as u64 * 32).unwrap();
+        let mut enc = s.gpu.encoder();
+        let rw = s.tracer.prepare_store_reweight(&s.gpu, store, &other_params);
+        s.tracer.record_prepared(&s.gpu, &mut enc, &[&rw]);
+        let g = s.gatherer.prepare_segments(
+            &s.gpu,
+            &store.photons,
+            store.radius,
+            segments,
+            &qbuf,
+            n,
+            &other_params,
+            &out,
+        );
+        s.gatherer.record_prepared(&s.gpu, &mut enc, &g);
+        s.gpu.submit_wait(enc).unwrap();
+        s.gpu.read::<GatherResult>(&out, n as usize).unwrap()
+    };
+    let from_parts = |maps: &[gpu_reflect::gpu::photons::PhotonMap]| {
+        let mut enc = s.gpu.encoder();
+        for m in maps {
+            s.tracer.record_reweight(&s.gpu, &mut enc, m, &other_params);
+        }
+        s.gpu.submit_wait(enc).unwrap();
+        let out = s.gpu.storage_zeroed("results", n as u64 * 32).unwrap();
+        let sources: Vec<_> = maps.iter().map(|m| (m, None)).collect();
+        let mut enc = s.gpu.encoder();
+        s.gatherer.record(&s.gpu, &mut enc, &sources, &qbuf, n, &other_params, &out);
+        s.gpu.submit_wait(enc).unwrap();
+        s.gpu.read::<GatherResult>(&out, n as usize).unwrap()
+    };
+    let agree = |a: &[GatherResult], b: &[GatherResult], what: &str| {
+        let mut lit = 0;
+        for i in 0..n as usize {
+            for c in 0..3 {
+                for (x, y) in [(a[i].irradiance[c], b[i].irradiance[c]), (a[i].specular[c], b[i].specular[c])]
+                {
+                    assert!(
+                        (x - y).abs() <= 1e-4 * y.abs() + 1e-9,
+                        "{what}: texel {i} channel {c}: store {x} vs parts {y}"
+                    );
+                }
+            }
+            lit += (b[i].irradiance[0] > 0.0) as usize;
+        }
+        assert!(lit > 300, "{what}: only {lit} texels lit");
+    };
+    agree(&from_store(&store, &segments), &from_parts(&maps), "as stored");
+    let ess_store = store.effective_sizes(&s.gpu).unwrap();
+    let refs: Vec<_> = maps.iter().collect();
+    let ess_parts = s.tracer.effective_sizes(&s.gpu, &refs).unwrap();
+    for ((a, b), m) in ess_store.iter().zip(&ess_parts).zip(&maps) {
+        let b = b / m.traced_ess;
+        assert!((a - b).abs() < 1e-4, "effective sample size: store {a} vs part {b}");
+    }
+    // A part re-traced with another seed replaces its range and its lists.
+    let retraced = s
+        .tracer
+        .trace_paths(
+            &s.gpu,
+            &s.scene,
+            &s.scene_gpu,
+            &s.params,
+            LIGHT,
+            Vec3::ONE,
+            &PhotonOptions { seed: 99, ..opts.clone() },
+            20_000..40_000,
+        )
+        .unwrap();
+    assert!(store.replace(&s.gpu, 1, &retraced).unwrap());
+    let fresh =
+        s.gatherer.build_lists(&s.gpu, &retraced, &qbuf, n, &s.params, Some(store.parts[1].base)).unwrap();
+    segments = segments.replace(&s.gpu, 1, &fresh).unwrap().expect("the lists fit");
+    let mut maps = maps;
+    maps[1] = retraced;
+    agree(&from_store(&store, &segments), &from_parts(&maps), "after a re-trace");
 }

@@ -75,7 +75,20 @@ fn shared_structs_match_the_host() {
     check_struct!(
         &all["gather"],
         GatherParams,
-        [count, mask, inv_cell, radius, inv_area, cos_normal, accumulate, _pad]
+        [
+            count,
+            mask,
+            inv_cell,
+            radius,
+            inv_area,
+            cos_normal,
+            accumulate,
+            segments,
+            base,
+            first_segment,
+            _pad1,
+            _pad2
+        ]
     );
     check_struct!(
         &all["shade_direct"],

@@ -346,12 +346,30 @@ impl GpuContext {
     ) {
         let mut pass =
             encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: None });
+        self.dispatch_in(&mut pass, kernel, groups, threads, wg);
+    }
+
+    /// Records one dispatch into an open compute pass: dispatches that share a pass save the
+    /// pass's cost (about a millisecond each on lavapipe), and the device orders them as recorded.
+    pub fn dispatch_in(
+        &self,
+        pass: &mut wgpu::ComputePass<'_>,
+        kernel: &Kernel,
+        groups: &[&wgpu::BindGroup],
+        threads: u32,
+        wg: u32,
+    ) {
         pass.set_pipeline(&kernel.pipeline);
         for (i, g) in groups.iter().enumerate() {
             pass.set_bind_group(i as u32, *g, &[]);
         }
         let (x, y) = self.grid_of(threads, wg);
         pass.dispatch_workgroups(x, y, 1);
+    }
+
+    /// A compute pass on `encoder`.
+    pub fn pass<'e>(&self, encoder: &'e mut wgpu::CommandEncoder) -> wgpu::ComputePass<'e> {
+        encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: None })
     }
 
     /// The workgroups `dispatch` launches for `threads` invocations, `wg` per workgroup: large

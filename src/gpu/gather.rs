@@ -29,6 +29,8 @@ pub struct DiscLists {
     pub entries: wgpu::Buffer,
     /// Entries recorded.
     pub len: u64,
+    /// `offsets`, as the host computed them.
+    pub host: Vec<u32>,
 }
 
 impl DiscLists {
@@ -67,7 +69,8 @@ pub fn gather_params(count: u32, mask: u32, inv_cell: f32, radius: f32, accumula
         inv_area: 1.0 / (std::f32::consts::PI * radius * radius),
         cos_normal: COS_NORMAL,
         accumulate: accumulate as u32,
-        _pad: 0,
+        segments: 1,
+        ..Default::default()
     }
 }
 
@@ -155,6 +158,38 @@ impl Gatherer {
         prepared
     }
 
+    /// The dispatches that gather at `count` queries from a store's photons (`photons`, gather
+    /// radius `radius`) by its segment lists: one per segment, each summing into `results` (a
+    /// part's photons lie together in the store, so one dispatch per part reads memory that
+    /// stays in the caches, which one dispatch over all parts would not).
+    #[expect(clippy::too_many_arguments, reason = "buffers of one dispatch; a struct would only rename them")]
+    pub fn prepare_segments(
+        &self,
+        gpu: &GpuContext,
+        photons: &wgpu::Buffer,
+        radius: f32,
+        lists: &SegmentLists,
+        queries: &wgpu::Buffer,
+        count: u32,
+        params: &wgpu::Buffer,
+        results: &wgpu::Buffer,
+    ) -> Vec<PreparedGather> {
+        let u = &self.unused;
+        (0..lists.segments.len() as u32)
+            .map(|s| {
+                let uniform = gpu.uniform(
+                    "gather params",
+                    &GatherParams { first_segment: s, ..gather_params(count, 0, 0.0, radius, s > 0) },
+                );
+                let group = gpu.bind(
+                    &self.lists,
+                    &[&uniform, photons, u, u, u, queries, params, results, &lists.offsets, &lists.entries],
+                );
+                PreparedGather { lists: true, group, count }
+            })
+            .collect()
+    }
+
     /// Records prepared dispatches into `enc`.
     pub fn record_prepared(
         &self,
@@ -169,7 +204,9 @@ impl Gatherer {
     }
 
     /// Records, for every chunk of `map`, which photons each of `count` queries' discs holds,
-    /// so later gathers with re-weighted powers need no grid search.
+    /// so later gathers with re-weighted powers need no grid search. The entries name photons by
+    /// their index in their chunk, or, with `store_base`, by their slot in a store that holds
+    /// the map's chunks one after another from that slot.
     pub fn build_lists(
         &self,
         gpu: &GpuContext,
@@ -177,7 +214,14 @@ impl Gatherer {
         queries: &wgpu::Buffer,
         count: u32,
         params: &wgpu::Buffer,
+        store_base: Option<u32>,
     ) -> Result<MapLists> {
+        let mut bases = Vec::with_capacity(map.chunks.len());
+        let mut at = store_base.unwrap_or(0);
+        for c in &map.chunks {
+            bases.push(if store_base.is_some() { at } else { 0 });
+            at += c.count;
+        }
         let offsets: Vec<wgpu::Buffer> = map
             .chunks
             .iter()
@@ -187,11 +231,12 @@ impl Gatherer {
             map.chunks
                 .iter()
                 .zip(lists)
-                .map(|(chunk, (offsets, entries))| {
+                .zip(&bases)
+                .map(|((chunk, (offsets, entries)), &base)| {
                     let g = &chunk.grid;
                     let uniform = gpu.uniform(
                         "gather params",
-                        &gather_params(count, g.mask, g.inv_cell, map.radius, false),
+                        &GatherParams { base, ..gather_params(count, g.mask, g.inv_cell, map.radius, false) },
                     );
                     gpu.bind(
                         kernel,
@@ -212,19 +257,16 @@ impl Gatherer {
                 .collect()
         };
         // Pass 1: the photons per disc.
-        let tc = std::time::Instant::now();
         let unused: Vec<_> = offsets.iter().map(|o| (o, &self.unused)).collect();
         let mut enc = gpu.encoder();
         for group in groups(&self.count, &unused) {
             gpu.dispatch(&mut enc, &self.count, &[&group], count, 64);
         }
         gpu.submit_wait(enc)?;
-        log::debug!("lists: count {:.4} s", tc.elapsed().as_secs_f64());
-        let t0 = std::time::Instant::now();
         let counts =
             gpu.read_many::<u32>(&offsets.iter().map(|o| (o, count as usize)).collect::<Vec<_>>())?;
         // Offsets on the host; a chunk whose entries would not fit one binding keeps its grid.
-        let mut lists: Vec<Option<(wgpu::Buffer, u64)>> = Vec::new();
+        let mut lists: Vec<Option<(wgpu::Buffer, u64, Vec<u32>)>> = Vec::new();
         for (c, o) in counts.iter().zip(&offsets) {
             let mut at = Vec::with_capacity(c.len() + 1);
             let mut total = 0u64;
@@ -239,14 +281,13 @@ impl Gatherer {
                 continue;
             }
             gpu.queue.write_buffer(o, 0, bytemuck::cast_slice(&at));
-            lists.push(Some((gpu.storage_zeroed("disc entries", total.max(1) * entry)?, total)));
+            lists.push(Some((gpu.storage_zeroed("disc entries", total.max(1) * entry)?, total, at)));
         }
-        let t1 = t0.elapsed().as_secs_f64();
         // Pass 2: the photon indices.
         let pairs: Vec<(&wgpu::Buffer, &wgpu::Buffer)> = offsets
             .iter()
             .zip(&lists)
-            .map(|(o, l)| (o, l.as_ref().map_or(&self.unused, |(e, _)| e)))
+            .map(|(o, l)| (o, l.as_ref().map_or(&self.unused, |(e, _, _)| e)))
             .collect();
         let mut enc = gpu.encoder();
         for (group, l) in groups(&self.fill, &pairs).iter().zip(&lists) {
@@ -255,11 +296,10 @@ impl Gatherer {
             }
         }
         gpu.submit_wait(enc)?;
-        log::debug!("lists: read+offsets {t1:.4} s, fill {:.4} s", t0.elapsed().as_secs_f64() - t1);
         Ok(offsets
             .into_iter()
             .zip(lists)
-            .map(|(offsets, l)| l.map(|(entries, len)| DiscLists { offsets, entries, len }))
+            .map(|(offsets, l)| l.map(|(entries, len, host)| DiscLists { offsets, entries, len, host }))
             .collect())
     }
 
@@ -278,5 +318,108 @@ impl Gatherer {
         self.record(gpu, &mut enc, &[(map, None)], queries, count, params, &results);
         gpu.submit_wait(enc)?;
         gpu.read(&results, count as usize)
+    }
+}
+
+/// One list segment of [`SegmentLists`]: a chunk's lists for one part of a store.
+struct Segment {
+    /// The part it belongs to.
+    part: usize,
+    /// First entry in the merged buffer, and entries.
+    at: u64,
+    len: u64,
+    /// Offsets relative to `at` (count + 1 values).
+    host: Vec<u32>,
+}
+
+/// The disc lists of all parts of a store for one query buffer, in one pair of buffers, so one
+/// dispatch gathers them all: `entries` holds each segment's entries after the other's, and
+/// `offsets` per segment the absolute offsets of each query's (count + 1 values).
+pub struct SegmentLists {
+    offsets: wgpu::Buffer,
+    entries: wgpu::Buffer,
+    segments: Vec<Segment>,
+    count: u32,
+}
+
+/// Where a segment's entries come from when the lists are put together.
+enum Source<'a> {
+    Fresh(&'a DiscLists),
+    Kept(&'a SegmentLists, &'a Segment),
+}
+
+impl SegmentLists {
+    /// The lists of every part, in part order (each built with its store slot); `None` when a
+    /// chunk's lists are missing or the whole would not fit one binding.
+    pub fn new(gpu: &GpuContext, parts: &[MapLists], count: u32) -> Result<Option<SegmentLists>> {
+        let mut sources = Vec::new();
+        for (p, lists) in parts.iter().enumerate() {
+            for l in lists {
+                match l {
+                    Some(l) => sources.push((p, Source::Fresh(l))),
+                    None => return Ok(None),
+                }
+            }
+        }
+        Self::assemble(gpu, sources, count)
+    }
+
+    /// These lists with part `part`'s replaced by `fresh` (the part re-traced).
+    pub fn replace(&self, gpu: &GpuContext, part: usize, fresh: &MapLists) -> Result<Option<SegmentLists>> {
+        let mut sources = Vec::new();
+        let parts = self.segments.iter().map(|s| s.part).max().map_or(0, |m| m + 1).max(part + 1);
+        for p in 0..parts {
+            if p == part {
+                for l in fresh {
+                    match l {
+                        Some(l) => sources.push((p, Source::Fresh(l))),
+                        None => return Ok(None),
+                    }
+                }
+            } else {
+                sources
+                    .extend(self.segments.iter().filter(|s| s.part == p).map(|s| (p, Source::Kept(self, s))));
+            }
+        }
+        Self::assemble(gpu, sources, self.count)
+    }
+
+    fn assemble(gpu: &GpuContext, sources: Vec<(usize, Source)>, count: u32) -> Result<Option<SegmentLists>> {
+        let entry = std::mem::size_of::<DiscEntry>() as u64;
+        let total: u64 = sources
+            .iter()
+            .map(|(_, s)| match s {
+                Source::Fresh(l) => l.len,
+                Source::Kept(_, seg) => seg.len,
+            })
+            .sum();
+        if total * entry > gpu.max_binding() || total > u32::MAX as u64 {
+            return Ok(None);
+        }
+        let entries = gpu.storage_zeroed("segment entries", total.max(1) * entry)?;
+        let mut offsets = Vec::with_capacity(sources.len() * (count as usize + 1));
+        let mut segments = Vec::with_capacity(sources.len());
+        let mut enc = gpu.encoder();
+        let mut at = 0u64;
+        for (part, source) in sources {
+            let (buffer, from, len, host) = match source {
+                Source::Fresh(l) => (&l.entries, 0, l.len, &l.host),
+                Source::Kept(old, seg) => (&old.entries, seg.at, seg.len, &seg.host),
+            };
+            if len > 0 {
+                enc.copy_buffer_to_buffer(buffer, from * entry, &entries, at * entry, len * entry);
+            }
+            offsets.extend(host.iter().map(|o| (*o as u64 + at) as u32));
+            segments.push(Segment { part, at, len, host: host.clone() });
+            at += len;
+        }
+        gpu.submit_wait(enc)?;
+        let offsets = gpu.storage("segment offsets", &offsets)?;
+        Ok(Some(SegmentLists { offsets, entries, segments, count }))
+    }
+
+    /// Device bytes held.
+    pub fn device_bytes(&self) -> u64 {
+        self.offsets.size() + self.entries.size()
     }
 }

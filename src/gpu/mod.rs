@@ -8,6 +8,7 @@ pub mod grid;
 pub mod photons;
 pub mod scene;
 pub mod shade;
+pub mod store;
 pub mod trace_rays;
 
 pub use context::{AdapterChoice, GpuContext};

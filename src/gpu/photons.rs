@@ -269,7 +269,7 @@ impl PhotonTracer {
         map: &PhotonMap,
         params: &wgpu::Buffer,
     ) {
-        self.record_prepared(gpu, enc, &self.prepare_reweight(gpu, map, params));
+        self.record_prepared(gpu, enc, &[&self.prepare_reweight(gpu, map, params)]);
     }
 
     /// The dispatches of [`PhotonTracer::record_reweight`], bound once: recording them again
@@ -289,15 +289,31 @@ impl PhotonTracer {
         PreparedReweight { groups }
     }
 
-    /// Records prepared re-weightings into `enc`.
+    /// The re-weighting of a whole store: one dispatch over its slots (gaps skipped).
+    pub fn prepare_store_reweight(
+        &self,
+        gpu: &GpuContext,
+        store: &super::store::PhotonStore,
+        params: &wgpu::Buffer,
+    ) -> PreparedReweight {
+        let uniform = gpu.uniform(
+            "reweight params",
+            &ReweightParams { power: store.path_power, count: store.slots, ..Default::default() },
+        );
+        let group = gpu.bind(&self.reweight, &[&uniform, params, &store.photons, &store.links, &store.sums]);
+        PreparedReweight { groups: vec![(group, store.slots)] }
+    }
+
+    /// Records prepared re-weightings into `enc`, in one compute pass.
     pub fn record_prepared(
         &self,
         gpu: &GpuContext,
         enc: &mut wgpu::CommandEncoder,
-        prepared: &PreparedReweight,
+        prepared: &[&PreparedReweight],
     ) {
-        for (group, count) in &prepared.groups {
-            gpu.dispatch(enc, &self.reweight, &[group], *count, 64);
+        let mut pass = gpu.pass(enc);
+        for (group, count) in prepared.iter().flat_map(|p| &p.groups) {
+            gpu.dispatch_in(&mut pass, &self.reweight, &[group], *count, 64);
         }
     }
 

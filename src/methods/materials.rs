@@ -332,7 +332,7 @@ fn unobserved_material(
     let spec = |m: Option<&Material>, o: &Observation, ind: &Indirect| {
         m.map_or(Vec3::ZERO, |m| {
             let g = lobe_geometry(n, o);
-            m.rho_s * (lobe(g.ci, g.co, g.tan2, m.alpha.max(MIN_ALPHA)) * o.e_direct + ind.s)
+            m.rho_s * (lobe(&g, m.alpha.max(MIN_ALPHA)) * o.e_direct + ind.s)
         })
     };
     // ρd under material `m` (none: no lobe) by least squares on the observations `use_it` keeps,

@@ -133,34 +133,35 @@ pub fn physical(p: &TexelParams) -> TexelParams {
     }
 }
 
-/// The ρs = 1 Ward specular term, from precomputed cosines and tan²θh.
-fn lobe(ci: f32, co: f32, tan2: f32, alpha: f32) -> f32 {
-    if ci <= 0.0 || co <= 0.0 {
+/// The ρs = 1 Ward specular term from its α-free factors (`lobe_geometry`).
+fn lobe(g: &LobeGeometry, alpha: f32) -> f32 {
+    if g.k == 0.0 {
         return 0.0;
     }
     let a2 = alpha * alpha;
-    (-tan2 / a2).exp() / (4.0 * PI * a2 * (ci * co).sqrt())
+    g.k * (-g.tan2 / a2).exp() / a2
 }
 
-/// Geometry of one observation for the specular term.
+/// Geometry of one observation for the specular term: tan²θh and 1 / (4π √(cos θi cos θo)) (0
+/// where either cosine is not positive: no lobe).
 #[derive(Clone, Copy)]
 struct LobeGeometry {
-    ci: f32,
-    co: f32,
     tan2: f32,
+    k: f32,
 }
 
 fn lobe_geometry(n: Vec3, o: &Observation) -> LobeGeometry {
     let h = (o.wi + o.wo).normalize_or_zero();
     let c = n.dot(h).max(1e-6);
-    LobeGeometry { ci: n.dot(o.wi), co: n.dot(o.wo), tan2: (1.0 - c * c).max(0.0) / (c * c) }
+    let (ci, co) = (n.dot(o.wi), n.dot(o.wo));
+    let k = if ci > 0.0 && co > 0.0 { 1.0 / (4.0 * PI * (ci * co).sqrt()) } else { 0.0 };
+    LobeGeometry { tan2: (1.0 - c * c).max(0.0) / (c * c), k }
 }
 
 /// Modelled radiance of an observation.
 pub fn model(p: &TexelParams, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 {
     let g = lobe_geometry(n, o);
-    Vec3::from(p.rho_d) / PI * (o.e_direct + ind.e)
-        + p.rho_s * (lobe(g.ci, g.co, g.tan2, p.alpha) * o.e_direct + ind.s)
+    Vec3::from(p.rho_d) / PI * (o.e_direct + ind.e) + p.rho_s * (lobe(&g, p.alpha) * o.e_direct + ind.s)
 }
 
 /// Class of every observation under the current roughness — the fitted α of fully estimated
@@ -224,7 +225,7 @@ pub fn fit_diffuse(
             }
             let ind = &indirect[first + k];
             let g = lobe_geometry(n, o);
-            let spec = p.rho_s * (lobe(g.ci, g.co, g.tan2, p.alpha) * o.e_direct + ind.s);
+            let spec = p.rho_s * (lobe(&g, p.alpha) * o.e_direct + ind.s);
             let x = (o.e_direct + ind.e) / PI;
             num += x * (o.radiance - spec);
             den += x * x;
@@ -268,15 +269,26 @@ pub(crate) fn specular_terms<'a>(
 
 /// Squared error of `terms` under the lobe (ρs, α).
 pub(crate) fn lobe_sse(terms: &[SpecularTerm], rho_s: f32, alpha: f32) -> f64 {
-    terms
-        .iter()
-        .map(|t| {
-            let g = &t.geometry;
-            let d = t.rest - rho_s * (lobe(g.ci, g.co, g.tan2, alpha) * t.e_direct + t.s_ind);
-            d.length_squared() as f64
-        })
-        .sum()
+    let sse = |terms: &[SpecularTerm]| -> f64 {
+        terms
+            .iter()
+            .map(|t| {
+                let d = t.rest - rho_s * (lobe(&t.geometry, alpha) * t.e_direct + t.s_ind);
+                d.length_squared() as f64
+            })
+            .sum()
+    };
+    // A material's pooled terms are many: split them over the cores (in fixed pieces, so the
+    // sum does not depend on the scheduling).
+    if terms.len() >= 2 * POOLED_PIECE {
+        terms.par_chunks(POOLED_PIECE).map(sse).collect::<Vec<_>>().iter().sum()
+    } else {
+        sse(terms)
+    }
 }
+
+/// Terms per piece when one lobe's error is summed in parallel.
+const POOLED_PIECE: usize = 4096;
 
 /// F statistic of a model with two more free parameters (`sse_free`, fitted to `n` terms of 3
 /// channels) against a fixed one (`sse_fixed`).
@@ -313,7 +325,7 @@ pub(crate) fn fit_lobe(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOpti
         let (mut num, mut den) = (0.0f64, 0.0f64);
         for t in terms {
             let g = &t.geometry;
-            let x = lobe(g.ci, g.co, g.tan2, alpha) * t.e_direct + t.s_ind;
+            let x = lobe(g, alpha) * t.e_direct + t.s_ind;
             num += x.dot(t.rest) as f64;
             den += x.dot(x) as f64;
         }

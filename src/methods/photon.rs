@@ -9,7 +9,10 @@
 //! change then, so which photons each observation's gather disc holds is recorded once per part
 //! (disc lists) and a gather only sums them. A part is re-traced when re-weighting would get
 //! noisy: when its photons' power ratios to the tracing parameters' have an effective sample
-//! size below `retrace_ess` (or, without it, one part every iteration, in turn).
+//! size below `retrace_ess` (or, without it, one part every iteration, in turn). A kept map's
+//! parts lie in one store (`gpu/store.rs`), re-weighted in one dispatch; where the store or its
+//! lists do not fit the memory budget, the parts are kept as maps gathered from their grids, or
+//! not kept at all.
 
 use super::{
     classify_texels, fill_unmeasured, fit_diffuse, fit_specular, materials, residual, Estimate, Fill,
@@ -18,9 +21,10 @@ use super::{
 use crate::capture::Capture;
 use crate::coverage::disc_coverage;
 use crate::error::Result;
-use crate::gpu::gather::{Gatherer, MapLists, PreparedGather};
+use crate::gpu::gather::{Gatherer, MapLists, PreparedGather, SegmentLists};
 use crate::gpu::photons::{PhotonMap, PhotonOptions, PhotonTracer, PreparedReweight};
 use crate::gpu::scene::SceneGpu;
+use crate::gpu::store::PhotonStore;
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
 use crate::layout::{GatherQuery, GatherResult};
@@ -123,7 +127,7 @@ pub struct PhotonResult {
     pub evals: u64,
 }
 
-/// The gather queries of one light's observations.
+/// The gather queries of one light's observations, and its photon map.
 struct LightQueries {
     light: u32,
     /// Observation indices, in query order.
@@ -132,23 +136,50 @@ struct LightQueries {
     buffers: Vec<(wgpu::Buffer, u32)>,
     /// Disc coverage per query (the radius is fixed by the first trace).
     coverage: Option<Vec<f32>>,
-    /// The parts of the light's photon map, kept between iterations (empty when not kept).
-    parts: Vec<Part>,
-    /// Whether the parts fit the memory budget and are kept.
+    /// The photon map as kept between iterations.
+    kept: Kept,
+    /// Whether the map may be kept (false once it did not fit the memory budget).
     keep: bool,
-    /// Whether their disc lists fit it too and are kept.
-    lists: bool,
-    /// Per query buffer: the gather results, and the gather's dispatches over the parts (bound
-    /// again when a part is re-traced).
+    /// Device bytes its kept map holds.
+    bytes: u64,
+    /// Per query buffer: the gather results, and the gather's dispatches (bound again when a
+    /// part is re-traced).
     results: Vec<wgpu::Buffer>,
     gathers: Vec<Vec<PreparedGather>>,
 }
 
-/// One part of a light's photon map.
+/// How a light's photon map is kept between iterations.
+enum Kept {
+    /// Not (before the first trace, or re-traced every iteration).
+    Nothing,
+    /// In one store, gathered from its parts' disc lists: one dispatch each to re-weight and to
+    /// gather.
+    Store(Box<KeptStore>),
+    /// As separate part maps gathered from their grids (where the store or its lists would not
+    /// fit).
+    Parts(Vec<Part>),
+}
+
+/// A light's map kept in a store.
+struct KeptStore {
+    store: PhotonStore,
+    /// Per query buffer.
+    lists: Vec<SegmentLists>,
+    reweight: PreparedReweight,
+    /// Per part: the iteration it was traced at, and its latest effective sample size.
+    traced_at: Vec<usize>,
+    ess: Vec<f64>,
+}
+
+impl KeptStore {
+    fn device_bytes(&self) -> u64 {
+        self.store.device_bytes() + self.lists.iter().map(SegmentLists::device_bytes).sum::<u64>()
+    }
+}
+
+/// One part of a light's photon map, kept on its own.
 struct Part {
     map: PhotonMap,
-    /// Disc lists per query buffer (empty where the part is not kept).
-    lists: Vec<MapLists>,
     /// Its re-weighting's dispatches.
     reweight: PreparedReweight,
     /// Iteration it was traced at.
@@ -157,10 +188,108 @@ struct Part {
     ess: f64,
 }
 
-impl Part {
-    fn device_bytes(&self) -> u64 {
-        self.map.device_bytes() + self.lists.iter().flatten().flatten().map(|l| l.device_bytes()).sum::<u64>()
+impl Kept {
+    /// Per kept part: its latest effective sample size and the iteration it was traced at
+    /// (empty when nothing is kept).
+    fn part_ess(&self) -> Vec<(f64, usize)> {
+        match self {
+            Kept::Nothing => Vec::new(),
+            Kept::Store(k) => k.ess.iter().copied().zip(k.traced_at.iter().copied()).collect(),
+            Kept::Parts(parts) => parts.iter().map(|p| (p.ess, p.traced_at)).collect(),
+        }
     }
+
+    fn device_bytes(&self) -> u64 {
+        match self {
+            Kept::Nothing => 0,
+            Kept::Store(k) => k.device_bytes(),
+            Kept::Parts(parts) => parts.iter().map(|p| p.map.device_bytes()).sum(),
+        }
+    }
+}
+
+impl KeptStore {
+    /// Puts the re-traced parts `traced` into the store and their disc lists into the lists;
+    /// false when a part no longer fits its slots (or the lists a binding).
+    fn update(
+        &mut self,
+        gpu: &GpuContext,
+        gatherer: &Gatherer,
+        buffers: &[(wgpu::Buffer, u32)],
+        traced: &[(usize, PhotonMap)],
+        params: &wgpu::Buffer,
+        it: usize,
+    ) -> Result<bool> {
+        for (p, map) in traced {
+            if !self.store.replace(gpu, *p, map)? {
+                return Ok(false);
+            }
+            for (bi, (buf, count)) in buffers.iter().enumerate() {
+                let base = Some(self.store.parts[*p].base);
+                let fresh = gatherer.build_lists(gpu, map, buf, *count, params, base)?;
+                match self.lists[bi].replace(gpu, *p, &fresh)? {
+                    Some(l) => self.lists[bi] = l,
+                    None => return Ok(false),
+                }
+            }
+            self.traced_at[*p] = it;
+            self.ess[*p] = 1.0;
+        }
+        Ok(true)
+    }
+}
+
+/// Keeps a light's freshly traced parts `maps` within `budget` device bytes: in a store with
+/// disc lists, else (where those do not fit) as part maps gathered from their grids, else not at
+/// all; the maps not kept come back, to be gathered from once.
+#[expect(clippy::too_many_arguments, reason = "the GPU stages, the light's queries and the maps")]
+fn keep_map(
+    gpu: &GpuContext,
+    tracer: &PhotonTracer,
+    gatherer: &Gatherer,
+    buffers: &[(wgpu::Buffer, u32)],
+    maps: Vec<PhotonMap>,
+    params: &wgpu::Buffer,
+    it: usize,
+    budget: u64,
+) -> Result<(Kept, Vec<PhotonMap>)> {
+    if let Some(store) = PhotonStore::new(gpu, &maps)? {
+        let mut lists = Vec::with_capacity(buffers.len());
+        for (buf, count) in buffers {
+            let per_part: Vec<MapLists> = maps
+                .iter()
+                .zip(&store.parts)
+                .map(|(m, p)| gatherer.build_lists(gpu, m, buf, *count, params, Some(p.base)))
+                .collect::<Result<_>>()?;
+            log::debug!(
+                "{} disc entries for {count} queries",
+                per_part.iter().flatten().flatten().map(|l| l.len).sum::<u64>()
+            );
+            match SegmentLists::new(gpu, &per_part, *count)? {
+                Some(l) => lists.push(l),
+                None => break,
+            }
+        }
+        if lists.len() == buffers.len() {
+            let reweight = tracer.prepare_store_reweight(gpu, &store, params);
+            let n = maps.len();
+            let kept = KeptStore { store, lists, reweight, traced_at: vec![it; n], ess: vec![1.0; n] };
+            if kept.device_bytes() <= budget {
+                return Ok((Kept::Store(Box::new(kept)), Vec::new()));
+            }
+        }
+    }
+    if maps.iter().map(PhotonMap::device_bytes).sum::<u64>() <= budget {
+        let parts = maps
+            .into_iter()
+            .map(|map| {
+                let reweight = tracer.prepare_reweight(gpu, &map, params);
+                Part { map, reweight, traced_at: it, ess: 1.0 }
+            })
+            .collect();
+        return Ok((Kept::Parts(parts), Vec::new()));
+    }
+    Ok((Kept::Nothing, maps))
 }
 
 const QUERIES_PER_BUFFER: usize = 1 << 20;
@@ -217,9 +346,9 @@ pub fn estimate(
             queries,
             buffers,
             coverage: None,
-            parts: Vec::new(),
+            kept: Kept::Nothing,
             keep: true,
-            lists: true,
+            bytes: 0,
             results,
             gathers: Vec::new(),
         });
@@ -244,23 +373,45 @@ pub fn estimate(
         gpu.queue.write_buffer(&params, 0, bytemuck::cast_slice(&physical));
         st.transfer_s += t.elapsed().as_secs_f64();
         let weight = (1.0 / (it + 1) as f32).max(opts.min_weight.clamp(0.0, 1.0));
-        // Re-weight every kept part to the current parameters, all lights in one submit.
+        // Re-weight every kept map to the current parameters, all lights in one submit, and
+        // measure how noisy each part became.
         let t = Instant::now();
-        let kept: Vec<&PhotonMap> = per_light.iter().flat_map(|q| q.parts.iter().map(|p| &p.map)).collect();
-        if !kept.is_empty() {
-            let mut enc = gpu.encoder();
-            for part in per_light.iter().flat_map(|q| q.parts.iter()) {
-                tracer.record_prepared(gpu, &mut enc, &part.reweight);
-                st.photons_reweighted += part.map.stored;
+        let mut prepared: Vec<&PreparedReweight> = Vec::new();
+        for q in &per_light {
+            match &q.kept {
+                Kept::Nothing => {}
+                Kept::Store(k) => {
+                    prepared.push(&k.reweight);
+                    st.photons_reweighted += k.store.parts.iter().map(|p| p.count as u64).sum::<u64>();
+                }
+                Kept::Parts(parts) => {
+                    prepared.extend(parts.iter().map(|p| &p.reweight));
+                    st.photons_reweighted += parts.iter().map(|p| p.map.stored).sum::<u64>();
+                }
             }
+        }
+        if !prepared.is_empty() {
+            let mut enc = gpu.encoder();
+            tracer.record_prepared(gpu, &mut enc, &prepared);
             gpu.submit_wait(enc)?;
-            log::debug!("re-weighting kernels {:.3} s", t.elapsed().as_secs_f64());
-            let mut ess = tracer.effective_sizes(gpu, &kept)?.into_iter();
-            for part in per_light.iter_mut().flat_map(|q| q.parts.iter_mut()) {
-                // Relative to the map as traced: photon powers differ by nature (colour, depth),
-                // re-weighting far from the tracing parameters makes them differ more.
-                part.ess = ess.next().unwrap_or(1.0) / part.map.traced_ess.max(1e-12);
-                st.effective_size = st.effective_size.min(part.ess);
+            for q in &mut per_light {
+                match &mut q.kept {
+                    Kept::Nothing => {}
+                    Kept::Store(k) => k.ess = k.store.effective_sizes(gpu)?,
+                    Kept::Parts(parts) => {
+                        let maps: Vec<&PhotonMap> = parts.iter().map(|p| &p.map).collect();
+                        let ess = tracer.effective_sizes(gpu, &maps)?;
+                        for (p, e) in parts.iter_mut().zip(ess) {
+                            // Relative to the map as traced: photon powers differ by nature
+                            // (colour, depth); re-weighting far from the tracing parameters makes
+                            // them differ more.
+                            p.ess = e / p.map.traced_ess.max(1e-12);
+                        }
+                    }
+                }
+                for e in q.kept.part_ess() {
+                    st.effective_size = st.effective_size.min(e.0);
+                }
             }
         }
         st.reweight_s += t.elapsed().as_secs_f64();
@@ -269,26 +420,7 @@ pub fn estimate(
             let light = &capture.desc.lights[q.light as usize];
             let mut popts = opts.photons.clone();
             popts.seed = opts.photons.seed.wrapping_add((it * lights.len() + li) as u32 * 7919);
-            // Which parts to trace: all of them at first (or when the map is not kept), then
-            // the one whose re-weighting is noisiest (or the oldest, in turn).
-            let fresh: Vec<usize> = if q.parts.is_empty() {
-                (0..parts as usize).collect()
-            } else {
-                let worst = (0..q.parts.len())
-                    .min_by(|&a, &b| {
-                        let (pa, pb) = (&q.parts[a], &q.parts[b]);
-                        pa.ess.total_cmp(&pb.ess).then(pa.traced_at.cmp(&pb.traced_at))
-                    })
-                    .expect("parts kept");
-                match opts.retrace_ess {
-                    Some(limit) if q.parts[worst].ess >= limit as f64 => Vec::new(),
-                    Some(_) => vec![worst],
-                    None => {
-                        vec![(0..q.parts.len()).min_by_key(|&p| q.parts[p].traced_at).expect("parts kept")]
-                    }
-                }
-            };
-            for &p in &fresh {
+            let mut trace = |p: usize, st: &mut IterationStats| -> Result<PhotonMap> {
                 popts.radius = radius;
                 let first = p as u32 * part_paths;
                 let map = tracer.trace_paths(
@@ -306,34 +438,69 @@ pub fn estimate(
                 st.grid_s += map.grid_s;
                 st.paths_traced += map.emitted as u64;
                 st.parts_traced += 1;
-                // Disc lists pay off where the part is kept for later gathers.
-                let t = Instant::now();
-                let lists = if q.keep && q.lists && may_keep {
-                    q.buffers
-                        .iter()
-                        .map(|(buf, count)| gatherer.build_lists(gpu, &map, buf, *count, &params))
-                        .collect::<Result<Vec<_>>>()?
-                } else {
-                    Vec::new()
-                };
-                st.lists_s += t.elapsed().as_secs_f64();
-                log::debug!(
-                    "light {} part {p}: {} photons, {} disc entries for {} queries",
-                    q.light,
-                    map.stored,
-                    lists.iter().flatten().flatten().map(|l| l.len).sum::<u64>(),
-                    q.obs.len()
-                );
-                let reweight = tracer.prepare_reweight(gpu, &map, &params);
-                let part = Part { map, lists, reweight, traced_at: it, ess: 1.0 };
-                if p < q.parts.len() {
-                    q.parts[p] = part;
-                } else {
-                    q.parts.push(part);
+                Ok(map)
+            };
+            // Which parts to trace: all of them at first (or when the map is not kept), then
+            // the one whose re-weighting is noisiest (or the oldest, in turn).
+            let state = q.kept.part_ess();
+            let fresh: Vec<usize> = if state.is_empty() {
+                (0..parts as usize).collect()
+            } else {
+                let worst = (0..state.len())
+                    .min_by(|&a, &b| state[a].0.total_cmp(&state[b].0).then(state[a].1.cmp(&state[b].1)));
+                let oldest = (0..state.len()).min_by_key(|&p| state[p].1);
+                match (opts.retrace_ess, worst, oldest) {
+                    (Some(limit), Some(w), _) if state[w].0 < limit as f64 => vec![w],
+                    (None, _, Some(o)) => vec![o],
+                    _ => Vec::new(),
                 }
+            };
+            let mut traced: Vec<(usize, PhotonMap)> = Vec::new();
+            for &p in &fresh {
+                traced.push((p, trace(p, &mut st)?));
             }
-            let radius = q.parts[0].map.radius;
-            st.photons_stored += q.parts.iter().map(|p| p.map.stored).sum::<u64>();
+            // Bring the kept map up to date; `whole` is a new map of all parts to keep.
+            let t = Instant::now();
+            let whole: Option<Vec<PhotonMap>> = match &mut q.kept {
+                Kept::Nothing => Some(traced.into_iter().map(|(_, m)| m).collect()),
+                Kept::Parts(kept) => {
+                    for (p, map) in traced {
+                        let reweight = tracer.prepare_reweight(gpu, &map, &params);
+                        kept[p] = Part { map, reweight, traced_at: it, ess: 1.0 };
+                    }
+                    None
+                }
+                Kept::Store(k) => {
+                    if k.update(gpu, gatherer, &q.buffers, &traced, &params, it)? {
+                        None
+                    } else {
+                        // A part outgrew its slots (or its lists a binding): a whole new trace.
+                        log::info!("light {}: its photon store is laid out anew", q.light);
+                        Some((0..parts as usize).map(|p| trace(p, &mut st)).collect::<Result<_>>()?)
+                    }
+                }
+            };
+            let mut once: Vec<PhotonMap> = Vec::new();
+            if let Some(maps) = whole {
+                kept_bytes -= q.bytes;
+                q.kept = Kept::Nothing;
+                once = maps;
+                if q.keep && may_keep {
+                    let budget = opts.keep_bytes.saturating_sub(kept_bytes);
+                    (q.kept, once) = keep_map(gpu, tracer, gatherer, &q.buffers, once, &params, it, budget)?;
+                    if matches!(q.kept, Kept::Nothing) {
+                        q.keep = false;
+                        log::info!(
+                            "light {}: its photon map does not fit the {} MiB budget; re-traced every iteration",
+                            q.light,
+                            opts.keep_bytes >> 20
+                        );
+                    }
+                }
+                q.bytes = q.kept.device_bytes();
+                kept_bytes += q.bytes;
+            }
+            st.lists_s += t.elapsed().as_secs_f64();
             // Gather the whole map at this light's observations.
             let t = Instant::now();
             if !fresh.is_empty() || q.gathers.is_empty() {
@@ -342,12 +509,33 @@ pub fn estimate(
                     .iter()
                     .zip(&q.results)
                     .enumerate()
-                    .map(|(bi, ((buf, count), out))| {
-                        let sources: Vec<_> = q.parts.iter().map(|p| (&p.map, p.lists.get(bi))).collect();
-                        gatherer.prepare(gpu, &sources, buf, *count, &params, out)
+                    .map(|(bi, ((buf, count), out))| match &q.kept {
+                        Kept::Store(k) => gatherer.prepare_segments(
+                            gpu,
+                            &k.store.photons,
+                            k.store.radius,
+                            &k.lists[bi],
+                            buf,
+                            *count,
+                            &params,
+                            out,
+                        ),
+                        Kept::Parts(kept) => {
+                            let sources: Vec<_> = kept.iter().map(|p| (&p.map, None)).collect();
+                            gatherer.prepare(gpu, &sources, buf, *count, &params, out)
+                        }
+                        Kept::Nothing => {
+                            let sources: Vec<_> = once.iter().map(|m| (m, None)).collect();
+                            gatherer.prepare(gpu, &sources, buf, *count, &params, out)
+                        }
                     })
                     .collect();
             }
+            st.photons_stored += match &q.kept {
+                Kept::Store(k) => k.store.parts.iter().map(|p| p.count as u64).sum(),
+                Kept::Parts(kept) => kept.iter().map(|p| p.map.stored).sum(),
+                Kept::Nothing => once.iter().map(|m| m.stored).sum::<u64>(),
+            };
             let mut enc = gpu.encoder();
             for ((gathers, out), (_, count)) in q.gathers.iter().zip(&q.results).zip(&q.buffers) {
                 if gathers.is_empty() {
@@ -358,6 +546,11 @@ pub fn estimate(
             }
             gpu.submit_wait(enc)?;
             st.gather_s += t.elapsed().as_secs_f64();
+            if matches!(q.kept, Kept::Nothing) {
+                // The dispatches hold the maps traced for this iteration only.
+                q.gathers.clear();
+                drop(once);
+            }
             let t = Instant::now();
             let pending: Vec<_> =
                 q.results.iter().zip(&q.buffers).map(|(out, (_, n))| (out, *n as usize)).collect();
@@ -367,7 +560,8 @@ pub fn estimate(
             // Boundary correction: measured once per light (the radius stays fixed).
             let t = Instant::now();
             if q.coverage.is_none() {
-                q.coverage = Some(disc_coverage(gpu, rays, scene, scene_gpu, &q.queries, radius)?);
+                let r = radius.expect("a map was traced");
+                q.coverage = Some(disc_coverage(gpu, rays, scene, scene_gpu, &q.queries, r)?);
             }
             st.coverage_s += t.elapsed().as_secs_f64();
             let coverage = q.coverage.as_ref().expect("coverage measured");
@@ -376,36 +570,6 @@ pub fn estimate(
                 let s = Vec3::new(r.specular[0], r.specular[1], r.specular[2]) / *f;
                 let old = indirect[oi];
                 indirect[oi] = Indirect { e: old.e + (e - old.e) * weight, s: old.s + (s - old.s) * weight };
-            }
-            // Keep the parts, with their lists, while they fit the budget (decided once, on the
-            // first iteration).
-            if it == 0 {
-                let maps: u64 = q.parts.iter().map(|p| p.map.device_bytes()).sum();
-                let all: u64 = q.parts.iter().map(Part::device_bytes).sum();
-                q.keep = may_keep && kept_bytes + maps <= opts.keep_bytes;
-                q.lists = q.keep && kept_bytes + all <= opts.keep_bytes;
-                if !q.lists {
-                    for p in &mut q.parts {
-                        p.lists.clear();
-                    }
-                }
-                if q.keep {
-                    kept_bytes += if q.lists { all } else { maps };
-                }
-                if may_keep && !q.lists {
-                    log::info!(
-                        "light {}: its photon map ({} MiB, {} MiB with disc lists) does not fit the {} MiB budget; {}",
-                        q.light,
-                        maps >> 20,
-                        all >> 20,
-                        opts.keep_bytes >> 20,
-                        if q.keep { "gathered from its grids" } else { "re-traced every iteration" }
-                    );
-                }
-            }
-            if !q.keep {
-                q.parts.clear();
-                q.gathers.clear();
             }
         }
         st.device_bytes = kept_bytes + query_bytes;
