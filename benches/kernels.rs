@@ -1,6 +1,7 @@
 //! Criterion benchmarks of the GPU kernels on the adapter `gpu-reflect` would pick: incoherent
-//! rays, photon tracing, re-weighting, grid build and gathering on the glossy fold at 128²
-//! texels. Each measurement includes its submit and wait (what the estimator pays).
+//! rays, photon tracing, re-weighting, grid build, gathering (grid search, disc-list building
+//! and the sum over disc lists) on the glossy fold at 128² texels. Each measurement includes
+//! its submit and wait (what the estimator pays).
 //!
 //! Run: `cargo bench --bench kernels` (figures in target/criterion/).
 
@@ -72,6 +73,20 @@ fn kernels(c: &mut Criterion) {
     g.throughput(Throughput::Elements(queries.len() as u64));
     g.bench_function("gather/16k texels", |b| {
         b.iter(|| gatherer.gather(&gpu, &map, &qbuf, queries.len() as u32, &params).expect("gather"))
+    });
+    let n = queries.len() as u32;
+    g.bench_function("build_lists/16k texels (count and fill)", |b| {
+        b.iter(|| gatherer.build_lists(&gpu, &map, &qbuf, n, &params, None).expect("lists"))
+    });
+    let lists = gatherer.build_lists(&gpu, &map, &qbuf, n, &params, None).expect("lists");
+    let out = gpu.storage_zeroed("results", n as u64 * 32).expect("results");
+    let prepared = gatherer.prepare(&gpu, &[(&map, Some(&lists))], &qbuf, n, &params, &out);
+    g.bench_function("gather_lists/16k texels", |b| {
+        b.iter(|| {
+            let mut enc = gpu.encoder();
+            gatherer.record_prepared(&gpu, &mut enc, &prepared);
+            gpu.submit_wait(enc).expect("gather")
+        })
     });
     g.finish();
 }

@@ -241,7 +241,8 @@ impl KeptStore {
 
 /// Keeps a light's freshly traced parts `maps` within `budget` device bytes: in a store with
 /// disc lists, else (where those do not fit) as part maps gathered from their grids, else not at
-/// all; the maps not kept come back, to be gathered from once.
+/// all; the maps not kept come back, to be gathered from once. `lists_fit` turns false when a
+/// light's lists do not fit, so that later lights (of like size) do not build them in vain.
 #[expect(clippy::too_many_arguments, reason = "the GPU stages, the light's queries and the maps")]
 fn keep_map(
     gpu: &GpuContext,
@@ -252,8 +253,10 @@ fn keep_map(
     params: &wgpu::Buffer,
     it: usize,
     budget: u64,
+    lists_fit: &mut bool,
 ) -> Result<(Kept, Vec<PhotonMap>)> {
-    if let Some(store) = PhotonStore::new(gpu, &maps)? {
+    let store = if *lists_fit { PhotonStore::new(gpu, &maps)? } else { None };
+    if let Some(store) = store.filter(|s| s.device_bytes() <= budget) {
         let mut lists = Vec::with_capacity(buffers.len());
         for (buf, count) in buffers {
             let per_part: Vec<MapLists> = maps
@@ -278,6 +281,7 @@ fn keep_map(
                 return Ok((Kept::Store(Box::new(kept)), Vec::new()));
             }
         }
+        *lists_fit = false;
     }
     if maps.iter().map(PhotonMap::device_bytes).sum::<u64>() <= budget {
         let parts = maps
@@ -366,6 +370,7 @@ pub fn estimate(
     let mut radius = opts.photons.radius;
     let query_bytes: u64 = per_light.iter().flat_map(|q| q.buffers.iter().map(|(b, _)| b.size())).sum();
     let mut kept_bytes = 0u64;
+    let mut lists_fit = true;
     for it in 0..opts.iterations {
         let mut st = IterationStats { effective_size: 1.0, ..Default::default() };
         let t = Instant::now();
@@ -487,7 +492,17 @@ pub fn estimate(
                 once = maps;
                 if q.keep && may_keep {
                     let budget = opts.keep_bytes.saturating_sub(kept_bytes);
-                    (q.kept, once) = keep_map(gpu, tracer, gatherer, &q.buffers, once, &params, it, budget)?;
+                    (q.kept, once) = keep_map(
+                        gpu,
+                        tracer,
+                        gatherer,
+                        &q.buffers,
+                        once,
+                        &params,
+                        it,
+                        budget,
+                        &mut lists_fit,
+                    )?;
                     if matches!(q.kept, Kept::Nothing) {
                         q.keep = false;
                         log::info!(
