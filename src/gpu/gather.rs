@@ -2,7 +2,7 @@
 //! hash grid or from disc lists recorded once for a fixed set of queries.
 
 use super::context::{Kernel, Slot};
-use super::photons::PhotonMap;
+use super::photons::{PhotonChunk, PhotonMap};
 use super::{shaders, GpuContext};
 use crate::error::{Error, Result};
 use crate::layout::{DiscEntry, GatherParams, GatherResult};
@@ -38,6 +38,36 @@ impl DiscLists {
     pub fn device_bytes(&self) -> u64 {
         self.offsets.size() + self.entries.size()
     }
+}
+
+/// The bind group of a kernel over one chunk's photons and grid, the queries and parameters,
+/// and `out`: the results, the offsets and the entries (in `gather.wgsl`'s binding order).
+fn chunk_group(
+    gpu: &GpuContext,
+    kernel: &Kernel,
+    uniform: &wgpu::Buffer,
+    chunk: &PhotonChunk,
+    queries: &wgpu::Buffer,
+    params: &wgpu::Buffer,
+    out: [&wgpu::Buffer; 3],
+) -> wgpu::BindGroup {
+    let g = &chunk.grid;
+    let [results, offsets, entries] = out;
+    gpu.bind(
+        kernel,
+        &[
+            uniform,
+            &chunk.photons,
+            &g.cell_count,
+            &g.cell_start,
+            &g.sorted,
+            queries,
+            params,
+            results,
+            offsets,
+            entries,
+        ],
+    )
 }
 
 /// One gather dispatch, bound (see [`Gatherer::prepare`]).
@@ -137,21 +167,8 @@ impl Gatherer {
                     Some(l) => (&self.lists, &l.offsets, &l.entries),
                     None => (&self.grid, &self.unused, &self.unused),
                 };
-                let group = gpu.bind(
-                    kernel,
-                    &[
-                        &uniform,
-                        &chunk.photons,
-                        &g.cell_count,
-                        &g.cell_start,
-                        &g.sorted,
-                        queries,
-                        params,
-                        results,
-                        offsets,
-                        entries,
-                    ],
-                );
+                let group =
+                    chunk_group(gpu, kernel, &uniform, chunk, queries, params, [results, offsets, entries]);
                 prepared.push(PreparedGather { lists: list.is_some(), group, count });
             }
         }
@@ -238,20 +255,14 @@ impl Gatherer {
                         "gather params",
                         &GatherParams { base, ..gather_params(count, g.mask, g.inv_cell, map.radius, false) },
                     );
-                    gpu.bind(
+                    chunk_group(
+                        gpu,
                         kernel,
-                        &[
-                            &uniform,
-                            &chunk.photons,
-                            &g.cell_count,
-                            &g.cell_start,
-                            &g.sorted,
-                            queries,
-                            params,
-                            &self.unused,
-                            offsets,
-                            entries,
-                        ],
+                        &uniform,
+                        chunk,
+                        queries,
+                        params,
+                        [&self.unused, offsets, entries],
                     )
                 })
                 .collect()

@@ -222,6 +222,17 @@ pub fn effective_size(n: f64, sy: f64, syy: f64) -> f64 {
     (sy * sy / (n * syy)).clamp(0.0, 1.0)
 }
 
+/// [`effective_size`] of the re-weighting workgroups' sums (n, ΣY, ΣY², 0).
+pub fn effective_size_of<'a>(sums: impl IntoIterator<Item = &'a [f32; 4]>) -> f64 {
+    let (mut n, mut sy, mut syy) = (0f64, 0f64, 0f64);
+    for s in sums {
+        n += s[0] as f64;
+        sy += s[1] as f64;
+        syy += s[2] as f64;
+    }
+    effective_size(n, sy, syy)
+}
+
 /// The path ranges `(first, count)` that cover `first..first + count` in pieces of `part`.
 fn ranges(first: u32, count: u32, part: u32) -> impl Iterator<Item = (u32, u32)> {
     let end = first + count;
@@ -343,19 +354,8 @@ impl PhotonTracer {
             .map(|c| (&c.sums, (c.sums.size() / 16) as usize))
             .collect();
         let sums = gpu.read_many::<[f32; 4]>(&chunks)?;
-        let mut sums = sums.into_iter();
-        Ok(maps
-            .iter()
-            .map(|m| {
-                let (mut n, mut sy, mut syy) = (0f64, 0f64, 0f64);
-                for s in sums.by_ref().take(m.chunks.len()).flatten() {
-                    n += s[0] as f64;
-                    sy += s[1] as f64;
-                    syy += s[2] as f64;
-                }
-                effective_size(n, sy, syy)
-            })
-            .collect())
+        let mut sums = sums.iter();
+        Ok(maps.iter().map(|m| effective_size_of(sums.by_ref().take(m.chunks.len()).flatten())).collect())
     }
 
     /// Traces the photon map of one light with texel parameters `params` (a `TexelParams` buffer).

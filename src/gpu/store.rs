@@ -1,11 +1,11 @@
 //! One light's photon map kept between iterations as `parts` path ranges in one set of buffers,
-//! so that re-weighting the whole map is one dispatch and gathering it from disc lists is one
-//! dispatch per query buffer (on lavapipe a dispatch costs about a millisecond whatever its
-//! size). Each part owns a fixed slot range (a multiple of 64 photons, with room to grow) and is
+//! so that re-weighting the whole map is one dispatch (on lavapipe a dispatch costs about a
+//! millisecond whatever its size) and its disc lists are merged into one pair of buffers
+//! (gathered part by part, which keeps each dispatch's photons in the caches). Each part owns a fixed slot range (a multiple of 64 photons, with room to grow) and is
 //! replaced in place when it is re-traced; slots a part does not fill are gaps (zero links),
 //! which `reweight.wgsl` skips.
 
-use super::photons::{effective_size, PhotonMap};
+use super::photons::{effective_size_of, PhotonMap};
 use super::GpuContext;
 use crate::error::Result;
 use crate::layout::{Photon, PhotonLink, NONE};
@@ -66,7 +66,7 @@ impl PhotonStore {
         if slots as u64 * size_of::<Photon>() as u64 > gpu.max_binding() {
             return Ok(None);
         }
-        let store = PhotonStore {
+        let mut store = PhotonStore {
             photons: gpu.storage_zeroed("store photons", slots as u64 * size_of::<Photon>() as u64)?,
             links: gpu.storage_zeroed("store links", slots as u64 * size_of::<PhotonLink>() as u64)?,
             sums: gpu.storage_zeroed("store sums", gpu.workgroups(slots, ALIGN) as u64 * 16)?,
@@ -75,7 +75,6 @@ impl PhotonStore {
             path_power: maps.first().map_or([0.0; 4], |m| m.path_power),
             radius: maps.first().map_or(0.0, |m| m.radius),
         };
-        let mut store = store;
         for (p, m) in maps.iter().enumerate() {
             if !store.replace(gpu, p, m)? {
                 return Ok(None);
@@ -137,14 +136,8 @@ impl PhotonStore {
             .parts
             .iter()
             .map(|p| {
-                let (mut n, mut sy, mut syy) = (0f64, 0f64, 0f64);
                 let range = (p.base / ALIGN) as usize..((p.base + p.capacity) / ALIGN) as usize;
-                for s in &sums[range] {
-                    n += s[0] as f64;
-                    sy += s[1] as f64;
-                    syy += s[2] as f64;
-                }
-                effective_size(n, sy, syy) / p.traced_ess.max(1e-12)
+                effective_size_of(&sums[range]) / p.traced_ess.max(1e-12)
             })
             .collect())
     }

@@ -8,8 +8,8 @@
 //! parameters, since each photon keeps its path's sampling weights). Only the photons' powers
 //! change then, so which photons each observation's gather disc holds is recorded once per part
 //! (disc lists) and a gather only sums them. A part is re-traced when re-weighting would get
-//! noisy: when its photons' power ratios to the tracing parameters' have an effective sample
-//! size below `retrace_ess` (or, without it, one part every iteration, in turn). A kept map's
+//! noisy: when the effective sample size of its photons' powers, (ΣY)² / (n ΣY²), falls below
+//! `retrace_ess` times its value as traced (or, without it, one part every iteration, in turn). A kept map's
 //! parts lie in one store (`gpu/store.rs`), re-weighted in one dispatch; where the store or its
 //! lists do not fit the memory budget, the parts are kept as maps gathered from their grids, or
 //! not kept at all.
@@ -51,12 +51,12 @@ pub struct PhotonMethodOptions {
     /// Parts each light's photon paths are kept in. 1 with `retrace_ess` `None` re-traces every
     /// path every iteration, as the paper does.
     pub parts: u32,
-    /// Re-trace a kept part only when its re-weighting's effective sample size (a fraction of
-    /// its photons, 1 = as good as a fresh trace) is below this, the lowest part first, one per
-    /// iteration and light. `None`: one part every iteration, in turn.
+    /// Re-trace a kept part only when its re-weighted powers' effective sample size, relative
+    /// to its value as traced (1 = as even as when traced), is below this, the lowest part
+    /// first, one per iteration and light. `None`: one part every iteration, in turn.
     pub retrace_ess: Option<f32>,
-    /// Most device memory the kept photon maps may hold; lights beyond it are re-traced whole
-    /// every iteration instead of kept.
+    /// Most device memory the kept photon maps (stores and disc lists) may hold; lights beyond
+    /// it are kept as part maps gathered from their grids, or re-traced whole every iteration.
     pub keep_bytes: u64,
 }
 
@@ -84,7 +84,8 @@ pub struct IterationStats {
     pub grid_s: f64,
     /// Seconds re-weighting kept photons (and reading back their effective sample sizes).
     pub reweight_s: f64,
-    /// Seconds recording which photons each gather disc holds (once per traced part).
+    /// Seconds recording which photons each gather disc holds and filling the stores (once per
+    /// traced part; tracing not included).
     pub lists_s: f64,
     /// Seconds gathering (kernel).
     pub gather_s: f64,
@@ -100,7 +101,7 @@ pub struct IterationStats {
     pub photons_stored: u64,
     /// Photons re-weighted.
     pub photons_reweighted: u64,
-    /// Lowest effective sample size of a re-weighted part, as a fraction of its photons
+    /// Lowest effective sample size of a re-weighted part, relative to its value as traced
     /// (before re-tracing; 1 when none was re-weighted).
     pub effective_size: f64,
     /// Parts re-traced over all lights.
@@ -466,6 +467,7 @@ pub fn estimate(
             }
             // Bring the kept map up to date; `whole` is a new map of all parts to keep.
             let t = Instant::now();
+            let traced_before = st.trace_s + st.grid_s;
             let whole: Option<Vec<PhotonMap>> = match &mut q.kept {
                 Kept::Nothing => Some(traced.into_iter().map(|(_, m)| m).collect()),
                 Kept::Parts(kept) => {
@@ -515,7 +517,8 @@ pub fn estimate(
                 q.bytes = q.kept.device_bytes();
                 kept_bytes += q.bytes;
             }
-            st.lists_s += t.elapsed().as_secs_f64();
+            // A store laid out anew was traced in here: that time is the tracing's.
+            st.lists_s += t.elapsed().as_secs_f64() - (st.trace_s + st.grid_s - traced_before);
             // Gather the whole map at this light's observations.
             let t = Instant::now();
             if !fresh.is_empty() || q.gathers.is_empty() {
