@@ -230,8 +230,13 @@ pub fn fill_specular(
             let start = prior.get(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
             let fit = fit_lobe(&pooled, start, opts);
             let keep = fit.significant();
-            // Near the mirror direction: T_spec under the pooled lobe's α (the guess without one).
-            let near = (opts.classify.specular_tan * if keep { fit.alpha } else { opts.alpha_guess }).powi(2);
+            // Near the mirror direction: T_spec under the roughness guess, or under the pooled
+            // lobe's α where that is sharper. Not under a wider α: a lobe fitted wide counts every
+            // observation as near and so would certify itself — a fit gone to α → 1 is no
+            // highlight, only a tilt of the diffuse term, and it flips with small changes in ρd.
+            let near = (opts.classify.specular_tan
+                * if keep { fit.alpha.min(opts.alpha_guess) } else { opts.alpha_guess })
+            .powi(2);
             let material = Material {
                 rho_d: (*centre).into(),
                 texels: members.len(),
