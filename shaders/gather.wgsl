@@ -12,8 +12,10 @@ struct GatherParams {
     // gather_lists: the list segments to sum, from first_segment (offsets hold count + 1
     // values per segment)
     segments: u32,
-    // fill_lists: added to the photon indices written (their chunk's first slot in a store)
-    base: u32, first_segment: u32, _pad1: u32, _pad2: u32,
+    // fill_lists: added to the photon indices written (their chunk's first slot in a store);
+    // with `ranked`, a photon is written as its position in `sorted` (its slot in a store, which
+    // holds a chunk in grid order), else as its index in the chunk
+    base: u32, first_segment: u32, ranked: u32, _pad2: u32,
 }
 
 @group(0) @binding(0) var<uniform> Q: GatherParams;
@@ -61,7 +63,7 @@ fn walk(i: u32, mode: u32) {
                     s += p.power * ward_lobe(q.normal, p.dir, q.wo, alpha);
                 } else if (mode == FILL) {
                     let g = lobe_geometry(q.normal, p.dir, q.wo);
-                    entries[at + n] = DiscEntry(Q.base + sorted[k], g.x, g.y);
+                    entries[at + n] = DiscEntry(Q.base + select(sorted[k], k, Q.ranked != 0u), g.x, g.y);
                 }
                 n++;
             }

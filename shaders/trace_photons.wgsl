@@ -14,7 +14,7 @@ struct PhotonParams {
     tex_w: u32,
     tex_h: u32,
     max_depth: u32,
-    _pad0: u32,
+    paths_per_lane: u32,    // consecutive paths each invocation traces, one after the other
     eps: f32,
     _pad1: f32,
     _pad2: f32,
@@ -53,29 +53,53 @@ fn sample_ward_h(n: vec3<f32>, alpha: f32, u1: f32, u2: f32) -> vec3<f32> {
     return basis(n) * vec3<f32>(sin_h * cos(phi), sin_h * sin(phi), cos_h);
 }
 
+// Each invocation traces `paths_per_lane` consecutive paths, starting the next one as soon as
+// one ends, in one loop whose every turn traces one ray. SIMD lanes (a CPU's vector lanes under
+// lavapipe, a GPU's subgroup) run a loop as long as its longest lane: one path per lane would
+// leave most lanes idle behind the deepest path of their group, several in turn even it out
+// (path regeneration, Novák et al. 2010). A path's photons do not depend on which lane traced it.
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let idx = flat_id(gid, nwg, 64u);
-    if (idx >= P.count) { return; }
-    var rng = pcg((P.first_path + idx) ^ pcg(P.seed));
-    let u1 = rand(&rng);
-    let u2 = rand(&rng);
-    var d = sample_cone(P.axis.xyz, P.light_pos.w, u1, u2);
-    // Start at the bounding sphere so far lights keep full precision near the object.
-    var o = P.light_pos.xyz;
-    let oc = o - P.bound.xyz;
-    let b = dot(oc, d);
-    let disc = b * b - (dot(oc, oc) - P.bound.w * P.bound.w);
-    if (disc < 0.0) { return; }
-    let t0 = -b - sqrt(disc);
-    if (t0 > 0.0) { o = o + d * max(0.0, t0 - P.bound.w * 1e-3); }
-    var power = P.power.xyz;
+    let lane = flat_id(gid, nwg, 64u);
+    var next = lane * P.paths_per_lane;
+    let end = min(next + P.paths_per_lane, P.count);
+    var idx = 0u;
+    var rng = 0u;
+    var live = false;
+    var bounce = 0u;
+    var o = vec3<f32>(0.0);
+    var d = vec3<f32>(0.0);
+    var power = vec3<f32>(0.0);
     var link = PhotonLink(NONE, 0u, 0u, 0u, 0.0);
-    for (var bounce = 0u; bounce < P.max_depth; bounce++) {
+    loop {
+        if (!live) {
+            if (next >= end) { break; }
+            idx = next;
+            next++;
+            rng = pcg((P.first_path + idx) ^ pcg(P.seed));
+            let u1 = rand(&rng);
+            let u2 = rand(&rng);
+            d = sample_cone(P.axis.xyz, P.light_pos.w, u1, u2);
+            // Start at the bounding sphere so far lights keep full precision near the object.
+            o = P.light_pos.xyz;
+            let oc = o - P.bound.xyz;
+            let b = dot(oc, d);
+            let disc = b * b - (dot(oc, oc) - P.bound.w * P.bound.w);
+            if (disc < 0.0) { continue; }
+            let t0 = -b - sqrt(disc);
+            if (t0 > 0.0) { o = o + d * max(0.0, t0 - P.bound.w * 1e-3); }
+            power = P.power.xyz;
+            link = PhotonLink(NONE, 0u, 0u, 0u, 0.0);
+            bounce = 0u;
+            live = P.max_depth > 0u;
+            if (!live) { continue; }
+        }
+        // One surface hit of path idx; `live = false` ends the path.
+        live = false;
         let hit = trace_closest(o, d, 3.0e38);
-        if (hit.tri == NONE) { break; }
+        if (hit.tri == NONE) { continue; }
         let s = surface_at(o, d, hit);
-        if (dot(s.geo_normal, d) >= 0.0) { break; } // the back of a surface absorbs
+        if (dot(s.geo_normal, d) >= 0.0) { continue; } // the back of a surface absorbs
         let wi = -d;
         var n = s.normal;
         if (dot(n, wi) <= 0.0) { n = s.geo_normal; }
@@ -111,20 +135,22 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         } else if (xi < pd + ps) {
             let h = sample_ward_h(n, m.alpha, v1, v2);
             let ih = dot(wi, h);
-            if (ih <= 0.0) { break; }
+            if (ih <= 0.0) { continue; }
             wo = 2.0 * ih * h - wi;
             let co = dot(n, wo);
-            if (co <= 0.0) { break; }
+            if (co <= 0.0) { continue; }
             let ch = dot(n, h);
             power *= m.rho_s / ps * ih * ch * ch * ch * sqrt(co / dot(n, wi));
             // cos θo / (ps · pdf(wo)), pdf(wo) = pdf(h) / (4 wi·h), pdf(h) = (1 − v1) / (π α² cos³θh).
             link.texel = texel | LINK_SPECULAR;
             link.g = co * 4.0 * ih * PI * m.alpha * m.alpha * ch * ch * ch / (ps * (1.0 - v1));
         } else {
-            break;
+            continue;
         }
-        if (dot(wo, s.geo_normal) <= 0.0) { break; }
+        if (dot(wo, s.geo_normal) <= 0.0) { continue; }
         o = s.pos + s.geo_normal * P.eps;
         d = wo;
+        bounce++;
+        live = bounce < P.max_depth;
     }
 }

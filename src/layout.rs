@@ -216,8 +216,8 @@ pub struct PhotonParams {
     pub tex_h: u32,
     /// Most surface hits per path.
     pub max_depth: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// Consecutive paths each invocation traces, one after the other (path regeneration).
+    pub paths_per_lane: u32,
     /// Ray offset from surfaces.
     pub eps: f32,
     /// Padding.
@@ -226,6 +226,20 @@ pub struct PhotonParams {
     pub _pad2: f32,
     /// Padding.
     pub _pad3: f32,
+}
+
+/// Uniforms of `store.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct PlaceParams {
+    /// Photons in the chunk.
+    pub count: u32,
+    /// The store slot its first photon (in grid order) goes to.
+    pub base: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
 }
 
 /// Uniforms of `reweight.wgsl`.
@@ -283,8 +297,9 @@ pub struct GatherParams {
     pub base: u32,
     /// First list segment summed (`gather_lists`).
     pub first_segment: u32,
-    /// Padding.
-    pub _pad1: u32,
+    /// Non-zero: `fill_lists` records each photon by its position in the grid's order (where a
+    /// store places it, `store.wgsl`) rather than by its index in the chunk.
+    pub ranked: u32,
     /// Padding.
     pub _pad2: u32,
 }

@@ -451,7 +451,32 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
     let queries = viewed_queries(&s);
     let n = queries.len() as u32;
     let qbuf = s.gpu.storage("queries", &queries).unwrap();
-    let mut store = PhotonStore::new(&s.gpu, &maps).unwrap().expect("the store fits");
+    let mut store = PhotonStore::new(&s.gpu, &s.tracer.placer, &maps).unwrap().expect("the store fits");
+    // Each part lies at its slots in its grids' order, as the CPU mirror places it.
+    let stored_photons = s.gpu.read::<Photon>(&store.photons, store.slots as usize).unwrap();
+    let stored_links = s.gpu.read::<PhotonLink>(&store.links, store.slots as usize).unwrap();
+    for (m, part) in maps.iter().zip(&store.parts) {
+        let mut at = part.base;
+        for c in m.chunks.iter().filter(|c| c.count > 0) {
+            let n = c.count as usize;
+            let (want, want_links) = cpu::store::place(
+                &s.gpu.read::<u32>(&c.grid.sorted, n).unwrap(),
+                &s.gpu.read::<Photon>(&c.photons, n).unwrap(),
+                &s.gpu.read::<PhotonLink>(&c.links, n).unwrap(),
+                at,
+            );
+            let range = at as usize..at as usize + n;
+            assert_eq!(
+                &stored_photons[range.clone()],
+                &want[..],
+                "photons of the part at slot {}",
+                part.base
+            );
+            assert_eq!(&stored_links[range], &want_links[..], "links of the part at slot {}", part.base);
+            at += c.count;
+        }
+        assert!(stored_links[at as usize..(part.base + part.capacity) as usize].iter().all(|l| l.g == 0.0));
+    }
     let lists: Vec<_> = maps
         .iter()
         .zip(&store.parts)
@@ -531,7 +556,7 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
             20_000..40_000,
         )
         .unwrap();
-    assert!(store.replace(&s.gpu, 1, &retraced).unwrap());
+    assert!(store.replace(&s.gpu, &s.tracer.placer, 1, &retraced).unwrap());
     let fresh =
         s.gatherer.build_lists(&s.gpu, &retraced, &qbuf, n, &s.params, Some(store.parts[1].base)).unwrap();
     segments = segments.replace(&s.gpu, 1, &fresh).unwrap().expect("the lists fit");

@@ -65,11 +65,26 @@ fn shared_structs_match_the_host() {
         m,
         PhotonParams,
         [
-            light_pos, power, bound, axis, count, first_path, seed, capacity, tex_w, tex_h, max_depth, _pad0,
-            eps, _pad1, _pad2, _pad3
+            light_pos,
+            power,
+            bound,
+            axis,
+            count,
+            first_path,
+            seed,
+            capacity,
+            tex_w,
+            tex_h,
+            max_depth,
+            paths_per_lane,
+            eps,
+            _pad1,
+            _pad2,
+            _pad3
         ]
     );
     check_struct!(&all["trace_rays"], TraceParams, [count, _pad0, _pad1, _pad2]);
+    check_struct!(&all["store"], PlaceParams, [count, base, _pad0, _pad1]);
     check_struct!(&all["reweight"], ReweightParams, [power, count, snapshot, _pad1, _pad2]);
     check_struct!(&all["build_grid"], GridParams, [count, mask, inv_cell, blocks]);
     check_struct!(
@@ -86,7 +101,7 @@ fn shared_structs_match_the_host() {
             segments,
             base,
             first_segment,
-            _pad1,
+            ranked,
             _pad2
         ]
     );

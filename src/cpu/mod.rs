@@ -5,5 +5,6 @@ pub mod common;
 pub mod gather;
 pub mod reweight;
 pub mod shade_direct;
+pub mod store;
 pub mod trace_photons;
 pub mod trace_rays;

@@ -207,23 +207,25 @@ impl Gatherer {
             .collect()
     }
 
-    /// Records prepared dispatches into `enc`.
+    /// Records prepared dispatches into `enc`, in one pass.
     pub fn record_prepared(
         &self,
         gpu: &GpuContext,
         enc: &mut wgpu::CommandEncoder,
         prepared: &[PreparedGather],
     ) {
+        let mut pass = gpu.pass(enc);
         for p in prepared {
             let kernel = if p.lists { &self.lists } else { &self.grid };
-            gpu.dispatch(enc, kernel, &[&p.group], p.count, 64);
+            gpu.dispatch_in(&mut pass, kernel, &[&p.group], p.count, 64);
         }
     }
 
     /// Records, for every chunk of `map`, which photons each of `count` queries' discs holds,
     /// so later gathers with re-weighted powers need no grid search. The entries name photons by
     /// their index in their chunk, or, with `store_base`, by their slot in a store that holds
-    /// the map's chunks one after another from that slot.
+    /// the map's chunks one after another from that slot, each in its grid's order
+    /// ([`PhotonStore`](super::store::PhotonStore)).
     pub fn build_lists(
         &self,
         gpu: &GpuContext,
@@ -253,7 +255,11 @@ impl Gatherer {
                     let g = &chunk.grid;
                     let uniform = gpu.uniform(
                         "gather params",
-                        &GatherParams { base, ..gather_params(count, g.mask, g.inv_cell, map.radius, false) },
+                        &GatherParams {
+                            base,
+                            ranked: store_base.is_some() as u32,
+                            ..gather_params(count, g.mask, g.inv_cell, map.radius, false)
+                        },
                     );
                     chunk_group(
                         gpu,

@@ -25,6 +25,8 @@ pub mod shaders {
     pub const TRACE_PHOTONS: &str = include_str!("../../shaders/trace_photons.wgsl");
     /// Photon re-weighting.
     pub const REWEIGHT: &str = include_str!("../../shaders/reweight.wgsl");
+    /// Placing chunks into photon stores.
+    pub const STORE: &str = include_str!("../../shaders/store.wgsl");
     /// Hash-grid build.
     pub const BUILD_GRID: &str = include_str!("../../shaders/build_grid.wgsl");
     /// Radiance estimate.
@@ -38,6 +40,7 @@ pub mod shaders {
             ("trace_rays", [COMMON, BVH, TRACE_RAYS].concat()),
             ("trace_photons", [COMMON, BVH, TRACE_PHOTONS].concat()),
             ("reweight", [COMMON, REWEIGHT].concat()),
+            ("store", [COMMON, STORE].concat()),
             ("build_grid", [COMMON, BUILD_GRID].concat()),
             ("gather", [COMMON, GATHER].concat()),
             ("shade_direct", [COMMON, BVH, SHADE_DIRECT].concat()),

@@ -6,6 +6,7 @@
 use super::context::{Kernel, Slot};
 use super::grid::{Grid, GridBuilder};
 use super::scene::SceneGpu;
+use super::store::StorePlacer;
 use super::{shaders, GpuContext};
 use crate::error::{Error, Result};
 use crate::layout::{Photon, PhotonLink, PhotonParams, ReweightParams};
@@ -34,6 +35,9 @@ pub struct PhotonOptions {
     /// Most photons one chunk may put in an average gather disc; chunks are split to stay below
     /// it, which keeps every gather loop short (llvmpipe caps loop iterations per shader).
     pub max_disc_photons: f32,
+    /// Paths each shader invocation traces one after the other (path regeneration: lanes that
+    /// finish a path start the next instead of idling); 0 picks for the adapter.
+    pub paths_per_lane: u32,
 }
 
 impl Default for PhotonOptions {
@@ -47,6 +51,7 @@ impl Default for PhotonOptions {
             max_chunk_paths: 1 << 20,
             slots_per_path: 2.0,
             max_disc_photons: 256.0,
+            paths_per_lane: 0,
         }
     }
 }
@@ -118,6 +123,11 @@ pub struct PhotonMap {
 }
 
 impl PhotonMap {
+    /// Its chunks' re-weighting sums, as `GpuContext::read_many` reads them.
+    pub fn sums_reads(&self) -> impl Iterator<Item = (&wgpu::Buffer, usize)> {
+        self.chunks.iter().map(|c| (&c.sums, (c.sums.size() / 16) as usize))
+    }
+
     /// Bytes the map holds on the device (photons, links and grids).
     pub fn device_bytes(&self) -> u64 {
         self.chunks
@@ -144,6 +154,8 @@ pub struct PhotonTracer {
     kernel: Kernel,
     reweight: Kernel,
     grid: GridBuilder,
+    /// Places traced chunks into photon stores.
+    pub placer: StorePlacer,
     /// Trace buffers kept between calls (grown on demand).
     scratch: std::sync::Mutex<Scratch>,
 }
@@ -202,8 +214,19 @@ pub fn photon_params(
         tex_w: scene.tex_w(),
         tex_h: scene.tex_h(),
         max_depth: opts.max_depth.min(31),
+        paths_per_lane: opts.paths_per_lane.max(1),
         eps: scene.eps,
         ..Default::default()
+    }
+}
+
+/// Paths per shader invocation: `asked`, or (0) 16 on a CPU adapter, whose few threads each run
+/// 8 lanes in step (lavapipe), and 1 on a GPU, which wants as many invocations as it can get.
+pub fn paths_per_lane(gpu: &GpuContext, asked: u32) -> u32 {
+    match asked {
+        0 if gpu.info.device_type == wgpu::DeviceType::Cpu => 16,
+        0 => 1,
+        n => n,
     }
 }
 
@@ -231,6 +254,12 @@ pub fn effective_size_of<'a>(sums: impl IntoIterator<Item = &'a [f32; 4]>) -> f6
         syy += s[2] as f64;
     }
     effective_size(n, sy, syy)
+}
+
+/// An effective sample size relative to `traced`, the map's as traced: photon powers differ by
+/// nature (colour, depth); re-weighting far from the tracing parameters makes them differ more.
+pub fn relative_ess(ess: f64, traced: f64) -> f64 {
+    ess / traced.max(1e-12)
 }
 
 /// The path ranges `(first, count)` that cover `first..first + count` in pieces of `part`.
@@ -267,7 +296,13 @@ impl PhotonTracer {
             &[Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::Read, Slot::ReadWrite],
             false,
         )?;
-        Ok(PhotonTracer { kernel, reweight, grid: GridBuilder::new(gpu)?, scratch: Default::default() })
+        Ok(PhotonTracer {
+            kernel,
+            reweight,
+            grid: GridBuilder::new(gpu)?,
+            placer: StorePlacer::new(gpu)?,
+            scratch: Default::default(),
+        })
     }
 
     /// Recomputes the powers of every photon of `map` for the texel parameters in `params`
@@ -348,11 +383,7 @@ impl PhotonTracer {
     /// tracing parameters has a few photons carrying much of the power, and this falls below
     /// the map's `traced_ess`.
     pub fn effective_sizes(&self, gpu: &GpuContext, maps: &[&PhotonMap]) -> Result<Vec<f64>> {
-        let chunks: Vec<(&wgpu::Buffer, usize)> = maps
-            .iter()
-            .flat_map(|m| m.chunks.iter())
-            .map(|c| (&c.sums, (c.sums.size() / 16) as usize))
-            .collect();
+        let chunks: Vec<(&wgpu::Buffer, usize)> = maps.iter().flat_map(|m| m.sums_reads()).collect();
         let sums = gpu.read_many::<[f32; 4]>(&chunks)?;
         let mut sums = sums.iter();
         Ok(maps.iter().map(|m| effective_size_of(sums.by_ref().take(m.chunks.len()).flatten())).collect())
@@ -387,6 +418,8 @@ impl PhotonTracer {
         opts: &PhotonOptions,
         paths: std::ops::Range<u32>,
     ) -> Result<PhotonMap> {
+        let opts =
+            &PhotonOptions { paths_per_lane: paths_per_lane(gpu, opts.paths_per_lane), ..opts.clone() };
         let photon_size = std::mem::size_of::<Photon>() as u64;
         let max_slots = (gpu.max_binding() / photon_size).min(1 << 24) as u32;
         let paths = paths.start.min(opts.photons)..paths.end.min(opts.photons);
@@ -421,7 +454,8 @@ impl PhotonTracer {
             let group = gpu.bind(&self.kernel, &[&uniform, params, work, counter, work_links]);
             let mut enc = gpu.encoder();
             enc.clear_buffer(counter, 0, None);
-            gpu.dispatch(&mut enc, &self.kernel, &[&group, &scene_gpu.bind_group], count, 64);
+            let lanes = count.div_ceil(opts.paths_per_lane);
+            gpu.dispatch(&mut enc, &self.kernel, &[&group, &scene_gpu.bind_group], lanes, 64);
             gpu.submit_wait(enc)?;
             let c = gpu.read::<u32>(counter, 2)?;
             map.trace_s += t0.elapsed().as_secs_f64();

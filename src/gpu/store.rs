@@ -1,15 +1,38 @@
 //! One light's photon map kept between iterations as `parts` path ranges in one set of buffers,
 //! so that re-weighting the whole map is one dispatch (on lavapipe a dispatch costs about a
 //! millisecond whatever its size) and its disc lists are merged into one pair of buffers
-//! (gathered part by part, which keeps each dispatch's photons in the caches). Each part owns a fixed slot range (a multiple of 64 photons, with room to grow) and is
-//! replaced in place when it is re-traced; slots a part does not fill are gaps (zero links),
-//! which `reweight.wgsl` skips.
+//! (gathered part by part, which keeps each dispatch's photons in the caches). Each part owns a
+//! fixed slot range (a multiple of 64 photons, with room to grow) and is replaced in place when
+//! it is re-traced; slots a part does not fill are gaps (zero links), which `reweight.wgsl`
+//! skips. Each chunk is placed in its grid's order (`store.wgsl`), so a gather disc's photons lie
+//! together.
 
-use super::photons::{effective_size_of, PhotonMap};
-use super::GpuContext;
-use crate::error::Result;
-use crate::layout::{Photon, PhotonLink, NONE};
+use super::context::{Kernel, Slot};
+use super::photons::{effective_size_of, relative_ess, PhotonMap};
+use super::{shaders, GpuContext};
+use crate::error::{Error, Result};
+use crate::layout::{Photon, PhotonLink, PlaceParams};
 use std::mem::size_of;
+
+/// The kernels of `store.wgsl`: a chunk's photons ranked by their grid order, then placed.
+pub struct StorePlacer {
+    rank: Kernel,
+    place: Kernel,
+}
+
+impl StorePlacer {
+    /// Compiles the stage.
+    pub fn new(gpu: &GpuContext) -> Result<StorePlacer> {
+        let module = gpu.module("store", &[shaders::COMMON, shaders::STORE])?;
+        use Slot::*;
+        let slots = [Uniform, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite];
+        let [rank, place]: [Kernel; 2] = gpu
+            .kernels("store", &module, &["rank_photons", "place"], &slots, false)?
+            .try_into()
+            .map_err(|_| Error::Gpu("store: kernel count".into()))?;
+        Ok(StorePlacer { rank, place })
+    }
+}
 
 /// Slots a part's range starts at and grows by (one re-weighting workgroup).
 const ALIGN: u32 = 64;
@@ -52,7 +75,7 @@ pub struct PhotonStore {
 impl PhotonStore {
     /// A store laid out for `maps` (the parts, as traced) and holding them; `None` when its
     /// buffers would not fit one binding.
-    pub fn new(gpu: &GpuContext, maps: &[PhotonMap]) -> Result<Option<PhotonStore>> {
+    pub fn new(gpu: &GpuContext, placer: &StorePlacer, maps: &[PhotonMap]) -> Result<Option<PhotonStore>> {
         let mut parts = Vec::with_capacity(maps.len());
         let mut slots = 0u32;
         for m in maps {
@@ -76,70 +99,84 @@ impl PhotonStore {
             radius: maps.first().map_or(0.0, |m| m.radius),
         };
         for (p, m) in maps.iter().enumerate() {
-            if !store.replace(gpu, p, m)? {
+            if !store.replace(gpu, placer, p, m)? {
                 return Ok(None);
             }
         }
         Ok(Some(store))
     }
 
-    /// Puts `map` (part `p`, traced anew) into the part's slot range, its links' indices made
-    /// absolute; false (and nothing changed) when it holds more photons than the range.
-    pub fn replace(&mut self, gpu: &GpuContext, p: usize, map: &PhotonMap) -> Result<bool> {
+    /// Puts `map` (part `p`, traced anew) into the part's slot range, each chunk in its grid's
+    /// order and its links' indices following; false (and nothing changed) when it holds more
+    /// photons than the range.
+    pub fn replace(
+        &mut self,
+        gpu: &GpuContext,
+        placer: &StorePlacer,
+        p: usize,
+        map: &PhotonMap,
+    ) -> Result<bool> {
         let part = self.parts[p];
         if map.stored > part.capacity as u64 {
             return Ok(false);
         }
         let (psize, lsize) = (size_of::<Photon>() as u64, size_of::<PhotonLink>() as u64);
-        let reads: Vec<(&wgpu::Buffer, usize)> =
-            map.chunks.iter().map(|c| (&c.links, c.count as usize)).collect();
-        let chunk_links = gpu.read_many::<PhotonLink>(&reads)?;
         let mut enc = gpu.encoder();
         let (base, cap) = (part.base as u64, part.capacity as u64);
         enc.clear_buffer(&self.links, base * lsize, Some(cap * lsize));
         enc.clear_buffer(&self.photons, base * psize, Some(cap * psize));
         let mut at = part.base;
-        let mut writes = Vec::new();
-        for (chunk, mut links) in map.chunks.iter().zip(chunk_links) {
-            if chunk.count > 0 {
-                enc.copy_buffer_to_buffer(
-                    &chunk.photons,
-                    0,
-                    &self.photons,
-                    at as u64 * psize,
-                    chunk.count as u64 * psize,
-                );
-            }
-            for l in &mut links {
-                if l.prev != NONE {
-                    l.prev += at;
-                }
-            }
-            writes.push((at, links));
+        let mut groups = Vec::new();
+        for chunk in map.chunks.iter().filter(|c| c.count > 0) {
+            let uniform = gpu
+                .uniform("place params", &PlaceParams { count: chunk.count, base: at, ..Default::default() });
+            let rank = gpu.storage_zeroed("photon ranks", chunk.count as u64 * 4)?;
+            let buffers = [
+                &uniform,
+                &chunk.grid.sorted,
+                &chunk.photons,
+                &chunk.links,
+                &rank,
+                &self.photons,
+                &self.links,
+            ];
+            groups.push((gpu.bind(&placer.rank, &buffers), chunk.count));
             at += chunk.count;
         }
-        gpu.submit_wait(enc)?;
-        // Written after the clear above: queued writes land before the next submission.
-        for (at, links) in writes.iter().filter(|(_, l)| !l.is_empty()) {
-            gpu.queue.write_buffer(&self.links, *at as u64 * lsize, bytemuck::cast_slice(links));
+        {
+            let mut pass = gpu.pass(&mut enc);
+            for (group, count) in &groups {
+                gpu.dispatch_in(&mut pass, &placer.rank, &[group], *count, 64);
+                gpu.dispatch_in(&mut pass, &placer.place, &[group], *count, 64);
+            }
         }
+        gpu.submit_wait(enc)?;
         self.parts[p].count = map.stored as u32;
         self.parts[p].traced_ess = map.traced_ess;
         Ok(true)
     }
 
+    /// Its re-weighting sums, as `GpuContext::read_many` reads them.
+    pub fn sums_read(&self) -> (&wgpu::Buffer, usize) {
+        (&self.sums, (self.sums.size() / 16) as usize)
+    }
+
     /// Each part's effective sample size after the latest re-weighting, relative to its powers
     /// as traced (see `PhotonTracer::effective_sizes`).
     pub fn effective_sizes(&self, gpu: &GpuContext) -> Result<Vec<f64>> {
-        let sums = gpu.read::<[f32; 4]>(&self.sums, (self.sums.size() / 16) as usize)?;
-        Ok(self
-            .parts
+        let (buffer, n) = self.sums_read();
+        Ok(self.effective_sizes_from(&gpu.read::<[f32; 4]>(buffer, n)?))
+    }
+
+    /// [`effective_sizes`](Self::effective_sizes) from the sums read back.
+    pub fn effective_sizes_from(&self, sums: &[[f32; 4]]) -> Vec<f64> {
+        self.parts
             .iter()
             .map(|p| {
                 let range = (p.base / ALIGN) as usize..((p.base + p.capacity) / ALIGN) as usize;
-                effective_size_of(&sums[range]) / p.traced_ess.max(1e-12)
+                relative_ess(effective_size_of(sums.get(range).unwrap_or_default()), p.traced_ess)
             })
-            .collect())
+            .collect()
     }
 
     /// Device bytes held.

@@ -12,7 +12,8 @@
 //!    [`MAX_MATERIALS`], that put 90% of the texels within [`MATERIAL_TOL`] of their centre);
 //! 2. each cluster's (ρs, α) is fitted by stage (b)'s simplex to the observations of all its
 //!    texels, each with its own ρd taken off;
-//! 3. a cluster whose pooled lobe fails the F test against ρs = 0 has ρs = 0 if it was seen
+//! 3. a cluster whose pooled lobe fails the F test against ρs = 0, or is wider than
+//!    [`MAX_MATERIAL_ALPHA`], has ρs = 0 if it was seen
 //!    near the mirror direction at least [`MIN_MATERIAL_SPECULAR`] times (where a highlight
 //!    would show; nothing is fitted to noise); with fewer it has no say and takes the lobe of the
 //!    nearest cluster (in ρd) that decided its own;
@@ -54,10 +55,14 @@ pub const MAX_MATERIALS: usize = 12;
 /// Distance in ρd (RGB) within which 90% of the texels must lie of their cluster's centre.
 pub const MATERIAL_TOL: f32 = 0.04;
 
-/// Least observations near the mirror direction (T_spec under the pooled lobe's α, or under the
-/// roughness guess when it has none) for a material's pooled fit, lobe or ρs = 0, to count; a
-/// material with fewer takes the lobe of the nearest material (in ρd) that has them.
+/// Least observations near the mirror direction (T_spec under the roughness guess, or under the
+/// kept pooled lobe's α where that is sharper) for a material's pooled fit, lobe or ρs = 0, to
+/// count; a material with fewer takes the lobe of the nearest material (in ρd) that has them.
 pub const MIN_MATERIAL_SPECULAR: usize = 8;
+
+/// Widest pooled lobe a material keeps (Ward's model describes highlights well up to about
+/// α = 0.2–0.3; a fit that runs to the hemisphere-wide α of 1 found no highlight).
+pub const MAX_MATERIAL_ALPHA: f32 = 0.5;
 
 /// Least T_spec observations (under its own α) for a fully estimated texel's own lobe to stand
 /// against its material's.
@@ -78,7 +83,7 @@ pub struct Material {
     pub texels: usize,
     /// Observations the pooled fit used.
     pub observations: usize,
-    /// Of them, T_spec under the roughness guess (near the mirror direction).
+    /// Of them, near the mirror direction (see [`MIN_MATERIAL_SPECULAR`]).
     pub specular_observations: usize,
     /// The material whose lobe it took for want of its own T_spec observations (an index into
     /// the list), if any.
@@ -215,39 +220,50 @@ pub fn fill_specular(
     let of: Vec<Option<usize>> = (0..status.len())
         .map(|t| scene.atlas.texels[t].map(|_| nearest(&centres, Vec3::from(maps.texels[t].rho_d))))
         .collect();
+    let mut members = vec![Vec::new(); centres.len()];
+    for (t, c) in of.iter().enumerate() {
+        if let Some(c) = c {
+            members[*c].push(t);
+        }
+    }
     let fits: Vec<(Material, u32)> = centres
         .par_iter()
         .enumerate()
         .map(|(c, centre)| {
-            let members: Vec<usize> = (0..status.len()).filter(|&t| of[t] == Some(c)).collect();
-            let measured: Vec<usize> = members.iter().copied().filter(|&t| measured_d(t)).collect();
+            let measured: Vec<usize> = members[c].iter().copied().filter(|&t| measured_d(t)).collect();
             let count: usize = measured.iter().map(|&t| obs.of(t).len()).sum();
             let pooled: Vec<SpecularTerm> = measured
                 .iter()
                 .flat_map(|&t| specular_terms(scene, obs, indirect, t, maps.texels[t].rho_d))
                 .step_by(count.div_ceil(MAX_POOLED).max(1))
                 .collect();
-            let start = prior.get(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
-            let fit = fit_lobe(&pooled, start, opts);
-            let keep = fit.significant();
             // Near the mirror direction: T_spec under the roughness guess, or under the pooled
-            // lobe's α where that is sharper. Not under a wider α: a lobe fitted wide counts every
-            // observation as near and so would certify itself — a fit gone to α → 1 is no
-            // highlight, only a tilt of the diffuse term, and it flips with small changes in ρd.
-            let near = (opts.classify.specular_tan
-                * if keep { fit.alpha.min(opts.alpha_guess) } else { opts.alpha_guess })
-            .powi(2);
+            // lobe's α where that is sharper. Not under a wider α: a wide lobe would count views
+            // far from the mirror as near and so certify itself.
+            let near = |alpha: f32| {
+                let limit = (opts.classify.specular_tan * alpha.min(opts.alpha_guess)).powi(2);
+                pooled.iter().filter(|t| t.geometry.tan2 <= limit).count()
+            };
+            // Seen near the mirror too seldom even under the guess, the material cannot decide
+            // under any lobe: it is not fitted (it borrows).
+            let fit = (near(opts.alpha_guess) >= MIN_MATERIAL_SPECULAR).then(|| {
+                let start = prior.get(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
+                fit_lobe(&pooled, start, opts)
+            });
+            // A pooled lobe wider than MAX_MATERIAL_ALPHA is no highlight but a tilt of the
+            // diffuse term (it takes up grazing views and ρd's errors): not kept.
+            let kept = fit.filter(|f| f.significant() && f.alpha <= MAX_MATERIAL_ALPHA);
             let material = Material {
                 rho_d: (*centre).into(),
-                texels: members.len(),
+                texels: members[c].len(),
                 observations: pooled.len(),
-                specular_observations: pooled.iter().filter(|t| t.geometry.tan2 <= near).count(),
+                specular_observations: near(kept.map_or(opts.alpha_guess, |f| f.alpha)),
                 borrowed_from: None,
-                rho_s: if keep { fit.rho_s } else { 0.0 },
-                alpha: if keep { fit.alpha } else { opts.alpha_guess },
-                f_stat: fit.f_stat,
+                rho_s: kept.map_or(0.0, |f| f.rho_s),
+                alpha: kept.map_or(opts.alpha_guess, |f| f.alpha),
+                f_stat: fit.map_or(0.0, |f| f.f_stat),
             };
-            (material, fit.evals)
+            (material, fit.map_or(0, |f| f.evals))
         })
         .collect();
     let (mut materials, evals): (Vec<Material>, Vec<u32>) = fits.into_iter().unzip();
@@ -272,6 +288,19 @@ pub fn fill_specular(
                 materials[c].alpha = opts.alpha_guess;
             }
         }
+    }
+    for (c, m) in materials.iter().enumerate() {
+        log::debug!(
+            "material {c}: ρd {:.3?}, {} texels, {} observations ({} near), ρs {:.4}, α {:.4}, F {:.1}{}",
+            m.rho_d,
+            m.texels,
+            m.observations,
+            m.specular_observations,
+            m.rho_s,
+            m.alpha,
+            m.f_stat,
+            m.borrowed_from.map_or(String::new(), |b| format!(", lobe of {b}"))
+        );
     }
     maps.texels.par_iter_mut().enumerate().for_each(|(t, p)| {
         let Some(c) = of[t] else { return };

@@ -22,7 +22,9 @@ use crate::capture::Capture;
 use crate::coverage::disc_coverage;
 use crate::error::Result;
 use crate::gpu::gather::{Gatherer, MapLists, PreparedGather, SegmentLists};
-use crate::gpu::photons::{PhotonMap, PhotonOptions, PhotonTracer, PreparedReweight};
+use crate::gpu::photons::{
+    effective_size_of, relative_ess, PhotonMap, PhotonOptions, PhotonTracer, PreparedReweight,
+};
 use crate::gpu::scene::SceneGpu;
 use crate::gpu::store::PhotonStore;
 use crate::gpu::trace_rays::RayTracer;
@@ -212,9 +214,11 @@ impl Kept {
 impl KeptStore {
     /// Puts the re-traced parts `traced` into the store and their disc lists into the lists;
     /// false when a part no longer fits its slots (or the lists a binding).
+    #[expect(clippy::too_many_arguments, reason = "the GPU stages, the light's queries and the parts")]
     fn update(
         &mut self,
         gpu: &GpuContext,
+        tracer: &PhotonTracer,
         gatherer: &Gatherer,
         buffers: &[(wgpu::Buffer, u32)],
         traced: &[(usize, PhotonMap)],
@@ -222,7 +226,7 @@ impl KeptStore {
         it: usize,
     ) -> Result<bool> {
         for (p, map) in traced {
-            if !self.store.replace(gpu, *p, map)? {
+            if !self.store.replace(gpu, &tracer.placer, *p, map)? {
                 return Ok(false);
             }
             for (bi, (buf, count)) in buffers.iter().enumerate() {
@@ -256,7 +260,7 @@ fn keep_map(
     budget: u64,
     lists_fit: &mut bool,
 ) -> Result<(Kept, Vec<PhotonMap>)> {
-    let store = if *lists_fit { PhotonStore::new(gpu, &maps)? } else { None };
+    let store = if *lists_fit { PhotonStore::new(gpu, &tracer.placer, &maps)? } else { None };
     if let Some(store) = store.filter(|s| s.device_bytes() <= budget) {
         let mut lists = Vec::with_capacity(buffers.len());
         for (buf, count) in buffers {
@@ -298,6 +302,23 @@ fn keep_map(
 }
 
 const QUERIES_PER_BUFFER: usize = 1 << 20;
+
+/// Records the gathers of light `q`'s prepared dispatches into `enc`.
+fn record_gathers(
+    gpu: &GpuContext,
+    gatherer: &Gatherer,
+    q: &LightQueries,
+    enc: &mut wgpu::CommandEncoder,
+    st: &mut IterationStats,
+) {
+    for ((gathers, out), (_, count)) in q.gathers.iter().zip(&q.results).zip(&q.buffers) {
+        if gathers.is_empty() {
+            enc.clear_buffer(out, 0, None);
+        }
+        gatherer.record_prepared(gpu, enc, gathers);
+        st.list_queries += gathers.iter().all(PreparedGather::from_lists) as u64 * *count as u64;
+    }
+}
 
 /// Runs Method III from `start` (the Methods I + II estimate). `progress(done, total, residual)`.
 #[expect(clippy::too_many_arguments, reason = "the GPU stages, the capture's parts and the options")]
@@ -400,18 +421,25 @@ pub fn estimate(
             let mut enc = gpu.encoder();
             tracer.record_prepared(gpu, &mut enc, &prepared);
             gpu.submit_wait(enc)?;
+            // Every kept map's sums in one read-back.
+            let reads: Vec<(&wgpu::Buffer, usize)> = per_light
+                .iter()
+                .flat_map(|q| match &q.kept {
+                    Kept::Nothing => Vec::new(),
+                    Kept::Store(k) => vec![k.store.sums_read()],
+                    Kept::Parts(parts) => parts.iter().flat_map(|p| p.map.sums_reads()).collect(),
+                })
+                .collect();
+            let mut sums = gpu.read_many::<[f32; 4]>(&reads)?.into_iter();
             for q in &mut per_light {
                 match &mut q.kept {
                     Kept::Nothing => {}
-                    Kept::Store(k) => k.ess = k.store.effective_sizes(gpu)?,
+                    Kept::Store(k) => k.ess = k.store.effective_sizes_from(&sums.next().unwrap_or_default()),
                     Kept::Parts(parts) => {
-                        let maps: Vec<&PhotonMap> = parts.iter().map(|p| &p.map).collect();
-                        let ess = tracer.effective_sizes(gpu, &maps)?;
-                        for (p, e) in parts.iter_mut().zip(ess) {
-                            // Relative to the map as traced: photon powers differ by nature
-                            // (colour, depth); re-weighting far from the tracing parameters makes
-                            // them differ more.
-                            p.ess = e / p.map.traced_ess.max(1e-12);
+                        for p in parts.iter_mut() {
+                            let part: Vec<[f32; 4]> =
+                                sums.by_ref().take(p.map.chunks.len()).flatten().collect();
+                            p.ess = relative_ess(effective_size_of(&part), p.map.traced_ess);
                         }
                     }
                 }
@@ -478,7 +506,7 @@ pub fn estimate(
                     None
                 }
                 Kept::Store(k) => {
-                    if k.update(gpu, gatherer, &q.buffers, &traced, &params, it)? {
+                    if k.update(gpu, tracer, gatherer, &q.buffers, &traced, &params, it)? {
                         None
                     } else {
                         // A part outgrew its slots (or its lists a binding): a whole new trace.
@@ -519,7 +547,7 @@ pub fn estimate(
             }
             // A store laid out anew was traced in here: that time is the tracing's.
             st.lists_s += t.elapsed().as_secs_f64() - (st.trace_s + st.grid_s - traced_before);
-            // Gather the whole map at this light's observations.
+            // The dispatches that gather the whole map at this light's observations.
             let t = Instant::now();
             if !fresh.is_empty() || q.gathers.is_empty() {
                 q.gathers = q
@@ -549,31 +577,42 @@ pub fn estimate(
                     })
                     .collect();
             }
+            st.gather_s += t.elapsed().as_secs_f64();
             st.photons_stored += match &q.kept {
                 Kept::Store(k) => k.store.parts.iter().map(|p| p.count as u64).sum(),
                 Kept::Parts(kept) => kept.iter().map(|p| p.map.stored).sum(),
                 Kept::Nothing => once.iter().map(|m| m.stored).sum::<u64>(),
             };
-            let mut enc = gpu.encoder();
-            for ((gathers, out), (_, count)) in q.gathers.iter().zip(&q.results).zip(&q.buffers) {
-                if gathers.is_empty() {
-                    enc.clear_buffer(out, 0, None);
-                }
-                gatherer.record_prepared(gpu, &mut enc, gathers);
-                st.list_queries += gathers.iter().all(PreparedGather::from_lists) as u64 * *count as u64;
-            }
-            gpu.submit_wait(enc)?;
-            st.gather_s += t.elapsed().as_secs_f64();
             if matches!(q.kept, Kept::Nothing) {
-                // The dispatches hold the maps traced for this iteration only.
+                // A map traced for this iteration only is gathered at once and let go (lights
+                // whose maps are not kept would otherwise all be held together).
+                let t = Instant::now();
+                let mut enc = gpu.encoder();
+                record_gathers(gpu, gatherer, q, &mut enc, &mut st);
+                gpu.submit_wait(enc)?;
                 q.gathers.clear();
                 drop(once);
+                st.gather_s += t.elapsed().as_secs_f64();
             }
-            let t = Instant::now();
-            let pending: Vec<_> =
-                q.results.iter().zip(&q.buffers).map(|(out, (_, n))| (out, *n as usize)).collect();
-            let results: Vec<GatherResult> = gpu.read_many(&pending)?.concat();
-            st.transfer_s += t.elapsed().as_secs_f64();
+        }
+        // The kept maps' gathers, every light's in one submission, and all results in one
+        // read-back.
+        let t = Instant::now();
+        let mut enc = gpu.encoder();
+        for q in per_light.iter().filter(|q| !matches!(q.kept, Kept::Nothing)) {
+            record_gathers(gpu, gatherer, q, &mut enc, &mut st);
+        }
+        gpu.submit_wait(enc)?;
+        st.gather_s += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let pending: Vec<_> = per_light
+            .iter()
+            .flat_map(|q| q.results.iter().zip(&q.buffers).map(|(out, (_, n))| (out, *n as usize)))
+            .collect();
+        let mut results = gpu.read_many::<GatherResult>(&pending)?.into_iter();
+        st.transfer_s += t.elapsed().as_secs_f64();
+        for q in &mut per_light {
+            let results: Vec<GatherResult> = results.by_ref().take(q.results.len()).flatten().collect();
             st.queries += q.obs.len() as u64;
             // Boundary correction: measured once per light (the radius stays fixed).
             let t = Instant::now();
