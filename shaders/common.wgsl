@@ -72,9 +72,10 @@ fn lobe_geometry(n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec2<f32> {
     let c2 = ch * ch;
     return vec2<f32>((1.0 - c2) / c2, 1.0 / (4.0 * PI * sqrt(ci * co)));
 }
+// By 1/α² (no division per photon once a loop over one query's photons hoists it).
 fn lobe_at(g: vec2<f32>, alpha: f32) -> f32 {
-    let a2 = alpha * alpha;
-    return g.y * exp(-g.x / a2) / a2;
+    let inv_a2 = 1.0 / (alpha * alpha);
+    return g.y * exp(-g.x * inv_a2) * inv_a2;
 }
 fn ward_lobe(n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>, alpha: f32) -> f32 {
     return lobe_at(lobe_geometry(n, wi, wo), alpha);

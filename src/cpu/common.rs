@@ -80,8 +80,8 @@ pub fn lobe_geometry(n: Vec3, wi: Vec3, wo: Vec3) -> [f32; 2] {
 
 /// The lobe from its geometric factor `g` (`lobe_geometry`) and α.
 pub fn lobe_at(g: [f32; 2], alpha: f32) -> f32 {
-    let a2 = alpha * alpha;
-    g[1] * (-g[0] / a2).exp() / a2
+    let inv_a2 = 1.0 / (alpha * alpha);
+    g[1] * (-g[0] * inv_a2).exp() * inv_a2
 }
 
 /// The full isotropic Ward BRDF per RGB channel.

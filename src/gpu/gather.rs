@@ -175,10 +175,10 @@ impl Gatherer {
         prepared
     }
 
-    /// The dispatches that gather at `count` queries from a store's photons (`photons`, gather
-    /// radius `radius`) by its segment lists: one per segment, each summing into `results` (a
-    /// part's photons lie together in the store, so one dispatch per part reads memory that
-    /// stays in the caches, which one dispatch over all parts would not).
+    /// The dispatch that gathers at `count` queries from a store's photons (`photons`, gather
+    /// radius `radius`) by its segment lists: one, each query summing its discs of every part in
+    /// turn (measured: a dispatch per part, each adding into `results`, was about 10% slower on
+    /// lavapipe).
     #[expect(clippy::too_many_arguments, reason = "buffers of one dispatch; a struct would only rename them")]
     pub fn prepare_segments(
         &self,
@@ -192,19 +192,16 @@ impl Gatherer {
         results: &wgpu::Buffer,
     ) -> Vec<PreparedGather> {
         let u = &self.unused;
-        (0..lists.segments.len() as u32)
-            .map(|s| {
-                let uniform = gpu.uniform(
-                    "gather params",
-                    &GatherParams { first_segment: s, ..gather_params(count, 0, 0.0, radius, s > 0) },
-                );
-                let group = gpu.bind(
-                    &self.lists,
-                    &[&uniform, photons, u, u, u, queries, params, results, &lists.offsets, &lists.entries],
-                );
-                PreparedGather { lists: true, group, count }
-            })
-            .collect()
+        let segments = lists.segments.len() as u32;
+        let uniform = gpu.uniform(
+            "gather params",
+            &GatherParams { segments, ..gather_params(count, 0, 0.0, radius, false) },
+        );
+        let group = gpu.bind(
+            &self.lists,
+            &[&uniform, photons, u, u, u, queries, params, results, &lists.offsets, &lists.entries],
+        );
+        vec![PreparedGather { lists: true, group, count }]
     }
 
     /// Records prepared dispatches into `enc`, in one pass.

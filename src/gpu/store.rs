@@ -1,7 +1,7 @@
 //! One light's photon map kept between iterations as `parts` path ranges in one set of buffers,
 //! so that re-weighting the whole map is one dispatch (on lavapipe a dispatch costs about a
-//! millisecond whatever its size) and its disc lists are merged into one pair of buffers
-//! (gathered part by part, which keeps each dispatch's photons in the caches). Each part owns a
+//! millisecond whatever its size) and its disc lists are merged into one pair of buffers,
+//! gathered in one dispatch too. Each part owns a
 //! fixed slot range (a multiple of 64 photons, with room to grow) and is replaced in place when
 //! it is re-traced; slots a part does not fill are gaps (zero links), which `reweight.wgsl`
 //! skips. Each chunk is placed in its grid's order (`store.wgsl`), so a gather disc's photons lie

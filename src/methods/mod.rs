@@ -138,8 +138,9 @@ fn lobe(g: &LobeGeometry, alpha: f32) -> f32 {
     if g.k == 0.0 {
         return 0.0;
     }
-    let a2 = alpha * alpha;
-    g.k * (-g.tan2 / a2).exp() / a2
+    // By 1/α²: a loop over many observations at one α hoists it (no division per term).
+    let inv_a2 = 1.0 / (alpha * alpha);
+    g.k * (-g.tan2 * inv_a2).exp() * inv_a2
 }
 
 /// Geometry of one observation for the specular term: tan²θh and 1 / (4π √(cos θi cos θo)) (0
