@@ -3,7 +3,7 @@
 // was sampled there (ρd/π, or ρs times the Ward lobe) and g the sampling weight stored in its
 // link. The paths (and so the photon positions and the grid) stay; only the powers change.
 //
-// How noisy the re-weighted map is: each workgroup writes (n, ΣY, ΣY²) of its photons' powers
+// How noisy the re-weighted map is: each invocation writes (n, ΣY, ΣY²) of its photons' powers
 // (Y the mean of the channels), from which the host forms the effective sample size
 // (ΣY)² / (n ΣY²): 1 when all photons carry the same power, small when a few carry most of it.
 // A snapshot pass, run with the tracing parameters, leaves the powers as traced and writes the
@@ -16,8 +16,6 @@ struct ReweightParams { power: vec4<f32>, count: u32, snapshot: u32, _pad1: u32,
 @group(0) @binding(2) var<storage, read_write> photons: array<Photon>;
 @group(0) @binding(3) var<storage, read> links: array<PhotonLink>;
 @group(0) @binding(4) var<storage, read_write> sums: array<vec4<f32>>;
-
-var<workgroup> acc: array<vec3<f32>, 64>;
 
 fn path_power(i: u32) -> vec3<f32> {
     var power = R.power.xyz;
@@ -38,30 +36,27 @@ fn path_power(i: u32) -> vec3<f32> {
     return power;
 }
 
+// Photons each invocation re-weights, one after the other, summing them in registers: no
+// workgroup barrier (on lavapipe a barrier and a serial sum cost a third of the pass), and lanes
+// whose photons have short paths take the next instead of idling. Each invocation writes its
+// sums; PHOTONS_PER_SUM divides a store part's slot alignment, so no sum spans two parts.
+const PHOTONS_PER_SUM: u32 = 16u;
+
 @compute @workgroup_size(64)
-fn main(
-    @builtin(global_invocation_id) gid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) lid: u32,
-    @builtin(workgroup_id) wid: vec3<u32>,
-) {
-    let i = flat_id(gid, nwg, 64u);
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let lane = flat_id(gid, nwg, 64u);
+    let first = lane * PHOTONS_PER_SUM;
+    if (first >= R.count) { return; }
     var r = vec3<f32>(0.0);
-    // A zero link (g = 0) is a gap in a store's slot range (a real link has g > 0).
-    if (i < R.count && links[i].g > 0.0) {
+    for (var i = first; i < min(first + PHOTONS_PER_SUM, R.count); i++) {
+        // A zero link (g = 0) is a gap in a store's slot range (a real link has g > 0).
+        if (links[i].g <= 0.0) { continue; }
         let power = path_power(i);
         if (R.snapshot == 0u) {
             photons[i].power = power;
         }
         let y = (power.x + power.y + power.z) / 3.0;
-        r = vec3<f32>(1.0, y, y * y);
+        r += vec3<f32>(1.0, y, y * y);
     }
-    acc[lid] = r;
-    // One barrier and a serial sum (lavapipe pays per barrier, not per add).
-    workgroupBarrier();
-    if (lid == 0u) {
-        var t = vec3<f32>(0.0);
-        for (var k = 0u; k < 64u; k++) { t += acc[k]; }
-        sums[wid.x + wid.y * nwg.x] = vec4<f32>(t, 0.0);
-    }
+    sums[lane] = vec4<f32>(r, 0.0);
 }

@@ -95,7 +95,7 @@ pub struct PhotonChunk {
     pub count: u32,
     /// Its hash grid.
     pub grid: Grid,
-    /// Per re-weighting workgroup: (n, ΣY, ΣY², 0) of its photons' powers Y (the mean of the
+    /// Per re-weighting invocation (`PHOTONS_PER_SUM` photons): (n, ΣY, ΣY², 0) of its photons' powers Y (the mean of the
     /// channels) after the latest re-weighting.
     pub sums: wgpu::Buffer,
 }
@@ -245,7 +245,10 @@ pub fn effective_size(n: f64, sy: f64, syy: f64) -> f64 {
     (sy * sy / (n * syy)).clamp(0.0, 1.0)
 }
 
-/// [`effective_size`] of the re-weighting workgroups' sums (n, ΣY, ΣY², 0).
+/// Photons per re-weighting sum (`PHOTONS_PER_SUM` in `reweight.wgsl`).
+pub const PHOTONS_PER_SUM: u32 = 16;
+
+/// [`effective_size`] of the re-weighting sums (n, ΣY, ΣY², 0).
 pub fn effective_size_of<'a>(sums: impl IntoIterator<Item = &'a [f32; 4]>) -> f64 {
     let (mut n, mut sy, mut syy) = (0f64, 0f64, 0f64);
     for s in sums {
@@ -359,7 +362,7 @@ impl PhotonTracer {
     ) {
         let mut pass = gpu.pass(enc);
         for (group, count) in prepared.iter().flat_map(|p| &p.groups) {
-            gpu.dispatch_in(&mut pass, &self.reweight, &[group], *count, 64);
+            gpu.dispatch_in(&mut pass, &self.reweight, &[group], count.div_ceil(PHOTONS_PER_SUM), 64);
         }
     }
 
@@ -487,7 +490,8 @@ impl PhotonTracer {
             map.stored += stored as u64;
             let tight = gpu.storage_zeroed("photons", stored as u64 * photon_size)?;
             let links = gpu.storage_zeroed("photon links", stored as u64 * link_size)?;
-            let sums = gpu.storage_zeroed("re-weighting sums", gpu.workgroups(stored, 64) as u64 * 16)?;
+            let sums =
+                gpu.storage_zeroed("re-weighting sums", stored.div_ceil(PHOTONS_PER_SUM) as u64 * 16)?;
             let mut enc = gpu.encoder();
             if stored > 0 {
                 enc.copy_buffer_to_buffer(work, 0, &tight, 0, stored as u64 * photon_size);
@@ -499,7 +503,7 @@ impl PhotonTracer {
             if stored > 0 {
                 let mut enc = gpu.encoder();
                 let group = self.reweight_group(gpu, map.path_power, &chunk, params, true);
-                gpu.dispatch(&mut enc, &self.reweight, &[&group], stored, 64);
+                gpu.dispatch(&mut enc, &self.reweight, &[&group], stored.div_ceil(PHOTONS_PER_SUM), 64);
                 gpu.submit_wait(enc)?;
             }
             map.chunks.push(chunk);

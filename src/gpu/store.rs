@@ -8,7 +8,7 @@
 //! together.
 
 use super::context::{Kernel, Slot};
-use super::photons::{effective_size_of, relative_ess, PhotonMap};
+use super::photons::{effective_size_of, relative_ess, PhotonMap, PHOTONS_PER_SUM};
 use super::{shaders, GpuContext};
 use crate::error::{Error, Result};
 use crate::layout::{Photon, PhotonLink, PlaceParams};
@@ -34,7 +34,7 @@ impl StorePlacer {
     }
 }
 
-/// Slots a part's range starts at and grows by (one re-weighting workgroup).
+/// Slots a part's range starts at and grows by (a multiple of the photons per re-weighting sum).
 const ALIGN: u32 = 64;
 
 /// Room a part's range leaves over its first trace's photons (re-traces store a few % more or
@@ -60,7 +60,7 @@ pub struct PhotonStore {
     pub photons: wgpu::Buffer,
     /// Their links, with absolute indices.
     pub links: wgpu::Buffer,
-    /// Per re-weighting workgroup: (n, ΣY, ΣY², 0).
+    /// Per re-weighting invocation (`PHOTONS_PER_SUM` slots): (n, ΣY, ΣY², 0).
     pub sums: wgpu::Buffer,
     /// Slots in all.
     pub slots: u32,
@@ -92,7 +92,7 @@ impl PhotonStore {
         let mut store = PhotonStore {
             photons: gpu.storage_zeroed("store photons", slots as u64 * size_of::<Photon>() as u64)?,
             links: gpu.storage_zeroed("store links", slots as u64 * size_of::<PhotonLink>() as u64)?,
-            sums: gpu.storage_zeroed("store sums", gpu.workgroups(slots, ALIGN) as u64 * 16)?,
+            sums: gpu.storage_zeroed("store sums", slots.div_ceil(PHOTONS_PER_SUM) as u64 * 16)?,
             slots,
             parts,
             path_power: maps.first().map_or([0.0; 4], |m| m.path_power),
@@ -173,7 +173,8 @@ impl PhotonStore {
         self.parts
             .iter()
             .map(|p| {
-                let range = (p.base / ALIGN) as usize..((p.base + p.capacity) / ALIGN) as usize;
+                let range =
+                    (p.base / PHOTONS_PER_SUM) as usize..((p.base + p.capacity) / PHOTONS_PER_SUM) as usize;
                 relative_ess(effective_size_of(sums.get(range).unwrap_or_default()), p.traced_ess)
             })
             .collect()
