@@ -7,6 +7,10 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use glam::Vec3;
+
+fn point(position: Vec3, intensity: Vec3) -> gpu_reflect::capture::Emitter {
+    gpu_reflect::capture::Emitter::Point { position, intensity }
+}
 use gpu_reflect::cpu::common::{pcg, rand};
 use gpu_reflect::gpu::gather::Gatherer;
 use gpu_reflect::gpu::grid::GridBuilder;
@@ -51,9 +55,11 @@ fn kernels(c: &mut Criterion) {
     let opts = PhotonOptions { photons: 500_000, seed: 1, ..Default::default() };
     g.throughput(Throughput::Elements(opts.photons as u64));
     g.bench_function("trace_photons/500k paths, fold (with grid)", |b| {
-        b.iter(|| photons.trace(&gpu, &fold, &fold_gpu, &params, light, Vec3::ONE, &opts).expect("trace"))
+        b.iter(|| {
+            photons.trace(&gpu, &fold, &fold_gpu, &params, &point(light, Vec3::ONE), &opts).expect("trace")
+        })
     });
-    let map = photons.trace(&gpu, &fold, &fold_gpu, &params, light, Vec3::ONE, &opts).expect("trace");
+    let map = photons.trace(&gpu, &fold, &fold_gpu, &params, &point(light, Vec3::ONE), &opts).expect("trace");
     g.throughput(Throughput::Elements(map.stored));
     g.bench_function("reweight/photons of 500k paths", |b| {
         b.iter(|| {

@@ -77,7 +77,15 @@ fn trace_any(o: vec3<f32>, d: vec3<f32>, tmax: f32) -> bool {
     return false;
 }
 
-struct Surface { pos: vec3<f32>, normal: vec3<f32>, geo_normal: vec3<f32>, uv: vec2<f32> }
+// `err` bounds the error of `pos` = o + d·t, which grows with the ray's length and the size of its
+// coordinates (a camera 10 m from a 5 cm object): offsets off the surface add it to the scene's eps.
+struct Surface { pos: vec3<f32>, normal: vec3<f32>, geo_normal: vec3<f32>, uv: vec2<f32>, err: f32 }
+
+// 8 ulps of the largest magnitude that enters o + d·t.
+fn position_error(o: vec3<f32>, t: f32) -> f32 {
+    let a = abs(o);
+    return (max(max(a.x, a.y), a.z) + t) * 1.0e-6;
+}
 
 fn surface_at(o: vec3<f32>, d: vec3<f32>, hit: GpuHit) -> Surface {
     let s = tri_shading[hit.tri];
@@ -87,6 +95,7 @@ fn surface_at(o: vec3<f32>, d: vec3<f32>, hit: GpuHit) -> Surface {
     out.normal = normalize(s.n0.xyz * w + s.n1.xyz * hit.u + s.n2.xyz * hit.v);
     out.uv = s.uv01.xy * w + s.uv01.zw * hit.u + s.uv2.xy * hit.v;
     out.geo_normal = vec3<f32>(s.n0.w, s.n1.w, s.n2.w);
+    out.err = position_error(o, hit.t);
     return out;
 }
 

@@ -85,6 +85,19 @@ fn ward(p: TexelParams, n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32>
     return p.rho_d / PI + vec3<f32>(p.rho_s * ward_lobe(n, wi, wo, p.alpha));
 }
 
+// ---- lights (capture-format.md): (position, 1) of a point light or (direction, 0) of a
+// directional one; `power` is the intensity or the irradiance ----
+struct LightSample { wl: vec3<f32>, dist: f32, e: vec3<f32> }
+// Direction toward the light from p, the distance to it (3e38 for a directional light) and the
+// irradiance a surface facing it receives.
+fn light_at(light: vec4<f32>, power: vec3<f32>, p: vec3<f32>) -> LightSample {
+    if (light.w == 0.0) { return LightSample(light.xyz, 3.0e38, power); }
+    let to = light.xyz - p;
+    let d2 = dot(to, to);
+    let d = sqrt(d2);
+    return LightSample(to / d, d, power / d2);
+}
+
 // ---- ray–triangle (Möller–Trumbore, two-sided) and BVH traversal ----
 fn intersect_triangle(o: vec3<f32>, d: vec3<f32>, tri: GpuTriangle, tmax: f32) -> vec3<f32> {
     let p = cross(d, tri.e2);

@@ -1,12 +1,12 @@
-// Photon emission and tracing from one point light. Photons are stored at every front-facing hit
+// Photon emission and tracing from one point or directional light. Photons are stored at every front-facing hit
 // after the first (direct light is computed exactly elsewhere), each with the link that lets
 // reweight.wgsl recompute its power for new parameters. CPU mirror: src/cpu/trace_photons.rs.
 
 struct PhotonParams {
     light_pos: vec4<f32>,   // xyz; w: 1 − cos θmax of the emission cone (2 = whole sphere)
-    power: vec4<f32>,       // xyz: power of one photon = I · Ω / N
+    power: vec4<f32>,       // xyz: power of one photon = I · Ω / N (point), E · π r² / N (directional)
     bound: vec4<f32>,       // bounding sphere centre xyz, radius w
-    axis: vec4<f32>,        // cone axis xyz
+    axis: vec4<f32>,        // cone axis xyz (directional: toward the light); w: EMIT_CONE or EMIT_DISC
     count: u32,             // photons in this chunk
     first_path: u32,        // global index of the chunk's first photon path
     seed: u32,
@@ -20,6 +20,9 @@ struct PhotonParams {
     _pad2: f32,
     _pad3: f32,
 }
+
+const EMIT_CONE: f32 = 0.0;
+const EMIT_DISC: f32 = 1.0;
 
 @group(0) @binding(0) var<uniform> P: PhotonParams;
 @group(0) @binding(1) var<storage, read> params: array<TexelParams>;
@@ -79,15 +82,24 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             rng = pcg((P.first_path + idx) ^ pcg(P.seed));
             let u1 = rand(&rng);
             let u2 = rand(&rng);
-            d = sample_cone(P.axis.xyz, P.light_pos.w, u1, u2);
-            // Start at the bounding sphere so far lights keep full precision near the object.
-            o = P.light_pos.xyz;
-            let oc = o - P.bound.xyz;
-            let b = dot(oc, d);
-            let disc = b * b - (dot(oc, oc) - P.bound.w * P.bound.w);
-            if (disc < 0.0) { continue; }
-            let t0 = -b - sqrt(disc);
-            if (t0 > 0.0) { o = o + d * max(0.0, t0 - P.bound.w * 1e-3); }
+            if (P.axis.w == EMIT_DISC) {
+                // A directional light: uniform over the bounding sphere's disc facing it, from
+                // just outside the sphere.
+                let r = P.bound.w * sqrt(u1);
+                let phi = 2.0 * PI * u2;
+                o = P.bound.xyz + basis(P.axis.xyz) * vec3<f32>(r * cos(phi), r * sin(phi), P.bound.w * 1.001);
+                d = -P.axis.xyz;
+            } else {
+                d = sample_cone(P.axis.xyz, P.light_pos.w, u1, u2);
+                // Start at the bounding sphere so far lights keep full precision near the object.
+                o = P.light_pos.xyz;
+                let oc = o - P.bound.xyz;
+                let b = dot(oc, d);
+                let disc = b * b - (dot(oc, oc) - P.bound.w * P.bound.w);
+                if (disc < 0.0) { continue; }
+                let t0 = -b - sqrt(disc);
+                if (t0 > 0.0) { o = o + d * max(0.0, t0 - P.bound.w * 1e-3); }
+            }
             power = P.power.xyz;
             link = PhotonLink(NONE, 0u, 0u, 0u, 0.0);
             bounce = 0u;

@@ -104,9 +104,9 @@ pub fn kernels(gpu: &GpuContext, photons: u32, rays: u32) -> Result<KernelReport
     let photon_tracer = PhotonTracer::new(gpu)?;
     let gatherer = Gatherer::new(gpu)?;
     let opts = PhotonOptions { photons, seed: 1, ..Default::default() };
-    let light = Vec3::new(0.15, 0.1, 0.35);
+    let light = crate::capture::Emitter::Point { position: Vec3::new(0.15, 0.1, 0.35), intensity: Vec3::ONE };
     let t = Instant::now();
-    let map = photon_tracer.trace(gpu, &fold, &fold_gpu, &params, light, Vec3::ONE, &opts)?;
+    let map = photon_tracer.trace(gpu, &fold, &fold_gpu, &params, &light, &opts)?;
     let trace_and_grid_s = t.elapsed().as_secs_f64();
     let queries = fold.texel_queries();
     let qbuf = gpu.storage("queries", &queries)?;

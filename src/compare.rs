@@ -83,7 +83,6 @@ pub fn compare(
     shots: Option<crate::capture::ShotList>,
     photons: &crate::gpu::photons::PhotonOptions,
 ) -> crate::Result<CompareReport> {
-    use crate::capture::image_io;
     let tex = capture.desc.texture;
     let scene = crate::estimate::load_scene(capture)?;
     let est = ParamMaps::load(estimate_dir, tex.width, tex.height)?;
@@ -127,10 +126,11 @@ pub fn compare(
         }
     }
     let list = shots.unwrap_or_else(|| capture.shot_list());
-    let real: Vec<image_io::RgbImage> = list
+    let real: Vec<crate::capture::image_io::RgbImage> = list
         .shots
         .iter()
-        .map(|s| image_io::read_rgb(&capture.path(&s.image), capture.desc.image_encoding))
+        .enumerate()
+        .map(|(i, s)| Ok(capture.read_shot(s, &format!("shots[{i}]"))?.masked_radiance()))
         .collect::<crate::Result<_>>()?;
     let renderer = crate::render::Renderer::new(gpu)?;
     let images = renderer.render_shots(

@@ -216,7 +216,8 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
     let real: Vec<RgbImage> = list
         .shots
         .iter()
-        .map(|s| image_io::read_rgb(&cap.path(&s.image), cap.desc.image_encoding))
+        .enumerate()
+        .map(|(i, s)| Ok(cap.read_shot(s, &format!("held-out shot {i}"))?.masked_radiance()))
         .collect::<Result<_>>()?;
     let renderer = Renderer::new(gpu)?;
     // Relit finer than the estimate traces (more photons per disc): the relit images' own photon

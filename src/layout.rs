@@ -200,7 +200,7 @@ pub struct PhotonParams {
     pub power: [f32; 4],
     /// Bounding sphere centre and radius.
     pub bound: [f32; 4],
-    /// Cone axis (w unused).
+    /// Cone axis, or a directional light's direction toward it; w: `EMIT_CONE` or `EMIT_DISC`.
     pub axis: [f32; 4],
     /// Photon paths in this chunk.
     pub count: u32,
@@ -323,15 +323,15 @@ pub struct DiscEntry {
 pub struct ShadeParams {
     /// Camera origin.
     pub origin: [f32; 4],
-    /// Right vector scaled by tan(fov/2)·W/H.
-    pub right: [f32; 4],
-    /// Up vector scaled by tan(fov/2).
-    pub up: [f32; 4],
-    /// Forward unit vector.
-    pub forward: [f32; 4],
-    /// Light position.
+    /// Step of the ray direction per pixel column (`Frame::ray_steps`).
+    pub step_x: [f32; 4],
+    /// Step of the ray direction per pixel row.
+    pub step_y: [f32; 4],
+    /// The ray direction at pixel coordinate (0, 0).
+    pub dir0: [f32; 4],
+    /// Light: (position, 1) or (unit direction toward it, 0).
     pub light_pos: [f32; 4],
-    /// Light intensity.
+    /// Intensity (point) or irradiance (directional).
     pub intensity: [f32; 4],
     /// Image width.
     pub width: u32,

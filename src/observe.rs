@@ -9,7 +9,7 @@
 //! across a silhouette or a crease are left out — and whose value is finite and ≥ 0.
 
 use crate::camera::Frame;
-use crate::capture::image_io::{self, RgbImage};
+use crate::capture::image_io::ShotImage;
 use crate::capture::Capture;
 use crate::error::{Error, Result};
 use crate::gpu::scene::SceneGpu;
@@ -54,7 +54,10 @@ fn check_lights_outside(
 ) -> Result<()> {
     let dirs = sphere_directions(INSIDE_RAYS);
     for &l in lights {
-        let p = Vec3::from(capture.desc.lights[l].position);
+        // A directional light stands outside every object.
+        let crate::capture::Emitter::Point { position: p, .. } = capture.desc.lights[l].emitter() else {
+            continue;
+        };
         let rays: Vec<GpuRay> = dirs
             .iter()
             .map(|d| GpuRay { origin: p.into(), tmax: f32::MAX, dir: (*d).into(), _pad: 0 })
@@ -103,6 +106,7 @@ pub struct Geometry {
     pub lit: Vec<Vec<bool>>,
 }
 
+/// A shadow ray from just off `pos` to `target` (tmax 1: the segment).
 fn offset_ray(pos: Vec3, normal: Vec3, target: Vec3, off: f32) -> GpuRay {
     let o = pos + normal * off;
     let d = target - o;
@@ -134,13 +138,14 @@ impl Geometry {
             .filter_map(|(i, t)| t.map(|t| (i, t.pos, t.normal)))
             .collect();
         let n_texels = scene.atlas.texels.len();
-        // Per texel: faces `target` at a usable angle and a ray to it meets nothing.
-        let visible_from = |target: Vec3| -> Result<Vec<bool>> {
+        // Per texel: faces `target(p)` at a usable angle and a ray to it meets nothing.
+        let visible_from = |target: &dyn Fn(Vec3) -> Vec3| -> Result<Vec<bool>> {
             let facing: Vec<&(usize, Vec3, Vec3)> = covered
                 .iter()
-                .filter(|(_, p, n)| n.dot((target - *p).normalize_or_zero()) >= MIN_COS)
+                .filter(|(_, p, n)| n.dot((target(*p) - *p).normalize_or_zero()) >= MIN_COS)
                 .collect();
-            let rays: Vec<GpuRay> = facing.iter().map(|(_, p, n)| offset_ray(*p, *n, target, off)).collect();
+            let rays: Vec<GpuRay> =
+                facing.iter().map(|(_, p, n)| offset_ray(*p, *n, target(*p), off)).collect();
             let hits = tracer.trace(gpu, scene_gpu, &rays)?;
             let mut visible = vec![false; n_texels];
             for ((i, _, _), hit) in facing.iter().zip(&hits) {
@@ -163,15 +168,14 @@ impl Geometry {
             let hits_raw = tracer.trace(gpu, scene_gpu, &rays)?;
             let hits: Vec<Option<(Vec3, Vec3)>> = hits_raw
                 .iter()
-                .zip(&rays)
-                .map(|(hit, r)| {
+                .map(|hit| {
                     (hit.tri != NONE).then(|| {
                         let t = &scene.mesh.triangles[hit.tri as usize];
-                        (Vec3::from(r.origin) + Vec3::from(r.dir) * hit.t, t.normal(hit.u, hit.v))
+                        (t.point(hit.u, hit.v), t.normal(hit.u, hit.v))
                     })
                 })
                 .collect();
-            let mut visible = visible_from(frame.origin)?;
+            let mut visible = visible_from(&|_| frame.origin)?;
             for (v, t) in visible.iter_mut().zip(&scene.atlas.texels) {
                 *v = *v && t.is_some_and(|t| frame.in_frame(t.pos));
             }
@@ -185,15 +189,17 @@ impl Geometry {
                 return Err(Error::invalid(
                     capture.root.join("capture.json"),
                     format!(
-                        "camera \"{}\" (origin {:?}, target {:?}, fov_y_deg {}) sees no texel of the object; check its pose and field of view, or drop its shots",
-                        view.name, c.origin, c.target, c.fov_y_deg
+                        "camera \"{}\" ({}) sees no texel of the object; check its pose and field of view, or drop its shots",
+                        view.name,
+                        c.describe()
                     ),
                 ));
             }
         }
         let mut lit = vec![Vec::new(); capture.desc.lights.len()];
         for &l in lights {
-            lit[l] = visible_from(Vec3::from(capture.desc.lights[l].position))?;
+            let light = capture.desc.lights[l].emitter();
+            lit[l] = visible_from(&|p| light.shadow_target(p, scene.center, scene.radius))?;
         }
         Ok(Geometry { cameras, lit })
     }
@@ -262,26 +268,23 @@ impl Observations {
                     )
                 })?;
                 let view = &geo.cameras[ci];
-                let img = image_io::read_rgb(&path, capture.desc.image_encoding)?;
-                if (img.width, img.height) != (view.frame.width, view.frame.height) {
-                    return Err(Error::invalid(
-                        &path,
-                        format!(
-                            "image is {}×{} but camera \"{}\" is {}×{}",
-                            img.width, img.height, shot.camera, view.frame.width, view.frame.height
-                        ),
-                    ));
-                }
-                let bad = img.pixels.iter().filter(|p| p.iter().any(|v| !v.is_finite() || *v < 0.0)).count();
+                let img = capture.shot_image(si)?;
+                let bad = img.bad;
                 if bad > 0 {
                     log::warn!(
                         "{}: {bad} of {} pixels are NaN, infinite or negative; they are masked (not used)",
                         path.display(),
-                        img.pixels.len()
+                        img.image.pixels.len()
                     );
                 }
-                let light = &capture.desc.lights[shot.light];
-                let (lp, li) = (Vec3::from(light.position), Vec3::from(light.intensity));
+                if img.clipped > 0 {
+                    log::info!(
+                        "{}: {} clipped pixels (at the saturation level) give no observation",
+                        path.display(),
+                        img.clipped
+                    );
+                }
+                let light = capture.desc.lights[shot.light].emitter();
                 let lit = &geo.lit[shot.light];
                 let mut out = Vec::new();
                 for (t, texel) in scene.atlas.texels.iter().enumerate() {
@@ -293,11 +296,9 @@ impl Observations {
                         continue;
                     }
                     let Some(radiance) = sample(&img, view, texel.pos, texel.normal) else { continue };
-                    let to_light = lp - texel.pos;
-                    let d2 = to_light.length_squared();
-                    let wi = to_light / d2.sqrt();
+                    let (wi, _, e) = light.incident(texel.pos);
                     let wo = (view.frame.origin - texel.pos).normalize();
-                    let e_direct = li * texel.normal.dot(wi) / d2;
+                    let e_direct = e * texel.normal.dot(wi);
                     out.push((
                         t as u32,
                         Observation {
@@ -350,15 +351,14 @@ impl Observations {
     }
 }
 
-/// Radiance at the projection of `pos`, bilinear over the clean pixels that see its surface.
-fn sample(img: &RgbImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option<Vec3> {
+/// Radiance at the projection of `pos`, bilinear over the usable pixels that see its surface.
+fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option<Vec3> {
     let f = &view.frame;
     let (px, py, z) = f.project(pos)?;
-    let h = f.height as f32;
     let (px, py) = (px - 0.5, py - 0.5);
     let (x0, y0) = (px.floor(), py.floor());
     let (fx, fy) = (px - x0, py - y0);
-    let footprint = 2.0 * f.up.length() / h * z;
+    let footprint = 2.0 * f.pixel_size(z);
     let (mut sum, mut weight) = (Vec3::ZERO, 0.0f32);
     for (dx, dy, wgt) in
         [(0, 0, (1.0 - fx) * (1.0 - fy)), (1, 0, fx * (1.0 - fy)), (0, 1, (1.0 - fx) * fy), (1, 1, fx * fy)]
@@ -372,11 +372,10 @@ fn sample(img: &RgbImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option<
         if !same_surface(pos, normal, q, m, footprint) {
             continue;
         }
-        let v = img.pixels[i];
-        if v.iter().any(|c| !c.is_finite() || *c < 0.0) {
+        if !img.usable[i] {
             continue;
         }
-        sum += Vec3::from(v) * wgt;
+        sum += Vec3::from(img.image.pixels[i]) * wgt;
         weight += wgt;
     }
     (weight >= MIN_WEIGHT).then(|| sum / weight)

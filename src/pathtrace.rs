@@ -6,6 +6,7 @@
 use crate::bvh::Bvh;
 use crate::camera::Frame;
 use crate::capture::image_io::RgbImage;
+use crate::capture::Emitter;
 use crate::cpu::trace_rays::texel_of;
 use crate::layout::{TexelParams, NONE};
 use crate::maps::ParamMaps;
@@ -95,13 +96,13 @@ fn lookup<'a>(scene: &Scene, maps: &'a ParamMaps, uv: glam::Vec2) -> &'a TexelPa
     &maps.texels[texel_of(uv, scene.tex_w(), scene.tex_h()) as usize]
 }
 
-/// Radiance along the ray (o, d) under one point light.
+/// Radiance along the ray (o, d) under one light.
 #[expect(clippy::too_many_arguments, reason = "the per-path state of a small recursive estimator")]
 fn radiance(
     scene: &Scene,
     bvh: &Bvh,
     maps: &ParamMaps,
-    light: (Vec3, Vec3),
+    light: &Emitter,
     o: Vec3,
     d: Vec3,
     opts: &PathOptions,
@@ -124,14 +125,14 @@ fn radiance(
         let wo = -d;
         let n = s.normal;
         let p = lookup(scene, maps, s.uv);
-        // Next-event estimation toward the point light.
-        let to_l = light.0 - s.pos;
-        let dist = to_l.length();
-        let wl = to_l / dist;
+        // Next-event estimation toward the light; the offset grows with the hit's own error
+        // (a far camera's rays).
+        let (wl, dist, e) = light.incident(s.pos);
+        let eps = scene.eps + s.err;
         if (direct || depth > 0) && s.geo_normal.dot(wl) > 0.0 && n.dot(wl) > 0.0 {
-            let origin = s.pos + s.geo_normal * scene.eps;
-            if !bvh.trace_any(origin, wl, dist - 2.0 * scene.eps) {
-                total += throughput * brdf(p, n, wl, wo) * light.1 * n.dot(wl) / (dist * dist);
+            let origin = s.pos + s.geo_normal * eps;
+            if !bvh.trace_any(origin, wl, dist.min(f32::MAX) - 2.0 * eps) {
+                total += throughput * brdf(p, n, wl, wo) * e * n.dot(wl);
             }
         }
         let u = match (depth, first) {
@@ -150,7 +151,7 @@ fn radiance(
             }
             throughput /= q;
         }
-        o = s.pos + s.geo_normal * scene.eps;
+        o = s.pos + s.geo_normal * eps;
         d = wi;
     }
     total
@@ -173,13 +174,12 @@ fn stratified(k: u32, n: u32, rng: &mut SplitMix) -> [f32; 3] {
     }
 }
 
-/// Renders one view under one point light (`position`, `intensity`): pixel-centre rays, as the
-/// capture format defines pixels.
+/// Renders one view under one light: pixel-centre rays, as the capture format defines pixels.
 pub fn render(
     scene: &Scene,
     maps: &ParamMaps,
     frame: &Frame,
-    light: (Vec3, Vec3),
+    light: &Emitter,
     opts: &PathOptions,
 ) -> RgbImage {
     render_parts(scene, maps, frame, light, opts, true)
@@ -190,7 +190,7 @@ pub fn render_parts(
     scene: &Scene,
     maps: &ParamMaps,
     frame: &Frame,
-    light: (Vec3, Vec3),
+    light: &Emitter,
     opts: &PathOptions,
     direct: bool,
 ) -> RgbImage {

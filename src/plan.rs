@@ -5,7 +5,6 @@
 use crate::capture::Capture;
 use crate::observe::{classify, Class, ClassifyOptions, Geometry};
 use crate::scene::Scene;
-use glam::Vec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -65,7 +64,7 @@ pub fn light_counts(
     alpha: impl Fn(usize) -> f32 + Sync,
     opts: &ClassifyOptions,
 ) -> Vec<(u8, u8)> {
-    let lp = Vec3::from(capture.desc.lights[l].position);
+    let light = capture.desc.lights[l].emitter();
     let cams: Vec<usize> = capture
         .desc
         .shots
@@ -84,7 +83,7 @@ pub fn light_counts(
             if lit.is_empty() || !lit[t] {
                 return (0, 0);
             }
-            let wi = (lp - texel.pos).normalize();
+            let wi = light.incident(texel.pos).0;
             let (mut d, mut s) = (0u8, 0u8);
             for &c in &cams {
                 let view = &geo.cameras[c];

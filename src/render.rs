@@ -3,7 +3,7 @@
 
 use crate::camera::Frame;
 use crate::capture::image_io::RgbImage;
-use crate::capture::ShotList;
+use crate::capture::{Emitter, ShotList};
 use crate::coverage::disc_coverage;
 use crate::error::Result;
 use crate::gpu::gather::Gatherer;
@@ -80,11 +80,11 @@ impl Renderer {
         maps: &ParamMaps,
         params: &wgpu::Buffer,
         frame: &Frame,
-        light: (Vec3, Vec3),
+        light: &Emitter,
         map: Option<&PhotonMap>,
     ) -> Result<RgbImage> {
         let mut enc = gpu.encoder();
-        let view = self.shader.record(gpu, &mut enc, scene, scene_gpu, params, frame, light.0, light.1)?;
+        let view = self.shader.record(gpu, &mut enc, scene, scene_gpu, params, frame, light)?;
         let results = gpu.storage_zeroed("gather results", view.count as u64 * 32)?;
         if let Some(map) = map {
             self.gatherer.record(gpu, &mut enc, &[(map, None)], &view.queries, view.count, params, &results);
@@ -132,12 +132,9 @@ impl Renderer {
         lights.dedup();
         let mut done = 0;
         for li in lights {
-            let l = &shots.lights[li];
-            let light = (Vec3::from(l.position), Vec3::from(l.intensity));
+            let light = shots.lights[li].emitter();
             let map = match mode {
-                Light::Global => {
-                    Some(self.tracer.trace(gpu, scene, &scene_gpu, &params, light.0, light.1, opts)?)
-                }
+                Light::Global => Some(self.tracer.trace(gpu, scene, &scene_gpu, &params, &light, opts)?),
                 Light::Direct => None,
             };
             for (i, shot) in shots.shots.iter().enumerate().filter(|(_, s)| s.light == li) {
@@ -150,7 +147,7 @@ impl Renderer {
                     maps,
                     &params,
                     &frame,
-                    light,
+                    &light,
                     map.as_ref(),
                 )?);
                 done += 1;

@@ -109,7 +109,76 @@ pub fn fold(size: f32, n: u32, tex: u32) -> Mesh {
 }
 
 /// Built-in scenes of `gpu-reflect synth`.
-pub const SCENES: &[&str] = &["fold-diffuse", "fold-glossy", "corner", "duck", "pig"];
+pub const SCENES: &[&str] =
+    &["fold-diffuse", "fold-glossy", "corner", "duck", "pig", "ball", "ball-directional"];
+
+/// Radius of the real-capture look-alike's ball (m).
+const BALL_RADIUS: f32 = 0.05;
+
+/// An open, camera-facing hemisphere of radius `r` (+z side), as a scan of a ball's front half
+/// gives: a centre vertex and `rings × segments` more (4 097 vertices, 8 128 triangles at 64 ×
+/// 64), smooth outward normals, one UV chart by orthographic projection along z.
+pub fn hemisphere(r: f32, rings: u32, segments: u32) -> Mesh {
+    let vertex = |i: u32, j: u32| {
+        let theta = (i as f32 / rings as f32) * 0.5 * PI;
+        let phi = 2.0 * PI * j as f32 / segments as f32;
+        let n = Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos());
+        (n * r, n, Vec2::new(0.5 + 0.49 * n.x, 0.5 + 0.49 * n.y))
+    };
+    let tri = |a: (Vec3, Vec3, Vec2), b: (Vec3, Vec3, Vec2), c: (Vec3, Vec3, Vec2)| Triangle {
+        p: [a.0, b.0, c.0],
+        n: [a.1, b.1, c.1],
+        uv: [a.2, b.2, c.2],
+    };
+    let mut tris = Vec::new();
+    for j in 0..segments {
+        let j1 = (j + 1) % segments;
+        tris.push(tri(vertex(0, 0), vertex(1, j), vertex(1, j1)));
+        for i in 1..rings {
+            let (a, b, c, d) = (vertex(i, j), vertex(i + 1, j), vertex(i + 1, j1), vertex(i, j1));
+            tris.push(tri(a, b, c));
+            tris.push(tri(a, c, d));
+        }
+    }
+    Mesh::from_triangles(tris)
+}
+
+/// The real-capture look-alike: a glossy ball's scanned front half painted in two colours
+/// (bands across it), one ρs and α (a highlight a few pixels across).
+pub fn ball(size: u32) -> (Mesh, ParamMaps) {
+    let mesh = hemisphere(BALL_RADIUS, 64, 64);
+    let orange = mat([0.65, 0.32, 0.18], 0.25, 0.08);
+    let blue = mat([0.22, 0.4, 0.68], 0.25, 0.08);
+    let regions = vec![Region {
+        chart: Chart(Vec2::ZERO, Vec2::ONE),
+        material: Box::new(move |u, v| if ((u + 0.5 * v) * 5.0) as i32 % 2 == 0 { orange } else { blue }),
+    }];
+    (mesh, paint(size, &regions))
+}
+
+/// The ball's camera: a long lens 10 m away (fov_y ≈ 0.78°), calibrated as a real one is, with
+/// fx ≠ fy and the principal point off the image centre (set per image size in `write_capture`).
+fn ball_cameras() -> Vec<(String, Camera)> {
+    vec![("tele".into(), Camera::look_at(Vec3::new(0.0, 0.0, 10.0), Vec3::ZERO, Vec3::Y, 0.78, 192, 192))]
+}
+
+/// The ball's rig: 64 lights on an 8 × 8 grid of directions within ±24° of the view, 1 km away
+/// (point lights of intensity 10⁶, irradiance 1 at the ball) or directional (irradiance 1).
+pub fn ball_rig(directional: bool) -> Vec<Light> {
+    let mut lights = Vec::new();
+    for j in 0..8 {
+        for i in 0..8 {
+            let (ax, ay) = ((i as f32 - 3.5) / 3.5 * 24.0, (j as f32 - 3.5) / 3.5 * 24.0);
+            let d = Vec3::new(ax.to_radians().tan(), ay.to_radians().tan(), 1.0).normalize();
+            lights.push(if directional {
+                Light::directional(d, Vec3::ONE)
+            } else {
+                Light::point(d * 1000.0, Vec3::splat(1.0e6))
+            });
+        }
+    }
+    lights
+}
 
 /// Settings of a synthetic capture.
 #[derive(Clone, Debug)]
@@ -459,7 +528,7 @@ fn corner_cameras() -> Vec<(String, Camera)> {
         let mut cam = look(centre + dir * 0.45, centre, 30.0);
         if normal.y > 0.5 {
             // Looking down at the floor: "up" is along the walls' diagonal, not the view.
-            cam.up = (-lean).into();
+            cam.up = Some((-lean).into());
         }
         cam
     };
@@ -486,7 +555,8 @@ fn animal_cameras() -> Vec<(String, Camera)> {
         .collect()
 }
 
-/// A built-in scene: mesh, truth maps and camera stations (each with its own light rig).
+/// A built-in scene: mesh, truth maps and camera stations (each with its own light rig, or all
+/// under one shared rig).
 pub struct SynthScene {
     /// Geometry with its UV atlas.
     pub mesh: Mesh,
@@ -494,17 +564,16 @@ pub struct SynthScene {
     pub truth: ParamMaps,
     /// Camera stations by name.
     pub cameras: Vec<(String, Camera)>,
+    /// A rig every station is shot under; `None`: the paper's rig around each station.
+    pub rig: Option<Vec<Light>>,
+    /// Whether the scene stands for real photographs: calibrated cameras (fx ≠ fy, principal
+    /// point off centre) written as world_to_camera + intrinsics, and PNG images exposed so that
+    /// the brightest highlights clip.
+    pub real: bool,
 }
 
 fn look(origin: Vec3, target: Vec3, fov_y_deg: f32) -> Camera {
-    Camera {
-        origin: origin.into(),
-        target: target.into(),
-        up: [0.0, 1.0, 0.0],
-        fov_y_deg,
-        width: 64,
-        height: 64,
-    }
+    Camera::look_at(origin, target, Vec3::Y, fov_y_deg, 64, 64)
 }
 
 /// The fold's three stations: one on the bisector that sees both plates at 45° (diffuse-only
@@ -526,13 +595,19 @@ fn fold_cameras() -> Vec<(String, Camera)> {
 
 /// Mesh, truth maps and cameras of a built-in scene with `size × size` texels.
 pub fn scene(name: &str, size: u32) -> Result<SynthScene> {
+    let plain = |mesh, truth, cameras| SynthScene { mesh, truth, cameras, rig: None, real: false };
     if name == "corner" {
         let (mesh, truth) = corner(size);
-        return Ok(SynthScene { mesh, truth, cameras: corner_cameras() });
+        return Ok(plain(mesh, truth, corner_cameras()));
     }
     if name == "duck" || name == "pig" {
         let (mesh, truth) = if name == "duck" { duck(size) } else { pig(size) };
-        return Ok(SynthScene { mesh, truth, cameras: animal_cameras() });
+        return Ok(plain(mesh, truth, animal_cameras()));
+    }
+    if name == "ball" || name == "ball-directional" {
+        let (mesh, truth) = ball(size);
+        let rig = Some(ball_rig(name == "ball-directional"));
+        return Ok(SynthScene { mesh, truth, cameras: ball_cameras(), rig, real: true });
     }
     let (mesh, truth) = match name {
         "fold-diffuse" => (fold(0.2, 16, size), ParamMaps::uniform(size, size, [0.8, 0.8, 0.8], 0.0, 0.2)),
@@ -546,21 +621,32 @@ pub fn scene(name: &str, size: u32) -> Result<SynthScene> {
             )))
         }
     };
-    Ok(SynthScene { mesh, truth, cameras: fold_cameras() })
+    Ok(plain(mesh, truth, fold_cameras()))
 }
 
 /// The paper's rig: 60 point lights on a 10 × 6 grid at 5 cm spacing around the camera.
 pub fn rig(cam: &Camera, intensity: f32) -> Vec<Light> {
     let frame = Frame::new(cam);
-    let (right, up) = (frame.right.normalize(), frame.up.normalize());
+    let (right, up) = (frame.x_axis, frame.up());
     let mut lights = Vec::new();
     for j in 0..6 {
         for i in 0..10 {
             let p = frame.origin + right * (i as f32 - 4.5) * 0.05 + up * (j as f32 - 2.5) * 0.05;
-            lights.push(Light { position: p.into(), intensity: [intensity; 3] });
+            lights.push(Light::point(p, Vec3::splat(intensity)));
         }
     }
     lights
+}
+
+/// `cam` as a calibrated real camera: fy 0.3% above fx and the principal point off the image
+/// centre (1.3% of the width right, 0.9% of the height up), in the version-2 form.
+fn calibrated(cam: &Camera) -> Camera {
+    let mut p = cam.pinhole();
+    let (w, h) = (p.width as f64, p.height as f64);
+    p.k.fy = p.k.fx * 1.003;
+    p.k.cx = 0.5 * w + 0.013 * w;
+    p.k.cy = 0.5 * h - 0.009 * h;
+    Camera::from_pinhole(&p)
 }
 
 fn add_noise(img: &mut RgbImage, sigma: f32, seed: u64) {
@@ -587,7 +673,7 @@ pub fn write_capture(
     opts: &SynthOptions,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<()> {
-    let SynthScene { mesh, truth, cameras: stations } = scene(name, opts.size)?;
+    let SynthScene { mesh, truth, cameras: stations, rig: shared_rig, real } = scene(name, opts.size)?;
     let scene = Scene::new(mesh, opts.size, opts.size);
     scene.mesh.save_obj(&out.join("mesh.obj"))?;
     truth.save(&out.join("truth"))?;
@@ -597,20 +683,32 @@ pub fn write_capture(
     for (name, mut cam) in stations {
         cam.width = opts.image;
         cam.height = opts.image;
-        let first = lights.len();
-        lights.extend(rig(&cam, 0.25));
-        for li in first..lights.len() {
+        if real {
+            cam = calibrated(&cam);
+        }
+        let range = match &shared_rig {
+            Some(r) => {
+                lights = r.clone();
+                0..r.len()
+            }
+            None => {
+                let first = lights.len();
+                lights.extend(rig(&cam, 0.25));
+                first..lights.len()
+            }
+        };
+        for li in range {
             if opts.lights.as_ref().is_some_and(|l| !l.contains(&li)) {
                 continue;
             }
-            shots.push(Shot {
-                camera: name.clone(),
-                light: li,
-                image: format!(
+            shots.push(Shot::new(
+                name.clone(),
+                li,
+                format!(
                     "images/{name}_l{li:03}.{}",
                     if opts.images == ImageKind::Exr { "exr" } else { "png" }
                 ),
-            });
+            ));
         }
         cameras.insert(name, cam);
     }
@@ -619,10 +717,9 @@ pub fn write_capture(
     for (k, shot) in render.iter().enumerate() {
         crate::cancel::check()?;
         let frame = Frame::new(&cameras[&shot.camera]);
-        let l = &lights[shot.light];
-        let light = (glam::Vec3::from(l.position), glam::Vec3::from(l.intensity));
+        let light = lights[shot.light].emitter();
         let popts = PathOptions { spp: opts.spp, seed: opts.seed ^ (k as u64) << 32, ..Default::default() };
-        let mut img = pathtrace::render(&scene, &truth, &frame, light, &popts);
+        let mut img = pathtrace::render(&scene, &truth, &frame, &light, &popts);
         if opts.noise > 0.0 {
             add_noise(&mut img, opts.noise, opts.seed + k as u64);
         }
@@ -635,11 +732,26 @@ pub fn write_capture(
     }
     if opts.images != ImageKind::Exr && !opts.plan_only {
         // PNG holds [0, 1]: scale every image and every light alike (radiance is linear in the
-        // intensity) so the brightest pixel fits.
-        let max = rendered.iter().flat_map(|i| i.pixels.iter().flatten()).fold(0.0f32, |m, v| m.max(*v));
-        let scale = if max > 0.98 { 0.98 / max } else { 1.0 };
+        // intensity) so the brightest pixel fits; a real-looking capture is exposed as a
+        // photographer would, for the diffuse body, so the brightest highlights clip.
+        let scale = if real {
+            let mut v: Vec<f32> = rendered
+                .iter()
+                .flat_map(|i| i.pixels.iter().flatten().copied())
+                .filter(|v| *v > 0.0)
+                .collect();
+            v.sort_by(f32::total_cmp);
+            v.get(v.len().saturating_sub(1) * 995 / 1000).map_or(1.0, |q| 0.9 / q)
+        } else {
+            let max = rendered.iter().flat_map(|i| i.pixels.iter().flatten()).fold(0.0f32, |m, v| m.max(*v));
+            if max > 0.98 {
+                0.98 / max
+            } else {
+                1.0
+            }
+        };
         for l in &mut lights {
-            l.intensity = l.intensity.map(|v| v * scale);
+            *l = l.scaled(scale);
         }
         for (shot, img) in shots.iter().zip(&mut rendered) {
             img.pixels.iter_mut().flatten().for_each(|v| *v *= scale);
@@ -653,11 +765,12 @@ pub fn write_capture(
         cameras,
         lights,
         shots,
-        image_encoding: if opts.images == ImageKind::Png8 {
+        image_encoding: Some(if opts.images == ImageKind::Png8 {
             ImageEncoding::Srgb
         } else {
             ImageEncoding::Linear
-        },
+        }),
+        saturation: None,
         truth: Some(Truth {
             diffuse: "truth/diffuse.exr".into(),
             specular: "truth/specular.exr".into(),

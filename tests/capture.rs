@@ -199,12 +199,12 @@ fn synth_png_captures_match_the_exr_capture() {
             .unwrap();
         let png = Capture::load(&d).unwrap();
         // The lights were scaled so the images fit; the radiance scaled with them.
-        let scale = png.desc.lights[0].intensity[0] / exr.desc.lights[0].intensity[0];
+        let scale = png.desc.lights[0].intensity.unwrap()[0] / exr.desc.lights[0].intensity.unwrap()[0];
         assert!(scale > 0.0 && scale <= 1.0, "{kind:?}: scale {scale}");
         for (a, b) in exr.desc.shots.iter().zip(&png.desc.shots).step_by(37) {
             assert!(b.image.ends_with(".png"));
-            let x = image_io::read_rgb(&exr.path(&a.image), exr.desc.image_encoding).unwrap();
-            let y = image_io::read_rgb(&png.path(&b.image), png.desc.image_encoding).unwrap();
+            let x = image_io::read_rgb(&exr.path(&a.image), exr.desc.encoding_of(a)).unwrap();
+            let y = image_io::read_rgb(&png.path(&b.image), png.desc.encoding_of(b)).unwrap();
             for (p, q) in x.pixels.iter().zip(&y.pixels) {
                 for c in 0..3 {
                     let want = p[c] * scale;

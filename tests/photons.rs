@@ -4,6 +4,10 @@
 mod common;
 
 use glam::Vec3;
+
+fn point(position: Vec3, intensity: Vec3) -> gpu_reflect::capture::Emitter {
+    gpu_reflect::capture::Emitter::Point { position, intensity }
+}
 use gpu_reflect::cpu;
 use gpu_reflect::gpu::gather::{Gatherer, COS_NORMAL};
 use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
@@ -41,7 +45,8 @@ fn fold_setup() -> Setup {
 const LIGHT: Vec3 = Vec3::new(0.12, 0.08, 0.35);
 
 fn gather_texels(s: &Setup, opts: &PhotonOptions) -> (Vec<GatherResult>, u32) {
-    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, opts).unwrap();
+    let map =
+        s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), opts).unwrap();
     let queries = s.scene.texel_queries();
     let qbuf = s.gpu.storage("queries", &queries).unwrap();
     (s.gatherer.gather(&s.gpu, &map, &qbuf, queries.len() as u32, &s.params).unwrap(), map.overflows)
@@ -56,9 +61,10 @@ fn sorted_by_key(mut p: Vec<Photon>) -> Vec<Photon> {
 fn gpu_photons_match_the_cpu_reference() {
     let s = fold_setup();
     let opts = PhotonOptions { photons: 120_000, seed: 3, ..Default::default() };
-    let p = photon_params(&s.scene, LIGHT, Vec3::ONE, &opts, 0, opts.photons, 400_000);
+    let p = photon_params(&s.scene, &point(LIGHT, Vec3::ONE), &opts, 0, opts.photons, 400_000);
     let (cpu_photons, cpu_links) = cpu::trace_photons::trace_photons(&s.scene.bvh, &s.maps.texels, &p);
-    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let map =
+        s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), &opts).unwrap();
     assert_eq!(map.chunks.len(), 1);
     let gpu_photons =
         sorted_by_key(s.gpu.read::<Photon>(&map.chunks[0].photons, map.chunks[0].count as usize).unwrap());
@@ -121,7 +127,8 @@ fn other_maps() -> ParamMaps {
 fn gpu_reweighting_matches_the_cpu_reference() {
     let s = fold_setup();
     let opts = PhotonOptions { photons: 60_000, seed: 8, ..Default::default() };
-    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let map =
+        s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), &opts).unwrap();
     let chunk = &map.chunks[0];
     let n = chunk.count as usize;
     let traced = s.gpu.read::<Photon>(&chunk.photons, n).unwrap();
@@ -165,7 +172,8 @@ fn a_reweighted_map_estimates_the_new_parameters() {
     let queries = s.scene.texel_queries();
     let qbuf = s.gpu.storage("queries", &queries).unwrap();
     let opts = PhotonOptions { photons: 400_000, seed: 31, radius, ..Default::default() };
-    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let map =
+        s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), &opts).unwrap();
     let mut enc = s.gpu.encoder();
     s.tracer.record_reweight(&s.gpu, &mut enc, &map, &other_params);
     s.gpu.submit_wait(enc).unwrap();
@@ -173,7 +181,7 @@ fn a_reweighted_map_estimates_the_new_parameters() {
     let direct_opts = PhotonOptions { seed: 32, ..opts };
     let direct_map = s
         .tracer
-        .trace(&s.gpu, &s.scene, &s.scene_gpu, &other_params, LIGHT, Vec3::ONE, &direct_opts)
+        .trace(&s.gpu, &s.scene, &s.scene_gpu, &other_params, &point(LIGHT, Vec3::ONE), &direct_opts)
         .unwrap();
     let direct = s.gatherer.gather(&s.gpu, &direct_map, &qbuf, queries.len() as u32, &other_params).unwrap();
     // Compare sums over all texels per channel (irradiance and lobe radiance).
@@ -194,7 +202,8 @@ fn a_reweighted_map_estimates_the_new_parameters() {
 fn gpu_grid_matches_the_cpu_reference_exactly() {
     let s = fold_setup();
     let opts = PhotonOptions { photons: 30_000, seed: 9, radius: Some(0.01), ..Default::default() };
-    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let map =
+        s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), &opts).unwrap();
     let chunk = &map.chunks[0];
     let photons = s.gpu.read::<Photon>(&chunk.photons, chunk.count as usize).unwrap();
     let g = GridParams {
@@ -214,7 +223,8 @@ fn gpu_grid_matches_the_cpu_reference_exactly() {
 fn gpu_gather_matches_brute_force() {
     let s = fold_setup();
     let opts = PhotonOptions { photons: 40_000, seed: 5, radius: Some(0.012), ..Default::default() };
-    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let map =
+        s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), &opts).unwrap();
     let photons = s.gpu.read::<Photon>(&map.chunks[0].photons, map.chunks[0].count as usize).unwrap();
     let mut queries = s.scene.texel_queries();
     // View from a camera-like direction so the specular lobe term is exercised.
@@ -258,7 +268,8 @@ fn viewed_queries(s: &Setup) -> Vec<gpu_reflect::layout::GatherQuery> {
 fn gpu_disc_lists_match_the_cpu_reference_and_the_grid_gather() {
     let s = fold_setup();
     let opts = PhotonOptions { photons: 40_000, seed: 6, radius: Some(0.012), ..Default::default() };
-    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let map =
+        s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), &opts).unwrap();
     let queries = viewed_queries(&s);
     let n = queries.len() as u32;
     let qbuf = s.gpu.storage("queries", &queries).unwrap();
@@ -325,7 +336,8 @@ fn gpu_disc_lists_match_the_cpu_reference_and_the_grid_gather() {
 fn effective_sample_size_matches_the_cpu_reference() {
     let s = fold_setup();
     let opts = PhotonOptions { photons: 60_000, seed: 12, ..Default::default() };
-    let map = s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, LIGHT, Vec3::ONE, &opts).unwrap();
+    let map =
+        s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), &opts).unwrap();
     let chunk = &map.chunks[0];
     let n = chunk.count as usize;
     let traced = s.gpu.read::<Photon>(&chunk.photons, n).unwrap();
@@ -399,7 +411,7 @@ fn closed_sphere_indirect_irradiance_is_uniform() {
     let opts = PhotonOptions { photons: n, seed: 17, radius: Some(radius), ..Default::default() };
     let map = s
         .tracer
-        .trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, light, Vec3::splat(intensity), &opts)
+        .trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(light, Vec3::splat(intensity)), &opts)
         .unwrap();
     let queries = s.scene.texel_queries();
     let qbuf = s.gpu.storage("queries", &queries).unwrap();
@@ -440,8 +452,7 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
                 &s.scene,
                 &s.scene_gpu,
                 &s.params,
-                LIGHT,
-                Vec3::ONE,
+                &point(LIGHT, Vec3::ONE),
                 &opts,
                 k * 20_000..(k + 1) * 20_000,
             )
@@ -550,8 +561,7 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
             &s.scene,
             &s.scene_gpu,
             &s.params,
-            LIGHT,
-            Vec3::ONE,
+            &point(LIGHT, Vec3::ONE),
             &PhotonOptions { seed: 99, ..opts.clone() },
             20_000..40_000,
         )

@@ -19,7 +19,7 @@ fn shot_list(cam: Camera, light: CaptureLight) -> ShotList {
     ShotList {
         cameras: BTreeMap::from([("cam".to_string(), cam)]),
         lights: vec![light],
-        shots: vec![Shot { camera: "cam".into(), light: 0, image: "cam_l0.exr".into() }],
+        shots: vec![Shot::new("cam", 0, "cam_l0.exr")],
     }
 }
 
@@ -28,15 +28,15 @@ fn plane_direct_light_equals_the_analytic_ward_value() {
     let gpu = common::gpu();
     let scene = Scene::new(synth::plane(1.0, 4), 16, 16);
     let maps = ParamMaps::uniform(16, 16, [0.5, 0.4, 0.3], 0.25, 0.12);
-    let cam = Camera {
-        origin: [0.2, 0.3, 1.5],
-        target: [0.0, 0.0, 0.0],
-        up: [0.0, 1.0, 0.0],
-        fov_y_deg: 40.0,
-        width: 96,
-        height: 80,
-    };
-    let light = CaptureLight { position: [-0.25, 0.3, 0.9], intensity: [1.0, 0.8, 1.2] };
+    let cam = Camera::look_at(
+        glam::Vec3::from([0.2, 0.3, 1.5]),
+        glam::Vec3::from([0.0, 0.0, 0.0]),
+        glam::Vec3::from([0.0, 1.0, 0.0]),
+        40.0,
+        96,
+        80,
+    );
+    let light = CaptureLight::point(glam::Vec3::from([-0.25, 0.3, 0.9]), glam::Vec3::from([1.0, 0.8, 1.2]));
     let list = shot_list(cam.clone(), light.clone());
     let renderer = Renderer::new(&gpu).unwrap();
     let img = renderer
@@ -44,7 +44,9 @@ fn plane_direct_light_equals_the_analytic_ward_value() {
         .unwrap();
     let frame = Frame::new(&cam);
     let n = Vec3::Z;
-    let (lp, li) = (Vec3::from(light.position), Vec3::from(light.intensity));
+    let gpu_reflect::capture::Emitter::Point { position: lp, intensity: li } = light.emitter() else {
+        unreachable!()
+    };
     let mut checked = 0;
     let mut specular_seen = 0.0f32;
     for py in 0..cam.height {
@@ -85,15 +87,15 @@ fn gpu_render_matches_the_independent_path_tracer_on_a_glossy_fold() {
     let gpu = common::gpu();
     let scene = Scene::new(synth::fold(0.2, 8, 32), 32, 32);
     let maps = ParamMaps::uniform(32, 32, [0.75, 0.6, 0.45], 0.2, 0.18);
-    let cam = Camera {
-        origin: [0.05, 0.08, 0.45],
-        target: [0.0, 0.0, 0.06],
-        up: [0.0, 1.0, 0.0],
-        fov_y_deg: 38.0,
-        width: 48,
-        height: 48,
-    };
-    let light = CaptureLight { position: [0.16, 0.1, 0.3], intensity: [0.05, 0.05, 0.05] };
+    let cam = Camera::look_at(
+        glam::Vec3::from([0.05, 0.08, 0.45]),
+        glam::Vec3::from([0.0, 0.0, 0.06]),
+        glam::Vec3::from([0.0, 1.0, 0.0]),
+        38.0,
+        48,
+        48,
+    );
+    let light = CaptureLight::point(glam::Vec3::from([0.16, 0.1, 0.3]), glam::Vec3::from([0.05, 0.05, 0.05]));
     let list = shot_list(cam.clone(), light.clone());
     let renderer = Renderer::new(&gpu).unwrap();
     let opts = PhotonOptions { photons: 2_000_000, seed: 3, target_count: 200.0, ..Default::default() };
@@ -102,9 +104,13 @@ fn gpu_render_matches_the_independent_path_tracer_on_a_glossy_fold() {
     let direct =
         renderer.render_shots(&gpu, &scene, &maps, &list, Light::Direct, &opts, |_, _| {}).unwrap().remove(0);
     let frame = Frame::new(&cam);
-    let lights = (Vec3::from(light.position), Vec3::from(light.intensity));
-    let truth =
-        pathtrace::render(&scene, &maps, &frame, lights, &PathOptions { spp: 512, ..Default::default() });
+    let truth = pathtrace::render(
+        &scene,
+        &maps,
+        &frame,
+        &light.emitter(),
+        &PathOptions { spp: 512, ..Default::default() },
+    );
     let lit = |i: usize| truth.pixels[i].iter().any(|&v| v > 0.0);
     let indirect_share = {
         let (mut ind, mut tot) = (0.0, 0.0);
@@ -140,28 +146,31 @@ fn gpu_direct_shading_matches_the_cpu_reference() {
     let gpu = common::gpu();
     let scene = Scene::new(synth::fold(0.2, 8, 32), 32, 32);
     let maps = ParamMaps::uniform(32, 32, [0.6, 0.5, 0.4], 0.3, 0.1);
-    let cam = Camera {
-        origin: [0.03, 0.1, 0.45],
-        target: [0.0, 0.0, 0.06],
-        up: [0.0, 1.0, 0.0],
-        fov_y_deg: 40.0,
-        width: 40,
-        height: 36,
-    };
+    let cam = Camera::look_at(
+        glam::Vec3::from([0.03, 0.1, 0.45]),
+        glam::Vec3::from([0.0, 0.0, 0.06]),
+        glam::Vec3::from([0.0, 1.0, 0.0]),
+        40.0,
+        40,
+        36,
+    );
     let frame = Frame::new(&cam);
-    let (lp, li) = (Vec3::new(0.14, 0.12, 0.3), Vec3::new(0.05, 0.04, 0.06));
+    let light = gpu_reflect::capture::Emitter::Point {
+        position: Vec3::new(0.14, 0.12, 0.3),
+        intensity: Vec3::new(0.05, 0.04, 0.06),
+    };
     let scene_gpu = SceneGpu::new(&gpu, &scene).unwrap();
     let params = gpu.storage("params", &maps.texels).unwrap();
     let shader = DirectShader::new(&gpu).unwrap();
     let mut enc = gpu.encoder();
-    let view = shader.record(&gpu, &mut enc, &scene, &scene_gpu, &params, &frame, lp, li).unwrap();
+    let view = shader.record(&gpu, &mut enc, &scene, &scene_gpu, &params, &frame, &light).unwrap();
     gpu.submit_wait(enc).unwrap();
     let direct: Vec<[f32; 4]> = gpu.read(&view.direct, view.count as usize).unwrap();
     let queries: Vec<GatherQuery> = gpu.read(&view.queries, view.count as usize).unwrap();
     let (cpu_direct, cpu_queries) = gpu_reflect::cpu::shade_direct::shade_direct(
         &scene.bvh,
         &maps.texels,
-        &shade_params(&scene, &frame, lp, li),
+        &shade_params(&scene, &frame, &light),
     );
     let mut lit = 0;
     for i in 0..direct.len() {

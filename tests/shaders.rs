@@ -109,8 +109,28 @@ fn shared_structs_match_the_host() {
         &all["shade_direct"],
         ShadeParams,
         [
-            origin, right, up, forward, light_pos, intensity, width, height, tex_w, tex_h, eps, _pad0, _pad1,
-            _pad2
+            origin, step_x, step_y, dir0, light_pos, intensity, width, height, tex_w, tex_h, eps, _pad0,
+            _pad1, _pad2
         ]
     );
+}
+
+/// An empty buffer is given `MIN_STORAGE_BYTES` so it binds where the shader wants one element:
+/// every struct the shaders take in arrays must fit.
+#[test]
+fn empty_buffers_hold_one_element_of_every_shared_struct() {
+    use gpu_reflect::gpu::context::MIN_STORAGE_BYTES;
+    let all: std::collections::HashMap<_, _> =
+        shaders::all().into_iter().map(|(n, s)| (n, parse(n, &s))).collect();
+    for (name, module) in &all {
+        for (_, ty) in module.types.iter() {
+            if let naga::TypeInner::Struct { span, .. } = &ty.inner {
+                assert!(
+                    *span as u64 <= MIN_STORAGE_BYTES,
+                    "{name}.wgsl: struct {:?} is {span} bytes, more than MIN_STORAGE_BYTES ({MIN_STORAGE_BYTES})",
+                    ty.name
+                );
+            }
+        }
+    }
 }

@@ -1,5 +1,5 @@
-//! Linear RGB images and single-channel maps: EXR (half or float) and PNG (8/16-bit) readers,
-//! float EXR and sRGB PNG writers.
+//! Linear RGB images and single-channel maps: EXR (half or float), PNG and TIFF (8/16-bit, float
+//! TIFF) and JPEG readers, float EXR and sRGB PNG writers; shot images with their unusable pixels.
 
 use super::ImageEncoding;
 use crate::error::{Error, Result};
@@ -34,7 +34,8 @@ impl RgbImage {
     }
 }
 
-fn extension(path: &Path) -> String {
+/// The lower-case extension of `path` ("" when it has none).
+pub fn extension(path: &Path) -> String {
     path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default()
 }
 
@@ -107,69 +108,160 @@ pub fn linear_to_srgb(v: f32) -> f32 {
     }
 }
 
-fn read_png(path: &Path, bytes: &[u8]) -> Result<image::DynamicImage> {
-    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), image::ImageFormat::Png);
+/// Image types `read_rgb` accepts, for messages.
+pub const ACCEPTED: &str = ".exr, .png, .tif/.tiff, .jpg/.jpeg";
+
+fn format_of(path: &Path) -> Result<image::ImageFormat> {
+    match extension(path).as_str() {
+        "png" => Ok(image::ImageFormat::Png),
+        "tif" | "tiff" => Ok(image::ImageFormat::Tiff),
+        "jpg" | "jpeg" => Ok(image::ImageFormat::Jpeg),
+        other => Err(Error::invalid(path, format!("unsupported image type \".{other}\": use {ACCEPTED}"))),
+    }
+}
+
+fn read_raster(path: &Path, bytes: &[u8], format: image::ImageFormat) -> Result<image::DynamicImage> {
+    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
     // Refuse absurd sizes from the header before anything is allocated for the pixels.
     let mut limits = image::Limits::default();
     limits.max_image_width = Some(1 << 16);
     limits.max_image_height = Some(1 << 16);
-    limits.max_alloc = Some(MAX_PIXELS * 8);
+    limits.max_alloc = Some(MAX_PIXELS * 16);
     reader.limits(limits);
-    reader.decode().map_err(|e| Error::invalid(path, format!("not a readable PNG image: {e}")))
+    let name = format!("{format:?}").to_uppercase();
+    reader.decode().map_err(|e| Error::invalid(path, format!("not a readable {name} image: {e}")))
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>> {
     std::fs::read(path).map_err(|e| Error::io(path, e))
 }
 
-/// Reads a linear RGB image (EXR, or PNG with `encoding`).
+/// A decoded image before exposure, and the clipping level its format implies (1.0 for integer
+/// formats, none for float ones).
+pub struct Decoded {
+    /// Decoded values (through the transfer curve, scaled to [0, 1] for integer formats).
+    pub image: RgbImage,
+    /// Default `saturation` of the format.
+    pub default_saturation: Option<[f32; 3]>,
+}
+
+/// Reads a linear RGB image (EXR, or PNG/TIFF/JPEG with `encoding`).
 pub fn read_rgb(path: &Path, encoding: ImageEncoding) -> Result<RgbImage> {
-    let ext = extension(path);
-    if ext != "exr" && ext != "png" {
-        return Err(Error::invalid(path, format!("unsupported image type \".{ext}\": use .exr or .png")));
+    Ok(read_decoded(path, encoding)?.image)
+}
+
+/// Reads an image as [`read_rgb`] does, with its format's default clipping level.
+pub fn read_decoded(path: &Path, encoding: ImageEncoding) -> Result<Decoded> {
+    if extension(path) != "exr" {
+        format_of(path)?;
     }
-    decode_rgb(path, &read_file(path)?, encoding)
+    decode(path, &read_file(path)?, encoding)
 }
 
 /// Decodes the bytes of an image file named `path` (its extension picks the format; the path
 /// names it in errors). What `read_rgb` does after reading the file; fuzzed.
 pub fn decode_rgb(path: &Path, bytes: &[u8], encoding: ImageEncoding) -> Result<RgbImage> {
-    match extension(path).as_str() {
-        "exr" => {
-            let (width, height, mut channels) = read_exr_channels(path, bytes)?;
-            let r = take_channel(path, &mut channels, "R")?;
-            let g = take_channel(path, &mut channels, "G")?;
-            let b = take_channel(path, &mut channels, "B")?;
-            let pixels = (0..r.len()).map(|i| [r[i], g[i], b[i]]).collect();
-            Ok(RgbImage { width, height, pixels })
+    Ok(decode(path, bytes, encoding)?.image)
+}
+
+fn decode(path: &Path, bytes: &[u8], encoding: ImageEncoding) -> Result<Decoded> {
+    if extension(path) == "exr" {
+        let (width, height, mut channels) = read_exr_channels(path, bytes)?;
+        let r = take_channel(path, &mut channels, "R")?;
+        let g = take_channel(path, &mut channels, "G")?;
+        let b = take_channel(path, &mut channels, "B")?;
+        let pixels = (0..r.len()).map(|i| [r[i], g[i], b[i]]).collect();
+        return Ok(Decoded { image: RgbImage { width, height, pixels }, default_saturation: None });
+    }
+    let img = read_raster(path, bytes, format_of(path)?)?;
+    let decode = |v: f32| if encoding == ImageEncoding::Srgb { srgb_to_linear(v) } else { v };
+    let (width, height) = (img.width(), img.height());
+    use image::DynamicImage as D;
+    let (pixels, default_saturation) = match img {
+        D::ImageRgb8(_) | D::ImageRgba8(_) | D::ImageLuma8(_) | D::ImageLumaA8(_) => {
+            (img.to_rgb8().pixels().map(|p| p.0.map(|c| decode(c as f32 / 255.0))).collect(), Some([1.0; 3]))
         }
-        "png" => {
-            let img = read_png(path, bytes)?;
-            let decode = |v: f32| if encoding == ImageEncoding::Srgb { srgb_to_linear(v) } else { v };
-            let (width, height) = (img.width(), img.height());
-            let pixels = match img {
-                image::DynamicImage::ImageRgb8(_)
-                | image::DynamicImage::ImageRgba8(_)
-                | image::DynamicImage::ImageLuma8(_)
-                | image::DynamicImage::ImageLumaA8(_) => {
-                    img.to_rgb8().pixels().map(|p| p.0.map(|c| decode(c as f32 / 255.0))).collect()
-                }
-                image::DynamicImage::ImageRgb16(_)
-                | image::DynamicImage::ImageRgba16(_)
-                | image::DynamicImage::ImageLuma16(_)
-                | image::DynamicImage::ImageLumaA16(_) => {
-                    img.to_rgb16().pixels().map(|p| p.0.map(|c| decode(c as f32 / 65535.0))).collect()
-                }
-                other => {
-                    return Err(Error::invalid(
-                        path,
-                        format!("unsupported PNG kind {:?}: use 8- or 16-bit grey or RGB", other.color()),
-                    ))
-                }
-            };
-            Ok(RgbImage { width, height, pixels })
+        D::ImageRgb16(_) | D::ImageRgba16(_) | D::ImageLuma16(_) | D::ImageLumaA16(_) => (
+            img.to_rgb16().pixels().map(|p| p.0.map(|c| decode(c as f32 / 65535.0))).collect(),
+            Some([1.0; 3]),
+        ),
+        // Float images are linear radiance already; the encoding applies to integer images only.
+        D::ImageRgb32F(_) | D::ImageRgba32F(_) => (img.to_rgb32f().pixels().map(|p| p.0).collect(), None),
+        other => {
+            return Err(Error::invalid(
+                path,
+                format!(
+                    "unsupported pixel kind {:?}: use 8- or 16-bit grey or RGB, or 32-bit float RGB",
+                    other.color()
+                ),
+            ))
         }
-        other => Err(Error::invalid(path, format!("unsupported image type \".{other}\": use .exr or .png"))),
+    };
+    Ok(Decoded { image: RgbImage { width, height, pixels }, default_saturation })
+}
+
+/// Reads a mask PNG (any bit depth; a pixel counts as set where its first channel is non-zero).
+pub fn read_mask(path: &Path) -> Result<GreyImage> {
+    if extension(path) != "png" {
+        return Err(Error::invalid(path, "a mask must be a PNG image"));
+    }
+    let img = read_raster(path, &read_file(path)?, image::ImageFormat::Png)?;
+    let values = img.to_luma32f().pixels().map(|p| p.0[0]).collect();
+    Ok(GreyImage { width: img.width(), height: img.height(), values })
+}
+
+/// One shot's image as linear radiance, with the pixels that give no observation.
+pub struct ShotImage {
+    /// Linear radiance (decoded value ÷ exposure).
+    pub image: RgbImage,
+    /// Per pixel: usable for an observation.
+    pub usable: Vec<bool>,
+    /// Pixels with a channel at or above the saturation level.
+    pub clipped: usize,
+    /// Pixels the mask leaves out.
+    pub masked: usize,
+    /// Pixels that are NaN, infinite or negative.
+    pub bad: usize,
+}
+
+impl ShotImage {
+    /// Applies the exposure, the clipping level (a pixel with any channel ≥ 0.999 · saturation,
+    /// in decoded values, is clipped) and the mask to a decoded image.
+    pub fn new(
+        mut image: RgbImage,
+        exposure: f32,
+        saturation: Option<[f32; 3]>,
+        mask: Option<&GreyImage>,
+    ) -> Self {
+        let n = image.pixels.len();
+        let (mut clipped, mut masked, mut bad) = (0, 0, 0);
+        let mut usable = vec![true; n];
+        for (i, p) in image.pixels.iter_mut().enumerate() {
+            if p.iter().any(|v| !v.is_finite() || *v < 0.0) {
+                bad += 1;
+                usable[i] = false;
+            } else if saturation.is_some_and(|s| (0..3).any(|c| p[c] >= s[c] * 0.999)) {
+                clipped += 1;
+                usable[i] = false;
+            }
+            if mask.is_some_and(|m| m.values[i] <= 0.0) {
+                masked += usable[i] as usize;
+                usable[i] = false;
+            }
+            *p = p.map(|v| v / exposure);
+        }
+        ShotImage { image, usable, clipped, masked, bad }
+    }
+
+    /// The radiance with unusable pixels set to 0, so that comparisons skip them as they skip
+    /// pixels that see nothing.
+    pub fn masked_radiance(mut self) -> RgbImage {
+        for (p, ok) in self.image.pixels.iter_mut().zip(&self.usable) {
+            if !ok {
+                *p = [0.0; 3];
+            }
+        }
+        self.image
     }
 }
 

@@ -91,3 +91,15 @@ pub fn ward(p: &TexelParams, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
     }
     Vec3::from(p.rho_d) / PI + Vec3::splat(p.rho_s * ward_lobe(n, wi, wo, p.alpha))
 }
+
+/// Direction toward a light from `p`, the distance to it (3e38 for a directional light) and the
+/// irradiance a surface facing it receives, as `light_at` in common.wgsl.
+pub fn light_at(light: [f32; 4], power: Vec3, p: Vec3) -> (Vec3, f32, Vec3) {
+    if light[3] == 0.0 {
+        return (Vec3::new(light[0], light[1], light[2]), 3.0e38, power);
+    }
+    let to = Vec3::new(light[0], light[1], light[2]) - p;
+    let d2 = to.length_squared();
+    let d = d2.sqrt();
+    (to / d, d, power / d2)
+}

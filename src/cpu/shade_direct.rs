@@ -1,6 +1,6 @@
 //! Mirror of `shaders/shade_direct.wgsl`: camera rays with exact direct light.
 
-use super::common::ward;
+use super::common::{light_at, ward};
 use super::trace_rays::texel_of;
 use crate::bvh::Bvh;
 use crate::layout::{GatherQuery, ShadeParams, TexelParams, NONE};
@@ -13,10 +13,8 @@ pub fn shade_direct(bvh: &Bvh, params: &[TexelParams], c: &ShadeParams) -> (Vec<
     let (mut direct, mut queries) =
         (vec![[0.0; 4]; n], vec![GatherQuery { texel: NONE, ..Default::default() }; n]);
     for i in 0..n {
-        let (px, py) = ((i as u32 % c.width) as f32, (i as u32 / c.width) as f32);
-        let x = 2.0 * (px + 0.5) / c.width as f32 - 1.0;
-        let y = 1.0 - 2.0 * (py + 0.5) / c.height as f32;
-        let d = (x * v3(c.right) + y * v3(c.up) + v3(c.forward)).normalize();
+        let (px, py) = ((i as u32 % c.width) as f32 + 0.5, (i as u32 / c.width) as f32 + 0.5);
+        let d = (px * v3(c.step_x) + py * v3(c.step_y) + v3(c.dir0)).normalize();
         let o = v3(c.origin);
         let hit = bvh.trace_closest(o, d, 3.0e38);
         if hit.tri == NONE {
@@ -35,14 +33,13 @@ pub fn shade_direct(bvh: &Bvh, params: &[TexelParams], c: &ShadeParams) -> (Vec<
             wo: wo.into(),
             ..Default::default()
         };
-        let to_light = v3(c.light_pos) - s.pos;
-        let dist = to_light.length();
-        let wl = to_light / dist;
+        let (wl, dist, e) = light_at(c.light_pos, v3(c.intensity), s.pos);
+        let eps = c.eps + s.err;
         if s.geo_normal.dot(wl) > 0.0
             && s.normal.dot(wl) > 0.0
-            && !bvh.trace_any(s.pos + s.geo_normal * c.eps, wl, dist * (1.0 - 1e-5) - c.eps)
+            && !bvh.trace_any(s.pos + s.geo_normal * eps, wl, dist * (1.0 - 1e-5) - eps)
         {
-            let e = v3(c.intensity) * s.normal.dot(wl) / (dist * dist);
+            let e = e * s.normal.dot(wl);
             direct[i] = (ward(&params[texel as usize], s.normal, wl, wo) * e).extend(0.0).into();
         }
     }

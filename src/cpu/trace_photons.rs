@@ -4,6 +4,7 @@
 use super::common::{basis, oct_encode, pcg, rand};
 use super::trace_rays::texel_of;
 use crate::bvh::Bvh;
+use crate::gpu::photons::EMIT_DISC;
 use crate::layout::{Photon, PhotonLink, PhotonParams, TexelParams, LINK_SPECULAR, NONE};
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -42,17 +43,25 @@ pub fn trace_photons(bvh: &Bvh, params: &[TexelParams], p: &PhotonParams) -> (Ve
         let mut rng = pcg((p.first_path + idx) ^ pcg(p.seed));
         let u1 = rand(&mut rng);
         let u2 = rand(&mut rng);
-        let mut d = sample_cone(v3(p.axis), p.light_pos[3], u1, u2);
-        let mut o = v3(p.light_pos);
-        let oc = o - v3(p.bound);
-        let b = oc.dot(d);
-        let disc = b * b - (oc.dot(oc) - p.bound[3] * p.bound[3]);
-        if disc < 0.0 {
-            continue;
-        }
-        let t0 = -b - disc.sqrt();
-        if t0 > 0.0 {
-            o += d * (t0 - p.bound[3] * 1e-3).max(0.0);
+        let (mut o, mut d);
+        if p.axis[3] == EMIT_DISC {
+            let r = p.bound[3] * u1.sqrt();
+            let phi = 2.0 * PI * u2;
+            o = v3(p.bound) + basis(v3(p.axis)) * Vec3::new(r * phi.cos(), r * phi.sin(), p.bound[3] * 1.001);
+            d = -v3(p.axis);
+        } else {
+            d = sample_cone(v3(p.axis), p.light_pos[3], u1, u2);
+            o = v3(p.light_pos);
+            let oc = o - v3(p.bound);
+            let b = oc.dot(d);
+            let disc = b * b - (oc.dot(oc) - p.bound[3] * p.bound[3]);
+            if disc < 0.0 {
+                continue;
+            }
+            let t0 = -b - disc.sqrt();
+            if t0 > 0.0 {
+                o += d * (t0 - p.bound[3] * 1e-3).max(0.0);
+            }
         }
         let mut power = v3(p.power);
         let mut link = PhotonLink { prev: NONE, ..Default::default() };

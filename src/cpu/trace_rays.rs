@@ -179,6 +179,7 @@ impl Bvh {
             pos: o + d * hit.t,
             normal: (v3(s.n0) * w + v3(s.n1) * hit.u + v3(s.n2) * hit.v).normalize(),
             geo_normal: Vec3::new(s.n0[3], s.n1[3], s.n2[3]),
+            err: position_error(o, hit.t),
             uv: Vec2::new(s.uv01[0], s.uv01[1]) * w
                 + Vec2::new(s.uv01[2], s.uv01[3]) * hit.u
                 + Vec2::new(s.uv2[0], s.uv2[1]) * hit.v,
@@ -197,6 +198,13 @@ pub struct Surface {
     pub geo_normal: Vec3,
     /// Texture coordinate.
     pub uv: Vec2,
+    /// Bound on the error of `pos` (`position_error` in bvh.wgsl).
+    pub err: f32,
+}
+
+/// 8 ulps of the largest magnitude that enters o + d·t, as `position_error` in bvh.wgsl.
+pub fn position_error(o: Vec3, t: f32) -> f32 {
+    (o.abs().max_element() + t) * 1.0e-6
 }
 
 /// Texel index of a texture coordinate, clamped to the atlas, as `texel_of` in the shaders.

@@ -8,6 +8,11 @@ use std::sync::{Arc, Mutex};
 /// Environment variable naming the adapter to use (substring, case-insensitive).
 pub const ADAPTER_ENV: &str = "GPU_REFLECT_ADAPTER";
 
+/// Least size of every storage buffer. A binding must hold at least one element of the array it
+/// is bound to, so an empty buffer (a light that stores no photons, a chart with no queries) is
+/// given room for one element of any shared struct (tests/shaders.rs checks each is smaller).
+pub const MIN_STORAGE_BYTES: u64 = 256;
+
 /// How to choose the adapter.
 #[derive(Clone, Debug, Default)]
 pub struct AdapterChoice {
@@ -274,13 +279,14 @@ impl GpuContext {
         Ok(())
     }
 
-    /// A storage buffer holding `data` (at least 16 bytes, so empty inputs still bind).
+    /// A storage buffer holding `data` (at least [`MIN_STORAGE_BYTES`], so empty inputs still
+    /// bind).
     pub fn storage<T: Pod>(&self, label: &str, data: &[T]) -> Result<wgpu::Buffer> {
         let bytes: &[u8] = bytemuck::cast_slice(data);
         self.check_binding(label, bytes.len() as u64)?;
-        if bytes.len() < 16 {
+        if bytes.len() < MIN_STORAGE_BYTES as usize {
             let mut padded = bytes.to_vec();
-            padded.resize(16, 0);
+            padded.resize(MIN_STORAGE_BYTES as usize, 0);
             return Ok(self.buffer_init(label, &padded));
         }
         Ok(self.buffer_init(label, bytes))
@@ -310,9 +316,9 @@ impl GpuContext {
         }
     }
 
-    /// A zero-filled storage buffer of `bytes` bytes (at least 16).
+    /// A zero-filled storage buffer of `bytes` bytes (at least [`MIN_STORAGE_BYTES`]).
     pub fn storage_zeroed(&self, label: &str, bytes: u64) -> Result<wgpu::Buffer> {
-        let bytes = bytes.max(16).next_multiple_of(4);
+        let bytes = bytes.max(MIN_STORAGE_BYTES).next_multiple_of(4);
         self.check_binding(label, bytes)?;
         Ok(self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),

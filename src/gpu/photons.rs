@@ -8,6 +8,7 @@ use super::grid::{Grid, GridBuilder};
 use super::scene::SceneGpu;
 use super::store::StorePlacer;
 use super::{shaders, GpuContext};
+use crate::capture::Emitter;
 use crate::error::{Error, Result};
 use crate::layout::{Photon, PhotonLink, PhotonParams, ReweightParams};
 use crate::scene::Scene;
@@ -64,6 +65,11 @@ pub struct Emission {
     /// Cone axis, from the light to the bounds' centre.
     pub axis: Vec3,
 }
+
+/// `PhotonParams::axis.w` of a point light: photons leave it in the cone that holds the bounds.
+pub const EMIT_CONE: f32 = 0.0;
+/// `PhotonParams::axis.w` of a directional light: photons start on the bounds' disc facing it.
+pub const EMIT_DISC: f32 = 1.0;
 
 impl Emission {
     /// The cone from `light` that just contains the sphere (`center`, `radius`).
@@ -193,20 +199,30 @@ impl Scratch {
 /// The uniforms of a chunk (shared with the CPU reference).
 pub fn photon_params(
     scene: &Scene,
-    light_pos: Vec3,
-    intensity: Vec3,
+    light: &Emitter,
     opts: &PhotonOptions,
     first_path: u32,
     count: u32,
     capacity: u32,
 ) -> PhotonParams {
-    let em = Emission::toward(light_pos, scene.center, scene.radius);
-    let power = intensity * em.solid_angle() / opts.photons.max(1) as f32;
+    let n = opts.photons.max(1) as f32;
+    // A point light: I·Ω over the cone's solid angle; a directional light: E·A over the disc
+    // of the bounding sphere seen from the light (capture-format.md, Lights).
+    let (light_pos, power, axis) = match *light {
+        Emitter::Point { position, intensity } => {
+            let em = Emission::toward(position, scene.center, scene.radius);
+            (position.extend(em.one_minus_cos), intensity * em.solid_angle() / n, em.axis.extend(EMIT_CONE))
+        }
+        Emitter::Directional { direction, irradiance } => {
+            let area = std::f32::consts::PI * scene.radius * scene.radius;
+            (direction.extend(0.0), irradiance * area / n, direction.extend(EMIT_DISC))
+        }
+    };
     PhotonParams {
-        light_pos: light_pos.extend(em.one_minus_cos).into(),
+        light_pos: light_pos.into(),
         power: power.extend(0.0).into(),
         bound: scene.center.extend(scene.radius).into(),
-        axis: em.axis.extend(0.0).into(),
+        axis: axis.into(),
         count,
         first_path,
         seed: opts.seed,
@@ -400,11 +416,10 @@ impl PhotonTracer {
         scene: &Scene,
         scene_gpu: &SceneGpu,
         params: &wgpu::Buffer,
-        light_pos: Vec3,
-        intensity: Vec3,
+        light: &Emitter,
         opts: &PhotonOptions,
     ) -> Result<PhotonMap> {
-        self.trace_paths(gpu, scene, scene_gpu, params, light_pos, intensity, opts, 0..opts.photons)
+        self.trace_paths(gpu, scene, scene_gpu, params, light, opts, 0..opts.photons)
     }
 
     /// Traces the paths `paths` of the `opts.photons`-path map of one light: a part of the map,
@@ -416,8 +431,7 @@ impl PhotonTracer {
         scene: &Scene,
         scene_gpu: &SceneGpu,
         params: &wgpu::Buffer,
-        light_pos: Vec3,
-        intensity: Vec3,
+        light: &Emitter,
         opts: &PhotonOptions,
         paths: std::ops::Range<u32>,
     ) -> Result<PhotonMap> {
@@ -443,17 +457,15 @@ impl PhotonTracer {
             emitted: paths.len() as u32,
             stored: 0,
             overflows: 0,
-            path_power: photon_params(scene, light_pos, intensity, opts, 0, 0, 0).power,
+            path_power: photon_params(scene, light, opts, 0, 0, 0).power,
             traced_ess: 1.0,
             trace_s: 0.0,
             grid_s: 0.0,
         };
         while let Some((first, count)) = queue.pop_front() {
             let t0 = Instant::now();
-            let uniform = gpu.uniform(
-                "photon params",
-                &photon_params(scene, light_pos, intensity, opts, first, count, capacity),
-            );
+            let uniform =
+                gpu.uniform("photon params", &photon_params(scene, light, opts, first, count, capacity));
             let group = gpu.bind(&self.kernel, &[&uniform, params, work, counter, work_links]);
             let mut enc = gpu.encoder();
             enc.clear_buffer(counter, 0, None);

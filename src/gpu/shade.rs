@@ -4,10 +4,10 @@ use super::context::{Kernel, Slot};
 use super::scene::SceneGpu;
 use super::{shaders, GpuContext};
 use crate::camera::Frame;
+use crate::capture::Emitter;
 use crate::error::Result;
 use crate::layout::{GatherQuery, ShadeParams};
 use crate::scene::Scene;
-use glam::Vec3;
 
 /// The direct-shading kernel.
 pub struct DirectShader {
@@ -25,14 +25,16 @@ pub struct ShadedView {
 }
 
 /// The uniforms of one view and light (shared with the CPU reference).
-pub fn shade_params(scene: &Scene, frame: &Frame, light_pos: Vec3, intensity: Vec3) -> ShadeParams {
+pub fn shade_params(scene: &Scene, frame: &Frame, light: &Emitter) -> ShadeParams {
+    let (step_x, step_y, dir0) = frame.ray_steps();
+    let (light_pos, intensity) = light.gpu();
     ShadeParams {
         origin: frame.origin.extend(0.0).into(),
-        right: frame.right.extend(0.0).into(),
-        up: frame.up.extend(0.0).into(),
-        forward: frame.forward.extend(0.0).into(),
-        light_pos: light_pos.extend(0.0).into(),
-        intensity: intensity.extend(0.0).into(),
+        step_x: step_x.extend(0.0).into(),
+        step_y: step_y.extend(0.0).into(),
+        dir0: dir0.extend(0.0).into(),
+        light_pos,
+        intensity,
         width: frame.width,
         height: frame.height,
         tex_w: scene.tex_w(),
@@ -57,7 +59,6 @@ impl DirectShader {
     }
 
     /// Shades one view under one light; records into `enc`.
-    #[expect(clippy::too_many_arguments, reason = "a view, a light and the scene: all needed")]
     pub fn record(
         &self,
         gpu: &GpuContext,
@@ -66,11 +67,10 @@ impl DirectShader {
         scene_gpu: &SceneGpu,
         params: &wgpu::Buffer,
         frame: &Frame,
-        light_pos: Vec3,
-        intensity: Vec3,
+        light: &Emitter,
     ) -> Result<ShadedView> {
         let count = frame.width * frame.height;
-        let uniform = gpu.uniform("shade params", &shade_params(scene, frame, light_pos, intensity));
+        let uniform = gpu.uniform("shade params", &shade_params(scene, frame, light));
         let direct = gpu.storage_zeroed("direct", count as u64 * 16)?;
         let queries =
             gpu.storage_zeroed("queries", count as u64 * std::mem::size_of::<GatherQuery>() as u64)?;

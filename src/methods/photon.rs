@@ -451,7 +451,7 @@ pub fn estimate(
         st.reweight_s += t.elapsed().as_secs_f64();
         for (li, q) in per_light.iter_mut().enumerate() {
             crate::cancel::check()?;
-            let light = &capture.desc.lights[q.light as usize];
+            let light = capture.desc.lights[q.light as usize].emitter();
             let mut popts = opts.photons.clone();
             popts.seed = opts.photons.seed.wrapping_add((it * lights.len() + li) as u32 * 7919);
             let mut trace = |p: usize, st: &mut IterationStats| -> Result<PhotonMap> {
@@ -462,8 +462,7 @@ pub fn estimate(
                     scene,
                     scene_gpu,
                     &params,
-                    Vec3::from(light.position),
-                    Vec3::from(light.intensity),
+                    &light,
                     &popts,
                     first..first + part_paths,
                 )?;

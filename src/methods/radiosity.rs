@@ -115,8 +115,7 @@ impl Links {
 
 /// Per texel, the irradiance of light `l` alone (0 where the light does not reach).
 pub fn direct_irradiance(scene: &Scene, capture: &Capture, geo: &Geometry, l: usize) -> Vec<Vec3> {
-    let light = &capture.desc.lights[l];
-    let (lp, li) = (Vec3::from(light.position), Vec3::from(light.intensity));
+    let light = capture.desc.lights[l].emitter();
     let lit = &geo.lit[l];
     scene
         .atlas
@@ -125,8 +124,8 @@ pub fn direct_irradiance(scene: &Scene, capture: &Capture, geo: &Geometry, l: us
         .enumerate()
         .map(|(t, x)| match x {
             Some(x) if !lit.is_empty() && lit[t] => {
-                let d = lp - x.pos;
-                li * x.normal.dot(d.normalize()).max(0.0) / d.length_squared()
+                let (wl, _, e) = light.incident(x.pos);
+                e * x.normal.dot(wl).max(0.0)
             }
             _ => Vec3::ZERO,
         })
