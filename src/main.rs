@@ -130,7 +130,7 @@ enum Command {
     ///
     /// Example: gpu-reflect synth fold-glossy --out fold
     Synth {
-        /// fold-diffuse, fold-glossy, corner, duck or pig.
+        /// fold-diffuse, fold-glossy, corner, duck, pig, or the real-capture look-alikes ball and ball-directional.
         scene: String,
         /// Output folder.
         #[arg(long)]

@@ -372,6 +372,9 @@ fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option
         if !same_surface(pos, normal, q, m, footprint) {
             continue;
         }
+        if img.saturated[i] {
+            return None;
+        }
         if !img.usable[i] {
             continue;
         }

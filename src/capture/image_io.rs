@@ -216,6 +216,9 @@ pub struct ShotImage {
     pub image: RgbImage,
     /// Per pixel: usable for an observation.
     pub usable: Vec<bool>,
+    /// Per pixel: clipped (its true value is unknown, so a sample that would blend it is
+    /// dropped rather than made of its neighbours, which would bias a highlight low).
+    pub saturated: Vec<bool>,
     /// Pixels with a channel at or above the saturation level.
     pub clipped: usize,
     /// Pixels the mask leaves out.
@@ -236,6 +239,7 @@ impl ShotImage {
         let n = image.pixels.len();
         let (mut clipped, mut masked, mut bad) = (0, 0, 0);
         let mut usable = vec![true; n];
+        let mut saturated = vec![false; n];
         for (i, p) in image.pixels.iter_mut().enumerate() {
             if p.iter().any(|v| !v.is_finite() || *v < 0.0) {
                 bad += 1;
@@ -243,6 +247,7 @@ impl ShotImage {
             } else if saturation.is_some_and(|s| (0..3).any(|c| p[c] >= s[c] * 0.999)) {
                 clipped += 1;
                 usable[i] = false;
+                saturated[i] = true;
             }
             if mask.is_some_and(|m| m.values[i] <= 0.0) {
                 masked += usable[i] as usize;
@@ -250,7 +255,7 @@ impl ShotImage {
             }
             *p = p.map(|v| v / exposure);
         }
-        ShotImage { image, usable, clipped, masked, bad }
+        ShotImage { image, usable, saturated, clipped, masked, bad }
     }
 
     /// The radiance with unusable pixels set to 0, so that comparisons skip them as they skip

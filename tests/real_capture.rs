@@ -1,0 +1,230 @@
+//! Real captures: the look-alike of the first real photo set (a glossy ball's scanned front half,
+//! a long lens 10 m away with fx ≠ fy and an off-centre principal point, 64 lights 1 km away or
+//! directional, 16-bit PNGs whose highlights clip) runs end to end, and the version-2 fields
+//! behave as capture-format.md says.
+
+mod common;
+
+use glam::Vec3;
+use gpu_reflect::camera::Frame;
+use gpu_reflect::capture::{Camera, Capture, Light, ShotList};
+use gpu_reflect::compare;
+use gpu_reflect::estimate::{self, EstimateOptions, LightChoice, Method};
+use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
+use gpu_reflect::gpu::scene::SceneGpu;
+use gpu_reflect::layout::Photon;
+use gpu_reflect::maps::ParamMaps;
+use gpu_reflect::pathtrace::{self, PathOptions};
+use gpu_reflect::render::{Light as Mode, Renderer};
+use gpu_reflect::scene::Scene;
+use gpu_reflect::synth::{self, ImageKind, SynthOptions};
+use std::path::{Path, PathBuf};
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// The ball look-alike at test size: 64² texels, 128² images, with 2% sensor noise per pixel as
+/// photographs have. The truth maps' own re-render error is then that noise: the floor that an
+/// estimate is measured against, as the real capture's truth was (without noise the truth maps
+/// re-render their own path-traced images to 0.01%, which no estimate from pixels can reach).
+fn ball_capture(scene: &str, dir: &Path) -> Capture {
+    let sopts = SynthOptions {
+        size: 64,
+        image: 128,
+        spp: 8,
+        seed: 3,
+        noise: 0.02,
+        images: ImageKind::Png16,
+        ..Default::default()
+    };
+    synth::write_capture(scene, dir, &sopts, |_, _| {}).expect("synthesise the ball");
+    Capture::load(dir).expect("load the ball")
+}
+
+/// Every 8th light is held out for relighting.
+fn split(cap: &Capture) -> (Vec<usize>, ShotList) {
+    let used = (0..cap.desc.lights.len()).filter(|l| l % 8 != 3).collect();
+    let mut held = cap.shot_list();
+    held.shots.retain(|s| s.light % 8 == 3);
+    (used, held)
+}
+
+#[test]
+fn the_real_capture_lookalike_runs_method_iii_and_relights_without_holes() {
+    let gpu = common::gpu();
+    let dir = tmp("real-ball");
+    let cap = ball_capture("ball", &dir.join("capture"));
+    // The look-alike is what the real capture was: clipped highlights in its shots.
+    let clipped: usize = (0..cap.desc.shots.len()).map(|i| cap.shot_image(i).unwrap().clipped).sum();
+    assert!(clipped > 0, "the look-alike has no clipped pixel");
+    let scene = estimate::load_scene(&cap).unwrap();
+    let (used, held) = split(&cap);
+    let mut opts =
+        EstimateOptions { method: Method::Photon, lights: LightChoice::List(used), ..Default::default() };
+    opts.photon.iterations = 3;
+    opts.photon.photons.photons = 100_000;
+    // Method III's first photon pass used to fail here: a convex object stores no photon.
+    let outcome = estimate::run(&gpu, &cap, &scene, &opts, |l| eprintln!("{l}")).expect("Method III runs");
+    let est_dir = dir.join("estimate");
+    estimate::write(&est_dir, &outcome).unwrap();
+    let est = ParamMaps::load(&est_dir, 64, 64).unwrap();
+
+    // No holes: every pixel that sees the lit surface in the independent render of the truth is
+    // lit in ours, direct-only and photon-mapped alike.
+    let truth = ParamMaps::load(&dir.join("capture/truth"), 64, 64).unwrap();
+    let renderer = Renderer::new(&gpu).unwrap();
+    let popts = PhotonOptions { photons: 200_000, seed: 5, ..Default::default() };
+    for mode in [Mode::Direct, Mode::Global] {
+        let ours = renderer.render_shots(&gpu, &scene, &est, &held, mode, &popts, |_, _| {}).expect("render");
+        for (shot, img) in held.shots.iter().zip(&ours) {
+            let frame = Frame::new(&held.cameras[&shot.camera]);
+            let light = held.lights[shot.light].emitter();
+            let want = pathtrace::render_parts(
+                &scene,
+                &truth,
+                &frame,
+                &light,
+                &PathOptions { spp: 2, ..Default::default() },
+                true,
+            );
+            let (mut seen, mut holes) = (0, 0);
+            for (a, b) in img.pixels.iter().zip(&want.pixels) {
+                if b.iter().any(|v| *v > 1e-6) {
+                    seen += 1;
+                    holes += a.iter().all(|v| *v <= 0.0) as usize;
+                }
+            }
+            if holes > 0 {
+                common::dump("real-ball-holes", img, &want);
+            }
+            assert!(seen > 5000, "only {seen} pixels see the lit ball");
+            assert_eq!(
+                holes, 0,
+                "{mode:?}: {holes} of {seen} pixels that see the ball are black ({})",
+                shot.image
+            );
+        }
+    }
+
+    // Relit under the held-out lights: within 2× the truth maps' own re-render error.
+    let relit = compare::compare(&gpu, &cap, &est_dir, Some(held.clone()), &popts).unwrap();
+    let own = compare::compare(&gpu, &cap, &dir.join("capture/truth"), Some(held), &popts).unwrap();
+    eprintln!(
+        "relit rel. RMSE: estimate {:.4}, truth maps {:.4}",
+        relit.images.rel_rmse, own.images.rel_rmse
+    );
+    assert!(
+        relit.images.rel_rmse <= 2.0 * own.images.rel_rmse,
+        "relit rel. RMSE {:.4} against the truth maps' own {:.4}",
+        relit.images.rel_rmse,
+        own.images.rel_rmse
+    );
+    // The highlight is recovered, not widened by clipped pixels or far lights.
+    let m = outcome.report.materials.iter().map(|m| m.alpha).fold(0.0f32, f32::max);
+    assert!((m - 0.08).abs() <= 0.02, "pooled α {m} for truth 0.08");
+}
+
+#[test]
+fn directional_lights_estimate_like_their_far_point_twins() {
+    let gpu = common::gpu();
+    let dir = tmp("real-ball-directional");
+    let cap = ball_capture("ball-directional", &dir.join("capture"));
+    let scene = estimate::load_scene(&cap).unwrap();
+    let (used, held) = split(&cap);
+    let mut opts =
+        EstimateOptions { method: Method::Photon, lights: LightChoice::List(used), ..Default::default() };
+    opts.photon.iterations = 2;
+    opts.photon.photons.photons = 50_000;
+    let outcome =
+        estimate::run(&gpu, &cap, &scene, &opts, |_| {}).expect("estimate under directional lights");
+    let est_dir = dir.join("estimate");
+    estimate::write(&est_dir, &outcome).unwrap();
+    let popts = PhotonOptions { photons: 100_000, seed: 5, ..Default::default() };
+    let relit = compare::compare(&gpu, &cap, &est_dir, Some(held.clone()), &popts).unwrap();
+    let own = compare::compare(&gpu, &cap, &dir.join("capture/truth"), Some(held), &popts).unwrap();
+    eprintln!("directional: relit {:.4}, truth maps {:.4}", relit.images.rel_rmse, own.images.rel_rmse);
+    assert!(relit.images.rel_rmse <= 2.0 * own.images.rel_rmse);
+}
+
+/// A directional light's photons leave the bounding sphere's disc with power E·πr²/N: on the
+/// glossy fold the photon-mapped render matches the independent path tracer, and the GPU's
+/// photons are the CPU reference's.
+#[test]
+fn directional_photon_emission_matches_the_path_tracer_and_the_cpu_reference() {
+    let gpu = common::gpu();
+    let scene = Scene::new(synth::fold(0.2, 8, 32), 32, 32);
+    let maps = ParamMaps::uniform(32, 32, [0.75, 0.6, 0.45], 0.2, 0.18);
+    let cam = Camera::look_at(Vec3::new(0.05, 0.08, 0.45), Vec3::new(0.0, 0.0, 0.06), Vec3::Y, 38.0, 48, 48);
+    let light = Light::directional(Vec3::new(0.4, 0.25, 0.9), Vec3::splat(0.6));
+    let list = ShotList {
+        cameras: [("cam".to_string(), cam.clone())].into(),
+        lights: vec![light.clone()],
+        shots: vec![gpu_reflect::capture::Shot::new("cam", 0, "x.exr")],
+    };
+    let renderer = Renderer::new(&gpu).unwrap();
+    let opts = PhotonOptions { photons: 2_000_000, seed: 3, target_count: 200.0, ..Default::default() };
+    let ours =
+        renderer.render_shots(&gpu, &scene, &maps, &list, Mode::Global, &opts, |_, _| {}).unwrap().remove(0);
+    let frame = Frame::new(&cam);
+    let truth = pathtrace::render(
+        &scene,
+        &maps,
+        &frame,
+        &light.emitter(),
+        &PathOptions { spp: 512, ..Default::default() },
+    );
+    let e = common::rel_rmse(&ours.pixels, &truth.pixels, |i| truth.pixels[i].iter().any(|&v| v > 0.0));
+    if e > 0.05 {
+        common::dump("directional_fold", &ours, &truth);
+    }
+    assert!(e <= 0.05, "photon-mapped render vs path tracer under a directional light: {:.2}%", e * 100.0);
+
+    let scene_gpu = SceneGpu::new(&gpu, &scene).unwrap();
+    let params = gpu.storage("params", &maps.texels).unwrap();
+    let tracer = PhotonTracer::new(&gpu).unwrap();
+    let popts = PhotonOptions { photons: 60_000, seed: 9, ..Default::default() };
+    let emitter = light.emitter();
+    let p = photon_params(&scene, &emitter, &popts, 0, popts.photons, 400_000);
+    let (cpu, _) = gpu_reflect::cpu::trace_photons::trace_photons(&scene.bvh, &maps.texels, &p);
+    let map = tracer.trace(&gpu, &scene, &scene_gpu, &params, &emitter, &popts).unwrap();
+    let gpu_photons: Vec<Photon> =
+        map.chunks.iter().flat_map(|c| gpu.read::<Photon>(&c.photons, c.count as usize).unwrap()).collect();
+    assert!(cpu.len() > 2000, "{} photons", cpu.len());
+    let by_key: std::collections::HashMap<u32, &Photon> = gpu_photons.iter().map(|p| (p.key, p)).collect();
+    let matched = cpu
+        .iter()
+        .filter(|c| by_key.get(&c.key).is_some_and(|g| Vec3::from(g.pos).distance(Vec3::from(c.pos)) < 1e-4))
+        .count();
+    assert!(matched as f64 >= 0.98 * cpu.len() as f64, "{matched} of {} CPU photons matched", cpu.len());
+}
+
+/// Far point lights and directional lights agree: a point light 1 km away and the directional
+/// light with the same direction and irradiance give the same direct-light render.
+#[test]
+fn a_far_point_light_renders_as_its_directional_twin() {
+    let gpu = common::gpu();
+    let dir = Vec3::new(0.3, -0.2, 0.93).normalize();
+    let scene = Scene::new(synth::hemisphere(0.05, 32, 32), 64, 64);
+    let maps = ParamMaps::uniform(64, 64, [0.6, 0.4, 0.3], 0.2, 0.1);
+    let cam = Camera::look_at(Vec3::new(0.0, 0.0, 10.0), Vec3::ZERO, Vec3::Y, 0.78, 96, 96);
+    let list = ShotList {
+        cameras: [("cam".to_string(), cam)].into(),
+        lights: vec![Light::point(dir * 1000.0, Vec3::splat(1.0e6)), Light::directional(dir, Vec3::ONE)],
+        shots: vec![
+            gpu_reflect::capture::Shot::new("cam", 0, "a.exr"),
+            gpu_reflect::capture::Shot::new("cam", 1, "b.exr"),
+        ],
+    };
+    let renderer = Renderer::new(&gpu).unwrap();
+    let imgs = renderer
+        .render_shots(&gpu, &scene, &maps, &list, Mode::Direct, &PhotonOptions::default(), |_, _| {})
+        .unwrap();
+    let e = common::rel_rmse(&imgs[0].pixels, &imgs[1].pixels, |_| true);
+    // 1/d² varies by ±2r/d = 10⁻⁴ over the ball.
+    assert!(e < 1e-3, "far point vs directional: {e}");
+    let lit = imgs[1].pixels.iter().filter(|p| p[0] > 0.0).count();
+    assert!(lit > 3000, "{lit} lit pixels");
+}
