@@ -4,7 +4,9 @@
 use crate::camera::Frame;
 use crate::capture::image_io::{self, RgbImage};
 use crate::capture::mesh::{Mesh, Triangle};
-use crate::capture::{Camera, CaptureDesc, ImageEncoding, Light, Shot, TextureSize, Truth, FORMAT};
+use crate::capture::{
+    Camera, CaptureDesc, ImageEncoding, Light, Shot, TextureSize, Truth, FORMAT, FORMAT_V1,
+};
 use crate::error::{Error, Result};
 use crate::layout::TexelParams;
 use crate::maps::ParamMaps;
@@ -759,7 +761,8 @@ pub fn write_capture(
         }
     }
     let desc = CaptureDesc {
-        format: FORMAT.into(),
+        // Version 1 where its fields say everything, so older readers keep reading them.
+        format: if real { FORMAT } else { FORMAT_V1 }.into(),
         mesh: "mesh.obj".into(),
         texture: TextureSize { width: opts.size, height: opts.size },
         cameras,

@@ -228,3 +228,86 @@ fn a_far_point_light_renders_as_its_directional_twin() {
     let lit = imgs[1].pixels.iter().filter(|p| p[0] > 0.0).count();
     assert!(lit > 3000, "{lit} lit pixels");
 }
+
+/// Median of `values`.
+fn median(mut values: Vec<f32>) -> f32 {
+    values.sort_by(f32::total_cmp);
+    values[values.len() / 2]
+}
+
+/// The median ρs and α over the texels with a highlight of their own (status 255).
+fn lobe_of(cap: &Capture, lights: &[usize]) -> (f32, f32) {
+    let gpu = common::gpu();
+    let scene = estimate::load_scene(cap).unwrap();
+    let opts = EstimateOptions {
+        method: Method::Radiosity,
+        lights: LightChoice::List(lights.to_vec()),
+        ..Default::default()
+    };
+    let est = estimate::run(&gpu, cap, &scene, &opts, |_| {}).unwrap();
+    let e = est.final_estimate();
+    let full: Vec<usize> =
+        (0..e.status.len()).filter(|&t| e.status[t] == gpu_reflect::methods::Status::Full).collect();
+    assert!(full.len() > 100, "{} fully estimated texels", full.len());
+    (
+        median(full.iter().map(|&t| e.maps.texels[t].rho_s).collect()),
+        median(full.iter().map(|&t| e.maps.texels[t].alpha).collect()),
+    )
+}
+
+/// Highlights clipped at a level (as a camera's sensor clips them) and declared as `saturation`:
+/// ρs and α within 10% of the estimate from the same capture unclipped. Without the exclusion
+/// the clipped pixels pull the lobe down.
+#[test]
+fn clipped_highlights_are_left_out_of_the_fit() {
+    use gpu_reflect::capture::image_io;
+    use gpu_reflect::capture::Saturation;
+    let dir = tmp("real-ball-saturation");
+    let sopts = SynthOptions { size: 64, image: 128, spp: 8, seed: 4, ..Default::default() };
+    synth::write_capture("ball", &dir.join("float"), &sopts, |_, _| {}).unwrap();
+    let float = Capture::load(dir.join("float")).unwrap();
+    let lights: Vec<usize> = (0..float.desc.lights.len()).collect();
+    // The level: the 99.5th percentile of every channel value, so each highlight's core clips.
+    let images: Vec<_> = float
+        .desc
+        .shots
+        .iter()
+        .map(|s| image_io::read_rgb(&float.path(&s.image), Default::default()).unwrap())
+        .collect();
+    let mut all: Vec<f32> =
+        images.iter().flat_map(|i| i.pixels.iter().flatten().copied()).filter(|v| *v > 0.0).collect();
+    all.sort_by(f32::total_cmp);
+    let level = all[all.len() * 995 / 1000];
+    let clip = |name: &str, saturation: Option<Saturation>| -> Capture {
+        let out = dir.join(name);
+        std::fs::create_dir_all(out.join("images")).unwrap();
+        std::fs::copy(float.path("mesh.obj"), out.join("mesh.obj")).unwrap();
+        let mut clipped = 0;
+        for (s, img) in float.desc.shots.iter().zip(&images) {
+            let mut img = img.clone();
+            for p in &mut img.pixels {
+                clipped += p.iter().any(|v| *v >= level) as usize;
+                *p = p.map(|v| v.min(level));
+            }
+            image_io::write_rgb_exr(&out.join(&s.image), &img).unwrap();
+        }
+        assert!(clipped > 100, "{clipped} clipped pixels");
+        let mut desc = float.desc.clone();
+        desc.truth = None;
+        desc.saturation = saturation;
+        Capture::save_desc(&out, &desc).unwrap();
+        Capture::load(&out).unwrap()
+    };
+    let (rs, ra) = lobe_of(&float, &lights);
+    let (cs, ca) = lobe_of(&clip("clipped", Some(Saturation::All(level))), &lights);
+    let (ns, na) = lobe_of(&clip("clipped-undeclared", None), &lights);
+    eprintln!(
+        "unclipped ρs {rs:.4} α {ra:.4}; clipped, excluded: ρs {cs:.4} α {ca:.4} ({:+.1}%, {:+.1}%); clipped, not excluded: ρs {ns:.4} α {na:.4} ({:+.1}%, {:+.1}%)",
+        (cs / rs - 1.0) * 100.0,
+        (ca / ra - 1.0) * 100.0,
+        (ns / rs - 1.0) * 100.0,
+        (na / ra - 1.0) * 100.0
+    );
+    assert!((cs - rs).abs() <= 0.1 * rs, "ρs {cs} with saturation vs {rs} unclipped");
+    assert!((ca - ra).abs() <= 0.1 * ra, "α {ca} with saturation vs {ra} unclipped");
+}

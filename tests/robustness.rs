@@ -277,7 +277,11 @@ fn images_that_do_not_fit_their_camera_or_format() {
     let d = capture("jpg");
     edit_json(&d, |v| v["shots"][0]["image"] = "images/shot.jpg".into());
     std::fs::write(d.join("images/shot.jpg"), b"\xff\xd8\xff").unwrap();
-    fails_with(&args(&estimate_local(&d, &d.join("out"))), &["shot.jpg", "unsupported image type"]);
+    fails_with(&args(&estimate_local(&d, &d.join("out"))), &["shot.jpg", "not a readable JPEG"]);
+    let d = capture("bmp");
+    edit_json(&d, |v| v["shots"][0]["image"] = "images/shot.bmp".into());
+    std::fs::write(d.join("images/shot.bmp"), b"BM").unwrap();
+    fails_with(&args(&estimate_local(&d, &d.join("out"))), &["shot.bmp", "unsupported image type", ".tiff"]);
 }
 
 #[test]

@@ -373,16 +373,23 @@ pub struct CaptureDesc {
     pub truth: Option<Truth>,
 }
 
+impl ImageEncoding {
+    /// The encoding of the image `file`: the shot's own, else the capture's, else sRGB for JPEG
+    /// and linear otherwise (capture-format.md, Images).
+    pub fn for_file(
+        shot: Option<ImageEncoding>,
+        capture: Option<ImageEncoding>,
+        file: &Path,
+    ) -> ImageEncoding {
+        let jpeg = matches!(image_io::extension(file).as_str(), "jpg" | "jpeg");
+        shot.or(capture).unwrap_or(if jpeg { ImageEncoding::Srgb } else { ImageEncoding::Linear })
+    }
+}
+
 impl CaptureDesc {
-    /// The encoding of shot `shot`'s image: the shot's own, else the capture's, else sRGB for JPEG
-    /// and linear otherwise.
+    /// The encoding of shot `shot`'s image ([`ImageEncoding::for_file`]).
     pub fn encoding_of(&self, shot: &Shot) -> ImageEncoding {
-        let jpeg = matches!(image_io::extension(Path::new(&shot.image)).as_str(), "jpg" | "jpeg");
-        shot.image_encoding.or(self.image_encoding).unwrap_or(if jpeg {
-            ImageEncoding::Srgb
-        } else {
-            ImageEncoding::Linear
-        })
+        ImageEncoding::for_file(shot.image_encoding, self.image_encoding, Path::new(&shot.image))
     }
 }
 
