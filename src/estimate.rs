@@ -153,7 +153,7 @@ impl Outcome {
 /// Loads the capture's mesh and builds its scene.
 pub fn load_scene(capture: &Capture) -> Result<Scene> {
     let path = capture.path(&capture.desc.mesh);
-    let mesh = Mesh::load_obj(&path)?;
+    let mesh = Mesh::load(&path)?;
     let tex = capture.desc.texture;
     let scene = Scene::new(mesh, tex.width, tex.height);
     let covered = scene.atlas.covered();

@@ -50,6 +50,7 @@ pub mod fsutil;
 pub mod fuzzing;
 pub mod gpu;
 pub mod html;
+pub mod import;
 pub mod layout;
 pub mod maps;
 pub mod methods;
@@ -63,6 +64,7 @@ pub mod scene;
 pub mod simplex;
 pub mod synth;
 pub mod texels;
+pub mod unwrap;
 
 pub use capture::Capture;
 pub use error::{Error, Result};

@@ -35,6 +35,38 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
+enum ImportFrom {
+    /// A COLMAP text model (cameras.txt, images.txt) of undistorted images (PINHOLE or
+    /// SIMPLE_PINHOLE cameras), with a lights file that says which light lit each image
+    /// (capture-format.md, "Importing from COLMAP"). The images are hard-linked (copied across
+    /// file systems) and everything written is read back before the folder appears.
+    ///
+    /// Example: gpu-reflect import colmap sparse/0 --images photos --lights lights.json --mesh scan_uv.obj --out ball
+    Colmap {
+        /// Folder with cameras.txt and images.txt.
+        model: PathBuf,
+        /// Folder that the images' NAMEs are relative to.
+        #[arg(long)]
+        images: PathBuf,
+        /// The lights file (JSON).
+        #[arg(long)]
+        lights: PathBuf,
+        /// Mesh with texture coordinates (OBJ or PLY; `gpu-reflect unwrap` builds them).
+        #[arg(long)]
+        mesh: PathBuf,
+        /// Capture folder to write (must not exist).
+        #[arg(long)]
+        out: PathBuf,
+        /// Texels per side of the parameter maps.
+        #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=16384))]
+        texture: u32,
+        /// Print what was written as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Subcommand)]
 enum Command {
     /// Print the adapter, driver, backend, device type and the limits gpu-reflect relies on.
     ///
@@ -123,6 +155,33 @@ enum Command {
         #[arg(long, default_value_t = 1_000_000)]
         photons: u32,
         /// Print every scene's demo report as JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Make a capture folder from another tool's output (COLMAP).
+    ///
+    /// Example: gpu-reflect import colmap sparse/0 --images photos --lights lights.json --mesh scan_uv.obj --out ball
+    Import {
+        #[command(subcommand)]
+        from: ImportFrom,
+    },
+    /// Build a UV atlas for a mesh without one (OBJ or PLY in, OBJ out), packed for the
+    /// texture size estimation will use, with a gutter so no texel is shared by two charts.
+    ///
+    /// Example: gpu-reflect unwrap scan.ply --out scan_uv.obj --size 256
+    Unwrap {
+        /// Mesh to unwrap (OBJ or PLY; its own UVs, if any, are replaced).
+        mesh: PathBuf,
+        /// Output OBJ with the atlas.
+        #[arg(long)]
+        out: PathBuf,
+        /// Texels per side of the parameter maps (capture.json "texture").
+        #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(8..=16384))]
+        size: u32,
+        /// Empty texels between charts.
+        #[arg(long, default_value_t = 2)]
+        padding: u32,
+        /// Print what was written as JSON.
         #[arg(long)]
         json: bool,
     },
@@ -530,6 +589,40 @@ fn run() -> Result<()> {
             }
             print!("{md}");
             println!("wrote {}", out.join("table1.md").display());
+        }
+        Command::Import { from: ImportFrom::Colmap { model, images, lights, mesh, out, texture, json } } => {
+            let opts =
+                gpu_reflect::import::ColmapImport { model, images, lights, mesh, out: out.clone(), texture };
+            let r = gpu_reflect::import::import_colmap(&opts)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!(
+                    "wrote capture {}: {} cameras, {} shots, {} lights ({} images linked, {} copied)",
+                    out.display(),
+                    r.cameras,
+                    r.shots,
+                    r.lights,
+                    r.linked,
+                    r.shots - r.linked.min(r.shots)
+                );
+            }
+        }
+        Command::Unwrap { mesh, out, size, padding, json } => {
+            let opts = gpu_reflect::unwrap::UnwrapOptions { size, padding };
+            let r = gpu_reflect::unwrap::unwrap_file(&mesh, &out, &opts)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!(
+                    "wrote {}: {} triangles, {} charts packed for {}×{} texels",
+                    out.display(),
+                    r.triangles,
+                    r.charts,
+                    r.size,
+                    r.size
+                );
+            }
         }
         Command::Synth { scene, out, size, image, spp, noise, png } => {
             let images = match png {

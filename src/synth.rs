@@ -158,10 +158,12 @@ pub fn ball(size: u32) -> (Mesh, ParamMaps) {
     (mesh, paint(size, &regions))
 }
 
-/// The ball's camera: a long lens 10 m away (fov_y ≈ 0.78°), calibrated as a real one is, with
-/// fx ≠ fy and the principal point off the image centre (set per image size in `write_capture`).
+/// The ball's camera: a long lens 10 m away (fov_y ≈ 0.78°), a little off the ball's axis and
+/// rolled, calibrated as a real one is, with fx ≠ fy and the principal point off the image centre
+/// (set per image size in `write_capture`).
 fn ball_cameras() -> Vec<(String, Camera)> {
-    vec![("tele".into(), Camera::look_at(Vec3::new(0.0, 0.0, 10.0), Vec3::ZERO, Vec3::Y, 0.78, 192, 192))]
+    let origin = Vec3::new(0.12, 0.08, 1.0).normalize() * 10.0;
+    vec![("tele".into(), Camera::look_at(origin, Vec3::ZERO, Vec3::new(0.1, 1.0, 0.0), 0.78, 192, 192))]
 }
 
 /// The ball's rig: 64 lights on an 8 × 8 grid of directions within ±24° of the view, 1 km away

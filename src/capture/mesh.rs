@@ -1,4 +1,5 @@
-//! Triangle meshes from Wavefront OBJ (capture-format.md, Mesh).
+//! Triangle meshes from Wavefront OBJ and PLY (capture-format.md, Mesh), with or without the
+//! texture coordinates estimation needs (`gpu-reflect unwrap` builds them).
 
 use crate::error::{Error, Result};
 use glam::{Vec2, Vec3};
@@ -67,6 +68,14 @@ impl Mesh {
         mesh
     }
 
+    /// Loads the mesh a capture names: OBJ or PLY by extension, with texture coordinates.
+    pub fn load(path: &Path) -> Result<Mesh> {
+        match super::image_io::extension(path).as_str() {
+            "ply" => IndexedMesh::load(path)?.into_mesh(path),
+            _ => Mesh::load_obj(path),
+        }
+    }
+
     /// Loads an OBJ: triangulates polygons, requires `vt`, takes `vn` where present.
     pub fn load_obj(path: &Path) -> Result<Mesh> {
         if !path.is_file() {
@@ -93,7 +102,7 @@ impl Mesh {
                 return Err(Error::invalid(
                     path,
                     format!(
-                        "object \"{}\" has faces without texture coordinates: every face needs `vt` indices (f v/vt or v/vt/vn)",
+                        "object \"{}\" has faces without texture coordinates: every face needs `vt` indices (f v/vt or v/vt/vn); {NO_UV_FIX}",
                         model.name
                     ),
                 ));
@@ -197,5 +206,196 @@ impl Mesh {
         let c = 0.5 * (lo + hi);
         let r = self.triangles.iter().flat_map(|t| t.p).map(|p| p.distance(c)).fold(0.0, f32::max);
         (c, r)
+    }
+}
+
+/// What a mesh without texture coordinates needs, for messages.
+pub const NO_UV_FIX: &str =
+    "build a UV atlas with `gpu-reflect unwrap MESH --out MESH_UV.obj` and name that mesh in capture.json";
+
+/// A mesh as files index it: shared vertices with optional normals and texture coordinates, and
+/// triangles of vertex indices. The form `unwrap` works on; [`IndexedMesh::into_mesh`] gives the
+/// triangle soup estimation works on.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct IndexedMesh {
+    /// Vertex positions.
+    pub positions: Vec<Vec3>,
+    /// Per-vertex normals (empty when the file has none).
+    pub normals: Vec<Vec3>,
+    /// Per-vertex texture coordinates (empty when the file has none).
+    pub uvs: Vec<Vec2>,
+    /// Triangles (counter-clockwise from the front).
+    pub faces: Vec<[u32; 3]>,
+}
+
+impl IndexedMesh {
+    /// Reads an OBJ or PLY file (by extension), texture coordinates optional.
+    pub fn load(path: &Path) -> Result<IndexedMesh> {
+        if !path.is_file() {
+            return Err(Error::invalid(path, "mesh file not found"));
+        }
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        match super::image_io::extension(path).as_str() {
+            "ply" => IndexedMesh::parse_ply(path, &bytes),
+            "obj" => IndexedMesh::parse_obj(path, &bytes),
+            other => {
+                Err(Error::invalid(path, format!("unsupported mesh type \".{other}\": use .obj or .ply")))
+            }
+        }
+    }
+
+    /// Parses an OBJ with one index per corner (`tobj`'s single index).
+    pub fn parse_obj(path: &Path, bytes: &[u8]) -> Result<IndexedMesh> {
+        let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+        let (models, _) =
+            tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &opts, |_| Ok(Default::default()))
+                .map_err(|e| Error::invalid(path, format!("not a readable OBJ mesh: {e}")))?;
+        let mut out = IndexedMesh::default();
+        let all_uv = models.iter().all(|m| m.mesh.texcoords.len() / 2 == m.mesh.positions.len() / 3);
+        let all_n = models.iter().all(|m| m.mesh.normals.len() / 3 == m.mesh.positions.len() / 3);
+        for m in &models {
+            let base = out.positions.len() as u32;
+            let m = &m.mesh;
+            out.positions.extend(m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
+            if all_uv {
+                out.uvs.extend(m.texcoords.chunks_exact(2).map(|t| Vec2::new(t[0], t[1])));
+            }
+            if all_n {
+                out.normals.extend(m.normals.chunks_exact(3).map(|n| Vec3::new(n[0], n[1], n[2])));
+            }
+            out.faces.extend(m.indices.chunks_exact(3).map(|f| [f[0] + base, f[1] + base, f[2] + base]));
+        }
+        out.check(path)?;
+        Ok(out)
+    }
+
+    /// Parses an ASCII or binary PLY: `vertex` with x, y, z (float or double), optional nx, ny,
+    /// nz and s, t or u, v (also texture_u, texture_v); `face` with a `vertex_indices` (or
+    /// `vertex_index`) list, polygons fanned into triangles.
+    pub fn parse_ply(path: &Path, bytes: &[u8]) -> Result<IndexedMesh> {
+        use ply_rs_bw::parser::Parser;
+        use ply_rs_bw::ply::{DefaultElement, Property};
+        let ply = Parser::<DefaultElement>::new()
+            .read_ply(&mut std::io::Cursor::new(bytes))
+            .map_err(|e| Error::invalid(path, format!("not a readable PLY mesh: {e}")))?;
+        let bad = |m: String| Error::invalid(path, m);
+        let vertices =
+            ply.payload.get("vertex").ok_or_else(|| bad("PLY has no \"vertex\" element".into()))?;
+        let faces = ply.payload.get("face").ok_or_else(|| bad("PLY has no \"face\" element".into()))?;
+        let scalar = |v: &DefaultElement, names: &[&str]| {
+            names.iter().find_map(|n| v.get(*n).and_then(Property::to_f32_lossy))
+        };
+        let mut out = IndexedMesh::default();
+        for (i, v) in vertices.iter().enumerate() {
+            let p = [scalar(v, &["x"]), scalar(v, &["y"]), scalar(v, &["z"])];
+            let [Some(x), Some(y), Some(z)] = p else {
+                return Err(bad(format!("vertex {i} lacks x, y or z")));
+            };
+            out.positions.push(Vec3::new(x, y, z));
+            if let (Some(nx), Some(ny), Some(nz)) =
+                (scalar(v, &["nx"]), scalar(v, &["ny"]), scalar(v, &["nz"]))
+            {
+                out.normals.push(Vec3::new(nx, ny, nz));
+            }
+            let u = scalar(v, &["s", "u", "texture_u"]);
+            let t = scalar(v, &["t", "v", "texture_v"]);
+            if let (Some(u), Some(t)) = (u, t) {
+                out.uvs.push(Vec2::new(u, t));
+            }
+        }
+        let n = out.positions.len();
+        if out.normals.len() != n {
+            out.normals.clear();
+        }
+        if out.uvs.len() != n {
+            out.uvs.clear();
+        }
+        for (f, face) in faces.iter().enumerate() {
+            let list = face.get("vertex_indices").or_else(|| face.get("vertex_index"));
+            let idx: Vec<i64> = match list {
+                Some(Property::ListInt(l)) => l.iter().map(|&i| i as i64).collect(),
+                Some(Property::ListUInt(l)) => l.iter().map(|&i| i as i64).collect(),
+                Some(Property::ListShort(l)) => l.iter().map(|&i| i as i64).collect(),
+                Some(Property::ListUShort(l)) => l.iter().map(|&i| i as i64).collect(),
+                Some(Property::ListUChar(l)) => l.iter().map(|&i| i as i64).collect(),
+                Some(Property::ListChar(l)) => l.iter().map(|&i| i as i64).collect(),
+                _ => return Err(bad(format!("face {f} has no integer vertex_indices list"))),
+            };
+            if idx.iter().any(|&i| i < 0 || i as usize >= n) {
+                return Err(bad(format!("face {f}: vertex index out of range (the file has {n} vertices)")));
+            }
+            for k in 1..idx.len().saturating_sub(1) {
+                out.faces.push([idx[0] as u32, idx[k] as u32, idx[k + 1] as u32]);
+            }
+        }
+        out.check(path)?;
+        Ok(out)
+    }
+
+    fn check(&self, path: &Path) -> Result<()> {
+        if self.faces.is_empty() {
+            return Err(Error::invalid(path, "the mesh has no faces"));
+        }
+        let n = self.positions.len() as u32;
+        if self.faces.iter().flatten().any(|&i| i >= n) {
+            return Err(Error::invalid(path, "a face indexes a vertex the file does not have"));
+        }
+        Ok(())
+    }
+
+    /// The triangle soup estimation works on; refuses a mesh without texture coordinates,
+    /// naming the command that builds them.
+    pub fn into_mesh(self, path: &Path) -> Result<Mesh> {
+        if self.uvs.is_empty() {
+            return Err(Error::invalid(path, format!("the mesh has no texture coordinates: {NO_UV_FIX}")));
+        }
+        let tris = self.faces.iter().map(|f| {
+            let mut t = Triangle {
+                p: f.map(|i| self.positions[i as usize]),
+                n: [Vec3::ZERO; 3],
+                uv: f.map(|i| self.uvs[i as usize]),
+            };
+            let face_n = t.face_normal();
+            t.n = f.map(|i| {
+                let n = self.normals.get(i as usize).map_or(Vec3::ZERO, |n| n.normalize_or_zero());
+                if n == Vec3::ZERO || !n.is_finite() {
+                    face_n
+                } else {
+                    n
+                }
+            });
+            t
+        });
+        let mesh = Mesh::from_triangles(tris.collect::<Vec<_>>());
+        if mesh.triangles.is_empty() {
+            return Err(Error::invalid(path, "the mesh has no (non-degenerate) triangles"));
+        }
+        Ok(mesh)
+    }
+
+    /// Writes the mesh as OBJ (`v`, `vt` where present, `vn` where present), atomically.
+    pub fn save_obj(&self, path: &Path) -> Result<()> {
+        use std::fmt::Write;
+        let mut s = String::from("# gpu-reflect mesh\n");
+        for p in &self.positions {
+            let _ = writeln!(s, "v {} {} {}", p.x, p.y, p.z);
+        }
+        for t in &self.uvs {
+            let _ = writeln!(s, "vt {} {}", t.x, t.y);
+        }
+        for n in &self.normals {
+            let _ = writeln!(s, "vn {} {} {}", n.x, n.y, n.z);
+        }
+        let (uv, nr) = (!self.uvs.is_empty(), !self.normals.is_empty());
+        for f in &self.faces {
+            let corner = |i: u32| match (uv, nr) {
+                (true, true) => format!("{0}/{0}/{0}", i + 1),
+                (true, false) => format!("{0}/{0}", i + 1),
+                (false, true) => format!("{0}//{0}", i + 1),
+                (false, false) => format!("{}", i + 1),
+            };
+            let _ = writeln!(s, "f {} {} {}", corner(f[0]), corner(f[1]), corner(f[2]));
+        }
+        crate::fsutil::write_atomic(path, s.as_bytes())
     }
 }
