@@ -397,6 +397,8 @@ fn parse_lights(s: &str) -> Result<LightChoice> {
 }
 
 fn main() -> std::process::ExitCode {
+    // Before any thread starts: the environment is changed only here and in tests.
+    gpu_reflect::gpu::context::headless_device_select();
     match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) if matches!(e.downcast_ref(), Some(gpu_reflect::Error::Interrupted)) => {

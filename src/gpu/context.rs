@@ -8,6 +8,23 @@ use std::sync::{Arc, Mutex};
 /// Environment variable naming the adapter to use (substring, case-insensitive).
 pub const ADAPTER_ENV: &str = "GPU_REFLECT_ADAPTER";
 
+/// Keeps Mesa's device-select layer (an implicit Vulkan layer that orders GPUs so the one driving
+/// the display comes first) from asking for a Wayland compositor on a machine that has no display:
+/// there libwayland prints "error: XDG_RUNTIME_DIR is invalid or not set in the environment." for
+/// every instance, which reads like an error of ours. Without WAYLAND_DISPLAY or DISPLAY there is
+/// no display GPU to prefer, so the layer is switched off (`NODEVICE_SELECT=1`, its documented
+/// switch) unless the user set that variable; our own adapter choice (`--adapter`) is unchanged
+/// and driver errors still reach the user. Done once, before the first instance.
+pub fn headless_device_select() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let unset = |k: &str| std::env::var_os(k).is_none_or(|v| v.is_empty());
+        if unset("WAYLAND_DISPLAY") && unset("DISPLAY") && std::env::var_os("NODEVICE_SELECT").is_none() {
+            std::env::set_var("NODEVICE_SELECT", "1");
+        }
+    });
+}
+
 /// Least size of every storage buffer. A binding must hold at least one element of the array it
 /// is bound to, so an empty buffer (a light that stores no photons, a chart with no queries) is
 /// given room for one element of any shared struct (tests/shaders.rs checks each is smaller).
@@ -96,6 +113,7 @@ impl GpuContext {
     }
 
     fn instance() -> wgpu::Instance {
+        headless_device_select();
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
         desc.backends = Self::backends();
         wgpu::Instance::new(desc)

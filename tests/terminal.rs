@@ -1,0 +1,22 @@
+//! A good run says nothing that reads like an error.
+
+use std::process::Command;
+
+/// On a headless machine Mesa's device-select layer used to make libwayland print
+/// "error: XDG_RUNTIME_DIR is invalid …" twice per command; no line of a good run starts with
+/// "error:".
+#[test]
+fn a_headless_run_prints_no_error_lines() {
+    let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+        .arg("info")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("DISPLAY")
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("NODEVICE_SELECT")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let bad: Vec<&str> = err.lines().filter(|l| l.trim_start().starts_with("error")).collect();
+    assert!(bad.is_empty(), "a good run printed {bad:?}");
+}
