@@ -33,3 +33,59 @@ fn obj_inputs_never_panic() {
 fn image_inputs_never_panic() {
     assert!(replay("image", gpu_reflect::fuzzing::image) > 0);
 }
+
+#[test]
+fn ply_inputs_never_panic() {
+    assert!(replay("ply", gpu_reflect::fuzzing::ply) > 0);
+}
+
+#[test]
+fn colmap_inputs_never_panic() {
+    assert!(replay("colmap", gpu_reflect::fuzzing::colmap) > 0);
+}
+
+/// Each seed of every reader, mutated 300 times (bytes flipped, inserted, dropped; truncated),
+/// deterministically: a short fuzz run in every test run.
+#[test]
+fn mutated_seeds_never_panic() {
+    let readers: [(&str, fn(&[u8])); 5] = [
+        ("capture_json", gpu_reflect::fuzzing::capture_json),
+        ("obj", gpu_reflect::fuzzing::obj),
+        ("image", gpu_reflect::fuzzing::image),
+        ("ply", gpu_reflect::fuzzing::ply),
+        ("colmap", gpu_reflect::fuzzing::colmap),
+    ];
+    let mut state = 0x2545F4914F6CDD1Du64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for (dir, reader) in readers {
+        let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus").join(dir);
+        for e in std::fs::read_dir(&d).unwrap() {
+            let seed = std::fs::read(e.unwrap().path()).unwrap();
+            for _ in 0..300 {
+                let mut m = seed.clone();
+                for _ in 0..1 + next() % 4 {
+                    let at = (next() as usize) % m.len().max(1);
+                    match next() % 4 {
+                        0 if !m.is_empty() => m[at] ^= 1 << (next() % 8),
+                        1 => m.insert(at.min(m.len()), next() as u8),
+                        2 if !m.is_empty() => {
+                            m.remove(at);
+                        }
+                        _ => m.truncate(at),
+                    }
+                }
+                let r = std::panic::catch_unwind(|| reader(&m));
+                assert!(
+                    r.is_ok(),
+                    "{dir}: a mutated seed panics the reader: {:?}",
+                    String::from_utf8_lossy(&m)
+                );
+            }
+        }
+    }
+}
