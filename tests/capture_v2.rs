@@ -18,8 +18,12 @@ fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
+/// A version-1 camera: origin, target, up, fov_y_deg, width, height.
+type V1 = (Vec3, Vec3, Vec3, f32, u32, u32);
+
 /// A version-1 camera's rays as capture-format.md writes them, computed here from the text.
-fn v1_ray(origin: Vec3, target: Vec3, up: Vec3, fov_y_deg: f32, w: u32, h: u32, px: u32, py: u32) -> DVec3 {
+fn v1_ray(cam: V1, px: u32, py: u32) -> DVec3 {
+    let (origin, target, up, fov_y_deg, w, h) = cam;
     let (o, t, u) = (origin.as_dvec3(), target.as_dvec3(), up.as_dvec3());
     let forward = (t - o).normalize();
     let right = forward.cross(u).normalize();
@@ -68,7 +72,7 @@ fn a_version_1_camera_and_its_version_2_equivalent_give_the_same_rays() {
     let mut worst = 0.0f64;
     for py in 0..h {
         for px in 0..w {
-            let spec = v1_ray(origin, target, up, fov, w, h, px, py);
+            let spec = v1_ray((origin, target, up, fov, w, h), px, py);
             for frame in [&a, &b] {
                 worst = worst.max(frame.ray(px, py).as_dvec3().angle_between(spec));
             }

@@ -48,7 +48,8 @@ fn colmap_inputs_never_panic() {
 /// deterministically: a short fuzz run in every test run.
 #[test]
 fn mutated_seeds_never_panic() {
-    let readers: [(&str, fn(&[u8])); 5] = [
+    type Reader = fn(&[u8]);
+    let readers: [(&str, Reader); 5] = [
         ("capture_json", gpu_reflect::fuzzing::capture_json),
         ("obj", gpu_reflect::fuzzing::obj),
         ("image", gpu_reflect::fuzzing::image),

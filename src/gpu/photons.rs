@@ -409,7 +409,6 @@ impl PhotonTracer {
     }
 
     /// Traces the photon map of one light with texel parameters `params` (a `TexelParams` buffer).
-    #[expect(clippy::too_many_arguments, reason = "one call per light; grouping would only rename them")]
     pub fn trace(
         &self,
         gpu: &GpuContext,

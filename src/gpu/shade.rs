@@ -59,6 +59,7 @@ impl DirectShader {
     }
 
     /// Shades one view under one light; records into `enc`.
+    #[expect(clippy::too_many_arguments, reason = "a view, a light and the scene: all needed")]
     pub fn record(
         &self,
         gpu: &GpuContext,
