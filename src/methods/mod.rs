@@ -365,7 +365,7 @@ pub(crate) fn fit_lobe(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOpti
     LobeFit { rho_s, alpha, f_stat, evals: m.evals + 13 }
 }
 
-/// Stage (b): ρs and α per fully observed texel by [`fit_lobe`] on all its observations with ρd
+/// Stage (b): ρs and α per fully observed texel by `fit_lobe` on all its observations with ρd
 /// fixed, warm-started from the current values. A lobe that fails the F test against ρs = 0
 /// ([`MIN_SPECULAR_F`]) is dropped.
 pub fn fit_specular(
