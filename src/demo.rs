@@ -177,7 +177,7 @@ fn fold_profile(scene: &Scene, maps: &ParamMaps, measured: &[bool]) -> Vec<(f64,
 pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoReport> {
     let capture_dir = out.join("capture");
     let t0 = Instant::now();
-    eprintln!("synthesising {} with the CPU path tracer → {}", opts.scene, capture_dir.display());
+    eprintln!("synthesising {} with the CPU path tracer", opts.scene);
     synth::write_capture(&opts.scene, &capture_dir, &opts.synth, crate::progress::counter("  shot"))?;
     let is_fold = opts.scene.starts_with("fold");
     let synth_s = t0.elapsed().as_secs_f64();

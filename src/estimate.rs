@@ -431,6 +431,19 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
         image_io::write_png(&out.join("measurability.png"), image::DynamicImage::ImageLuma8(g))?;
     }
     crate::html::write_estimate(out, &outcome.report)?;
-    let json = serde_json::to_string_pretty(&outcome.report).expect("report serialises");
+    // The maps' checksums, so that a reader (or a test) can tell the report and its maps belong
+    // together.
+    let mut files = serde_json::Map::new();
+    for name in MAP_FILES {
+        let path = out.join(name);
+        let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+        files.insert(name.to_string(), format!("crc32:{:08x}", crc32fast::hash(&bytes)).into());
+    }
+    let mut value = serde_json::to_value(&outcome.report).expect("report serialises");
+    value["files"] = files.into();
+    let json = serde_json::to_string_pretty(&value).expect("report serialises");
     crate::fsutil::write_atomic(&report_path, json.as_bytes())
 }
+
+/// The files of an estimate whose checksums `report.json` lists under `files`.
+pub const MAP_FILES: [&str; 4] = ["diffuse.exr", "specular.exr", "roughness.exr", "status.png"];

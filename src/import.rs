@@ -316,14 +316,8 @@ pub fn import_colmap(opts: &ColmapImport) -> Result<ImportReport> {
         truth: None,
     };
     // Stage beside the output, validate everything, then move it into place.
-    let parent = opts.out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
-    let stage = parent.join(format!(
-        ".{}.importing-{}",
-        opts.out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&stage);
+    let staged = crate::fsutil::ResultDir::begin(&opts.out)?;
+    let stage = staged.path().to_path_buf();
     let result = (|| -> Result<ImportReport> {
         if !opts.mesh.is_file() {
             return Err(Error::invalid(&opts.mesh, "mesh file not found (--mesh)"));
@@ -354,14 +348,7 @@ pub fn import_colmap(opts: &ColmapImport) -> Result<ImportReport> {
             linked,
         })
     })();
-    match result {
-        Ok(r) => {
-            std::fs::rename(&stage, &opts.out).map_err(|e| Error::io(&opts.out, e))?;
-            Ok(r)
-        }
-        Err(e) => {
-            let _ = std::fs::remove_dir_all(&stage);
-            Err(e)
-        }
-    }
+    let report = result?;
+    staged.commit()?;
+    Ok(report)
 }

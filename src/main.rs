@@ -4,6 +4,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use gpu_reflect::capture::{image_io, Capture, ShotList};
 use gpu_reflect::estimate::{self, EstimateOptions, LightChoice, Method};
+use gpu_reflect::fsutil::ResultDir;
 use gpu_reflect::gpu::photons::PhotonOptions;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
 use gpu_reflect::maps::ParamMaps;
@@ -93,7 +94,7 @@ enum Command {
         /// Folder with diffuse.exr, specular.exr, roughness.exr.
         #[arg(long)]
         params: PathBuf,
-        /// Output folder.
+        /// Output folder. An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
         #[arg(long)]
         out: PathBuf,
         /// JSON with `cameras`, `lights`, `shots` to render instead of the capture's shots.
@@ -117,7 +118,7 @@ enum Command {
     ///
     /// Example: gpu-reflect demo --out demo-out
     Demo {
-        /// Output folder (capture, relit previews, report.json).
+        /// Output folder (capture, relit previews, report.json). An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
         #[arg(long, default_value = "demo-out")]
         out: PathBuf,
         /// Smaller images and fewer samples (for smoke tests).
@@ -191,7 +192,7 @@ enum Command {
     Synth {
         /// fold-diffuse, fold-glossy, corner, duck, pig, or the real-capture look-alikes ball and ball-directional.
         scene: String,
-        /// Output folder.
+        /// Output folder. An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
         #[arg(long)]
         out: PathBuf,
         /// Texels per side.
@@ -237,7 +238,7 @@ enum Command {
     Estimate {
         /// Capture folder.
         capture: PathBuf,
-        /// Output folder (maps, status.png, previews, residuals.png, report.json).
+        /// Output folder (maps, status.png, previews, residuals.png, report.json). An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
         #[arg(long)]
         out: PathBuf,
         /// local (Method I), radiosity (Method II) or photon (Method III).
@@ -482,6 +483,7 @@ fn run() -> Result<()> {
         }
         Command::Render { capture, params, out, shots, photons, gather, seed, direct_only } => {
             let cap = Capture::load(&capture)?;
+            let result = ResultDir::begin(&out)?;
             let gpu = GpuContext::new(&choice)?;
             estimate::check_texture_fits(&gpu, &cap)?;
             check_photons(photons)?;
@@ -508,15 +510,18 @@ fn run() -> Result<()> {
                 let name = std::path::Path::new(&shot.image)
                     .file_name()
                     .with_context(|| format!("shot image \"{}\" has no file name", shot.image))?;
-                let exr = out.join(name).with_extension("exr");
+                let exr = result.path().join(name).with_extension("exr");
                 image_io::write_rgb_exr(&exr, img)?;
                 image_io::write_srgb_png(&exr.with_extension("png"), img, image_io::auto_exposure(img))?;
             }
+            result.commit()?;
             println!("wrote {} images to {}", images.len(), out.display());
         }
         Command::Demo { out, quick, json } => {
+            let result = ResultDir::begin(&out)?;
             let gpu = GpuContext::new(&choice)?;
-            let r = gpu_reflect::demo::run(&gpu, &out, &gpu_reflect::demo::DemoOptions::new(quick))?;
+            let r = gpu_reflect::demo::run(&gpu, result.path(), &gpu_reflect::demo::DemoOptions::new(quick))?;
+            result.commit()?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
                 return Ok(());
@@ -642,7 +647,14 @@ fn run() -> Result<()> {
                 images,
                 ..Default::default()
             };
-            gpu_reflect::synth::write_capture(&scene, &out, &opts, gpu_reflect::progress::counter("shot"))?;
+            let result = ResultDir::begin(&out)?;
+            gpu_reflect::synth::write_capture(
+                &scene,
+                result.path(),
+                &opts,
+                gpu_reflect::progress::counter("shot"),
+            )?;
+            result.commit()?;
             println!("wrote capture set {}", out.display());
         }
         Command::Plan { capture, out, alpha, max_lights, json } => {
@@ -682,12 +694,8 @@ fn run() -> Result<()> {
         } => {
             let cap = Capture::load(&capture)?;
             check_photons(photons)?;
-            // From here on the folder is being rewritten: a report left from an earlier run must
-            // not make it look finished (the new one is written last).
-            let report = out.join("report.json");
-            if report.exists() {
-                std::fs::remove_file(&report).map_err(|e| gpu_reflect::Error::io(&report, e))?;
-            }
+            // The result is written beside --out and replaces it whole only when complete.
+            let result = ResultDir::begin(&out)?;
             let gpu = GpuContext::new(&choice)?;
             estimate::check_texture_fits(&gpu, &cap)?;
             let scene = estimate::load_scene(&cap)?;
@@ -708,7 +716,9 @@ fn run() -> Result<()> {
             opts.photon.photons.seed = seed;
             opts.fit.specular_fill = specular_fill;
             let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::progress::line)?;
-            estimate::write(&out, &outcome)?;
+            log::info!("writing the results");
+            estimate::write(result.path(), &outcome)?;
+            result.commit()?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&outcome.report)?);
             } else {

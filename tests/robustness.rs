@@ -358,33 +358,75 @@ fn start_long_estimate(d: &Path, out: &Path) -> std::process::Child {
     child
 }
 
+/// Staging folders beside `out` (`.out.staging-PID`).
+fn staging_dirs(out: &Path) -> Vec<PathBuf> {
+    let name = format!(".{}.staging-", out.file_name().unwrap().to_string_lossy());
+    std::fs::read_dir(out.parent().unwrap())
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&name))
+        .map(|e| e.path())
+        .collect()
+}
+
 #[test]
-fn a_killed_or_interrupted_estimate_leaves_no_report() {
+fn a_killed_or_interrupted_estimate_keeps_the_earlier_result() {
     let d = capture("kill");
     let out = d.join("out");
     // A finished earlier run, then a new run into the same folder that is killed.
     let o = run(&args(&estimate_local(&d, &out)));
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(out.join("report.json").exists());
+    let earlier = std::fs::read(out.join("report.json")).unwrap();
     let mut child = start_long_estimate(&d, &out);
     child.kill().unwrap();
     child.wait().unwrap();
-    assert!(!out.join("report.json").exists(), "a killed run left a report.json");
-    // Ctrl-C (SIGINT): stops promptly with exit code 130 and no report.
+    assert_eq!(
+        std::fs::read(out.join("report.json")).unwrap(),
+        earlier,
+        "a killed run touched the earlier result"
+    );
+    // Ctrl-C (SIGINT): stops promptly with exit code 130, the earlier result intact and its own
+    // staging folder gone (the killed run's is removed by the next run).
     let mut child = start_long_estimate(&d, &out);
+    assert!(staging_dirs(&out).len() == 1, "the killed run's staging folder was not taken over");
     let t = std::time::Instant::now();
     let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
     assert!(status.success());
     let code = child.wait().unwrap().code();
     assert_eq!(code, Some(130), "an interrupted run must exit with 130");
     assert!(t.elapsed().as_secs_f64() < 20.0, "took {:?} to stop", t.elapsed());
-    assert!(!out.join("report.json").exists(), "an interrupted run left a report.json");
-    // A re-run overwrites cleanly.
+    assert_eq!(
+        std::fs::read(out.join("report.json")).unwrap(),
+        earlier,
+        "an interrupted run touched the earlier result"
+    );
+    assert!(staging_dirs(&out).is_empty(), "an interrupted run left {:?}", staging_dirs(&out));
+    // A re-run replaces it cleanly.
     let o = run(&args(&estimate_local(&d, &out)));
     assert!(o.status.success(), "{}", stderr(&o));
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["complete"], true);
+    assert!(!gpu_reflect::fsutil::previous_of(&out).exists());
+}
+
+/// A second run into a folder that another run is writing refuses at once, naming its process.
+#[test]
+fn one_writer_per_folder() {
+    let d = capture("lock");
+    let out = d.join("out");
+    let mut child = start_long_estimate(&d, &out);
+    let t = std::time::Instant::now();
+    let e = fails_with(
+        &args(&estimate_local(&d, &out)),
+        &["out", "being written by another gpu-reflect run", &child.id().to_string()],
+    );
+    assert!(t.elapsed().as_secs_f64() < 5.0, "refusing took {:?}: {e}", t.elapsed());
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // The killed run's lock is taken over.
+    let o = run(&args(&estimate_local(&d, &out)));
+    assert!(o.status.success(), "{}", stderr(&o));
 }
 
 #[test]
