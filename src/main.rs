@@ -25,6 +25,11 @@ struct Cli {
     /// Adapter to use (substring of its name); also GPU_REFLECT_ADAPTER or WGPU_ADAPTER_NAME.
     #[arg(long, global = true)]
     adapter: Option<String>,
+    /// Most device memory to use, in MiB, as on a smaller GPU: photon maps are traced in smaller
+    /// chunks and not kept between iterations to stay under it, and a run that cannot stops with
+    /// the figures.
+    #[arg(long, global = true, value_parser = clap::value_parser!(u64).range(1..))]
+    max_device_mib: Option<u64>,
     /// Print only results and errors: no progress, no warnings.
     #[arg(short, long, global = true)]
     quiet: bool,
@@ -438,7 +443,8 @@ fn run() -> Result<()> {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level)).init();
     gpu_reflect::progress::set_quiet(cli.quiet);
     gpu_reflect::cancel::install_handler();
-    let choice = AdapterChoice { name: cli.adapter.clone() };
+    let choice =
+        AdapterChoice { name: cli.adapter.clone(), max_device_bytes: cli.max_device_mib.map(|m| m << 20) };
     match cli.command {
         Command::Completions { shell } => {
             use clap::CommandFactory;
@@ -495,7 +501,8 @@ fn run() -> Result<()> {
                 None => cap.shot_list(),
             };
             let renderer = Renderer::new(&gpu)?;
-            let opts = PhotonOptions { photons, seed, target_count: gather, ..Default::default() };
+            let opts = PhotonOptions { photons, seed, target_count: gather, ..Default::default() }
+                .within(gpu.max_device_bytes);
             let mode = if direct_only { Light::Direct } else { Light::Global };
             let images = renderer.render_shots(
                 &gpu,
@@ -714,6 +721,17 @@ fn run() -> Result<()> {
             opts.photon.retrace_ess = retrace_ess;
             opts.photon.min_weight = min_weight;
             opts.photon.photons.seed = seed;
+            opts.photon.photons = opts.photon.photons.clone().within(gpu.max_device_bytes);
+            if let Some(cap) = gpu.max_device_bytes {
+                if opts.photon.keep_bytes > cap / 4 {
+                    log::warn!(
+                        "device-memory cap {} MiB: kept photon maps are limited to {} MiB (the rest are re-traced every iteration)",
+                        cap >> 20,
+                        (cap / 4) >> 20
+                    );
+                    opts.photon.keep_bytes = cap / 4;
+                }
+            }
             opts.fit.specular_fill = specular_fill;
             let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::progress::line)?;
             log::info!("writing the results");

@@ -225,3 +225,37 @@ fn a_read_only_output_place_is_refused_before_any_gpu_work() {
     );
     assert!(t.elapsed() < Duration::from_secs(10));
 }
+
+/// `--max-device-mib` makes lavapipe behave like a small GPU: under a cap that the run can meet
+/// by tracing in smaller chunks and keeping no photon maps, it warns and finishes; under one it
+/// cannot meet, it stops with the figures. Never a wgpu panic or validation error.
+#[test]
+fn a_device_memory_cap_falls_back_or_stops_with_the_figures() {
+    let d = temp_dir("cap");
+    let args = |out: &Path, mib: &str| -> Vec<String> {
+        let mut a = estimate_args(out);
+        a[5] = "photon".into();
+        a.extend(
+            ["--parts", "4", "--iterations", "2", "--photons", "20000", "--max-device-mib", mib]
+                .map(String::from),
+        );
+        a
+    };
+    let out = d.join("fits");
+    let o = run(&args(&out, "4"));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert!(
+        e.contains("device-memory cap 4 MiB: photon maps are traced in chunks of"),
+        "no fallback warning: {e}"
+    );
+    assert!(e.contains("kept photon maps are limited to"), "no fallback warning: {e}");
+    complete(&out).unwrap();
+    let out = d.join("too-small");
+    let o = run(&args(&out, "1"));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("beyond the device-memory cap of 1.0 MiB") && e.contains("MiB already in use"), "{e}");
+    assert!(!e.contains("panicked") && !e.contains("Validation"), "{e}");
+    assert!(!out.exists(), "a stopped run left {}", out.display());
+}

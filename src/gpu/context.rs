@@ -35,6 +35,8 @@ pub const MIN_STORAGE_BYTES: u64 = 256;
 pub struct AdapterChoice {
     /// Substring of the adapter name; falls back to `GPU_REFLECT_ADAPTER`, then `WGPU_ADAPTER_NAME`.
     pub name: Option<String>,
+    /// Most device memory gpu-reflect may hold (`--max-device-mib`), to behave like a smaller GPU.
+    pub max_device_bytes: Option<u64>,
 }
 
 /// A device and queue with the adapter's description and the limits in force.
@@ -50,6 +52,8 @@ pub struct GpuContext {
     /// Layout of bind group 1 (the scene: BVH nodes, triangles, shading), shared by all tracing stages.
     pub scene_layout: wgpu::BindGroupLayout,
     errors: Arc<Mutex<Vec<String>>>,
+    /// The device-memory cap in force (`AdapterChoice::max_device_bytes`).
+    pub max_device_bytes: Option<u64>,
 }
 
 /// The kind of one binding in a bind group of a kernel.
@@ -174,7 +178,15 @@ impl GpuContext {
             lost_sink.lock().expect("error sink").push(format!("the device was lost ({reason:?}): {msg}"));
         });
         let scene_layout = bind_group_layout(&device, "scene", &[Slot::Read, Slot::Read, Slot::Read]);
-        Ok(GpuContext { device, queue, info, limits, scene_layout, errors })
+        Ok(GpuContext {
+            device,
+            queue,
+            info,
+            limits,
+            scene_layout,
+            errors,
+            max_device_bytes: choice.max_device_bytes,
+        })
     }
 
     /// Fails with the first device error recorded since the last check.
@@ -284,7 +296,25 @@ impl GpuContext {
         self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size)
     }
 
+    /// Device memory held by live allocations, where the backend reports it (Vulkan does).
+    pub fn device_bytes(&self) -> Option<u64> {
+        self.device.generate_allocator_report().map(|r| r.total_allocated_bytes)
+    }
+
     fn check_binding(&self, label: &str, bytes: u64) -> Result<()> {
+        if let Some(cap) = self.max_device_bytes {
+            // Buffers dropped since the last submission are freed once the device is polled.
+            let _ = self.device.poll(wgpu::PollType::Poll);
+            let used = self.device_bytes().unwrap_or(0);
+            if used + bytes > cap {
+                return Err(Error::Limits(format!(
+                    "buffer \"{label}\" needs {:.1} MiB with {:.1} MiB already in use, beyond the device-memory cap of {:.1} MiB (--max-device-mib); raise the cap or use fewer photons (--photons) or a smaller texture",
+                    bytes as f64 / 1048576.0,
+                    used as f64 / 1048576.0,
+                    cap as f64 / 1048576.0
+                )));
+            }
+        }
         let max = self.max_binding();
         if bytes > max {
             return Err(Error::Limits(format!(

@@ -57,6 +57,26 @@ impl Default for PhotonOptions {
     }
 }
 
+impl PhotonOptions {
+    /// These options scaled down to a device-memory cap (`--max-device-mib`): the trace buffers
+    /// of a chunk (photons and links) take at most an eighth of it. `None`: unchanged.
+    pub fn within(mut self, cap: Option<u64>) -> PhotonOptions {
+        if let Some(cap) = cap {
+            let per_path = self.slots_per_path as f64
+                * (std::mem::size_of::<Photon>() + std::mem::size_of::<PhotonLink>()) as f64;
+            let paths = ((cap / 8) as f64 / per_path).max(1.0) as u32;
+            if paths < self.max_chunk_paths {
+                log::warn!(
+                    "device-memory cap {} MiB: photon maps are traced in chunks of {paths} paths",
+                    cap >> 20
+                );
+                self.max_chunk_paths = paths;
+            }
+        }
+        self
+    }
+}
+
 /// The emission of one point light toward the object's bounding sphere.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Emission {
