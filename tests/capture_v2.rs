@@ -2,6 +2,8 @@
 //! rays, every image type reads to the same linear values, exposure and masks apply, and every bad
 //! value in the new fields is refused with a message naming the file and the field.
 
+mod common;
+
 use glam::{DVec3, Vec3};
 use gpu_reflect::camera::Frame;
 use gpu_reflect::capture::image_io::{self, RgbImage};
@@ -143,14 +145,7 @@ fn base() -> &'static Path {
     static BASE: OnceLock<PathBuf> = OnceLock::new();
     BASE.get_or_init(|| {
         let d = temp_dir("base");
-        let opts = SynthOptions {
-            size: 16,
-            image: 24,
-            spp: 4,
-            lights: Some(vec![0, 7, 60, 67, 120]),
-            ..Default::default()
-        };
-        synth::write_capture("fold-glossy", &d, &opts, |_, _| {}).unwrap();
+        common::write_small_fold(&d);
         let mut cap = Capture::load(&d).unwrap();
         cap.desc.format = gpu_reflect::capture::FORMAT.into();
         for cam in cap.desc.cameras.values_mut() {
@@ -161,6 +156,7 @@ fn base() -> &'static Path {
     })
 }
 
+/// A fresh copy of the base capture.
 fn capture(name: &str) -> PathBuf {
     let d = temp_dir(name);
     for e in walk(base()) {
@@ -343,21 +339,9 @@ fn exposure_scales_and_masks_and_clipping_leave_pixels_out() {
 #[test]
 fn a_version_2_capture_estimates_as_its_version_1_original() {
     let v2 = capture("same");
-    let v1 = temp_dir("same-v1");
-    for e in walk(base()) {
-        let to = v1.join(e.strip_prefix(base()).unwrap());
-        std::fs::create_dir_all(to.parent().unwrap()).unwrap();
-        std::fs::copy(&e, to).unwrap();
-    }
+    let v1 = capture("same-v1");
     // The original synthetic capture.json, in version 1 form.
-    let opts = SynthOptions {
-        size: 16,
-        image: 24,
-        spp: 4,
-        lights: Some(vec![0, 7, 60, 67, 120]),
-        plan_only: true,
-        ..Default::default()
-    };
+    let opts = SynthOptions { plan_only: true, ..common::small_fold_options() };
     synth::write_capture("fold-glossy", &v1.join("desc"), &opts, |_, _| {}).unwrap();
     std::fs::copy(v1.join("desc/capture.json"), v1.join("capture.json")).unwrap();
     let text = std::fs::read_to_string(v1.join("capture.json")).unwrap();

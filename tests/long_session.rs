@@ -6,7 +6,6 @@ mod common;
 
 use gpu_reflect::capture::Capture;
 use gpu_reflect::estimate::{self, EstimateOptions, LightChoice, Method};
-use gpu_reflect::synth::{self, SynthOptions};
 use std::path::Path;
 
 /// Resident set size of this process, bytes.
@@ -26,14 +25,7 @@ fn estimate_100_times_in_one_process_keeps_memory_flat_and_maps_identical() {
     let gpu = common::gpu();
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("long-session");
     let _ = std::fs::remove_dir_all(&dir);
-    let opts = SynthOptions {
-        size: 16,
-        image: 24,
-        spp: 4,
-        lights: Some(vec![0, 7, 60, 67, 120]),
-        ..Default::default()
-    };
-    synth::write_capture("fold-glossy", &dir, &opts, |_, _| {}).unwrap();
+    common::write_small_fold(&dir);
     let cap = Capture::load(&dir).unwrap();
     let scene = estimate::load_scene(&cap).unwrap();
     let mut eopts =

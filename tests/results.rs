@@ -4,7 +4,8 @@
 //! The disk tests mount small tmpfs file systems, so they need root (CI runs as root). Elsewhere
 //! they say SKIPPED; with `CI` set, not being able to mount fails them.
 
-use gpu_reflect::synth::{self, SynthOptions};
+mod common;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -24,14 +25,7 @@ fn capture() -> &'static Path {
     static BASE: OnceLock<PathBuf> = OnceLock::new();
     BASE.get_or_init(|| {
         let d = temp_dir("capture");
-        let opts = SynthOptions {
-            size: 16,
-            image: 24,
-            spp: 4,
-            lights: Some(vec![0, 7, 60, 67, 120]),
-            ..Default::default()
-        };
-        synth::write_capture("fold-glossy", &d, &opts, |_, _| {}).unwrap();
+        common::write_small_fold(&d);
         d
     })
 }

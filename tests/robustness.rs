@@ -6,7 +6,7 @@ mod common;
 
 use gpu_reflect::capture::image_io::{self, GreyImage, RgbImage};
 use gpu_reflect::capture::mesh::Mesh;
-use gpu_reflect::synth::{self, SynthOptions};
+use gpu_reflect::synth;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::sync::OnceLock;
@@ -36,14 +36,7 @@ fn base() -> &'static Path {
     static BASE: OnceLock<PathBuf> = OnceLock::new();
     BASE.get_or_init(|| {
         let d = temp_dir("base");
-        let opts = SynthOptions {
-            size: 16,
-            image: 24,
-            spp: 4,
-            lights: Some(vec![0, 7, 60, 67, 120]),
-            ..Default::default()
-        };
-        synth::write_capture("fold-glossy", &d, &opts, |_, _| {}).unwrap();
+        common::write_small_fold(&d);
         d
     })
 }

@@ -49,3 +49,20 @@ pub fn dump(
     };
     let _ = write_srgb_png(&dir.join("diff.png"), &diff, s * 4.0);
 }
+
+/// The small valid capture several tests share: five shots of the glossy fold at 16² texels,
+/// 24² images, 4 paths per pixel.
+pub fn small_fold_options() -> gpu_reflect::synth::SynthOptions {
+    gpu_reflect::synth::SynthOptions {
+        size: 16,
+        image: 24,
+        spp: 4,
+        lights: Some(vec![0, 7, 60, 67, 120]),
+        ..Default::default()
+    }
+}
+
+/// Writes the [`small_fold_options`] capture into `dir`.
+pub fn write_small_fold(dir: &std::path::Path) {
+    gpu_reflect::synth::write_capture("fold-glossy", dir, &small_fold_options(), |_, _| {}).unwrap();
+}
