@@ -4,7 +4,7 @@
 
 struct GridParams { count: u32, mask: u32, inv_cell: f32, blocks: u32 }
 
-@group(0) @binding(0) var<uniform> G: GridParams;
+@group(0) @binding(0) var<storage, read> G: GridParams;
 @group(0) @binding(1) var<storage, read> photons: array<Photon>;
 @group(0) @binding(2) var<storage, read_write> cell_count: array<atomic<u32>>;
 @group(0) @binding(3) var<storage, read_write> cell_start: array<u32>;

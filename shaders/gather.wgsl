@@ -18,7 +18,7 @@ struct GatherParams {
     base: u32, first_segment: u32, ranked: u32, _pad2: u32,
 }
 
-@group(0) @binding(0) var<uniform> Q: GatherParams;
+@group(0) @binding(0) var<storage, read> Q: GatherParams;
 @group(0) @binding(1) var<storage, read> photons: array<Photon>;
 @group(0) @binding(2) var<storage, read> cell_count: array<u32>;
 @group(0) @binding(3) var<storage, read> cell_start: array<u32>;

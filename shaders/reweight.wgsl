@@ -11,7 +11,7 @@
 
 struct ReweightParams { power: vec4<f32>, count: u32, snapshot: u32, _pad1: u32, _pad2: u32 }
 
-@group(0) @binding(0) var<uniform> R: ReweightParams;
+@group(0) @binding(0) var<storage, read> R: ReweightParams;
 @group(0) @binding(1) var<storage, read> params: array<TexelParams>;
 @group(0) @binding(2) var<storage, read_write> photons: array<Photon>;
 @group(0) @binding(3) var<storage, read> links: array<PhotonLink>;

@@ -18,7 +18,7 @@ struct ShadeParams {
     _pad2: f32,
 }
 
-@group(0) @binding(0) var<uniform> C: ShadeParams;
+@group(0) @binding(0) var<storage, read> C: ShadeParams;
 @group(0) @binding(1) var<storage, read> params: array<TexelParams>;
 @group(0) @binding(2) var<storage, read_write> direct: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> queries: array<GatherQuery>;

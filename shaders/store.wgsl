@@ -5,7 +5,7 @@
 
 struct PlaceParams { count: u32, base: u32, _pad0: u32, _pad1: u32 }
 
-@group(0) @binding(0) var<uniform> S: PlaceParams;
+@group(0) @binding(0) var<storage, read> S: PlaceParams;
 @group(0) @binding(1) var<storage, read> sorted: array<u32>;
 @group(0) @binding(2) var<storage, read> chunk_photons: array<Photon>;
 @group(0) @binding(3) var<storage, read> chunk_links: array<PhotonLink>;

@@ -24,7 +24,7 @@ struct PhotonParams {
 const EMIT_CONE: f32 = 0.0;
 const EMIT_DISC: f32 = 1.0;
 
-@group(0) @binding(0) var<uniform> P: PhotonParams;
+@group(0) @binding(0) var<storage, read> P: PhotonParams;
 @group(0) @binding(1) var<storage, read> params: array<TexelParams>;
 @group(0) @binding(2) var<storage, read_write> photons: array<Photon>;
 // [0]: photons written (may exceed capacity), [1]: overflow flag.

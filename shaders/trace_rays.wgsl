@@ -2,7 +2,7 @@
 
 struct TraceParams { count: u32, _pad0: u32, _pad1: u32, _pad2: u32 }
 
-@group(0) @binding(0) var<uniform> P: TraceParams;
+@group(0) @binding(0) var<storage, read> P: TraceParams;
 @group(0) @binding(1) var<storage, read> rays: array<GpuRay>;
 @group(0) @binding(2) var<storage, read_write> hits: array<GpuHit>;
 

@@ -20,7 +20,6 @@ fn rss() -> u64 {
 }
 
 #[test]
-#[ignore = "fails on lavapipe: host RSS grows about 0.75 MiB per photon trace while the same compute pipelines are reused (measured 112 → 150 MiB over 90 calls); run with --ignored"]
 fn estimate_100_times_in_one_process_keeps_memory_flat_and_maps_identical() {
     let gpu = common::gpu();
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("long-session");

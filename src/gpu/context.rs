@@ -59,8 +59,11 @@ pub struct GpuContext {
 /// The kind of one binding in a bind group of a kernel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Slot {
-    /// A uniform buffer.
-    Uniform,
+    /// A stage's parameters (a small struct, `var<storage, read>` in WGSL). Not a uniform
+    /// buffer: lavapipe inlines uniform values into the shader and compiles and keeps a new
+    /// variant for every distinct content as long as the pipeline lives, so a long run grew by
+    /// about 0.75 MiB per photon trace (`tests/long_session.rs`).
+    Params,
     /// A read-only storage buffer.
     Read,
     /// A read-write storage buffer.
@@ -84,7 +87,7 @@ fn bind_group_layout(device: &wgpu::Device, label: &str, slots: &[Slot]) -> wgpu
             visibility: wgpu::ShaderStages::COMPUTE,
             ty: wgpu::BindingType::Buffer {
                 ty: match s {
-                    Slot::Uniform => wgpu::BufferBindingType::Uniform,
+                    Slot::Params => wgpu::BufferBindingType::Storage { read_only: true },
                     Slot::Read => wgpu::BufferBindingType::Storage { read_only: true },
                     Slot::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
                 },
@@ -376,13 +379,13 @@ impl GpuContext {
         }))
     }
 
-    /// A uniform buffer holding `value`.
+    /// The parameters buffer of one dispatch, holding `value` (bound as [`Slot::Params`]).
     pub fn uniform<T: Pod>(&self, label: &str, value: &T) -> wgpu::Buffer {
         let bytes = bytemuck::bytes_of(value);
         let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
             size: (bytes.len() as u64).next_multiple_of(16),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         self.write_padded(&buffer, bytes);

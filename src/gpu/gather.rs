@@ -108,7 +108,7 @@ impl Gatherer {
     /// Compiles the stage.
     pub fn new(gpu: &GpuContext) -> Result<Gatherer> {
         let module = gpu.module("gather", &[shaders::COMMON, shaders::GATHER])?;
-        let mut slots = vec![Slot::Uniform];
+        let mut slots = vec![Slot::Params];
         slots.extend([Slot::Read; 6]);
         slots.extend([Slot::ReadWrite; 3]);
         let entries = ["main", "count_lists", "fill_lists", "gather_lists"];

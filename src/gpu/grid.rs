@@ -38,7 +38,7 @@ pub struct GridBuilder {
 }
 
 const SLOTS: [Slot; 8] = [
-    Slot::Uniform,
+    Slot::Params,
     Slot::Read,
     Slot::ReadWrite,
     Slot::ReadWrite,

@@ -324,7 +324,7 @@ impl PhotonTracer {
             "trace_photons",
             &module,
             "main",
-            &[Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::ReadWrite, Slot::ReadWrite],
+            &[Slot::Params, Slot::Read, Slot::ReadWrite, Slot::ReadWrite, Slot::ReadWrite],
             true,
         )?;
         let module = gpu.module("reweight", &[shaders::COMMON, shaders::REWEIGHT])?;
@@ -332,7 +332,7 @@ impl PhotonTracer {
             "reweight",
             &module,
             "main",
-            &[Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::Read, Slot::ReadWrite],
+            &[Slot::Params, Slot::Read, Slot::ReadWrite, Slot::Read, Slot::ReadWrite],
             false,
         )?;
         Ok(PhotonTracer {

@@ -52,7 +52,7 @@ impl DirectShader {
             "shade_direct",
             &module,
             "main",
-            &[Slot::Uniform, Slot::Read, Slot::ReadWrite, Slot::ReadWrite],
+            &[Slot::Params, Slot::Read, Slot::ReadWrite, Slot::ReadWrite],
             true,
         )?;
         Ok(DirectShader { kernel })

@@ -25,7 +25,7 @@ impl StorePlacer {
     pub fn new(gpu: &GpuContext) -> Result<StorePlacer> {
         let module = gpu.module("store", &[shaders::COMMON, shaders::STORE])?;
         use Slot::*;
-        let slots = [Uniform, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite];
+        let slots = [Params, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite];
         let [rank, place]: [Kernel; 2] = gpu
             .kernels("store", &module, &["rank_photons", "place"], &slots, false)?
             .try_into()

@@ -16,7 +16,7 @@ impl RayTracer {
     pub fn new(gpu: &GpuContext) -> Result<RayTracer> {
         let module = gpu.module("trace_rays", &[shaders::COMMON, shaders::BVH, shaders::TRACE_RAYS])?;
         let kernel =
-            gpu.kernel("trace_rays", &module, "main", &[Slot::Uniform, Slot::Read, Slot::ReadWrite], true)?;
+            gpu.kernel("trace_rays", &module, "main", &[Slot::Params, Slot::Read, Slot::ReadWrite], true)?;
         Ok(RayTracer { kernel })
     }
 
