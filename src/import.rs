@@ -221,21 +221,7 @@ pub fn import_colmap(opts: &ColmapImport) -> Result<ImportReport> {
     let img_path = opts.model.join("images.txt");
     let cams = parse_cameras(&cam_path, &read_text(&cam_path)?)?;
     let images = parse_images(&img_path, &read_text(&img_path)?)?;
-    let lights: LightsFile = {
-        let text = read_text(&opts.lights)?;
-        let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
-            Error::invalid(
-                &opts.lights,
-                format!("malformed JSON at line {}, column {}: {e}", e.line(), e.column()),
-            )
-        })?;
-        serde_path_to_error::deserialize(value).map_err(|e| {
-            Error::invalid(
-                &opts.lights,
-                format!("does not match the lights file: {}: {}", e.path(), e.inner()),
-            )
-        })?
-    };
+    let lights: LightsFile = crate::capture::read_json(&opts.lights, "the lights file")?;
     let missing: Vec<&str> =
         images.iter().filter(|i| !lights.images.contains_key(&i.name)).map(|i| i.name.as_str()).collect();
     if !missing.is_empty() {

@@ -257,13 +257,9 @@ impl Emitter {
     pub fn shadow_target(&self, p: Vec3, center: Vec3, radius: f32) -> Vec3 {
         let (wl, dist, _) = self.incident(p);
         let exit = (p - center).length() + 2.0 * radius;
-        if dist <= exit {
-            match *self {
-                Emitter::Point { position, .. } => position,
-                Emitter::Directional { .. } => p + wl * exit,
-            }
-        } else {
-            p + wl * exit
+        match *self {
+            Emitter::Point { position, .. } if dist <= exit => position,
+            _ => p + wl * exit,
         }
     }
 
@@ -430,12 +426,17 @@ fn from_value<T: serde::de::DeserializeOwned>(
     })
 }
 
-fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
+/// Parses JSON text (`path` names it in errors), giving the line and column where it is malformed.
+fn json_value(path: &Path, text: &str) -> Result<serde_json::Value> {
+    serde_json::from_str(text).map_err(|e| {
         Error::invalid(path, format!("malformed JSON at line {}, column {}: {e}", e.line(), e.column()))
-    })?;
-    from_value(path, value, what)
+    })
+}
+
+/// Reads a JSON file as `T` (`what` names the kind of file in errors).
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    from_value(path, json_value(path, &text)?, what)
 }
 
 fn finite(v: &[f32]) -> bool {
@@ -625,9 +626,7 @@ impl Capture {
     /// does after reading the file; fuzzed.
     pub fn parse(json: &Path, text: &str) -> Result<CaptureDesc> {
         let json = json.to_path_buf();
-        let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
-            Error::invalid(&json, format!("malformed JSON at line {}, column {}: {e}", e.line(), e.column()))
-        })?;
+        let value = json_value(&json, text)?;
         let version = match value.get("format").and_then(|f| f.as_str()) {
             Some(FORMAT) => 2,
             Some(FORMAT_V1) => 1,
