@@ -11,11 +11,12 @@ use crate::gpu::scene::SceneGpu;
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
 use crate::layout::TexelParams;
+use crate::methods::indirect::photon::PhotonMethodOptions;
+use crate::methods::indirect::radiosity::{Links, RadiosityOptions};
 use crate::methods::materials::{Material, SpecularFill};
-use crate::methods::photon::{IterationStats, PhotonMethodOptions};
-use crate::methods::radiosity::{Links, RadiosityOptions};
-use crate::methods::{self, Estimate, FitOptions, Status};
+use crate::methods::{self, Estimate, FitOptions, IterationStats, Status};
 use crate::observe::{Geometry, Observations};
+use crate::photon::PhotonStages;
 use crate::plan::{self, Plan, PlanOptions};
 use crate::plot::{Plot, Series, COLORS};
 use crate::scene::Scene;
@@ -267,7 +268,8 @@ pub fn run(
     let obs = Observations::build(scene, capture, &geo, &lights)?;
     lap("observations", &mut timings)?;
     progress(&format!("{} observations; Method I (inverse local rendering)", obs.obs.len()));
-    let (local, mut evals, residual_local) = methods::local::estimate(scene, &obs, &opts.fit);
+    let local = methods::local(scene, &obs, &opts.fit)?;
+    let (mut evals, residual_local, local) = (local.evals, local.residual, local.estimate);
     lap("method_local", &mut timings)?;
     let mut radiosity = None;
     let mut residual_radiosity = None;
@@ -276,7 +278,7 @@ pub fn run(
     if opts.method != Method::Local {
         progress("Method II (inverse radiosity)");
         let links = Links::build(gpu, &tracer, scene, &scene_gpu, opts.radiosity.rays)?;
-        let (r, e, res) = methods::radiosity::estimate(
+        let r = methods::radiosity(
             scene,
             capture,
             &geo,
@@ -286,10 +288,10 @@ pub fn run(
             &local,
             &opts.fit,
             &opts.radiosity,
-        );
-        evals += e;
-        residual_radiosity = Some(res);
-        radiosity = Some(r);
+        )?;
+        evals += r.evals;
+        residual_radiosity = Some(r.residual);
+        radiosity = Some(r.estimate);
         lap("method_radiosity", &mut timings)?;
     }
     if opts.method == Method::Photon {
@@ -300,13 +302,11 @@ pub fn run(
         let photons = PhotonTracer::new(gpu)?;
         let gatherer = Gatherer::new(gpu)?;
         let start = radiosity.as_ref().expect("Method II ran");
-        let r = methods::photon::estimate(
-            gpu,
-            &photons,
-            &gatherer,
-            &tracer,
+        let stages =
+            PhotonStages { gpu, tracer: &photons, gatherer: &gatherer, rays: &tracer, scene_gpu: &scene_gpu };
+        let r = methods::photon(
+            stages,
             scene,
-            &scene_gpu,
             capture,
             &obs,
             &lights,
@@ -319,7 +319,7 @@ pub fn run(
         residuals = r.iterations.iter().map(|i| i.residual).collect();
         chosen = Some(r.chosen);
         iterations = r.iterations;
-        photon = Some(r.best);
+        photon = Some(r.estimate);
         lap("method_photon", &mut timings)?;
     }
     let mut outcome = Outcome {

@@ -56,6 +56,7 @@ pub mod maps;
 pub mod methods;
 pub mod observe;
 pub mod pathtrace;
+pub mod photon;
 pub mod plan;
 pub mod plot;
 pub mod progress;
@@ -65,6 +66,7 @@ pub mod simplex;
 pub mod synth;
 pub mod texels;
 pub mod unwrap;
+pub mod ward;
 
 pub use capture::Capture;
 pub use error::{Error, Result};

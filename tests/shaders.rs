@@ -134,3 +134,52 @@ fn empty_buffers_hold_one_element_of_every_shared_struct() {
         }
     }
 }
+
+/// The value of the WGSL `const` `name` in `module`, as f64.
+fn wgsl_const(module: &naga::Module, name: &str) -> f64 {
+    for (_, c) in module.constants.iter() {
+        if c.name.as_deref() == Some(name) {
+            return match module.global_expressions[c.init] {
+                naga::Expression::Literal(naga::Literal::F32(v)) => v as f64,
+                naga::Expression::Literal(naga::Literal::U32(v)) => v as f64,
+                naga::Expression::Literal(naga::Literal::I32(v)) => v as f64,
+                ref e => panic!("const {name} is not a literal: {e:?}"),
+            };
+        }
+    }
+    panic!("const {name} not found in WGSL");
+}
+
+#[test]
+fn host_constants_match_the_shaders() {
+    use gpu_reflect::gpu::{grid, photons, WORKGROUP};
+    let stages: std::collections::HashMap<_, _> =
+        shaders::all().into_iter().map(|(n, s)| (n, parse(n, &s))).collect();
+    let common = &stages["trace_photons"];
+    for (name, host) in [
+        ("MIN_PD", gpu_reflect::cpu::trace_photons::MIN_PD as f64),
+        ("MIN_PS", gpu_reflect::cpu::trace_photons::MIN_PS as f64),
+        ("EMIT_CONE", photons::EMIT_CONE as f64),
+        ("EMIT_DISC", photons::EMIT_DISC as f64),
+        ("LINK_SPECULAR", LINK_SPECULAR as f64),
+        ("NONE", NONE as f64),
+    ] {
+        assert_eq!(wgsl_const(common, name), host, "{name}: WGSL and host differ");
+    }
+    assert_eq!(wgsl_const(&stages["reweight"], "PHOTONS_PER_SUM"), photons::PHOTONS_PER_SUM as f64);
+    assert_eq!(wgsl_const(&stages["build_grid"], "BLOCK"), grid::SCAN_BLOCK as f64);
+    assert_eq!(wgsl_const(&stages["build_grid"], "WG"), grid::GRID_WORKGROUP as f64);
+    // Every entry point's workgroup size is the one its host dispatch divides by.
+    for (name, module) in &stages {
+        let want = if *name == "build_grid" { grid::GRID_WORKGROUP } else { WORKGROUP };
+        for ep in &module.entry_points {
+            assert_eq!(
+                ep.workgroup_size,
+                [want, 1, 1],
+                "{name}.wgsl: entry point {} has workgroup size {:?}, the host dispatches by {want}",
+                ep.name,
+                ep.workgroup_size
+            );
+        }
+    }
+}

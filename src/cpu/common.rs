@@ -63,7 +63,8 @@ pub fn ward_lobe(n: Vec3, wi: Vec3, wo: Vec3, alpha: f32) -> f32 {
 }
 
 /// The factor of the ρs = 1 lobe that depends on the directions only: (tan²θh, 1 / (4π
-/// √(cos θi cos θo))), or (0, 0) where the lobe vanishes.
+/// √(cos θi cos θo))), or (0, 0) where the lobe vanishes — as `lobe_geometry` in common.wgsl
+/// writes it into disc entries ([`crate::ward::geometry`] keeps tan²θh there too).
 pub fn lobe_geometry(n: Vec3, wi: Vec3, wo: Vec3) -> [f32; 2] {
     let (ci, co) = (n.dot(wi), n.dot(wo));
     if ci <= 0.0 || co <= 0.0 {
@@ -78,10 +79,9 @@ pub fn lobe_geometry(n: Vec3, wi: Vec3, wo: Vec3) -> [f32; 2] {
     [(1.0 - c2) / c2, 1.0 / (4.0 * PI * (ci * co).sqrt())]
 }
 
-/// The lobe from its geometric factor `g` (`lobe_geometry`) and α.
+/// The lobe from its geometric factor `g` (`lobe_geometry`) and α ([`crate::ward::lobe`]).
 pub fn lobe_at(g: [f32; 2], alpha: f32) -> f32 {
-    let inv_a2 = 1.0 / (alpha * alpha);
-    g[1] * (-g[0] * inv_a2).exp() * inv_a2
+    crate::ward::lobe(&crate::ward::LobeGeometry { tan2: g[0], k: g[1] }, alpha)
 }
 
 /// The full isotropic Ward BRDF per RGB channel.

@@ -21,14 +21,6 @@ fn sample_cosine(n: Vec3, u1: f32, u2: f32) -> Vec3 {
     basis(n) * Vec3::new(r * phi.cos(), r * phi.sin(), (1.0 - u1).max(0.0).sqrt())
 }
 
-fn sample_ward_h(n: Vec3, alpha: f32, u1: f32, u2: f32) -> Vec3 {
-    let tan2 = -alpha * alpha * (1.0 - u1).ln();
-    let cos_h = 1.0 / (1.0 + tan2).sqrt();
-    let sin_h = tan2.sqrt() * cos_h;
-    let phi = 2.0 * PI * u2;
-    basis(n) * Vec3::new(sin_h * phi.cos(), sin_h * phi.sin(), cos_h)
-}
-
 /// Least probabilities of a diffuse and a specular continuation (`MIN_PD`, `MIN_PS` in WGSL).
 pub const MIN_PD: f32 = 0.05;
 /// See [`MIN_PD`].
@@ -109,7 +101,7 @@ pub fn trace_photons(bvh: &Bvh, params: &[TexelParams], p: &PhotonParams) -> (Ve
                 link.texel = texel;
                 link.g = PI / pd;
             } else if xi < pd + ps {
-                let h = sample_ward_h(n, m.alpha, v1, v2);
+                let h = crate::ward::sample_half(n, m.alpha, v1, v2);
                 let ih = wi.dot(h);
                 if ih <= 0.0 {
                     break;

@@ -214,7 +214,7 @@ impl Gatherer {
         let mut pass = gpu.pass(enc);
         for p in prepared {
             let kernel = if p.lists { &self.lists } else { &self.grid };
-            gpu.dispatch_in(&mut pass, kernel, &[&p.group], p.count, 64);
+            gpu.dispatch_in(&mut pass, kernel, &[&p.group], p.count, super::WORKGROUP);
         }
     }
 
@@ -274,7 +274,7 @@ impl Gatherer {
         let unused: Vec<_> = offsets.iter().map(|o| (o, &self.unused)).collect();
         let mut enc = gpu.encoder();
         for group in groups(&self.count, &unused) {
-            gpu.dispatch(&mut enc, &self.count, &[&group], count, 64);
+            gpu.dispatch(&mut enc, &self.count, &[&group], count, super::WORKGROUP);
         }
         gpu.submit_wait(enc)?;
         let counts =
@@ -306,7 +306,7 @@ impl Gatherer {
         let mut enc = gpu.encoder();
         for (group, l) in groups(&self.fill, &pairs).iter().zip(&lists) {
             if l.is_some() {
-                gpu.dispatch(&mut enc, &self.fill, &[group], count, 64);
+                gpu.dispatch(&mut enc, &self.fill, &[group], count, super::WORKGROUP);
             }
         }
         gpu.submit_wait(enc)?;

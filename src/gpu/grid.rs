@@ -8,6 +8,9 @@ use crate::layout::GridParams;
 /// Buckets handled by one scan workgroup.
 pub const SCAN_BLOCK: u32 = 1024;
 
+/// Threads per workgroup of the grid build (`WG` and `@workgroup_size(256)` in build_grid.wgsl).
+pub const GRID_WORKGROUP: u32 = 256;
+
 /// The bucket table size for `count` photons: a power of two, at least one scan block.
 pub fn table_size(count: u32) -> u32 {
     count.max(SCAN_BLOCK).next_power_of_two()
@@ -81,12 +84,12 @@ impl GridBuilder {
         let group = gpu.bind(&self.count, &buffers);
         let mut enc = gpu.encoder();
         let t = table as u32;
-        gpu.dispatch(&mut enc, &self.count, &[&group], count, 256);
-        gpu.dispatch(&mut enc, &self.scan_blocks, &[&group], p.blocks * 256, 256);
-        gpu.dispatch(&mut enc, &self.scan_sums, &[&group], 256, 256);
-        gpu.dispatch(&mut enc, &self.add_sums, &[&group], t, 256);
-        gpu.dispatch(&mut enc, &self.scatter, &[&group], count, 256);
-        gpu.dispatch(&mut enc, &self.rank, &[&group], count, 256);
+        gpu.dispatch(&mut enc, &self.count, &[&group], count, GRID_WORKGROUP);
+        gpu.dispatch(&mut enc, &self.scan_blocks, &[&group], p.blocks * GRID_WORKGROUP, GRID_WORKGROUP);
+        gpu.dispatch(&mut enc, &self.scan_sums, &[&group], GRID_WORKGROUP, GRID_WORKGROUP);
+        gpu.dispatch(&mut enc, &self.add_sums, &[&group], t, GRID_WORKGROUP);
+        gpu.dispatch(&mut enc, &self.scatter, &[&group], count, GRID_WORKGROUP);
+        gpu.dispatch(&mut enc, &self.rank, &[&group], count, GRID_WORKGROUP);
         gpu.submit_wait(enc)?;
         Ok(Grid { cell_count, cell_start, sorted, mask: p.mask, inv_cell: p.inv_cell })
     }

@@ -13,6 +13,10 @@ pub mod trace_rays;
 
 pub use context::{AdapterChoice, GpuContext};
 
+/// Threads per workgroup of every stage but the grid build (`@workgroup_size(64)` in WGSL;
+/// `tests/shaders.rs` checks each entry point against it).
+pub const WORKGROUP: u32 = 64;
+
 /// WGSL sources, by stage.
 pub mod shaders {
     /// Shared structs and functions.

@@ -398,7 +398,13 @@ impl PhotonTracer {
     ) {
         let mut pass = gpu.pass(enc);
         for (group, count) in prepared.iter().flat_map(|p| &p.groups) {
-            gpu.dispatch_in(&mut pass, &self.reweight, &[group], count.div_ceil(PHOTONS_PER_SUM), 64);
+            gpu.dispatch_in(
+                &mut pass,
+                &self.reweight,
+                &[group],
+                count.div_ceil(PHOTONS_PER_SUM),
+                super::WORKGROUP,
+            );
         }
     }
 
@@ -489,7 +495,7 @@ impl PhotonTracer {
             let mut enc = gpu.encoder();
             enc.clear_buffer(counter, 0, None);
             let lanes = count.div_ceil(opts.paths_per_lane);
-            gpu.dispatch(&mut enc, &self.kernel, &[&group, &scene_gpu.bind_group], lanes, 64);
+            gpu.dispatch(&mut enc, &self.kernel, &[&group, &scene_gpu.bind_group], lanes, super::WORKGROUP);
             gpu.submit_wait(enc)?;
             let c = gpu.read::<u32>(counter, 2)?;
             map.trace_s += t0.elapsed().as_secs_f64();
@@ -534,7 +540,13 @@ impl PhotonTracer {
             if stored > 0 {
                 let mut enc = gpu.encoder();
                 let group = self.reweight_group(gpu, map.path_power, &chunk, params, true);
-                gpu.dispatch(&mut enc, &self.reweight, &[&group], stored.div_ceil(PHOTONS_PER_SUM), 64);
+                gpu.dispatch(
+                    &mut enc,
+                    &self.reweight,
+                    &[&group],
+                    stored.div_ceil(PHOTONS_PER_SUM),
+                    super::WORKGROUP,
+                );
                 gpu.submit_wait(enc)?;
             }
             map.chunks.push(chunk);

@@ -76,7 +76,7 @@ impl DirectShader {
         let queries =
             gpu.storage_zeroed("queries", count as u64 * std::mem::size_of::<GatherQuery>() as u64)?;
         let group = gpu.bind(&self.kernel, &[&uniform, params, &direct, &queries]);
-        gpu.dispatch(enc, &self.kernel, &[&group, &scene_gpu.bind_group], count, 64);
+        gpu.dispatch(enc, &self.kernel, &[&group, &scene_gpu.bind_group], count, super::WORKGROUP);
         Ok(ShadedView { direct, queries, count })
     }
 }

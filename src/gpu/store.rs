@@ -146,8 +146,8 @@ impl PhotonStore {
         {
             let mut pass = gpu.pass(&mut enc);
             for (group, count) in &groups {
-                gpu.dispatch_in(&mut pass, &placer.rank, &[group], *count, 64);
-                gpu.dispatch_in(&mut pass, &placer.place, &[group], *count, 64);
+                gpu.dispatch_in(&mut pass, &placer.rank, &[group], *count, super::WORKGROUP);
+                gpu.dispatch_in(&mut pass, &placer.place, &[group], *count, super::WORKGROUP);
             }
         }
         gpu.submit_wait(enc)?;

@@ -32,7 +32,13 @@ impl RayTracer {
             let hit_buf = gpu.storage_zeroed("hits", (part.len() * std::mem::size_of::<GpuHit>()) as u64)?;
             let group = gpu.bind(&self.kernel, &[&uniform, &ray_buf, &hit_buf]);
             let mut enc = gpu.encoder();
-            gpu.dispatch(&mut enc, &self.kernel, &[&group, &scene.bind_group], part.len() as u32, 64);
+            gpu.dispatch(
+                &mut enc,
+                &self.kernel,
+                &[&group, &scene.bind_group],
+                part.len() as u32,
+                super::WORKGROUP,
+            );
             gpu.submit_wait(enc)?;
             out.extend(gpu.read::<GpuHit>(&hit_buf, part.len())?);
         }

@@ -25,10 +25,9 @@
 //!    observations in a lobe's tail takes the material, and the ρd under it, that explains those
 //!    best, rather than its neighbours' ρd.
 
-use super::{
-    f_statistic, fill_unmeasured, fit_lobe, lobe, lobe_geometry, lobe_sse, specular_terms, Fill, FitOptions,
-    Indirect, SpecularTerm, Status, MIN_SPECULAR_F,
-};
+use super::model::{geometry, lobe_sse, specular, specular_terms, Indirect, SpecularTerm};
+use super::refit::{f_statistic, fit_lobe};
+use super::{fill_unmeasured, Fill, FitOptions, Status, MIN_SPECULAR_F};
 use crate::maps::{ParamMaps, MIN_ALPHA};
 use crate::observe::{classify, Class, Observation, Observations};
 use crate::scene::Scene;
@@ -364,10 +363,7 @@ fn unobserved_material(
         return None;
     }
     let spec = |m: Option<&Material>, o: &Observation, ind: &Indirect| {
-        m.map_or(Vec3::ZERO, |m| {
-            let g = lobe_geometry(n, o);
-            m.rho_s * (lobe(&g, m.alpha.max(MIN_ALPHA)) * o.e_direct + ind.s)
-        })
+        m.map_or(Vec3::ZERO, |m| m.rho_s * specular(&geometry(n, o), m.alpha.max(MIN_ALPHA), o, ind))
     };
     // ρd under material `m` (none: no lobe) by least squares on the observations `use_it` keeps,
     // and their squared error.

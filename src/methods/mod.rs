@@ -1,42 +1,43 @@
-//! The inverse methods and what they share: the per-observation forward model, stage (a) (ρd by
-//! linear least squares on T_diff observations), stage (b) (ρs and α by downhill simplex), the
-//! residual of Eq. (5), and the interpolation of parameters a texel could not measure.
+//! The inverse methods as one driver loop: each iteration asks a *source of indirect light*
+//! for every observation's indirect light under the current estimate, refits the parameters
+//! (stage (a) ρd, stage (b) ρs and α, then the materials' lobes for texels without their own),
+//! measures the residual of Eq. (5) and keeps the best estimate. The three methods differ only
+//! in the source ([`indirect`]) and in their schedule ([`Schedule`]):
 //!
-//! Forward model of one observation (light l, camera c) at a texel with normal n:
+//! - Method I, inverse local rendering: no indirect light, two passes (the second classifies
+//!   the observations by the fitted roughness);
+//! - Method II, inverse radiosity: diffuse interreflection solved from the current ρd, a few
+//!   passes of stage (a), then stage (b) once;
+//! - Method III, inverse photon mapping: diffuse and specular interreflection gathered from
+//!   photon maps traced with the current estimate, `th` iterations, the least residual kept.
 //!
-//! ```text
-//! L = ρd/π · (E_direct + E_ind) + ρs · (lobe(ωi, ωo; α) · E_direct + S_ind)
-//! ```
-//!
-//! with `lobe` the Ward specular term for ρs = 1, `E_ind` the indirect irradiance and `S_ind` the
-//! indirect radiance through the ρs = 1 lobe toward the camera. Method I sets both indirect terms
-//! to 0, Method II takes `E_ind` from inverse radiosity (`S_ind` = 0), Method III gathers both
-//! from photon maps traced with the current estimate.
+//! The forward model of one observation is in [`model`](mod@model), the refit's stages in [`refit`], the
+//! interpolation of unmeasured texels in [`fill`](mod@fill) and the shared lobes of materials in
+//! [`materials`].
 
-pub mod local;
+pub mod fill;
+pub mod indirect;
 pub mod materials;
-pub mod photon;
-pub mod radiosity;
+pub mod model;
+pub mod refit;
 
-use crate::layout::TexelParams;
-use crate::maps::{ParamMaps, MIN_ALPHA};
-use crate::observe::{classify, Class, ClassifyOptions, Observation, Observations};
-use crate::plan::{NEED_DIFFUSE, NEED_SPECULAR};
+pub use fill::{fill, fill_unmeasured, Fill};
+pub use model::{model, physical, Indirect};
+pub use refit::{classify_texels, fit_diffuse, fit_specular, residual};
+
+use crate::capture::Capture;
+use crate::error::Result;
+use crate::maps::ParamMaps;
+use crate::observe::{Class, ClassifyOptions, Geometry, Observations};
+use crate::photon::PhotonStages;
 use crate::scene::Scene;
-use crate::simplex::{self, SimplexOptions};
-use glam::Vec3;
-use rayon::prelude::*;
+use crate::simplex::SimplexOptions;
+use indirect::none::NoIndirect;
+use indirect::photon::{PhotonMethodOptions, PhotonSource};
+use indirect::radiosity::{Links, RadiosityOptions, RadiositySource};
+use indirect::IndirectSource;
 use serde::Serialize;
-use std::f32::consts::PI;
-
-/// Indirect light of one observation.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Indirect {
-    /// Indirect irradiance (RGB).
-    pub e: Vec3,
-    /// Indirect radiance through the ρs = 1 lobe toward the camera (RGB).
-    pub s: Vec3,
-}
+use std::time::Instant;
 
 /// What a texel's parameters rest on (the values of `status.png`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -122,493 +123,267 @@ impl Estimate {
 /// overestimate) would make light multiply between surfaces.
 pub const MAX_ALBEDO: f32 = 0.98;
 
-/// `p` limited to what a passive surface can do, for the forward simulations (radiosity solve,
-/// photon tracing); the maps themselves keep the fitted values.
-pub fn physical(p: &TexelParams) -> TexelParams {
-    TexelParams {
-        rho_d: p.rho_d.map(|v| v.clamp(0.0, MAX_ALBEDO)),
-        rho_s: p.rho_s.clamp(0.0, MAX_ALBEDO),
-        alpha: p.alpha.clamp(MIN_ALPHA, MAX_ALPHA),
-        _pad: p._pad,
-    }
+/// What one iteration measured.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct IterationStats {
+    /// Relative residual √(Σ‖L − L̂‖² / Σ‖L‖²) after the iteration's fit.
+    pub residual: f64,
+    /// Seconds tracing photons (kernel and counter read-back).
+    pub trace_s: f64,
+    /// Seconds building photon grids.
+    pub grid_s: f64,
+    /// Seconds re-weighting kept photons (and reading back their effective sample sizes).
+    pub reweight_s: f64,
+    /// Seconds recording which photons each gather disc holds and filling the stores (once per
+    /// traced part; tracing not included).
+    pub lists_s: f64,
+    /// Seconds gathering (kernel).
+    pub gather_s: f64,
+    /// Seconds moving data between host and device (parameters up, gather results down).
+    pub transfer_s: f64,
+    /// Seconds measuring gather-disc coverage (once per light).
+    pub coverage_s: f64,
+    /// Seconds fitting on the host.
+    pub fit_s: f64,
+    /// Photon paths traced over all lights.
+    pub paths_traced: u64,
+    /// Photons in the maps gathered from, over all lights.
+    pub photons_stored: u64,
+    /// Photons re-weighted.
+    pub photons_reweighted: u64,
+    /// Lowest effective sample size of a re-weighted part, relative to its value as traced
+    /// (before re-tracing; 1 when none was re-weighted).
+    pub effective_size: f64,
+    /// Parts re-traced over all lights.
+    pub parts_traced: u64,
+    /// Gather queries answered from disc lists rather than a grid search.
+    pub list_queries: u64,
+    /// Gather queries.
+    pub queries: u64,
+    /// Texels fitted by the simplex in stage (b).
+    pub simplex_fits: u64,
+    /// Device bytes held by photon maps and queries at the end of the iteration.
+    pub device_bytes: u64,
 }
 
-/// The ρs = 1 Ward specular term from its α-free factors (`lobe_geometry`).
-fn lobe(g: &LobeGeometry, alpha: f32) -> f32 {
-    if g.k == 0.0 {
-        return 0.0;
-    }
-    // By 1/α²: a loop over many observations at one α hoists it (no division per term).
-    let inv_a2 = 1.0 / (alpha * alpha);
-    g.k * (-g.tan2 * inv_a2).exp() * inv_a2
-}
-
-/// Geometry of one observation for the specular term: tan²θh and 1 / (4π √(cos θi cos θo)) (0
-/// where either cosine is not positive: no lobe).
-#[derive(Clone, Copy)]
-struct LobeGeometry {
-    tan2: f32,
-    k: f32,
-}
-
-fn lobe_geometry(n: Vec3, o: &Observation) -> LobeGeometry {
-    let h = (o.wi + o.wo).normalize_or_zero();
-    let c = n.dot(h).max(1e-6);
-    let (ci, co) = (n.dot(o.wi), n.dot(o.wo));
-    let k = if ci > 0.0 && co > 0.0 { 1.0 / (4.0 * PI * (ci * co).sqrt()) } else { 0.0 };
-    LobeGeometry { tan2: (1.0 - c * c).max(0.0) / (c * c), k }
-}
-
-/// Modelled radiance of an observation.
-pub fn model(p: &TexelParams, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 {
-    let g = lobe_geometry(n, o);
-    Vec3::from(p.rho_d) / PI * (o.e_direct + ind.e) + p.rho_s * (lobe(&g, p.alpha) * o.e_direct + ind.s)
-}
-
-/// Class of every observation under the current roughness — the fitted α of fully estimated
-/// texels, `alpha_guess` elsewhere (an interpolated α must not decide what is measured, or a poor
-/// fill could take a texel's diffuse-only observations away) — and the status each texel's class
-/// counts give it.
-pub fn classify_texels(
-    scene: &Scene,
-    obs: &Observations,
-    current: Option<(&ParamMaps, &[Status])>,
-    opts: &FitOptions,
-) -> (Vec<Class>, Vec<Status>) {
-    let classes: Vec<Class> = (0..obs.texels())
-        .into_par_iter()
-        .flat_map_iter(|t| {
-            let n = scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z);
-            let a = match current {
-                Some((m, s)) if s[t] == Status::Full => m.texels[t].alpha,
-                _ => opts.alpha_guess,
-            };
-            obs.of(t).iter().map(move |o| classify(n, o.wi, o.wo, a, &opts.classify)).collect::<Vec<_>>()
-        })
-        .collect();
-    let status = (0..obs.texels())
-        .map(|t| {
-            let c = &classes[obs.start[t] as usize..obs.start[t + 1] as usize];
-            let diffuse = c.iter().filter(|c| **c == Class::Diffuse).count() as u32;
-            let specular = c.iter().filter(|c| **c == Class::Specular).count() as u32;
-            match scene.atlas.texels[t] {
-                None => Status::Uncovered,
-                Some(_) if diffuse < NEED_DIFFUSE => Status::Unobserved,
-                Some(_) if specular < NEED_SPECULAR => Status::DiffuseOnly,
-                Some(_) => Status::Full,
-            }
-        })
-        .collect();
-    (classes, status)
-}
-
-/// Stage (a): ρd per channel by linear least squares over the T_diff observations of every texel
-/// with status ≥ diffuse-only, the specular terms (direct and indirect) of the current ρs and α
-/// taken off first.
-pub fn fit_diffuse(
-    scene: &Scene,
-    obs: &Observations,
-    classes: &[Class],
-    indirect: &[Indirect],
-    status: &[Status],
-    maps: &mut ParamMaps,
-) {
-    maps.texels.par_iter_mut().enumerate().for_each(|(t, p)| {
-        if !matches!(status[t], Status::DiffuseOnly | Status::Full) {
-            return;
-        }
-        let n = scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z);
-        let (mut num, mut den) = (Vec3::ZERO, Vec3::ZERO);
-        let first = obs.start[t] as usize;
-        for (k, o) in obs.of(t).iter().enumerate() {
-            if classes[first + k] != Class::Diffuse {
-                continue;
-            }
-            let ind = &indirect[first + k];
-            let g = lobe_geometry(n, o);
-            let spec = p.rho_s * (lobe(&g, p.alpha) * o.e_direct + ind.s);
-            let x = (o.e_direct + ind.e) / PI;
-            num += x * (o.radiance - spec);
-            den += x * x;
-        }
-        let rd = Vec3::select(den.cmpgt(Vec3::ZERO), num / den.max(Vec3::splat(1e-30)), Vec3::ZERO);
-        p.rho_d = rd.max(Vec3::ZERO).into();
-    });
-}
-
-/// One observation as stage (b) sees it: the radiance left after the diffuse part, the lobe's
-/// geometry, the direct irradiance and the indirect radiance through the ρs = 1 lobe.
-#[derive(Clone, Copy)]
-pub(crate) struct SpecularTerm {
-    rest: Vec3,
-    geometry: LobeGeometry,
-    e_direct: Vec3,
-    s_ind: Vec3,
-}
-
-/// Texel `t`'s observations as stage (b) terms, with its current ρd.
-pub(crate) fn specular_terms<'a>(
-    scene: &'a Scene,
-    obs: &'a Observations,
-    indirect: &'a [Indirect],
-    t: usize,
-    rho_d: [f32; 3],
-) -> impl Iterator<Item = SpecularTerm> + 'a {
-    let n = scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z);
-    let first = obs.start[t] as usize;
-    let rd = Vec3::from(rho_d) / PI;
-    obs.of(t).iter().enumerate().map(move |(k, o)| {
-        let ind = &indirect[first + k];
-        SpecularTerm {
-            rest: o.radiance - rd * (o.e_direct + ind.e),
-            geometry: lobe_geometry(n, o),
-            e_direct: o.e_direct,
-            s_ind: ind.s,
-        }
-    })
-}
-
-/// Squared error of `terms` under the lobe (ρs, α).
-pub(crate) fn lobe_sse(terms: &[SpecularTerm], rho_s: f32, alpha: f32) -> f64 {
-    let sse = |terms: &[SpecularTerm]| -> f64 {
-        terms
-            .iter()
-            .map(|t| {
-                let d = t.rest - rho_s * (lobe(&t.geometry, alpha) * t.e_direct + t.s_ind);
-                d.length_squared() as f64
-            })
-            .sum()
-    };
-    // A material's pooled terms are many: split them over the cores (in fixed pieces, so the
-    // sum does not depend on the scheduling).
-    if terms.len() >= 2 * POOLED_PIECE {
-        terms.par_chunks(POOLED_PIECE).map(sse).collect::<Vec<_>>().iter().sum()
-    } else {
-        sse(terms)
-    }
-}
-
-/// Terms per piece when one lobe's error is summed in parallel.
-const POOLED_PIECE: usize = 4096;
-
-/// F statistic of a model with two more free parameters (`sse_free`, fitted to `n` terms of 3
-/// channels) against a fixed one (`sse_fixed`).
-pub(crate) fn f_statistic(sse_fixed: f64, sse_free: f64, n: usize) -> f64 {
-    let dof = (3 * n).saturating_sub(2).max(1) as f64;
-    (sse_fixed - sse_free).max(0.0) / 2.0 / (sse_free / dof).max(1e-30)
-}
-
-/// A fitted specular lobe.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct LobeFit {
-    pub rho_s: f32,
-    pub alpha: f32,
-    /// F statistic of the two specular parameters against ρs = 0.
-    pub f_stat: f64,
-    /// Objective evaluations spent.
-    pub evals: u32,
-}
-
-impl LobeFit {
-    /// Whether the lobe explains clearly more than noise would ([`MIN_SPECULAR_F`]).
-    pub fn significant(&self) -> bool {
-        self.f_stat >= MIN_SPECULAR_F
-    }
-}
-
-/// ρs and α by downhill simplex over (ρs, ln α) on the squared error of `terms`, started from
-/// the better of `start` and a coarse scan of α (ρs in closed form at each α), with the F test
-/// of the lobe against ρs = 0 (a sharp lobe can always explain one noisy observation; a real
-/// highlight explains many times the residual variance).
-pub(crate) fn fit_lobe(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOptions) -> LobeFit {
-    let sse = |rho_s: f32, alpha: f32| lobe_sse(terms, rho_s, alpha);
-    let closed_form = |alpha: f32| -> f32 {
-        let (mut num, mut den) = (0.0f64, 0.0f64);
-        for t in terms {
-            let g = &t.geometry;
-            let x = lobe(g, alpha) * t.e_direct + t.s_ind;
-            num += x.dot(t.rest) as f64;
-            den += x.dot(x) as f64;
-        }
-        if den > 0.0 {
-            ((num / den) as f32).clamp(0.0, MAX_RHO_S)
-        } else {
-            0.0
-        }
-    };
-    let mut start = (start.0.clamp(0.0, MAX_RHO_S), start.1.clamp(MIN_ALPHA, MAX_ALPHA));
-    let mut best = sse(start.0, start.1);
-    for k in 0..12 {
-        let a = 0.02 * (MAX_ALPHA / 0.02).powf(k as f32 / 11.0) * 0.6;
-        let rs = closed_form(a);
-        let f = sse(rs, a);
-        if f < best {
-            best = f;
-            start = (rs, a);
-        }
-    }
-    let (lo, hi) = ((MIN_ALPHA as f64).ln(), (MAX_ALPHA as f64).ln());
-    let objective = |x: &[f64; 2]| {
-        if x[0] < 0.0 || x[0] > MAX_RHO_S as f64 || x[1] < lo || x[1] > hi {
-            return f64::INFINITY;
-        }
-        sse(x[0] as f32, x[1].exp() as f32)
-    };
-    let x0 = [start.0 as f64, (start.1 as f64).ln()];
-    let m = simplex::minimize(objective, x0, [0.25 * x0[0] + 0.01, 0.2], &opts.simplex);
-    let (rho_s, alpha, fitted) = if m.f <= best {
-        (m.x[0] as f32, (m.x[1].exp() as f32).clamp(MIN_ALPHA, MAX_ALPHA), m.f)
-    } else {
-        (start.0, start.1, best)
-    };
-    let f_stat = f_statistic(sse(0.0, alpha), fitted, terms.len());
-    LobeFit { rho_s, alpha, f_stat, evals: m.evals + 13 }
-}
-
-/// Stage (b): ρs and α per fully observed texel by `fit_lobe` on all its observations with ρd
-/// fixed, warm-started from the current values. A lobe that fails the F test against ρs = 0
-/// ([`MIN_SPECULAR_F`]) is dropped.
-pub fn fit_specular(
-    scene: &Scene,
-    obs: &Observations,
-    indirect: &[Indirect],
-    status: &[Status],
-    maps: &mut ParamMaps,
-    opts: &FitOptions,
-) -> u64 {
-    let evals: Vec<u32> = maps
-        .texels
-        .par_iter_mut()
-        .enumerate()
-        .map(|(t, p)| {
-            if status[t] != Status::Full {
-                return 0;
-            }
-            let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
-            let fit = fit_lobe(&terms, (p.rho_s, p.alpha), opts);
-            if fit.significant() {
-                p.rho_s = fit.rho_s;
-                p.alpha = fit.alpha;
-            } else {
-                p.rho_s = 0.0;
-                p.alpha = opts.alpha_guess;
-            }
-            fit.evals
-        })
-        .collect();
-    evals.iter().map(|e| *e as u64).sum()
-}
-
-/// Relative residual √(Σ‖L − L̂‖² / Σ‖L‖²): the squared differences of Eq. (5) between observed
-/// and modelled radiance over every observation of texels with status ≥ diffuse-only.
-pub fn residual(
-    scene: &Scene,
-    obs: &Observations,
-    indirect: &[Indirect],
-    status: &[Status],
-    maps: &ParamMaps,
-) -> f64 {
-    let (sse, norm) = (0..obs.texels())
-        .into_par_iter()
-        .filter(|t| matches!(status[*t], Status::DiffuseOnly | Status::Full))
-        .map(|t| {
-            let n = scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z);
-            let first = obs.start[t] as usize;
-            obs.of(t).iter().enumerate().fold((0.0, 0.0), |acc, (k, o)| {
-                let d = o.radiance - model(&maps.texels[t], n, o, &indirect[first + k]);
-                (acc.0 + d.length_squared() as f64, acc.1 + o.radiance.length_squared() as f64)
-            })
-        })
-        .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
-    (sse / norm.max(1e-30)).sqrt()
-}
-
-/// Which parameters [`fill`] interpolates.
+/// What one pass of the driver loop does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Fill {
-    /// ρd (texels without a diffuse measurement).
-    Diffuse,
-    /// ρs and α (texels without a specular measurement).
-    Specular,
+pub struct Step {
+    /// Bring the indirect light up to the current estimate first.
+    pub source: bool,
+    /// Classify the observations anew under the current roughness (else keep the classes and
+    /// statuses of the previous pass).
+    pub classify: bool,
+    /// Stage (a): ρd, then ρd filled where it was not measured.
+    pub diffuse: bool,
+    /// Stage (b): the fully observed texels' own lobes.
+    pub specular: bool,
+    /// Start the materials from the previous pass's (else cluster ρd afresh).
+    pub follow_materials: bool,
 }
 
-/// Fills the texels where `known` is false (and a triangle covers them) from the nearest known
-/// texels of the same chart along their row and their column. ρs and α are interpolated
-/// linearly between the two sides of each line (the paper interpolates along rows), row and
-/// column weighted by inverse distance. ρd takes the nearest known texel of the four directions
-/// (the mean of those at the same distance): an unobserved texel is mostly one at a chart's edge
-/// whose neighbour inward is measured, and a linear blend along the edge would mix materials.
-/// Texels with no known texel in either line take the median of their chart's known texels,
-/// else of all known texels — each only with enough of them (1% of the covered texels, at least
-/// 16) — else ρs = 0 (ρd = 0) and α = 0.15.
-pub fn fill(scene: &Scene, maps: &mut ParamMaps, known: &[bool], what: Fill) {
-    let (w, h) = (maps.width as usize, maps.height as usize);
-    let covered = |i: usize| scene.atlas.texels[i].is_some();
-    let get = |p: &TexelParams| -> [f32; 3] {
-        match what {
-            Fill::Diffuse => p.rho_d,
-            Fill::Specular => [p.rho_s, p.alpha.ln(), 0.0],
-        }
-    };
-    let src = maps.texels.clone();
-    let spacing = texel_spacing(scene);
-    // Neighbouring texels of one chart: close on the surface and facing alike.
-    let joined = |a: usize, b: usize| match (scene.atlas.texels[a], scene.atlas.texels[b]) {
-        (Some(p), Some(q)) => p.pos.distance(q.pos) <= 4.0 * spacing && p.normal.dot(q.normal) >= 0.5,
-        _ => false,
-    };
-    // Nearest known texel walking from (x, y) by (dx, dy) without leaving the chart.
-    let walk = |x: usize, y: usize, dx: i64, dy: i64| -> Option<(usize, f32)> {
-        let (mut cx, mut cy, mut steps) = (x as i64, y as i64, 0usize);
-        let mut prev = y * w + x;
-        loop {
-            cx += dx;
-            cy += dy;
-            steps += 1;
-            if cx < 0 || cy < 0 || cx >= w as i64 || cy >= h as i64 {
-                return None;
-            }
-            let i = cy as usize * w + cx as usize;
-            if !covered(i) || !joined(prev, i) {
-                return None;
-            }
-            if known[i] {
-                return Some((i, steps as f32));
-            }
-            prev = i;
-        }
-    };
-    let line = |x: usize, y: usize, dx: i64, dy: i64| -> Option<([f32; 3], f32)> {
-        let a = walk(x, y, -dx, -dy);
-        let b = walk(x, y, dx, dy);
-        let v = |i: usize| get(&src[i]);
-        match (a, b) {
-            (Some((i, da)), Some((j, db))) => {
-                let t = da / (da + db);
-                let (va, vb) = (v(i), v(j));
-                Some(([0, 1, 2].map(|c| va[c] + (vb[c] - va[c]) * t), da.min(db)))
-            }
-            (Some((i, d)), None) | (None, Some((i, d))) => Some((v(i), d)),
-            (None, None) => None,
-        }
-    };
-    // A median of a handful of texels is no estimate: below this many, unmeasured texels get no
-    // specular lobe (and no ρd) rather than a few texels' noise.
-    let enough = (scene.atlas.covered() / 100).max(16);
-    let median_of = |mut vals: Vec<[f32; 3]>| -> Option<[f32; 3]> {
-        (vals.len() >= enough).then(|| {
-            [0, 1, 2].map(|c| {
-                vals.sort_by(|a, b| a[c].total_cmp(&b[c]));
-                vals[vals.len() / 2][c]
-            })
-        })
-    };
-    let default = match what {
-        Fill::Specular => [0.0, 0.15f32.ln(), 0.0],
-        Fill::Diffuse => [0.0; 3],
-    };
-    let global =
-        median_of((0..w * h).filter(|&i| known[i]).map(|i| get(&src[i])).collect()).unwrap_or(default);
-    // Charts: connected texels (4-neighbours joined on the surface); each falls back to its own
-    // median before the global one.
-    let mut chart = vec![u32::MAX; w * h];
-    let mut chart_median: Vec<[f32; 3]> = Vec::new();
-    for seed in 0..w * h {
-        if chart[seed] != u32::MAX || !covered(seed) {
-            continue;
-        }
-        let id = chart_median.len() as u32;
-        let (mut stack, mut vals) = (vec![seed], Vec::new());
-        chart[seed] = id;
-        while let Some(i) = stack.pop() {
-            if known[i] {
-                vals.push(get(&src[i]));
-            }
-            let (x, y) = (i % w, i / w);
-            let mut nb = Vec::with_capacity(4);
-            if x > 0 {
-                nb.push(i - 1);
-            }
-            if x + 1 < w {
-                nb.push(i + 1);
-            }
-            if y > 0 {
-                nb.push(i - w);
-            }
-            if y + 1 < h {
-                nb.push(i + w);
-            }
-            for j in nb {
-                if chart[j] == u32::MAX && covered(j) && joined(i, j) {
-                    chart[j] = id;
-                    stack.push(j);
-                }
-            }
-        }
-        chart_median.push(median_of(vals).unwrap_or(global));
-    }
-    // ρd: the nearest known texel along the four directions (the mean of ties).
-    let nearest = |x: usize, y: usize| -> Option<[f32; 3]> {
-        let found: Vec<(usize, f32)> =
-            [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().filter_map(|&(dx, dy)| walk(x, y, dx, dy)).collect();
-        let d = found.iter().map(|f| f.1).fold(f32::INFINITY, f32::min);
-        let near: Vec<[f32; 3]> = found.iter().filter(|f| f.1 <= d).map(|f| get(&src[f.0])).collect();
-        (!near.is_empty())
-            .then(|| [0, 1, 2].map(|c| near.iter().map(|v| v[c]).sum::<f32>() / near.len() as f32))
-    };
-    maps.texels.par_iter_mut().enumerate().for_each(|(i, p)| {
-        if known[i] || !covered(i) {
-            return;
-        }
-        let (x, y) = (i % w, i / w);
-        let v = match what {
-            Fill::Diffuse => nearest(x, y),
-            Fill::Specular => match (line(x, y, 1, 0), line(x, y, 0, 1)) {
-                (Some((a, da)), Some((b, db))) => {
-                    let (wa, wb) = (1.0 / da, 1.0 / db);
-                    Some([0, 1, 2].map(|c| (a[c] * wa + b[c] * wb) / (wa + wb)))
-                }
-                (Some((a, _)), None) | (None, Some((a, _))) => Some(a),
-                (None, None) => None,
+/// Which pass's estimate a method returns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Keep {
+    /// The last.
+    Last,
+    /// The one with the least residual (the first of equals).
+    LeastResidual,
+}
+
+/// A method's passes: `rounds` of `step`, then `finish` once.
+#[derive(Clone, Copy, Debug)]
+pub struct Schedule {
+    /// Passes of `step`.
+    pub rounds: usize,
+    /// Each of those passes.
+    pub step: Step,
+    /// A last pass.
+    pub finish: Option<Step>,
+    /// Which pass's estimate is returned.
+    pub keep: Keep,
+}
+
+impl Schedule {
+    /// Method I: two full passes, the first under the roughness guess.
+    pub fn local() -> Schedule {
+        Schedule {
+            rounds: 2,
+            step: Step {
+                source: false,
+                classify: true,
+                diffuse: true,
+                specular: true,
+                follow_materials: false,
             },
+            finish: None,
+            keep: Keep::Last,
         }
-        .unwrap_or(chart_median[chart[i] as usize]);
-        match what {
-            Fill::Diffuse => p.rho_d = v,
-            Fill::Specular => {
-                p.rho_s = v[0].max(0.0);
-                p.alpha = v[1].exp().clamp(MIN_ALPHA, MAX_ALPHA);
-            }
-        }
-    });
-}
-
-/// Median distance on the surface between horizontally adjacent covered texels.
-fn texel_spacing(scene: &Scene) -> f32 {
-    let w = scene.tex_w() as usize;
-    let t = &scene.atlas.texels;
-    let mut d: Vec<f32> = (0..t.len())
-        .filter(|i| (i + 1) % w != 0)
-        .filter_map(|i| match (t[i], t[i + 1]) {
-            (Some(a), Some(b)) => Some(a.pos.distance(b.pos)),
-            _ => None,
-        })
-        .collect();
-    if d.is_empty() {
-        return f32::MAX;
     }
-    d.sort_by(f32::total_cmp);
-    d[d.len() / 2]
+
+    /// Method II: `rounds` of stage (a) against the solved indirect irradiance, then stage (b).
+    pub fn radiosity(rounds: usize) -> Schedule {
+        Schedule {
+            rounds,
+            step: Step {
+                source: true,
+                classify: true,
+                diffuse: true,
+                specular: false,
+                follow_materials: false,
+            },
+            finish: Some(Step {
+                source: false,
+                classify: false,
+                diffuse: false,
+                specular: true,
+                follow_materials: false,
+            }),
+            keep: Keep::Last,
+        }
+    }
+
+    /// Method III: `iterations` full passes on fresh indirect light, the least residual kept.
+    pub fn photon(iterations: usize) -> Schedule {
+        Schedule {
+            rounds: iterations,
+            step: Step {
+                source: true,
+                classify: true,
+                diffuse: true,
+                specular: true,
+                follow_materials: true,
+            },
+            finish: None,
+            keep: Keep::LeastResidual,
+        }
+    }
+
+    /// Passes in all.
+    pub fn passes(&self) -> usize {
+        self.rounds + self.finish.is_some() as usize
+    }
 }
 
-/// Fills the parameters `what` of the texels whose status says they were not measured.
-pub fn fill_unmeasured(scene: &Scene, maps: &mut ParamMaps, status: &[Status], what: Fill) {
-    let known: Vec<bool> = status
-        .iter()
-        .map(|s| match what {
-            Fill::Diffuse => matches!(s, Status::DiffuseOnly | Status::Full),
-            Fill::Specular => *s == Status::Full,
-        })
-        .collect();
-    fill(scene, maps, &known, what);
+/// What a method returns.
+#[derive(Clone, Debug)]
+pub struct MethodResult {
+    /// The kept estimate.
+    pub estimate: Estimate,
+    /// Its relative residual.
+    pub residual: f64,
+    /// Per pass.
+    pub iterations: Vec<IterationStats>,
+    /// Index of the kept pass.
+    pub chosen: usize,
+    /// Simplex evaluations spent.
+    pub evals: u64,
+}
+
+/// The driver loop: `schedule`'s passes from `start`, each getting its indirect light from
+/// `source`, then refitting. `progress(done, total, residual)` after every pass.
+pub fn run_loop(
+    scene: &Scene,
+    obs: &Observations,
+    source: &mut dyn IndirectSource,
+    start: &Estimate,
+    schedule: &Schedule,
+    fit: &FitOptions,
+    mut progress: impl FnMut(usize, usize, f64),
+) -> Result<MethodResult> {
+    let mut indirect = vec![Indirect::default(); obs.obs.len()];
+    let mut current = start.clone();
+    let mut classes: Vec<Class> = Vec::new();
+    let mut kept: Option<(f64, Estimate, usize)> = None;
+    let mut iterations = Vec::new();
+    let mut evals = 0;
+    let total = schedule.passes();
+    let steps = std::iter::repeat_n(schedule.step, schedule.rounds).chain(schedule.finish);
+    for (it, step) in steps.enumerate() {
+        let mut st = IterationStats::default();
+        if step.source {
+            source.update(&current, it, &mut indirect, &mut st)?;
+        }
+        let t = Instant::now();
+        let mut next =
+            Estimate { maps: current.maps.clone(), status: current.status.clone(), materials: Vec::new() };
+        if step.classify {
+            (classes, next.status) =
+                classify_texels(scene, obs, Some((&current.maps, &current.status[..])), fit);
+        }
+        if step.diffuse {
+            fit_diffuse(scene, obs, &classes, &indirect, &next.status, &mut next.maps);
+            fill_unmeasured(scene, &mut next.maps, &next.status, Fill::Diffuse);
+        }
+        if step.specular {
+            evals += fit_specular(scene, obs, &indirect, &next.status, &mut next.maps, fit);
+            st.simplex_fits = next.status.iter().filter(|s| **s == Status::Full).count() as u64;
+        }
+        let prior = if step.follow_materials { &current.materials[..] } else { &[] };
+        let (e, found) =
+            materials::fill_specular(scene, obs, &indirect, &next.status, &mut next.maps, fit, prior);
+        evals += e;
+        next.materials = found;
+        let rel = residual(scene, obs, &indirect, &next.status, &next.maps);
+        current = next;
+        let better = match schedule.keep {
+            Keep::Last => true,
+            Keep::LeastResidual => kept.as_ref().is_none_or(|k| rel < k.0),
+        };
+        if better {
+            kept = Some((rel, current.clone(), it));
+        }
+        st.fit_s = t.elapsed().as_secs_f64();
+        st.residual = rel;
+        log::info!("pass {}: residual {:.4}%", it + 1, rel * 100.0);
+        iterations.push(st);
+        progress(it + 1, total, rel);
+    }
+    let (residual, estimate, chosen) = kept.unwrap_or((f64::NAN, start.clone(), 0));
+    Ok(MethodResult { estimate, residual, iterations, chosen, evals })
+}
+
+/// Method I — inverse local rendering, from uniform maps.
+pub fn local(scene: &Scene, obs: &Observations, fit: &FitOptions) -> Result<MethodResult> {
+    let (w, h) = (scene.tex_w(), scene.tex_h());
+    let start = Estimate {
+        maps: ParamMaps::uniform(w, h, [0.0; 3], 0.0, fit.alpha_guess),
+        status: vec![Status::Uncovered; scene.atlas.texels.len()],
+        materials: Vec::new(),
+    };
+    run_loop(scene, obs, &mut NoIndirect, &start, &Schedule::local(), fit, |_, _, _| {})
+}
+
+/// Method II — inverse radiosity, from Method I's estimate `start`.
+#[expect(clippy::too_many_arguments, reason = "the capture's parts and the two option sets")]
+pub fn radiosity(
+    scene: &Scene,
+    capture: &Capture,
+    geo: &Geometry,
+    obs: &Observations,
+    links: &Links,
+    lights: &[usize],
+    start: &Estimate,
+    fit: &FitOptions,
+    opts: &RadiosityOptions,
+) -> Result<MethodResult> {
+    let mut source = RadiositySource::new(scene, capture, geo, obs, links, lights, opts);
+    run_loop(scene, obs, &mut source, start, &Schedule::radiosity(opts.rounds), fit, |_, _, _| {})
+}
+
+/// Method III — inverse photon mapping, from Method II's estimate `start`.
+#[expect(clippy::too_many_arguments, reason = "the GPU stages, the capture's parts and the options")]
+pub fn photon(
+    stages: PhotonStages,
+    scene: &Scene,
+    capture: &Capture,
+    obs: &Observations,
+    lights: &[usize],
+    start: &Estimate,
+    opts: &PhotonMethodOptions,
+    fit: &FitOptions,
+    progress: impl FnMut(usize, usize, f64),
+) -> Result<MethodResult> {
+    let mut source = PhotonSource::new(stages, scene, capture, obs, lights, opts)?;
+    run_loop(scene, obs, &mut source, start, &Schedule::photon(opts.iterations), fit, progress)
 }

@@ -1,14 +1,10 @@
-//! Method II — inverse radiosity: ρd accounts for diffuse interreflection. Each texel's
+//! Method II's indirect light — inverse radiosity: diffuse interreflection only. Each texel's
 //! hemisphere is sampled once by cosine-weighted rays traced on the GPU (`trace_rays.wgsl`); the
 //! texels they hit (fronts only: backs absorb) form a sparse gathering operator, with which the
 //! indirect irradiance of every selected light is solved from the current ρd (diffuse bounces,
-//! Jacobi). ρd is refitted against the direct plus indirect irradiance and the two alternate; ρs
-//! and α then follow as in Method I.
+//! Jacobi). S_ind is 0.
 
-use super::{
-    classify_texels, fill_unmeasured, fit_diffuse, fit_specular, materials, residual, Estimate, Fill,
-    FitOptions, Indirect, Status,
-};
+use super::IndirectSource;
 use crate::capture::Capture;
 use crate::cpu::common::basis;
 use crate::cpu::trace_rays::texel_of;
@@ -17,7 +13,7 @@ use crate::gpu::scene::SceneGpu;
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
 use crate::layout::{GpuRay, NONE};
-use crate::maps::ParamMaps;
+use crate::methods::{physical, Estimate, Indirect, IterationStats};
 use crate::observe::{Geometry, Observations};
 use crate::scene::Scene;
 use glam::Vec3;
@@ -149,30 +145,43 @@ impl Default for RadiosityOptions {
     }
 }
 
-/// Runs Method II from a Method I estimate; returns the estimate, the simplex evaluations and the
-/// relative residual.
-#[expect(clippy::too_many_arguments, reason = "the capture's parts and the two option sets")]
-pub fn estimate(
-    scene: &Scene,
-    capture: &Capture,
-    geo: &Geometry,
-    obs: &Observations,
-    links: &Links,
-    lights: &[usize],
-    start: &Estimate,
-    opts: &FitOptions,
-    ropts: &RadiosityOptions,
-) -> (Estimate, u64, f64) {
-    let mut maps: ParamMaps = start.maps.clone();
-    let direct: Vec<(usize, Vec<Vec3>)> =
-        lights.iter().map(|&l| (l, direct_irradiance(scene, capture, geo, l))).collect();
-    let mut indirect = vec![Indirect::default(); obs.obs.len()];
-    let mut status: Vec<Status> = start.status.clone();
-    let mut evals = 0;
-    for _ in 0..ropts.rounds {
-        let rho_d: Vec<Vec3> = maps.texels.iter().map(|p| super::physical(p).rho_d.into()).collect();
+/// The radiosity solve as the driver loop's source of indirect light.
+pub struct RadiositySource<'a> {
+    obs: &'a Observations,
+    links: &'a Links,
+    /// Per selected light, its direct irradiance per texel.
+    direct: Vec<(usize, Vec<Vec3>)>,
+    bounces: usize,
+}
+
+impl<'a> RadiositySource<'a> {
+    /// The direct irradiance of `lights`, to be bounced over `links`.
+    pub fn new(
+        scene: &Scene,
+        capture: &Capture,
+        geo: &Geometry,
+        obs: &'a Observations,
+        links: &'a Links,
+        lights: &[usize],
+        opts: &RadiosityOptions,
+    ) -> RadiositySource<'a> {
+        let direct = lights.iter().map(|&l| (l, direct_irradiance(scene, capture, geo, l))).collect();
+        RadiositySource { obs, links, direct, bounces: opts.bounces }
+    }
+}
+
+impl IndirectSource for RadiositySource<'_> {
+    fn update(
+        &mut self,
+        current: &Estimate,
+        _it: usize,
+        indirect: &mut [Indirect],
+        _st: &mut IterationStats,
+    ) -> Result<()> {
+        let obs = self.obs;
+        let rho_d: Vec<Vec3> = current.maps.texels.iter().map(|p| physical(p).rho_d.into()).collect();
         let e_ind: Vec<(usize, Vec<Vec3>)> =
-            direct.iter().map(|(l, e)| (*l, links.indirect(&rho_d, e, ropts.bounces))).collect();
+            self.direct.iter().map(|(l, e)| (*l, self.links.indirect(&rho_d, e, self.bounces))).collect();
         for t in 0..obs.texels() {
             let first = obs.start[t] as usize;
             for (k, o) in obs.of(t).iter().enumerate() {
@@ -181,15 +190,6 @@ pub fn estimate(
                 indirect[first + k] = Indirect { e, s: Vec3::ZERO };
             }
         }
-        let classes;
-        (classes, status) = classify_texels(scene, obs, Some((&maps, &status[..])), opts);
-        fit_diffuse(scene, obs, &classes, &indirect, &status, &mut maps);
-        // The next round's stage (a) takes the specular terms of the filled texels off too.
-        fill_unmeasured(scene, &mut maps, &status, Fill::Diffuse);
-        evals += materials::fill_specular(scene, obs, &indirect, &status, &mut maps, opts, &[]).0;
+        Ok(())
     }
-    evals += fit_specular(scene, obs, &indirect, &status, &mut maps, opts);
-    let (e, found) = materials::fill_specular(scene, obs, &indirect, &status, &mut maps, opts, &[]);
-    let res = residual(scene, obs, &indirect, &status, &maps);
-    (Estimate { maps, status, materials: found }, evals + e, res)
 }

@@ -1,0 +1,93 @@
+//! Method III's indirect light — inverse photon mapping (the paper's step E): each iteration
+//! brings a photon map per selected light up to the current estimate (GPU; kept, re-weighted and
+//! re-traced in parts by [`crate::photon::PhotonCache`]) and gathers each observation's indirect
+//! irradiance and its ρs = 1 lobe radiance toward the camera (GPU), both averaged over the
+//! iterations.
+
+use super::IndirectSource;
+use crate::capture::Capture;
+use crate::error::Result;
+use crate::gpu::photons::PhotonOptions;
+use crate::methods::{physical, Estimate, Indirect, IterationStats};
+use crate::observe::Observations;
+use crate::photon::{PhotonCache, PhotonStages};
+use crate::scene::Scene;
+
+/// Settings of Method III.
+#[derive(Clone, Debug)]
+pub struct PhotonMethodOptions {
+    /// Iterations (`th` in the paper).
+    pub iterations: usize,
+    /// Photon tracing per light and iteration (its seed is varied per light and iteration).
+    pub photons: PhotonOptions,
+    /// Least weight of a new iteration's gathered indirect light in the running estimate: the
+    /// indirect light used at iteration k is a moving average with weight max(1/k,
+    /// `min_weight`), which keeps up with the parameters (they change little after the first
+    /// iterations) while averaging out photon noise over ~2/`min_weight` maps. 1 uses only the
+    /// latest map, as the paper does.
+    pub min_weight: f32,
+    /// Parts each light's photon paths are kept in. 1 with `retrace_ess` `None` re-traces every
+    /// path every iteration, as the paper does.
+    pub parts: u32,
+    /// Re-trace a kept part only when its re-weighted powers' effective sample size, relative
+    /// to its value as traced (1 = as even as when traced), is below this, the lowest part
+    /// first, one per iteration and light. `None`: one part every iteration, in turn.
+    pub retrace_ess: Option<f32>,
+    /// Most device memory the kept photon maps (stores and disc lists) may hold; lights beyond
+    /// it are kept as part maps gathered from their grids, or re-traced whole every iteration.
+    pub keep_bytes: u64,
+}
+
+impl Default for PhotonMethodOptions {
+    fn default() -> Self {
+        PhotonMethodOptions {
+            iterations: 50,
+            photons: PhotonOptions { photons: 1_000_000, ..Default::default() },
+            min_weight: 0.2,
+            parts: 1,
+            retrace_ess: None,
+            keep_bytes: 1 << 30,
+        }
+    }
+}
+
+/// Photon maps as the driver loop's source of indirect light.
+pub struct PhotonSource<'a> {
+    cache: PhotonCache<'a>,
+    min_weight: f32,
+}
+
+impl<'a> PhotonSource<'a> {
+    /// The gather queries of every observation of `lights`, uploaded once.
+    pub fn new(
+        stages: PhotonStages<'a>,
+        scene: &'a Scene,
+        capture: &'a Capture,
+        obs: &Observations,
+        lights: &[usize],
+        opts: &PhotonMethodOptions,
+    ) -> Result<PhotonSource<'a>> {
+        Ok(PhotonSource {
+            cache: PhotonCache::new(stages, scene, capture, obs, lights, opts)?,
+            min_weight: opts.min_weight,
+        })
+    }
+}
+
+impl IndirectSource for PhotonSource<'_> {
+    fn update(
+        &mut self,
+        current: &Estimate,
+        it: usize,
+        indirect: &mut [Indirect],
+        st: &mut IterationStats,
+    ) -> Result<()> {
+        st.effective_size = 1.0;
+        let physical: Vec<_> = current.maps.texels.iter().map(physical).collect();
+        let weight = (1.0 / (it + 1) as f32).max(self.min_weight.clamp(0.0, 1.0));
+        self.cache.gather(&physical, it, st, |oi, e, s| {
+            let old = indirect[oi];
+            indirect[oi] = Indirect { e: old.e + (e - old.e) * weight, s: old.s + (s - old.s) * weight };
+        })
+    }
+}

@@ -1,0 +1,217 @@
+//! The refit of one iteration: classification of the observations, stage (a) (ρd by linear
+//! least squares on the T_diff observations), stage (b) (ρs and α by downhill simplex, with an F
+//! test against ρs = 0) and the residual of Eq. (5).
+
+use super::model::{
+    geometry, irradiance, lobe_sse, model, normal_of, specular, specular_terms, Indirect, SpecularTerm,
+};
+use super::{FitOptions, Status, MAX_ALPHA, MAX_RHO_S, MIN_SPECULAR_F};
+use crate::maps::{ParamMaps, MIN_ALPHA};
+use crate::observe::{classify, Class, Observations};
+use crate::plan::{NEED_DIFFUSE, NEED_SPECULAR};
+use crate::scene::Scene;
+use crate::simplex;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::f32::consts::PI;
+
+/// Class of every observation under the current roughness — the fitted α of fully estimated
+/// texels, `alpha_guess` elsewhere (an interpolated α must not decide what is measured, or a poor
+/// fill could take a texel's diffuse-only observations away) — and the status each texel's class
+/// counts give it.
+pub fn classify_texels(
+    scene: &Scene,
+    obs: &Observations,
+    current: Option<(&ParamMaps, &[Status])>,
+    opts: &FitOptions,
+) -> (Vec<Class>, Vec<Status>) {
+    let classes: Vec<Class> = (0..obs.texels())
+        .into_par_iter()
+        .flat_map_iter(|t| {
+            let n = normal_of(scene, t);
+            let a = match current {
+                Some((m, s)) if s[t] == Status::Full => m.texels[t].alpha,
+                _ => opts.alpha_guess,
+            };
+            obs.of(t).iter().map(move |o| classify(n, o.wi, o.wo, a, &opts.classify)).collect::<Vec<_>>()
+        })
+        .collect();
+    let status = (0..obs.texels())
+        .map(|t| {
+            let c = &classes[obs.start[t] as usize..obs.start[t + 1] as usize];
+            let diffuse = c.iter().filter(|c| **c == Class::Diffuse).count() as u32;
+            let specular = c.iter().filter(|c| **c == Class::Specular).count() as u32;
+            match scene.atlas.texels[t] {
+                None => Status::Uncovered,
+                Some(_) if diffuse < NEED_DIFFUSE => Status::Unobserved,
+                Some(_) if specular < NEED_SPECULAR => Status::DiffuseOnly,
+                Some(_) => Status::Full,
+            }
+        })
+        .collect();
+    (classes, status)
+}
+
+/// Stage (a): ρd per channel by linear least squares over the T_diff observations of every texel
+/// with status ≥ diffuse-only, the specular terms (direct and indirect) of the current ρs and α
+/// taken off first.
+pub fn fit_diffuse(
+    scene: &Scene,
+    obs: &Observations,
+    classes: &[Class],
+    indirect: &[Indirect],
+    status: &[Status],
+    maps: &mut ParamMaps,
+) {
+    maps.texels.par_iter_mut().enumerate().for_each(|(t, p)| {
+        if !matches!(status[t], Status::DiffuseOnly | Status::Full) {
+            return;
+        }
+        let n = normal_of(scene, t);
+        let (mut num, mut den) = (Vec3::ZERO, Vec3::ZERO);
+        let first = obs.start[t] as usize;
+        for (k, o) in obs.of(t).iter().enumerate() {
+            if classes[first + k] != Class::Diffuse {
+                continue;
+            }
+            let ind = &indirect[first + k];
+            let spec = p.rho_s * specular(&geometry(n, o), p.alpha, o, ind);
+            let x = irradiance(o, ind) / PI;
+            num += x * (o.radiance - spec);
+            den += x * x;
+        }
+        let rd = Vec3::select(den.cmpgt(Vec3::ZERO), num / den.max(Vec3::splat(1e-30)), Vec3::ZERO);
+        p.rho_d = rd.max(Vec3::ZERO).into();
+    });
+}
+
+/// F statistic of a model with two more free parameters (`sse_free`, fitted to `n` terms of 3
+/// channels) against a fixed one (`sse_fixed`).
+pub(crate) fn f_statistic(sse_fixed: f64, sse_free: f64, n: usize) -> f64 {
+    let dof = (3 * n).saturating_sub(2).max(1) as f64;
+    (sse_fixed - sse_free).max(0.0) / 2.0 / (sse_free / dof).max(1e-30)
+}
+
+/// A fitted specular lobe.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LobeFit {
+    pub rho_s: f32,
+    pub alpha: f32,
+    /// F statistic of the two specular parameters against ρs = 0.
+    pub f_stat: f64,
+    /// Objective evaluations spent.
+    pub evals: u32,
+}
+
+impl LobeFit {
+    /// Whether the lobe explains clearly more than noise would ([`MIN_SPECULAR_F`]).
+    pub fn significant(&self) -> bool {
+        self.f_stat >= MIN_SPECULAR_F
+    }
+}
+
+/// ρs and α by downhill simplex over (ρs, ln α) on the squared error of `terms`, started from
+/// the better of `start` and a coarse scan of α (ρs in closed form at each α), with the F test
+/// of the lobe against ρs = 0 (a sharp lobe can always explain one noisy observation; a real
+/// highlight explains many times the residual variance).
+pub(crate) fn fit_lobe(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOptions) -> LobeFit {
+    let sse = |rho_s: f32, alpha: f32| lobe_sse(terms, rho_s, alpha);
+    let closed_form = |alpha: f32| -> f32 {
+        let (mut num, mut den) = (0.0f64, 0.0f64);
+        for t in terms {
+            let x = t.basis(alpha);
+            num += x.dot(t.rest) as f64;
+            den += x.dot(x) as f64;
+        }
+        if den > 0.0 {
+            ((num / den) as f32).clamp(0.0, MAX_RHO_S)
+        } else {
+            0.0
+        }
+    };
+    let mut start = (start.0.clamp(0.0, MAX_RHO_S), start.1.clamp(MIN_ALPHA, MAX_ALPHA));
+    let mut best = sse(start.0, start.1);
+    for k in 0..12 {
+        let a = 0.02 * (MAX_ALPHA / 0.02).powf(k as f32 / 11.0) * 0.6;
+        let rs = closed_form(a);
+        let f = sse(rs, a);
+        if f < best {
+            best = f;
+            start = (rs, a);
+        }
+    }
+    let (lo, hi) = ((MIN_ALPHA as f64).ln(), (MAX_ALPHA as f64).ln());
+    let objective = |x: &[f64; 2]| {
+        if x[0] < 0.0 || x[0] > MAX_RHO_S as f64 || x[1] < lo || x[1] > hi {
+            return f64::INFINITY;
+        }
+        sse(x[0] as f32, x[1].exp() as f32)
+    };
+    let x0 = [start.0 as f64, (start.1 as f64).ln()];
+    let m = simplex::minimize(objective, x0, [0.25 * x0[0] + 0.01, 0.2], &opts.simplex);
+    let (rho_s, alpha, fitted) = if m.f <= best {
+        (m.x[0] as f32, (m.x[1].exp() as f32).clamp(MIN_ALPHA, MAX_ALPHA), m.f)
+    } else {
+        (start.0, start.1, best)
+    };
+    let f_stat = f_statistic(sse(0.0, alpha), fitted, terms.len());
+    LobeFit { rho_s, alpha, f_stat, evals: m.evals + 13 }
+}
+
+/// Stage (b): ρs and α per fully observed texel by `fit_lobe` on all its observations with ρd
+/// fixed, warm-started from the current values. A lobe that fails the F test against ρs = 0
+/// ([`MIN_SPECULAR_F`]) is dropped.
+pub fn fit_specular(
+    scene: &Scene,
+    obs: &Observations,
+    indirect: &[Indirect],
+    status: &[Status],
+    maps: &mut ParamMaps,
+    opts: &FitOptions,
+) -> u64 {
+    let evals: Vec<u32> = maps
+        .texels
+        .par_iter_mut()
+        .enumerate()
+        .map(|(t, p)| {
+            if status[t] != Status::Full {
+                return 0;
+            }
+            let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
+            let fit = fit_lobe(&terms, (p.rho_s, p.alpha), opts);
+            if fit.significant() {
+                p.rho_s = fit.rho_s;
+                p.alpha = fit.alpha;
+            } else {
+                p.rho_s = 0.0;
+                p.alpha = opts.alpha_guess;
+            }
+            fit.evals
+        })
+        .collect();
+    evals.iter().map(|e| *e as u64).sum()
+}
+
+/// Relative residual √(Σ‖L − L̂‖² / Σ‖L‖²): the squared differences of Eq. (5) between observed
+/// and modelled radiance over every observation of texels with status ≥ diffuse-only.
+pub fn residual(
+    scene: &Scene,
+    obs: &Observations,
+    indirect: &[Indirect],
+    status: &[Status],
+    maps: &ParamMaps,
+) -> f64 {
+    let (sse, norm) = (0..obs.texels())
+        .into_par_iter()
+        .filter(|t| matches!(status[*t], Status::DiffuseOnly | Status::Full))
+        .map(|t| {
+            let n = normal_of(scene, t);
+            let first = obs.start[t] as usize;
+            obs.of(t).iter().enumerate().fold((0.0, 0.0), |acc, (k, o)| {
+                let d = o.radiance - model(&maps.texels[t], n, o, &indirect[first + k]);
+                (acc.0 + d.length_squared() as f64, acc.1 + o.radiance.length_squared() as f64)
+            })
+        })
+        .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+    (sse / norm.max(1e-30)).sqrt()
+}
