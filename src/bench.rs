@@ -24,6 +24,7 @@ use crate::synth::{self, SynthOptions};
 use glam::Vec3;
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::path::Path;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -155,6 +156,11 @@ pub struct WorkloadOptions {
     pub image: u32,
     /// Samples per pixel of the synthetic capture.
     pub spp: u32,
+    /// Seed of the synthetic capture's noise (another seed changes the images in their last
+    /// bits of noise, as another machine's floating point would change the estimate).
+    pub synth_seed: u64,
+    /// Method III's stopping window (0: all iterations).
+    pub stop_window: usize,
 }
 
 impl Default for WorkloadOptions {
@@ -171,6 +177,8 @@ impl Default for WorkloadOptions {
             baseline: false,
             image: 256,
             spp: 16,
+            synth_seed: 11,
+            stop_window: PhotonMethodOptions::default().stop_window,
         }
     }
 }
@@ -182,6 +190,46 @@ fn retrace_label(parts: u32, retrace_ess: Option<f32>) -> String {
         (_, None) => "one part per iteration".into(),
         (_, Some(e)) => format!("when the effective sample size is below {e}"),
     }
+}
+
+/// Plans `max_lights` of the built-in `scene`'s candidate lights on its geometry alone (at 64²
+/// texels, in `plan_dir`), then synthesises only their shots into `dir` with `synth`; returns
+/// the planned lights. (A capture of every candidate would path-trace hundreds of shots the
+/// estimate never reads.)
+pub fn planned_capture(
+    gpu: &GpuContext,
+    scene: &str,
+    plan_dir: &Path,
+    dir: &Path,
+    synth: &SynthOptions,
+    max_lights: usize,
+    mut progress: impl FnMut(&str),
+) -> Result<Vec<usize>> {
+    std::fs::create_dir_all(plan_dir).map_err(|e| Error::io(plan_dir, e))?;
+    let plan_synth = SynthOptions { size: 64, plan_only: true, ..Default::default() };
+    synth::write_capture(scene, plan_dir, &plan_synth, |_, _| {})?;
+    let capture = Capture::load(plan_dir)?;
+    let geometry = estimate::load_scene(&capture)?;
+    let candidates = estimate::shot_lights(&capture);
+    progress(&format!("planning {max_lights} of {} candidate lights on the geometry", candidates.len()));
+    let tracer = RayTracer::new(gpu)?;
+    let scene_gpu = SceneGpu::new(gpu, &geometry)?;
+    let geo = Geometry::build(gpu, &tracer, &geometry, &scene_gpu, &capture, &candidates)?;
+    let popts = PlanOptions { max_lights, min_gain: 0.0, ..Default::default() };
+    let lights = plan::plan(&geometry, &capture, &geo, &candidates, &popts).lights;
+    drop((geo, scene_gpu, geometry));
+    // The capture: only the planned lights' shots are photographed.
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    progress(&format!(
+        "synthesising {} lights' shots at {}² texels ({} px, {} spp)",
+        lights.len(),
+        synth.size,
+        synth.image,
+        synth.spp
+    ));
+    let synth = SynthOptions { lights: Some(lights.clone()), ..synth.clone() };
+    synth::write_capture(scene, dir, &synth, |_, _| {})?;
+    Ok(lights)
 }
 
 /// One timed run of the estimate.
@@ -219,6 +267,24 @@ pub struct WorkloadRun {
     pub errors_measured: ParamErrors,
     /// Residual of the kept iteration.
     pub residual: f64,
+    /// Why Method III stopped.
+    pub stopped: Option<crate::methods::Stop>,
+    /// The decisions it took, per iteration.
+    pub decisions: Decisions,
+}
+
+/// Decisions by threshold that Method III took, per iteration: a run that takes other
+/// decisions on another machine does other work.
+#[derive(Debug, Default, Serialize)]
+pub struct Decisions {
+    /// Photon-map parts re-traced (over all lights).
+    pub parts_retraced: Vec<u64>,
+    /// Fully estimated texels that kept their own lobe against their material's.
+    pub own_lobes: Vec<u64>,
+    /// Materials that borrowed another's lobe.
+    pub borrowing_materials: Vec<u64>,
+    /// Texels whose status changed.
+    pub status_changes: Vec<u64>,
 }
 
 /// What the workload benchmark measured.
@@ -278,6 +344,15 @@ impl std::fmt::Display for WorkloadReport {
                 r.device_bytes as f64 / (1 << 20) as f64,
                 r.residual * 100.0
             )?;
+            if let Some(s) = &r.stopped {
+                writeln!(f, "  {}", s.describe())?;
+            }
+            let d = &r.decisions;
+            writeln!(
+                f,
+                "  decisions per iteration: parts re-traced {:?}; texels keeping their own lobe {:?}; materials borrowing {:?}; status changes {:?}",
+                d.parts_retraced, d.own_lobes, d.borrowing_materials, d.status_changes
+            )?;
             writeln!(
                 f,
                 "  errors over {} texels: ρd RMSE {:.4}, ρs median rel {:.1}%, α median rel {:.1}%",
@@ -329,41 +404,24 @@ pub fn workload(
     let t0 = Instant::now();
     let root = Scratch(std::env::temp_dir().join(format!("gpu-reflect-bench-{}", std::process::id())));
     let _ = std::fs::remove_dir_all(&root.0);
-    // Step B on geometry alone, at 64² texels (a plan needs no images).
-    let plan_dir = root.0.join("plan");
-    std::fs::create_dir_all(&plan_dir).map_err(|e| Error::io(&plan_dir, e))?;
-    let plan_synth = SynthOptions { size: 64, plan_only: true, ..Default::default() };
-    synth::write_capture(&opts.scene, &plan_dir, &plan_synth, |_, _| {})?;
-    let capture = Capture::load(&plan_dir)?;
-    let scene = estimate::load_scene(&capture)?;
-    let candidates = estimate::shot_lights(&capture);
-    progress(&format!("planning {} of {} candidate lights on the geometry", opts.lights, candidates.len()));
-    let tracer = RayTracer::new(gpu)?;
-    let scene_gpu = SceneGpu::new(gpu, &scene)?;
-    let geo = Geometry::build(gpu, &tracer, &scene, &scene_gpu, &capture, &candidates)?;
-    let popts = PlanOptions { max_lights: opts.lights, min_gain: 0.0, ..Default::default() };
-    let lights = plan::plan(&scene, &capture, &geo, &candidates, &popts).lights;
-    drop((geo, scene_gpu, scene));
-    // The capture: only the planned lights' shots are photographed.
     let dir = root.0.join("capture");
-    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-    progress(&format!(
-        "synthesising {} shots at {}² texels ({} px, {} spp)",
-        lights.len(),
-        opts.size,
-        opts.image,
-        opts.spp
-    ));
     let synth_opts = SynthOptions {
         size: opts.size,
         image: opts.image,
         spp: opts.spp,
         noise: 0.005,
-        seed: 11,
-        lights: Some(lights.clone()),
+        seed: opts.synth_seed,
         ..Default::default()
     };
-    synth::write_capture(&opts.scene, &dir, &synth_opts, |_, _| {})?;
+    let lights = planned_capture(
+        gpu,
+        &opts.scene,
+        &root.0.join("plan"),
+        &dir,
+        &synth_opts,
+        opts.lights,
+        &mut progress,
+    )?;
     let capture = Capture::load(&dir)?;
     let scene = estimate::load_scene(&capture)?;
     let truth = ParamMaps::load(&dir.join("truth"), opts.size, opts.size)?;
@@ -382,6 +440,7 @@ pub fn workload(
         ));
         let mut eopts = EstimateOptions { lights: LightChoice::List(lights.clone()), ..Default::default() };
         eopts.photon.iterations = opts.iterations;
+        eopts.photon.stop_window = opts.stop_window;
         eopts.photon.photons.photons = opts.photons;
         eopts.photon.parts = parts;
         eopts.photon.retrace_ess = retrace_ess;
@@ -445,6 +504,13 @@ pub fn workload(
                 errors: param_errors(&o.final_estimate().maps, &truth, full),
                 errors_measured: param_errors(&o.final_estimate().maps, &truth, measured),
                 residual: r.chosen_iteration.map(|c| r.residuals[c]).unwrap_or(f64::NAN),
+                stopped: r.stopped.clone(),
+                decisions: Decisions {
+                    parts_retraced: r.iterations.iter().map(|i| i.parts_traced).collect(),
+                    own_lobes: r.iterations.iter().map(|i| i.own_lobes).collect(),
+                    borrowing_materials: r.iterations.iter().map(|i| i.borrowing_materials).collect(),
+                    status_changes: r.iterations.iter().map(|i| i.status_changes).collect(),
+                },
             }
         })
         .collect();

@@ -118,6 +118,8 @@ pub struct Report {
     pub residuals: Vec<f64>,
     /// Method III: the iteration kept (least residual).
     pub chosen_iteration: Option<usize>,
+    /// Method III: why its loop ended (converged, or the iteration limit).
+    pub stopped: Option<methods::Stop>,
     /// Method III: per-iteration details.
     pub iterations: Vec<IterationStats>,
     /// Seconds per stage.
@@ -274,7 +276,7 @@ pub fn run(
     let mut radiosity = None;
     let mut residual_radiosity = None;
     let mut photon = None;
-    let (mut residuals, mut chosen, mut iterations) = (Vec::new(), None, Vec::new());
+    let (mut residuals, mut chosen, mut iterations, mut stopped) = (Vec::new(), None, Vec::new(), None);
     if opts.method != Method::Local {
         progress("Method II (inverse radiosity)");
         let links = Links::build(gpu, &tracer, scene, &scene_gpu, opts.radiosity.rays)?;
@@ -296,7 +298,7 @@ pub fn run(
     }
     if opts.method == Method::Photon {
         progress(&format!(
-            "Method III (inverse photon mapping): {} iterations, {} photon paths per light",
+            "Method III (inverse photon mapping): at most {} iterations, {} photon paths per light",
             opts.photon.iterations, opts.photon.photons.photons
         ));
         let photons = PhotonTracer::new(gpu)?;
@@ -319,6 +321,8 @@ pub fn run(
         residuals = r.iterations.iter().map(|i| i.residual).collect();
         chosen = Some(r.chosen);
         iterations = r.iterations;
+        progress(&format!("Method III {}", r.stop.describe()));
+        stopped = Some(r.stop);
         photon = Some(r.estimate);
         lap("method_photon", &mut timings)?;
     }
@@ -339,6 +343,7 @@ pub fn run(
             residual_radiosity,
             residuals,
             chosen_iteration: chosen,
+            stopped,
             iterations,
             timings,
             status: StatusCounts { uncovered: 0, unobserved: 0, diffuse_only: 0, full: 0 },

@@ -195,7 +195,7 @@ enum Command {
     ///
     /// Example: gpu-reflect synth fold-glossy --out fold
     Synth {
-        /// fold-diffuse, fold-glossy, corner, duck, pig, or the real-capture look-alikes ball and ball-directional.
+        /// fold-diffuse, fold-glossy, corner, box (15 patches), duck, pig, or the real-capture look-alikes ball and ball-directional.
         scene: String,
         /// Output folder. An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
         #[arg(long)]
@@ -252,9 +252,13 @@ enum Command {
         /// plan, all, or a comma-separated list of light indices.
         #[arg(long, default_value = "plan")]
         lights: String,
-        /// Method III iterations (th).
+        /// Most Method III iterations (th): it stops earlier once converged (--stop-window).
         #[arg(long, default_value_t = 50)]
         iterations: usize,
+        /// Stop Method III once this many iterations in a row have not lowered its least
+        /// residual by more than the residual's noise scale; 0 runs all --iterations.
+        #[arg(long, default_value_t = 5)]
+        stop_window: usize,
         /// Photon paths per light (the size of each light's photon map).
         #[arg(long, default_value_t = 1_000_000)]
         photons: u32,
@@ -367,6 +371,14 @@ enum Command {
         /// Path-tracing samples per pixel of the synthetic capture.
         #[arg(long, default_value_t = 16)]
         spp: u32,
+        /// Seed of the synthetic capture's image noise only (the estimate's own seed stays):
+        /// another value perturbs the inputs in their last bits, as another machine would.
+        #[arg(long, default_value_t = 11)]
+        synth_seed: u64,
+        /// Stop Method III once this many iterations in a row have not lowered its least
+        /// residual by more than its noise scale; 0 runs all --iterations.
+        #[arg(long, default_value_t = 5)]
+        stop_window: usize,
         /// Only the kernels, not the workload.
         #[arg(long)]
         kernels_only: bool,
@@ -691,6 +703,7 @@ fn run() -> Result<()> {
             method,
             lights,
             iterations,
+            stop_window,
             photons,
             parts,
             retrace_ess,
@@ -716,6 +729,7 @@ fn run() -> Result<()> {
                 ..Default::default()
             };
             opts.photon.iterations = iterations;
+            opts.photon.stop_window = stop_window;
             opts.photon.photons.photons = photons;
             opts.photon.parts = parts;
             opts.photon.retrace_ess = retrace_ess;
@@ -751,10 +765,11 @@ fn run() -> Result<()> {
                 );
                 if let Some(c) = r.chosen_iteration {
                     println!(
-                        "Method III: kept iteration {} of {} (residual {:.3}%)",
+                        "Method III: kept iteration {} of {} (residual {:.3}%); {}",
                         c + 1,
                         r.residuals.len(),
-                        r.residuals[c] * 100.0
+                        r.residuals[c] * 100.0,
+                        r.stopped.as_ref().map(|s| s.describe()).unwrap_or_default()
                     );
                 }
                 let s = &r.status;
@@ -842,6 +857,8 @@ fn run() -> Result<()> {
             baseline,
             image,
             spp,
+            synth_seed,
+            stop_window,
             kernels_only,
             rays,
             json,
@@ -862,6 +879,8 @@ fn run() -> Result<()> {
                     baseline,
                     image,
                     spp,
+                    synth_seed,
+                    stop_window,
                 };
                 let w = gpu_reflect::bench::workload(&gpu, &opts, |line| {
                     if !json {

@@ -112,7 +112,7 @@ pub fn fold(size: f32, n: u32, tex: u32) -> Mesh {
 
 /// Built-in scenes of `gpu-reflect synth`.
 pub const SCENES: &[&str] =
-    &["fold-diffuse", "fold-glossy", "corner", "duck", "pig", "ball", "ball-directional"];
+    &["fold-diffuse", "fold-glossy", "corner", "box", "duck", "pig", "ball", "ball-directional"];
 
 /// Radius of the real-capture look-alike's ball (m).
 const BALL_RADIUS: f32 = 0.05;
@@ -519,6 +519,80 @@ pub fn corner(size: u32) -> (Mesh, ParamMaps) {
     (Mesh::from_triangles(tris), paint(size, &regions))
 }
 
+/// Side of the painted box (m).
+const BOX_SIDE: f32 = 0.2;
+
+/// An open box: a floor, a back wall and two side walls (open at the top and the front), in 15
+/// patches of their own ρd, ρs and α — the floor, the back and the left wall each in 2 × 2
+/// quarters, the right wall in three stripes. Every face sees three others, so diffuse and
+/// specular light bounces between patches of different materials.
+pub fn open_box(size: u32) -> (Mesh, ParamMaps) {
+    let s = BOX_SIDE;
+    let g = 1.5 / size as f32;
+    let floor_c = chart(0.0, 0.0, 0.5, 0.5, g);
+    let back_c = chart(0.5, 0.0, 1.0, 0.5, g);
+    let left_c = chart(0.0, 0.5, 0.5, 1.0, g);
+    let right_c = chart(0.5, 0.5, 1.0, 1.0, g);
+    let n = (16, 16);
+    let mut tris = patch(Vec3::ZERO, Vec3::X * s, Vec3::Z * s, Vec3::Y, n, floor_c.0, floor_c.1);
+    tris.extend(patch(Vec3::ZERO, Vec3::X * s, Vec3::Y * s, Vec3::Z, n, back_c.0, back_c.1));
+    tris.extend(patch(Vec3::ZERO, Vec3::Z * s, Vec3::Y * s, Vec3::X, n, left_c.0, left_c.1));
+    tris.extend(patch(Vec3::X * s, Vec3::Z * s, Vec3::Y * s, -Vec3::X, n, right_c.0, right_c.1));
+    // Fifteen materials: ρd over the colour wheel and two greys, ρs 0.04–0.18, α 0.06–0.22.
+    let m: Vec<TexelParams> = (0..15)
+        .map(|i| {
+            let hue = i as f32 / 13.0 * 2.0 * PI;
+            let rho_d = if i >= 13 {
+                [0.35 + 0.3 * (i - 13) as f32; 3]
+            } else {
+                [0, 1, 2].map(|c| 0.45 + 0.3 * (hue + c as f32 * 2.0 * PI / 3.0).cos())
+            };
+            let rho_s = 0.04 + 0.14 * ((i * 7) % 15) as f32 / 14.0;
+            let alpha = 0.06 + 0.16 * ((i * 4) % 15) as f32 / 14.0;
+            mat(rho_d, rho_s, alpha)
+        })
+        .collect();
+    let quarters = |first: usize| {
+        let m = m.clone();
+        Box::new(move |u: f32, v: f32| m[first + (u >= 0.5) as usize + 2 * (v >= 0.5) as usize])
+            as Box<dyn Fn(f32, f32) -> TexelParams>
+    };
+    let stripes = {
+        let m = m.clone();
+        Box::new(move |u: f32, _: f32| m[12 + ((u * 3.0) as usize).min(2)])
+    };
+    let regions = vec![
+        Region { chart: floor_c, material: quarters(0) },
+        Region { chart: back_c, material: quarters(4) },
+        Region { chart: left_c, material: quarters(8) },
+        Region { chart: right_c, material: stripes },
+    ];
+    (Mesh::from_triangles(tris), paint(size, &regions))
+}
+
+/// The box's three stations, all on its open side: one high on the diagonal that sees every
+/// face obliquely (diffuse-only light), one 8° off the floor's normal and one 8° off the back
+/// wall's (their highlights within the rig's reach); the side walls show highlights only where
+/// the rig reaches past the opposite wall.
+fn box_cameras() -> Vec<(String, Camera)> {
+    let s = BOX_SIDE;
+    let h = 0.5 * s;
+    let lean = |normal: Vec3, toward: Vec3| {
+        let t = (toward - normal * toward.dot(normal)).normalize();
+        normal * 8f32.to_radians().cos() + t * 8f32.to_radians().sin()
+    };
+    let floor_c = Vec3::new(h, 0.0, h);
+    let back_c = Vec3::new(h, h, 0.0);
+    let mut floor = look(floor_c + lean(Vec3::Y, Vec3::Z) * 0.45, floor_c, 30.0);
+    floor.up = Some((-Vec3::Z).into());
+    let centre = Vec3::new(h, 0.35 * s, 0.35 * s);
+    vec![
+        ("diagonal".into(), look(centre + Vec3::new(0.35, 0.8, 1.0).normalize() * 0.55, centre, 42.0)),
+        ("floor".into(), floor),
+        ("back".into(), look(back_c + lean(Vec3::Z, Vec3::Y) * 0.45, back_c, 30.0)),
+    ]
+}
+
 /// The corner's four stations: one on its diagonal that sees every plate at 55° (diffuse-only
 /// light) and one 8° off each plate's normal, leaning toward the open side (highlights within
 /// the rig's reach), as the fold's stations are.
@@ -603,6 +677,10 @@ pub fn scene(name: &str, size: u32) -> Result<SynthScene> {
     if name == "corner" {
         let (mesh, truth) = corner(size);
         return Ok(plain(mesh, truth, corner_cameras()));
+    }
+    if name == "box" {
+        let (mesh, truth) = open_box(size);
+        return Ok(plain(mesh, truth, box_cameras()));
     }
     if name == "duck" || name == "pig" {
         let (mesh, truth) = if name == "duck" { duck(size) } else { pig(size) };

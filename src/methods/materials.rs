@@ -49,7 +49,7 @@ pub enum SpecularFill {
 }
 
 /// Most clusters (materials) the k-means tries.
-pub const MAX_MATERIALS: usize = 12;
+pub const MAX_MATERIALS: usize = 24;
 
 /// Distance in ρd (RGB) within which 90% of the texels must lie of their cluster's centre.
 pub const MATERIAL_TOL: f32 = 0.04;
@@ -206,14 +206,17 @@ pub fn fill_specular(
     status: &[Status],
     maps: &mut ParamMaps,
     opts: &FitOptions,
-    prior: &[Material],
-) -> (u64, Vec<Material>) {
+    prior: Prior,
+) -> Filled {
+    let own_before = |t: usize| prior.own_lobe.get(t).copied().unwrap_or(false);
+    let prior = prior.materials;
     let measured_d = |t: usize| matches!(status[t], Status::DiffuseOnly | Status::Full);
     let points: Vec<Vec3> =
         (0..status.len()).filter(|&t| measured_d(t)).map(|t| Vec3::from(maps.texels[t].rho_d)).collect();
     if opts.specular_fill == SpecularFill::Rows || points.is_empty() {
         fill_unmeasured(scene, maps, status, Fill::Specular);
-        return (0, Vec::new());
+        let own_lobe = status.iter().map(|s| *s == Status::Full).collect();
+        return Filled { evals: 0, materials: Vec::new(), own_lobe };
     }
     let centres = if prior.is_empty() { cluster(&points) } else { follow(prior, &points) };
     let of: Vec<Option<usize>> = (0..status.len())
@@ -268,10 +271,16 @@ pub fn fill_specular(
     let (mut materials, evals): (Vec<Material>, Vec<u32>) = fits.into_iter().unzip();
     // A material decides its own lobe, or its lack of one, only when it was seen near the mirror
     // direction often enough: a small cluster's few observations fit a sharp lobe to noise.
-    let decided = |m: &Material| m.specular_observations >= MIN_MATERIAL_SPECULAR;
-    let own: Vec<usize> = (0..materials.len()).filter(|&c| decided(&materials[c])).collect();
+    // With hysteresis: a material that decided its own lobe last pass keeps deciding down to
+    // half the count, so that a count at the limit cannot make it borrow every other pass.
+    let decided_before = |c: usize| prior.get(c).is_some_and(|m| m.borrowed_from.is_none());
+    let decided = |c: usize, m: &Material| {
+        let need = if decided_before(c) { MIN_MATERIAL_SPECULAR / 2 } else { MIN_MATERIAL_SPECULAR };
+        m.specular_observations >= need
+    };
+    let own: Vec<usize> = (0..materials.len()).filter(|&c| decided(c, &materials[c])).collect();
     for c in 0..materials.len() {
-        if decided(&materials[c]) {
+        if decided(c, &materials[c]) {
             continue;
         }
         let centre = Vec3::from(materials[c].rho_d);
@@ -301,37 +310,90 @@ pub fn fill_specular(
             m.borrowed_from.map_or(String::new(), |b| format!(", lobe of {b}"))
         );
     }
-    maps.texels.par_iter_mut().enumerate().for_each(|(t, p)| {
-        let Some(c) = of[t] else { return };
-        let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha.max(MIN_ALPHA));
-        if status[t] == Status::Full {
-            // A texel's own lobe stands only where its observations reject its material's: two
-            // parameters fitted to a handful of observations otherwise follow their noise.
-            let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
-            let near = (opts.classify.specular_tan * p.alpha).powi(2);
-            let highlights = terms.iter().filter(|x| x.geometry.tan2 <= near).count();
-            let own = lobe_sse(&terms, p.rho_s, p.alpha);
-            let shared = lobe_sse(&terms, rho_s, alpha);
-            if p.rho_s > 0.0
-                && highlights >= MIN_OWN_HIGHLIGHTS
-                && shared > own
-                && f_statistic(shared, own, terms.len()) >= MIN_SPECULAR_F
-            {
-                return;
+    let own_lobe = maps
+        .texels
+        .par_iter_mut()
+        .enumerate()
+        .map(|(t, p)| {
+            let Some(c) = of[t] else { return false };
+            let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha.max(MIN_ALPHA));
+            if status[t] == Status::Full {
+                // A texel's own lobe stands only where its observations reject its material's: two
+                // parameters fitted to a handful of observations otherwise follow their noise.
+                let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
+                let near = (opts.classify.specular_tan * p.alpha.max(opts.alpha_guess)).powi(2);
+                let highlights = terms.iter().filter(|x| x.geometry.tan2 <= near).count();
+                let own = lobe_sse(&terms, p.rho_s, p.alpha);
+                let shared = lobe_sse(&terms, rho_s, alpha);
+                // With hysteresis: a texel that kept its own lobe keeps it down to half the F
+                // threshold, so that an F statistic near it cannot switch the texel every pass.
+                let min_f = if own_before(t) { 0.5 * MIN_SPECULAR_F } else { MIN_SPECULAR_F };
+                if p.rho_s > 0.0
+                    && highlights >= MIN_OWN_HIGHLIGHTS
+                    && shared > own
+                    && f_statistic(shared, own, terms.len()) >= min_f
+                {
+                    return true;
+                }
             }
-        }
-        p.rho_s = rho_s;
-        p.alpha = alpha;
-        if status[t] == Status::Unobserved {
-            if let Some((rho_d, c)) = unobserved_material(scene, obs, indirect, t, &centres, &materials, opts)
-            {
-                p.rho_d = rho_d;
-                p.rho_s = materials[c].rho_s;
-                p.alpha = materials[c].alpha.max(MIN_ALPHA);
+            p.rho_s = rho_s;
+            p.alpha = alpha;
+            if status[t] == Status::Unobserved {
+                if let Some((rho_d, c)) =
+                    unobserved_material(scene, obs, indirect, t, &centres, &materials, opts)
+                {
+                    p.rho_d = rho_d;
+                    p.rho_s = materials[c].rho_s;
+                    p.alpha = materials[c].alpha.max(MIN_ALPHA);
+                }
             }
-        }
-    });
-    (evals.iter().map(|e| *e as u64).sum(), materials)
+            false
+        })
+        .collect();
+    Filled { evals: evals.iter().map(|e| *e as u64).sum(), materials, own_lobe }
+}
+
+/// What [`fill_specular`] did.
+pub struct Filled {
+    /// Simplex evaluations spent.
+    pub evals: u64,
+    /// The materials found.
+    pub materials: Vec<Material>,
+    /// Per texel: whether it kept its own lobe against its material's.
+    pub own_lobe: Vec<bool>,
+}
+
+/// What the previous pass decided, for [`fill_specular`] to follow (empty: decide afresh).
+#[derive(Clone, Copy, Default)]
+pub struct Prior<'a> {
+    /// Its materials.
+    pub materials: &'a [Material],
+    /// Per texel, whether it kept its own lobe.
+    pub own_lobe: &'a [bool],
+}
+
+/// ρd by least squares over `observations` with the lobe of `m` (none: no lobe) taken off, and
+/// the squared error left.
+fn rho_d_under<'a>(
+    n: Vec3,
+    observations: impl Iterator<Item = (&'a Observation, &'a Indirect)> + Clone,
+    m: Option<&Material>,
+) -> (Vec3, f64) {
+    let spec = |o: &Observation, ind: &Indirect| {
+        m.map_or(Vec3::ZERO, |m| m.rho_s * specular(&geometry(n, o), m.alpha.max(MIN_ALPHA), o, ind))
+    };
+    let (mut num, mut den) = (Vec3::ZERO, Vec3::ZERO);
+    for (o, ind) in observations.clone() {
+        let x = (o.e_direct + ind.e) / PI;
+        num += x * (o.radiance - spec(o, ind));
+        den += x * x;
+    }
+    let rd =
+        Vec3::select(den.cmpgt(Vec3::ZERO), num / den.max(Vec3::splat(1e-30)), Vec3::ZERO).max(Vec3::ZERO);
+    let sse = observations
+        .map(|(o, ind)| (o.radiance - rd * (o.e_direct + ind.e) / PI - spec(o, ind)).length_squared() as f64)
+        .sum();
+    (rd, sse)
 }
 
 /// A texel without a diffuse-only observation: its material and its ρd under that material's
@@ -362,28 +424,10 @@ fn unobserved_material(
     if all.is_empty() || materials.is_empty() {
         return None;
     }
-    let spec = |m: Option<&Material>, o: &Observation, ind: &Indirect| {
-        m.map_or(Vec3::ZERO, |m| m.rho_s * specular(&geometry(n, o), m.alpha.max(MIN_ALPHA), o, ind))
-    };
     // ρd under material `m` (none: no lobe) by least squares on the observations `use_it` keeps,
     // and their squared error.
-    let fit = |m: Option<&Material>, use_it: &dyn Fn(Class) -> bool| -> (Vec3, f64) {
-        let (mut num, mut den) = (Vec3::ZERO, Vec3::ZERO);
-        for (o, ind, _) in all.iter().filter(|x| use_it(x.2)) {
-            let x = (o.e_direct + ind.e) / PI;
-            num += x * (o.radiance - spec(m, o, ind));
-            den += x * x;
-        }
-        let rd = Vec3::select(den.cmpgt(Vec3::ZERO), num / den.max(Vec3::splat(1e-30)), Vec3::ZERO)
-            .max(Vec3::ZERO);
-        let sse = all
-            .iter()
-            .filter(|x| use_it(x.2))
-            .map(|(o, ind, _)| {
-                (o.radiance - rd * (o.e_direct + ind.e) / PI - spec(m, o, ind)).length_squared() as f64
-            })
-            .sum();
-        (rd, sse)
+    let fit = |m: Option<&Material>, use_it: &dyn Fn(Class) -> bool| {
+        rho_d_under(n, all.iter().filter(|x| use_it(x.2)).map(|x| (x.0, x.1)), m)
     };
     // Grazing or dim observations can ask for more light than a passive surface returns.
     let plausible = |rd: Vec3| rd.max_element() <= super::MAX_ALBEDO;

@@ -96,6 +96,8 @@ pub struct Estimate {
     /// The materials whose pooled lobes filled the texels without a specular measurement (empty
     /// when they were interpolated along rows).
     pub materials: Vec<materials::Material>,
+    /// Per texel: whether it kept its own lobe against its material's (empty before any fill).
+    pub own_lobe: Vec<bool>,
 }
 
 impl Estimate {
@@ -162,6 +164,14 @@ pub struct IterationStats {
     pub queries: u64,
     /// Texels fitted by the simplex in stage (b).
     pub simplex_fits: u64,
+    /// Texels whose status changed in this pass (classification under the new estimate).
+    pub status_changes: u64,
+    /// Observations whose class changed in this pass.
+    pub class_changes: u64,
+    /// Fully estimated texels that kept their own lobe against their material's.
+    pub own_lobes: u64,
+    /// Materials that took another's lobe for want of highlights of their own.
+    pub borrowing_materials: u64,
     /// Device bytes held by photon maps and queries at the end of the iteration.
     pub device_bytes: u64,
 }
@@ -191,10 +201,76 @@ pub enum Keep {
     LeastResidual,
 }
 
+/// Why a method's loop ended.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "reason", rename_all = "snake_case")]
+pub enum Stop {
+    /// Its schedule ran out (for Method III: `--iterations` reached).
+    Schedule {
+        /// Passes run.
+        passes: usize,
+    },
+    /// The least residual did not improve by more than the residual's noise scale over the last
+    /// `window` passes.
+    Converged {
+        /// Passes run.
+        passes: usize,
+        /// The window k.
+        window: usize,
+        /// How much the last `window` passes lowered the least residual (≤ 0: not at all).
+        improvement: f64,
+        /// The residual's noise scale from pass to pass (see [`noise_scale`]).
+        noise: f64,
+    },
+}
+
+impl Stop {
+    /// One line for the terminal.
+    pub fn describe(&self) -> String {
+        match self {
+            Stop::Schedule { passes } => format!("stopped at the iteration limit ({passes})"),
+            Stop::Converged { passes, window, improvement, noise } => format!(
+                "converged after {passes} iterations: the last {window} lowered the least residual by {:.4} points, within its noise scale {:.4}",
+                improvement.max(0.0) * 100.0,
+                noise * 100.0
+            ),
+        }
+    }
+}
+
+/// Noise scale of a residual series from pass to pass: the robust standard deviation of its
+/// second differences over the last `3·window` passes (1.4826 · median |r″| / √6 — a second
+/// difference of independent noise has variance 6σ², and a steady trend cancels out), or `None`
+/// with fewer than three of them.
+pub fn noise_scale(residuals: &[f64], window: usize) -> Option<f64> {
+    let tail = &residuals[residuals.len().saturating_sub(3 * window.max(1))..];
+    let mut d: Vec<f64> = tail.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs()).collect();
+    if d.len() < 3 {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    let median = if d.len() % 2 == 1 { d[d.len() / 2] } else { 0.5 * (d[d.len() / 2 - 1] + d[d.len() / 2]) };
+    Some(1.4826 * median / 6f64.sqrt())
+}
+
+/// The stopping rule of a loop that keeps its least residual: stop once the last `window`
+/// passes have not lowered the least residual by more than [`noise_scale`], after at least
+/// `window + 3` passes. `None` while the loop should go on.
+pub fn converged(residuals: &[f64], window: usize) -> Option<Stop> {
+    let n = residuals.len();
+    if window == 0 || n < window + 3 {
+        return None;
+    }
+    let noise = noise_scale(residuals, window)?;
+    let least = |r: &[f64]| r.iter().copied().fold(f64::INFINITY, f64::min);
+    let improvement = least(&residuals[..n - window]) - least(&residuals[n - window..]);
+    (improvement <= noise).then_some(Stop::Converged { passes: n, window, improvement, noise })
+}
+
 /// A method's passes: `rounds` of `step`, then `finish` once.
 #[derive(Clone, Copy, Debug)]
 pub struct Schedule {
-    /// Passes of `step`.
+    /// Passes of `step` (at most, with `stop_window`).
     pub rounds: usize,
     /// Each of those passes.
     pub step: Step,
@@ -202,6 +278,8 @@ pub struct Schedule {
     pub finish: Option<Step>,
     /// Which pass's estimate is returned.
     pub keep: Keep,
+    /// The window of the stopping rule ([`converged`]); 0 runs every pass.
+    pub stop_window: usize,
 }
 
 impl Schedule {
@@ -218,6 +296,7 @@ impl Schedule {
             },
             finish: None,
             keep: Keep::Last,
+            stop_window: 0,
         }
     }
 
@@ -240,11 +319,13 @@ impl Schedule {
                 follow_materials: false,
             }),
             keep: Keep::Last,
+            stop_window: 0,
         }
     }
 
-    /// Method III: `iterations` full passes on fresh indirect light, the least residual kept.
-    pub fn photon(iterations: usize) -> Schedule {
+    /// Method III: at most `iterations` full passes on fresh indirect light, the least
+    /// residual kept, stopped by [`converged`] over `stop_window` passes.
+    pub fn photon(iterations: usize, stop_window: usize) -> Schedule {
         Schedule {
             rounds: iterations,
             step: Step {
@@ -256,6 +337,7 @@ impl Schedule {
             },
             finish: None,
             keep: Keep::LeastResidual,
+            stop_window,
         }
     }
 
@@ -278,6 +360,8 @@ pub struct MethodResult {
     pub chosen: usize,
     /// Simplex evaluations spent.
     pub evals: u64,
+    /// Why the loop ended.
+    pub stop: Stop,
 }
 
 /// The driver loop: `schedule`'s passes from `start`, each getting its indirect light from
@@ -298,6 +382,7 @@ pub fn run_loop(
     let mut iterations = Vec::new();
     let mut evals = 0;
     let total = schedule.passes();
+    let mut stop = Stop::Schedule { passes: 0 };
     let steps = std::iter::repeat_n(schedule.step, schedule.rounds).chain(schedule.finish);
     for (it, step) in steps.enumerate() {
         let mut st = IterationStats::default();
@@ -305,8 +390,12 @@ pub fn run_loop(
             source.update(&current, it, &mut indirect, &mut st)?;
         }
         let t = Instant::now();
-        let mut next =
-            Estimate { maps: current.maps.clone(), status: current.status.clone(), materials: Vec::new() };
+        let mut next = Estimate {
+            maps: current.maps.clone(),
+            status: current.status.clone(),
+            materials: Vec::new(),
+            own_lobe: Vec::new(),
+        };
         if step.classify {
             (classes, next.status) =
                 classify_texels(scene, obs, Some((&current.maps, &current.status[..])), fit);
@@ -319,11 +408,18 @@ pub fn run_loop(
             evals += fit_specular(scene, obs, &indirect, &next.status, &mut next.maps, fit);
             st.simplex_fits = next.status.iter().filter(|s| **s == Status::Full).count() as u64;
         }
-        let prior = if step.follow_materials { &current.materials[..] } else { &[] };
-        let (e, found) =
+        let prior = if step.follow_materials {
+            materials::Prior { materials: &current.materials, own_lobe: &current.own_lobe }
+        } else {
+            materials::Prior::default()
+        };
+        let filled =
             materials::fill_specular(scene, obs, &indirect, &next.status, &mut next.maps, fit, prior);
-        evals += e;
-        next.materials = found;
+        next.own_lobe = filled.own_lobe;
+        evals += filled.evals;
+        st.own_lobes = next.own_lobe.iter().filter(|o| **o).count() as u64;
+        st.borrowing_materials = filled.materials.iter().filter(|m| m.borrowed_from.is_some()).count() as u64;
+        next.materials = filled.materials;
         let rel = residual(scene, obs, &indirect, &next.status, &next.maps);
         current = next;
         let better = match schedule.keep {
@@ -338,9 +434,19 @@ pub fn run_loop(
         log::info!("pass {}: residual {:.4}%", it + 1, rel * 100.0);
         iterations.push(st);
         progress(it + 1, total, rel);
+        if it < schedule.rounds {
+            let residuals: Vec<f64> = iterations.iter().map(|i| i.residual).collect();
+            if let Some(s) = converged(&residuals, schedule.stop_window) {
+                stop = s;
+                break;
+            }
+        }
+    }
+    if let Stop::Schedule { passes } = &mut stop {
+        *passes = iterations.len();
     }
     let (residual, estimate, chosen) = kept.unwrap_or((f64::NAN, start.clone(), 0));
-    Ok(MethodResult { estimate, residual, iterations, chosen, evals })
+    Ok(MethodResult { estimate, residual, iterations, chosen, evals, stop })
 }
 
 /// Method I — inverse local rendering, from uniform maps.
@@ -350,6 +456,7 @@ pub fn local(scene: &Scene, obs: &Observations, fit: &FitOptions) -> Result<Meth
         maps: ParamMaps::uniform(w, h, [0.0; 3], 0.0, fit.alpha_guess),
         status: vec![Status::Uncovered; scene.atlas.texels.len()],
         materials: Vec::new(),
+        own_lobe: Vec::new(),
     };
     run_loop(scene, obs, &mut NoIndirect, &start, &Schedule::local(), fit, |_, _, _| {})
 }
@@ -385,5 +492,49 @@ pub fn photon(
     progress: impl FnMut(usize, usize, f64),
 ) -> Result<MethodResult> {
     let mut source = PhotonSource::new(stages, scene, capture, obs, lights, opts)?;
-    run_loop(scene, obs, &mut source, start, &Schedule::photon(opts.iterations), fit, progress)
+    run_loop(
+        scene,
+        obs,
+        &mut source,
+        start,
+        &Schedule::photon(opts.iterations, opts.stop_window),
+        fit,
+        progress,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_steady_descent_does_not_stop() {
+        // 1% lower every pass: each window improves the least residual by ~5 noise-free steps.
+        let r: Vec<f64> = (0..40).map(|i| 0.05 * 0.99f64.powi(i)).collect();
+        for n in 1..=r.len() {
+            assert_eq!(converged(&r[..n], 5), None, "stopped at {n} during a steady descent");
+        }
+    }
+
+    #[test]
+    fn noise_around_a_plateau_stops_within_a_few_windows() {
+        // A plateau with independent noise of σ = 1e-4 after a descent.
+        let mut s = 0x1234_5678u32;
+        let mut noise = || {
+            s = crate::cpu::common::pcg(s);
+            (s as f64 / u32::MAX as f64 - 0.5) * 2.0 * 1.7e-4
+        };
+        let r: Vec<f64> = (0..50).map(|i| 0.02 + 0.01 * (-(i as f64) / 2.0).exp() + noise()).collect();
+        let stop = (1..=r.len()).find_map(|n| converged(&r[..n], 5)).expect("the plateau stops");
+        let Stop::Converged { passes, noise, .. } = stop else { unreachable!() };
+        assert!((8..=25).contains(&passes), "stopped after {passes}");
+        assert!(noise > 2e-5 && noise < 5e-4, "noise scale {noise}");
+    }
+
+    #[test]
+    fn the_noise_scale_ignores_a_linear_trend() {
+        let r: Vec<f64> = (0..20).map(|i| 1.0 - 0.01 * i as f64).collect();
+        assert!(noise_scale(&r, 5).unwrap() < 1e-12);
+        assert_eq!(noise_scale(&r[..4], 5), None);
+    }
 }

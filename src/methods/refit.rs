@@ -15,30 +15,36 @@ use glam::Vec3;
 use rayon::prelude::*;
 use std::f32::consts::PI;
 
-/// Class of every observation under the current roughness — the fitted α of fully estimated
-/// texels, `alpha_guess` elsewhere (an interpolated α must not decide what is measured, or a poor
-/// fill could take a texel's diffuse-only observations away) — and the status each texel's class
-/// counts give it.
+/// Class of every observation, and the status each texel's class counts give it.
+///
+/// The status — what a texel can measure — is a property of the capture, not of the estimate:
+/// it counts the classes under the roughness guess `alpha_guess`, as the planner does. (Under
+/// each texel's fitted α, a texel whose fit came out sharper than the guess lost its highlights,
+/// fell to diffuse-only, was classified under the guess again the next iteration and regained
+/// them: the fitted set, and the residual, flipped with period 2.)
+///
+/// The classes that stage (a) uses take the sharper of the fitted α of fully estimated texels
+/// and the guess (elsewhere the guess): a sharp measured lobe lets more views count as
+/// diffuse-only, and never fewer than the status promised. An interpolated α decides nothing.
 pub fn classify_texels(
     scene: &Scene,
     obs: &Observations,
     current: Option<(&ParamMaps, &[Status])>,
     opts: &FitOptions,
 ) -> (Vec<Class>, Vec<Status>) {
-    let classes: Vec<Class> = (0..obs.texels())
-        .into_par_iter()
-        .flat_map_iter(|t| {
-            let n = normal_of(scene, t);
-            let a = match current {
-                Some((m, s)) if s[t] == Status::Full => m.texels[t].alpha,
-                _ => opts.alpha_guess,
-            };
-            obs.of(t).iter().map(move |o| classify(n, o.wi, o.wo, a, &opts.classify)).collect::<Vec<_>>()
-        })
-        .collect();
-    let status = (0..obs.texels())
+    let classes_under = |alpha: &(dyn Fn(usize) -> f32 + Sync)| -> Vec<Class> {
+        (0..obs.texels())
+            .into_par_iter()
+            .flat_map_iter(|t| {
+                let (n, a) = (normal_of(scene, t), alpha(t));
+                obs.of(t).iter().map(move |o| classify(n, o.wi, o.wo, a, &opts.classify)).collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    let guess = classes_under(&|_| opts.alpha_guess);
+    let status: Vec<Status> = (0..obs.texels())
         .map(|t| {
-            let c = &classes[obs.start[t] as usize..obs.start[t + 1] as usize];
+            let c = &guess[obs.start[t] as usize..obs.start[t + 1] as usize];
             let diffuse = c.iter().filter(|c| **c == Class::Diffuse).count() as u32;
             let specular = c.iter().filter(|c| **c == Class::Specular).count() as u32;
             match scene.atlas.texels[t] {
@@ -49,6 +55,16 @@ pub fn classify_texels(
             }
         })
         .collect();
+    let classes = match current {
+        Some((m, s)) if s.contains(&Status::Full) => classes_under(&|t| {
+            if s[t] == Status::Full && status[t] == Status::Full {
+                m.texels[t].alpha.min(opts.alpha_guess)
+            } else {
+                opts.alpha_guess
+            }
+        }),
+        _ => guess,
+    };
     (classes, status)
 }
 

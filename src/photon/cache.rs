@@ -29,6 +29,19 @@ use glam::Vec3;
 use std::mem::size_of;
 use std::time::Instant;
 
+/// One observation's gathered indirect light, corrected for its disc's coverage.
+#[derive(Clone, Copy, Debug)]
+pub struct Gathered {
+    /// Observation index.
+    pub obs: usize,
+    /// Its texel.
+    pub texel: usize,
+    /// Indirect irradiance.
+    pub e: Vec3,
+    /// Indirect radiance through the ρs = 1 lobe toward the camera.
+    pub s: Vec3,
+}
+
 /// The GPU stages Method III runs on.
 #[derive(Clone, Copy)]
 pub struct PhotonStages<'a> {
@@ -109,6 +122,7 @@ impl<'a> PhotonCache<'a> {
                 .collect::<Result<Vec<_>>>()?;
             per_light.push(LightQueries {
                 light: l as u32,
+                retracing: false,
                 obs: idx,
                 queries,
                 buffers,
@@ -145,14 +159,13 @@ impl<'a> PhotonCache<'a> {
 
     /// Brings every light's photon map up to the texel parameters `physical` (traced anew,
     /// re-weighted or in part re-traced), gathers it at the light's observations and hands each
-    /// observation's coverage-corrected indirect irradiance and ρs = 1 lobe radiance to `each`
-    /// (observation index, E, S).
+    /// observation's coverage-corrected indirect light to `each`.
     pub fn gather(
         &mut self,
         physical: &[TexelParams],
         it: usize,
         st: &mut IterationStats,
-        mut each: impl FnMut(usize, Vec3, Vec3),
+        mut each: impl FnMut(Gathered),
     ) -> Result<()> {
         let PhotonStages { gpu, tracer, gatherer, rays, scene_gpu } = self.stages;
         let (scene, capture, opts) = (self.scene, self.capture, &self.opts);
@@ -249,7 +262,19 @@ impl<'a> PhotonCache<'a> {
                     .min_by(|&a, &b| state[a].0.total_cmp(&state[b].0).then(state[a].1.cmp(&state[b].1)));
                 let oldest = (0..state.len()).min_by_key(|&p| state[p].1);
                 match (opts.retrace_ess, worst, oldest) {
-                    (Some(limit), Some(w), _) if state[w].0 < limit as f64 => vec![w],
+                    (Some(limit), Some(w), _) => {
+                        // A Schmitt trigger: re-tracing starts below `limit` and goes on until
+                        // the lowest part is back above `retrace_release(limit)`, so that an
+                        // effective sample size hovering at the limit (where another machine's
+                        // last bits would decide) cannot switch the work on and off.
+                        let below = if q.retracing { retrace_release(limit) } else { limit as f64 };
+                        q.retracing = state[w].0 < below;
+                        if q.retracing {
+                            vec![w]
+                        } else {
+                            Vec::new()
+                        }
+                    }
                     (None, _, Some(o)) => vec![o],
                     _ => Vec::new(),
                 }
@@ -387,10 +412,10 @@ impl<'a> PhotonCache<'a> {
             }
             st.coverage_s += t.elapsed().as_secs_f64();
             let coverage = q.coverage.as_ref().expect("coverage measured");
-            for ((&oi, r), f) in q.obs.iter().zip(&results).zip(coverage) {
+            for (((&oi, r), f), query) in q.obs.iter().zip(&results).zip(coverage).zip(&q.queries) {
                 let e = Vec3::new(r.irradiance[0], r.irradiance[1], r.irradiance[2]) / *f;
                 let s = Vec3::new(r.specular[0], r.specular[1], r.specular[2]) / *f;
-                each(oi, e, s);
+                each(Gathered { obs: oi, texel: query.texel as usize, e, s });
             }
         }
 
@@ -400,9 +425,17 @@ impl<'a> PhotonCache<'a> {
     }
 }
 
+/// The effective sample size above which a light that re-traces (it fell below `limit`) stops:
+/// a quarter of the way from `limit` to 1.
+pub fn retrace_release(limit: f32) -> f64 {
+    limit as f64 + 0.25 * (1.0 - limit as f64).max(0.0)
+}
+
 /// The gather queries of one light's observations, and its photon map.
 struct LightQueries {
     light: u32,
+    /// Whether its parts are being re-traced (see [`retrace_release`]).
+    retracing: bool,
     /// Observation indices, in query order.
     obs: Vec<usize>,
     queries: Vec<GatherQuery>,

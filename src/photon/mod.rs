@@ -3,4 +3,4 @@
 
 pub mod cache;
 
-pub use cache::{PhotonCache, PhotonStages};
+pub use cache::{Gathered, PhotonCache, PhotonStages};

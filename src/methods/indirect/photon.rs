@@ -16,8 +16,13 @@ use crate::scene::Scene;
 /// Settings of Method III.
 #[derive(Clone, Debug)]
 pub struct PhotonMethodOptions {
-    /// Iterations (`th` in the paper).
+    /// Most iterations (`th` in the paper).
     pub iterations: usize,
+    /// Stop once this many iterations in a row have not lowered the least residual by more than
+    /// its noise scale ([`crate::methods::converged`]); 0 runs all `iterations`. The default, 5,
+    /// is the memory of the running average of indirect light (1 / `min_weight`): a shorter
+    /// window can stop while the average is still taking noise out (README, Benchmarks).
+    pub stop_window: usize,
     /// Photon tracing per light and iteration (its seed is varied per light and iteration).
     pub photons: PhotonOptions,
     /// Least weight of a new iteration's gathered indirect light in the running estimate: the
@@ -42,6 +47,7 @@ impl Default for PhotonMethodOptions {
     fn default() -> Self {
         PhotonMethodOptions {
             iterations: 50,
+            stop_window: 5,
             photons: PhotonOptions { photons: 1_000_000, ..Default::default() },
             min_weight: 0.2,
             parts: 1,
@@ -85,9 +91,10 @@ impl IndirectSource for PhotonSource<'_> {
         st.effective_size = 1.0;
         let physical: Vec<_> = current.maps.texels.iter().map(physical).collect();
         let weight = (1.0 / (it + 1) as f32).max(self.min_weight.clamp(0.0, 1.0));
-        self.cache.gather(&physical, it, st, |oi, e, s| {
-            let old = indirect[oi];
-            indirect[oi] = Indirect { e: old.e + (e - old.e) * weight, s: old.s + (s - old.s) * weight };
+        self.cache.gather(&physical, it, st, |g| {
+            let old = indirect[g.obs];
+            indirect[g.obs] =
+                Indirect { e: old.e + (g.e - old.e) * weight, s: old.s + (g.s - old.s) * weight };
         })
     }
 }
