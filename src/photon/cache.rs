@@ -4,10 +4,11 @@
 //! Each light's paths can be kept, in `parts` parts, and re-weighted to each new estimate
 //! (`reweight.wgsl`: exact for any parameters, since each photon keeps its path's sampling
 //! weights). Only the photons' powers change then, so which photons each observation's gather
-//! disc holds is recorded once per part (disc lists) and a gather only sums them. A part is
-//! re-traced when re-weighting would get noisy: when the effective sample size of its photons'
-//! powers, (ΣY)² / (n ΣY²), falls below `retrace_ess` times its value as traced (or, without
-//! it, one part every iteration, in turn). A kept map's parts lie in one store
+//! disc holds is recorded once per part (disc lists) and a gather only sums them. Parts are
+//! re-traced as re-weighting gets noisy: at a rate that follows how far the effective sample
+//! size of the noisiest part's photon powers, (ΣY)² / (n ΣY²), relative to its value as traced,
+//! has fallen toward `retrace_ess` — one part per iteration at it (or, without it, one part
+//! every iteration, in turn). A kept map's parts lie in one store
 //! (`gpu/store.rs`), re-weighted in one dispatch; where the store or its lists do not fit the
 //! memory budget, the parts are kept as maps gathered from their grids, or not kept at all.
 
@@ -122,7 +123,7 @@ impl<'a> PhotonCache<'a> {
                 .collect::<Result<Vec<_>>>()?;
             per_light.push(LightQueries {
                 light: l as u32,
-                retracing: false,
+                owed: 0.0,
                 obs: idx,
                 queries,
                 buffers,
@@ -263,13 +264,17 @@ impl<'a> PhotonCache<'a> {
                 let oldest = (0..state.len()).min_by_key(|&p| state[p].1);
                 match (opts.retrace_ess, worst, oldest) {
                     (Some(limit), Some(w), _) => {
-                        // A Schmitt trigger: re-tracing starts below `limit` and goes on until
-                        // the lowest part is back above `retrace_release(limit)`, so that an
-                        // effective sample size hovering at the limit (where another machine's
-                        // last bits would decide) cannot switch the work on and off.
-                        let below = if q.retracing { retrace_release(limit) } else { limit as f64 };
-                        q.retracing = state[w].0 < below;
-                        if q.retracing {
+                        // Re-trace at a rate that follows how far the noisiest part has fallen
+                        // (sigma-delta): its shortfall, (1 − ESS) / (1 − limit), accumulates,
+                        // and a part is re-traced whenever a whole one is owed. Work is then a
+                        // continuous function of the effective sample size: at the limit one
+                        // part per iteration, halfway to 1 every other iteration. (A plain
+                        // threshold made it a step: an ESS settling just above or below the
+                        // limit, as another machine's last bits decide, gave no re-tracing or
+                        // one part every iteration.)
+                        q.owed += ((1.0 - state[w].0) / (1.0 - limit as f64).max(1e-6)).max(0.0);
+                        if q.owed >= 1.0 {
+                            q.owed = (q.owed - 1.0).min(1.0);
                             vec![w]
                         } else {
                             Vec::new()
@@ -425,17 +430,11 @@ impl<'a> PhotonCache<'a> {
     }
 }
 
-/// The effective sample size above which a light that re-traces (it fell below `limit`) stops:
-/// a quarter of the way from `limit` to 1.
-pub fn retrace_release(limit: f32) -> f64 {
-    limit as f64 + 0.25 * (1.0 - limit as f64).max(0.0)
-}
-
 /// The gather queries of one light's observations, and its photon map.
 struct LightQueries {
     light: u32,
-    /// Whether its parts are being re-traced (see [`retrace_release`]).
-    retracing: bool,
+    /// Parts of re-tracing owed (see the re-tracing policy in `gather`).
+    owed: f64,
     /// Observation indices, in query order.
     obs: Vec<usize>,
     queries: Vec<GatherQuery>,
