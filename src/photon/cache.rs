@@ -272,9 +272,7 @@ impl<'a> PhotonCache<'a> {
                         // threshold made it a step: an ESS settling just above or below the
                         // limit, as another machine's last bits decide, gave no re-tracing or
                         // one part every iteration.)
-                        q.owed += ((1.0 - state[w].0) / (1.0 - limit as f64).max(1e-6)).max(0.0);
-                        if q.owed >= 1.0 {
-                            q.owed = (q.owed - 1.0).min(1.0);
+                        if owes_retrace(&mut q.owed, state[w].0, limit) {
                             vec![w]
                         } else {
                             Vec::new()
@@ -428,6 +426,18 @@ impl<'a> PhotonCache<'a> {
         st.device_bytes = kept_bytes + self.query_bytes;
         Ok(())
     }
+}
+
+/// The re-tracing policy for one light: adds the noisiest part's shortfall, (1 − `ess`) / (1 −
+/// `limit`), to `owed`, and says whether a part is re-traced now (a whole one owed; at most one
+/// per iteration, and at most one more owed after it).
+pub fn owes_retrace(owed: &mut f64, ess: f64, limit: f32) -> bool {
+    *owed += ((1.0 - ess) / (1.0 - limit as f64).max(1e-6)).max(0.0);
+    if *owed >= 1.0 {
+        *owed = (*owed - 1.0).min(1.0);
+        return true;
+    }
+    false
 }
 
 /// The gather queries of one light's observations, and its photon map.
@@ -619,5 +629,26 @@ fn record_gathers(
         }
         gatherer.record_prepared(gpu, enc, gathers);
         st.list_queries += gathers.iter().all(PreparedGather::from_lists) as u64 * *count as u64;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::owes_retrace;
+
+    fn retraced(ess: f64, iterations: usize) -> usize {
+        let mut owed = 0.0;
+        (0..iterations).filter(|_| owes_retrace(&mut owed, ess, 0.9)).count()
+    }
+
+    #[test]
+    fn the_retrace_rate_follows_the_shortfall() {
+        assert_eq!(retraced(1.0, 100), 0);
+        assert!((99..=100).contains(&retraced(0.9, 100)), "one part per iteration at the limit");
+        assert_eq!(retraced(0.5, 100), 100, "at most one part per iteration");
+        assert!((49..=51).contains(&retraced(0.95, 100)), "every other iteration halfway to 1");
+        // Continuous: an ESS just above or just below the limit does about the same work.
+        let (above, below) = (retraced(0.9001, 1000), retraced(0.8999, 1000));
+        assert!(above.abs_diff(below) <= 2, "{above} vs {below}");
     }
 }
