@@ -577,20 +577,23 @@ pub fn open_box(size: u32) -> (Mesh, ParamMaps) {
 fn box_cameras() -> Vec<(String, Camera)> {
     let s = BOX_SIDE;
     let h = 0.5 * s;
-    let lean = |normal: Vec3, toward: Vec3| {
-        let t = (toward - normal * toward.dot(normal)).normalize();
-        normal * 8f32.to_radians().cos() + t * 8f32.to_radians().sin()
-    };
     let floor_c = Vec3::new(h, 0.0, h);
     let back_c = Vec3::new(h, h, 0.0);
-    let mut floor = look(floor_c + lean(Vec3::Y, Vec3::Z) * 0.45, floor_c, 30.0);
+    let mut floor = look(floor_c + off_normal(Vec3::Y, Vec3::Z).0 * 0.45, floor_c, 30.0);
     floor.up = Some((-Vec3::Z).into());
     let centre = Vec3::new(h, 0.35 * s, 0.35 * s);
     vec![
         ("diagonal".into(), look(centre + Vec3::new(0.35, 0.8, 1.0).normalize() * 0.55, centre, 42.0)),
         ("floor".into(), floor),
-        ("back".into(), look(back_c + lean(Vec3::Z, Vec3::Y) * 0.45, back_c, 30.0)),
+        ("back".into(), look(back_c + off_normal(Vec3::Z, Vec3::Y).0 * 0.45, back_c, 30.0)),
     ]
+}
+
+/// A station's view direction 8° off a plate's `normal`, leaning toward `toward` (its part
+/// across the normal), and that lean.
+fn off_normal(normal: Vec3, toward: Vec3) -> (Vec3, Vec3) {
+    let lean = (toward - normal * toward.dot(normal)).normalize();
+    (normal * 8f32.to_radians().cos() + lean * 8f32.to_radians().sin(), lean)
 }
 
 /// The corner's four stations: one on its diagonal that sees every plate at 55° (diffuse-only
@@ -601,8 +604,7 @@ fn corner_cameras() -> Vec<(String, Camera)> {
     let diagonal = Vec3::ONE.normalize();
     let centre = Vec3::splat(0.35 * s);
     let station = |normal: Vec3, centre: Vec3| {
-        let lean = (diagonal - normal * diagonal.dot(normal)).normalize();
-        let dir = normal * 8f32.to_radians().cos() + lean * 8f32.to_radians().sin();
+        let (dir, lean) = off_normal(normal, diagonal);
         let mut cam = look(centre + dir * 0.45, centre, 30.0);
         if normal.y > 0.5 {
             // Looking down at the floor: "up" is along the walls' diagonal, not the view.

@@ -32,19 +32,15 @@ pub fn classify_texels(
     current: Option<(&ParamMaps, &[Status])>,
     opts: &FitOptions,
 ) -> (Vec<Class>, Vec<Status>) {
-    let classes_under = |alpha: &(dyn Fn(usize) -> f32 + Sync)| -> Vec<Class> {
-        (0..obs.texels())
-            .into_par_iter()
-            .flat_map_iter(|t| {
-                let (n, a) = (normal_of(scene, t), alpha(t));
-                obs.of(t).iter().map(move |o| classify(n, o.wi, o.wo, a, &opts.classify)).collect::<Vec<_>>()
-            })
-            .collect()
+    let classes_of = |t: usize, a: f32| -> Vec<Class> {
+        let n = normal_of(scene, t);
+        obs.of(t).iter().map(|o| classify(n, o.wi, o.wo, a, &opts.classify)).collect()
     };
-    let guess = classes_under(&|_| opts.alpha_guess);
+    let mut classes: Vec<Class> =
+        (0..obs.texels()).into_par_iter().flat_map_iter(|t| classes_of(t, opts.alpha_guess)).collect();
     let status: Vec<Status> = (0..obs.texels())
         .map(|t| {
-            let c = &guess[obs.start[t] as usize..obs.start[t + 1] as usize];
+            let c = &classes[obs.start[t] as usize..obs.start[t + 1] as usize];
             let diffuse = c.iter().filter(|c| **c == Class::Diffuse).count() as u32;
             let specular = c.iter().filter(|c| **c == Class::Specular).count() as u32;
             match scene.atlas.texels[t] {
@@ -55,16 +51,19 @@ pub fn classify_texels(
             }
         })
         .collect();
-    let classes = match current {
-        Some((m, s)) if s.contains(&Status::Full) => classes_under(&|t| {
-            if s[t] == Status::Full && status[t] == Status::Full {
-                m.texels[t].alpha.min(opts.alpha_guess)
-            } else {
-                opts.alpha_guess
-            }
-        }),
-        _ => guess,
-    };
+    // Only the fully estimated texels fitted sharper than the guess classify differently.
+    if let Some((m, s)) = current {
+        let sharper: Vec<(usize, Vec<Class>)> = (0..obs.texels())
+            .into_par_iter()
+            .filter(|&t| {
+                s[t] == Status::Full && status[t] == Status::Full && m.texels[t].alpha < opts.alpha_guess
+            })
+            .map(|t| (t, classes_of(t, m.texels[t].alpha)))
+            .collect();
+        for (t, c) in sharper {
+            classes[obs.start[t] as usize..obs.start[t + 1] as usize].copy_from_slice(&c);
+        }
+    }
     (classes, status)
 }
 
