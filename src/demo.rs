@@ -14,7 +14,7 @@ use crate::gpu::photons::PhotonOptions;
 use crate::gpu::GpuContext;
 use crate::maps::ParamMaps;
 use crate::methods::Status;
-use crate::plot::{Plot, Series, COLORS};
+use crate::plot::{self, Plot, Series, COLORS};
 use crate::render::{Light, Renderer};
 use crate::scene::Scene;
 use crate::synth::{self, SynthOptions};
@@ -177,7 +177,7 @@ fn fold_profile(scene: &Scene, maps: &ParamMaps, measured: &[bool]) -> Vec<(f64,
 pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoReport> {
     let capture_dir = out.join("capture");
     let t0 = Instant::now();
-    eprintln!("synthesising {} with the CPU path tracer", opts.scene);
+    crate::progress::line(&format!("synthesising {} with the CPU path tracer", opts.scene));
     synth::write_capture(&opts.scene, &capture_dir, &opts.synth, crate::progress::counter("  shot"))?;
     let is_fold = opts.scene.starts_with("fold");
     let synth_s = t0.elapsed().as_secs_f64();
@@ -199,7 +199,7 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
         EstimateOptions { method: Method::Photon, lights: LightChoice::Plan, ..Default::default() };
     eopts.photon.iterations = opts.iterations;
     eopts.photon.photons.photons = opts.photons;
-    let outcome = estimate::run(gpu, &cap, &scene, &eopts, |l| eprintln!("{l}"))?;
+    let outcome = estimate::run(gpu, &cap, &scene, &eopts, crate::progress::line)?;
     estimate::write(&out.join("estimate"), &outcome)?;
     let estimate_s = t1.elapsed().as_secs_f64();
 
@@ -235,43 +235,15 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
     let measured: Vec<bool> =
         photon.status.iter().map(|s| matches!(s, Status::Full | Status::DiffuseOnly)).collect();
     let mut rows = Vec::new();
-    let mut relit_rows: Vec<crate::html::RelitRow> = Vec::new();
-    let relit_dir = out.join("relit");
-    for (k, (name, est)) in methods.iter().enumerate() {
-        eprintln!("relighting Method {name} under {} held-out shots", list.shots.len());
+    let mut relit: Vec<Vec<RgbImage>> = Vec::new();
+    for (name, est) in &methods {
+        crate::progress::line(&format!("relighting Method {name} under {} held-out shots", list.shots.len()));
+        let bar = crate::progress::bar(&format!("relighting Method {name}"), list.shots.len());
         let images =
-            renderer.render_shots(gpu, &scene, &est.maps, &list, Light::Global, &popts, |_, _| {})?;
-        for (j, (shot, img)) in list.shots.iter().zip(&images).enumerate().step_by(4) {
-            let stem = Path::new(&shot.image)
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let scale = image_io::auto_exposure(&real[j]);
-            if k == 0 {
-                image_io::write_srgb_png(&relit_dir.join(format!("{stem}_real.png")), &real[j], scale)?;
-            }
-            let tag = ["local", "radiosity", "photon"][k];
-            image_io::write_srgb_png(&relit_dir.join(format!("{stem}_{tag}.png")), img, scale)?;
-            if k == 2 {
-                let diff = RgbImage {
-                    width: img.width,
-                    height: img.height,
-                    pixels: img
-                        .pixels
-                        .iter()
-                        .zip(&real[j].pixels)
-                        .map(|(a, b)| [0, 1, 2].map(|c| (a[c] - b[c]).abs()))
-                        .collect(),
-                };
-                image_io::write_srgb_png(&relit_dir.join(format!("{stem}_diff.png")), &diff, scale * 4.0)?;
-                relit_rows.push(crate::html::RelitRow {
-                    shot: stem.clone(),
-                    real: format!("relit/{stem}_real.png"),
-                    methods: ["local", "radiosity", "photon"].map(|t| format!("relit/{stem}_{t}.png")),
-                    diff: format!("relit/{stem}_diff.png"),
-                });
-            }
-        }
+            renderer.render_shots(gpu, &scene, &est.maps, &list, Light::Global, &popts, |done, _| {
+                bar.set_position(done as u64)
+            })?;
+        bar.finish_and_clear();
         let band = param_errors(&est.maps, &truth, |i| {
             measured[i]
                 && scene.atlas.texels[i].is_some_and(|t| glam::Vec2::new(t.pos.x, t.pos.z).length() <= 0.02)
@@ -282,7 +254,9 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
             params: param_errors(&est.maps, &truth, |i| full[i]),
             fold_band_rmse: band.diffuse.rmse,
         });
+        relit.push(images);
     }
+    let relit_rows = write_relit(&out.join("relit"), &list, &real, &relit)?;
     let relight_s = t2.elapsed().as_secs_f64();
 
     // Fig. 5/6: ρd across the fold, per channel.
@@ -291,7 +265,7 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
             .iter()
             .enumerate()
             .map(|(k, (name, est))| Series {
-                label: format!("METHOD {}", name.split(' ').next().unwrap_or("")),
+                label: format!("Method {name}"),
                 color: COLORS[k],
                 points: fold_profile(&scene, &est.maps, &measured)
                     .iter()
@@ -301,19 +275,19 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
             })
             .collect();
         series.push(Series {
-            label: "TRUTH".into(),
+            label: "truth".into(),
             color: COLORS[5],
             points: fold_profile(&scene, &truth, &measured).iter().map(|(s, v)| (s * 100.0, v[c])).collect(),
             dashed: true,
         });
         let plot = Plot {
-            title: format!("RHO D ({ch}) ACROSS THE FOLD"),
-            x_label: "DISTANCE FROM THE FOLD (CM)".into(),
-            y_label: format!("RHO D {ch}"),
+            title: format!("ρd ({ch}) across the fold (Fig. 5/6)"),
+            x_label: "distance from the fold (cm)".into(),
+            y_label: format!("ρd ({ch})"),
             series,
-            marker: None,
+            ..Default::default()
         };
-        plot.save(&out.join(format!("fold_profile_{ch}.png")), 720, 420)?;
+        plot.save(&out.join(format!("fold_profile_{ch}.png")), 560, 360)?;
     }
     let report = DemoReport {
         adapter: gpu.describe(),
@@ -325,10 +299,72 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
         chosen_iteration: outcome.report.chosen_iteration,
         seconds: [synth_s, estimate_s, relight_s],
     };
+    // The result as a glTF model, as `export` writes it.
+    let (glb, _) = crate::export::glb(&scene, &photon.maps, &opts.scene)?;
+    crate::fsutil::write_atomic(&out.join("model.glb"), &glb)?;
     crate::html::write_demo(out, &report, &outcome.report, &relit_rows, is_fold)?;
     let json = serde_json::to_string_pretty(&report).expect("report serialises");
     crate::fsutil::write_atomic(&out.join("report.json"), json.as_bytes())?;
     Ok(report)
+}
+
+/// Every 4th held-out shot as pictures: the measured image, each method's relighting, and each
+/// method's signed difference (relit − measured, in Table 1's 8-bit units) on one diverging
+/// scale shared by all of them, set by Method III's 99th-percentile difference so that its image
+/// uses the whole scale (the others saturate where they are worse); `relit/difference_scale.png`
+/// is that scale.
+fn write_relit(
+    dir: &Path,
+    list: &ShotList,
+    real: &[RgbImage],
+    relit: &[Vec<RgbImage>],
+) -> Result<Vec<crate::html::RelitRow>> {
+    const TAGS: [&str; 3] = ["local", "radiosity", "photon"];
+    let shown: Vec<usize> = (0..list.shots.len()).step_by(4).collect();
+    let eight_bit = |j: usize| image_io::auto_exposure(&real[j]) * 255.0;
+    let mut iii: Vec<f32> = Vec::new();
+    for &j in &shown {
+        for (r, s) in real[j].pixels.iter().zip(&relit[2][j].pixels) {
+            if r.iter().any(|&v| v > 0.0) {
+                iii.push(((0..3).map(|c| s[c] - r[c]).sum::<f32>() / 3.0 * eight_bit(j)).abs());
+            }
+        }
+    }
+    iii.sort_by(f32::total_cmp);
+    let p99 = iii.get(iii.len().saturating_sub(1) * 99 / 100).copied().unwrap_or(1.0);
+    let limit = plot::ticks(0.0, p99 as f64 * 1.05)
+        .into_iter()
+        .find(|&t| t >= p99 as f64)
+        .unwrap_or(p99 as f64)
+        .max(1.0);
+    let scale_path = dir.join("difference_scale.png");
+    let bar = plot::diverging_bar(limit, "relit − measured (8-bit units): blue darker, red brighter")
+        .map_err(|e| Error::invalid(&scale_path, e.to_string()))?;
+    image_io::write_png(&scale_path, image::DynamicImage::ImageRgb8(bar))?;
+    let mut rows = Vec::new();
+    for &j in &shown {
+        let stem = Path::new(&list.shots[j].image)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let exposure = image_io::auto_exposure(&real[j]);
+        image_io::write_srgb_png(&dir.join(format!("{stem}_real.png")), &real[j], exposure)?;
+        for (k, tag) in TAGS.iter().enumerate() {
+            image_io::write_srgb_png(&dir.join(format!("{stem}_{tag}.png")), &relit[k][j], exposure)?;
+            let diff = plot::signed_image(&real[j], &relit[k][j], eight_bit(j), limit as f32);
+            image_io::write_png(
+                &dir.join(format!("{stem}_{tag}_diff.png")),
+                image::DynamicImage::ImageRgb8(diff),
+            )?;
+        }
+        rows.push(crate::html::RelitRow {
+            shot: stem.clone(),
+            real: format!("relit/{stem}_real.png"),
+            methods: TAGS.map(|t| format!("relit/{stem}_{t}.png")),
+            diffs: TAGS.map(|t| format!("relit/{stem}_{t}_diff.png")),
+        });
+    }
+    Ok(rows)
 }
 
 /// Table 1 of several scenes as Markdown.

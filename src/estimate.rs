@@ -18,7 +18,7 @@ use crate::methods::{self, Estimate, FitOptions, IterationStats, Status};
 use crate::observe::{Geometry, Observations};
 use crate::photon::PhotonStages;
 use crate::plan::{self, Plan, PlanOptions};
-use crate::plot::{Plot, Series, COLORS};
+use crate::plot::{self, Marker, Plot, Reference, Series, COLORS};
 use crate::scene::Scene;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -373,40 +373,72 @@ fn clear_uncovered(e: &mut Estimate) {
     }
 }
 
-/// Writes the maps, `status.png`, previews and the plots of `e` into `out` (no report).
+/// Writes the maps, `status.png`, the maps' figures and the status figure of `e` into `out` (no
+/// report).
 pub fn write_maps(out: &Path, e: &Estimate) -> Result<()> {
-    e.maps.save(out)?;
+    let covered: Vec<bool> = e.status.iter().map(|s| *s != Status::Uncovered).collect();
+    e.maps.save(out, &covered)?;
     e.maps.save_png16(out)?;
     let (w, h) = (e.maps.width, e.maps.height);
-    let status = image::GrayImage::from_raw(w, h, e.status_bytes()).expect("status has one byte per texel");
-    image_io::write_png(&out.join("status.png"), image::DynamicImage::ImageLuma8(status))
+    let bytes = e.status_bytes();
+    let status = image::GrayImage::from_raw(w, h, bytes.clone()).expect("status has one byte per texel");
+    image_io::write_png(&out.join("status.png"), image::DynamicImage::ImageLuma8(status))?;
+    let path = out.join("status_map.png");
+    let img =
+        plot::category_figure("What each texel's parameters rest on", (w, h), &bytes, &status_categories())
+            .map_err(|err| Error::invalid(&path, err.to_string()))?;
+    image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))
 }
 
-/// The Fig. 9 plot: relative residual per iteration, the kept one ringed.
+/// The legend of `status.png`'s values (colour-blind safe, Dark2).
+pub fn status_categories() -> [plot::Category; 4] {
+    let c =
+        |value: Status, color, label: &str| plot::Category { value: value as u8, color, label: label.into() };
+    [
+        c(Status::Full, [27, 158, 119], "255 fully estimated: ρd, ρs, α measured"),
+        c(Status::DiffuseOnly, [117, 112, 179], "128 ρd measured; ρs, α interpolated"),
+        c(Status::Unobserved, [217, 95, 2], "64 unobserved: all interpolated"),
+        c(Status::Uncovered, [236, 236, 236], "0 uncovered: no surface"),
+    ]
+}
+
+/// The legend of the plan's measurability map (Fig. 4d).
+pub fn measurability_categories() -> [plot::Category; 4] {
+    let c = |value, color, label: &str| plot::Category { value, color, label: label.into() };
+    [
+        c(255, [27, 158, 119], "diffuse and specular measurable"),
+        c(160, [117, 112, 179], "diffuse only"),
+        c(80, [217, 95, 2], "visible, not measurable"),
+        c(0, [236, 236, 236], "not visible, or no surface"),
+    ]
+}
+
+/// The Fig. 9 plot: relative residual per iteration on Method III's own scale, Methods I and II
+/// as reference lines, the kept iteration ringed.
 pub fn residual_plot(report: &Report) -> Plot {
     let points: Vec<(f64, f64)> =
         report.residuals.iter().enumerate().map(|(i, r)| ((i + 1) as f64, r * 100.0)).collect();
-    let mut series = vec![Series { label: "METHOD III".into(), color: COLORS[2], points, dashed: false }];
-    for (name, v, c) in [
-        ("METHOD I", Some(report.residual_local), COLORS[0]),
-        ("METHOD II", report.residual_radiosity, COLORS[1]),
-    ] {
-        if let (Some(v), true) = (v, !report.residuals.is_empty()) {
-            let n = report.residuals.len().max(2) as f64;
-            series.push(Series {
-                label: name.into(),
-                color: c,
-                points: vec![(1.0, v * 100.0), (n, v * 100.0)],
-                dashed: true,
-            });
-        }
-    }
+    let series =
+        vec![Series { label: "Method III (photon mapping)".into(), color: COLORS[2], points, dashed: false }];
+    let references = [
+        ("Method I (local)", Some(report.residual_local), COLORS[0]),
+        ("Method II (radiosity)", report.residual_radiosity, COLORS[1]),
+    ]
+    .into_iter()
+    .filter_map(|(name, v, color)| {
+        v.map(|v| Reference { label: format!("{name}: {:.2}%", v * 100.0), value: v * 100.0, color })
+    })
+    .collect();
     Plot {
-        title: "RESIDUAL PER ITERATION".into(),
-        x_label: "ITERATION".into(),
-        y_label: "RESIDUAL (%)".into(),
-        marker: report.chosen_iteration.map(|c| ((c + 1) as f64, report.residuals[c] * 100.0)),
+        title: "Residual per iteration (Fig. 9)".into(),
+        x_label: "iteration".into(),
+        y_label: "relative residual (%)".into(),
+        marker: report.chosen_iteration.map(|c| Marker {
+            label: format!("kept: iteration {} ({:.3}%)", c + 1, report.residuals[c] * 100.0),
+            at: ((c + 1) as f64, report.residuals[c] * 100.0),
+        }),
         series,
+        references,
     }
 }
 
@@ -432,8 +464,15 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
     }
     if let Some(p) = &outcome.report.plan {
         let (w, h) = (outcome.local.maps.width, outcome.local.maps.height);
-        let g = image::GrayImage::from_raw(w, h, p.measurability_map()).expect("one byte per texel");
-        image_io::write_png(&out.join("measurability.png"), image::DynamicImage::ImageLuma8(g))?;
+        let path = out.join("measurability.png");
+        let img = plot::category_figure(
+            "Measurability under the chosen lights (Fig. 4d)",
+            (w, h),
+            &p.measurability_map(),
+            &measurability_categories(),
+        )
+        .map_err(|err| Error::invalid(&path, err.to_string()))?;
+        image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))?;
     }
     crate::html::write_estimate(out, &outcome.report)?;
     // The maps' checksums, so that a reader (or a test) can tell the report and its maps belong

@@ -9,13 +9,14 @@ use crate::estimate::Report;
 use std::fmt::Write;
 use std::path::Path;
 
-const STYLE: &str = "body{font:15px/1.45 system-ui,sans-serif;margin:2em auto;max-width:1100px;color:#222;padding:0 1em}\
+const STYLE: &str =
+    "body{font:15px/1.45 system-ui,sans-serif;margin:2em auto;max-width:1100px;color:#222;padding:0 1em}\
 h1{font-size:1.6em}h2{font-size:1.2em;margin-top:2em;border-bottom:1px solid #ddd}\
 table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:4px 10px;text-align:right}\
 th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}\
 figure{display:inline-block;margin:6px;text-align:center;vertical-align:top}\
-figure img{image-rendering:pixelated;border:1px solid #ccc;background:#000}\
-figcaption{font-size:.85em;color:#555}.maps img{width:200px;height:200px}.relit img{width:160px}.plot img{width:340px}";
+figure img{image-rendering:pixelated}\
+figcaption{font-size:.9em;color:#555;max-width:560px}.relit img{width:144px;image-rendering:pixelated}";
 
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
@@ -56,10 +57,10 @@ fn estimate_body(html: &mut String, report: &Report, prefix: &str) {
     );
     html.push_str("<h2>Estimated maps</h2><div class=\"maps\">");
     for (file, caption) in [
-        ("diffuse.png", "ρd (diffuse, sRGB)"),
-        ("specular.png", "ρs (specular)"),
-        ("roughness.png", "α (roughness)"),
-        ("status.png", "status (255 fitted, 128 interpolated, 64 unobserved)"),
+        ("diffuse.png", "ρd per texel (diffuse.exr)"),
+        ("specular.png", "ρs per texel (specular.exr)"),
+        ("roughness.png", "α per texel (roughness.exr)"),
+        ("status_map.png", "what each texel rests on (status.png holds the values 0, 64, 128, 255)"),
     ] {
         figure(html, &format!("{prefix}{file}"), caption);
     }
@@ -68,11 +69,12 @@ fn estimate_body(html: &mut String, report: &Report, prefix: &str) {
         html.push_str("<h2>Residual per iteration (Fig. 9)</h2><div class=\"plot\">");
         figure(
             html,
-            &format!("{prefix}residuals.png"),
+            &format!("{prefix}residuals.svg"),
             &format!(
-                "kept iteration {} of {}",
+                "kept iteration {} of {}; {}",
                 report.chosen_iteration.map(|c| c + 1).unwrap_or(0),
-                report.residuals.len()
+                report.residuals.len(),
+                report.stopped.as_ref().map(|s| s.describe()).unwrap_or_default()
             ),
         );
         html.push_str("</div>");
@@ -100,8 +102,8 @@ pub struct RelitRow {
     pub real: String,
     /// Methods I, II, III.
     pub methods: [String; 3],
-    /// |Method III − measured|, magnified.
-    pub diff: String,
+    /// Each method's signed difference (relit − measured) on the shared diverging scale.
+    pub diffs: [String; 3],
 }
 
 /// Writes `OUT/report.html` for a demo folder (its estimate is in `estimate/`).
@@ -148,15 +150,28 @@ pub fn write_demo(
         b.push_str("<h2>ρd across the fold (Fig. 5/6)</h2>");
         b.push_str("<div class=\"plot\">");
         for ch in ["R", "G", "B"] {
-            figure(&mut b, &format!("fold_profile_{ch}.png"), &format!("ρd ({ch})"));
+            figure(&mut b, &format!("fold_profile_{ch}.svg"), &format!("mean ρd ({ch}) per texel column"));
         }
         b.push_str("</div>");
     }
-    b.push_str("<h2>Relit vs measured (held-out lights)</h2><table class=\"relit\"><tr><th>shot</th><th>measured</th><th>Method I</th><th>Method II</th><th>Method III</th><th>|III − measured| × 4</th></tr>");
+    b.push_str("<h2>Relit vs measured (held-out lights)</h2><p>Each method's image relit under a light it was not estimated from, and below it that image minus the measured one, on one scale for all:</p>");
+    figure(
+        &mut b,
+        "relit/difference_scale.png",
+        "relit − measured, in Table 1's 8-bit units (saturated beyond the ends)",
+    );
+    b.push_str("<table class=\"relit\"><tr><th>shot</th><th>measured</th><th>Method I</th><th>Method II</th><th>Method III</th></tr>");
+    let cell = |b: &mut String, src: &str| {
+        let _ = write!(b, "<td><img src=\"{}\" alt=\"{}\"></td>", escape(src), escape(src));
+    };
     for r in relit {
-        let _ = write!(b, "<tr><td>{}</td>", escape(&r.shot));
-        for src in std::iter::once(&r.real).chain(&r.methods).chain(std::iter::once(&r.diff)) {
-            let _ = write!(b, "<td><img src=\"{}\" alt=\"{}\"></td>", escape(src), escape(src));
+        let _ = write!(b, "<tr><td rowspan=\"2\">{}</td>", escape(&r.shot));
+        for src in std::iter::once(&r.real).chain(&r.methods) {
+            cell(&mut b, src);
+        }
+        b.push_str("</tr><tr><td>difference →</td>");
+        for src in &r.diffs {
+            cell(&mut b, src);
         }
         b.push_str("</tr>");
     }

@@ -40,6 +40,35 @@ struct Cli {
     command: Command,
 }
 
+/// The capture folder, given first as every command takes it; `--capture DIR`, as `render`,
+/// `compare` and `export` spelled it before, still works for one release, with a warning.
+#[derive(clap::Args, Debug)]
+struct CaptureArg {
+    /// Capture folder (capture.json, mesh, images).
+    #[arg(value_name = "CAPTURE", required_unless_present = "capture_flag")]
+    capture: Option<PathBuf>,
+    /// Deprecated spelling of CAPTURE.
+    #[arg(long = "capture", value_name = "DIR", hide = true, conflicts_with = "capture")]
+    capture_flag: Option<PathBuf>,
+}
+
+impl CaptureArg {
+    /// The folder, warning once when it came as `--capture`.
+    fn path(self, command: &str) -> PathBuf {
+        match (self.capture, self.capture_flag) {
+            (Some(dir), _) => dir,
+            (None, Some(dir)) => {
+                log::warn!(
+                    "`--capture DIR` is deprecated and goes in the next release: give the capture first, as every command takes it (gpu-reflect {command} {} ...)",
+                    dir.display()
+                );
+                dir
+            }
+            (None, None) => unreachable!("clap requires CAPTURE or --capture"),
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum ImportFrom {
     /// A COLMAP text model (cameras.txt, images.txt) of undistorted images (PINHOLE or
@@ -91,11 +120,10 @@ enum Command {
     },
     /// Render every shot of a capture (or of a shot list) with given parameter maps.
     ///
-    /// Example: gpu-reflect render --capture demo/capture --params demo/capture/truth --out relit
+    /// Example: gpu-reflect render demo-out/capture --params demo-out/capture/truth --out relit
     Render {
-        /// Capture folder (capture.json, mesh).
-        #[arg(long)]
-        capture: PathBuf,
+        #[command(flatten)]
+        capture: CaptureArg,
         /// Folder with diffuse.exr, specular.exr, roughness.exr.
         #[arg(long)]
         params: PathBuf,
@@ -119,11 +147,13 @@ enum Command {
         #[arg(long)]
         direct_only: bool,
     },
-    /// The main job on a built-in capture: synthesise the glossy fold, re-render it on the GPU, compare.
+    /// The main job on a built-in capture: synthesise the glossy fold (CPU path tracer), plan the lights, estimate ρd, ρs and α with Methods I, II and III, relight each estimate under held-out lights and compare (Table 1).
+    ///
+    /// Writes OUT/report.html (maps, residual curve, relit images and their differences), report.json, the capture, estimate/ and model.glb.
     ///
     /// Example: gpu-reflect demo --out demo-out
     Demo {
-        /// Output folder (capture, relit previews, report.json). An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
+        /// Output folder (report.html, report.json, capture/, estimate/, relit/, model.glb). An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
         #[arg(long, default_value = "demo-out")]
         out: PathBuf,
         /// Smaller images and fewer samples (for smoke tests).
@@ -291,11 +321,10 @@ enum Command {
     /// Errors of an estimate against the capture's truth maps, and its re-rendered shots against
     /// the real images (Table 1: average and variance of differences in 8-bit units).
     ///
-    /// Example: gpu-reflect compare --capture fold --estimate fold-est --json
+    /// Example: gpu-reflect compare fold --estimate fold-est --json
     Compare {
-        /// Capture folder.
-        #[arg(long)]
-        capture: PathBuf,
+        #[command(flatten)]
+        capture: CaptureArg,
         /// Folder with diffuse.exr, specular.exr, roughness.exr (and status.png).
         #[arg(long)]
         estimate: PathBuf,
@@ -315,11 +344,10 @@ enum Command {
     /// Export the mesh and an estimate's maps as a glTF 2.0 binary with a PBR material
     /// (baseColor = ρd, roughness fitted from α, KHR_materials_specular from ρs).
     ///
-    /// Example: gpu-reflect export --capture fold --estimate fold-est --gltf fold.glb
+    /// Example: gpu-reflect export fold --estimate fold-est --gltf fold.glb
     Export {
-        /// Capture folder (mesh and texture size).
-        #[arg(long)]
-        capture: PathBuf,
+        #[command(flatten)]
+        capture: CaptureArg,
         /// Folder with diffuse.exr, specular.exr, roughness.exr.
         #[arg(long)]
         estimate: PathBuf,
@@ -424,7 +452,7 @@ fn main() -> std::process::ExitCode {
             std::process::ExitCode::from(130)
         }
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_line(&e));
             std::process::ExitCode::FAILURE
         }
     }
@@ -444,15 +472,57 @@ fn check_photons(photons: u32) -> Result<()> {
     Ok(())
 }
 
+/// Parses the command line. Every flag that takes a value also takes a negative number, so that
+/// `--iterations -3` is refused as a bad value of `--iterations`, naming the flag, instead of as
+/// an unexpected argument.
+fn parse_cli() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    let negative = |a: clap::Arg| {
+        let takes = a.get_long().is_some() && a.get_action().takes_values();
+        a.allow_negative_numbers(takes)
+    };
+    let command = Cli::command().mut_args(negative).mut_subcommands(move |c| c.mut_args(negative));
+    Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit())
+}
+
+/// Our warnings and errors as `warning: …` and `error: …` lines, like the tool's own messages;
+/// diagnostics (`-v`) with their level and module.
+fn init_logging(level: &str) {
+    use std::io::Write;
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level))
+        .format(|buf, record| match record.level() {
+            log::Level::Warn => writeln!(buf, "warning: {}", record.args()),
+            log::Level::Error => writeln!(buf, "error: {}", record.args()),
+            level => writeln!(buf, "[{level} {}] {}", record.target(), record.args()),
+        })
+        .init();
+}
+
+/// The error and its causes in one line, leaving out a cause whose text the line already holds
+/// (`Error::Io` shows its I/O error itself).
+fn error_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if !line.contains(&text) {
+            if !line.is_empty() {
+                line.push_str(": ");
+            }
+            line.push_str(&text);
+        }
+    }
+    line
+}
+
 fn run() -> Result<()> {
-    let cli = Cli::parse();
+    let cli = parse_cli();
     let level = match (cli.quiet, cli.verbose) {
         (true, _) => "error",
         (false, 0) => "warn",
         (false, 1) => "info",
         _ => "debug",
     };
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(level)).init();
+    init_logging(level);
     gpu_reflect::progress::set_quiet(cli.quiet);
     gpu_reflect::cancel::install_handler();
     let choice =
@@ -500,7 +570,7 @@ fn run() -> Result<()> {
             println!("adapters:     {others:?}");
         }
         Command::Render { capture, params, out, shots, photons, gather, seed, direct_only } => {
-            let cap = Capture::load(&capture)?;
+            let cap = Capture::load(capture.path("render"))?;
             let result = ResultDir::begin(&out)?;
             let gpu = GpuContext::new(&choice)?;
             estimate::check_texture_fits(&gpu, &cap)?;
@@ -545,7 +615,6 @@ fn run() -> Result<()> {
                 println!("{}", serde_json::to_string_pretty(&r)?);
                 return Ok(());
             }
-            println!("{}", r.plan);
             println!("lights used: {:?}", r.lights);
             println!();
             println!(
@@ -581,7 +650,16 @@ fn run() -> Result<()> {
                 "synthesis {:.1} s (CPU path tracer), estimation {:.1} s, relighting {:.1} s on {}",
                 r.seconds[0], r.seconds[1], r.seconds[2], r.adapter
             );
-            println!("report: {} (figures: fold_profile_*.png, estimate/residuals.png, estimate/measurability.png)", out.join("report.json").display());
+            println!(
+                "report: {} (maps, residual curve, relit images; the numbers in report.json)",
+                out.join("report.html").display()
+            );
+            println!(
+                "next: gpu-reflect export {} --estimate {} --gltf model.glb (the same model is in {}), or estimate your own capture: gpu-reflect estimate CAPTURE --out RESULT",
+                out.join("capture").display(),
+                out.join("estimate").display(),
+                out.join("model.glb").display()
+            );
         }
         Command::Reproduce { out, scenes, size, image, spp, iterations, photons, json } => {
             let gpu = GpuContext::new(&choice)?;
@@ -793,7 +871,7 @@ fn run() -> Result<()> {
             }
         }
         Command::Compare { capture, estimate: est, shots, photons, gather, json } => {
-            let cap = Capture::load(&capture)?;
+            let cap = Capture::load(capture.path("compare"))?;
             check_photons(photons)?;
             let list = shots.as_deref().map(ShotList::load).transpose()?;
             let gpu = GpuContext::new(&choice)?;
@@ -830,7 +908,7 @@ fn run() -> Result<()> {
             }
         }
         Command::Export { capture, estimate, gltf, json } => {
-            let cap = Capture::load(&capture)?;
+            let cap = Capture::load(capture.path("export"))?;
             let report = gpu_reflect::export::export(&cap, &estimate, &gltf)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&report)?);

@@ -3,6 +3,7 @@
 use crate::capture::image_io::{self, GreyImage, RgbImage};
 use crate::error::{Error, Result};
 use crate::layout::TexelParams;
+use crate::plot;
 use std::path::Path;
 
 /// Ward parameters for every texel of the atlas.
@@ -98,8 +99,10 @@ impl ParamMaps {
         Ok(ParamMaps { width, height, texels })
     }
 
-    /// Writes the three maps into `dir` (float32 EXR) with PNG previews.
-    pub fn save(&self, dir: &Path) -> Result<()> {
+    /// Writes the three maps into `dir` (float32 EXR) with their figures (`diffuse.png` in colour,
+    /// `specular.png` and `roughness.png` through viridis with a colour bar and their range);
+    /// `covered` marks the texels with surface.
+    pub fn save(&self, dir: &Path, covered: &[bool]) -> Result<()> {
         let (w, h) = (self.width, self.height);
         let diffuse = RgbImage { width: w, height: h, pixels: self.texels.iter().map(|t| t.rho_d).collect() };
         let spec = GreyImage { width: w, height: h, values: self.texels.iter().map(|t| t.rho_s).collect() };
@@ -107,14 +110,59 @@ impl ParamMaps {
         image_io::write_rgb_exr(&dir.join("diffuse.exr"), &diffuse)?;
         image_io::write_grey_exr(&dir.join("specular.exr"), &spec)?;
         image_io::write_grey_exr(&dir.join("roughness.exr"), &rough)?;
-        image_io::write_srgb_png(&dir.join("diffuse.png"), &diffuse, 1.0)?;
-        let grey = |g: &GreyImage| RgbImage {
-            width: w,
-            height: h,
-            pixels: g.values.iter().map(|&v| [v; 3]).collect(),
-        };
-        image_io::write_srgb_png(&dir.join("specular.png"), &grey(&spec), 1.0)?;
-        image_io::write_srgb_png(&dir.join("roughness.png"), &grey(&rough), 1.0)?;
+        self.save_figures(dir, covered)
+    }
+
+    /// The maps' figures (see `save`).
+    pub fn save_figures(&self, dir: &Path, covered: &[bool]) -> Result<()> {
+        let size = (self.width, self.height);
+        let n = covered.iter().filter(|&&c| c).count();
+        let on = |i: usize| covered.get(i).copied().unwrap_or(false);
+        let rgb: Vec<Option<[f32; 3]>> =
+            self.texels.iter().enumerate().map(|(i, t)| on(i).then_some(t.rho_d)).collect();
+        let mean = rgb.iter().flatten().fold([0f64; 3], |a, v| [0, 1, 2].map(|c| a[c] + v[c] as f64));
+        let mean = mean.map(|v| v / n.max(1) as f64);
+        let note = format!(
+            "mean ρd ({:.3}, {:.3}, {:.3}) over {n} texels; grey: no surface",
+            mean[0], mean[1], mean[2]
+        );
+        let path = dir.join("diffuse.png");
+        let img = plot::colour_figure("ρd (diffuse albedo, shown in sRGB)", size, &rgb, &note)
+            .map_err(|e| Error::invalid(&path, e.to_string()))?;
+        image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))?;
+        for (file, title, symbol, get) in [
+            (
+                "specular.png",
+                "ρs (specular albedo)",
+                "ρs",
+                (|t: &TexelParams| t.rho_s) as fn(&TexelParams) -> f32,
+            ),
+            ("roughness.png", "α (Ward roughness)", "α", |t| t.alpha),
+        ] {
+            let values: Vec<Option<f32>> =
+                self.texels.iter().enumerate().map(|(i, t)| on(i).then(|| get(t))).collect();
+            let (lo, hi) =
+                values.iter().flatten().fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+            let (lo, hi) = if lo > hi { (0.0, 1.0) } else { (lo as f64, hi as f64) };
+            // A uniform map still gets a readable bar around its one value.
+            let pad = if hi - lo < 1e-3 { 0.01 } else { 0.0 };
+            let note = format!(
+                "{symbol} {} – {} over {n} texels; grey: no surface",
+                plot::label(lo),
+                plot::label(hi)
+            );
+            let path = dir.join(file);
+            let img = plot::scalar_figure(
+                title,
+                size,
+                &values,
+                (lo - pad, hi + pad),
+                plot::Gradient::Viridis,
+                &note,
+            )
+            .map_err(|e| Error::invalid(&path, e.to_string()))?;
+            image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))?;
+        }
         Ok(())
     }
 }

@@ -16,9 +16,9 @@ pub fn quiet() -> bool {
     QUIET.load(Ordering::SeqCst)
 }
 
-/// A bar for `done/total` steps labelled `label`; returns the callback the long stages take.
-pub fn counter(label: &str) -> impl FnMut(usize, usize) {
-    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+/// A bar of `total` steps labelled `label` (hidden under `--quiet` or without a terminal).
+pub fn bar(label: &str, total: usize) -> ProgressBar {
+    let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr());
     if quiet() {
         bar.set_draw_target(ProgressDrawTarget::hidden());
     }
@@ -28,6 +28,12 @@ pub fn counter(label: &str) -> impl FnMut(usize, usize) {
             .progress_chars("=> "),
     );
     bar.set_message(label.to_string());
+    bar
+}
+
+/// A bar for `done/total` steps labelled `label`; returns the callback the long stages take.
+pub fn counter(label: &str) -> impl FnMut(usize, usize) {
+    let bar = bar(label, 0);
     move |done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);

@@ -760,7 +760,8 @@ pub fn write_capture(
     let SynthScene { mesh, truth, cameras: stations, rig: shared_rig, real } = scene(name, opts.size)?;
     let scene = Scene::new(mesh, opts.size, opts.size);
     scene.mesh.save_obj(&out.join("mesh.obj"))?;
-    truth.save(&out.join("truth"))?;
+    let covered: Vec<bool> = scene.atlas.texels.iter().map(Option::is_some).collect();
+    truth.save(&out.join("truth"), &covered)?;
     let mut cameras = BTreeMap::new();
     let mut lights = Vec::new();
     let mut shots = Vec::new();

@@ -95,7 +95,6 @@ fn synth_then_render_end_to_end() {
     let out = dir.join("out");
     let o = run(&[
         "render",
-        "--capture",
         cap_dir.to_str().unwrap(),
         "--params",
         cap_dir.join("truth").to_str().unwrap(),
@@ -114,7 +113,8 @@ fn synth_then_render_end_to_end() {
         assert!(img.pixels.iter().any(|p| p[0] > 0.0), "rendered image is black");
         assert!(out.join(name).with_extension("png").is_file());
     }
-    // A bad parameter folder is refused with the file named.
+    // A bad parameter folder is refused with the file named (here with the capture given the way
+    // earlier releases spelled it, which still works and says it is deprecated).
     let o = run(&[
         "render",
         "--capture",
@@ -125,7 +125,9 @@ fn synth_then_render_end_to_end() {
         out.to_str().unwrap(),
     ]);
     assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("diffuse.exr"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("diffuse.exr"), "{err}");
+    assert!(err.contains("`--capture DIR` is deprecated"), "{err}");
 }
 
 #[test]

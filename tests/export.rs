@@ -18,7 +18,7 @@ fn exported(name: &str) -> (PathBuf, PathBuf, ParamMaps) {
     let truth = ParamMaps::load(&d.join("truth"), 32, 32).unwrap();
     let glb_path = d.join("pig.glb");
     let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
-        .args(["export", "--capture", d.to_str().unwrap(), "--estimate"])
+        .args(["export", d.to_str().unwrap(), "--estimate"])
         .arg(d.join("truth"))
         .arg("--gltf")
         .arg(&glb_path)

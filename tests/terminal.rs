@@ -20,3 +20,18 @@ fn a_headless_run_prints_no_error_lines() {
     let bad: Vec<&str> = err.lines().filter(|l| l.trim_start().starts_with("error")).collect();
     assert!(bad.is_empty(), "a good run printed {bad:?}");
 }
+
+/// A bad value names its flag: a negative number is read as the flag's value (and refused as
+/// such), not as an unknown argument.
+#[test]
+fn a_bad_number_names_its_flag() {
+    for (flag, value) in [("--iterations", "-3"), ("--photons", "-5"), ("--stop-window", "x")] {
+        let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+            .args(["estimate", "no-such-capture", "--out", "no-such-out", flag, value])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(&format!("invalid value '{value}' for '{flag}")), "{flag} {value}: {err}");
+    }
+}
