@@ -345,15 +345,19 @@ enum Command {
     /// (baseColor = ρd, roughness fitted from α, KHR_materials_specular from ρs).
     ///
     /// Example: gpu-reflect export fold --estimate fold-est --gltf fold.glb
+    /// Example (Mitsuba 3): gpu-reflect export fold --estimate fold-est --mitsuba fold-mitsuba
     Export {
         #[command(flatten)]
         capture: CaptureArg,
         /// Folder with diffuse.exr, specular.exr, roughness.exr.
         #[arg(long)]
         estimate: PathBuf,
-        /// Output .glb file.
+        /// Output .glb file (glTF 2.0 binary).
+        #[arg(long, required_unless_present = "mitsuba")]
+        gltf: Option<PathBuf>,
+        /// Output folder for a Mitsuba 3 scene: scene.xml (mesh, maps as bitmaps, cameras as perspective sensors, lights as point or directional emitters), the Ward BSDF as a Python plugin (ward.py) and its loader (render.py). An existing folder is replaced whole only once the new one is complete.
         #[arg(long)]
-        gltf: PathBuf,
+        mitsuba: Option<PathBuf>,
         /// Print what was written as JSON.
         #[arg(long)]
         json: bool,
@@ -907,20 +911,41 @@ fn run() -> Result<()> {
                 );
             }
         }
-        Command::Export { capture, estimate, gltf, json } => {
+        Command::Export { capture, estimate, gltf, mitsuba, json } => {
             let cap = Capture::load(capture.path("export"))?;
-            let report = gpu_reflect::export::export(&cap, &estimate, &gltf)?;
+            let mut reports = serde_json::Map::new();
+            if let Some(gltf) = &gltf {
+                let report = gpu_reflect::export::export(&cap, &estimate, gltf)?;
+                if !json {
+                    println!(
+                        "wrote {} ({} triangles, {}×{} textures, {} bytes)",
+                        gltf.display(),
+                        report.triangles,
+                        report.texture[0],
+                        report.texture[1],
+                        report.bytes
+                    );
+                }
+                reports.insert("gltf".into(), serde_json::to_value(report)?);
+            }
+            if let Some(dir) = &mitsuba {
+                let result = ResultDir::begin(dir)?;
+                let report = gpu_reflect::export::mitsuba::write(&cap, &estimate, result.path())?;
+                result.commit()?;
+                if !json {
+                    println!(
+                        "wrote {} (Mitsuba 3: {} sensors, {} lights, {} shots; render one with: python {} --shot 0)",
+                        dir.join("scene.xml").display(),
+                        report.sensors,
+                        report.lights,
+                        report.shots,
+                        dir.join("render.py").display()
+                    );
+                }
+                reports.insert("mitsuba".into(), serde_json::to_value(report)?);
+            }
             if json {
-                println!("{}", serde_json::to_string_pretty(&report)?);
-            } else {
-                println!(
-                    "wrote {} ({} triangles, {}×{} textures, {} bytes)",
-                    gltf.display(),
-                    report.triangles,
-                    report.texture[0],
-                    report.texture[1],
-                    report.bytes
-                );
+                println!("{}", serde_json::to_string_pretty(&reports)?);
             }
         }
         Command::Bench {

@@ -137,3 +137,76 @@ fn the_roughness_mapping_matches_ward_lobes() {
     assert_eq!(report.bytes, bytes.len());
     assert!(report.roughness_fit.iter().all(|(_, _, e)| *e < 0.27));
 }
+
+/// `export --mitsuba`: a complete Mitsuba 3 scene (one sensor per camera, one emitter include per
+/// light, the maps, the mesh, the shot list) and the plugin and loader compile as Python. That it
+/// renders what `render` does is the benchmark `benches/mitsuba/check_export.sh` (it needs
+/// Mitsuba from pip).
+#[test]
+fn the_mitsuba_export_is_a_complete_scene() {
+    let d = std::env::temp_dir().join(format!("gpu-reflect-export-mitsuba-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let opts = SynthOptions { size: 16, plan_only: true, ..Default::default() };
+    synth::write_capture("fold-glossy", &d.join("cap"), &opts, |_, _| {}).unwrap();
+    let out = d.join("mitsuba");
+    let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+        .arg("export")
+        .arg(d.join("cap"))
+        .arg("--estimate")
+        .arg(d.join("cap/truth"))
+        .arg("--mitsuba")
+        .arg(&out)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cap: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("cap/capture.json")).unwrap()).unwrap();
+    let (cameras, lights) =
+        (cap["cameras"].as_object().unwrap().len(), cap["lights"].as_array().unwrap().len());
+    assert_eq!(report["mitsuba"]["sensors"], cameras);
+    let xml = std::fs::read_to_string(out.join("scene.xml")).unwrap();
+    assert_eq!(xml.matches("<sensor type=\"perspective\"").count(), cameras);
+    assert!(xml.contains("<bsdf type=\"ward_texel\"") && xml.contains("lights/light$light.xml"));
+    for k in 0..lights {
+        let light = std::fs::read_to_string(out.join(format!("lights/light{k}.xml"))).unwrap();
+        assert!(light.contains("<emitter type=\"point\""), "{light}");
+    }
+    for f in [
+        "mesh.obj",
+        "textures/diffuse.exr",
+        "textures/specular.exr",
+        "textures/roughness.exr",
+        "ward.py",
+        "render.py",
+    ] {
+        assert!(out.join(f).is_file(), "missing {f}");
+    }
+    let shots: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("shots.json")).unwrap()).unwrap();
+    assert_eq!(shots.as_array().unwrap().len(), cap["shots"].as_array().unwrap().len());
+    match Command::new("python3")
+        .arg("-m")
+        .arg("py_compile")
+        .arg(out.join("ward.py"))
+        .arg(out.join("render.py"))
+        .output()
+    {
+        Ok(o) => assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr)),
+        Err(_) => eprintln!("SKIPPED: no python3 to compile the plugin"),
+    }
+    // A missing map fails before the folder appears.
+    let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+        .arg("export")
+        .arg(d.join("cap"))
+        .arg("--estimate")
+        .arg(&d)
+        .arg("--mitsuba")
+        .arg(d.join("bad"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("diffuse.exr"));
+    assert!(!d.join("bad").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -23,6 +23,8 @@ use serde_json::json;
 use std::f64::consts::PI;
 use std::path::Path;
 
+pub mod mitsuba;
+
 /// Beckmann normal distribution (the Ward lobe's shape) with width `a` at θh (per steradian).
 fn beckmann(a: f64, cos: f64) -> f64 {
     let c2 = cos * cos;
