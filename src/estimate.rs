@@ -202,6 +202,25 @@ pub fn shot_lights(capture: &Capture) -> Vec<usize> {
     l
 }
 
+/// Sorted indices as ranges: "0–3, 7, 9–12".
+pub fn index_ranges(sorted: &[usize]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut k = 0;
+    while k < sorted.len() {
+        let start = k;
+        while k + 1 < sorted.len() && sorted[k + 1] == sorted[k] + 1 {
+            k += 1;
+        }
+        parts.push(if k > start {
+            format!("{}–{}", sorted[start], sorted[k])
+        } else {
+            sorted[k].to_string()
+        });
+        k += 1;
+    }
+    parts.join(", ")
+}
+
 /// Runs the pipeline up to `opts.method`; `progress` gets one line per stage.
 pub fn run(
     gpu: &GpuContext,
@@ -235,9 +254,9 @@ pub fn run(
             for &i in l {
                 if !candidates.contains(&i) {
                     return Err(Error::Argument(format!(
-                        "light {i} has no shot in {} (lights with shots: {:?})",
+                        "--lights: light {i} has no shot in {} (lights with shots: {})",
                         json.display(),
-                        candidates
+                        index_ranges(&candidates)
                     )));
                 }
             }
@@ -491,3 +510,13 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
 
 /// The files of an estimate whose checksums `report.json` lists under `files`.
 pub const MAP_FILES: [&str; 4] = ["diffuse.exr", "specular.exr", "roughness.exr", "status.png"];
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn indices_read_as_ranges() {
+        assert_eq!(super::index_ranges(&[0, 1, 2, 3, 7, 9, 10, 11, 12]), "0–3, 7, 9–12");
+        assert_eq!(super::index_ranges(&[5]), "5");
+        assert_eq!(super::index_ranges(&[]), "");
+    }
+}

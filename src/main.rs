@@ -175,17 +175,17 @@ enum Command {
         #[arg(long)]
         scenes: Option<String>,
         /// Texels per side.
-        #[arg(long, default_value_t = 64)]
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
         size: u32,
         /// Image width and height in pixels (about two per texel keeps each texel's observation
         /// its own surface: at one, it blends with its neighbours' materials).
-        #[arg(long, default_value_t = 48)]
+        #[arg(long, default_value_t = 48, value_parser = clap::value_parser!(u32).range(1..))]
         image: u32,
         /// Path-tracing samples per pixel of the synthetic images.
-        #[arg(long, default_value_t = 256)]
+        #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
         spp: u32,
         /// Method III iterations.
-        #[arg(long, default_value_t = 50)]
+        #[arg(long, default_value_t = 50, value_parser = positive_count)]
         iterations: usize,
         /// Photon paths per light and iteration.
         #[arg(long, default_value_t = 1_000_000)]
@@ -231,16 +231,16 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Texels per side.
-        #[arg(long, default_value_t = 64)]
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
         size: u32,
         /// Image size in pixels.
-        #[arg(long, default_value_t = 64)]
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
         image: u32,
         /// Path-tracing samples per pixel.
-        #[arg(long, default_value_t = 64)]
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
         spp: u32,
         /// Relative Gaussian noise per pixel.
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = 0.0, value_parser = non_negative)]
         noise: f32,
         /// Write PNG images instead of EXR: 8 (sRGB curve) or 16 (linear); lights are scaled so
         /// the brightest pixel fits [0, 1].
@@ -261,7 +261,7 @@ enum Command {
         #[arg(long, default_value_t = 0.15)]
         alpha: f32,
         /// Most lights to select.
-        #[arg(long, default_value_t = 16)]
+        #[arg(long, default_value_t = 16, value_parser = positive_count)]
         max_lights: usize,
         /// Print JSON instead of text.
         #[arg(long)]
@@ -283,7 +283,7 @@ enum Command {
         #[arg(long, default_value = "plan")]
         lights: String,
         /// Most Method III iterations (th): it stops earlier once converged (--stop-window).
-        #[arg(long, default_value_t = 50)]
+        #[arg(long, default_value_t = 50, value_parser = positive_count)]
         iterations: usize,
         /// Stop Method III once this many iterations in a row have not lowered its least
         /// residual by more than the residual's noise scale; 0 runs all --iterations.
@@ -296,15 +296,15 @@ enum Command {
         /// one part is re-traced per iteration (or, with --retrace-ess, only when re-weighting
         /// gets noisy). 1 (the default) without --retrace-ess re-traces every path every
         /// iteration, which at equal time averages out more photon noise (README, Benchmarks).
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
         parts: u32,
         /// Keep the photon maps and re-trace a part only when its re-weighting's effective
         /// sample size falls below this fraction of its photons (e.g. 0.9).
-        #[arg(long)]
+        #[arg(long, value_parser = fraction)]
         retrace_ess: Option<f32>,
         /// Least weight of each new gather in the running average of indirect light (1: the
         /// latest map only).
-        #[arg(long, default_value_t = 0.2)]
+        #[arg(long, default_value_t = 0.2, value_parser = weight)]
         min_weight: f32,
         /// How texels without ≥ 2 specular observations of their own get ρs and α: materials
         /// (the lobe fitted to all texels of like diffuse colour) or rows (interpolated along
@@ -373,35 +373,35 @@ enum Command {
         #[arg(long, default_value = "pig")]
         scene: String,
         /// Texels per side.
-        #[arg(long, default_value_t = 256)]
+        #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
         size: u32,
         /// Lights the planner selects.
-        #[arg(long, default_value_t = 10)]
+        #[arg(long, default_value_t = 10, value_parser = positive_count)]
         lights: usize,
         /// Photon paths per light and pass.
         #[arg(long, default_value_t = 2_000_000)]
         photons: u32,
         /// Method III iterations.
-        #[arg(long, default_value_t = 50)]
+        #[arg(long, default_value_t = 50, value_parser = positive_count)]
         iterations: usize,
         /// Parts per photon map, kept and re-weighted.
-        #[arg(long, default_value_t = 8)]
+        #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..))]
         parts: u32,
         /// Re-trace a part when its re-weighting's effective sample size falls below this
         /// fraction of its photons; 0 re-traces one part every iteration, in turn.
-        #[arg(long, default_value_t = 0.9)]
+        #[arg(long, default_value_t = 0.9, value_parser = fraction_or_zero)]
         retrace_ess: f32,
         /// Least weight of each new gather in the running average (optimised run).
-        #[arg(long, default_value_t = 0.2)]
+        #[arg(long, default_value_t = 0.2, value_parser = weight)]
         min_weight: f32,
         /// Also run the unoptimised path (every photon re-traced every iteration).
         #[arg(long)]
         baseline: bool,
         /// Image side of the synthetic capture, pixels.
-        #[arg(long, default_value_t = 256)]
+        #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
         image: u32,
         /// Path-tracing samples per pixel of the synthetic capture.
-        #[arg(long, default_value_t = 16)]
+        #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..))]
         spp: u32,
         /// Seed of the synthetic capture's image noise only (the estimate's own seed stays):
         /// another value perturbs the inputs in their last bits, as another machine would.
@@ -460,6 +460,46 @@ fn main() -> std::process::ExitCode {
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// A number in `lo..hi` (`lo` included when `with_lo`), for clap to refuse with the flag named.
+fn number_in(s: &str, lo: f32, hi: f32, with_lo: bool, what: &str) -> std::result::Result<f32, String> {
+    let v: f32 = s.parse().map_err(|e| format!("{e}"))?;
+    let above = if with_lo { v >= lo } else { v > lo };
+    if above && v < hi {
+        Ok(v)
+    } else {
+        Err(what.to_string())
+    }
+}
+
+/// A count of at least 1.
+fn positive_count(s: &str) -> std::result::Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("use 1 or more".into()),
+        Ok(v) => Ok(v),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// A number of at least 0.
+fn non_negative(s: &str) -> std::result::Result<f32, String> {
+    number_in(s, 0.0, f32::INFINITY, true, "use 0 or more")
+}
+
+/// A fraction strictly between 0 and 1.
+fn fraction(s: &str) -> std::result::Result<f32, String> {
+    number_in(s, 0.0, 1.0, false, "use a fraction between 0 and 1 (e.g. 0.9)")
+}
+
+/// A fraction below 1, or 0.
+fn fraction_or_zero(s: &str) -> std::result::Result<f32, String> {
+    number_in(s, 0.0, 1.0, true, "use 0, or a fraction between 0 and 1 (e.g. 0.9)")
+}
+
+/// A running-average weight in (0, 1].
+fn weight(s: &str) -> std::result::Result<f32, String> {
+    number_in(s, 0.0, 1.0 + f32::EPSILON, false, "use a weight above 0 and at most 1")
 }
 
 /// Most photon paths per light a command accepts: beyond it a light's photon map alone would

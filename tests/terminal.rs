@@ -35,3 +35,26 @@ fn a_bad_number_names_its_flag() {
         assert!(err.contains(&format!("invalid value '{value}' for '{flag}")), "{flag} {value}: {err}");
     }
 }
+
+/// Values out of their range are refused before any work, naming the flag and the range.
+#[test]
+fn an_out_of_range_value_names_its_flag_and_range() {
+    for (flag, value, range) in [
+        ("--retrace-ess", "2", "between 0 and 1"),
+        ("--min-weight", "0", "at most 1"),
+        ("--min-weight", "1.5", "at most 1"),
+        ("--iterations", "0", "1 or more"),
+        ("--parts", "0", "not in 1.."),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+            .args(["estimate", "no-such-capture", "--out", "no-such-out", flag, value])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(&format!("invalid value '{value}' for '{flag}")) && err.contains(range),
+            "{err}"
+        );
+    }
+}
