@@ -234,27 +234,31 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
     let full: Vec<bool> = photon.status.iter().map(|s| *s == Status::Full).collect();
     let measured: Vec<bool> =
         photon.status.iter().map(|s| matches!(s, Status::Full | Status::DiffuseOnly)).collect();
+    // One photon map per held-out light serves all three estimates (traced with Method III's,
+    // re-weighted to the others'), so the methods differ by their parameters, not by noise.
+    crate::progress::line(&format!(
+        "relighting Methods I, II and III under {} held-out shots",
+        list.shots.len()
+    ));
+    let bar = crate::progress::bar("relighting", list.shots.len() * methods.len());
+    let all_maps: Vec<&ParamMaps> = methods.iter().map(|(_, est)| &est.maps).collect();
+    let relit =
+        renderer.render_shots_each(gpu, &scene, &all_maps, &list, Light::Global, &popts, |done, _| {
+            bar.set_position(done as u64)
+        })?;
+    bar.finish_and_clear();
     let mut rows = Vec::new();
-    let mut relit: Vec<Vec<RgbImage>> = Vec::new();
-    for (name, est) in &methods {
-        crate::progress::line(&format!("relighting Method {name} under {} held-out shots", list.shots.len()));
-        let bar = crate::progress::bar(&format!("relighting Method {name}"), list.shots.len());
-        let images =
-            renderer.render_shots(gpu, &scene, &est.maps, &list, Light::Global, &popts, |done, _| {
-                bar.set_position(done as u64)
-            })?;
-        bar.finish_and_clear();
+    for ((name, est), images) in methods.iter().zip(&relit) {
         let band = param_errors(&est.maps, &truth, |i| {
             measured[i]
                 && scene.atlas.texels[i].is_some_and(|t| glam::Vec2::new(t.pos.x, t.pos.z).length() <= 0.02)
         });
         rows.push(MethodRow {
             method: name.to_string(),
-            relit: differences(&real, &images),
+            relit: differences(&real, images),
             params: param_errors(&est.maps, &truth, |i| full[i]),
             fold_band_rmse: band.diffuse.rmse,
         });
-        relit.push(images);
     }
     let relit_rows = write_relit(&out.join("relit"), &list, &real, &relit)?;
     let relight_s = t2.elapsed().as_secs_f64();

@@ -70,7 +70,10 @@ impl Renderer {
         })
     }
 
-    /// Renders one view under one light, with the indirect light from `map` when given.
+    /// Renders one view under one light, with the indirect light from `map` when given (its
+    /// photon powers must be those of `params`). `cover` holds the view's disc coverage once it
+    /// is known: it depends on the view and the map's radius only, not on the parameters, so
+    /// several estimates rendered from one map share it.
     #[expect(clippy::too_many_arguments, reason = "a view, a light, the scene and its maps")]
     pub fn render_view(
         &self,
@@ -82,6 +85,7 @@ impl Renderer {
         frame: &Frame,
         light: &Emitter,
         map: Option<&PhotonMap>,
+        cover: &mut Option<Vec<f32>>,
     ) -> Result<RgbImage> {
         let mut enc = gpu.encoder();
         let view = self.shader.record(gpu, &mut enc, scene, scene_gpu, params, frame, light)?;
@@ -96,8 +100,10 @@ impl Renderer {
             Some(map) => {
                 let mut g: Vec<GatherResult> = gpu.read(&results, view.count as usize)?;
                 // Boundary correction, as the estimator applies it (coverage.rs).
-                let cover = disc_coverage(gpu, &self.rays, scene, scene_gpu, &queries, map.radius)?;
-                for (r, f) in g.iter_mut().zip(&cover) {
+                if cover.is_none() {
+                    *cover = Some(disc_coverage(gpu, &self.rays, scene, scene_gpu, &queries, map.radius)?);
+                }
+                for (r, f) in g.iter_mut().zip(cover.iter().flatten()) {
                     r.irradiance = r.irradiance.map(|v| v / f);
                     r.specular = r.specular.map(|v| v / f);
                 }
@@ -122,38 +128,80 @@ impl Renderer {
         shots: &ShotList,
         mode: Light,
         opts: &PhotonOptions,
-        mut progress: impl FnMut(usize, usize),
+        progress: impl FnMut(usize, usize),
     ) -> Result<Vec<RgbImage>> {
+        let mut each = self.render_shots_each(gpu, scene, &[maps], shots, mode, opts, progress)?;
+        Ok(each.remove(0))
+    }
+
+    /// Renders every shot of `shots` under each of several parameter maps (e.g. the estimates
+    /// of Methods I, II and III): per light, one photon map is traced with the last maps'
+    /// parameters and re-weighted to each of the others (the same paths, their powers
+    /// recomputed: common random numbers, so the images differ by the parameters, not by photon
+    /// noise), and each view's disc coverage is found once. The last maps' images are those
+    /// `render_shots` gives for them alone. `progress` counts shots × maps.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "scene, maps, shots, mode, options and a progress callback"
+    )]
+    pub fn render_shots_each(
+        &self,
+        gpu: &GpuContext,
+        scene: &Scene,
+        maps: &[&ParamMaps],
+        shots: &ShotList,
+        mode: Light,
+        opts: &PhotonOptions,
+        mut progress: impl FnMut(usize, usize),
+    ) -> Result<Vec<Vec<RgbImage>>> {
         let scene_gpu = SceneGpu::new(gpu, scene)?;
-        let params = gpu.storage("texel params", &maps.texels)?;
-        let mut images: Vec<Option<RgbImage>> = vec![None; shots.shots.len()];
+        let params: Vec<wgpu::Buffer> =
+            maps.iter().map(|m| gpu.storage("texel params", &m.texels)).collect::<Result<_>>()?;
+        let traced = maps.len() - 1;
+        let mut images: Vec<Vec<Option<RgbImage>>> = vec![vec![None; shots.shots.len()]; maps.len()];
         let mut lights: Vec<usize> = shots.shots.iter().map(|s| s.light).collect();
         lights.sort_unstable();
         lights.dedup();
-        let mut done = 0;
+        let (mut done, total) = (0, shots.shots.len() * maps.len());
         for li in lights {
             let light = shots.lights[li].emitter();
             let map = match mode {
-                Light::Global => Some(self.tracer.trace(gpu, scene, &scene_gpu, &params, &light, opts)?),
+                Light::Global => {
+                    Some(self.tracer.trace(gpu, scene, &scene_gpu, &params[traced], &light, opts)?)
+                }
                 Light::Direct => None,
             };
-            for (i, shot) in shots.shots.iter().enumerate().filter(|(_, s)| s.light == li) {
-                crate::cancel::check()?;
-                let frame = Frame::new(&shots.cameras[&shot.camera]);
-                images[i] = Some(self.render_view(
-                    gpu,
-                    scene,
-                    &scene_gpu,
-                    maps,
-                    &params,
-                    &frame,
-                    &light,
-                    map.as_ref(),
-                )?);
-                done += 1;
-                progress(done, shots.shots.len());
+            let here: Vec<usize> = (0..shots.shots.len()).filter(|&i| shots.shots[i].light == li).collect();
+            let mut covers: Vec<Option<Vec<f32>>> = vec![None; here.len()];
+            // The traced parameters first, then each other's re-weighting.
+            for k in std::iter::once(traced).chain(0..traced) {
+                if let (Some(map), true) = (&map, k != traced) {
+                    let mut enc = gpu.encoder();
+                    self.tracer.record_reweight(gpu, &mut enc, map, &params[k]);
+                    gpu.submit_wait(enc)?;
+                }
+                for (&i, cover) in here.iter().zip(&mut covers) {
+                    crate::cancel::check()?;
+                    let frame = Frame::new(&shots.cameras[&shots.shots[i].camera]);
+                    images[k][i] = Some(self.render_view(
+                        gpu,
+                        scene,
+                        &scene_gpu,
+                        maps[k],
+                        &params[k],
+                        &frame,
+                        &light,
+                        map.as_ref(),
+                        cover,
+                    )?);
+                    done += 1;
+                    progress(done, total);
+                }
             }
         }
-        Ok(images.into_iter().map(|i| i.expect("every shot rendered")).collect())
+        Ok(images
+            .into_iter()
+            .map(|per| per.into_iter().map(|i| i.expect("every shot rendered")).collect())
+            .collect())
     }
 }

@@ -184,3 +184,47 @@ fn gpu_direct_shading_matches_the_cpu_reference() {
     }
     assert!(lit > 500, "only {lit} lit pixels");
 }
+
+/// Several estimates rendered from one photon map per light (traced with the last, re-weighted to
+/// the others): the last is exactly what it gives rendered alone, and another matches its own
+/// separately traced render within photon noise; both agree with the path tracer.
+#[test]
+fn estimates_rendered_together_match_each_rendered_alone() {
+    let gpu = common::gpu();
+    let scene = Scene::new(synth::fold(0.2, 8, 32), 32, 32);
+    let dull = ParamMaps::uniform(32, 32, [0.9, 0.8, 0.7], 0.05, 0.3);
+    let glossy = ParamMaps::uniform(32, 32, [0.6, 0.5, 0.4], 0.25, 0.12);
+    let cam = Camera::look_at(
+        glam::Vec3::from([0.05, 0.08, 0.45]),
+        glam::Vec3::from([0.0, 0.0, 0.06]),
+        glam::Vec3::from([0.0, 1.0, 0.0]),
+        38.0,
+        40,
+        40,
+    );
+    let light = CaptureLight::point(glam::Vec3::from([0.16, 0.1, 0.3]), glam::Vec3::from([0.05, 0.05, 0.05]));
+    let list = shot_list(cam.clone(), light.clone());
+    let renderer = Renderer::new(&gpu).unwrap();
+    let opts = PhotonOptions { photons: 1_000_000, seed: 5, target_count: 128.0, ..Default::default() };
+    let together = renderer
+        .render_shots_each(&gpu, &scene, &[&dull, &glossy], &list, Light::Global, &opts, |_, _| {})
+        .unwrap();
+    let alone = |maps: &ParamMaps| {
+        renderer.render_shots(&gpu, &scene, maps, &list, Light::Global, &opts, |_, _| {}).unwrap().remove(0)
+    };
+    assert_eq!(together[1][0].pixels, alone(&glossy).pixels, "the traced estimate is rendered as alone");
+    let lit = |i: usize| together[0][0].pixels[i].iter().any(|&v| v > 0.0);
+    let reweighted = common::rel_rmse(&together[0][0].pixels, &alone(&dull).pixels, lit);
+    let frame = Frame::new(&cam);
+    let truth = pathtrace::render(
+        &scene,
+        &dull,
+        &frame,
+        &light.emitter(),
+        &PathOptions { spp: 256, ..Default::default() },
+    );
+    let against_truth = common::rel_rmse(&together[0][0].pixels, &truth.pixels, lit);
+    eprintln!("re-weighted vs traced alone {reweighted:.4}, vs path tracer {against_truth:.4}");
+    assert!(reweighted < 0.03, "re-weighted render differs from its own trace by {reweighted}");
+    assert!(against_truth < 0.06, "re-weighted render differs from the path tracer by {against_truth}");
+}
