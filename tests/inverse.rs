@@ -84,6 +84,13 @@ fn photon_mapping_recovers_the_glossy_fold() {
     assert!(e.diffuse.rmse <= 0.02, "ρd RMSE {:.4} > 0.02", e.diffuse.rmse);
     assert!(e.specular.median_rel <= 0.20, "ρs median relative error {:.3} > 20%", e.specular.median_rel);
     assert!(e.roughness.median_rel <= 0.15, "α median relative error {:.3} > 15%", e.roughness.median_rel);
+    // The fold is one material: its texels share the material's lobe. A texel keeps a lobe of its
+    // own only where its observations reject the shared one, which noise alone should seldom
+    // make them do (with the RGB channels of an observation counted as three degrees of
+    // freedom, a third of the texels did, and ρs and α followed their noise).
+    let own = est.own_lobe.iter().filter(|&&o| o).count();
+    eprintln!("{own} of {} fully estimated texels keep their own lobe", e.texels);
+    assert!(own * 10 <= e.texels, "{own} of {} fully estimated texels keep their own lobe", e.texels);
 }
 
 #[test]
@@ -129,8 +136,12 @@ fn the_kept_iteration_has_the_least_residual_and_residuals_fall() {
     assert_eq!(res[chosen], min, "kept iteration {chosen} of {res:?}");
     let radiosity = r.residual_radiosity.expect("Method II residual");
     assert!(radiosity < r.residual_local, "Method II {radiosity} ≥ Method I {}", r.residual_local);
+    // Below Method II's by a margin; not by more than the images' noise allows: the residual is
+    // measured on the observations fitted, so a bound much lower would reward lobes fitted to
+    // noise (at 0.8 it held only while a third of the texels did; the held-out relighting of
+    // tests/demo.rs and tests/corner.rs is where Method III must win).
     assert!(
-        min < radiosity * 0.8,
+        min < radiosity * 0.9,
         "Method III's best residual {min} is not clearly below Method II's {radiosity}"
     );
     let late = res[res.len() / 2..].iter().sum::<f64>() / (res.len() - res.len() / 2) as f64;

@@ -180,9 +180,14 @@ pub fn cluster(points: &[Vec3]) -> Vec<Vec3> {
     centres
 }
 
-/// One Lloyd step from `prior`'s centres over `points`: the same number of materials, each
-/// moved to the mean of the points nearest it (kept where none is).
-fn follow(prior: &[Material], points: &[Vec3]) -> Vec<Vec3> {
+/// One Lloyd step from `prior`'s centres over `points` (each moved to the mean of the points
+/// nearest it, kept where none is), then centres that have come within [`MATERIAL_TOL`] of each
+/// other merged: the first pass clusters the ρd of Methods I/II, whose errors (an overestimate
+/// near a concave fold) can split one material into several that Method III's ρd then brings
+/// together; kept apart, each fits its own pooled lobe to a share of the observations. Materials
+/// only ever merge, so the count cannot oscillate. Returns the centres and, for each, the prior
+/// material it continues (of a merged pair, the one with more points).
+fn follow(prior: &[Material], points: &[Vec3]) -> (Vec<Vec3>, Vec<usize>) {
     let centres: Vec<Vec3> = prior.iter().map(|m| Vec3::from(m.rho_d)).collect();
     let mut sum = vec![(Vec3::ZERO, 0usize); centres.len()];
     for p in points {
@@ -190,7 +195,30 @@ fn follow(prior: &[Material], points: &[Vec3]) -> Vec<Vec3> {
         sum[c].0 += *p;
         sum[c].1 += 1;
     }
-    sum.iter().zip(&centres).map(|((s, n), c)| if *n > 0 { *s / *n as f32 } else { *c }).collect()
+    // (centre, points, prior index)
+    let mut groups: Vec<(Vec3, usize, usize)> = sum
+        .iter()
+        .zip(&centres)
+        .enumerate()
+        .map(|(k, ((s, n), c))| (if *n > 0 { *s / *n as f32 } else { *c }, *n, k))
+        .collect();
+    loop {
+        let mut closest: Option<(usize, usize, f32)> = None;
+        for i in 0..groups.len() {
+            for j in i + 1..groups.len() {
+                let d = groups[i].0.distance(groups[j].0);
+                if d < MATERIAL_TOL && closest.is_none_or(|(_, _, best)| d < best) {
+                    closest = Some((i, j, d));
+                }
+            }
+        }
+        let Some((i, j, _)) = closest else { break };
+        let (a, b) = (groups[i], groups.remove(j));
+        let n = a.1 + b.1;
+        let centre = if n > 0 { (a.0 * a.1 as f32 + b.0 * b.1 as f32) / n as f32 } else { 0.5 * (a.0 + b.0) };
+        groups[i] = (centre, n, if b.1 > a.1 { b.2 } else { a.2 });
+    }
+    groups.into_iter().map(|(c, _, k)| (c, k)).unzip()
 }
 
 /// Gives the texels without a specular measurement of their own (status below full) their ρs and
@@ -218,7 +246,14 @@ pub fn fill_specular(
         let own_lobe = status.iter().map(|s| *s == Status::Full).collect();
         return Filled { evals: 0, materials: Vec::new(), own_lobe };
     }
-    let centres = if prior.is_empty() { cluster(&points) } else { follow(prior, &points) };
+    let (centres, origin) = if prior.is_empty() {
+        let centres = cluster(&points);
+        let origin = (0..centres.len()).collect();
+        (centres, origin)
+    } else {
+        follow(prior, &points)
+    };
+    let before = |c: usize| prior.get(origin[c]);
     let of: Vec<Option<usize>> = (0..status.len())
         .map(|t| scene.atlas.texels[t].map(|_| nearest(&centres, Vec3::from(maps.texels[t].rho_d))))
         .collect();
@@ -249,7 +284,7 @@ pub fn fill_specular(
             // Seen near the mirror too seldom even under the guess, the material cannot decide
             // under any lobe: it is not fitted (it borrows).
             let fit = (near(opts.alpha_guess) >= MIN_MATERIAL_SPECULAR).then(|| {
-                let start = prior.get(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
+                let start = before(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
                 fit_lobe(&pooled, start, opts)
             });
             // A pooled lobe wider than MAX_MATERIAL_ALPHA is no highlight but a tilt of the
@@ -273,7 +308,7 @@ pub fn fill_specular(
     // direction often enough: a small cluster's few observations fit a sharp lobe to noise.
     // With hysteresis: a material that decided its own lobe last pass keeps deciding down to
     // half the count, so that a count at the limit cannot make it borrow every other pass.
-    let decided_before = |c: usize| prior.get(c).is_some_and(|m| m.borrowed_from.is_none());
+    let decided_before = |c: usize| before(c).is_some_and(|m| m.borrowed_from.is_none());
     let decided = |c: usize, m: &Material| {
         let need = if decided_before(c) { MIN_MATERIAL_SPECULAR / 2 } else { MIN_MATERIAL_SPECULAR };
         m.specular_observations >= need
@@ -310,6 +345,23 @@ pub fn fill_specular(
             m.borrowed_from.map_or(String::new(), |b| format!(", lobe of {b}"))
         );
     }
+    // Whether a fully estimated texel's observations reject its material's lobe for its own.
+    let tests: Vec<Option<OwnTest>> = (0..maps.texels.len())
+        .into_par_iter()
+        .map(|t| {
+            let c = of[t].filter(|_| status[t] == Status::Full)?;
+            let p = &maps.texels[t];
+            let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha.max(MIN_ALPHA));
+            let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
+            let near = (opts.classify.specular_tan * p.alpha.max(opts.alpha_guess)).powi(2);
+            Some(OwnTest {
+                highlights: terms.iter().filter(|x| x.geometry.tan2 <= near).count(),
+                own: lobe_sse(&terms, p.rho_s, p.alpha),
+                shared: lobe_sse(&terms, rho_s, alpha),
+                n: terms.len(),
+            })
+        })
+        .collect();
     let own_lobe = maps
         .texels
         .par_iter_mut()
@@ -317,22 +369,11 @@ pub fn fill_specular(
         .map(|(t, p)| {
             let Some(c) = of[t] else { return false };
             let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha.max(MIN_ALPHA));
-            if status[t] == Status::Full {
-                // A texel's own lobe stands only where its observations reject its material's: two
-                // parameters fitted to a handful of observations otherwise follow their noise.
-                let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
-                let near = (opts.classify.specular_tan * p.alpha.max(opts.alpha_guess)).powi(2);
-                let highlights = terms.iter().filter(|x| x.geometry.tan2 <= near).count();
-                let own = lobe_sse(&terms, p.rho_s, p.alpha);
-                let shared = lobe_sse(&terms, rho_s, alpha);
+            if let Some(test) = &tests[t] {
                 // With hysteresis: a texel that kept its own lobe keeps it down to half the F
                 // threshold, so that an F statistic near it cannot switch the texel every pass.
                 let min_f = if own_before(t) { 0.5 * MIN_SPECULAR_F } else { MIN_SPECULAR_F };
-                if p.rho_s > 0.0
-                    && highlights >= MIN_OWN_HIGHLIGHTS
-                    && shared > own
-                    && f_statistic(shared, own, terms.len()) >= min_f
-                {
+                if p.rho_s > 0.0 && test.highlights >= MIN_OWN_HIGHLIGHTS && test.f() >= min_f {
                     return true;
                 }
             }
@@ -351,6 +392,25 @@ pub fn fill_specular(
         })
         .collect();
     Filled { evals: evals.iter().map(|e| *e as u64).sum(), materials, own_lobe }
+}
+
+/// One fully estimated texel's own lobe against its material's: the squared errors of its
+/// observations under each, how many there are, and how many lie near the mirror direction.
+struct OwnTest {
+    own: f64,
+    shared: f64,
+    n: usize,
+    highlights: usize,
+}
+
+impl OwnTest {
+    /// The F statistic of the own lobe's two parameters against the material's.
+    fn f(&self) -> f64 {
+        if self.shared <= self.own {
+            return 0.0;
+        }
+        f_statistic(self.shared, self.own, self.n)
+    }
 }
 
 /// What [`fill_specular`] did.

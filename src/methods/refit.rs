@@ -100,10 +100,15 @@ pub fn fit_diffuse(
     });
 }
 
-/// F statistic of a model with two more free parameters (`sse_free`, fitted to `n` terms of 3
-/// channels) against a fixed one (`sse_fixed`).
+/// F statistic of a model with two more free parameters (`sse_free`, fitted to `n` observations)
+/// against a fixed one (`sse_fixed`). An observation's three channels count as one degree of
+/// freedom, not three: the specular term is grey (one ρs·lobe in every channel) and a pixel's
+/// noise is shared by its channels (the same light paths; demosaicing in a camera), so counting
+/// them apart made F up to three times too large, and on a uniform glossy fold a third of the
+/// fully estimated texels (1 152 of 3 489) fitted their own lobe to noise instead of sharing the
+/// material's (relit under held-out lights 4.5%; with one per observation 154 texels, 2.45%).
 pub(crate) fn f_statistic(sse_fixed: f64, sse_free: f64, n: usize) -> f64 {
-    let dof = (3 * n).saturating_sub(2).max(1) as f64;
+    let dof = n.saturating_sub(2).max(1) as f64;
     (sse_fixed - sse_free).max(0.0) / 2.0 / (sse_free / dof).max(1e-30)
 }
 

@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Benchmark (not CI): gpu-reflect against a peer, Mitsuba 3's `prb` integrator with Adam, on the
+# same capture, on one machine, in one run. Prints both curves (ρd RMSE against wall time) and
+# the ratios, and draws them (WORK/peer.png).
+#
+#   bash benches/mitsuba/peer.sh [WORK_DIR]        (default target/mitsuba-peer)
+#   PEER_STEPS=400 PEER_BATCH=4 PEER_SPP=8         the peer's schedule (these defaults)
+#
+# The capture is the glossy fold of the demo (gpu-reflect's CPU path tracer, 96² images, 180
+# shots). gpu-reflect runs at its defaults (it stops by itself) and, for its curve, stopped after
+# 1, 2, 3, 5 and 8 iterations, each timed from the start of its process. The peer starts from
+# uniform maps (ρd 0.5, ρs 0.05, α 0.2) and sees every shot; both are scored over the texels
+# gpu-reflect measured ρd on (status 128 or 255). Needs python3-venv, PyPI once, and libLLVM ≥ 16
+# for Mitsuba's LLVM variant (Debian 12: apt-get install libllvm19).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+work="${1:-target/mitsuba-peer}"
+mkdir -p "$work"
+venv="target/mitsuba-venv"
+[ -x "$venv/bin/python" ] || python3 -m venv "$venv"
+"$venv/bin/pip" install -q mitsuba numpy matplotlib
+llvm="$(ls /usr/lib/x86_64-linux-gnu/libLLVM-*.so 2>/dev/null | sort -V | tail -1 || true)"
+export DRJIT_LIBLLVM_PATH="${DRJIT_LIBLLVM_PATH:-$llvm}"
+py="$venv/bin/python"
+cargo build --release --locked -q
+bin=./target/release/gpu-reflect
+cap="$work/capture"
+[ -f "$cap/capture.json" ] || "$bin" -q synth fold-glossy --out "$cap" --size 64 --image 96 --spp 128 --noise 0.005
+: > "$work/ours.txt"
+for k in 1 2 3 5 8 default; do
+  args=()
+  [ "$k" = default ] || args=(--iterations "$k" --stop-window 0)
+  rm -rf "$work/ours-$k"
+  t0=$(date +%s%N)
+  "$bin" -q estimate "$cap" --out "$work/ours-$k" "${args[@]}" > /dev/null
+  t1=$(date +%s%N)
+  echo "$k $(( (t1 - t0) / 1000000 ))" >> "$work/ours.txt"
+done
+"$py" - "$work" <<'PY'
+import os, sys
+import mitsuba as mi, numpy as np
+mi.set_variant("scalar_rgb")
+work = sys.argv[1]
+status = np.array(mi.Bitmap(f"{work}/ours-default/status.png")).reshape(-1)
+h = w = int(round(len(status) ** 0.5))
+np.save(f"{work}/mask.npy", (status >= 128).reshape(h, w))
+os.makedirs(f"{work}/start", exist_ok=True)
+for name, v in (("diffuse", 0.5), ("specular", 0.05), ("roughness", 0.2)):
+    mi.Bitmap(np.full((h, w, 3), v, dtype=np.float32)).write(f"{work}/start/{name}.exr")
+PY
+rm -rf "$work/scene"
+"$bin" -q export "$cap" --estimate "$work/start" --mitsuba "$work/scene"
+"$py" benches/mitsuba/peer.py "$work/scene" "$cap" --mask "$work/mask.npy" \
+  --steps "${PEER_STEPS:-400}" --batch "${PEER_BATCH:-4}" --spp "${PEER_SPP:-8}" --out "$work/peer.csv"
+"$py" benches/mitsuba/summarise.py "$work"
