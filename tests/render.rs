@@ -23,6 +23,19 @@ fn shot_list(cam: Camera, light: CaptureLight) -> ShotList {
     }
 }
 
+/// A `side`² view into the fold's concave side and a light beside the camera.
+fn fold_view(side: u32) -> (Camera, CaptureLight) {
+    let cam = Camera::look_at(
+        glam::Vec3::from([0.05, 0.08, 0.45]),
+        glam::Vec3::from([0.0, 0.0, 0.06]),
+        glam::Vec3::from([0.0, 1.0, 0.0]),
+        38.0,
+        side,
+        side,
+    );
+    (cam, CaptureLight::point(glam::Vec3::from([0.16, 0.1, 0.3]), glam::Vec3::from([0.05, 0.05, 0.05])))
+}
+
 #[test]
 fn plane_direct_light_equals_the_analytic_ward_value() {
     let gpu = common::gpu();
@@ -87,15 +100,7 @@ fn gpu_render_matches_the_independent_path_tracer_on_a_glossy_fold() {
     let gpu = common::gpu();
     let scene = Scene::new(synth::fold(0.2, 8, 32), 32, 32);
     let maps = ParamMaps::uniform(32, 32, [0.75, 0.6, 0.45], 0.2, 0.18);
-    let cam = Camera::look_at(
-        glam::Vec3::from([0.05, 0.08, 0.45]),
-        glam::Vec3::from([0.0, 0.0, 0.06]),
-        glam::Vec3::from([0.0, 1.0, 0.0]),
-        38.0,
-        48,
-        48,
-    );
-    let light = CaptureLight::point(glam::Vec3::from([0.16, 0.1, 0.3]), glam::Vec3::from([0.05, 0.05, 0.05]));
+    let (cam, light) = fold_view(48);
     let list = shot_list(cam.clone(), light.clone());
     let renderer = Renderer::new(&gpu).unwrap();
     let opts = PhotonOptions { photons: 2_000_000, seed: 3, target_count: 200.0, ..Default::default() };
@@ -194,15 +199,7 @@ fn estimates_rendered_together_match_each_rendered_alone() {
     let scene = Scene::new(synth::fold(0.2, 8, 32), 32, 32);
     let dull = ParamMaps::uniform(32, 32, [0.9, 0.8, 0.7], 0.05, 0.3);
     let glossy = ParamMaps::uniform(32, 32, [0.6, 0.5, 0.4], 0.25, 0.12);
-    let cam = Camera::look_at(
-        glam::Vec3::from([0.05, 0.08, 0.45]),
-        glam::Vec3::from([0.0, 0.0, 0.06]),
-        glam::Vec3::from([0.0, 1.0, 0.0]),
-        38.0,
-        40,
-        40,
-    );
-    let light = CaptureLight::point(glam::Vec3::from([0.16, 0.1, 0.3]), glam::Vec3::from([0.05, 0.05, 0.05]));
+    let (cam, light) = fold_view(40);
     let list = shot_list(cam.clone(), light.clone());
     let renderer = Renderer::new(&gpu).unwrap();
     let opts = PhotonOptions { photons: 1_000_000, seed: 5, target_count: 128.0, ..Default::default() };

@@ -21,18 +21,25 @@ fn a_headless_run_prints_no_error_lines() {
     assert!(bad.is_empty(), "a good run printed {bad:?}");
 }
 
+/// `estimate … FLAG VALUE` refused on the command line (exit 2) as a bad value of FLAG: its
+/// message.
+fn refused(flag: &str, value: &str) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+        .args(["estimate", "no-such-capture", "--out", "no-such-out", flag, value])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("invalid value '{value}' for '{flag}")), "{flag} {value}: {err}");
+    err
+}
+
 /// A bad value names its flag: a negative number is read as the flag's value (and refused as
 /// such), not as an unknown argument.
 #[test]
 fn a_bad_number_names_its_flag() {
     for (flag, value) in [("--iterations", "-3"), ("--photons", "-5"), ("--stop-window", "x")] {
-        let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
-            .args(["estimate", "no-such-capture", "--out", "no-such-out", flag, value])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{err}");
-        assert!(err.contains(&format!("invalid value '{value}' for '{flag}")), "{flag} {value}: {err}");
+        refused(flag, value);
     }
 }
 
@@ -46,15 +53,7 @@ fn an_out_of_range_value_names_its_flag_and_range() {
         ("--iterations", "0", "1 or more"),
         ("--parts", "0", "not in 1.."),
     ] {
-        let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
-            .args(["estimate", "no-such-capture", "--out", "no-such-out", flag, value])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{err}");
-        assert!(
-            err.contains(&format!("invalid value '{value}' for '{flag}")) && err.contains(range),
-            "{err}"
-        );
+        let err = refused(flag, value);
+        assert!(err.contains(range), "{flag} {value}: {err}");
     }
 }

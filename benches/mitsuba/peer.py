@@ -2,7 +2,7 @@
 `gpu-reflect export --mitsuba` wrote (the scene's maps are the starting guess).
 
     python peer.py SCENE_DIR CAPTURE_DIR --mask MASK.npy [--steps 400] [--batch 4] [--spp 8]
-                   [--lr 0.02] [--every 20] [--out curve.csv]
+                   [--lr 0.005] [--every 20] [--out curve.csv]
 
 Each step renders `batch` random shots of the capture at `spp` samples per pixel, takes the L2
 loss against their images and steps Adam on the three textures (ρd RGB, ρs, α), clamped to their
@@ -30,7 +30,9 @@ def main():
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--batch", type=int, default=4)
     ap.add_argument("--spp", type=int, default=8)
-    ap.add_argument("--lr", type=float, default=0.02)
+    # Of 0.02, 0.01 and 0.005 tried on the demo's fold, 0.005 reached the lowest ρd error: the
+    # larger steps reach 0.04 sooner and then drift as the noisy gradients move ρs and α.
+    ap.add_argument("--lr", type=float, default=0.005)
     ap.add_argument("--every", type=int, default=20)
     ap.add_argument("--out", default="peer_curve.csv")
     args = ap.parse_args()

@@ -4,7 +4,7 @@
 # the ratios, and draws them (WORK/peer.png).
 #
 #   bash benches/mitsuba/peer.sh [WORK_DIR]        (default target/mitsuba-peer)
-#   PEER_STEPS=400 PEER_BATCH=4 PEER_SPP=8         the peer's schedule (these defaults)
+#   PEER_STEPS=400 PEER_BATCH=4 PEER_SPP=8 PEER_LR=0.005   the peer's schedule (these defaults)
 #
 # The capture is the glossy fold of the demo (gpu-reflect's CPU path tracer, 96² images, 180
 # shots). gpu-reflect runs at its defaults (it stops by itself) and, for its curve, stopped after
@@ -51,5 +51,6 @@ PY
 rm -rf "$work/scene"
 "$bin" -q export "$cap" --estimate "$work/start" --mitsuba "$work/scene"
 "$py" benches/mitsuba/peer.py "$work/scene" "$cap" --mask "$work/mask.npy" \
-  --steps "${PEER_STEPS:-400}" --batch "${PEER_BATCH:-4}" --spp "${PEER_SPP:-8}" --out "$work/peer.csv"
+  --steps "${PEER_STEPS:-400}" --batch "${PEER_BATCH:-4}" --spp "${PEER_SPP:-8}" --lr "${PEER_LR:-0.005}" \
+  --out "$work/peer.csv"
 "$py" benches/mitsuba/summarise.py "$work"

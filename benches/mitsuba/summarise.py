@@ -35,10 +35,15 @@ def main():
         ours.append({"run": k, "iterations": its, "seconds": int(ms) / 1000, "rho_d_rmse": float(np.sqrt(((rd - truth)[mask] ** 2).mean()))})
     peer = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(open(f"{work}/peer.csv"))]
     final = peer[-1]
+    best = min(peer, key=lambda p: p["rho_d_rmse"])
     default = next(o for o in ours if o["run"] == "default")
     reach = min((o["seconds"] for o in ours if o["rho_d_rmse"] <= final["rho_d_rmse"]), default=None)
+    reach_best = min((o["seconds"] for o in ours if o["rho_d_rmse"] <= best["rho_d_rmse"]), default=None)
     summary = {
         "peer": {"steps": int(final["step"]), "seconds": final["seconds"], "rho_d_rmse": final["rho_d_rmse"]},
+        "peer_best": {"step": int(best["step"]), "seconds": best["seconds"], "rho_d_rmse": best["rho_d_rmse"]},
+        "reach_peer_best_seconds": reach_best,
+        "reach_best_ratio": reach_best / best["seconds"] if reach_best else None,
         "gpu_reflect_default": default,
         "gpu_reflect_runs": ours,
         "reach_peer_final_seconds": reach,
