@@ -325,12 +325,13 @@ fn write_relit(
 ) -> Result<Vec<crate::html::RelitRow>> {
     const TAGS: [&str; 3] = ["local", "radiosity", "photon"];
     let shown: Vec<usize> = (0..list.shots.len()).step_by(4).collect();
-    let eight_bit = |j: usize| image_io::auto_exposure(&real[j]) * 255.0;
+    // Each shown shot's preview exposure, once (it sorts the image's pixels).
+    let exposure: Vec<f32> = shown.iter().map(|&j| image_io::auto_exposure(&real[j])).collect();
     let mut iii: Vec<f32> = Vec::new();
-    for &j in &shown {
+    for (&j, e) in shown.iter().zip(&exposure) {
         for (r, s) in real[j].pixels.iter().zip(&relit[2][j].pixels) {
             if r.iter().any(|&v| v > 0.0) {
-                iii.push(((0..3).map(|c| s[c] - r[c]).sum::<f32>() / 3.0 * eight_bit(j)).abs());
+                iii.push(plot::signed_difference(*r, *s, e * 255.0).abs());
             }
         }
     }
@@ -346,16 +347,15 @@ fn write_relit(
         .map_err(|e| Error::invalid(&scale_path, e.to_string()))?;
     image_io::write_png(&scale_path, image::DynamicImage::ImageRgb8(bar))?;
     let mut rows = Vec::new();
-    for &j in &shown {
+    for (&j, &exposure) in shown.iter().zip(&exposure) {
         let stem = Path::new(&list.shots[j].image)
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let exposure = image_io::auto_exposure(&real[j]);
         image_io::write_srgb_png(&dir.join(format!("{stem}_real.png")), &real[j], exposure)?;
         for (k, tag) in TAGS.iter().enumerate() {
             image_io::write_srgb_png(&dir.join(format!("{stem}_{tag}.png")), &relit[k][j], exposure)?;
-            let diff = plot::signed_image(&real[j], &relit[k][j], eight_bit(j), limit as f32);
+            let diff = plot::signed_image(&real[j], &relit[k][j], exposure * 255.0, limit as f32);
             image_io::write_png(
                 &dir.join(format!("{stem}_{tag}_diff.png")),
                 image::DynamicImage::ImageRgb8(diff),

@@ -18,7 +18,8 @@ figure{display:inline-block;margin:6px;text-align:center;vertical-align:top}\
 figure img{image-rendering:pixelated}\
 figcaption{font-size:.9em;color:#555;max-width:560px}.relit img{width:144px;image-rendering:pixelated}";
 
-fn escape(s: &str) -> String {
+/// `s` with the characters HTML and XML reserve replaced by their entities.
+pub(crate) fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 

@@ -8,6 +8,7 @@ use crate::camera::Frame;
 use crate::capture::{Capture, Emitter};
 use crate::error::{Error, Result};
 use crate::fsutil::write_atomic;
+use crate::html::escape;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::Path;
@@ -103,10 +104,6 @@ fn emitter(e: &Emitter) -> String {
         ),
     };
     format!("<scene version=\"3.0.0\">\n  {body}\n</scene>\n")
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
 fn bitmap(name: &str, file: &str) -> String {

@@ -345,23 +345,6 @@ pub fn fill_specular(
             m.borrowed_from.map_or(String::new(), |b| format!(", lobe of {b}"))
         );
     }
-    // Whether a fully estimated texel's observations reject its material's lobe for its own.
-    let tests: Vec<Option<OwnTest>> = (0..maps.texels.len())
-        .into_par_iter()
-        .map(|t| {
-            let c = of[t].filter(|_| status[t] == Status::Full)?;
-            let p = &maps.texels[t];
-            let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha.max(MIN_ALPHA));
-            let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
-            let near = (opts.classify.specular_tan * p.alpha.max(opts.alpha_guess)).powi(2);
-            Some(OwnTest {
-                highlights: terms.iter().filter(|x| x.geometry.tan2 <= near).count(),
-                own: lobe_sse(&terms, p.rho_s, p.alpha),
-                shared: lobe_sse(&terms, rho_s, alpha),
-                n: terms.len(),
-            })
-        })
-        .collect();
     let own_lobe = maps
         .texels
         .par_iter_mut()
@@ -369,11 +352,21 @@ pub fn fill_specular(
         .map(|(t, p)| {
             let Some(c) = of[t] else { return false };
             let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha.max(MIN_ALPHA));
-            if let Some(test) = &tests[t] {
+            if status[t] == Status::Full {
+                // A texel's own lobe stands only where its observations reject its material's: two
+                // parameters fitted to a handful of observations otherwise follow their noise.
+                let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
+                let near = (opts.classify.specular_tan * p.alpha.max(opts.alpha_guess)).powi(2);
+                let highlights = terms.iter().filter(|x| x.geometry.tan2 <= near).count();
+                let own = lobe_sse(&terms, p.rho_s, p.alpha);
+                let shared = lobe_sse(&terms, rho_s, alpha);
                 // With hysteresis: a texel that kept its own lobe keeps it down to half the F
                 // threshold, so that an F statistic near it cannot switch the texel every pass.
                 let min_f = if own_before(t) { 0.5 * MIN_SPECULAR_F } else { MIN_SPECULAR_F };
-                if p.rho_s > 0.0 && test.highlights >= MIN_OWN_HIGHLIGHTS && test.f() >= min_f {
+                if p.rho_s > 0.0
+                    && highlights >= MIN_OWN_HIGHLIGHTS
+                    && f_statistic(shared, own, terms.len()) >= min_f
+                {
                     return true;
                 }
             }
@@ -392,25 +385,6 @@ pub fn fill_specular(
         })
         .collect();
     Filled { evals: evals.iter().map(|e| *e as u64).sum(), materials, own_lobe }
-}
-
-/// One fully estimated texel's own lobe against its material's: the squared errors of its
-/// observations under each, how many there are, and how many lie near the mirror direction.
-struct OwnTest {
-    own: f64,
-    shared: f64,
-    n: usize,
-    highlights: usize,
-}
-
-impl OwnTest {
-    /// The F statistic of the own lobe's two parameters against the material's.
-    fn f(&self) -> f64 {
-        if self.shared <= self.own {
-            return 0.0;
-        }
-        f_statistic(self.shared, self.own, self.n)
-    }
 }
 
 /// What [`fill_specular`] did.

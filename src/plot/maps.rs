@@ -196,8 +196,13 @@ pub fn category_figure(
     })
 }
 
-/// The signed difference `synthetic − real` per pixel (mean of the channels, times `scale`) as a
-/// diverging image over ±`limit`; pixels dark in both are background (light grey).
+/// The signed difference `synthetic − real` of one pixel: the mean of its channels, times `scale`.
+pub fn signed_difference(real: [f32; 3], synthetic: [f32; 3], scale: f32) -> f32 {
+    (0..3).map(|c| synthetic[c] - real[c]).sum::<f32>() / 3.0 * scale
+}
+
+/// [`signed_difference`] per pixel as a diverging image over ±`limit`; pixels dark in both are
+/// background (light grey).
 pub fn signed_image(
     real: &crate::capture::image_io::RgbImage,
     synthetic: &crate::capture::image_io::RgbImage,
@@ -209,7 +214,7 @@ pub fn signed_image(
         dst.0 = if r.iter().chain(s).all(|&v| v <= 0.0) {
             NO_SURFACE
         } else {
-            let d = (0..3).map(|c| s[c] - r[c]).sum::<f32>() / 3.0 * scale;
+            let d = signed_difference(*r, *s, scale);
             Gradient::Diverging.at(0.5 + (d / (2.0 * limit.max(1e-12))) as f64)
         };
     }

@@ -6,7 +6,8 @@
 mod maps;
 
 pub use maps::{
-    category_figure, colour_figure, diverging_bar, scalar_figure, signed_image, Category, Gradient,
+    category_figure, colour_figure, diverging_bar, scalar_figure, signed_difference, signed_image, Category,
+    Gradient,
 };
 
 use crate::error::{Error, Result};
