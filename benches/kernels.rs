@@ -50,6 +50,10 @@ fn kernels(c: &mut Criterion) {
     g.bench_function("trace_rays/200k incoherent, 51k triangles", |b| {
         b.iter(|| tracer.trace(&gpu, &sphere_gpu, &rays).expect("trace"))
     });
+    // The machine's own yardstick: the same rays through the same BVH on the CPU, every core.
+    g.bench_function("trace_rays/CPU reference (rayon), the same rays", |b| {
+        b.iter(|| sphere.bvh.trace_rays(&rays))
+    });
 
     let photons = PhotonTracer::new(&gpu).expect("kernel");
     let opts = PhotonOptions { photons: 500_000, seed: 1, ..Default::default() };

@@ -53,6 +53,20 @@ pub struct KernelReport {
     pub texels: usize,
     /// Photon paths per second over the whole pass.
     pub photons_per_s: f64,
+    /// The same rays through the same BVH on the CPU (`Bvh::trace_rays`, rayon on every core):
+    /// the machine's own yardstick, so that a ratio means the same on every machine.
+    pub cpu_rays_per_s: f64,
+    /// Rays whose closest triangle differs between the adapter and the CPU reference.
+    pub rays_disagreeing: usize,
+    /// The same photon paths traced on the CPU (`cpu::trace_photons`, rayon on every core),
+    /// without the grid.
+    pub cpu_photons_per_s: f64,
+    /// Photons the CPU reference stored (the adapter's count is `stored`).
+    pub cpu_stored: u64,
+    /// Photon paths per second of the adapter's tracing alone (the pass above without its grids).
+    pub trace_photons_per_s: f64,
+    /// Threads the CPU references ran on.
+    pub cpu_threads: usize,
 }
 
 impl std::fmt::Display for KernelReport {
@@ -75,6 +89,23 @@ impl std::fmt::Display for KernelReport {
             self.texels,
             self.gather_s,
             self.photons_per_s / 1e6
+        )?;
+        writeln!(
+            f,
+            "CPU reference on {} threads (rayon, the same BVH and rays): {:.2} M rays/s, so the adapter runs at {:.2}× it; {} of {} closest hits differ",
+            self.cpu_threads,
+            self.cpu_rays_per_s / 1e6,
+            self.rays_per_s / self.cpu_rays_per_s,
+            self.rays_disagreeing,
+            self.rays
+        )?;
+        writeln!(
+            f,
+            "CPU reference, the same photon paths: {:.2} M paths/s ({} stored); the adapter's tracing alone {:.2} M paths/s, {:.2}× it",
+            self.cpu_photons_per_s / 1e6,
+            self.cpu_stored,
+            self.trace_photons_per_s / 1e6,
+            self.trace_photons_per_s / self.cpu_photons_per_s
         )
     }
 }
@@ -95,8 +126,12 @@ pub fn kernels(gpu: &GpuContext, photons: u32, rays: u32) -> Result<KernelReport
     let tracer = RayTracer::new(gpu)?;
     tracer.trace(gpu, &sphere_gpu, &batch[..batch.len().min(1000)])?; // warm-up
     let t = Instant::now();
-    tracer.trace(gpu, &sphere_gpu, &batch)?;
+    let hits = tracer.trace(gpu, &sphere_gpu, &batch)?;
     let rays_per_s = rays as f64 / t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let cpu_hits = sphere.bvh.trace_rays(&batch);
+    let cpu_rays_per_s = rays as f64 / t.elapsed().as_secs_f64();
+    let rays_disagreeing = hits.iter().zip(&cpu_hits).filter(|(a, b)| a.tri != b.tri).count();
 
     // Photons: the glossy fold at 256×256 texels.
     let fold = Scene::new(synth::fold(0.2, 32, 256), 256, 256);
@@ -115,6 +150,8 @@ pub fn kernels(gpu: &GpuContext, photons: u32, rays: u32) -> Result<KernelReport
     let t = Instant::now();
     gatherer.gather(gpu, &map, &qbuf, queries.len() as u32, &params)?;
     let gather_s = t.elapsed().as_secs_f64();
+    let trace_photons_per_s = photons as f64 / map.trace_s;
+    let (cpu_photons_per_s, cpu_stored) = cpu_photon_pass(&fold, &maps, &light, &opts);
     Ok(KernelReport {
         adapter: gpu.describe(),
         triangles: sphere.mesh.triangles.len(),
@@ -127,7 +164,37 @@ pub fn kernels(gpu: &GpuContext, photons: u32, rays: u32) -> Result<KernelReport
         gather_s,
         texels: fold.atlas.covered(),
         photons_per_s: photons as f64 / (trace_and_grid_s + gather_s),
+        cpu_rays_per_s,
+        rays_disagreeing,
+        cpu_photons_per_s,
+        cpu_stored,
+        trace_photons_per_s,
+        cpu_threads: rayon::current_num_threads(),
     })
+}
+
+/// The photon pass of [`kernels`] on the CPU reference, in blocks of paths traced in parallel
+/// (a path's random numbers depend only on its index, so the paths are the adapter's): paths per
+/// second and photons stored.
+fn cpu_photon_pass(
+    scene: &Scene,
+    maps: &ParamMaps,
+    light: &crate::capture::Emitter,
+    opts: &PhotonOptions,
+) -> (f64, u64) {
+    use rayon::prelude::*;
+    const BLOCK: u32 = 4096;
+    let t = Instant::now();
+    let stored: usize = (0..opts.photons.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            let first = b * BLOCK;
+            let count = BLOCK.min(opts.photons - first);
+            let p = crate::gpu::photons::photon_params(scene, light, opts, first, count, u32::MAX);
+            crate::cpu::trace_photons::trace_photons(&scene.bvh, &maps.texels, &p).0.len()
+        })
+        .sum();
+    (opts.photons as f64 / t.elapsed().as_secs_f64(), stored as u64)
 }
 
 /// The workload of `bench` (defaults: the paper's scale).

@@ -97,3 +97,20 @@ fn gpu_traversal_matches_cpu_on_100k_rays_per_mesh() {
     }
     assert!(big >= 50_000, "largest mesh has only {big} triangles");
 }
+
+/// `bench`'s yardstick must time the adapter's own work: the same rays (their closest hits agree)
+/// and the same photon paths (the same photons stored).
+#[test]
+fn bench_yardstick_runs_the_same_work_on_the_cpu() {
+    let gpu = common::gpu();
+    let k = gpu_reflect::bench::kernels(&gpu, 40_000, 20_000).unwrap();
+    assert!(
+        k.rays_disagreeing * 1000 <= k.rays as usize,
+        "{} of {} rays disagree",
+        k.rays_disagreeing,
+        k.rays
+    );
+    assert!(k.stored > 1000, "only {} photons stored; the check would prove little", k.stored);
+    assert_eq!(k.cpu_stored, k.stored, "the CPU reference traced other paths than the adapter");
+    assert!(k.cpu_rays_per_s > 0.0 && k.cpu_photons_per_s > 0.0 && k.cpu_threads >= 1);
+}
