@@ -279,6 +279,7 @@ pub fn run(
         LightChoice::Plan => {
             let p = plan::plan(scene, capture, &geo, &candidates, &opts.plan);
             progress(&p.summary());
+            p.advice_lines().iter().for_each(|l| progress(l));
             (p.lights.clone(), Some(p))
         }
         LightChoice::All => (candidates.clone(), None),

@@ -84,6 +84,13 @@ fn estimate_body(html: &mut String, report: &Report, prefix: &str) {
         html.push_str("<h2>Measurability (Fig. 4d)</h2><div class=\"maps\">");
         figure(html, &format!("{prefix}measurability.png"), &plan.summary());
         html.push_str("</div>");
+        if let Some((head, regions)) = plan.advice_lines().split_first() {
+            html.push_str(&format!("<h3>Where the rig runs out</h3><p>{}</p><ul>", escape(head)));
+            for r in regions {
+                html.push_str(&format!("<li>{}</li>", escape(r.trim())));
+            }
+            html.push_str("</ul>");
+        }
     }
 }
 

@@ -814,6 +814,7 @@ fn run() -> Result<()> {
             } else {
                 println!("{}", p.summary());
                 println!("lights: {:?}", p.lights);
+                p.advice_lines().iter().for_each(|l| println!("{l}"));
             }
             if let Some(out) = out {
                 gpu_reflect::fsutil::write_atomic(&out, serde_json::to_string_pretty(&p)?.as_bytes())?;

@@ -2,6 +2,8 @@
 //! lights so that nearly every visible texel has ≥ 1 diffuse-only (T_diff) and ≥ 2 specular
 //! (T_spec) observations — a greedy multi-cover of the texels.
 
+pub mod advice;
+
 use crate::capture::Capture;
 use crate::observe::{classify, Class, ClassifyOptions, Geometry};
 use crate::scene::Scene;
@@ -47,6 +49,9 @@ pub struct Plan {
     pub measurable_specular: f64,
     /// The same two figures with every candidate light.
     pub measurable_all: [f64; 2],
+    /// Where even every candidate light leaves texels unmeasurable, grouped by the way they
+    /// face, each with a station that would measure them (largest first).
+    pub unmeasurable: Vec<advice::Region>,
     /// Per texel: (T_diff, T_spec) counts under the selected lights (saturating).
     #[serde(skip)]
     pub counts: Vec<(u8, u8)>,
@@ -187,7 +192,9 @@ pub fn plan(
     let totals = sum(&picked);
     let (md, ms) = measurability(&totals, &visible);
     let all: Vec<usize> = (0..counts.len()).collect();
-    let (ad, as_) = measurability(&sum(&all), &visible);
+    let all_totals = sum(&all);
+    let (ad, as_) = measurability(&all_totals, &visible);
+    let unmeasurable = advice::unmeasurable(scene, geo, &all_totals, opts.alpha, &opts.classify);
     Plan {
         lights: picked.iter().map(|&k| counts[k].0).collect(),
         diffuse_lights: diffuse.len(),
@@ -195,6 +202,7 @@ pub fn plan(
         measurable_diffuse: md,
         measurable_specular: ms,
         measurable_all: [ad, as_],
+        unmeasurable,
         counts: totals.iter().map(|t| (t.0.min(255) as u8, t.1.min(255) as u8)).collect(),
         seen: visible,
     }
@@ -233,5 +241,20 @@ impl Plan {
             self.measurable_all[0],
             self.measurable_all[1]
         )
+    }
+
+    /// Lines naming the regions no candidate light can measure and the stations that would,
+    /// empty when there are none.
+    pub fn advice_lines(&self) -> Vec<String> {
+        if self.unmeasurable.is_empty() {
+            return Vec::new();
+        }
+        let texels: usize = self.unmeasurable.iter().map(|r| r.texels).sum();
+        let mut lines = vec![format!(
+            "unmeasurable with every candidate light (fewer than {NEED_DIFFUSE} diffuse-only and {NEED_SPECULAR} specular observations): {texels} texels in {} regions; their ρs and α can only be borrowed from their material or interpolated",
+            self.unmeasurable.len()
+        )];
+        lines.extend(self.unmeasurable.iter().map(|r| format!("  {}", r.describe())));
+        lines
     }
 }
