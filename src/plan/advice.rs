@@ -142,7 +142,7 @@ pub fn unmeasurable(
         .filter(|(g, _)| g.len() as f64 >= min)
         .map(|(g, (label, _))| region(scene, geo, all, g, label, covered, distance, alpha, opts))
         .collect();
-    regions.sort_by(|a, b| b.texels.cmp(&a.texels));
+    regions.sort_by_key(|r| std::cmp::Reverse(r.texels));
     regions.truncate(MAX_REGIONS);
     regions
 }
