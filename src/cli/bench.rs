@@ -1,0 +1,122 @@
+//! `gpu-reflect bench`: Time the paper-scale workload (Method III on a concave, non-uniform scene:
+//! 256² texels, 10 planned lights, 2 M photon paths per light and pass, 50 iterations) with a
+//! breakdown per stage, then the kernels (rays/s, one photon pass).
+
+use super::{fraction_or_zero, positive_count, weight};
+use anyhow::Result;
+use gpu_reflect::gpu::{AdapterChoice, GpuContext};
+
+/// Its flags.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Built-in scene of the workload.
+    #[arg(long, default_value = "pig")]
+    pub scene: String,
+    /// Texels per side.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
+    pub size: u32,
+    /// Lights the planner selects.
+    #[arg(long, default_value_t = 10, value_parser = positive_count)]
+    pub lights: usize,
+    /// Photon paths per light and pass.
+    #[arg(long, default_value_t = 2_000_000)]
+    pub photons: u32,
+    /// Method III iterations.
+    #[arg(long, default_value_t = 50, value_parser = positive_count)]
+    pub iterations: usize,
+    /// Parts per photon map, kept and re-weighted.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..))]
+    pub parts: u32,
+    /// Re-trace a part when its re-weighting's effective sample size falls below this
+    /// fraction of its photons; 0 re-traces one part every iteration, in turn.
+    #[arg(long, default_value_t = 0.9, value_parser = fraction_or_zero)]
+    pub retrace_ess: f32,
+    /// Least weight of each new gather in the running average (optimised run).
+    #[arg(long, default_value_t = 0.2, value_parser = weight)]
+    pub min_weight: f32,
+    /// Also run the unoptimised path (every photon re-traced every iteration).
+    #[arg(long)]
+    pub baseline: bool,
+    /// Image side of the synthetic capture, pixels.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
+    pub image: u32,
+    /// Path-tracing samples per pixel of the synthetic capture.
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..))]
+    pub spp: u32,
+    /// Seed of the synthetic capture's image noise only (the estimate's own seed stays):
+    /// another value perturbs the inputs in their last bits, as another machine would.
+    #[arg(long, default_value_t = 11)]
+    pub synth_seed: u64,
+    /// Stop Method III once this many iterations in a row have not lowered its least
+    /// residual by more than its noise scale; 0 runs all --iterations.
+    #[arg(long, default_value_t = 5)]
+    pub stop_window: usize,
+    /// Only the kernels, not the workload.
+    #[arg(long)]
+    pub kernels_only: bool,
+    /// Incoherent rays traced against the 51k-triangle mesh.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub rays: u32,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs it and prints its output.
+pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
+    let Args {
+        scene,
+        size,
+        lights,
+        photons,
+        iterations,
+        parts,
+        retrace_ess,
+        min_weight,
+        baseline,
+        image,
+        spp,
+        synth_seed,
+        stop_window,
+        kernels_only,
+        rays,
+        json,
+    } = args;
+    let gpu = GpuContext::new(choice)?;
+    let workload = if kernels_only {
+        None
+    } else {
+        let opts = gpu_reflect::bench::WorkloadOptions {
+            scene,
+            size,
+            lights,
+            photons,
+            iterations,
+            parts,
+            retrace_ess: (retrace_ess > 0.0).then_some(retrace_ess),
+            min_weight,
+            baseline,
+            image,
+            spp,
+            synth_seed,
+            stop_window,
+        };
+        let w = gpu_reflect::bench::workload(&gpu, &opts, |line| {
+            if !json {
+                eprintln!("{line}")
+            }
+        })?;
+        if !json {
+            println!("{w}");
+        }
+        Some(w)
+    };
+    let kernels = gpu_reflect::bench::kernels(&gpu, photons, rays)?;
+    if json {
+        let all = serde_json::json!({ "workload": workload, "kernels": kernels });
+        println!("{}", serde_json::to_string_pretty(&all)?);
+    } else {
+        println!("{kernels}");
+    }
+    Ok(())
+}

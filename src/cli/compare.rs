@@ -1,0 +1,74 @@
+//! `gpu-reflect compare`: Errors of an estimate against the capture's truth maps, and its
+//! re-rendered shots against the real images (Table 1: average and variance of differences in
+//! 8-bit units).
+
+use super::{check_photons, CaptureArg};
+use anyhow::Result;
+use gpu_reflect::capture::{Capture, ShotList};
+use gpu_reflect::estimate;
+use gpu_reflect::gpu::photons::PhotonOptions;
+use gpu_reflect::gpu::{AdapterChoice, GpuContext};
+use std::path::PathBuf;
+
+/// Its flags.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub capture: CaptureArg,
+    /// Folder with diffuse.exr, specular.exr, roughness.exr (and status.png).
+    #[arg(long)]
+    pub estimate: PathBuf,
+    /// JSON with `cameras`, `lights`, `shots` (paths relative to the capture) to compare instead of all shots.
+    #[arg(long)]
+    pub shots: Option<PathBuf>,
+    /// Photon paths per light for the re-render.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub photons: u32,
+    /// Photons expected in a gather disc of the re-render (more: less noise, more blur).
+    #[arg(long, default_value_t = 64.0)]
+    pub gather: f32,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs it and prints its output.
+pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
+    let Args { capture, estimate: est, shots, photons, gather, json } = args;
+    let cap = Capture::load(capture.path("compare"))?;
+    check_photons(photons)?;
+    let list = shots.as_deref().map(ShotList::load).transpose()?;
+    let gpu = GpuContext::new(choice)?;
+    estimate::check_texture_fits(&gpu, &cap)?;
+    let popts = PhotonOptions { photons, target_count: gather, ..Default::default() };
+    let r = gpu_reflect::compare::compare(&gpu, &cap, &est, list, &popts)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        let row = |name: &str, e: &gpu_reflect::compare::ParamErrors| {
+            println!(
+                    "{:<14} {:>7} | ρd RMSE {:.4} MAE {:.4} med {:>5.1}% | ρs RMSE {:.4} med {:>5.1}% | α RMSE {:.4} med {:>5.1}%",
+                    name, e.texels, e.diffuse.rmse, e.diffuse.mae, e.diffuse.median_rel * 100.0,
+                    e.specular.rmse, e.specular.median_rel * 100.0, e.roughness.rmse, e.roughness.median_rel * 100.0
+                )
+        };
+        match &r.params_all {
+            Some(all) => {
+                row("all covered", all);
+                for (name, e) in &r.params_by_status {
+                    row(name, e);
+                }
+            }
+            None => println!("no truth maps in the capture: parameter errors skipped"),
+        }
+        let d = &r.images;
+        println!(
+            "{} shots re-rendered: average {:.3}, variance {:.3} (8-bit units), relative RMSE {:.2}%",
+            r.shots,
+            d.average,
+            d.variance,
+            d.rel_rmse * 100.0
+        );
+    }
+    Ok(())
+}

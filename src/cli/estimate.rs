@@ -1,0 +1,158 @@
+//! `gpu-reflect estimate`: Estimate ρd, ρs and α per texel (Method III by default, after Methods I
+//! and II).
+
+use super::{check_photons, fraction, parse_lights, positive_count, weight, MethodArg};
+use anyhow::Result;
+use gpu_reflect::capture::Capture;
+use gpu_reflect::estimate::{self, EstimateOptions, Method};
+use gpu_reflect::fsutil::ResultDir;
+use gpu_reflect::gpu::{AdapterChoice, GpuContext};
+use gpu_reflect::methods::materials::SpecularFill;
+use std::path::PathBuf;
+
+/// Its flags.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Capture folder.
+    pub capture: PathBuf,
+    /// Output folder (maps, status.png, previews, residuals.png, report.json). An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// local (Method I), radiosity (Method II) or photon (Method III).
+    #[arg(long, value_enum, default_value_t = MethodArg::Photon)]
+    pub method: MethodArg,
+    /// plan, all, or a comma-separated list of light indices.
+    #[arg(long, default_value = "plan")]
+    pub lights: String,
+    /// Most Method III iterations (th): it stops earlier once converged (--stop-window).
+    #[arg(long, default_value_t = 50, value_parser = positive_count)]
+    pub iterations: usize,
+    /// Stop Method III once this many iterations in a row have not lowered its least
+    /// residual by more than the residual's noise scale; 0 runs all --iterations.
+    #[arg(long, default_value_t = 5)]
+    pub stop_window: usize,
+    /// Photon paths per light (the size of each light's photon map).
+    #[arg(long, default_value_t = 1_000_000)]
+    pub photons: u32,
+    /// Parts per photon map: kept between iterations and re-weighted to the new estimate;
+    /// one part is re-traced per iteration (or, with --retrace-ess, only when re-weighting
+    /// gets noisy). 1 (the default) without --retrace-ess re-traces every path every
+    /// iteration, which at equal time averages out more photon noise (README, Benchmarks).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub parts: u32,
+    /// Keep the photon maps and re-trace a part only when its re-weighting's effective
+    /// sample size falls below this fraction of its photons (e.g. 0.9).
+    #[arg(long, value_parser = fraction)]
+    pub retrace_ess: Option<f32>,
+    /// Least weight of each new gather in the running average of indirect light (1: the
+    /// latest map only).
+    #[arg(long, default_value_t = 0.2, value_parser = weight)]
+    pub min_weight: f32,
+    /// How texels without ≥ 2 specular observations of their own get ρs and α: materials
+    /// (the lobe fitted to all texels of like diffuse colour) or rows (interpolated along
+    /// texel rows and columns of the chart, the paper's way).
+    #[arg(long, value_enum, default_value_t = SpecularFill::Materials)]
+    pub specular_fill: SpecularFill,
+    /// Seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u32,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs it and prints its output.
+pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
+    let Args {
+        capture,
+        out,
+        method,
+        lights,
+        iterations,
+        stop_window,
+        photons,
+        parts,
+        retrace_ess,
+        min_weight,
+        specular_fill,
+        seed,
+        json,
+    } = args;
+    let cap = Capture::load(&capture)?;
+    check_photons(photons)?;
+    // The result is written beside --out and replaces it whole only when complete.
+    let result = ResultDir::begin(&out)?;
+    let gpu = GpuContext::new(choice)?;
+    estimate::check_texture_fits(&gpu, &cap)?;
+    let scene = estimate::load_scene(&cap)?;
+    let mut opts = EstimateOptions {
+        method: match method {
+            MethodArg::Local => Method::Local,
+            MethodArg::Radiosity => Method::Radiosity,
+            MethodArg::Photon => Method::Photon,
+        },
+        lights: parse_lights(&lights)?,
+        ..Default::default()
+    };
+    opts.photon.iterations = iterations;
+    opts.photon.stop_window = stop_window;
+    opts.photon.photons.photons = photons;
+    opts.photon.parts = parts;
+    opts.photon.retrace_ess = retrace_ess;
+    opts.photon.min_weight = min_weight;
+    opts.photon.photons.seed = seed;
+    opts.photon.photons = opts.photon.photons.clone().within(gpu.max_device_bytes);
+    if let Some(cap) = gpu.max_device_bytes {
+        if opts.photon.keep_bytes > cap / 4 {
+            log::warn!(
+                    "device-memory cap {} MiB: kept photon maps are limited to {} MiB (the rest are re-traced every iteration)",
+                    cap >> 20,
+                    (cap / 4) >> 20
+                );
+            opts.photon.keep_bytes = cap / 4;
+        }
+    }
+    opts.fit.specular_fill = specular_fill;
+    let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::progress::line)?;
+    log::info!("writing the results");
+    estimate::write(result.path(), &outcome)?;
+    result.commit()?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&outcome.report)?);
+    } else {
+        let r = &outcome.report;
+        println!("lights used: {:?}", r.lights);
+        println!(
+            "residual: Method I {:.3}%{}",
+            r.residual_local * 100.0,
+            r.residual_radiosity.map(|v| format!(", Method II {:.3}%", v * 100.0)).unwrap_or_default()
+        );
+        if let Some(c) = r.chosen_iteration {
+            println!(
+                "Method III: kept iteration {} of {} (residual {:.3}%); {}",
+                c + 1,
+                r.residuals.len(),
+                r.residuals[c] * 100.0,
+                r.stopped.as_ref().map(|s| s.describe()).unwrap_or_default()
+            );
+        }
+        let s = &r.status;
+        println!(
+            "texels: {} fully estimated, {} specular interpolated, {} unobserved, {} uncovered",
+            s.full, s.diffuse_only, s.unobserved, s.uncovered
+        );
+        if !r.materials.is_empty() {
+            println!("materials (ρd → ρs, α; texels):");
+            for (k, m) in r.materials.iter().enumerate() {
+                let [r0, g0, b0] = m.rho_d;
+                let from = m.borrowed_from.map(|k| format!(" (lobe of material {k})")).unwrap_or_default();
+                println!(
+                    "  {k}: ({r0:.3}, {g0:.3}, {b0:.3}) → {:.3}, {:.3}; {}{from}",
+                    m.rho_s, m.alpha, m.texels
+                );
+            }
+        }
+        println!("wrote {}", out.display());
+    }
+    Ok(())
+}

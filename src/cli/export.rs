@@ -1,0 +1,68 @@
+//! `gpu-reflect export`: Export the mesh and an estimate's maps as a glTF 2.0 binary with a PBR
+//! material (baseColor = ρd, roughness fitted from α, KHR_materials_specular from ρs).
+
+use super::CaptureArg;
+use anyhow::Result;
+use gpu_reflect::capture::Capture;
+use gpu_reflect::fsutil::ResultDir;
+use std::path::PathBuf;
+
+/// Its flags.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub capture: CaptureArg,
+    /// Folder with diffuse.exr, specular.exr, roughness.exr.
+    #[arg(long)]
+    pub estimate: PathBuf,
+    /// Output .glb file (glTF 2.0 binary).
+    #[arg(long, required_unless_present = "mitsuba")]
+    pub gltf: Option<PathBuf>,
+    /// Output folder for a Mitsuba 3 scene: scene.xml (mesh, maps as bitmaps, cameras as perspective sensors, lights as point or directional emitters), the Ward BSDF as a Python plugin (ward.py) and its loader (render.py). An existing folder is replaced whole only once the new one is complete.
+    #[arg(long)]
+    pub mitsuba: Option<PathBuf>,
+    /// Print what was written as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs it and prints its output.
+pub fn run(args: Args) -> Result<()> {
+    let Args { capture, estimate, gltf, mitsuba, json } = args;
+    let cap = Capture::load(capture.path("export"))?;
+    let mut reports = serde_json::Map::new();
+    if let Some(gltf) = &gltf {
+        let report = gpu_reflect::export::export(&cap, &estimate, gltf)?;
+        if !json {
+            println!(
+                "wrote {} ({} triangles, {}×{} textures, {} bytes)",
+                gltf.display(),
+                report.triangles,
+                report.texture[0],
+                report.texture[1],
+                report.bytes
+            );
+        }
+        reports.insert("gltf".into(), serde_json::to_value(report)?);
+    }
+    if let Some(dir) = &mitsuba {
+        let result = ResultDir::begin(dir)?;
+        let report = gpu_reflect::export::mitsuba::write(&cap, &estimate, result.path())?;
+        result.commit()?;
+        if !json {
+            println!(
+                "wrote {} (Mitsuba 3: {} sensors, {} lights, {} shots; render one with: python {} --shot 0)",
+                dir.join("scene.xml").display(),
+                report.sensors,
+                report.lights,
+                report.shots,
+                dir.join("render.py").display()
+            );
+        }
+        reports.insert("mitsuba".into(), serde_json::to_value(report)?);
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&reports)?);
+    }
+    Ok(())
+}

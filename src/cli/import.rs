@@ -1,0 +1,64 @@
+//! `gpu-reflect import`: Make a capture folder from another tool's output (COLMAP).
+
+use anyhow::Result;
+use std::path::PathBuf;
+
+#[derive(clap::Subcommand)]
+pub enum From {
+    /// A COLMAP text model (cameras.txt, images.txt) of undistorted images (PINHOLE or
+    /// SIMPLE_PINHOLE cameras), with a lights file that says which light lit each image
+    /// (capture-format.md, "Importing from COLMAP"). The images are hard-linked (copied across
+    /// file systems) and everything written is read back before the folder appears.
+    ///
+    /// Example: gpu-reflect import colmap sparse/0 --images photos --lights lights.json --mesh scan_uv.obj --out ball
+    Colmap {
+        /// Folder with cameras.txt and images.txt.
+        model: PathBuf,
+        /// Folder that the images' NAMEs are relative to.
+        #[arg(long)]
+        images: PathBuf,
+        /// The lights file (JSON).
+        #[arg(long)]
+        lights: PathBuf,
+        /// Mesh with texture coordinates (OBJ or PLY; `gpu-reflect unwrap` builds them).
+        #[arg(long)]
+        mesh: PathBuf,
+        /// Capture folder to write (must not exist).
+        #[arg(long)]
+        out: PathBuf,
+        /// Texels per side of the parameter maps.
+        #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=16384))]
+        texture: u32,
+        /// Print what was written as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Its flags.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    pub from: From,
+}
+
+/// Runs it and prints its output.
+pub fn run(args: Args) -> Result<()> {
+    let Args { from: From::Colmap { model, images, lights, mesh, out, texture, json } } = args;
+    let opts = gpu_reflect::import::ColmapImport { model, images, lights, mesh, out: out.clone(), texture };
+    let r = gpu_reflect::import::import_colmap(&opts)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "wrote capture {}: {} cameras, {} shots, {} lights ({} images linked, {} copied)",
+            out.display(),
+            r.cameras,
+            r.shots,
+            r.lights,
+            r.linked,
+            r.shots - r.linked.min(r.shots)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,222 @@
+//! The command line: the global flags, one module per command (its flags as `Args`, its work
+//! and its output in `run`), and the value parsers the flags share.
+
+pub mod bench;
+pub mod compare;
+pub mod demo;
+pub mod estimate;
+pub mod export;
+pub mod import;
+pub mod info;
+pub mod plan;
+pub mod render;
+pub mod reproduce;
+pub mod synth;
+pub mod unwrap;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use gpu_reflect::estimate::LightChoice;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "gpu-reflect",
+    version,
+    about = "Per-texel reflectance by inverse global illumination rendering on the GPU",
+    after_help = "Exit codes: 0 success, 1 error (the message names the file and the problem), 2 bad command line, 130 interrupted (Ctrl-C).\nRUST_LOG=info (or -v) shows diagnostics; --json on commands that report prints machine-readable output."
+)]
+pub struct Cli {
+    /// Adapter to use (substring of its name); also GPU_REFLECT_ADAPTER or WGPU_ADAPTER_NAME.
+    #[arg(long, global = true)]
+    pub adapter: Option<String>,
+    /// Most device memory to use, in MiB, as on a smaller GPU: photon maps are traced in smaller
+    /// chunks and not kept between iterations to stay under it, and a run that cannot stops with
+    /// the figures.
+    #[arg(long, global = true, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_device_mib: Option<u64>,
+    /// Print only results and errors: no progress, no warnings.
+    #[arg(short, long, global = true)]
+    pub quiet: bool,
+    /// More diagnostics on stderr: -v info, -vv debug (RUST_LOG, when set, decides instead).
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    pub verbose: u8,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The capture folder, given first as every command takes it; `--capture DIR`, as `render`,
+/// `compare` and `export` spelled it before, still works for one release, with a warning.
+#[derive(clap::Args, Debug)]
+pub struct CaptureArg {
+    /// Capture folder (capture.json, mesh, images).
+    #[arg(value_name = "CAPTURE", required_unless_present = "capture_flag")]
+    pub capture: Option<PathBuf>,
+    /// Deprecated spelling of CAPTURE.
+    #[arg(long = "capture", value_name = "DIR", hide = true, conflicts_with = "capture")]
+    pub capture_flag: Option<PathBuf>,
+}
+
+impl CaptureArg {
+    /// The folder, warning once when it came as `--capture`.
+    pub fn path(self, command: &str) -> PathBuf {
+        match (self.capture, self.capture_flag) {
+            (Some(dir), _) => dir,
+            (None, Some(dir)) => {
+                log::warn!(
+                    "`--capture DIR` is deprecated and goes in the next release: give the capture first, as every command takes it (gpu-reflect {command} {} ...)",
+                    dir.display()
+                );
+                dir
+            }
+            (None, None) => unreachable!("clap requires CAPTURE or --capture"),
+        }
+    }
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Print the adapter, driver, backend, device type and the limits gpu-reflect relies on.
+    ///
+    /// Example: gpu-reflect info
+    Info(info::Args),
+    /// Print a shell completion script (bash, zsh, fish, elvish, powershell).
+    ///
+    /// Example: gpu-reflect completions bash > /etc/bash_completion.d/gpu-reflect
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Render every shot of a capture (or of a shot list) with given parameter maps.
+    ///
+    /// Example: gpu-reflect render demo-out/capture --params demo-out/capture/truth --out relit
+    Render(render::Args),
+    /// The main job on a built-in capture: synthesise the glossy fold (CPU path tracer), plan the lights, estimate ρd, ρs and α with Methods I, II and III, relight each estimate under held-out lights and compare (Table 1).
+    ///
+    /// Writes OUT/report.html (maps, residual curve, relit images and their differences), report.json, the capture, estimate/ and model.glb.
+    ///
+    /// Example: gpu-reflect demo --out demo-out
+    Demo(demo::Args),
+    /// Run the demo's study (synthesise, plan, Methods I–III, held-out relighting) on every
+    /// built-in scene and write Table 1 for all of them (OUT/table1.md, OUT/<scene>/...).
+    ///
+    /// Example: gpu-reflect reproduce --out study --scenes fold-glossy,duck
+    Reproduce(reproduce::Args),
+    /// Make a capture folder from another tool's output (COLMAP).
+    ///
+    /// Example: gpu-reflect import colmap sparse/0 --images photos --lights lights.json --mesh scan_uv.obj --out ball
+    Import(import::Args),
+    /// Build a UV atlas for a mesh without one (OBJ or PLY in, OBJ out), packed for the
+    /// texture size estimation will use, with a gutter so no texel is shared by two charts.
+    ///
+    /// Example: gpu-reflect unwrap scan.ply --out scan_uv.obj --size 256
+    Unwrap(unwrap::Args),
+    /// Write a synthetic capture set of a built-in scene (images path-traced on the CPU).
+    ///
+    /// Example: gpu-reflect synth fold-glossy --out fold
+    Synth(synth::Args),
+    /// Choose the lights from the capture's candidates so nearly every texel is measurable
+    /// (≥1 diffuse-only and ≥2 specular observations), from geometry alone; prints Fig. 4(d).
+    ///
+    /// Example: gpu-reflect plan fold --out fold-plan.json
+    Plan(plan::Args),
+    /// Estimate ρd, ρs and α per texel (Method III by default, after Methods I and II).
+    ///
+    /// Example: gpu-reflect estimate fold --out fold-est --iterations 20
+    Estimate(estimate::Args),
+    /// Errors of an estimate against the capture's truth maps, and its re-rendered shots against
+    /// the real images (Table 1: average and variance of differences in 8-bit units).
+    ///
+    /// Example: gpu-reflect compare fold --estimate fold-est --json
+    Compare(compare::Args),
+    /// Export the mesh and an estimate's maps as a glTF 2.0 binary with a PBR material
+    /// (baseColor = ρd, roughness fitted from α, KHR_materials_specular from ρs).
+    ///
+    /// Example: gpu-reflect export fold --estimate fold-est --gltf fold.glb
+    /// Example (Mitsuba 3): gpu-reflect export fold --estimate fold-est --mitsuba fold-mitsuba
+    Export(export::Args),
+    /// Time the paper-scale workload (Method III on a concave, non-uniform scene: 256² texels, 10
+    /// planned lights, 2 M photon paths per light and pass, 50 iterations) with a breakdown per
+    /// stage, then the kernels (rays/s, one photon pass).
+    ///
+    /// Example: gpu-reflect bench --baseline --json
+    /// Example (small): gpu-reflect bench --size 64 --photons 200000 --iterations 10
+    Bench(bench::Args),
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum MethodArg {
+    Local,
+    Radiosity,
+    Photon,
+}
+
+pub fn parse_lights(s: &str) -> Result<LightChoice> {
+    Ok(match s {
+        "plan" => LightChoice::Plan,
+        "all" => LightChoice::All,
+        list => LightChoice::List(
+            list.split(',')
+                .map(|x| {
+                    x.trim()
+                        .parse::<usize>()
+                        .with_context(|| format!("--lights: \"{x}\" is not a light index"))
+                })
+                .collect::<Result<_>>()?,
+        ),
+    })
+}
+
+/// A number in `lo..hi` (`lo` included when `with_lo`), for clap to refuse with the flag named.
+pub fn number_in(s: &str, lo: f32, hi: f32, with_lo: bool, what: &str) -> std::result::Result<f32, String> {
+    let v: f32 = s.parse().map_err(|e| format!("{e}"))?;
+    let above = if with_lo { v >= lo } else { v > lo };
+    if above && v < hi {
+        Ok(v)
+    } else {
+        Err(what.to_string())
+    }
+}
+
+/// A count of at least 1.
+pub fn positive_count(s: &str) -> std::result::Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(0) => Err("use 1 or more".into()),
+        Ok(v) => Ok(v),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// A number of at least 0.
+pub fn non_negative(s: &str) -> std::result::Result<f32, String> {
+    number_in(s, 0.0, f32::INFINITY, true, "use 0 or more")
+}
+
+/// A fraction strictly between 0 and 1.
+pub fn fraction(s: &str) -> std::result::Result<f32, String> {
+    number_in(s, 0.0, 1.0, false, "use a fraction between 0 and 1 (e.g. 0.9)")
+}
+
+/// A fraction below 1, or 0.
+pub fn fraction_or_zero(s: &str) -> std::result::Result<f32, String> {
+    number_in(s, 0.0, 1.0, true, "use 0, or a fraction between 0 and 1 (e.g. 0.9)")
+}
+
+/// A running-average weight in (0, 1].
+pub fn weight(s: &str) -> std::result::Result<f32, String> {
+    number_in(s, 0.0, 1.0 + f32::EPSILON, false, "use a weight above 0 and at most 1")
+}
+
+/// Most photon paths per light a command accepts: beyond it a light's photon map alone would
+/// outgrow any device's memory (about 20 GiB at one stored photon per path).
+pub const MAX_PHOTONS: u32 = 1 << 28;
+
+pub fn check_photons(photons: u32) -> Result<()> {
+    if photons == 0 || photons > MAX_PHOTONS {
+        anyhow::bail!(
+            "--photons {photons}: use 1 to {MAX_PHOTONS} photon paths per light (a map of {photons} paths could need up to {:.0} GiB of GPU memory)",
+            photons as f64 * 68.0 / (1u64 << 30) as f64
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,57 @@
+//! `gpu-reflect plan`: Choose the lights from the capture's candidates so nearly every texel is
+//! measurable (≥1 diffuse-only and ≥2 specular observations), from geometry alone; prints Fig.
+//! 4(d).
+
+use super::positive_count;
+use anyhow::Result;
+use gpu_reflect::capture::Capture;
+use gpu_reflect::estimate;
+use gpu_reflect::gpu::{AdapterChoice, GpuContext};
+use gpu_reflect::observe::Geometry;
+use gpu_reflect::plan::PlanOptions;
+use std::path::PathBuf;
+
+/// Its flags.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Capture folder.
+    pub capture: PathBuf,
+    /// Write the plan as JSON here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Roughness assumed when classifying observations.
+    #[arg(long, default_value_t = 0.15)]
+    pub alpha: f32,
+    /// Most lights to select.
+    #[arg(long, default_value_t = 16, value_parser = positive_count)]
+    pub max_lights: usize,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs it and prints its output.
+pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
+    let Args { capture, out, alpha, max_lights, json } = args;
+    let cap = Capture::load(&capture)?;
+    let gpu = GpuContext::new(choice)?;
+    estimate::check_texture_fits(&gpu, &cap)?;
+    let scene = estimate::load_scene(&cap)?;
+    let tracer = gpu_reflect::gpu::trace_rays::RayTracer::new(&gpu)?;
+    let scene_gpu = gpu_reflect::gpu::scene::SceneGpu::new(&gpu, &scene)?;
+    let candidates = estimate::shot_lights(&cap);
+    let geo = Geometry::build(&gpu, &tracer, &scene, &scene_gpu, &cap, &candidates)?;
+    let opts = PlanOptions { alpha, max_lights, ..Default::default() };
+    let p = gpu_reflect::plan::plan(&scene, &cap, &geo, &candidates, &opts);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&p)?);
+    } else {
+        println!("{}", p.summary());
+        println!("lights: {:?}", p.lights);
+        p.advice_lines().iter().for_each(|l| println!("{l}"));
+    }
+    if let Some(out) = out {
+        gpu_reflect::fsutil::write_atomic(&out, serde_json::to_string_pretty(&p)?.as_bytes())?;
+    }
+    Ok(())
+}

@@ -1,0 +1,83 @@
+//! `gpu-reflect render`: Render every shot of a capture (or of a shot list) with given parameter
+//! maps.
+
+use super::{check_photons, CaptureArg};
+use anyhow::{Context, Result};
+use gpu_reflect::capture::{image_io, Capture, ShotList};
+use gpu_reflect::estimate;
+use gpu_reflect::fsutil::ResultDir;
+use gpu_reflect::gpu::photons::PhotonOptions;
+use gpu_reflect::gpu::{AdapterChoice, GpuContext};
+use gpu_reflect::maps::ParamMaps;
+use gpu_reflect::render::{Light, Renderer};
+use std::path::PathBuf;
+
+/// Its flags.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub capture: CaptureArg,
+    /// Folder with diffuse.exr, specular.exr, roughness.exr.
+    #[arg(long)]
+    pub params: PathBuf,
+    /// Output folder. An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// JSON with `cameras`, `lights`, `shots` to render instead of the capture's shots.
+    #[arg(long)]
+    pub shots: Option<PathBuf>,
+    /// Photon paths per light.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub photons: u32,
+    /// Photons expected in a gather disc (the radius follows): more is less noise and more
+    /// blur of the indirect light.
+    #[arg(long, default_value_t = 64.0)]
+    pub gather: f32,
+    /// Seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u32,
+    /// Direct light only (no photon map).
+    #[arg(long)]
+    pub direct_only: bool,
+}
+
+/// Runs it and prints its output.
+pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
+    let Args { capture, params, out, shots, photons, gather, seed, direct_only } = args;
+    let cap = Capture::load(capture.path("render"))?;
+    let result = ResultDir::begin(&out)?;
+    let gpu = GpuContext::new(choice)?;
+    estimate::check_texture_fits(&gpu, &cap)?;
+    check_photons(photons)?;
+    let scene = estimate::load_scene(&cap)?;
+    let tex = cap.desc.texture;
+    let maps = ParamMaps::load(&params, tex.width, tex.height)?;
+    let list = match &shots {
+        Some(f) => ShotList::load(f)?,
+        None => cap.shot_list(),
+    };
+    let renderer = Renderer::new(&gpu)?;
+    let opts = PhotonOptions { photons, seed, target_count: gather, ..Default::default() }
+        .within(gpu.max_device_bytes);
+    let mode = if direct_only { Light::Direct } else { Light::Global };
+    let images = renderer.render_shots(
+        &gpu,
+        &scene,
+        &maps,
+        &list,
+        mode,
+        &opts,
+        gpu_reflect::progress::counter("rendering shot"),
+    )?;
+    for (shot, img) in list.shots.iter().zip(&images) {
+        let name = std::path::Path::new(&shot.image)
+            .file_name()
+            .with_context(|| format!("shot image \"{}\" has no file name", shot.image))?;
+        let exr = result.path().join(name).with_extension("exr");
+        image_io::write_rgb_exr(&exr, img)?;
+        image_io::write_srgb_png(&exr.with_extension("png"), img, image_io::auto_exposure(img))?;
+    }
+    result.commit()?;
+    println!("wrote {} images to {}", images.len(), out.display());
+    Ok(())
+}

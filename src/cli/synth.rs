@@ -1,0 +1,51 @@
+//! `gpu-reflect synth`: Write a synthetic capture set of a built-in scene (images path-traced on
+//! the CPU).
+
+use super::non_negative;
+use anyhow::Result;
+use gpu_reflect::fsutil::ResultDir;
+use std::path::PathBuf;
+
+/// Its flags.
+#[derive(clap::Args)]
+pub struct Args {
+    /// fold-diffuse, fold-glossy, corner, box (15 patches), duck, pig, or the real-capture look-alikes ball and ball-directional.
+    pub scene: String,
+    /// Output folder. An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Texels per side.
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+    pub size: u32,
+    /// Image size in pixels.
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+    pub image: u32,
+    /// Path-tracing samples per pixel.
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+    pub spp: u32,
+    /// Relative Gaussian noise per pixel.
+    #[arg(long, default_value_t = 0.0, value_parser = non_negative)]
+    pub noise: f32,
+    /// Write PNG images instead of EXR: 8 (sRGB curve) or 16 (linear); lights are scaled so
+    /// the brightest pixel fits [0, 1].
+    #[arg(long)]
+    pub png: Option<u8>,
+}
+
+/// Runs it and prints its output.
+pub fn run(args: Args) -> Result<()> {
+    let Args { scene, out, size, image, spp, noise, png } = args;
+    let images = match png {
+        None => gpu_reflect::synth::ImageKind::Exr,
+        Some(8) => gpu_reflect::synth::ImageKind::Png8,
+        Some(16) => gpu_reflect::synth::ImageKind::Png16,
+        Some(b) => anyhow::bail!("--png {b}: use 8 (sRGB) or 16 (linear)"),
+    };
+    let opts =
+        gpu_reflect::synth::SynthOptions { size, image, spp, noise, seed: 1, images, ..Default::default() };
+    let result = ResultDir::begin(&out)?;
+    gpu_reflect::synth::write_capture(&scene, result.path(), &opts, gpu_reflect::progress::counter("shot"))?;
+    result.commit()?;
+    println!("wrote capture set {}", out.display());
+    Ok(())
+}

@@ -1,0 +1,44 @@
+//! `gpu-reflect unwrap`: Build a UV atlas for a mesh without one (OBJ or PLY in, OBJ out), packed
+//! for the texture size estimation will use, with a gutter so no texel is shared by two charts.
+
+use anyhow::Result;
+use std::path::PathBuf;
+
+/// Its flags.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Mesh to unwrap (OBJ or PLY; its own UVs, if any, are replaced).
+    pub mesh: PathBuf,
+    /// Output OBJ with the atlas.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Texels per side of the parameter maps (capture.json "texture").
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(8..=16384))]
+    pub size: u32,
+    /// Empty texels between charts.
+    #[arg(long, default_value_t = 2)]
+    pub padding: u32,
+    /// Print what was written as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs it and prints its output.
+pub fn run(args: Args) -> Result<()> {
+    let Args { mesh, out, size, padding, json } = args;
+    let opts = gpu_reflect::unwrap::UnwrapOptions { size, padding };
+    let r = gpu_reflect::unwrap::unwrap_file(&mesh, &out, &opts)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "wrote {}: {} triangles, {} charts packed for {}×{} texels",
+            out.display(),
+            r.triangles,
+            r.charts,
+            r.size,
+            r.size
+        );
+    }
+    Ok(())
+}
