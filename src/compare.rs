@@ -1,6 +1,7 @@
 //! Errors of an estimate against truth maps: per map RMSE, MAE and median relative error, over a
 //! chosen set of texels.
 
+use crate::capture::image_io::{self, RgbImage};
 use crate::maps::ParamMaps;
 use serde::Serialize;
 
@@ -71,7 +72,7 @@ pub struct CompareReport {
     /// Shots re-rendered.
     pub shots: usize,
     /// Table-1 figures and relative RMSE of the re-rendered shots against their images.
-    pub images: crate::demo::Differences,
+    pub images: Differences,
 }
 
 /// Compares the estimate in `estimate_dir` with `capture`: its truth maps and, for `shots`
@@ -84,7 +85,7 @@ pub fn compare(
     photons: &crate::gpu::photons::PhotonOptions,
 ) -> crate::Result<CompareReport> {
     let tex = capture.desc.texture;
-    let scene = crate::estimate::load_scene(capture)?;
+    let scene = crate::scene::load_scene(capture)?;
     let est = ParamMaps::load(estimate_dir, tex.width, tex.height)?;
     let status_path = estimate_dir.join("status.png");
     let status: Option<Vec<u8>> = if status_path.is_file() {
@@ -154,6 +155,45 @@ pub fn compare(
         params_all,
         params_by_status,
         shots: list.shots.len(),
-        images: crate::demo::differences(&real, &images),
+        images: differences(&real, &images),
     })
+}
+
+/// Real-vs-synthetic differences over the lit pixels of a set of shots.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Differences {
+    /// Mean of (synthetic − real) in 8-bit units of the real image's exposure.
+    pub average: f64,
+    /// Variance of those differences.
+    pub variance: f64,
+    /// Relative RMSE in linear radiance.
+    pub rel_rmse: f64,
+}
+
+/// Table-1 figures of `synthetic` against `real` images; 8-bit units use each real image's
+/// preview exposure.
+pub fn differences(real: &[RgbImage], synthetic: &[RgbImage]) -> Differences {
+    let (mut n, mut sum, mut sum2, mut num, mut den) = (0f64, 0f64, 0f64, 0f64, 0f64);
+    for (r, s) in real.iter().zip(synthetic) {
+        let scale = image_io::auto_exposure(r) as f64 * 255.0;
+        for (a, b) in r.pixels.iter().zip(&s.pixels) {
+            if a.iter().all(|&v| v <= 0.0) {
+                continue;
+            }
+            for c in 0..3 {
+                let d = (b[c] - a[c]) as f64;
+                n += 1.0;
+                sum += d * scale;
+                sum2 += (d * scale).powi(2);
+                num += d * d;
+                den += (a[c] as f64).powi(2);
+            }
+        }
+    }
+    let average = sum / n.max(1.0);
+    Differences {
+        average,
+        variance: sum2 / n.max(1.0) - average * average,
+        rel_rmse: (num / den.max(1e-30)).sqrt(),
+    }
 }

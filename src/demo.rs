@@ -7,11 +7,12 @@
 
 use crate::capture::image_io::{self, RgbImage};
 use crate::capture::{Capture, ShotList};
-use crate::compare::{param_errors, ParamErrors};
+use crate::compare::{differences, param_errors, Differences, ParamErrors};
 use crate::error::{Error, Result};
-use crate::estimate::{self, EstimateOptions, LightChoice, Method};
+use crate::estimate::{self, EstimateOptions, LightChoice, Method, Report};
 use crate::gpu::photons::PhotonOptions;
 use crate::gpu::GpuContext;
+use crate::html;
 use crate::maps::ParamMaps;
 use crate::methods::Status;
 use crate::plot::{self, Plot, Series, COLORS};
@@ -19,47 +20,9 @@ use crate::render::{Light, Renderer};
 use crate::scene::Scene;
 use crate::synth::{self, SynthOptions};
 use serde::Serialize;
+use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
-
-/// Real-vs-synthetic differences over the lit pixels of a set of shots.
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct Differences {
-    /// Mean of (synthetic − real) in 8-bit units of the real image's exposure.
-    pub average: f64,
-    /// Variance of those differences.
-    pub variance: f64,
-    /// Relative RMSE in linear radiance.
-    pub rel_rmse: f64,
-}
-
-/// Table-1 figures of `synthetic` against `real` images; 8-bit units use each real image's
-/// preview exposure.
-pub fn differences(real: &[RgbImage], synthetic: &[RgbImage]) -> Differences {
-    let (mut n, mut sum, mut sum2, mut num, mut den) = (0f64, 0f64, 0f64, 0f64, 0f64);
-    for (r, s) in real.iter().zip(synthetic) {
-        let scale = image_io::auto_exposure(r) as f64 * 255.0;
-        for (a, b) in r.pixels.iter().zip(&s.pixels) {
-            if a.iter().all(|&v| v <= 0.0) {
-                continue;
-            }
-            for c in 0..3 {
-                let d = (b[c] - a[c]) as f64;
-                n += 1.0;
-                sum += d * scale;
-                sum2 += (d * scale).powi(2);
-                num += d * d;
-                den += (a[c] as f64).powi(2);
-            }
-        }
-    }
-    let average = sum / n.max(1.0);
-    Differences {
-        average,
-        variance: sum2 / n.max(1.0) - average * average,
-        rel_rmse: (num / den.max(1e-30)).sqrt(),
-    }
-}
 
 /// One method's row of the demo's tables.
 #[derive(Clone, Debug, Serialize)]
@@ -306,7 +269,7 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
     // The result as a glTF model, as `export` writes it.
     let (glb, _) = crate::export::glb(&scene, &photon.maps, &opts.scene)?;
     crate::fsutil::write_atomic(&out.join("model.glb"), &glb)?;
-    crate::html::write_demo(out, &report, &outcome.report, &relit_rows, is_fold)?;
+    write_html(out, &report, &outcome.report, &relit_rows, is_fold)?;
     let json = serde_json::to_string_pretty(&report).expect("report serialises");
     crate::fsutil::write_atomic(&out.join("report.json"), json.as_bytes())?;
     Ok(report)
@@ -322,7 +285,7 @@ fn write_relit(
     list: &ShotList,
     real: &[RgbImage],
     relit: &[Vec<RgbImage>],
-) -> Result<Vec<crate::html::RelitRow>> {
+) -> Result<Vec<RelitRow>> {
     const TAGS: [&str; 3] = ["local", "radiosity", "photon"];
     let shown: Vec<usize> = (0..list.shots.len()).step_by(4).collect();
     // Each shown shot's preview exposure, once (it sorts the image's pixels).
@@ -361,7 +324,7 @@ fn write_relit(
                 image::DynamicImage::ImageRgb8(diff),
             )?;
         }
-        rows.push(crate::html::RelitRow {
+        rows.push(RelitRow {
             shot: stem.clone(),
             real: format!("relit/{stem}_real.png"),
             methods: TAGS.map(|t| format!("relit/{stem}_{t}.png")),
@@ -382,4 +345,94 @@ pub fn table_markdown(reports: &[(String, DemoReport)]) -> String {
         }
     }
     md
+}
+
+/// One row of relit images: the measured shot, each method's relighting and Method III's
+/// difference, as paths relative to the demo folder.
+pub struct RelitRow {
+    /// Shot name.
+    pub shot: String,
+    /// Measured (path-traced) image.
+    pub real: String,
+    /// Methods I, II, III.
+    pub methods: [String; 3],
+    /// Each method's signed difference (relit − measured) on the shared diverging scale.
+    pub diffs: [String; 3],
+}
+
+/// Writes `OUT/report.html` for a demo folder (its estimate is in `estimate/`).
+fn write_html(
+    out: &Path,
+    demo: &DemoReport,
+    estimate: &Report,
+    relit: &[RelitRow],
+    fold: bool,
+) -> Result<()> {
+    let mut b = String::new();
+    let _ = write!(
+        b,
+        "<p>{}</p><h2>Table 1: relit vs measured under {} held-out shots</h2>",
+        html::escape(&demo.plan),
+        demo.held_out_shots
+    );
+    b.push_str("<table><tr><th>method</th><th>average diff (8-bit)</th><th>variance (8-bit²)</th><th>relit rel. RMSE</th><th>ρd RMSE</th><th>ρs median rel.</th><th>α median rel.</th>");
+    if fold {
+        b.push_str("<th>ρd RMSE within 2 cm of the fold</th>");
+    }
+    b.push_str("</tr>");
+    for m in &demo.methods {
+        b.push_str("<tr>");
+        for cell in m.cells() {
+            let _ = write!(b, "<td>{}</td>", html::escape(&cell));
+        }
+        if fold {
+            let _ = write!(b, "<td>{:.3}</td>", m.fold_band_rmse);
+        }
+        b.push_str("</tr>");
+    }
+    b.push_str("</table>");
+    let _ = write!(
+        b,
+        "<p>Parameter errors over the {} texels Method III fully estimated. Time: synthesis {:.0} s, estimation {:.0} s, relighting {:.0} s.</p>",
+        demo.methods.last().map(|m| m.params.texels).unwrap_or(0),
+        demo.seconds[0],
+        demo.seconds[1],
+        demo.seconds[2]
+    );
+    crate::estimate::html_body(&mut b, estimate, "estimate/");
+    if fold {
+        b.push_str("<h2>ρd across the fold (Fig. 5/6)</h2>");
+        b.push_str("<div class=\"plot\">");
+        for ch in ["R", "G", "B"] {
+            html::figure(
+                &mut b,
+                &format!("fold_profile_{ch}.svg"),
+                &format!("mean ρd ({ch}) per texel column"),
+            );
+        }
+        b.push_str("</div>");
+    }
+    b.push_str("<h2>Relit vs measured (held-out lights)</h2><p>Each method's image relit under a light it was not estimated from, and below it that image minus the measured one, on one scale for all:</p>");
+    html::figure(
+        &mut b,
+        "relit/difference_scale.png",
+        "relit − measured, in Table 1's 8-bit units (saturated beyond the ends)",
+    );
+    b.push_str("<table class=\"relit\"><tr><th>shot</th><th>measured</th><th>Method I</th><th>Method II</th><th>Method III</th></tr>");
+    let cell = |b: &mut String, src: &str| {
+        let _ = write!(b, "<td><img src=\"{}\" alt=\"{}\"></td>", html::escape(src), html::escape(src));
+    };
+    for r in relit {
+        let _ = write!(b, "<tr><td rowspan=\"2\">{}</td>", html::escape(&r.shot));
+        for src in std::iter::once(&r.real).chain(&r.methods) {
+            cell(&mut b, src);
+        }
+        b.push_str("</tr><tr><td>difference →</td>");
+        for src in &r.diffs {
+            cell(&mut b, src);
+        }
+        b.push_str("</tr>");
+    }
+    b.push_str("</table>");
+    crate::fsutil::write_atomic(&out.join("report.html"), html::page("gpu-reflect demo", &b).as_bytes())
 }

@@ -2,14 +2,15 @@
 //! Method II → Method III → maps, status, plots and `report.json`.
 
 use crate::capture::image_io;
-use crate::capture::mesh::Mesh;
 use crate::capture::Capture;
 use crate::error::{Error, Result};
 use crate::gpu::gather::Gatherer;
 use crate::gpu::photons::PhotonTracer;
 use crate::gpu::scene::SceneGpu;
+use crate::gpu::store::StorePlacer;
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
+use crate::html;
 use crate::layout::TexelParams;
 use crate::methods::indirect::photon::PhotonMethodOptions;
 use crate::methods::indirect::radiosity::{Links, RadiosityOptions};
@@ -22,6 +23,7 @@ use crate::plot::{self, Marker, Plot, Reference, Series, COLORS};
 use crate::scene::Scene;
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
 
@@ -153,23 +155,7 @@ impl Outcome {
     }
 }
 
-/// Loads the capture's mesh and builds its scene.
-pub fn load_scene(capture: &Capture) -> Result<Scene> {
-    let path = capture.path(&capture.desc.mesh);
-    let mesh = Mesh::load(&path)?;
-    let tex = capture.desc.texture;
-    let scene = Scene::new(mesh, tex.width, tex.height);
-    let covered = scene.atlas.covered();
-    if scene.atlas.overlapping > 0 {
-        log::warn!(
-            "{}: {} of {covered} covered texels ({:.1}%) lie inside more than one triangle (overlapping UV charts); each such texel stands for the first triangle only",
-            path.display(),
-            scene.atlas.overlapping,
-            scene.atlas.overlapping as f64 * 100.0 / covered.max(1) as f64
-        );
-    }
-    Ok(scene)
-}
+pub use crate::scene::load_scene;
 
 /// Refuses, before anything is allocated, a capture whose texel maps cannot be bound on `gpu`
 /// (one `TexelParams` per texel in one storage binding).
@@ -323,9 +309,16 @@ pub fn run(
         ));
         let photons = PhotonTracer::new(gpu)?;
         let gatherer = Gatherer::new(gpu)?;
+        let placer = StorePlacer::new(gpu)?;
         let start = radiosity.as_ref().expect("Method II ran");
-        let stages =
-            PhotonStages { gpu, tracer: &photons, gatherer: &gatherer, rays: &tracer, scene_gpu: &scene_gpu };
+        let stages = PhotonStages {
+            gpu,
+            tracer: &photons,
+            placer: &placer,
+            gatherer: &gatherer,
+            rays: &tracer,
+            scene_gpu: &scene_gpu,
+        };
         let r = methods::photon(
             stages,
             scene,
@@ -494,7 +487,7 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
         .map_err(|err| Error::invalid(&path, err.to_string()))?;
         image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))?;
     }
-    crate::html::write_estimate(out, &outcome.report)?;
+    write_html(out, &outcome.report)?;
     // The maps' checksums, so that a reader (or a test) can tell the report and its maps belong
     // together.
     let mut files = serde_json::Map::new();
@@ -511,6 +504,69 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
 
 /// The files of an estimate whose checksums `report.json` lists under `files`.
 pub const MAP_FILES: [&str; 4] = ["diffuse.exr", "specular.exr", "roughness.exr", "status.png"];
+
+/// The maps, status, residual curve and measurability of an estimate folder; `prefix` is the
+/// folder's path relative to the page.
+pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
+    let _ = write!(
+        out,
+        "<p>Method {:?} on adapter {}; lights {:?}; {} observations ({} bad pixels masked). Texels: {} fully estimated, {} with ρs, α interpolated, {} unobserved.</p>",
+        report.method,
+        html::escape(&report.adapter),
+        report.lights,
+        report.observations,
+        report.bad_pixels,
+        report.status.full,
+        report.status.diffuse_only,
+        report.status.unobserved
+    );
+    out.push_str("<h2>Estimated maps</h2><div class=\"maps\">");
+    for (file, caption) in [
+        ("diffuse.png", "ρd per texel (diffuse.exr)"),
+        ("specular.png", "ρs per texel (specular.exr)"),
+        ("roughness.png", "α per texel (roughness.exr)"),
+        ("status_map.png", "what each texel rests on (status.png holds the values 0, 64, 128, 255)"),
+    ] {
+        html::figure(out, &format!("{prefix}{file}"), caption);
+    }
+    out.push_str("</div>");
+    if !report.residuals.is_empty() {
+        out.push_str("<h2>Residual per iteration (Fig. 9)</h2><div class=\"plot\">");
+        html::figure(
+            out,
+            &format!("{prefix}residuals.svg"),
+            &format!(
+                "kept iteration {} of {}; {}",
+                report.chosen_iteration.map(|c| c + 1).unwrap_or(0),
+                report.residuals.len(),
+                report.stopped.as_ref().map(|s| s.describe()).unwrap_or_default()
+            ),
+        );
+        out.push_str("</div>");
+    }
+    if let Some(plan) = &report.plan {
+        out.push_str("<h2>Measurability (Fig. 4d)</h2><div class=\"maps\">");
+        html::figure(out, &format!("{prefix}measurability.png"), &plan.summary());
+        out.push_str("</div>");
+        if let Some((head, regions)) = plan.advice_lines().split_first() {
+            out.push_str(&format!("<h3>Where the rig runs out</h3><p>{}</p><ul>", html::escape(head)));
+            for r in regions {
+                out.push_str(&format!("<li>{}</li>", html::escape(r.trim())));
+            }
+            out.push_str("</ul>");
+        }
+    }
+}
+
+/// Writes `OUT/report.html` for an estimate folder.
+fn write_html(out: &Path, report: &Report) -> Result<()> {
+    let mut body = String::new();
+    html_body(&mut body, report, "");
+    crate::fsutil::write_atomic(
+        &out.join("report.html"),
+        html::page("gpu-reflect estimate", &body).as_bytes(),
+    )
+}
 
 #[cfg(test)]
 mod tests {

@@ -63,6 +63,7 @@ pub mod progress;
 pub mod render;
 pub mod scene;
 pub mod simplex;
+pub mod stats;
 pub mod synth;
 pub mod texels;
 pub mod unwrap;

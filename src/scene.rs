@@ -2,6 +2,8 @@
 
 use crate::bvh::Bvh;
 use crate::capture::mesh::Mesh;
+use crate::capture::Capture;
+use crate::error::Result;
 use crate::texels::TexelAtlas;
 use glam::Vec3;
 
@@ -64,4 +66,22 @@ impl Scene {
             })
             .collect()
     }
+}
+
+/// Loads the capture's mesh and builds its scene.
+pub fn load_scene(capture: &Capture) -> Result<Scene> {
+    let path = capture.path(&capture.desc.mesh);
+    let mesh = Mesh::load(&path)?;
+    let tex = capture.desc.texture;
+    let scene = Scene::new(mesh, tex.width, tex.height);
+    let covered = scene.atlas.covered();
+    if scene.atlas.overlapping > 0 {
+        log::warn!(
+            "{}: {} of {covered} covered texels ({:.1}%) lie inside more than one triangle (overlapping UV charts); each such texel stands for the first triangle only",
+            path.display(),
+            scene.atlas.overlapping,
+            scene.atlas.overlapping as f64 * 100.0 / covered.max(1) as f64
+        );
+    }
+    Ok(scene)
 }

@@ -10,8 +10,7 @@
 //! formula. The independent path tracer of the synthetic captures (`src/pathtrace.rs`) keeps its
 //! own, on purpose: ground truth must not come from the estimator's code.
 
-use crate::cpu::common::basis;
-use glam::Vec3;
+use glam::{Mat3, Vec3};
 use std::f32::consts::PI;
 
 /// The factors of the ρs = 1 lobe that depend on the directions only.
@@ -21,6 +20,19 @@ pub struct LobeGeometry {
     pub tan2: f32,
     /// 1 / (4π √(cos θi cos θo)); 0 where either cosine is not positive (no lobe).
     pub k: f32,
+}
+
+/// An orthonormal basis with `n` as the third column (Duff et al. 2017): the tangent frame of
+/// the lobe's sampling and of every other sampler (`basis` in common.wgsl).
+pub fn basis(n: Vec3) -> Mat3 {
+    let s = if n.z >= 0.0 { 1.0 } else { -1.0 };
+    let a = -1.0 / (s + n.z);
+    let b = n.x * n.y * a;
+    Mat3::from_cols(
+        Vec3::new(1.0 + s * n.x * n.x * a, s * b, -s * n.x),
+        Vec3::new(b, s + n.y * n.y * a, -n.y),
+        n,
+    )
 }
 
 /// The lobe's geometry for normal `n`, incident `wi` and outgoing `wo` (both pointing away from

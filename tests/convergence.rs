@@ -64,8 +64,15 @@ fn settles(name: &str, size: u32, max_lights: usize) {
     let (tracer, gatherer) = (PhotonTracer::new(&gpu).unwrap(), Gatherer::new(&gpu).unwrap());
     let geo = Geometry::build(&gpu, &rays, &scene, &scene_gpu, &cap, &lights).unwrap();
     let obs = Observations::build(&scene, &cap, &geo, &lights).unwrap();
-    let stages =
-        PhotonStages { gpu: &gpu, tracer: &tracer, gatherer: &gatherer, rays: &rays, scene_gpu: &scene_gpu };
+    let placer = gpu_reflect::gpu::store::StorePlacer::new(&gpu).unwrap();
+    let stages = PhotonStages {
+        gpu: &gpu,
+        tracer: &tracer,
+        placer: &placer,
+        gatherer: &gatherer,
+        rays: &rays,
+        scene_gpu: &scene_gpu,
+    };
     let single: Vec<f64> = (0..5u32)
         .map(|k| {
             let mut p = opts.photon.clone();

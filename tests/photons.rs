@@ -442,7 +442,7 @@ fn closed_sphere_indirect_irradiance_is_uniform() {
 #[test]
 fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
     use gpu_reflect::gpu::gather::SegmentLists;
-    use gpu_reflect::gpu::store::PhotonStore;
+    use gpu_reflect::gpu::store::{PhotonStore, StorePlacer};
     let s = fold_setup();
     let opts = PhotonOptions { photons: 60_000, seed: 17, radius: Some(0.012), ..Default::default() };
     let part = |k: u32| {
@@ -462,7 +462,8 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
     let queries = viewed_queries(&s);
     let n = queries.len() as u32;
     let qbuf = s.gpu.storage("queries", &queries).unwrap();
-    let mut store = PhotonStore::new(&s.gpu, &s.tracer.placer, &maps).unwrap().expect("the store fits");
+    let mut store =
+        PhotonStore::new(&s.gpu, &StorePlacer::new(&s.gpu).unwrap(), &maps).unwrap().expect("the store fits");
     // Each part lies at its slots in its grids' order, as the CPU mirror places it.
     let stored_photons = s.gpu.read::<Photon>(&store.photons, store.slots as usize).unwrap();
     let stored_links = s.gpu.read::<PhotonLink>(&store.links, store.slots as usize).unwrap();
@@ -500,7 +501,7 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
     let from_store = |store: &PhotonStore, segments: &SegmentLists| {
         let out = s.gpu.storage_zeroed("results", n as u64 * 32).unwrap();
         let mut enc = s.gpu.encoder();
-        let rw = s.tracer.prepare_store_reweight(&s.gpu, store, &other_params);
+        let rw = store.prepare_reweight(&s.gpu, &s.tracer, &other_params);
         s.tracer.record_prepared(&s.gpu, &mut enc, &[&rw]);
         let g = s.gatherer.prepare_segments(
             &s.gpu,
@@ -566,7 +567,7 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
             20_000..40_000,
         )
         .unwrap();
-    assert!(store.replace(&s.gpu, &s.tracer.placer, 1, &retraced).unwrap());
+    assert!(store.replace(&s.gpu, &StorePlacer::new(&s.gpu).unwrap(), 1, &retraced).unwrap());
     let fresh =
         s.gatherer.build_lists(&s.gpu, &retraced, &qbuf, n, &s.params, Some(store.parts[1].base)).unwrap();
     segments = segments.replace(&s.gpu, 1, &fresh).unwrap().expect("the lists fit");

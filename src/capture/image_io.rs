@@ -296,7 +296,9 @@ fn write_exr_channels(path: &Path, width: u32, height: u32, channels: Vec<(&str,
     let layer = Layer::new(
         (width as usize, height as usize),
         LayerAttributes::named("main"),
-        Encoding::FAST_LOSSLESS,
+        // Blocks in increasing order, so that the same image is the same file on every run
+        // (in any order, the parallel compressor writes them as they finish).
+        Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS },
         AnyChannels::sort(list),
     );
     crate::fsutil::write_atomic_with(path, |tmp| {

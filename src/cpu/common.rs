@@ -1,7 +1,7 @@
 //! Mirror of `shaders/common.wgsl`: RNG, bases, normal packing and the isotropic Ward BRDF.
 
 use crate::layout::TexelParams;
-use glam::{Mat3, Vec2, Vec3};
+use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
 /// PCG hash (Jarzynski & Olano 2020), as in the shaders.
@@ -17,17 +17,8 @@ pub fn rand(s: &mut u32) -> f32 {
     (*s >> 8) as f32 * (1.0 / 16777216.0)
 }
 
-/// An orthonormal basis with `n` as the third column (Duff et al. 2017).
-pub fn basis(n: Vec3) -> Mat3 {
-    let s = if n.z >= 0.0 { 1.0 } else { -1.0 };
-    let a = -1.0 / (s + n.z);
-    let b = n.x * n.y * a;
-    Mat3::from_cols(
-        Vec3::new(1.0 + s * n.x * n.x * a, s * b, -s * n.x),
-        Vec3::new(b, s + n.y * n.y * a, -n.y),
-        n,
-    )
-}
+/// The tangent frame, defined beside the lobe it serves.
+pub use crate::ward::basis;
 
 fn pack_snorm(v: f32) -> u32 {
     ((v.clamp(-1.0, 1.0) * 32767.0).round() as i32 as u32) & 0xffff

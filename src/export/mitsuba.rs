@@ -115,7 +115,7 @@ fn bitmap(name: &str, file: &str) -> String {
 /// Writes the Mitsuba scene of `capture` with the maps in `estimate_dir` into `dir` (which the
 /// caller stages and swaps in).
 pub fn write(capture: &Capture, estimate_dir: &Path, dir: &Path) -> Result<MitsubaReport> {
-    let scene = crate::estimate::load_scene(capture)?;
+    let scene = crate::scene::load_scene(capture)?;
     let tex = capture.desc.texture;
     // Read first: a bad or missing map fails before anything is written.
     crate::maps::ParamMaps::load(estimate_dir, tex.width, tex.height)?;

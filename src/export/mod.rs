@@ -291,7 +291,7 @@ pub fn glb(scene: &Scene, maps: &ParamMaps, name: &str) -> Result<(Vec<u8>, Expo
 
 /// Exports the capture's mesh with the maps in `estimate_dir` to `out` (`.glb`), atomically.
 pub fn export(capture: &Capture, estimate_dir: &Path, out: &Path) -> Result<ExportReport> {
-    let scene = crate::estimate::load_scene(capture)?;
+    let scene = crate::scene::load_scene(capture)?;
     let tex = capture.desc.texture;
     let maps = ParamMaps::load(estimate_dir, tex.width, tex.height)?;
     let name = capture.root.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or("object".into());

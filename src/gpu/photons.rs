@@ -6,7 +6,6 @@
 use super::context::{Kernel, Slot};
 use super::grid::{Grid, GridBuilder};
 use super::scene::SceneGpu;
-use super::store::StorePlacer;
 use super::{shaders, GpuContext};
 use crate::capture::Emitter;
 use crate::error::{Error, Result};
@@ -180,8 +179,6 @@ pub struct PhotonTracer {
     kernel: Kernel,
     reweight: Kernel,
     grid: GridBuilder,
-    /// Places traced chunks into photon stores.
-    pub placer: StorePlacer,
     /// Trace buffers kept between calls (grown on demand).
     scratch: std::sync::Mutex<Scratch>,
 }
@@ -335,13 +332,7 @@ impl PhotonTracer {
             &[Slot::Params, Slot::Read, Slot::ReadWrite, Slot::Read, Slot::ReadWrite],
             false,
         )?;
-        Ok(PhotonTracer {
-            kernel,
-            reweight,
-            grid: GridBuilder::new(gpu)?,
-            placer: StorePlacer::new(gpu)?,
-            scratch: Default::default(),
-        })
+        Ok(PhotonTracer { kernel, reweight, grid: GridBuilder::new(gpu)?, scratch: Default::default() })
     }
 
     /// Recomputes the powers of every photon of `map` for the texel parameters in `params`
@@ -374,19 +365,20 @@ impl PhotonTracer {
         PreparedReweight { groups }
     }
 
-    /// The re-weighting of a whole store: one dispatch over its slots (gaps skipped).
-    pub fn prepare_store_reweight(
+    /// The re-weighting of `count` photon slots in `photons` and `links` (a photon store's, gaps
+    /// skipped), summing into `sums`: one dispatch.
+    pub fn prepare_slots_reweight(
         &self,
         gpu: &GpuContext,
-        store: &super::store::PhotonStore,
+        path_power: [f32; 4],
+        count: u32,
         params: &wgpu::Buffer,
+        [photons, links, sums]: [&wgpu::Buffer; 3],
     ) -> PreparedReweight {
-        let uniform = gpu.uniform(
-            "reweight params",
-            &ReweightParams { power: store.path_power, count: store.slots, ..Default::default() },
-        );
-        let group = gpu.bind(&self.reweight, &[&uniform, params, &store.photons, &store.links, &store.sums]);
-        PreparedReweight { groups: vec![(group, store.slots)] }
+        let uniform = gpu
+            .uniform("reweight params", &ReweightParams { power: path_power, count, ..Default::default() });
+        let group = gpu.bind(&self.reweight, &[&uniform, params, photons, links, sums]);
+        PreparedReweight { groups: vec![(group, count)] }
     }
 
     /// Records prepared re-weightings into `enc`, in one compute pass.

@@ -8,7 +8,9 @@
 //! together.
 
 use super::context::{Kernel, Slot};
-use super::photons::{effective_size_of, relative_ess, PhotonMap, PHOTONS_PER_SUM};
+use super::photons::{
+    effective_size_of, relative_ess, PhotonMap, PhotonTracer, PreparedReweight, PHOTONS_PER_SUM,
+};
 use super::{shaders, GpuContext};
 use crate::error::{Error, Result};
 use crate::layout::{Photon, PhotonLink, PlaceParams};
@@ -73,6 +75,22 @@ pub struct PhotonStore {
 }
 
 impl PhotonStore {
+    /// The re-weighting of the whole store: one dispatch over its slots (gaps skipped).
+    pub fn prepare_reweight(
+        &self,
+        gpu: &GpuContext,
+        tracer: &PhotonTracer,
+        params: &wgpu::Buffer,
+    ) -> PreparedReweight {
+        tracer.prepare_slots_reweight(
+            gpu,
+            self.path_power,
+            self.slots,
+            params,
+            [&self.photons, &self.links, &self.sums],
+        )
+    }
+
     /// A store laid out for `maps` (the parts, as traced) and holding them; `None` when its
     /// buffers would not fit one binding.
     pub fn new(gpu: &GpuContext, placer: &StorePlacer, maps: &[PhotonMap]) -> Result<Option<PhotonStore>> {

@@ -12,20 +12,20 @@
 //! (`gpu/store.rs`), re-weighted in one dispatch; where the store or its lists do not fit the
 //! memory budget, the parts are kept as maps gathered from their grids, or not kept at all.
 
+use super::PhotonMethodOptions;
 use crate::capture::Capture;
 use crate::coverage::disc_coverage;
 use crate::error::Result;
 use crate::gpu::gather::{Gatherer, MapLists, PreparedGather, SegmentLists};
 use crate::gpu::photons::{effective_size_of, relative_ess, PhotonMap, PhotonTracer, PreparedReweight};
 use crate::gpu::scene::SceneGpu;
-use crate::gpu::store::PhotonStore;
+use crate::gpu::store::{PhotonStore, StorePlacer};
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
 use crate::layout::{GatherQuery, GatherResult, TexelParams};
-use crate::methods::indirect::photon::PhotonMethodOptions;
-use crate::methods::IterationStats;
 use crate::observe::Observations;
 use crate::scene::Scene;
+use crate::stats::IterationStats;
 use glam::Vec3;
 use std::mem::size_of;
 use std::time::Instant;
@@ -50,6 +50,8 @@ pub struct PhotonStages<'a> {
     pub gpu: &'a GpuContext,
     /// Photon tracing and re-weighting.
     pub tracer: &'a PhotonTracer,
+    /// Placing traced parts into photon stores.
+    pub placer: &'a StorePlacer,
     /// Gathering.
     pub gatherer: &'a Gatherer,
     /// Ray tracing (disc coverage).
@@ -168,7 +170,8 @@ impl<'a> PhotonCache<'a> {
         st: &mut IterationStats,
         mut each: impl FnMut(Gathered),
     ) -> Result<()> {
-        let PhotonStages { gpu, tracer, gatherer, rays, scene_gpu } = self.stages;
+        let stages = self.stages;
+        let PhotonStages { gpu, tracer, gatherer, rays, scene_gpu, .. } = stages;
         let (scene, capture, opts) = (self.scene, self.capture, &self.opts);
         let (parts, part_paths, may_keep) = (self.parts, self.part_paths, self.may_keep);
         let lights = &self.lights;
@@ -299,7 +302,7 @@ impl<'a> PhotonCache<'a> {
                     None
                 }
                 Kept::Store(k) => {
-                    if k.update(gpu, tracer, gatherer, &q.buffers, &traced, params, it)? {
+                    if k.update(&stages, &q.buffers, &traced, params, it)? {
                         None
                     } else {
                         // A part outgrew its slots (or its lists a binding): a whole new trace.
@@ -315,17 +318,7 @@ impl<'a> PhotonCache<'a> {
                 once = maps;
                 if q.keep && may_keep {
                     let budget = opts.keep_bytes.saturating_sub(kept_bytes);
-                    (q.kept, once) = keep_map(
-                        gpu,
-                        tracer,
-                        gatherer,
-                        &q.buffers,
-                        once,
-                        params,
-                        it,
-                        budget,
-                        &mut lists_fit,
-                    )?;
+                    (q.kept, once) = keep_map(&stages, &q.buffers, once, params, it, budget, &mut lists_fit)?;
                     if matches!(q.kept, Kept::Nothing) {
                         q.keep = false;
                         log::info!(
@@ -526,19 +519,17 @@ impl Kept {
 impl KeptStore {
     /// Puts the re-traced parts `traced` into the store and their disc lists into the lists;
     /// false when a part no longer fits its slots (or the lists a binding).
-    #[expect(clippy::too_many_arguments, reason = "the GPU stages, the light's queries and the parts")]
     fn update(
         &mut self,
-        gpu: &GpuContext,
-        tracer: &PhotonTracer,
-        gatherer: &Gatherer,
+        stages: &PhotonStages,
         buffers: &[(wgpu::Buffer, u32)],
         traced: &[(usize, PhotonMap)],
         params: &wgpu::Buffer,
         it: usize,
     ) -> Result<bool> {
+        let PhotonStages { gpu, placer, gatherer, .. } = *stages;
         for (p, map) in traced {
-            if !self.store.replace(gpu, &tracer.placer, *p, map)? {
+            if !self.store.replace(gpu, placer, *p, map)? {
                 return Ok(false);
             }
             for (bi, (buf, count)) in buffers.iter().enumerate() {
@@ -560,11 +551,8 @@ impl KeptStore {
 /// disc lists, else (where those do not fit) as part maps gathered from their grids, else not at
 /// all; the maps not kept come back, to be gathered from once. `lists_fit` turns false when a
 /// light's lists do not fit, so that later lights (of like size) do not build them in vain.
-#[expect(clippy::too_many_arguments, reason = "the GPU stages, the light's queries and the maps")]
 fn keep_map(
-    gpu: &GpuContext,
-    tracer: &PhotonTracer,
-    gatherer: &Gatherer,
+    stages: &PhotonStages,
     buffers: &[(wgpu::Buffer, u32)],
     maps: Vec<PhotonMap>,
     params: &wgpu::Buffer,
@@ -572,7 +560,8 @@ fn keep_map(
     budget: u64,
     lists_fit: &mut bool,
 ) -> Result<(Kept, Vec<PhotonMap>)> {
-    let store = if *lists_fit { PhotonStore::new(gpu, &tracer.placer, &maps)? } else { None };
+    let PhotonStages { gpu, tracer, gatherer, placer, .. } = *stages;
+    let store = if *lists_fit { PhotonStore::new(gpu, placer, &maps)? } else { None };
     if let Some(store) = store.filter(|s| s.device_bytes() <= budget) {
         let mut lists = Vec::with_capacity(buffers.len());
         for (buf, count) in buffers {
@@ -591,7 +580,7 @@ fn keep_map(
             }
         }
         if lists.len() == buffers.len() {
-            let reweight = tracer.prepare_store_reweight(gpu, &store, params);
+            let reweight = store.prepare_reweight(gpu, tracer, params);
             let n = maps.len();
             let kept = KeptStore { store, lists, reweight, traced_at: vec![it; n], ess: vec![1.0; n] };
             if kept.device_bytes() <= budget {
