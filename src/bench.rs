@@ -223,9 +223,11 @@ pub struct WorkloadOptions {
     pub image: u32,
     /// Samples per pixel of the synthetic capture.
     pub spp: u32,
-    /// Seed of the synthetic capture's noise (another seed changes the images in their last
-    /// bits of noise, as another machine's floating point would change the estimate).
+    /// Seed of the synthetic capture's noise (another seed draws the images' Monte Carlo noise
+    /// anew).
     pub synth_seed: u64,
+    /// Seed of the ±1-ulp nudges of every pixel (0: none; [`SynthOptions::perturb`]).
+    pub perturb: u64,
     /// Method III's stopping window (0: all iterations).
     pub stop_window: usize,
 }
@@ -245,6 +247,7 @@ impl Default for WorkloadOptions {
             image: 256,
             spp: 16,
             synth_seed: 11,
+            perturb: 0,
             stop_window: PhotonMethodOptions::default().stop_window,
         }
     }
@@ -478,6 +481,7 @@ pub fn workload(
         spp: opts.spp,
         noise: 0.005,
         seed: opts.synth_seed,
+        perturb: opts.perturb,
         ..Default::default()
     };
     let lights = planned_capture(

@@ -206,6 +206,10 @@ pub struct SynthOptions {
     /// planning from geometry before anything is photographed. `capture.json` then names
     /// images that do not exist.
     pub plan_only: bool,
+    /// Nudge every pixel channel by −1, 0 or +1 ulp, chosen by this seed (0: none): the
+    /// images as another machine's floating point might have made them, for checking that the
+    /// estimate takes the same decisions from them (`bench --perturb`).
+    pub perturb: u64,
 }
 
 /// Image files of a synthetic capture.
@@ -231,6 +235,7 @@ impl Default for SynthOptions {
             images: ImageKind::Exr,
             lights: None,
             plan_only: false,
+            perturb: 0,
         }
     }
 }
@@ -749,6 +754,21 @@ fn add_noise(img: &mut RgbImage, sigma: f32, seed: u64) {
     }
 }
 
+/// Moves every channel of `img` to its next float below or above, or leaves it, by a seeded hash.
+fn nudge_ulps(img: &mut RgbImage, seed: u64) {
+    let mut s = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
+    for p in &mut img.pixels {
+        for v in p.iter_mut() {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            if *v > 0.0 && v.is_finite() {
+                *v = f32::from_bits((v.to_bits() as i64 + (s % 3) as i64 - 1) as u32);
+            }
+        }
+    }
+}
+
 /// Writes a complete capture set of a built-in scene into `out`, images path-traced: every
 /// camera station is shot under each light of its own rig.
 pub fn write_capture(
@@ -807,6 +827,9 @@ pub fn write_capture(
         let mut img = pathtrace::render(&scene, &truth, &frame, &light, &popts);
         if opts.noise > 0.0 {
             add_noise(&mut img, opts.noise, opts.seed + k as u64);
+        }
+        if opts.perturb != 0 {
+            nudge_ulps(&mut img, opts.perturb ^ (k as u64) << 32);
         }
         if opts.images == ImageKind::Exr {
             image_io::write_rgb_exr(&out.join(&shot.image), &img)?;

@@ -44,9 +44,14 @@ pub struct Args {
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..))]
     pub spp: u32,
     /// Seed of the synthetic capture's image noise only (the estimate's own seed stays):
-    /// another value perturbs the inputs in their last bits, as another machine would.
+    /// another value draws the images' Monte Carlo noise anew.
     #[arg(long, default_value_t = 11)]
     pub synth_seed: u64,
+    /// Nudge every pixel of the synthetic capture by −1, 0 or +1 ulp, chosen by this seed (0:
+    /// none): the same images in their last bits as another machine's floating point might
+    /// give, to check that the estimate takes the same decisions and does the same work.
+    #[arg(long, default_value_t = 0)]
+    pub perturb: u64,
     /// Stop Method III once this many iterations in a row have not lowered its least
     /// residual by more than its noise scale; 0 runs all --iterations.
     #[arg(long, default_value_t = 5)]
@@ -77,6 +82,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         image,
         spp,
         synth_seed,
+        perturb,
         stop_window,
         kernels_only,
         rays,
@@ -99,6 +105,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             image,
             spp,
             synth_seed,
+            perturb,
             stop_window,
         };
         let w = gpu_reflect::bench::workload(&gpu, &opts, |line| {
