@@ -83,16 +83,23 @@ impl Region {
         }
         missing.push(format!("{} without a diffuse-only view", self.no_diffuse));
         missing.push(format!("{} without two highlights", self.no_highlight));
+        let fix = if self.station.measurable == 0 {
+            "no station along their normal or 40° off it, at the cameras' distance, would measure any: they face another part of the object".to_string()
+        } else {
+            format!(
+                "a station at {} looking there (fov {:.0}°) would make about {} of them measurable",
+                v(self.station.position),
+                self.station.fov_y_deg,
+                self.station.measurable
+            )
+        };
         format!(
-            "{} texels ({:.1}%) facing {} around {} ({}): a station at {} looking there (fov {:.0}°) would make about {} of them measurable",
+            "{} texels ({:.1}%) facing {} around {} ({}): {fix}",
             self.texels,
             self.share,
             self.facing,
             v(self.centre),
-            missing.join(", "),
-            v(self.station.position),
-            self.station.fov_y_deg,
-            self.station.measurable
+            missing.join(", ")
         )
     }
 }
@@ -175,8 +182,10 @@ fn region(
         normal + t2 * TILT.tan(),
         normal - t2 * TILT.tan(),
     ];
+    // (Reversed, so that a tie goes to the first view: `max_by_key` keeps the last maximum.)
     let (camera, fov_y_deg, gain) = views
         .iter()
+        .rev()
         .map(|v| {
             let position = centre + v.normalize() * distance;
             // The smallest field of view that holds every texel of the region, with a margin.
