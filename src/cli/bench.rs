@@ -69,44 +69,26 @@ pub struct Args {
 
 /// Runs it and prints its output.
 pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
-    let Args {
-        scene,
-        size,
-        lights,
-        photons,
-        iterations,
-        parts,
-        retrace_ess,
-        min_weight,
-        baseline,
-        image,
-        spp,
-        synth_seed,
-        perturb,
-        stop_window,
-        kernels_only,
-        rays,
-        json,
-    } = args;
     let gpu = GpuContext::new(choice)?;
-    let workload = if kernels_only {
+    let json = args.json;
+    let workload = if args.kernels_only {
         None
     } else {
         let opts = gpu_reflect::bench::WorkloadOptions {
-            scene,
-            size,
-            lights,
-            photons,
-            iterations,
-            parts,
-            retrace_ess: (retrace_ess > 0.0).then_some(retrace_ess),
-            min_weight,
-            baseline,
-            image,
-            spp,
-            synth_seed,
-            perturb,
-            stop_window,
+            scene: args.scene,
+            size: args.size,
+            lights: args.lights,
+            photons: args.photons,
+            iterations: args.iterations,
+            parts: args.parts,
+            retrace_ess: (args.retrace_ess > 0.0).then_some(args.retrace_ess),
+            min_weight: args.min_weight,
+            baseline: args.baseline,
+            image: args.image,
+            spp: args.spp,
+            synth_seed: args.synth_seed,
+            perturb: args.perturb,
+            stop_window: args.stop_window,
         };
         let w = gpu_reflect::bench::workload(&gpu, &opts, |line| {
             if !json {
@@ -118,7 +100,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         }
         Some(w)
     };
-    let kernels = gpu_reflect::bench::kernels(&gpu, photons, rays)?;
+    let kernels = gpu_reflect::bench::kernels(&gpu, args.photons, args.rays)?;
     if json {
         let all = serde_json::json!({ "workload": workload, "kernels": kernels });
         println!("{}", serde_json::to_string_pretty(&all)?);
