@@ -265,7 +265,11 @@ pub fn run(
         LightChoice::Plan => {
             let p = plan::plan(scene, capture, &geo, &candidates, &opts.plan);
             progress(&p.summary());
-            p.advice_lines().iter().for_each(|l| progress(l));
+            if let Some(head) = p.advice_lines().first() {
+                progress(&format!(
+                    "{head}; the regions, and stations that would measure them, are listed at the end"
+                ));
+            }
             (p.lights.clone(), Some(p))
         }
         LightChoice::All => (candidates.clone(), None),

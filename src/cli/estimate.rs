@@ -141,6 +141,9 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             "texels: {} fully estimated, {} specular interpolated, {} unobserved, {} uncovered",
             s.full, s.diffuse_only, s.unobserved, s.uncovered
         );
+        if let Some(p) = &r.plan {
+            p.advice_lines().iter().for_each(|l| println!("{l}"));
+        }
         if !r.materials.is_empty() {
             println!("materials (ρd → ρs, α; texels):");
             for (k, m) in r.materials.iter().enumerate() {
