@@ -553,9 +553,9 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
         html::figure(out, &format!("{prefix}measurability.png"), &plan.summary());
         out.push_str("</div>");
         if let Some((head, regions)) = plan.advice_lines().split_first() {
-            out.push_str(&format!("<h3>Where the rig runs out</h3><p>{}</p><ul>", html::escape(head)));
+            let _ = write!(out, "<h3>Where the rig runs out</h3><p>{}</p><ul>", html::escape(head));
             for r in regions {
-                out.push_str(&format!("<li>{}</li>", html::escape(r.trim())));
+                let _ = write!(out, "<li>{}</li>", html::escape(r.trim()));
             }
             out.push_str("</ul>");
         }

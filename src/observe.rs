@@ -107,7 +107,7 @@ pub struct Geometry {
 }
 
 /// A shadow ray from just off `pos` to `target` (tmax 1: the segment).
-fn offset_ray(pos: Vec3, normal: Vec3, target: Vec3, off: f32) -> GpuRay {
+pub(crate) fn offset_ray(pos: Vec3, normal: Vec3, target: Vec3, off: f32) -> GpuRay {
     let o = pos + normal * off;
     let d = target - o;
     GpuRay { origin: o.into(), tmax: 1.0, dir: d.into(), _pad: 0 }
@@ -129,7 +129,7 @@ impl Geometry {
         lights: &[usize],
     ) -> Result<Geometry> {
         check_lights_outside(gpu, tracer, scene, scene_gpu, capture, lights)?;
-        let off = scene.radius * 1e-4;
+        let off = scene.visibility_offset();
         let covered: Vec<(usize, Vec3, Vec3)> = scene
             .atlas
             .texels

@@ -35,6 +35,12 @@ impl Scene {
         Scene { mesh, bvh, atlas, center, radius: radius.max(1e-6), eps: radius.max(1e-6) * 1e-5, area }
     }
 
+    /// How far off a surface the host starts its visibility and shadow rays (10⁻⁴ of the
+    /// bounding radius; the shaders offset by `eps`).
+    pub fn visibility_offset(&self) -> f32 {
+        self.radius * 1e-4
+    }
+
     /// Texture width.
     pub fn tex_w(&self) -> u32 {
         self.atlas.width

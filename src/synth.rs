@@ -738,14 +738,20 @@ fn calibrated(cam: &Camera) -> Camera {
     Camera::from_pinhole(&p)
 }
 
-fn add_noise(img: &mut RgbImage, sigma: f32, seed: u64) {
+/// The xorshift64 stream of the images' noise and nudges, seeded by `seed`.
+fn xorshift(seed: u64) -> impl FnMut() -> u64 {
     let mut s = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
-    let mut next = || {
+    move || {
         s ^= s << 13;
         s ^= s >> 7;
         s ^= s << 17;
-        ((s >> 11) as f64 / (1u64 << 53) as f64).max(1e-300)
-    };
+        s
+    }
+}
+
+fn add_noise(img: &mut RgbImage, sigma: f32, seed: u64) {
+    let mut bits = xorshift(seed);
+    let mut next = || ((bits() >> 11) as f64 / (1u64 << 53) as f64).max(1e-300);
     for p in &mut img.pixels {
         for v in p.iter_mut() {
             let g = (-2.0 * next().ln()).sqrt() * (2.0 * std::f64::consts::PI * next()).cos();
@@ -756,14 +762,12 @@ fn add_noise(img: &mut RgbImage, sigma: f32, seed: u64) {
 
 /// Moves every channel of `img` to its next float below or above, or leaves it, by a seeded hash.
 fn nudge_ulps(img: &mut RgbImage, seed: u64) {
-    let mut s = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
+    let mut bits = xorshift(seed);
     for p in &mut img.pixels {
         for v in p.iter_mut() {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
+            let step = (bits() % 3) as i64 - 1;
             if *v > 0.0 && v.is_finite() {
-                *v = f32::from_bits((v.to_bits() as i64 + (s % 3) as i64 - 1) as u32);
+                *v = f32::from_bits((v.to_bits() as i64 + step) as u32);
             }
         }
     }

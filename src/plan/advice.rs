@@ -7,7 +7,7 @@
 use super::{NEED_DIFFUSE, NEED_SPECULAR};
 use crate::camera::Frame;
 use crate::capture::Camera;
-use crate::observe::{classify, Class, ClassifyOptions, Geometry, MIN_COS};
+use crate::observe::{classify, offset_ray, Class, ClassifyOptions, Geometry, MIN_COS};
 use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -53,7 +53,8 @@ pub struct Station {
 /// Texels that every candidate light leaves unmeasurable, facing one way.
 #[derive(Clone, Debug, Serialize)]
 pub struct Region {
-    /// The direction they face, as the nearest of ±x, ±y, ±z and the eight diagonals.
+    /// The direction they face: the nearest of the 26 of a cube's faces, edges and corners,
+    /// named by its signed axes ("+x", "+x−z", …).
     pub facing: String,
     /// Texels in the region.
     pub texels: usize,
@@ -125,7 +126,7 @@ pub fn unmeasurable(
     alpha: f32,
     opts: &ClassifyOptions,
 ) -> Vec<Region> {
-    let covered = scene.atlas.texels.iter().filter(|t| t.is_some()).count();
+    let covered = scene.atlas.covered();
     let dirs = directions();
     let mut groups: Vec<Vec<usize>> = vec![Vec::new(); dirs.len()];
     for (t, texel) in scene.atlas.texels.iter().enumerate() {
@@ -233,14 +234,14 @@ fn station_gain(
     let frame = Frame::new(camera);
     let lights: Vec<Vec3> =
         crate::synth::rig(camera, 1.0).iter().filter_map(|l| l.position.map(Vec3::from)).collect();
-    let off = scene.radius * 1e-4;
+    let off = scene.visibility_offset();
+    // Facing `target` at a usable angle and nothing between: the plan's own test (observe.rs).
     let clear = |p: Vec3, n: Vec3, target: Vec3| {
-        let w = (target - p).normalize_or_zero();
-        if n.dot(w) < MIN_COS {
+        if n.dot((target - p).normalize_or_zero()) < MIN_COS {
             return false;
         }
-        let o = p + n * off;
-        !scene.bvh.trace_any(o, target - o, 1.0)
+        let ray = offset_ray(p, n, target, off);
+        !scene.bvh.trace_any(ray.origin.into(), ray.dir.into(), ray.tmax)
     };
     texels
         .par_iter()

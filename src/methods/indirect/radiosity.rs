@@ -50,7 +50,7 @@ impl Links {
         scene_gpu: &SceneGpu,
         k: usize,
     ) -> Result<Links> {
-        let off = scene.radius * 1e-4;
+        let off = scene.visibility_offset();
         let n = scene.atlas.texels.len();
         let rays: Vec<GpuRay> = (0..n * k)
             .into_par_iter()
