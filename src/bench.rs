@@ -7,6 +7,7 @@ use crate::compare::{param_errors, ParamErrors};
 use crate::cpu::common::{pcg, rand};
 use crate::error::{Error, Result};
 use crate::estimate::{self, EstimateOptions, LightChoice};
+use crate::gpu::emit::{EmissionTable, SurfaceEmission};
 use crate::gpu::gather::Gatherer;
 use crate::gpu::photons::{PhotonOptions, PhotonTracer};
 use crate::gpu::scene::SceneGpu;
@@ -65,6 +66,20 @@ pub struct KernelReport {
     pub cpu_stored: u64,
     /// Photon paths per second of the adapter's tracing alone (the pass above without its grids).
     pub trace_photons_per_s: f64,
+    /// The same light's paths started on the surface (`gpu::emit`): the adapter's tracing
+    /// alone, in lamp paths per second (the surface paths that stand for `photons` lamp paths,
+    /// each carrying a lamp path's power, over the time to trace them).
+    pub surface_photons_per_s: f64,
+    /// Surface paths traced for the `photons` lamp paths.
+    pub surface_paths: u32,
+    /// Photons they stored.
+    pub surface_stored: u64,
+    /// The same surface-started paths on the CPU reference: paths per second.
+    pub cpu_surface_photons_per_s: f64,
+    /// Photons the CPU reference stored from them.
+    pub cpu_surface_stored: u64,
+    /// Seconds to build the light's emission table (its texels' shadow rays included).
+    pub emission_table_s: f64,
     /// Threads the CPU references ran on.
     pub cpu_threads: usize,
 }
@@ -106,6 +121,19 @@ impl std::fmt::Display for KernelReport {
             self.cpu_stored,
             self.trace_photons_per_s / 1e6,
             self.trace_photons_per_s / self.cpu_photons_per_s
+        )?;
+        writeln!(
+            f,
+            "the same light's paths started on the surface ({} surface paths carry the power of the {} lamp paths; emission table {:.2} s): {:.2} M lamp paths/s ({} stored), CPU reference {:.2} M lamp paths/s ({} stored), {:.2}× it; {:.2}× the paths from the lamp",
+            self.surface_paths,
+            self.photons,
+            self.emission_table_s,
+            self.surface_photons_per_s / 1e6,
+            self.surface_stored,
+            self.cpu_surface_photons_per_s / 1e6,
+            self.cpu_surface_stored,
+            self.surface_photons_per_s / self.cpu_surface_photons_per_s,
+            self.surface_photons_per_s / self.trace_photons_per_s
         )
     }
 }
@@ -151,7 +179,22 @@ pub fn kernels(gpu: &GpuContext, photons: u32, rays: u32) -> Result<KernelReport
     gatherer.gather(gpu, &map, &qbuf, queries.len() as u32, &params)?;
     let gather_s = t.elapsed().as_secs_f64();
     let trace_photons_per_s = photons as f64 / map.trace_s;
-    let (cpu_photons_per_s, cpu_stored) = cpu_photon_pass(&fold, &maps, &light, &opts);
+    let (cpu_photons_per_s, cpu_stored) = cpu_photon_pass(&fold, &maps, &light, None, &opts);
+    let t = Instant::now();
+    let emission = SurfaceEmission::new(gpu, &tracer, &fold, &fold_gpu, &light)?
+        .ok_or_else(|| Error::Gpu("the benchmark light reaches no surface".into()))?;
+    let emission_table_s = t.elapsed().as_secs_f64();
+    let surface = photon_tracer.trace_paths(
+        gpu,
+        &fold,
+        &fold_gpu,
+        &params,
+        (&light, Some(&emission)),
+        &opts,
+        0..photons,
+    )?;
+    let (cpu_surface_photons_per_s, cpu_surface_stored) =
+        cpu_photon_pass(&fold, &maps, &light, Some(&emission.table), &opts);
     Ok(KernelReport {
         adapter: gpu.describe(),
         triangles: sphere.mesh.triangles.len(),
@@ -169,19 +212,31 @@ pub fn kernels(gpu: &GpuContext, photons: u32, rays: u32) -> Result<KernelReport
         cpu_photons_per_s,
         cpu_stored,
         trace_photons_per_s,
+        surface_photons_per_s: photons as f64 / surface.trace_s,
+        surface_paths: surface.emitted,
+        surface_stored: surface.stored,
+        cpu_surface_photons_per_s,
+        cpu_surface_stored,
+        emission_table_s,
         cpu_threads: rayon::current_num_threads(),
     })
 }
 
 /// The photon pass of [`kernels`] on the CPU reference, in blocks of paths traced in parallel
-/// (a path's random numbers depend only on its index, so the paths are the adapter's): paths per
-/// second and photons stored.
+/// (a path's random numbers depend only on its index, so the paths are the adapter's): lamp
+/// paths (or the surface paths that stand for them) per second, and photons stored.
 fn cpu_photon_pass(
     scene: &Scene,
     maps: &ParamMaps,
     light: &crate::capture::Emitter,
+    emission: Option<&EmissionTable>,
     opts: &PhotonOptions,
 ) -> (f64, u64) {
+    let words = emission.map_or(&[][..], |e| &e.words);
+    let lamp_paths = opts.photons;
+    // From the surface: the paths that stand for the lamp's (`EmissionTable::paths`).
+    let opts =
+        &PhotonOptions { photons: emission.map_or(opts.photons, |e| e.paths(opts.photons)), ..opts.clone() };
     use rayon::prelude::*;
     const BLOCK: u32 = 4096;
     let t = Instant::now();
@@ -190,11 +245,11 @@ fn cpu_photon_pass(
         .map(|b| {
             let first = b * BLOCK;
             let count = BLOCK.min(opts.photons - first);
-            let p = crate::gpu::photons::photon_params(scene, light, opts, first, count, u32::MAX);
-            crate::cpu::trace_photons::trace_photons(&scene.bvh, &maps.texels, &p).0.len()
+            let p = crate::gpu::photons::photon_params(scene, light, emission, opts, first, count, u32::MAX);
+            crate::cpu::trace_photons::trace_photons(&scene.bvh, &maps.texels, &p, words).0.len()
         })
         .sum();
-    (opts.photons as f64 / t.elapsed().as_secs_f64(), stored as u64)
+    (lamp_paths as f64 / t.elapsed().as_secs_f64(), stored as u64)
 }
 
 /// The workload of `bench` (defaults: the paper's scale).

@@ -200,7 +200,8 @@ pub struct PhotonParams {
     pub power: [f32; 4],
     /// Bounding sphere centre and radius.
     pub bound: [f32; 4],
-    /// Cone axis, or a directional light's direction toward it; w: `EMIT_CONE` or `EMIT_DISC`.
+    /// Cone axis, or a directional light's direction toward it; w: `EMIT_CONE`, `EMIT_DISC` or
+    /// `EMIT_SURFACE`.
     pub axis: [f32; 4],
     /// Photon paths in this chunk.
     pub count: u32,
@@ -220,8 +221,8 @@ pub struct PhotonParams {
     pub paths_per_lane: u32,
     /// Ray offset from surfaces.
     pub eps: f32,
-    /// Padding.
-    pub _pad1: f32,
+    /// `EMIT_SURFACE`: triangles in the emission table (`gpu::emit`).
+    pub emit_triangles: u32,
     /// Padding.
     pub _pad2: f32,
     /// Padding.

@@ -5,13 +5,16 @@ mod common;
 
 use glam::Vec3;
 
-fn point(position: Vec3, intensity: Vec3) -> gpu_reflect::capture::Emitter {
-    gpu_reflect::capture::Emitter::Point { position, intensity }
+fn point(position: Vec3, intensity: Vec3) -> Emitter {
+    Emitter::Point { position, intensity }
 }
+use gpu_reflect::capture::Emitter;
 use gpu_reflect::cpu;
+use gpu_reflect::gpu::emit::SurfaceEmission;
 use gpu_reflect::gpu::gather::{Gatherer, COS_NORMAL};
 use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
 use gpu_reflect::gpu::scene::SceneGpu;
+use gpu_reflect::gpu::trace_rays::RayTracer;
 use gpu_reflect::gpu::GpuContext;
 use gpu_reflect::layout::{DiscEntry, GatherResult, GridParams, Photon, PhotonLink, NONE};
 use gpu_reflect::maps::ParamMaps;
@@ -57,14 +60,48 @@ fn sorted_by_key(mut p: Vec<Photon>) -> Vec<Photon> {
     p
 }
 
+/// The emission table of `light` on the setup's scene (paths that start on the surface).
+fn surface_emission(s: &Setup, light: &Emitter) -> SurfaceEmission {
+    let rays = RayTracer::new(&s.gpu).unwrap();
+    SurfaceEmission::new(&s.gpu, &rays, &s.scene, &s.scene_gpu, light)
+        .unwrap()
+        .expect("the light reaches the scene")
+}
+
 #[test]
 fn gpu_photons_match_the_cpu_reference() {
+    photons_match_the_cpu_reference(false);
+}
+
+#[test]
+fn surface_started_photons_match_the_cpu_reference() {
+    photons_match_the_cpu_reference(true);
+}
+
+fn photons_match_the_cpu_reference(from_surface: bool) {
     let s = fold_setup();
     let opts = PhotonOptions { photons: 120_000, seed: 3, ..Default::default() };
-    let p = photon_params(&s.scene, &point(LIGHT, Vec3::ONE), &opts, 0, opts.photons, 400_000);
-    let (cpu_photons, cpu_links) = cpu::trace_photons::trace_photons(&s.scene.bvh, &s.maps.texels, &p);
-    let map =
-        s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), &opts).unwrap();
+    let light = point(LIGHT, Vec3::ONE);
+    let emission = from_surface.then(|| surface_emission(&s, &light));
+    let table = emission.as_ref().map(|e| &e.table);
+    // The CPU traces the surface paths that stand for the lamp's, as the tracer does.
+    let n = table.map_or(opts.photons, |t| t.paths(opts.photons));
+    let p =
+        photon_params(&s.scene, &light, table, &PhotonOptions { photons: n, ..opts.clone() }, 0, n, 400_000);
+    let words = table.map_or(&[][..], |t| &t.words);
+    let (cpu_photons, cpu_links) = cpu::trace_photons::trace_photons(&s.scene.bvh, &s.maps.texels, &p, words);
+    let map = s
+        .tracer
+        .trace_paths(
+            &s.gpu,
+            &s.scene,
+            &s.scene_gpu,
+            &s.params,
+            (&light, emission.as_ref()),
+            &opts,
+            0..opts.photons,
+        )
+        .unwrap();
     assert_eq!(map.chunks.len(), 1);
     let gpu_photons =
         sorted_by_key(s.gpu.read::<Photon>(&map.chunks[0].photons, map.chunks[0].count as usize).unwrap());
@@ -398,6 +435,68 @@ fn chunked_and_overflowing_traces_agree_with_one_chunk() {
 }
 
 #[test]
+fn paths_from_the_surface_give_the_lamps_photon_map() {
+    // The same light's indirect light, traced from the lamp and from the surface (independent
+    // samplings of the first hit): the stored power and every texel's gathered irradiance and
+    // lobe-weighted irradiance agree within their photon noise.
+    let s = fold_setup();
+    let light = point(LIGHT, Vec3::ONE);
+    let emission = surface_emission(&s, &light);
+    let opts = PhotonOptions { photons: 400_000, seed: 21, radius: Some(0.02), ..Default::default() };
+    let queries = viewed_queries(&s);
+    let qbuf = s.gpu.storage("queries", &queries).unwrap();
+    let trace = |emission: Option<&SurfaceEmission>, seed: u32| {
+        let opts = PhotonOptions { seed, ..opts.clone() };
+        let map = s
+            .tracer
+            .trace_paths(
+                &s.gpu,
+                &s.scene,
+                &s.scene_gpu,
+                &s.params,
+                (&light, emission),
+                &opts,
+                0..opts.photons,
+            )
+            .unwrap();
+        let photons: Vec<Photon> = map
+            .chunks
+            .iter()
+            .flat_map(|c| s.gpu.read::<Photon>(&c.photons, c.count as usize).unwrap())
+            .collect();
+        let power: f64 = photons.iter().map(|p| p.power[1] as f64).sum();
+        let got = s.gatherer.gather(&s.gpu, &map, &qbuf, queries.len() as u32, &s.params).unwrap();
+        (power, photons.len(), got)
+    };
+    let (lamp_power, lamp_n, lamp) = trace(None, 21);
+    let (surf_power, surf_n, surf) = trace(Some(&emission), 22);
+    // Powers: a sum of ~n photons of similar power, relative noise ~1/√n each (measured here:
+    // 0.4% against a bound of 2.2%; the irradiance means 0.4% and 1.1%).
+    let noise = 2.5 * (1.0 / (lamp_n as f64).sqrt() + 1.0 / (surf_n as f64).sqrt());
+    let rel = (surf_power / lamp_power - 1.0).abs();
+    assert!(rel < noise, "stored power: lamp {lamp_power} ({lamp_n} photons), surface {surf_power} ({surf_n}): off by {rel:.4} > {noise:.4}");
+    // Over the texels the lamp's photons reach, the gathered light agrees on average (a
+    // triangle's weight (r_min / r)² instead of ³ moves the irradiance by 3.4% here).
+    for (what, get, bound) in [
+        ("irradiance", (|g: &GatherResult| g.irradiance[1]) as fn(&GatherResult) -> f32, 0.015),
+        ("lobe-weighted irradiance", |g: &GatherResult| g.specular[1], 0.03),
+    ] {
+        let pairs: Vec<(f64, f64)> = queries
+            .iter()
+            .zip(lamp.iter().zip(&surf))
+            .filter(|(q, (a, _))| q.texel != NONE && get(a) > 0.0)
+            .map(|(_, (a, b))| (get(a) as f64, get(b) as f64))
+            .collect();
+        assert!(pairs.len() > 300, "{what}: only {} texels lit", pairs.len());
+        let (sa, sb): (f64, f64) = pairs.iter().fold((0.0, 0.0), |(x, y), (a, b)| (x + a, y + b));
+        let mean_rel = (sb / sa - 1.0).abs();
+        assert!(mean_rel < bound, "{what}: mean over texels differs by {:.2}%", mean_rel * 100.0);
+    }
+    // The surface's paths store more photons per path: none is lost missing the object.
+    assert!(surf_n > lamp_n, "surface paths stored {surf_n} photons, lamp paths {lamp_n}");
+}
+
+#[test]
 fn closed_sphere_indirect_irradiance_is_uniform() {
     // Inside a closed Lambertian sphere of albedo ρ, the indirect irradiance is ρ/(1−ρ) · I/R²
     // everywhere, wherever the light is.
@@ -452,7 +551,7 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
                 &s.scene,
                 &s.scene_gpu,
                 &s.params,
-                &point(LIGHT, Vec3::ONE),
+                (&point(LIGHT, Vec3::ONE), None),
                 &opts,
                 k * 20_000..(k + 1) * 20_000,
             )
@@ -562,7 +661,7 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
             &s.scene,
             &s.scene_gpu,
             &s.params,
-            &point(LIGHT, Vec3::ONE),
+            (&point(LIGHT, Vec3::ONE), None),
             &PhotonOptions { seed: 99, ..opts.clone() },
             20_000..40_000,
         )

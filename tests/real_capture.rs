@@ -187,8 +187,8 @@ fn directional_photon_emission_matches_the_path_tracer_and_the_cpu_reference() {
     let tracer = PhotonTracer::new(&gpu).unwrap();
     let popts = PhotonOptions { photons: 60_000, seed: 9, ..Default::default() };
     let emitter = light.emitter();
-    let p = photon_params(&scene, &emitter, &popts, 0, popts.photons, 400_000);
-    let (cpu, _) = gpu_reflect::cpu::trace_photons::trace_photons(&scene.bvh, &maps.texels, &p);
+    let p = photon_params(&scene, &emitter, None, &popts, 0, popts.photons, 400_000);
+    let (cpu, _) = gpu_reflect::cpu::trace_photons::trace_photons(&scene.bvh, &maps.texels, &p, &[]);
     let map = tracer.trace(&gpu, &scene, &scene_gpu, &params, &emitter, &popts).unwrap();
     let gpu_photons: Vec<Photon> =
         map.chunks.iter().flat_map(|c| gpu.read::<Photon>(&c.photons, c.count as usize).unwrap()).collect();

@@ -78,7 +78,7 @@ fn shared_structs_match_the_host() {
             max_depth,
             paths_per_lane,
             eps,
-            _pad1,
+            emit_triangles,
             _pad2,
             _pad3
         ]
@@ -161,6 +161,7 @@ fn host_constants_match_the_shaders() {
         ("MIN_PS", gpu_reflect::cpu::trace_photons::MIN_PS as f64),
         ("EMIT_CONE", photons::EMIT_CONE as f64),
         ("EMIT_DISC", photons::EMIT_DISC as f64),
+        ("EMIT_SURFACE", photons::EMIT_SURFACE as f64),
         ("LINK_SPECULAR", LINK_SPECULAR as f64),
         ("NONE", NONE as f64),
     ] {

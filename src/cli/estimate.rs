@@ -34,6 +34,11 @@ pub struct Args {
     /// Photon paths per light (the size of each light's photon map).
     #[arg(long, default_value_t = 1_000_000)]
     pub photons: u32,
+    /// Where Method III's photon paths start: on the surface, where the light falls (the same
+    /// maps as from the lamp, without the rays that only find the first hit or miss the
+    /// object), or at the lamp.
+    #[arg(long, value_enum, default_value_t = PathsFrom::Surface)]
+    pub paths_from: PathsFrom,
     /// Parts per photon map: kept between iterations and re-weighted to the new estimate;
     /// one part is re-traced per iteration (or, with --retrace-ess, only when re-weighting
     /// gets noisy). 1 (the default) without --retrace-ess re-traces every path every
@@ -61,6 +66,15 @@ pub struct Args {
     pub json: bool,
 }
 
+/// Where photon paths start (`--paths-from`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PathsFrom {
+    /// On the surface, where the light falls.
+    Surface,
+    /// At the lamp.
+    Lamp,
+}
+
 /// Runs it and prints its output.
 pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let Args {
@@ -71,6 +85,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         iterations,
         stop_window,
         photons,
+        paths_from,
         parts,
         retrace_ess,
         min_weight,
@@ -98,6 +113,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     opts.photon.stop_window = stop_window;
     opts.photon.photons.photons = photons;
     opts.photon.parts = parts;
+    opts.photon.from_surface = paths_from == PathsFrom::Surface;
     opts.photon.retrace_ess = retrace_ess;
     opts.photon.min_weight = min_weight;
     opts.photon.photons.seed = seed;

@@ -25,6 +25,10 @@ pub struct Args {
     /// Most lights to select.
     #[arg(long, default_value_t = 16, value_parser = positive_count)]
     pub max_lights: usize,
+    /// Stop adding lights when the best adds less than this share of the visible texels'
+    /// needs (0: add lights while any adds an observation a texel still needs).
+    #[arg(long, default_value_t = PlanOptions::default().min_gain)]
+    pub min_gain: f64,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -32,7 +36,7 @@ pub struct Args {
 
 /// Runs it and prints its output.
 pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
-    let Args { capture, out, alpha, max_lights, json } = args;
+    let Args { capture, out, alpha, max_lights, min_gain, json } = args;
     let cap = Capture::load(&capture)?;
     let gpu = GpuContext::new(choice)?;
     estimate::check_texture_fits(&gpu, &cap)?;
@@ -41,7 +45,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let scene_gpu = gpu_reflect::gpu::scene::SceneGpu::new(&gpu, &scene)?;
     let candidates = estimate::shot_lights(&cap);
     let geo = Geometry::build(&gpu, &tracer, &scene, &scene_gpu, &cap, &candidates)?;
-    let opts = PlanOptions { alpha, max_lights, ..Default::default() };
+    let opts = PlanOptions { alpha, max_lights, min_gain, ..Default::default() };
     let p = gpu_reflect::plan::plan(&scene, &cap, &geo, &candidates, &opts);
     if json {
         println!("{}", serde_json::to_string_pretty(&p)?);

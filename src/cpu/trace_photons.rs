@@ -2,10 +2,10 @@
 //! other; photons come out in path order, each with its link (`prev` indexes this order).
 
 use super::common::{basis, oct_encode, pcg, rand};
-use super::trace_rays::texel_of;
+use super::trace_rays::{texel_of, Surface};
 use crate::bvh::Bvh;
-use crate::gpu::photons::EMIT_DISC;
-use crate::layout::{Photon, PhotonLink, PhotonParams, TexelParams, LINK_SPECULAR, NONE};
+use crate::gpu::photons::{EMIT_DISC, EMIT_SURFACE};
+use crate::layout::{GpuHit, Photon, PhotonLink, PhotonParams, TexelParams, LINK_SPECULAR, NONE};
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -26,47 +26,110 @@ pub const MIN_PD: f32 = 0.05;
 /// See [`MIN_PD`].
 pub const MIN_PS: f32 = 0.05;
 
+/// The first ray of a path from the lamp (`start_at_lamp` in WGSL); `None` when it misses the
+/// bounding sphere.
+fn start_at_lamp(p: &PhotonParams, rng: &mut u32) -> Option<(Vec3, Vec3)> {
+    let v3 = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
+    let u1 = rand(rng);
+    let u2 = rand(rng);
+    if p.axis[3] == EMIT_DISC {
+        let r = p.bound[3] * u1.sqrt();
+        let phi = 2.0 * PI * u2;
+        let o = v3(p.bound) + basis(v3(p.axis)) * Vec3::new(r * phi.cos(), r * phi.sin(), p.bound[3] * 1.001);
+        return Some((o, -v3(p.axis)));
+    }
+    let d = sample_cone(v3(p.axis), p.light_pos[3], u1, u2);
+    let mut o = v3(p.light_pos);
+    let oc = o - v3(p.bound);
+    let b = oc.dot(d);
+    let disc = b * b - (oc.dot(oc) - p.bound[3] * p.bound[3]);
+    if disc < 0.0 {
+        return None;
+    }
+    let t0 = -b - disc.sqrt();
+    if t0 > 0.0 {
+        o += d * (t0 - p.bound[3] * 1e-3).max(0.0);
+    }
+    Some((o, d))
+}
+
+/// The first hit of a path from the surface (`start_on_surface` in WGSL): the surface, the
+/// direction toward the light and the path's weight (0: it carries nothing).
+fn start_on_surface(bvh: &Bvh, p: &PhotonParams, emit: &[u32], rng: &mut u32) -> (Surface, Vec3, f32) {
+    let n = p.emit_triangles;
+    let x = rand(rng) * n as f32;
+    let mut i = (x as u32).min(n - 1);
+    if x - i as f32 >= f32::from_bits(emit[4 * i as usize]) {
+        i = emit[4 * i as usize + 1];
+    }
+    let r_min = f32::from_bits(emit[4 * i as usize + 2]);
+    let a = rand(rng).sqrt();
+    let b = rand(rng);
+    let (u, v) = (a * (1.0 - b), a * b);
+    let tri = &bvh.triangles[i as usize];
+    let pos = Vec3::from(tri.v0) + Vec3::from(tri.e1) * u + Vec3::from(tri.e2) * v;
+    let s = bvh.surface_at(pos, Vec3::ZERO, &GpuHit { t: 0.0, u, v, tri: tri.id });
+    let (mut wi, mut w) = (Vec3::new(p.axis[0], p.axis[1], p.axis[2]), 1.0);
+    if p.light_pos[3] != 0.0 {
+        let to = Vec3::new(p.light_pos[0], p.light_pos[1], p.light_pos[2]) - pos;
+        let r = to.length();
+        wi = to / r;
+        let q = r_min / r;
+        w = q * q * q;
+    }
+    let texel = texel_of(s.uv, p.tex_w, p.tex_h);
+    let lit = (emit[4 * n as usize + texel as usize / 32] >> (texel % 32)) & 1;
+    if lit == 0 || s.geo_normal.dot(wi) <= 0.0 {
+        w = 0.0;
+    }
+    (s, wi, w)
+}
+
 /// Traces the chunk described by `p` and returns its photons and their links in path order.
-pub fn trace_photons(bvh: &Bvh, params: &[TexelParams], p: &PhotonParams) -> (Vec<Photon>, Vec<PhotonLink>) {
+/// `emit`: the emission table of paths from the surface (`EMIT_SURFACE`; unread otherwise).
+pub fn trace_photons(
+    bvh: &Bvh,
+    params: &[TexelParams],
+    p: &PhotonParams,
+    emit: &[u32],
+) -> (Vec<Photon>, Vec<PhotonLink>) {
     let mut out = Vec::new();
     let mut links = Vec::new();
     let v3 = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]);
     for idx in 0..p.count {
         let mut rng = pcg((p.first_path + idx) ^ pcg(p.seed));
-        let u1 = rand(&mut rng);
-        let u2 = rand(&mut rng);
-        let (mut o, mut d);
-        if p.axis[3] == EMIT_DISC {
-            let r = p.bound[3] * u1.sqrt();
-            let phi = 2.0 * PI * u2;
-            o = v3(p.bound) + basis(v3(p.axis)) * Vec3::new(r * phi.cos(), r * phi.sin(), p.bound[3] * 1.001);
-            d = -v3(p.axis);
-        } else {
-            d = sample_cone(v3(p.axis), p.light_pos[3], u1, u2);
-            o = v3(p.light_pos);
-            let oc = o - v3(p.bound);
-            let b = oc.dot(d);
-            let disc = b * b - (oc.dot(oc) - p.bound[3] * p.bound[3]);
-            if disc < 0.0 {
+        let mut power = v3(p.power);
+        let mut first_weight = 1.0;
+        let mut start = None;
+        let (mut o, mut d) = (Vec3::ZERO, Vec3::ZERO);
+        if p.axis[3] == EMIT_SURFACE {
+            let (s, wi, w) = start_on_surface(bvh, p, emit, &mut rng);
+            if w <= 0.0 {
                 continue;
             }
-            let t0 = -b - disc.sqrt();
-            if t0 > 0.0 {
-                o += d * (t0 - p.bound[3] * 1e-3).max(0.0);
-            }
+            start = Some((s, wi));
+            first_weight = w;
+            power *= w;
+        } else {
+            let Some(ray) = start_at_lamp(p, &mut rng) else { continue };
+            (o, d) = ray;
         }
-        let mut power = v3(p.power);
         let mut link = PhotonLink { prev: NONE, ..Default::default() };
         for bounce in 0..p.max_depth {
-            let hit = bvh.trace_closest(o, d, 3.0e38);
-            if hit.tri == NONE {
-                break;
-            }
-            let s = bvh.surface_at(o, d, &hit);
-            if s.geo_normal.dot(d) >= 0.0 {
-                break;
-            }
-            let wi = -d;
+            let (s, wi) = match start.take() {
+                Some(first) => first,
+                None => {
+                    let hit = bvh.trace_closest(o, d, 3.0e38);
+                    if hit.tri == NONE {
+                        break;
+                    }
+                    let s = bvh.surface_at(o, d, &hit);
+                    if s.geo_normal.dot(d) >= 0.0 {
+                        break;
+                    }
+                    (s, -d)
+                }
+            };
             let n = if s.normal.dot(wi) <= 0.0 { s.geo_normal } else { s.normal };
             let texel = texel_of(s.uv, p.tex_w, p.tex_h);
             if bounce > 0 {
@@ -121,6 +184,8 @@ pub fn trace_photons(bvh: &Bvh, params: &[TexelParams], p: &PhotonParams) -> (Ve
             if wo.dot(s.geo_normal) <= 0.0 {
                 break;
             }
+            link.g *= first_weight;
+            first_weight = 1.0;
             o = s.pos + s.geo_normal * p.eps;
             d = wo;
         }

@@ -3,6 +3,7 @@
 //! prepended to each.
 
 pub mod context;
+pub mod emit;
 pub mod gather;
 pub mod grid;
 pub mod photons;

@@ -4,6 +4,7 @@
 //! can follow the estimate without re-tracing its paths.
 
 use super::context::{Kernel, Slot};
+use super::emit::{EmissionTable, SurfaceEmission};
 use super::grid::{Grid, GridBuilder};
 use super::scene::SceneGpu;
 use super::{shaders, GpuContext};
@@ -89,6 +90,9 @@ pub struct Emission {
 pub const EMIT_CONE: f32 = 0.0;
 /// `PhotonParams::axis.w` of a directional light: photons start on the bounds' disc facing it.
 pub const EMIT_DISC: f32 = 1.0;
+/// `PhotonParams::axis.w` of paths that start on the surface, from an emission table
+/// (`super::emit`).
+pub const EMIT_SURFACE: f32 = 2.0;
 
 impl Emission {
     /// The cone from `light` that just contains the sphere (`center`, `radius`).
@@ -177,6 +181,8 @@ pub struct PreparedReweight {
 /// Traces and re-weights photon maps.
 pub struct PhotonTracer {
     kernel: Kernel,
+    /// Bound at `emit` for paths from the lamp.
+    no_emission: wgpu::Buffer,
     reweight: Kernel,
     grid: GridBuilder,
     /// Trace buffers kept between calls (grown on demand).
@@ -213,10 +219,12 @@ impl Scratch {
     }
 }
 
-/// The uniforms of a chunk (shared with the CPU reference).
+/// The uniforms of a chunk (shared with the CPU reference): paths from the lamp, or (with a
+/// table) from the surface.
 pub fn photon_params(
     scene: &Scene,
     light: &Emitter,
+    emission: Option<&EmissionTable>,
     opts: &PhotonOptions,
     first_path: u32,
     count: u32,
@@ -224,13 +232,20 @@ pub fn photon_params(
 ) -> PhotonParams {
     let n = opts.photons.max(1) as f32;
     // A point light: I·Ω over the cone's solid angle; a directional light: E·A over the disc
-    // of the bounding sphere seen from the light (capture-format.md, Lights).
-    let (light_pos, power, axis) = match *light {
-        Emitter::Point { position, intensity } => {
+    // of the bounding sphere seen from the light (capture-format.md, Lights). From the
+    // surface: I (or E) times the table's Σ area × bound.
+    let (light_pos, power, axis) = match (*light, emission) {
+        (Emitter::Point { position, intensity }, Some(t)) => {
+            (position.extend(1.0), intensity * (t.total / n as f64) as f32, Vec3::Z.extend(EMIT_SURFACE))
+        }
+        (Emitter::Directional { direction, irradiance }, Some(t)) => {
+            (Vec3::ZERO.extend(0.0), irradiance * (t.total / n as f64) as f32, direction.extend(EMIT_SURFACE))
+        }
+        (Emitter::Point { position, intensity }, None) => {
             let em = Emission::toward(position, scene.center, scene.radius);
             (position.extend(em.one_minus_cos), intensity * em.solid_angle() / n, em.axis.extend(EMIT_CONE))
         }
-        Emitter::Directional { direction, irradiance } => {
+        (Emitter::Directional { direction, irradiance }, None) => {
             let area = std::f32::consts::PI * scene.radius * scene.radius;
             (direction.extend(0.0), irradiance * area / n, direction.extend(EMIT_DISC))
         }
@@ -249,6 +264,7 @@ pub fn photon_params(
         max_depth: opts.max_depth.min(31),
         paths_per_lane: opts.paths_per_lane.max(1),
         eps: scene.eps,
+        emit_triangles: emission.map_or(0, |t| t.triangles),
         ..Default::default()
     }
 }
@@ -321,9 +337,10 @@ impl PhotonTracer {
             "trace_photons",
             &module,
             "main",
-            &[Slot::Params, Slot::Read, Slot::ReadWrite, Slot::ReadWrite, Slot::ReadWrite],
+            &[Slot::Params, Slot::Read, Slot::ReadWrite, Slot::ReadWrite, Slot::ReadWrite, Slot::Read],
             true,
         )?;
+        let no_emission = gpu.storage("no emission table", &[0u32; 4])?;
         let module = gpu.module("reweight", &[shaders::COMMON, shaders::REWEIGHT])?;
         let reweight = gpu.kernel(
             "reweight",
@@ -332,7 +349,13 @@ impl PhotonTracer {
             &[Slot::Params, Slot::Read, Slot::ReadWrite, Slot::Read, Slot::ReadWrite],
             false,
         )?;
-        Ok(PhotonTracer { kernel, reweight, grid: GridBuilder::new(gpu)?, scratch: Default::default() })
+        Ok(PhotonTracer {
+            kernel,
+            no_emission,
+            reweight,
+            grid: GridBuilder::new(gpu)?,
+            scratch: Default::default(),
+        })
     }
 
     /// Recomputes the powers of every photon of `map` for the texel parameters in `params`
@@ -426,7 +449,8 @@ impl PhotonTracer {
         Ok(maps.iter().map(|m| effective_size_of(sums.by_ref().take(m.chunks.len()).flatten())).collect())
     }
 
-    /// Traces the photon map of one light with texel parameters `params` (a `TexelParams` buffer).
+    /// Traces the photon map of one light with texel parameters `params` (a `TexelParams` buffer),
+    /// its paths from the lamp.
     pub fn trace(
         &self,
         gpu: &GpuContext,
@@ -436,11 +460,13 @@ impl PhotonTracer {
         light: &Emitter,
         opts: &PhotonOptions,
     ) -> Result<PhotonMap> {
-        self.trace_paths(gpu, scene, scene_gpu, params, light, opts, 0..opts.photons)
+        self.trace_paths(gpu, scene, scene_gpu, params, (light, None), opts, 0..opts.photons)
     }
 
     /// Traces the paths `paths` of the `opts.photons`-path map of one light: a part of the map,
     /// with the power of every path as in the whole map (parts gather together to the whole).
+    /// With an emission table the paths start on the surface (`super::emit`), else at the lamp;
+    /// `opts.photons` and `paths` count lamp paths either way.
     #[expect(clippy::too_many_arguments, reason = "one call per light; grouping would only rename them")]
     pub fn trace_paths(
         &self,
@@ -448,12 +474,22 @@ impl PhotonTracer {
         scene: &Scene,
         scene_gpu: &SceneGpu,
         params: &wgpu::Buffer,
-        light: &Emitter,
+        (light, emission): (&Emitter, Option<&SurfaceEmission>),
         opts: &PhotonOptions,
         paths: std::ops::Range<u32>,
     ) -> Result<PhotonMap> {
-        let opts =
-            &PhotonOptions { paths_per_lane: paths_per_lane(gpu, opts.paths_per_lane), ..opts.clone() };
+        let table = emission.map(|e| &e.table);
+        let emit = emission.map_or(&self.no_emission, |e| &e.buffer);
+        // From the surface: the paths that stand for these lamp paths (`EmissionTable::paths`).
+        let (photons, paths) = match table {
+            Some(t) => (t.paths(opts.photons).max(1), t.paths(paths.start)..t.paths(paths.end)),
+            None => (opts.photons, paths),
+        };
+        let opts = &PhotonOptions {
+            photons,
+            paths_per_lane: paths_per_lane(gpu, opts.paths_per_lane),
+            ..opts.clone()
+        };
         let photon_size = std::mem::size_of::<Photon>() as u64;
         let max_slots = (gpu.max_binding() / photon_size).min(1 << 24) as u32;
         let paths = paths.start.min(opts.photons)..paths.end.min(opts.photons);
@@ -474,16 +510,16 @@ impl PhotonTracer {
             emitted: paths.len() as u32,
             stored: 0,
             overflows: 0,
-            path_power: photon_params(scene, light, opts, 0, 0, 0).power,
+            path_power: photon_params(scene, light, table, opts, 0, 0, 0).power,
             traced_ess: 1.0,
             trace_s: 0.0,
             grid_s: 0.0,
         };
         while let Some((first, count)) = queue.pop_front() {
             let t0 = Instant::now();
-            let uniform =
-                gpu.uniform("photon params", &photon_params(scene, light, opts, first, count, capacity));
-            let group = gpu.bind(&self.kernel, &[&uniform, params, work, counter, work_links]);
+            let uniform = gpu
+                .uniform("photon params", &photon_params(scene, light, table, opts, first, count, capacity));
+            let group = gpu.bind(&self.kernel, &[&uniform, params, work, counter, work_links, emit]);
             let mut enc = gpu.encoder();
             enc.clear_buffer(counter, 0, None);
             let lanes = count.div_ceil(opts.paths_per_lane);

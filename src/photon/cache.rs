@@ -16,6 +16,7 @@ use super::PhotonMethodOptions;
 use crate::capture::Capture;
 use crate::coverage::disc_coverage;
 use crate::error::Result;
+use crate::gpu::emit::SurfaceEmission;
 use crate::gpu::gather::{Gatherer, MapLists, PreparedGather, SegmentLists};
 use crate::gpu::photons::{effective_size_of, relative_ess, PhotonMap, PhotonTracer, PreparedReweight};
 use crate::gpu::scene::SceneGpu;
@@ -123,8 +124,15 @@ impl<'a> PhotonCache<'a> {
                     gpu.storage_zeroed("gather results", *n as u64 * size_of::<GatherResult>() as u64)
                 })
                 .collect::<Result<Vec<_>>>()?;
+            let emission = if opts.from_surface {
+                let light = capture.desc.lights[l].emitter();
+                SurfaceEmission::new(gpu, stages.rays, scene, stages.scene_gpu, &light)?
+            } else {
+                None
+            };
             per_light.push(LightQueries {
                 light: l as u32,
+                emission,
                 owed: 0.0,
                 obs: idx,
                 queries,
@@ -237,6 +245,7 @@ impl<'a> PhotonCache<'a> {
             let light = capture.desc.lights[q.light as usize].emitter();
             let mut popts = opts.photons.clone();
             popts.seed = opts.photons.seed.wrapping_add((it * lights.len() + li) as u32 * 7919);
+            let emission = q.emission.as_ref();
             let mut trace = |p: usize, st: &mut IterationStats| -> Result<PhotonMap> {
                 popts.radius = radius;
                 let first = p as u32 * part_paths;
@@ -245,7 +254,7 @@ impl<'a> PhotonCache<'a> {
                     scene,
                     scene_gpu,
                     params,
-                    &light,
+                    (&light, emission),
                     &popts,
                     first..first + part_paths,
                 )?;
@@ -436,6 +445,8 @@ pub fn owes_retrace(owed: &mut f64, ess: f64, limit: f32) -> bool {
 /// The gather queries of one light's observations, and its photon map.
 struct LightQueries {
     light: u32,
+    /// Where its paths start on the surface (`None`: at the lamp).
+    emission: Option<SurfaceEmission>,
     /// Parts of re-tracing owed (see the re-tracing policy in `gather`).
     owed: f64,
     /// Observation indices, in query order.

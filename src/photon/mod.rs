@@ -36,6 +36,9 @@ pub struct PhotonMethodOptions {
     /// Most device memory the kept photon maps (stores and disc lists) may hold; lights beyond
     /// it are kept as part maps gathered from their grids, or re-traced whole every iteration.
     pub keep_bytes: u64,
+    /// Start photon paths on the surface, where the light falls (`gpu::emit`), instead of at
+    /// the lamp: the same maps for about half the rays.
+    pub from_surface: bool,
 }
 
 impl Default for PhotonMethodOptions {
@@ -48,6 +51,7 @@ impl Default for PhotonMethodOptions {
             parts: 1,
             retrace_ess: None,
             keep_bytes: 1 << 30,
+            from_surface: true,
         }
     }
 }
