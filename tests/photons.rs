@@ -200,26 +200,50 @@ fn gpu_reweighting_matches_the_cpu_reference() {
 
 #[test]
 fn a_reweighted_map_estimates_the_new_parameters() {
+    a_reweighted_map_estimates_the_new_parameters_from(false);
+}
+
+#[test]
+fn a_reweighted_surface_map_estimates_the_new_parameters() {
+    // The start's weight rides in the first link: re-weighting keeps it.
+    a_reweighted_map_estimates_the_new_parameters_from(true);
+}
+
+fn a_reweighted_map_estimates_the_new_parameters_from(from_surface: bool) {
     // Trace with one set of parameters, re-weight to another, and compare with a map traced
     // with the other set directly: the same expected indirect light, within photon noise.
     let s = fold_setup();
+    let light = point(LIGHT, Vec3::ONE);
+    let emission = from_surface.then(|| surface_emission(&s, &light));
+    let trace = |params: &wgpu::Buffer, opts: &PhotonOptions| {
+        s.tracer
+            .trace_paths(
+                &s.gpu,
+                &s.scene,
+                &s.scene_gpu,
+                params,
+                (&light, emission.as_ref()),
+                opts,
+                0..opts.photons,
+            )
+            .unwrap()
+    };
     let other = other_maps();
     let other_params = s.gpu.storage("other params", &other.texels).unwrap();
     let radius = Some(0.015);
     let queries = s.scene.texel_queries();
     let qbuf = s.gpu.storage("queries", &queries).unwrap();
-    let opts = PhotonOptions { photons: 400_000, seed: 31, radius, ..Default::default() };
-    let map =
-        s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), &opts).unwrap();
+    // From the surface the lobe sums vary more between seeds (1.5–4.3% at 400 k paths, 0.9% at
+    // 1.6 M: noise, not a bias), so that map has 4× the paths.
+    let photons = if from_surface { 1_600_000 } else { 400_000 };
+    let opts = PhotonOptions { photons, seed: 31, radius, ..Default::default() };
+    let map = trace(&s.params, &opts);
     let mut enc = s.gpu.encoder();
     s.tracer.record_reweight(&s.gpu, &mut enc, &map, &other_params);
     s.gpu.submit_wait(enc).unwrap();
     let reweighted = s.gatherer.gather(&s.gpu, &map, &qbuf, queries.len() as u32, &other_params).unwrap();
     let direct_opts = PhotonOptions { seed: 32, ..opts };
-    let direct_map = s
-        .tracer
-        .trace(&s.gpu, &s.scene, &s.scene_gpu, &other_params, &point(LIGHT, Vec3::ONE), &direct_opts)
-        .unwrap();
+    let direct_map = trace(&other_params, &direct_opts);
     let direct = s.gatherer.gather(&s.gpu, &direct_map, &qbuf, queries.len() as u32, &other_params).unwrap();
     // Compare sums over all texels per channel (irradiance and lobe radiance).
     let sum = |r: &[GatherResult], spec: bool, c: usize| {
@@ -437,8 +461,8 @@ fn chunked_and_overflowing_traces_agree_with_one_chunk() {
 #[test]
 fn paths_from_the_surface_give_the_lamps_photon_map() {
     // The same light's indirect light, traced from the lamp and from the surface (independent
-    // samplings of the first hit): the stored power and every texel's gathered irradiance and
-    // lobe-weighted irradiance agree within their photon noise.
+    // samplings of the first hit): the stored power, and the texels' gathered irradiance and
+    // lobe-weighted irradiance on average, agree within their photon noise.
     let s = fold_setup();
     let light = point(LIGHT, Vec3::ONE);
     let emission = surface_emission(&s, &light);
