@@ -6,6 +6,7 @@ use crate::capture::image_io::RgbImage;
 use crate::capture::{Emitter, ShotList};
 use crate::coverage::disc_coverage;
 use crate::error::Result;
+use crate::gpu::emit::SurfaceEmission;
 use crate::gpu::gather::Gatherer;
 use crate::gpu::photons::{PhotonMap, PhotonOptions, PhotonTracer};
 use crate::gpu::scene::SceneGpu;
@@ -25,8 +26,12 @@ pub struct Renderer {
     pub tracer: PhotonTracer,
     /// Gather kernel.
     pub gatherer: Gatherer,
-    /// Ray batches (disc coverage of the gathers).
+    /// Ray batches (disc coverage of the gathers, the texels' shadow rays of paths from the
+    /// surface).
     rays: RayTracer,
+    /// Start photon paths on the surface where the light falls (`gpu::emit`) instead of at
+    /// the lamp.
+    pub from_surface: bool,
 }
 
 /// What to include in a rendered image.
@@ -67,6 +72,7 @@ impl Renderer {
             tracer: PhotonTracer::new(gpu)?,
             gatherer: Gatherer::new(gpu)?,
             rays: RayTracer::new(gpu)?,
+            from_surface: true,
         })
     }
 
@@ -167,7 +173,20 @@ impl Renderer {
             let light = shots.lights[li].emitter();
             let map = match mode {
                 Light::Global => {
-                    Some(self.tracer.trace(gpu, scene, &scene_gpu, &params[traced], &light, opts)?)
+                    let emission = match self.from_surface {
+                        true => SurfaceEmission::new(gpu, &self.rays, scene, &scene_gpu, &light)?,
+                        false => None,
+                    };
+                    let source = (&light, emission.as_ref());
+                    Some(self.tracer.trace_paths(
+                        gpu,
+                        scene,
+                        &scene_gpu,
+                        &params[traced],
+                        source,
+                        opts,
+                        0..opts.photons,
+                    )?)
                 }
                 Light::Direct => None,
             };

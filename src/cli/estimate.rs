@@ -1,7 +1,7 @@
 //! `gpu-reflect estimate`: Estimate ρd, ρs and α per texel (Method III by default, after Methods I
 //! and II).
 
-use super::{check_photons, fraction, parse_lights, positive_count, weight, MethodArg};
+use super::{check_photons, fraction, parse_lights, positive_count, weight, MethodArg, PathsFrom};
 use anyhow::Result;
 use gpu_reflect::capture::Capture;
 use gpu_reflect::estimate::{self, EstimateOptions, Method};
@@ -64,15 +64,6 @@ pub struct Args {
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
-}
-
-/// Where photon paths start (`--paths-from`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum PathsFrom {
-    /// On the surface, where the light falls.
-    Surface,
-    /// At the lamp.
-    Lamp,
 }
 
 /// Runs it and prints its output.

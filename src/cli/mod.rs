@@ -144,6 +144,15 @@ pub enum Command {
     Bench(bench::Args),
 }
 
+/// Where photon paths start (`--paths-from`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PathsFrom {
+    /// On the surface, where the light falls.
+    Surface,
+    /// At the lamp.
+    Lamp,
+}
+
 #[derive(Clone, Copy, clap::ValueEnum)]
 pub enum MethodArg {
     Local,

@@ -1,7 +1,7 @@
 //! `gpu-reflect render`: Render every shot of a capture (or of a shot list) with given parameter
 //! maps.
 
-use super::{check_photons, CaptureArg};
+use super::{check_photons, CaptureArg, PathsFrom};
 use anyhow::{Context, Result};
 use gpu_reflect::capture::{image_io, Capture, ShotList};
 use gpu_reflect::estimate;
@@ -29,6 +29,10 @@ pub struct Args {
     /// Photon paths per light.
     #[arg(long, default_value_t = 1_000_000)]
     pub photons: u32,
+    /// Where the photon paths start: on the surface, where the light falls, or at the lamp
+    /// (the same maps in expectation).
+    #[arg(long, value_enum, default_value_t = PathsFrom::Surface)]
+    pub paths_from: PathsFrom,
     /// Photons expected in a gather disc (the radius follows): more is less noise and more
     /// blur of the indirect light.
     #[arg(long, default_value_t = 64.0)]
@@ -43,7 +47,7 @@ pub struct Args {
 
 /// Runs it and prints its output.
 pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
-    let Args { capture, params, out, shots, photons, gather, seed, direct_only } = args;
+    let Args { capture, params, out, shots, photons, paths_from, gather, seed, direct_only } = args;
     let cap = Capture::load(capture.path("render"))?;
     let result = ResultDir::begin(&out)?;
     let gpu = GpuContext::new(choice)?;
@@ -56,7 +60,8 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         Some(f) => ShotList::load(f)?,
         None => cap.shot_list(),
     };
-    let renderer = Renderer::new(&gpu)?;
+    let mut renderer = Renderer::new(&gpu)?;
+    renderer.from_surface = paths_from == PathsFrom::Surface;
     let opts = PhotonOptions { photons, seed, target_count: gather, ..Default::default() }
         .within(gpu.max_device_bytes);
     let mode = if direct_only { Light::Direct } else { Light::Global };
