@@ -1,5 +1,6 @@
 //! `trace_photons.wgsl`: photon maps per point light, traced in chunks that each fit one storage
-//! binding, each chunk with its own hash grid (`grid.rs`). Gathers sum over the chunks.
+//! binding, each chunk with its own hash grid (`grid.rs`), from the lamp or from the surface
+//! (`emit.rs`). Gathers sum over the chunks.
 //! `reweight.wgsl`: the powers of traced photons recomputed for new texel parameters, so a map
 //! can follow the estimate without re-tracing its paths.
 
@@ -19,7 +20,8 @@ use std::time::Instant;
 /// How to trace a photon map.
 #[derive(Clone, Debug)]
 pub struct PhotonOptions {
-    /// Photon paths emitted from the light.
+    /// Photon paths emitted from the light, counted as paths from the lamp (paths that start
+    /// on the surface stand for them, `super::emit::EmissionTable::paths`).
     pub photons: u32,
     /// Seed of the path RNG.
     pub seed: u32,
@@ -135,7 +137,7 @@ pub struct PhotonMap {
     pub chunks: Vec<PhotonChunk>,
     /// Gather radius.
     pub radius: f32,
-    /// Paths emitted.
+    /// Paths traced (from the surface: the surface paths, fewer than the lamp paths they stand for).
     pub emitted: u32,
     /// Photons stored.
     pub stored: u64,
