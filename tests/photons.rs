@@ -460,11 +460,23 @@ fn chunked_and_overflowing_traces_agree_with_one_chunk() {
 
 #[test]
 fn paths_from_the_surface_give_the_lamps_photon_map() {
+    paths_from_the_surface_give_the_lamps_photon_map_of(point(LIGHT, Vec3::ONE));
+}
+
+#[test]
+fn paths_from_the_surface_give_the_lamps_photon_map_of_a_directional_light() {
+    let direction = Vec3::new(0.3, 0.2, 1.0).normalize();
+    paths_from_the_surface_give_the_lamps_photon_map_of(Emitter::Directional {
+        direction,
+        irradiance: Vec3::splat(8.0),
+    });
+}
+
+fn paths_from_the_surface_give_the_lamps_photon_map_of(light: Emitter) {
     // The same light's indirect light, traced from the lamp and from the surface (independent
     // samplings of the first hit): the stored power, and the texels' gathered irradiance and
     // lobe-weighted irradiance on average, agree within their photon noise.
     let s = fold_setup();
-    let light = point(LIGHT, Vec3::ONE);
     let emission = surface_emission(&s, &light);
     let opts = PhotonOptions { photons: 400_000, seed: 21, radius: Some(0.02), ..Default::default() };
     let queries = viewed_queries(&s);
@@ -490,10 +502,10 @@ fn paths_from_the_surface_give_the_lamps_photon_map() {
             .collect();
         let power: f64 = photons.iter().map(|p| p.power[1] as f64).sum();
         let got = s.gatherer.gather(&s.gpu, &map, &qbuf, queries.len() as u32, &s.params).unwrap();
-        (power, photons.len(), got)
+        (power, photons.len(), got, map.emitted)
     };
-    let (lamp_power, lamp_n, lamp) = trace(None, 21);
-    let (surf_power, surf_n, surf) = trace(Some(&emission), 22);
+    let (lamp_power, lamp_n, lamp, lamp_paths) = trace(None, 21);
+    let (surf_power, surf_n, surf, surf_paths) = trace(Some(&emission), 22);
     // Powers: a sum of ~n photons of similar power, relative noise ~1/√n each (measured here:
     // 0.4% against a bound of 2.2%; the irradiance means 0.4% and 1.1%).
     let noise = 2.5 * (1.0 / (lamp_n as f64).sqrt() + 1.0 / (surf_n as f64).sqrt());
@@ -516,8 +528,8 @@ fn paths_from_the_surface_give_the_lamps_photon_map() {
         let mean_rel = (sb / sa - 1.0).abs();
         assert!(mean_rel < bound, "{what}: mean over texels differs by {:.2}%", mean_rel * 100.0);
     }
-    // The surface's paths store more photons per path: none is lost missing the object.
-    assert!(surf_n > lamp_n, "surface paths stored {surf_n} photons, lamp paths {lamp_n}");
+    // The same photons from fewer paths: none of the surface's is lost missing the object.
+    assert!(surf_paths < lamp_paths, "{surf_paths} surface paths for {lamp_paths} from the lamp");
 }
 
 #[test]
