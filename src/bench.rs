@@ -447,7 +447,7 @@ impl std::fmt::Display for WorkloadReport {
         )?;
         for r in &self.runs {
             let label = match (r.parts, r.retrace_ess, r.min_weight) {
-                (1, None, w) if w >= 1.0 => "baseline, the paper's brute force (every path re-traced every iteration, latest map only)".to_string(),
+                (1, None, w) if w >= 1.0 => "baseline, the paper's brute force (every path from the lamp, re-traced every iteration, latest map only)".to_string(),
                 (p, e, w) => format!("{p} part(s) per map, re-traced {}, running average ≥ {w}", retrace_label(p, e)),
             };
             writeln!(f, "{label}: {:.1} s", r.total_s)?;
@@ -552,12 +552,14 @@ pub fn workload(
     let scene = estimate::load_scene(&capture)?;
     let truth = ParamMaps::load(&dir.join("truth"), opts.size, opts.size)?;
     let setup_s = t0.elapsed().as_secs_f64();
-    // The optimised path, then the paper's brute force: every path re-traced every iteration and
-    // only the latest map used.
+    // The optimised path, then the paper's brute force: every path traced from the lamp and
+    // re-traced every iteration, only the latest map used.
     let mut variants = vec![(opts.parts.max(1), opts.retrace_ess, opts.min_weight)];
     if opts.baseline {
         variants.push((1, None, 1.0));
     }
+    let brute_force =
+        |(parts, retrace, w): (u32, Option<f32>, f32)| parts == 1 && retrace.is_none() && w >= 1.0;
     let mut outcomes = Vec::new();
     for &(parts, retrace_ess, min_weight) in &variants {
         progress(&format!(
@@ -571,6 +573,7 @@ pub fn workload(
         eopts.photon.parts = parts;
         eopts.photon.retrace_ess = retrace_ess;
         eopts.photon.min_weight = min_weight;
+        eopts.photon.from_surface = !brute_force((parts, retrace_ess, min_weight));
         let t = Instant::now();
         let outcome = estimate::run(gpu, &capture, &scene, &eopts, |line| log::info!("{line}"))?;
         outcomes.push(((parts, retrace_ess, min_weight), t.elapsed().as_secs_f64(), outcome));
