@@ -7,7 +7,7 @@ use crate::compare::{param_errors, ParamErrors};
 use crate::cpu::common::{pcg, rand};
 use crate::error::{Error, Result};
 use crate::estimate::{self, EstimateOptions, LightChoice};
-use crate::gpu::emit::{EmissionTable, SurfaceEmission};
+use crate::gpu::emit::EmissionTable;
 use crate::gpu::gather::Gatherer;
 use crate::gpu::photons::{PhotonOptions, PhotonTracer};
 use crate::gpu::scene::SceneGpu;
@@ -181,7 +181,7 @@ pub fn kernels(gpu: &GpuContext, photons: u32, rays: u32) -> Result<KernelReport
     let trace_photons_per_s = photons as f64 / map.trace_s;
     let (cpu_photons_per_s, cpu_stored) = cpu_photon_pass(&fold, &maps, &light, None, &opts);
     let t = Instant::now();
-    let emission = SurfaceEmission::new(gpu, &tracer, &fold, &fold_gpu, &light)?
+    let emission = EmissionTable::traced(gpu, &tracer, &fold, &fold_gpu, &light)?
         .ok_or_else(|| Error::Gpu("the benchmark light reaches no surface".into()))?;
     let emission_table_s = t.elapsed().as_secs_f64();
     let surface = photon_tracer.trace_paths(
@@ -194,7 +194,7 @@ pub fn kernels(gpu: &GpuContext, photons: u32, rays: u32) -> Result<KernelReport
         0..photons,
     )?;
     let (cpu_surface_photons_per_s, cpu_surface_stored) =
-        cpu_photon_pass(&fold, &maps, &light, Some(&emission.table), &opts);
+        cpu_photon_pass(&fold, &maps, &light, Some(&emission), &opts);
     Ok(KernelReport {
         adapter: gpu.describe(),
         triangles: sphere.mesh.triangles.len(),

@@ -6,7 +6,7 @@ use crate::capture::image_io::RgbImage;
 use crate::capture::{Emitter, ShotList};
 use crate::coverage::disc_coverage;
 use crate::error::Result;
-use crate::gpu::emit::SurfaceEmission;
+use crate::gpu::emit::EmissionTable;
 use crate::gpu::gather::Gatherer;
 use crate::gpu::photons::{PhotonMap, PhotonOptions, PhotonTracer};
 use crate::gpu::scene::SceneGpu;
@@ -174,7 +174,7 @@ impl Renderer {
             let map = match mode {
                 Light::Global => {
                     let emission = match self.from_surface {
-                        true => SurfaceEmission::new(gpu, &self.rays, scene, &scene_gpu, &light)?,
+                        true => EmissionTable::traced(gpu, &self.rays, scene, &scene_gpu, &light)?,
                         false => None,
                     };
                     let source = (&light, emission.as_ref());

@@ -10,7 +10,7 @@ fn point(position: Vec3, intensity: Vec3) -> Emitter {
 }
 use gpu_reflect::capture::Emitter;
 use gpu_reflect::cpu;
-use gpu_reflect::gpu::emit::SurfaceEmission;
+use gpu_reflect::gpu::emit::EmissionTable;
 use gpu_reflect::gpu::gather::{Gatherer, COS_NORMAL};
 use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
 use gpu_reflect::gpu::scene::SceneGpu;
@@ -61,9 +61,9 @@ fn sorted_by_key(mut p: Vec<Photon>) -> Vec<Photon> {
 }
 
 /// The emission table of `light` on the setup's scene (paths that start on the surface).
-fn surface_emission(s: &Setup, light: &Emitter) -> SurfaceEmission {
+fn surface_emission(s: &Setup, light: &Emitter) -> EmissionTable {
     let rays = RayTracer::new(&s.gpu).unwrap();
-    SurfaceEmission::new(&s.gpu, &rays, &s.scene, &s.scene_gpu, light)
+    EmissionTable::traced(&s.gpu, &rays, &s.scene, &s.scene_gpu, light)
         .unwrap()
         .expect("the light reaches the scene")
 }
@@ -83,7 +83,7 @@ fn photons_match_the_cpu_reference(from_surface: bool) {
     let opts = PhotonOptions { photons: 120_000, seed: 3, ..Default::default() };
     let light = point(LIGHT, Vec3::ONE);
     let emission = from_surface.then(|| surface_emission(&s, &light));
-    let table = emission.as_ref().map(|e| &e.table);
+    let table = emission.as_ref();
     // The CPU traces the surface paths that stand for the lamp's, as the tracer does.
     let n = table.map_or(opts.photons, |t| t.paths(opts.photons));
     let p =
@@ -481,7 +481,7 @@ fn paths_from_the_surface_give_the_lamps_photon_map_of(light: Emitter) {
     let opts = PhotonOptions { photons: 400_000, seed: 21, radius: Some(0.02), ..Default::default() };
     let queries = viewed_queries(&s);
     let qbuf = s.gpu.storage("queries", &queries).unwrap();
-    let trace = |emission: Option<&SurfaceEmission>, seed: u32| {
+    let trace = |emission: Option<&EmissionTable>, seed: u32| {
         let opts = PhotonOptions { seed, ..opts.clone() };
         let map = s
             .tracer

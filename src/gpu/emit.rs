@@ -107,6 +107,20 @@ fn alias_table(weights: &[f64]) -> Vec<(f32, u32)> {
 }
 
 impl EmissionTable {
+    /// The table of `light`, its texels' visibility traced on the device (kept on the host:
+    /// each trace uploads it, so a big mesh's tables do not pile up in device memory). `None`
+    /// when the light reaches no front (a lamp emission then finds nothing either).
+    pub fn traced(
+        gpu: &GpuContext,
+        rays: &RayTracer,
+        scene: &Scene,
+        scene_gpu: &SceneGpu,
+        light: &Emitter,
+    ) -> Result<Option<EmissionTable>> {
+        let lit = texel_visibility(gpu, rays, scene, scene_gpu, light)?;
+        Ok(EmissionTable::new(scene, light, &lit))
+    }
+
     /// The table of `light` on `scene`, with `lit` per texel (the light reaches its centre).
     /// `None` when the light reaches no front of any triangle.
     pub fn new(scene: &Scene, light: &Emitter, lit: &[bool]) -> Option<EmissionTable> {
@@ -193,36 +207,6 @@ pub fn texel_visibility(
         lit[*i] = hit.tri == NONE;
     }
     Ok(lit)
-}
-
-/// An [`EmissionTable`] on the device.
-pub struct SurfaceEmission {
-    /// The host copy (the CPU reference reads it).
-    pub table: EmissionTable,
-    /// The words, bound at `trace_photons.wgsl`'s `emit`.
-    pub buffer: wgpu::Buffer,
-}
-
-impl SurfaceEmission {
-    /// The table of `light`, its texels' visibility traced on the device. `None` when the
-    /// light reaches no front (a lamp emission then finds nothing either).
-    pub fn new(
-        gpu: &GpuContext,
-        rays: &RayTracer,
-        scene: &Scene,
-        scene_gpu: &SceneGpu,
-        light: &Emitter,
-    ) -> Result<Option<SurfaceEmission>> {
-        let lit = texel_visibility(gpu, rays, scene, scene_gpu, light)?;
-        Self::from_table(gpu, EmissionTable::new(scene, light, &lit))
-    }
-
-    /// Uploads `table`.
-    pub fn from_table(gpu: &GpuContext, table: Option<EmissionTable>) -> Result<Option<SurfaceEmission>> {
-        let Some(table) = table else { return Ok(None) };
-        let buffer = gpu.storage("emission table", &table.words)?;
-        Ok(Some(SurfaceEmission { table, buffer }))
-    }
 }
 
 #[cfg(test)]

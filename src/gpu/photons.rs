@@ -5,7 +5,7 @@
 //! can follow the estimate without re-tracing its paths.
 
 use super::context::{Kernel, Slot};
-use super::emit::{EmissionTable, SurfaceEmission};
+use super::emit::EmissionTable;
 use super::grid::{Grid, GridBuilder};
 use super::scene::SceneGpu;
 use super::{shaders, GpuContext};
@@ -476,12 +476,12 @@ impl PhotonTracer {
         scene: &Scene,
         scene_gpu: &SceneGpu,
         params: &wgpu::Buffer,
-        (light, emission): (&Emitter, Option<&SurfaceEmission>),
+        (light, table): (&Emitter, Option<&EmissionTable>),
         opts: &PhotonOptions,
         paths: std::ops::Range<u32>,
     ) -> Result<PhotonMap> {
-        let table = emission.map(|e| &e.table);
-        let emit = emission.map_or(&self.no_emission, |e| &e.buffer);
+        let uploaded = table.map(|t| gpu.storage("emission table", &t.words)).transpose()?;
+        let emit = uploaded.as_ref().unwrap_or(&self.no_emission);
         // From the surface: the paths that stand for these lamp paths (`EmissionTable::paths`).
         let (photons, paths) = match table {
             Some(t) => (t.paths(opts.photons).max(1), t.paths(paths.start)..t.paths(paths.end)),

@@ -16,7 +16,7 @@ use super::PhotonMethodOptions;
 use crate::capture::Capture;
 use crate::coverage::disc_coverage;
 use crate::error::Result;
-use crate::gpu::emit::SurfaceEmission;
+use crate::gpu::emit::EmissionTable;
 use crate::gpu::gather::{Gatherer, MapLists, PreparedGather, SegmentLists};
 use crate::gpu::photons::{effective_size_of, relative_ess, PhotonMap, PhotonTracer, PreparedReweight};
 use crate::gpu::scene::SceneGpu;
@@ -126,7 +126,7 @@ impl<'a> PhotonCache<'a> {
                 .collect::<Result<Vec<_>>>()?;
             let emission = if opts.from_surface {
                 let light = capture.desc.lights[l].emitter();
-                SurfaceEmission::new(gpu, stages.rays, scene, stages.scene_gpu, &light)?
+                EmissionTable::traced(gpu, stages.rays, scene, stages.scene_gpu, &light)?
             } else {
                 None
             };
@@ -446,7 +446,7 @@ pub fn owes_retrace(owed: &mut f64, ess: f64, limit: f32) -> bool {
 struct LightQueries {
     light: u32,
     /// Where its paths start on the surface (`None`: at the lamp).
-    emission: Option<SurfaceEmission>,
+    emission: Option<EmissionTable>,
     /// Parts of re-tracing owed (see the re-tracing policy in `gather`).
     owed: f64,
     /// Observation indices, in query order.
