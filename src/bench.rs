@@ -285,6 +285,9 @@ pub struct WorkloadOptions {
     pub perturb: u64,
     /// Method III's stopping window (0: all iterations).
     pub stop_window: usize,
+    /// Start the optimised run's photon paths on the surface (the baseline's start at the
+    /// lamp).
+    pub from_surface: bool,
 }
 
 impl Default for WorkloadOptions {
@@ -304,6 +307,7 @@ impl Default for WorkloadOptions {
             synth_seed: 11,
             perturb: 0,
             stop_window: PhotonMethodOptions::default().stop_window,
+            from_surface: true,
         }
     }
 }
@@ -573,7 +577,7 @@ pub fn workload(
         eopts.photon.parts = parts;
         eopts.photon.retrace_ess = retrace_ess;
         eopts.photon.min_weight = min_weight;
-        eopts.photon.from_surface = !brute_force((parts, retrace_ess, min_weight));
+        eopts.photon.from_surface = opts.from_surface && !brute_force((parts, retrace_ess, min_weight));
         let t = Instant::now();
         let outcome = estimate::run(gpu, &capture, &scene, &eopts, |line| log::info!("{line}"))?;
         outcomes.push(((parts, retrace_ess, min_weight), t.elapsed().as_secs_f64(), outcome));

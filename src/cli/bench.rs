@@ -2,7 +2,7 @@
 //! 256² texels, 10 planned lights, 2 M photon paths per light and pass, 50 iterations) with a
 //! breakdown per stage, then the kernels (rays/s, one photon pass).
 
-use super::{fraction_or_zero, positive_count, weight};
+use super::{fraction_or_zero, positive_count, weight, PathsFrom};
 use anyhow::Result;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
 
@@ -56,6 +56,10 @@ pub struct Args {
     /// residual by more than its noise scale; 0 runs all --iterations.
     #[arg(long, default_value_t = 5)]
     pub stop_window: usize,
+    /// Where the optimised run's photon paths start (the baseline's start at the lamp, as
+    /// the paper's).
+    #[arg(long, value_enum, default_value_t = PathsFrom::Surface)]
+    pub paths_from: PathsFrom,
     /// Only the kernels, not the workload.
     #[arg(long)]
     pub kernels_only: bool,
@@ -89,6 +93,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             synth_seed: args.synth_seed,
             perturb: args.perturb,
             stop_window: args.stop_window,
+            from_surface: args.paths_from == PathsFrom::Surface,
         };
         let w = gpu_reflect::bench::workload(&gpu, &opts, |line| {
             if !json {

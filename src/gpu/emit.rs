@@ -194,9 +194,12 @@ pub fn texel_visibility(
         .enumerate()
         .filter_map(|(i, t)| {
             let t = t.as_ref()?;
-            (t.normal.dot(light.incident(t.pos).0) > 0.0).then(|| {
+            // The face's normal decides, as it does for the paths' weights (a shading normal
+            // that turns away near the terminator would lose light the lamp delivers).
+            let n = scene.mesh.triangles[t.tri as usize].face_normal();
+            (n.dot(light.incident(t.pos).0) > 0.0).then(|| {
                 let target = light.shadow_target(t.pos, scene.center, scene.radius);
-                (i, crate::observe::offset_ray(t.pos, t.normal, target, off))
+                (i, crate::observe::offset_ray(t.pos, n, target, off))
             })
         })
         .collect();
