@@ -68,6 +68,19 @@ fn surface_emission(s: &Setup, light: &Emitter) -> EmissionTable {
         .expect("the light reaches the scene")
 }
 
+/// A whole map of `light` with `params`, from the lamp or (with a table) from the surface.
+fn trace_whole(
+    s: &Setup,
+    params: &wgpu::Buffer,
+    light: &Emitter,
+    table: Option<&EmissionTable>,
+    opts: &PhotonOptions,
+) -> gpu_reflect::gpu::photons::PhotonMap {
+    s.tracer
+        .trace_paths(&s.gpu, &s.scene, &s.scene_gpu, params, (light, table), opts, 0..opts.photons)
+        .unwrap()
+}
+
 #[test]
 fn gpu_photons_match_the_cpu_reference() {
     photons_match_the_cpu_reference(false);
@@ -90,18 +103,7 @@ fn photons_match_the_cpu_reference(from_surface: bool) {
         photon_params(&s.scene, &light, table, &PhotonOptions { photons: n, ..opts.clone() }, 0, n, 400_000);
     let words = table.map_or(&[][..], |t| &t.words);
     let (cpu_photons, cpu_links) = cpu::trace_photons::trace_photons(&s.scene.bvh, &s.maps.texels, &p, words);
-    let map = s
-        .tracer
-        .trace_paths(
-            &s.gpu,
-            &s.scene,
-            &s.scene_gpu,
-            &s.params,
-            (&light, emission.as_ref()),
-            &opts,
-            0..opts.photons,
-        )
-        .unwrap();
+    let map = trace_whole(&s, &s.params, &light, emission.as_ref(), &opts);
     assert_eq!(map.chunks.len(), 1);
     let gpu_photons =
         sorted_by_key(s.gpu.read::<Photon>(&map.chunks[0].photons, map.chunks[0].count as usize).unwrap());
@@ -216,17 +218,7 @@ fn a_reweighted_map_estimates_the_new_parameters_from(from_surface: bool) {
     let light = point(LIGHT, Vec3::ONE);
     let emission = from_surface.then(|| surface_emission(&s, &light));
     let trace = |params: &wgpu::Buffer, opts: &PhotonOptions| {
-        s.tracer
-            .trace_paths(
-                &s.gpu,
-                &s.scene,
-                &s.scene_gpu,
-                params,
-                (&light, emission.as_ref()),
-                opts,
-                0..opts.photons,
-            )
-            .unwrap()
+        trace_whole(&s, params, &light, emission.as_ref(), opts)
     };
     let other = other_maps();
     let other_params = s.gpu.storage("other params", &other.texels).unwrap();
@@ -483,18 +475,7 @@ fn paths_from_the_surface_give_the_lamps_photon_map_of(light: Emitter) {
     let qbuf = s.gpu.storage("queries", &queries).unwrap();
     let trace = |emission: Option<&EmissionTable>, seed: u32| {
         let opts = PhotonOptions { seed, ..opts.clone() };
-        let map = s
-            .tracer
-            .trace_paths(
-                &s.gpu,
-                &s.scene,
-                &s.scene_gpu,
-                &s.params,
-                (&light, emission),
-                &opts,
-                0..opts.photons,
-            )
-            .unwrap();
+        let map = trace_whole(&s, &s.params, &light, emission, &opts);
         let photons: Vec<Photon> = map
             .chunks
             .iter()
