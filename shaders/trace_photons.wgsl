@@ -129,10 +129,7 @@ fn start_on_surface(rng: ptr<function, u32>) -> SurfaceStart {
 // Scattering at a hit by the texel's Ward BRDF, one component chosen with probability pd or
 // ps (each at least MIN_PD, MIN_PS); what is not reflected ends the path (Russian roulette).
 // Updates the path's power and its link; returns the new direction, w = 0 where the path ends.
-fn scatter(s: Surface, wi: vec3<f32>, rng: ptr<function, u32>, power: ptr<function, vec3<f32>>, link: ptr<function, PhotonLink>) -> vec4<f32> {
-    var n = s.normal;
-    if (dot(n, wi) <= 0.0) { n = s.geo_normal; }
-    let texel = texel_of(s.uv, vec2<u32>(P.tex_w, P.tex_h));
+fn scatter(s: Surface, n: vec3<f32>, texel: u32, wi: vec3<f32>, rng: ptr<function, u32>, power: ptr<function, vec3<f32>>, link: ptr<function, PhotonLink>) -> vec4<f32> {
     let m = params[texel];
     var pd = max((m.rho_d.x + m.rho_d.y + m.rho_d.z) / 3.0, MIN_PD);
     var ps = max(m.rho_s, MIN_PS);
@@ -173,6 +170,12 @@ fn scatter(s: Surface, wi: vec3<f32>, rng: ptr<function, u32>, power: ptr<functi
 // lavapipe, a GPU's subgroup) run a loop as long as its longest lane: one path per lane would
 // leave most lanes idle behind the deepest path of their group, several in turn even it out
 // (path regeneration, Novák et al. 2010). A path's photons do not depend on which lane traced it.
+// The normal a hit scatters about: the shading normal, or the face's where light arrives from
+// behind the shading normal.
+fn facing_normal(s: Surface, wi: vec3<f32>) -> vec3<f32> {
+    return select(s.normal, s.geo_normal, dot(s.normal, wi) <= 0.0);
+}
+
 // A path that starts on the surface scatters there in the turn that starts it, so that turn's
 // ray is already its second: no lane spends a turn without a ray.
 @compute @workgroup_size(64)
@@ -201,7 +204,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let start = start_on_surface(&rng);
                 if (start.w <= 0.0) { continue; }
                 power *= start.w;
-                let wo = scatter(start.s, start.wi, &rng, &power, &link);
+                let texel = texel_of(start.s.uv, vec2<u32>(P.tex_w, P.tex_h));
+                let wo = scatter(start.s, facing_normal(start.s, start.wi), texel, start.wi, &rng, &power, &link);
                 if (wo.w == 0.0) { continue; }
                 link.g *= start.w; // the start's weight, for re-weighting
                 o = start.s.pos + start.s.geo_normal * P.eps;
@@ -224,12 +228,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         let s = surface_at(o, d, hit);
         if (dot(s.geo_normal, d) >= 0.0) { continue; } // the back of a surface absorbs
         let wi = -d;
+        let n = facing_normal(s, wi);
+        let texel = texel_of(s.uv, vec2<u32>(P.tex_w, P.tex_h));
         if (bounce > 0u) {
-            var n = s.normal;
-            if (dot(n, wi) <= 0.0) { n = s.geo_normal; }
             let slot = atomicAdd(&counter[0], 1u);
             if (slot < P.capacity) {
-                let texel = texel_of(s.uv, vec2<u32>(P.tex_w, P.tex_h));
                 photons[slot] = Photon(s.pos, texel, wi, oct_encode(n), power, idx * 32u + bounce);
                 links[slot] = link;
                 link.prev = slot;
@@ -237,7 +240,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 atomicStore(&counter[1], 1u);
             }
         }
-        let wo = scatter(s, wi, &rng, &power, &link);
+        let wo = scatter(s, n, texel, wi, &rng, &power, &link);
         if (wo.w == 0.0) { continue; }
         o = s.pos + s.geo_normal * P.eps;
         d = wo.xyz;
