@@ -17,6 +17,7 @@ use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
 use crate::layout::{GpuRay, NONE};
 use crate::scene::Scene;
+use crate::texels::Texel;
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -129,29 +130,13 @@ impl Geometry {
         lights: &[usize],
     ) -> Result<Geometry> {
         check_lights_outside(gpu, tracer, scene, scene_gpu, capture, lights)?;
-        let off = scene.visibility_offset();
-        let covered: Vec<(usize, Vec3, Vec3)> = scene
-            .atlas
-            .texels
-            .iter()
-            .enumerate()
-            .filter_map(|(i, t)| t.map(|t| (i, t.pos, t.normal)))
-            .collect();
-        let n_texels = scene.atlas.texels.len();
-        // Per texel: faces `target(p)` at a usable angle and a ray to it meets nothing.
+        // Per texel: faces `target(p)` at a usable angle (by its shading normal) and a ray to it
+        // meets nothing.
         let visible_from = |target: &dyn Fn(Vec3) -> Vec3| -> Result<Vec<bool>> {
-            let facing: Vec<&(usize, Vec3, Vec3)> = covered
-                .iter()
-                .filter(|(_, p, n)| n.dot((target(*p) - *p).normalize_or_zero()) >= MIN_COS)
-                .collect();
-            let rays: Vec<GpuRay> =
-                facing.iter().map(|(_, p, n)| offset_ray(*p, *n, target(*p), off)).collect();
-            let hits = tracer.trace(gpu, scene_gpu, &rays)?;
-            let mut visible = vec![false; n_texels];
-            for ((i, _, _), hit) in facing.iter().zip(&hits) {
-                visible[*i] = hit.tri == NONE;
-            }
-            Ok(visible)
+            shadow_test(gpu, tracer, scene, scene_gpu, &|t| {
+                let p = t.pos;
+                (t.normal.dot((target(p) - p).normalize_or_zero()) >= MIN_COS).then(|| (t.normal, target(p)))
+            })
         };
         let mut cameras = Vec::new();
         for (name, cam) in &capture.desc.cameras {
@@ -208,6 +193,37 @@ impl Geometry {
     pub fn camera_index(&self, name: &str) -> Option<usize> {
         self.cameras.iter().position(|c| c.name == name)
     }
+}
+
+/// Per texel: whether a ray from just off it toward a target meets nothing. `aim` gives a covered
+/// texel's offset normal and target, or `None` where it does not face the target (false, as for
+/// uncovered texels); one batch of rays on the adapter.
+pub fn shadow_test(
+    gpu: &GpuContext,
+    tracer: &RayTracer,
+    scene: &Scene,
+    scene_gpu: &SceneGpu,
+    aim: &dyn Fn(&Texel) -> Option<(Vec3, Vec3)>,
+) -> Result<Vec<bool>> {
+    let off = scene.visibility_offset();
+    let facing: Vec<(usize, GpuRay)> = scene
+        .atlas
+        .texels
+        .iter()
+        .enumerate()
+        .filter_map(|(i, t)| {
+            let t = t.as_ref()?;
+            let (n, target) = aim(t)?;
+            Some((i, offset_ray(t.pos, n, target, off)))
+        })
+        .collect();
+    let rays: Vec<GpuRay> = facing.iter().map(|(_, r)| *r).collect();
+    let hits = tracer.trace(gpu, scene_gpu, &rays)?;
+    let mut visible = vec![false; scene.atlas.texels.len()];
+    for ((i, _), hit) in facing.iter().zip(&hits) {
+        visible[*i] = hit.tri == NONE;
+    }
+    Ok(visible)
 }
 
 /// One texel seen in one shot.

@@ -25,7 +25,6 @@ use super::trace_rays::RayTracer;
 use super::GpuContext;
 use crate::capture::Emitter;
 use crate::error::Result;
-use crate::layout::{GpuRay, NONE};
 use crate::scene::Scene;
 use glam::Vec3;
 
@@ -186,30 +185,13 @@ pub fn texel_visibility(
     scene_gpu: &SceneGpu,
     light: &Emitter,
 ) -> Result<Vec<bool>> {
-    let off = scene.visibility_offset();
-    let facing: Vec<(usize, GpuRay)> = scene
-        .atlas
-        .texels
-        .iter()
-        .enumerate()
-        .filter_map(|(i, t)| {
-            let t = t.as_ref()?;
-            // The face's normal decides, as it does for the paths' weights (a shading normal
-            // that turns away near the terminator would lose light the lamp delivers).
-            let n = scene.mesh.triangles[t.tri as usize].face_normal();
-            (n.dot(light.incident(t.pos).0) > 0.0).then(|| {
-                let target = light.shadow_target(t.pos, scene.center, scene.radius);
-                (i, crate::observe::offset_ray(t.pos, n, target, off))
-            })
-        })
-        .collect();
-    let batch: Vec<GpuRay> = facing.iter().map(|(_, r)| *r).collect();
-    let hits = rays.trace(gpu, scene_gpu, &batch)?;
-    let mut lit = vec![false; scene.atlas.texels.len()];
-    for ((i, _), hit) in facing.iter().zip(&hits) {
-        lit[*i] = hit.tri == NONE;
-    }
-    Ok(lit)
+    crate::observe::shadow_test(gpu, rays, scene, scene_gpu, &|t| {
+        // The face's normal decides, as it does for the paths' weights (a shading normal that
+        // turns away near the terminator would lose light the lamp delivers).
+        let n = scene.mesh.triangles[t.tri as usize].face_normal();
+        (n.dot(light.incident(t.pos).0) > 0.0)
+            .then(|| (n, light.shadow_target(t.pos, scene.center, scene.radius)))
+    })
 }
 
 #[cfg(test)]
