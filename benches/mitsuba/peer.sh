@@ -5,9 +5,12 @@
 #
 #   bash benches/mitsuba/peer.sh [WORK_DIR]        (default target/mitsuba-peer)
 #   PEER_STEPS=400 PEER_BATCH=4 PEER_SPP=8 PEER_LR=0.005   the peer's schedule (these defaults)
+#   PEER_SYNTH="--size 64 --image 96 --spp 128 --noise 0.005"   the capture's recipe (this default)
+#   PEER_CAMERAS=mid,a   keep only these stations and their rigs (default: all three)
 #
-# The capture is the glossy fold of the demo (gpu-reflect's CPU path tracer, 96² images, 180
-# shots). gpu-reflect runs at its defaults (it stops by itself) and, for its curve, stopped after
+# The capture is the glossy fold of the demo (gpu-reflect's CPU path tracer; by default 96²
+# images, 180 shots; the speed-issue's capture is PEER_SYNTH="--size 90 --image 256 --spp 128
+# --noise 0.005" PEER_CAMERAS=mid,a: 256² images, 120 shots). gpu-reflect runs at its defaults (it stops by itself) and, for its curve, stopped after
 # 1, 2, 3, 5 and 8 iterations, each timed from the start of its process. The peer starts from
 # uniform maps (ρd 0.5, ρs 0.05, α 0.2) and sees every shot; both are scored over the texels
 # gpu-reflect measured ρd on (status 128 or 255). Needs python3-venv, PyPI once, and libLLVM ≥ 16
@@ -25,7 +28,31 @@ py="$venv/bin/python"
 cargo build --release --locked -q
 bin=./target/release/gpu-reflect
 cap="$work/capture"
-[ -f "$cap/capture.json" ] || "$bin" -q synth fold-glossy --out "$cap" --size 64 --image 96 --spp 128 --noise 0.005
+if [ ! -f "$cap/capture.json" ]; then
+  # shellcheck disable=SC2086
+  "$bin" -q synth fold-glossy --out "$cap" ${PEER_SYNTH:---size 64 --image 96 --spp 128 --noise 0.005}
+  if [ -n "${PEER_CAMERAS:-}" ]; then
+    # Drop the other stations, their shots and the lights only they were shot under.
+    "$py" - "$cap/capture.json" "$PEER_CAMERAS" <<'PY'
+import json, sys
+path, keep = sys.argv[1], sys.argv[2].split(",")
+cap = json.load(open(path))
+missing = [c for c in keep if c not in cap["cameras"]]
+if missing:
+    sys.exit(f"{path}: no camera {', '.join(missing)} (it has {', '.join(cap['cameras'])})")
+cap["cameras"] = {k: v for k, v in cap["cameras"].items() if k in keep}
+shots = [s for s in cap["shots"] if s["camera"] in keep]
+used = sorted({s["light"] for s in shots})
+index = {old: new for new, old in enumerate(used)}
+cap["lights"] = [cap["lights"][i] for i in used]
+for s in shots:
+    s["light"] = index[s["light"]]
+cap["shots"] = shots
+json.dump(cap, open(path, "w"), indent=2)
+print(f"{path}: kept cameras {', '.join(keep)}: {len(shots)} shots, {len(used)} lights")
+PY
+  fi
+fi
 : > "$work/ours.txt"
 for k in 1 2 3 5 8 default; do
   args=()
