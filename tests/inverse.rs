@@ -130,7 +130,14 @@ fn interreflection_bias_near_the_fold_is_removed() {
 fn the_kept_iteration_has_the_least_residual_and_residuals_fall() {
     let r = &planned().outcome.report;
     let res = &r.residuals;
-    assert_eq!(res.len(), 10);
+    // Ten passes at most; fewer only where the stopping rule found the residual settled.
+    match r.stopped {
+        Some(gpu_reflect::methods::Stop::Schedule { passes }) => assert_eq!((passes, res.len()), (10, 10)),
+        Some(gpu_reflect::methods::Stop::Converged { passes, .. }) => {
+            assert!(passes == res.len() && (5..=10).contains(&passes), "{res:?}")
+        }
+        None => panic!("Method III did not say why it stopped"),
+    }
     let chosen = r.chosen_iteration.expect("Method III chose an iteration");
     let min = res.iter().cloned().fold(f64::INFINITY, f64::min);
     assert_eq!(res[chosen], min, "kept iteration {chosen} of {res:?}");

@@ -155,7 +155,11 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             println!("materials (ρd → ρs, α; texels):");
             for (k, m) in r.materials.iter().enumerate() {
                 let [r0, g0, b0] = m.rho_d;
-                let from = m.borrowed_from.map(|k| format!(" (lobe of material {k})")).unwrap_or_default();
+                let from = match (m.borrowed_from, m.rejected_lobe_of) {
+                    (Some(k), _) => format!(" (lobe of material {k})"),
+                    (None, Some(k)) => format!(" (own lobe: its observations reject material {k}'s)"),
+                    (None, None) => String::new(),
+                };
                 println!(
                     "  {k}: ({r0:.3}, {g0:.3}, {b0:.3}) → {:.3}, {:.3}; {}{from}",
                     m.rho_s, m.alpha, m.texels

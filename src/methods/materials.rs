@@ -15,8 +15,11 @@
 //! 3. a cluster whose pooled lobe fails the F test against ρs = 0, or is wider than
 //!    [`MAX_MATERIAL_ALPHA`], has ρs = 0 if it was seen
 //!    near the mirror direction at least [`MIN_MATERIAL_SPECULAR`] times (where a highlight
-//!    would show; nothing is fitted to noise); with fewer it has no say and takes the lobe of the
-//!    nearest cluster (in ρd) that decided its own;
+//!    would show; nothing is fitted to noise); with fewer it takes the lobe of the nearest
+//!    cluster (in ρd) that decided its own, unless its own observations reject that lobe (F test
+//!    of its two pooled parameters against it, from at least [`MIN_OWN_HIGHLIGHTS`] near-mirror
+//!    observations, as for a texel against its material): then it keeps its pooled lobe, and
+//!    lends it to no other;
 //! 4. a texel without a specular measurement of its own (status 128, which it keeps) takes its
 //!    cluster's lobe; a fully measured texel keeps its own lobe only where its observations
 //!    reject the cluster's (F test of its two parameters against the shared lobe), so texels
@@ -87,6 +90,9 @@ pub struct Material {
     /// The material whose lobe it took for want of its own T_spec observations (an index into
     /// the list), if any.
     pub borrowed_from: Option<usize>,
+    /// The material whose lobe it would have taken for want of T_spec observations, had its own
+    /// observations not rejected that lobe (it keeps its pooled lobe, and lends it to none).
+    pub rejected_lobe_of: Option<usize>,
     /// The pooled lobe's ρs (0 when it failed the F test).
     pub rho_s: f32,
     /// The pooled lobe's α.
@@ -239,8 +245,14 @@ pub fn fill_specular(
     let own_before = |t: usize| prior.own_lobe.get(t).copied().unwrap_or(false);
     let prior = prior.materials;
     let measured_d = |t: usize| matches!(status[t], Status::DiffuseOnly | Status::Full);
-    let points: Vec<Vec3> =
-        (0..status.len()).filter(|&t| measured_d(t)).map(|t| Vec3::from(maps.texels[t].rho_d)).collect();
+    // A measured ρd above what a passive surface reflects comes from observations that do not
+    // describe the texel (grazing, or mixed with a neighbour's pixels): it would make a material
+    // of its own, with none of the real ones' highlights. It is still assigned to the nearest.
+    let points: Vec<Vec3> = (0..status.len())
+        .filter(|&t| measured_d(t))
+        .map(|t| Vec3::from(maps.texels[t].rho_d))
+        .filter(|rd| rd.max_element() <= super::MAX_ALBEDO)
+        .collect();
     if opts.specular_fill == SpecularFill::Rows || points.is_empty() {
         fill_unmeasured(scene, maps, status, Fill::Specular);
         let own_lobe = status.iter().map(|s| *s == Status::Full).collect();
@@ -263,17 +275,21 @@ pub fn fill_specular(
             members[*c].push(t);
         }
     }
+    // The observations of a material's texels with a measured ρd, each with its ρd taken off.
+    let pooled_of = |c: usize| -> Vec<SpecularTerm> {
+        let measured: Vec<usize> = members[c].iter().copied().filter(|&t| measured_d(t)).collect();
+        let count: usize = measured.iter().map(|&t| obs.of(t).len()).sum();
+        measured
+            .iter()
+            .flat_map(|&t| specular_terms(scene, obs, indirect, t, maps.texels[t].rho_d))
+            .step_by(count.div_ceil(MAX_POOLED).max(1))
+            .collect()
+    };
     let fits: Vec<(Material, u32)> = centres
         .par_iter()
         .enumerate()
         .map(|(c, centre)| {
-            let measured: Vec<usize> = members[c].iter().copied().filter(|&t| measured_d(t)).collect();
-            let count: usize = measured.iter().map(|&t| obs.of(t).len()).sum();
-            let pooled: Vec<SpecularTerm> = measured
-                .iter()
-                .flat_map(|&t| specular_terms(scene, obs, indirect, t, maps.texels[t].rho_d))
-                .step_by(count.div_ceil(MAX_POOLED).max(1))
-                .collect();
+            let pooled = pooled_of(c);
             // Near the mirror direction: T_spec under the roughness guess, or under the pooled
             // lobe's α where that is sharper. Not under a wider α: a wide lobe would count views
             // far from the mirror as near and so certify itself.
@@ -281,9 +297,9 @@ pub fn fill_specular(
                 let limit = (opts.classify.specular_tan * alpha.min(opts.alpha_guess)).powi(2);
                 pooled.iter().filter(|t| t.geometry.tan2 <= limit).count()
             };
-            // Seen near the mirror too seldom even under the guess, the material cannot decide
-            // under any lobe: it is not fitted (it borrows).
-            let fit = (near(opts.alpha_guess) >= MIN_MATERIAL_SPECULAR).then(|| {
+            // Seen near the mirror too seldom even under the guess to show a lobe of its own
+            // against the one it would borrow, the material is not fitted (it borrows).
+            let fit = (near(opts.alpha_guess) >= MIN_OWN_HIGHLIGHTS).then(|| {
                 let start = before(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
                 fit_lobe(&pooled, start, opts)
             });
@@ -296,6 +312,7 @@ pub fn fill_specular(
                 observations: pooled.len(),
                 specular_observations: near(kept.map_or(opts.alpha_guess, |f| f.alpha)),
                 borrowed_from: None,
+                rejected_lobe_of: None,
                 rho_s: kept.map_or(0.0, |f| f.rho_s),
                 alpha: kept.map_or(opts.alpha_guess, |f| f.alpha),
                 f_stat: fit.map_or(0.0, |f| f.f_stat),
@@ -308,12 +325,30 @@ pub fn fill_specular(
     // direction often enough: a small cluster's few observations fit a sharp lobe to noise.
     // With hysteresis: a material that decided its own lobe last pass keeps deciding down to
     // half the count, so that a count at the limit cannot make it borrow every other pass.
-    let decided_before = |c: usize| before(c).is_some_and(|m| m.borrowed_from.is_none());
+    let decided_before =
+        |c: usize| before(c).is_some_and(|m| m.borrowed_from.is_none() && m.rejected_lobe_of.is_none());
     let decided = |c: usize, m: &Material| {
         let need = if decided_before(c) { MIN_MATERIAL_SPECULAR / 2 } else { MIN_MATERIAL_SPECULAR };
         m.specular_observations >= need
     };
     let own: Vec<usize> = (0..materials.len()).filter(|&c| decided(c, &materials[c])).collect();
+    // Too seldom seen near the mirror to lend its lobe, a material still keeps its pooled lobe
+    // where its own observations reject the lobe it would borrow: a small, sharp highlight (a
+    // pig's snout: 5 near-mirror views of 106 texels, F = 1 342 against ρs = 0) is not the
+    // body's, and borrowing it was most of the relit error. With hysteresis, as for texels.
+    let rejects = |c: usize, m: &Material, lender: &Material| {
+        if m.rho_s <= 0.0 || m.specular_observations < MIN_OWN_HIGHLIGHTS {
+            return false;
+        }
+        let min_f = if before(c).is_some_and(|b| b.rejected_lobe_of.is_some()) {
+            0.5 * MIN_SPECULAR_F
+        } else {
+            MIN_SPECULAR_F
+        };
+        let pooled = pooled_of(c);
+        let borrowed = lobe_sse(&pooled, lender.rho_s, lender.alpha.max(MIN_ALPHA));
+        f_statistic(borrowed, lobe_sse(&pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
+    };
     for c in 0..materials.len() {
         if decided(c, &materials[c]) {
             continue;
@@ -321,6 +356,7 @@ pub fn fill_specular(
         let centre = Vec3::from(materials[c].rho_d);
         let d = |m: usize| Vec3::from(materials[m].rho_d).distance_squared(centre);
         match own.iter().copied().min_by(|a, b| d(*a).total_cmp(&d(*b))) {
+            Some(m) if rejects(c, &materials[c], &materials[m]) => materials[c].rejected_lobe_of = Some(m),
             Some(m) => {
                 materials[c].rho_s = materials[m].rho_s;
                 materials[c].alpha = materials[m].alpha;
@@ -343,6 +379,7 @@ pub fn fill_specular(
             m.alpha,
             m.f_stat,
             m.borrowed_from.map_or(String::new(), |b| format!(", lobe of {b}"))
+                + &m.rejected_lobe_of.map_or(String::new(), |b| format!(", rejects the lobe of {b}"))
         );
     }
     let own_lobe = maps
@@ -508,6 +545,105 @@ mod tests {
         assert_eq!(c.len(), 3, "{c:?}");
         for want in [Vec3::new(0.906, 0.6, 0.6), Vec3::new(0.35, 0.226, 0.2), Vec3::new(0.5, 0.55, 0.506)] {
             assert!(c.iter().any(|x| x.distance(want) < 0.01), "{want} not among {c:?}");
+        }
+    }
+
+    /// Two materials on the glossy fold's plates, every texel's ρd measured: plate A (x < 0) with
+    /// a highlight in each of 20 texels, plate B with 5 highlights in all, fewer than a material
+    /// needs to lend its lobe. B's highlights come from `b_lobe`; the lobe B's texels end with
+    /// and B's material are returned.
+    fn two_plates(b_lobe: (f32, f32)) -> (Vec<(f32, f32)>, Material) {
+        let size = 16;
+        let scene = Scene::new(crate::synth::scene("fold-glossy", size).unwrap().mesh, size, size);
+        let (a_rd, b_rd) = (Vec3::new(0.9, 0.6, 0.6), Vec3::new(0.8, 0.45, 0.45));
+        let a_lobe = (0.08, 0.12);
+        let mut start = vec![0u32];
+        let mut all = Vec::new();
+        let mut status = Vec::new();
+        let mut maps = ParamMaps::uniform(size, size, [0.5; 3], 0.0, 0.15);
+        let (mut a_highlights, mut b_highlights) = (0, 0);
+        for (t, texel) in scene.atlas.texels.iter().enumerate() {
+            let Some(texel) = texel else {
+                status.push(Status::Uncovered);
+                start.push(all.len() as u32);
+                continue;
+            };
+            let on_a = texel.pos.x < 0.0;
+            let (rd, (rho_s, alpha)) = if on_a { (a_rd, a_lobe) } else { (b_rd, b_lobe) };
+            maps.texels[t].rho_d = rd.into();
+            let n = texel.normal;
+            let (u, v) = n.any_orthonormal_pair();
+            let wo = (n * 30f32.to_radians().cos() + u * 30f32.to_radians().sin()).normalize();
+            let toward = |half_tilt: f32| {
+                let h = (n * half_tilt.cos() + v * half_tilt.sin()).normalize();
+                (2.0 * wo.dot(h) * h - wo).normalize()
+            };
+            // Three views far from the mirror (diffuse-only), and one near it where this
+            // plate's highlights are still to be placed (tanθh from 0 to 0.09).
+            let mut wis = vec![toward(0.5), toward(-0.55), toward(0.6)];
+            let count = if on_a { &mut a_highlights } else { &mut b_highlights };
+            if *count < if on_a { 20 } else { 5 } {
+                wis.push(toward((0.02 * (*count % 5) as f32).atan()));
+                *count += 1;
+            }
+            for (k, wi) in wis.into_iter().enumerate() {
+                let e = Vec3::splat(n.dot(wi).max(0.0));
+                let g = crate::ward::geometry(n, wi, wo);
+                // 0.5% noise, the same for every run.
+                let noise = 1.0 + 0.005 * (((t * 7 + k * 13) % 11) as f32 / 5.0 - 1.0);
+                let radiance =
+                    (rd * e / PI + rho_s * crate::ward::specular_basis(&g, alpha, e, Vec3::ZERO)) * noise;
+                let o =
+                    Observation { shot: k as u32, light: k as u32, camera: 0, radiance, wi, wo, e_direct: e };
+                all.push(o);
+            }
+            status.push(Status::DiffuseOnly);
+            start.push(all.len() as u32);
+        }
+        let obs = Observations { start, obs: all, bad_pixels: 0 };
+        let indirect = vec![Indirect { e: Vec3::ZERO, s: Vec3::ZERO }; obs.obs.len()];
+        let filled = fill_specular(
+            &scene,
+            &obs,
+            &indirect,
+            &status,
+            &mut maps,
+            &FitOptions::default(),
+            Prior::default(),
+        );
+        let b = filled
+            .materials
+            .iter()
+            .find(|m| Vec3::from(m.rho_d).distance(b_rd) < 0.01)
+            .expect("B is a material");
+        let lobes = (0..status.len())
+            .filter(|&t| scene.atlas.texels[t].is_some_and(|x| x.pos.x >= 0.0))
+            .map(|t| (maps.texels[t].rho_s, maps.texels[t].alpha))
+            .collect();
+        (lobes, b.clone())
+    }
+
+    #[test]
+    fn a_material_keeps_a_lobe_its_few_highlights_show_against_its_neighbours() {
+        // B's sharp, strong lobe: its five highlights reject A's lobe.
+        let (lobes, b) = two_plates((0.15, 0.07));
+        assert!(b.borrowed_from.is_none() && b.rejected_lobe_of.is_some(), "{b:?}");
+        for (rho_s, alpha) in lobes {
+            assert!(
+                (rho_s / 0.15 - 1.0).abs() < 0.25 && (alpha / 0.07 - 1.0).abs() < 0.25,
+                "{rho_s} {alpha} {b:?}"
+            );
+        }
+        // B's highlights as A's lobe makes them: B ends with that lobe, borrowed or its own (the
+        // noise here, as a path tracer's, grows with the radiance, so five bright highlights can
+        // reject a lender's lobe by their noise alone; the pooled lobe kept is then the same
+        // within it).
+        let (lobes, b) = two_plates((0.08, 0.12));
+        for (rho_s, alpha) in lobes {
+            assert!(
+                (rho_s / 0.08 - 1.0).abs() < 0.05 && (alpha / 0.12 - 1.0).abs() < 0.05,
+                "{rho_s} {alpha} {b:?}"
+            );
         }
     }
 
