@@ -134,8 +134,8 @@ impl Geometry {
         // meets nothing.
         let visible_from = |target: &dyn Fn(Vec3) -> Vec3| -> Result<Vec<bool>> {
             shadow_test(gpu, tracer, scene, scene_gpu, &|t| {
-                let p = t.pos;
-                (t.normal.dot((target(p) - p).normalize_or_zero()) >= MIN_COS).then(|| (t.normal, target(p)))
+                let to = target(t.pos);
+                (t.normal.dot((to - t.pos).normalize_or_zero()) >= MIN_COS).then_some((t.normal, to))
             })
         };
         let mut cameras = Vec::new();
