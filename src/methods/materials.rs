@@ -18,8 +18,8 @@
 //!    would show; nothing is fitted to noise); with fewer it takes the lobe of the nearest
 //!    cluster (in ρd) that decided its own, unless its own observations reject that lobe (F test
 //!    of its two pooled parameters against it, from at least [`MIN_OWN_HIGHLIGHTS`] near-mirror
-//!    observations, as for a texel against its material): then it keeps its pooled lobe, and
-//!    lends it to no other;
+//!    observations, as for a texel against its material, both with hysteresis): then it keeps
+//!    its pooled lobe, and lends it to no other;
 //! 4. a texel without a specular measurement of its own (status 128, which it keeps) takes its
 //!    cluster's lobe; a fully measured texel keeps its own lobe only where its observations
 //!    reject the cluster's (F test of its two parameters against the shared lobe), so texels
@@ -69,6 +69,19 @@ pub const MAX_MATERIAL_ALPHA: f32 = 0.5;
 /// Least T_spec observations (under its own α) for a fully estimated texel's own lobe to stand
 /// against its material's.
 pub const MIN_OWN_HIGHLIGHTS: usize = 3;
+
+/// Least near-mirror views for a lobe fitted to few of them (a material's pooled lobe against
+/// the one it would borrow, a texel's own against its material's) to stand: [`MIN_OWN_HIGHLIGHTS`],
+/// or, for one that stood last pass, half of it rounded up, so that a count at the limit (the
+/// views a material's texels have shift as their ρd, and so their material, follow the
+/// estimate) cannot flip the decision every few passes.
+fn min_highlights(stood_before: bool) -> usize {
+    if stood_before {
+        MIN_OWN_HIGHLIGHTS.div_ceil(2)
+    } else {
+        MIN_OWN_HIGHLIGHTS
+    }
+}
 
 /// Most observations one material's pooled fit uses (an even subsample beyond).
 const MAX_POOLED: usize = 1 << 18;
@@ -266,6 +279,7 @@ pub fn fill_specular(
         follow(prior, &points)
     };
     let before = |c: usize| prior.get(origin[c]);
+    let rejected_before = |c: usize| before(c).is_some_and(|m| m.rejected_lobe_of.is_some());
     let of: Vec<Option<usize>> = (0..status.len())
         .map(|t| scene.atlas.texels[t].map(|_| nearest(&centres, Vec3::from(maps.texels[t].rho_d))))
         .collect();
@@ -299,7 +313,7 @@ pub fn fill_specular(
             };
             // Seen near the mirror too seldom even under the guess to show a lobe of its own
             // against the one it would borrow, the material is not fitted (it borrows).
-            let fit = (near(opts.alpha_guess) >= MIN_OWN_HIGHLIGHTS).then(|| {
+            let fit = (near(opts.alpha_guess) >= min_highlights(rejected_before(c))).then(|| {
                 let start = before(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
                 fit_lobe(&pooled, start, opts)
             });
@@ -337,14 +351,10 @@ pub fn fill_specular(
     // pig's snout: 5 near-mirror views of 106 texels, F = 1 342 against ρs = 0) is not the
     // body's, and borrowing it was most of the relit error. With hysteresis, as for texels.
     let rejects = |c: usize, m: &Material, lender: &Material| {
-        if m.rho_s <= 0.0 || m.specular_observations < MIN_OWN_HIGHLIGHTS {
+        if m.rho_s <= 0.0 || m.specular_observations < min_highlights(rejected_before(c)) {
             return false;
         }
-        let min_f = if before(c).is_some_and(|b| b.rejected_lobe_of.is_some()) {
-            0.5 * MIN_SPECULAR_F
-        } else {
-            MIN_SPECULAR_F
-        };
+        let min_f = if rejected_before(c) { 0.5 * MIN_SPECULAR_F } else { MIN_SPECULAR_F };
         let pooled = pooled_of(c);
         let borrowed = lobe_sse(&pooled, lender.rho_s, lender.alpha.max(MIN_ALPHA));
         f_statistic(borrowed, lobe_sse(&pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
@@ -401,7 +411,7 @@ pub fn fill_specular(
                 // threshold, so that an F statistic near it cannot switch the texel every pass.
                 let min_f = if own_before(t) { 0.5 * MIN_SPECULAR_F } else { MIN_SPECULAR_F };
                 if p.rho_s > 0.0
-                    && highlights >= MIN_OWN_HIGHLIGHTS
+                    && highlights >= min_highlights(own_before(t))
                     && f_statistic(shared, own, terms.len()) >= min_f
                 {
                     return true;
@@ -549,10 +559,15 @@ mod tests {
     }
 
     /// Two materials on the glossy fold's plates, every texel's ρd measured: plate A (x < 0) with
-    /// a highlight in each of 20 texels, plate B with 5 highlights in all, fewer than a material
-    /// needs to lend its lobe. B's highlights come from `b_lobe`; the lobe B's texels end with
-    /// and B's material are returned.
-    fn two_plates(b_lobe: (f32, f32)) -> (Vec<(f32, f32)>, Material) {
+    /// a highlight in each of 20 texels, plate B with `b_count` highlights in all, fewer than a
+    /// material needs to lend its lobe. B's highlights come from `b_lobe`; `prior` is the last
+    /// pass's materials. The lobes B's texels end with, B's material and all materials are
+    /// returned.
+    fn two_plates(
+        b_lobe: (f32, f32),
+        b_count: usize,
+        prior: &[Material],
+    ) -> (Vec<(f32, f32)>, Material, Vec<Material>) {
         let size = 16;
         let scene = Scene::new(crate::synth::scene("fold-glossy", size).unwrap().mesh, size, size);
         let (a_rd, b_rd) = (Vec3::new(0.9, 0.6, 0.6), Vec3::new(0.8, 0.45, 0.45));
@@ -582,7 +597,7 @@ mod tests {
             // plate's highlights are still to be placed (tanθh from 0 to 0.09).
             let mut wis = vec![toward(0.5), toward(-0.55), toward(0.6)];
             let count = if on_a { &mut a_highlights } else { &mut b_highlights };
-            if *count < if on_a { 20 } else { 5 } {
+            if *count < if on_a { 20 } else { b_count } {
                 wis.push(toward((0.02 * (*count % 5) as f32).atan()));
                 *count += 1;
             }
@@ -609,7 +624,7 @@ mod tests {
             &status,
             &mut maps,
             &FitOptions::default(),
-            Prior::default(),
+            Prior { materials: prior, own_lobe: &[] },
         );
         let b = filled
             .materials
@@ -620,13 +635,13 @@ mod tests {
             .filter(|&t| scene.atlas.texels[t].is_some_and(|x| x.pos.x >= 0.0))
             .map(|t| (maps.texels[t].rho_s, maps.texels[t].alpha))
             .collect();
-        (lobes, b.clone())
+        (lobes, b.clone(), filled.materials)
     }
 
     #[test]
     fn a_material_keeps_a_lobe_its_few_highlights_show_against_its_neighbours() {
         // B's sharp, strong lobe: its five highlights reject A's lobe.
-        let (lobes, b) = two_plates((0.15, 0.07));
+        let (lobes, b, _) = two_plates((0.15, 0.07), 5, &[]);
         assert!(b.borrowed_from.is_none() && b.rejected_lobe_of.is_some(), "{b:?}");
         for (rho_s, alpha) in lobes {
             assert!(
@@ -638,11 +653,30 @@ mod tests {
         // noise here, as a path tracer's, grows with the radiance, so five bright highlights can
         // reject a lender's lobe by their noise alone; the pooled lobe kept is then the same
         // within it).
-        let (lobes, b) = two_plates((0.08, 0.12));
+        let (lobes, b, _) = two_plates((0.08, 0.12), 5, &[]);
         for (rho_s, alpha) in lobes {
             assert!(
                 (rho_s / 0.08 - 1.0).abs() < 0.05 && (alpha / 0.12 - 1.0).abs() < 0.05,
                 "{rho_s} {alpha} {b:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_material_that_kept_its_lobe_keeps_it_down_to_fewer_highlights() {
+        // Three highlights of B's sharp lobe reject A's, and B keeps its own.
+        let (_, b, materials) = two_plates((0.15, 0.07), 3, &[]);
+        assert!(b.rejected_lobe_of.is_some(), "{b:?}");
+        // Two are too few to stand against A's lobe for a material deciding afresh…
+        let (_, b, _) = two_plates((0.15, 0.07), 2, &[]);
+        assert!(b.borrowed_from.is_some(), "{b:?}");
+        // …but not for one that kept its lobe last pass: a count at the limit does not flip it.
+        let (lobes, b, _) = two_plates((0.15, 0.07), 2, &materials);
+        assert!(b.borrowed_from.is_none() && b.rejected_lobe_of.is_some(), "{b:?}");
+        for (rho_s, alpha) in lobes {
+            assert!(
+                (rho_s / 0.15 - 1.0).abs() < 0.25 && (alpha / 0.07 - 1.0).abs() < 0.25,
+                "{rho_s} {alpha}"
             );
         }
     }
