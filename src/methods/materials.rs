@@ -70,16 +70,18 @@ pub const MAX_MATERIAL_ALPHA: f32 = 0.5;
 /// against its material's.
 pub const MIN_OWN_HIGHLIGHTS: usize = 3;
 
-/// Least near-mirror views for a lobe fitted to few of them (a material's pooled lobe against
-/// the one it would borrow, a texel's own against its material's) to stand: [`MIN_OWN_HIGHLIGHTS`],
-/// or, for one that stood last pass, half of it rounded up, so that a count at the limit (the
-/// views a material's texels have shift as their ρd, and so their material, follow the
-/// estimate) cannot flip the decision every few passes.
-fn min_highlights(stood_before: bool) -> usize {
+/// What a lobe fitted to few near-mirror views (a material's pooled lobe against the one it
+/// would borrow, a texel's own against its material's) needs to stand: the least F statistic
+/// against the other lobe and the least near-mirror views, [`MIN_SPECULAR_F`] and
+/// [`MIN_OWN_HIGHLIGHTS`], or, for one that stood last pass, half of each (the count rounded
+/// up), so that a statistic or a count at its limit (the views a material's texels have shift
+/// as their ρd, and so their material, follow the estimate) cannot flip the decision every few
+/// passes.
+fn to_stand(stood_before: bool) -> (f64, usize) {
     if stood_before {
-        MIN_OWN_HIGHLIGHTS.div_ceil(2)
+        (0.5 * MIN_SPECULAR_F, MIN_OWN_HIGHLIGHTS.div_ceil(2))
     } else {
-        MIN_OWN_HIGHLIGHTS
+        (MIN_SPECULAR_F, MIN_OWN_HIGHLIGHTS)
     }
 }
 
@@ -313,7 +315,7 @@ pub fn fill_specular(
             };
             // Seen near the mirror too seldom even under the guess to show a lobe of its own
             // against the one it would borrow, the material is not fitted (it borrows).
-            let fit = (near(opts.alpha_guess) >= min_highlights(rejected_before(c))).then(|| {
+            let fit = (near(opts.alpha_guess) >= to_stand(rejected_before(c)).1).then(|| {
                 let start = before(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
                 fit_lobe(&pooled, start, opts)
             });
@@ -351,10 +353,10 @@ pub fn fill_specular(
     // pig's snout: 5 near-mirror views of 106 texels, F = 1 342 against ρs = 0) is not the
     // body's, and borrowing it was most of the relit error. With hysteresis, as for texels.
     let rejects = |c: usize, m: &Material, lender: &Material| {
-        if m.rho_s <= 0.0 || m.specular_observations < min_highlights(rejected_before(c)) {
+        let (min_f, min_highlights) = to_stand(rejected_before(c));
+        if m.rho_s <= 0.0 || m.specular_observations < min_highlights {
             return false;
         }
-        let min_f = if rejected_before(c) { 0.5 * MIN_SPECULAR_F } else { MIN_SPECULAR_F };
         let pooled = pooled_of(c);
         let borrowed = lobe_sse(&pooled, lender.rho_s, lender.alpha.max(MIN_ALPHA));
         f_statistic(borrowed, lobe_sse(&pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
@@ -408,10 +410,10 @@ pub fn fill_specular(
                 let own = lobe_sse(&terms, p.rho_s, p.alpha);
                 let shared = lobe_sse(&terms, rho_s, alpha);
                 // With hysteresis: a texel that kept its own lobe keeps it down to half the F
-                // threshold, so that an F statistic near it cannot switch the texel every pass.
-                let min_f = if own_before(t) { 0.5 * MIN_SPECULAR_F } else { MIN_SPECULAR_F };
+                // threshold and the count, so that neither near its limit switches it every pass.
+                let (min_f, min_highlights) = to_stand(own_before(t));
                 if p.rho_s > 0.0
-                    && highlights >= min_highlights(own_before(t))
+                    && highlights >= min_highlights
                     && f_statistic(shared, own, terms.len()) >= min_f
                 {
                     return true;
