@@ -4,9 +4,17 @@
 //! The geometry part runs on the GPU as ray batches (`trace_rays.wgsl`): the camera's primary
 //! hits per pixel, camera visibility per texel (a ray from the texel to the camera meets nothing)
 //! and light visibility per texel (a shadow ray). The host projects each texel into the image
-//! and takes the radiance bilinearly from the pixels around it whose centre ray (the format
-//! defines a pixel's value as the radiance along it) sees the texel's own surface — so pixels
-//! across a silhouette or a crease are left out — and whose value is finite and ≥ 0.
+//! and looks at the four pixels around the projection whose centre ray (the format defines a
+//! pixel's value as the radiance along it) sees the texel's own surface — so pixels across a
+//! silhouette or a crease are left out — and whose value is finite and ≥ 0.
+//!
+//! The observation is the nearest of those pixels, taken with the geometry of the point its
+//! centre ray meets: the light and view directions there, turned by the rotation that takes
+//! that point's normal to the texel's, so that every angle to the texel's normal is the pixel's
+//! own. Interpolating between pixels instead would blur a highlight that is a pixel or two
+//! across: the average of a peak is lower and wider than the peak, and the fit's α comes out
+//! too large (on the duck at 32² texels and 64² images the head's α 0.110 for a truth of 0.07;
+//! 0.070 this way).
 
 use crate::camera::Frame;
 use crate::capture::image_io::ShotImage;
@@ -18,7 +26,7 @@ use crate::gpu::GpuContext;
 use crate::layout::{GpuRay, NONE};
 use crate::scene::Scene;
 use crate::texels::Texel;
-use glam::Vec3;
+use glam::{Quat, Vec3};
 use rayon::prelude::*;
 
 /// Least cosine between the normal and the view or light direction for an observation.
@@ -237,11 +245,12 @@ pub struct Observation {
     pub camera: u32,
     /// Observed radiance (RGB).
     pub radiance: Vec3,
-    /// Unit direction toward the light.
+    /// Unit direction toward the light from the point the pixel sees, in the texel's frame
+    /// (turned as its normal to the texel's; the module's note).
     pub wi: Vec3,
-    /// Unit direction toward the camera.
+    /// Unit direction toward the camera from that point, turned likewise.
     pub wo: Vec3,
-    /// Irradiance of the direct light, I·cosθi/d² (RGB).
+    /// Irradiance of the direct light at that point, I·cosθi/d² (RGB).
     pub e_direct: Vec3,
 }
 
@@ -311,10 +320,17 @@ impl Observations {
                     if !texel.centre_inside || !view.visible[t] || !lit[t] {
                         continue;
                     }
-                    let Some(radiance) = sample(&img, view, texel.pos, texel.normal) else { continue };
-                    let (wi, _, e) = light.incident(texel.pos);
-                    let wo = (view.frame.origin - texel.pos).normalize();
-                    let e_direct = e * texel.normal.dot(wi);
+                    let Some(pixel) = sample(&img, view, texel.pos, texel.normal) else { continue };
+                    let (wi, _, e) = light.incident(pixel.pos);
+                    let wo = (view.frame.origin - pixel.pos).normalize();
+                    let (cos_i, cos_o) = (pixel.normal.dot(wi), pixel.normal.dot(wo));
+                    if cos_i <= 0.0 || cos_o <= 0.0 {
+                        continue;
+                    }
+                    let turn = Quat::from_rotation_arc(pixel.normal, texel.normal);
+                    let (wi, wo, radiance) =
+                        ((turn * wi).normalize(), (turn * wo).normalize(), pixel.radiance);
+                    let e_direct = e * cos_i;
                     out.push((
                         t as u32,
                         Observation {
@@ -367,15 +383,25 @@ impl Observations {
     }
 }
 
-/// Radiance at the projection of `pos`, bilinear over the usable pixels that see its surface.
-fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option<Vec3> {
+/// What one pixel saw: its radiance and the point and shading normal its centre ray meets.
+struct PixelSample {
+    radiance: Vec3,
+    pos: Vec3,
+    normal: Vec3,
+}
+
+/// The pixel nearest the projection of `pos` among the four around it that are usable and see
+/// its surface; none where those carry less than [`MIN_WEIGHT`] of the bilinear weight or one of
+/// the four is clipped (a highlight there is cut off).
+fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option<PixelSample> {
     let f = &view.frame;
     let (px, py, z) = f.project(pos)?;
     let (px, py) = (px - 0.5, py - 0.5);
     let (x0, y0) = (px.floor(), py.floor());
     let (fx, fy) = (px - x0, py - y0);
     let footprint = 2.0 * f.pixel_size(z);
-    let (mut sum, mut weight) = (Vec3::ZERO, 0.0f32);
+    let mut weight = 0.0f32;
+    let mut nearest: Option<(f32, usize, Vec3, Vec3)> = None;
     for (dx, dy, wgt) in
         [(0, 0, (1.0 - fx) * (1.0 - fy)), (1, 0, fx * (1.0 - fy)), (0, 1, (1.0 - fx) * fy), (1, 1, fx * fy)]
     {
@@ -394,10 +420,14 @@ fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option
         if !img.usable[i] {
             continue;
         }
-        sum += Vec3::from(img.image.pixels[i]) * wgt;
         weight += wgt;
+        // Ties go to the first in this fixed order.
+        if nearest.is_none_or(|(w, ..)| wgt > w) {
+            nearest = Some((wgt, i, q, m));
+        }
     }
-    (weight >= MIN_WEIGHT).then(|| sum / weight)
+    let (_, i, pos, normal) = nearest.filter(|_| weight >= MIN_WEIGHT)?;
+    Some(PixelSample { radiance: Vec3::from(img.image.pixels[i]), pos, normal })
 }
 
 /// How an observation can be used (the paper's T_diff, T_spec, T_none).

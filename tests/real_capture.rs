@@ -311,3 +311,76 @@ fn clipped_highlights_are_left_out_of_the_fit() {
     assert!((cs - rs).abs() <= 0.1 * rs, "ρs {cs} with saturation vs {rs} unclipped");
     assert!((ca - ra).abs() <= 0.1 * ra, "α {ca} with saturation vs {ra} unclipped");
 }
+
+/// An observation is what its pixel saw, taken with the geometry of the point that pixel sees.
+/// The ball, rendered without noise at 48² pixels (its highlight a pixel or two across) is
+/// convex, so nothing lights it but the lamp: the forward model at the truth maps must then give
+/// every observation's radiance, peaks of highlights included (measured: 4·10⁻⁵ relative at the
+/// 95th percentile of 41 highlight observations). Interpolating between pixels at the texel's
+/// centre, as the sampling did before, lowers and widens the peaks: 11% off at the median of
+/// the highlight observations, 32% at the 95th percentile.
+#[test]
+fn an_observation_is_its_pixel_at_that_pixels_geometry() {
+    use gpu_reflect::gpu::trace_rays::RayTracer;
+    use gpu_reflect::methods::model::{self, Indirect};
+    use gpu_reflect::observe::{Geometry, Observations};
+    let gpu = common::gpu();
+    let dir = tmp("ball-pixel-geometry");
+    let sopts = SynthOptions {
+        size: 32,
+        image: 48,
+        spp: 2,
+        lights: Some(vec![0, 9, 27, 36, 54, 63]),
+        ..Default::default()
+    };
+    synth::write_capture("ball", &dir, &sopts, |_, _| {}).expect("synthesise the ball");
+    let cap = Capture::load(&dir).expect("load the ball");
+    let scene = estimate::load_scene(&cap).unwrap();
+    let t = cap.desc.truth.as_ref().expect("synthetic captures carry truth");
+    let (w, h) = (cap.desc.texture.width, cap.desc.texture.height);
+    let truth =
+        ParamMaps::load_files(&cap.path(&t.diffuse), &cap.path(&t.specular), &cap.path(&t.roughness), w, h)
+            .unwrap();
+    let lights: Vec<usize> = sopts.lights.clone().unwrap();
+    let tracer = RayTracer::new(&gpu).unwrap();
+    let scene_gpu = SceneGpu::new(&gpu, &scene).unwrap();
+    let geo = Geometry::build(&gpu, &tracer, &scene, &scene_gpu, &cap, &lights).unwrap();
+    let obs = Observations::build(&scene, &cap, &geo, &lights).unwrap();
+    // Texels inside one band of paint (the renderer takes the nearest texel's parameters, so a
+    // pixel near a band's edge may show the other paint).
+    let (w, h) = (w as usize, h as usize);
+    let inside = |t: usize| {
+        let (i, j) = (t % w, t / w);
+        (1..w - 1).contains(&i)
+            && (1..h - 1).contains(&j)
+            && (0..9)
+                .all(|k| truth.texels[(j + k / 3 - 1) * w + i + k % 3 - 1].rho_d == truth.texels[t].rho_d)
+    };
+    let mut highlight = Vec::new();
+    let mut all = Vec::new();
+    for t in (0..obs.texels()).filter(|&t| inside(t)) {
+        let Some(texel) = scene.atlas.texels[t] else { continue };
+        let p = truth.texels[t];
+        let diffuse_only = gpu_reflect::layout::TexelParams { rho_s: 0.0, ..p };
+        for o in obs.of(t) {
+            let m = model::model(&p, texel.normal, o, &Indirect::default());
+            let d = model::model(&diffuse_only, texel.normal, o, &Indirect::default());
+            let err = ((o.radiance - m).abs() / m.max(Vec3::splat(1e-6))).max_element();
+            all.push(err);
+            if (m - d).max_element() > d.max_element() {
+                highlight.push(err);
+            }
+        }
+    }
+    assert!(all.len() > 1000, "{} observations", all.len());
+    assert!(highlight.len() > 30, "{} highlight observations", highlight.len());
+    let (hi, every) = (median(highlight.clone()), median(all.clone()));
+    highlight.sort_by(f32::total_cmp);
+    let worst = highlight[highlight.len() * 95 / 100];
+    assert!(every < 1e-3, "median relative error {every} over {} observations", all.len());
+    assert!(
+        worst < 0.01,
+        "highlight observations: median relative error {hi}, 95th percentile {worst} ({} observations)",
+        highlight.len()
+    );
+}
