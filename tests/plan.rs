@@ -15,13 +15,21 @@ use gpu_reflect::synth::{self, SynthOptions};
 use std::path::Path;
 
 fn plan_of(gpu: &gpu_reflect::gpu::GpuContext, dir: &Path) -> (Plan, gpu_reflect::scene::Scene) {
+    plan_with(gpu, dir, &PlanOptions::default())
+}
+
+fn plan_with(
+    gpu: &gpu_reflect::gpu::GpuContext,
+    dir: &Path,
+    opts: &PlanOptions,
+) -> (Plan, gpu_reflect::scene::Scene) {
     let capture = Capture::load(dir).unwrap();
     let scene = estimate::load_scene(&capture).unwrap();
     let tracer = RayTracer::new(gpu).unwrap();
     let scene_gpu = SceneGpu::new(gpu, &scene).unwrap();
     let candidates = estimate::shot_lights(&capture);
     let geo = Geometry::build(gpu, &tracer, &scene, &scene_gpu, &capture, &candidates).unwrap();
-    (plan::plan(&scene, &capture, &geo, &candidates, &PlanOptions::default()), scene)
+    (plan::plan(&scene, &capture, &geo, &candidates, opts), scene)
 }
 
 fn edit(dir: &Path, f: impl FnOnce(&mut serde_json::Value)) {
@@ -88,5 +96,28 @@ fn plan_names_what_the_rig_cannot_measure_and_a_station_that_would() {
         s.measurable
     );
     assert!(after.unmeasurable.iter().map(|r| r.texels).sum::<usize>() < listed);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// On the duck the default plan stops at 16 lights, well short of the highlights every
+/// candidate light gives; it says how many lights give them all, and a plan with that many and
+/// no least gain does.
+#[test]
+fn plan_says_how_many_lights_give_all_the_candidates_measure() {
+    let gpu = common::gpu();
+    let dir = std::env::temp_dir().join(format!("gpu-reflect-test-lights-for-all-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let opts = SynthOptions { size: 32, plan_only: true, ..Default::default() };
+    synth::write_capture("duck", &dir, &opts, |_, _| {}).unwrap();
+    let (short, _) = plan_of(&gpu, &dir);
+    assert!(short.lights_for_all > short.lights.len(), "{short:?}");
+    assert!(short.measurable_all[1] > short.measurable_specular + 1.0, "{}", short.summary());
+    let hint = format!("--max-lights {} --min-gain 0", short.lights_for_all);
+    assert!(short.summary().contains(&hint), "{}", short.summary());
+    let every = PlanOptions { max_lights: short.lights_for_all, min_gain: 0.0, ..Default::default() };
+    let (full, _) = plan_with(&gpu, &dir, &every);
+    assert_eq!(full.lights.len(), short.lights_for_all);
+    assert!((full.measurable_specular - short.measurable_all[1]).abs() < 1e-9, "{}", full.summary());
+    assert!(!full.summary().contains("--min-gain 0"), "{}", full.summary());
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,7 +1,9 @@
 //! `gpu-reflect estimate`: Estimate ρd, ρs and α per texel (Method III by default, after Methods I
 //! and II).
 
-use super::{check_photons, fraction, parse_lights, positive_count, weight, MethodArg, PathsFrom};
+use super::{
+    check_photons, fraction, parse_lights, positive_count, weight, MethodArg, PathsFrom, PlanLimits,
+};
 use anyhow::Result;
 use gpu_reflect::capture::Capture;
 use gpu_reflect::estimate::{self, EstimateOptions, Method};
@@ -24,6 +26,8 @@ pub struct Args {
     /// plan, all, or a comma-separated list of light indices.
     #[arg(long, default_value = "plan")]
     pub lights: String,
+    #[command(flatten)]
+    pub plan: PlanLimits,
     /// Most Method III iterations (th): it stops earlier once converged (--stop-window).
     #[arg(long, default_value_t = 50, value_parser = positive_count)]
     pub iterations: usize,
@@ -73,6 +77,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         out,
         method,
         lights,
+        plan: PlanLimits { max_lights, min_gain },
         iterations,
         stop_window,
         photons,
@@ -100,6 +105,8 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         lights: parse_lights(&lights)?,
         ..Default::default()
     };
+    opts.plan.max_lights = max_lights;
+    opts.plan.min_gain = min_gain;
     opts.photon.iterations = iterations;
     opts.photon.stop_window = stop_window;
     opts.photon.photons.photons = photons;

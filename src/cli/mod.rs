@@ -17,6 +17,7 @@ pub mod unwrap;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use gpu_reflect::estimate::LightChoice;
+use gpu_reflect::plan::PlanOptions;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -158,6 +159,19 @@ pub enum MethodArg {
     Local,
     Radiosity,
     Photon,
+}
+
+/// How many lights the planner picks (`plan`, and `estimate --lights plan`).
+#[derive(clap::Args)]
+pub struct PlanLimits {
+    /// Most lights the plan selects.
+    #[arg(long, default_value_t = PlanOptions::default().max_lights, value_parser = positive_count)]
+    pub max_lights: usize,
+    /// Stop adding lights when the best adds less than this share of the visible texels'
+    /// needs (0: add lights while any adds an observation a texel still needs; with a large
+    /// --max-lights, as many as all the candidates can use).
+    #[arg(long, default_value_t = PlanOptions::default().min_gain)]
+    pub min_gain: f64,
 }
 
 pub fn parse_lights(s: &str) -> Result<LightChoice> {

@@ -2,7 +2,7 @@
 //! measurable (≥1 diffuse-only and ≥2 specular observations), from geometry alone; prints Fig.
 //! 4(d).
 
-use super::positive_count;
+use super::PlanLimits;
 use anyhow::Result;
 use gpu_reflect::capture::Capture;
 use gpu_reflect::estimate;
@@ -22,13 +22,8 @@ pub struct Args {
     /// Roughness assumed when classifying observations.
     #[arg(long, default_value_t = 0.15)]
     pub alpha: f32,
-    /// Most lights to select.
-    #[arg(long, default_value_t = 16, value_parser = positive_count)]
-    pub max_lights: usize,
-    /// Stop adding lights when the best adds less than this share of the visible texels'
-    /// needs (0: add lights while any adds an observation a texel still needs).
-    #[arg(long, default_value_t = PlanOptions::default().min_gain)]
-    pub min_gain: f64,
+    #[command(flatten)]
+    pub limits: PlanLimits,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -36,7 +31,7 @@ pub struct Args {
 
 /// Runs it and prints its output.
 pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
-    let Args { capture, out, alpha, max_lights, min_gain, json } = args;
+    let Args { capture, out, alpha, limits: PlanLimits { max_lights, min_gain }, json } = args;
     let cap = Capture::load(&capture)?;
     let gpu = GpuContext::new(choice)?;
     estimate::check_texture_fits(&gpu, &cap)?;

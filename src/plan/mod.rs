@@ -49,6 +49,9 @@ pub struct Plan {
     pub measurable_specular: f64,
     /// The same two figures with every candidate light.
     pub measurable_all: [f64; 2],
+    /// Lights the plan takes without a cap or a least gain (`--max-lights` large, `--min-gain
+    /// 0`): as many as it takes to give the texels all that every candidate light gives.
+    pub lights_for_all: usize,
     /// Where even every candidate light leaves texels unmeasurable, grouped by the way they
     /// face, each with a station that would measure them (largest first).
     pub unmeasurable: Vec<advice::Region>,
@@ -189,6 +192,7 @@ pub fn plan(
     };
     let diffuse = greedy(&counts, &visible, counts.len(), 0.0, (NEED_DIFFUSE, 0));
     let picked = greedy(&counts, &visible, opts.max_lights, opts.min_gain, (NEED_DIFFUSE, NEED_SPECULAR));
+    let every = greedy(&counts, &visible, counts.len(), 0.0, (NEED_DIFFUSE, NEED_SPECULAR));
     let totals = sum(&picked);
     let (md, ms) = measurability(&totals, &visible);
     let all: Vec<usize> = (0..counts.len()).collect();
@@ -202,6 +206,7 @@ pub fn plan(
         measurable_diffuse: md,
         measurable_specular: ms,
         measurable_all: [ad, as_],
+        lights_for_all: every.len(),
         unmeasurable,
         counts: totals.iter().map(|t| (t.0.min(255) as u8, t.1.min(255) as u8)).collect(),
         seen: visible,
@@ -231,8 +236,18 @@ impl Plan {
 
     /// One line in the paper's Fig. 4(d) terms.
     pub fn summary(&self) -> String {
+        let more = self.lights_for_all.saturating_sub(self.lights.len());
+        let gain = self.measurable_all[1] - self.measurable_specular;
+        let hint = if more > 0 && gain >= 0.1 {
+            format!(
+                "; {} lights give that: --max-lights {} --min-gain 0",
+                self.lights_for_all, self.lights_for_all
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "lights selected: {} ({} for the diffuse component alone); measurability: diffuse {:.1}%, specular {:.1}% of {} visible texels (all candidates: {:.1}%, {:.1}%)",
+            "lights selected: {} ({} for the diffuse component alone); measurability: diffuse {:.1}%, specular {:.1}% of {} visible texels (all candidates: {:.1}%, {:.1}%{hint})",
             self.lights.len(),
             self.diffuse_lights,
             self.measurable_diffuse,
