@@ -8,13 +8,15 @@
 //! pixel's value as the radiance along it) sees the texel's own surface — so pixels across a
 //! silhouette or a crease are left out — and whose value is finite and ≥ 0.
 //!
-//! The observation is the nearest of those pixels, taken with the geometry of the point its
+//! Where their normals all lie within [`FLAT`] of the texel's (a plane, or a curve many pixels
+//! across), the observation is their bilinear average at the texel's own point, which averages
+//! out noise. Elsewhere it is the nearest of them, taken with the geometry of the point its
 //! centre ray meets: the light and view directions there, turned by the rotation that takes
 //! that point's normal to the texel's, so that every angle to the texel's normal is the pixel's
-//! own. Interpolating between pixels instead would blur a highlight that is a pixel or two
-//! across: the average of a peak is lower and wider than the peak, and the fit's α comes out
-//! too large (on the duck at 32² texels and 64² images the head's α 0.110 for a truth of 0.07;
-//! 0.070 this way).
+//! own. Interpolating across normals that differ would blur a highlight a pixel or two across:
+//! the average of a peak is lower and wider than the peak, and the fit's α comes out too large
+//! (on the duck at 32² texels and 64² images the head's α 0.110 for a truth of 0.07; 0.070
+//! this way).
 
 use crate::camera::Frame;
 use crate::capture::image_io::ShotImage;
@@ -327,9 +329,12 @@ impl Observations {
                     if cos_i <= 0.0 || cos_o <= 0.0 {
                         continue;
                     }
-                    let turn = Quat::from_rotation_arc(pixel.normal, texel.normal);
-                    let (wi, wo, radiance) =
-                        ((turn * wi).normalize(), (turn * wo).normalize(), pixel.radiance);
+                    let (wi, wo, radiance) = if pixel.normal == texel.normal {
+                        (wi, wo, pixel.radiance)
+                    } else {
+                        let turn = Quat::from_rotation_arc(pixel.normal, texel.normal);
+                        ((turn * wi).normalize(), (turn * wo).normalize(), pixel.radiance)
+                    };
                     let e_direct = e * cos_i;
                     out.push((
                         t as u32,
@@ -383,16 +388,25 @@ impl Observations {
     }
 }
 
-/// What one pixel saw: its radiance and the point and shading normal its centre ray meets.
+/// What an observation saw: its radiance and the point and shading normal it was seen at.
 struct PixelSample {
     radiance: Vec3,
     pos: Vec3,
     normal: Vec3,
 }
 
-/// The pixel nearest the projection of `pos` among the four around it that are usable and see
-/// its surface; none where those carry less than [`MIN_WEIGHT`] of the bilinear weight or one of
-/// the four is clipped (a highlight there is cut off).
+/// Most angle (radians) between the texel's normal and those of the pixels around its
+/// projection for the pixels to be interpolated: a tenth of a lobe of α = 0.05, under which the
+/// average over them is the lobe at the texel's centre within 1% at its peak.
+pub const FLAT: f32 = 0.005;
+
+/// The radiance at the projection of `pos`, from the four pixels around it that are usable and
+/// see its surface: where their normals are all within [`FLAT`] of `normal` (a plane, or a curve
+/// many pixels across), their bilinear average at the texel's own point and normal, which
+/// averages out noise; elsewhere the nearest of them, at the point and normal its centre ray
+/// meets, since an average over normals that differ would blur a highlight. None where those
+/// pixels carry less than [`MIN_WEIGHT`] of the bilinear weight or one of the four is clipped
+/// (a highlight there is cut off).
 fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option<PixelSample> {
     let f = &view.frame;
     let (px, py, z) = f.project(pos)?;
@@ -400,7 +414,7 @@ fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option
     let (x0, y0) = (px.floor(), py.floor());
     let (fx, fy) = (px - x0, py - y0);
     let footprint = 2.0 * f.pixel_size(z);
-    let mut weight = 0.0f32;
+    let (mut sum, mut weight, mut flat) = (Vec3::ZERO, 0.0f32, true);
     let mut nearest: Option<(f32, usize, Vec3, Vec3)> = None;
     for (dx, dy, wgt) in
         [(0, 0, (1.0 - fx) * (1.0 - fy)), (1, 0, fx * (1.0 - fy)), (0, 1, (1.0 - fx) * fy), (1, 1, fx * fy)]
@@ -420,14 +434,22 @@ fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option
         if !img.usable[i] {
             continue;
         }
+        sum += Vec3::from(img.image.pixels[i]) * wgt;
         weight += wgt;
+        flat &= m.dot(normal) >= FLAT.cos();
         // Ties go to the first in this fixed order.
         if nearest.is_none_or(|(w, ..)| wgt > w) {
             nearest = Some((wgt, i, q, m));
         }
     }
-    let (_, i, pos, normal) = nearest.filter(|_| weight >= MIN_WEIGHT)?;
-    Some(PixelSample { radiance: Vec3::from(img.image.pixels[i]), pos, normal })
+    if weight < MIN_WEIGHT {
+        return None;
+    }
+    if flat {
+        return Some(PixelSample { radiance: sum / weight, pos, normal });
+    }
+    let (_, i, q, m) = nearest?;
+    Some(PixelSample { radiance: Vec3::from(img.image.pixels[i]), pos: q, normal: m })
 }
 
 /// How an observation can be used (the paper's T_diff, T_spec, T_none).
