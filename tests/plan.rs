@@ -32,6 +32,16 @@ fn plan_with(
     (plan::plan(&scene, &capture, &geo, &candidates, opts), scene)
 }
 
+/// The built-in `scene` at 32² texels, without images (planning needs geometry only), in a
+/// fresh folder named by `tag`.
+fn plan_only(scene: &str, tag: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("gpu-reflect-test-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let opts = SynthOptions { size: 32, plan_only: true, ..Default::default() };
+    synth::write_capture(scene, &dir, &opts, |_, _| {}).unwrap();
+    dir
+}
+
 fn edit(dir: &Path, f: impl FnOnce(&mut serde_json::Value)) {
     let path = dir.join("capture.json");
     let mut desc: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
@@ -42,10 +52,7 @@ fn edit(dir: &Path, f: impl FnOnce(&mut serde_json::Value)) {
 #[test]
 fn plan_names_what_the_rig_cannot_measure_and_a_station_that_would() {
     let gpu = common::gpu();
-    let dir = std::env::temp_dir().join(format!("gpu-reflect-test-advice-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let opts = SynthOptions { size: 32, plan_only: true, ..Default::default() };
-    synth::write_capture("fold-glossy", &dir, &opts, |_, _| {}).unwrap();
+    let dir = plan_only("fold-glossy", "advice");
     // Without the station on the bisector, the two plate stations see each plate 8° off its
     // normal: highlights, but no diffuse-only view of most texels.
     edit(&dir, |d| {
@@ -105,10 +112,7 @@ fn plan_names_what_the_rig_cannot_measure_and_a_station_that_would() {
 #[test]
 fn plan_says_how_many_lights_give_all_the_candidates_measure() {
     let gpu = common::gpu();
-    let dir = std::env::temp_dir().join(format!("gpu-reflect-test-lights-for-all-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let opts = SynthOptions { size: 32, plan_only: true, ..Default::default() };
-    synth::write_capture("duck", &dir, &opts, |_, _| {}).unwrap();
+    let dir = plan_only("duck", "lights-for-all");
     let (short, _) = plan_of(&gpu, &dir);
     assert!(short.lights_for_all > short.lights.len(), "{short:?}");
     assert!(short.measurable_all[1] > short.measurable_specular + 1.0, "{}", short.summary());
