@@ -247,8 +247,9 @@ pub struct Observation {
     pub camera: u32,
     /// Observed radiance (RGB).
     pub radiance: Vec3,
-    /// Unit direction toward the light from the point the pixel sees, in the texel's frame
-    /// (turned as its normal to the texel's; the module's note).
+    /// Unit direction toward the light from the point the observation was taken at (the
+    /// texel's own, or the nearest pixel's where the surface curves: the module's note), turned
+    /// into the texel's frame as that point's normal turns into the texel's.
     pub wi: Vec3,
     /// Unit direction toward the camera from that point, turned likewise.
     pub wo: Vec3,
