@@ -121,18 +121,16 @@ fn measurability(totals: &[(u32, u32)], visible: &[bool]) -> (f64, f64) {
     (100.0 * d / n, 100.0 * s / n)
 }
 
-/// Greedy choice among `candidates`; `gain(texel, before, added)` scores what a light adds.
-fn greedy(
-    counts: &[(usize, Vec<(u8, u8)>)],
-    visible: &[bool],
-    max: usize,
-    min_gain: f64,
-    need: (u32, u32),
-) -> Vec<usize> {
+/// Greedy choice among the candidates of `counts`: each step takes the light that adds the
+/// most of what the visible texels still need (`need` diffuse-only and specular observations),
+/// until none adds anything. Returns the lights in the order taken, each with what it added.
+/// A plan with a cap or a least gain is a prefix of it: the choice at each step does not
+/// depend on when the plan will stop.
+fn greedy(counts: &[(usize, Vec<(u8, u8)>)], visible: &[bool], need: (u32, u32)) -> Vec<(usize, u64)> {
     let mut totals = vec![(0u32, 0u32); visible.len()];
     let mut chosen: Vec<usize> = Vec::new();
-    let n_visible = visible.iter().filter(|v| **v).count().max(1) as f64;
-    while chosen.len() < max {
+    let mut gains = Vec::new();
+    loop {
         let best = counts
             .par_iter()
             .enumerate()
@@ -153,17 +151,17 @@ fn greedy(
             })
             .max();
         let Some((g, std::cmp::Reverse(k))) = best else { break };
-        let needs = n_visible * (need.0 + need.1) as f64;
-        if g == 0 || (g as f64) < min_gain * needs {
+        if g == 0 {
             break;
         }
         chosen.push(k);
+        gains.push(g);
         for (t, a) in totals.iter_mut().zip(&counts[k].1) {
             t.0 += a.0 as u32;
             t.1 += a.1 as u32;
         }
     }
-    chosen
+    chosen.into_iter().zip(gains).collect()
 }
 
 /// Plans the lights among `candidates` (indices into the capture's lights, traced in `geo`).
@@ -190,9 +188,16 @@ pub fn plan(
         }
         totals
     };
-    let diffuse = greedy(&counts, &visible, counts.len(), 0.0, (NEED_DIFFUSE, 0));
-    let picked = greedy(&counts, &visible, opts.max_lights, opts.min_gain, (NEED_DIFFUSE, NEED_SPECULAR));
-    let every = greedy(&counts, &visible, counts.len(), 0.0, (NEED_DIFFUSE, NEED_SPECULAR));
+    let diffuse = greedy(&counts, &visible, (NEED_DIFFUSE, 0));
+    let every = greedy(&counts, &visible, (NEED_DIFFUSE, NEED_SPECULAR));
+    // The plan stops at its cap or at the first light that adds less than the least gain.
+    let needs = visible.iter().filter(|v| **v).count().max(1) as f64 * (NEED_DIFFUSE + NEED_SPECULAR) as f64;
+    let picked: Vec<usize> = every
+        .iter()
+        .take(opts.max_lights)
+        .take_while(|(_, g)| *g as f64 >= opts.min_gain * needs)
+        .map(|(k, _)| *k)
+        .collect();
     let totals = sum(&picked);
     let (md, ms) = measurability(&totals, &visible);
     let all: Vec<usize> = (0..counts.len()).collect();
