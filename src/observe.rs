@@ -330,12 +330,13 @@ impl Observations {
                     if cos_i <= 0.0 || cos_o <= 0.0 {
                         continue;
                     }
-                    let (wi, wo, radiance) = if pixel.normal == texel.normal {
-                        (wi, wo, pixel.radiance)
+                    let (wi, wo) = if pixel.normal == texel.normal {
+                        (wi, wo)
                     } else {
                         let turn = Quat::from_rotation_arc(pixel.normal, texel.normal);
-                        ((turn * wi).normalize(), (turn * wo).normalize(), pixel.radiance)
+                        ((turn * wi).normalize(), (turn * wo).normalize())
                     };
+                    let radiance = pixel.radiance;
                     let e_direct = e * cos_i;
                     out.push((
                         t as u32,
