@@ -108,16 +108,7 @@ pub fn compare(
     } else {
         None
     };
-    let truth = match &capture.desc.truth {
-        Some(t) => Some(ParamMaps::load_files(
-            &capture.path(&t.diffuse),
-            &capture.path(&t.specular),
-            &capture.path(&t.roughness),
-            tex.width,
-            tex.height,
-        )?),
-        None => None,
-    };
+    let truth = capture.truth_maps()?;
     let covered = |i: usize| scene.atlas.texels[i].is_some();
     let params_all = truth.as_ref().map(|t| param_errors(&est, t, covered));
     let mut params_by_status = Vec::new();

@@ -34,16 +34,7 @@ struct Run {
 }
 
 fn truth_of(cap: &Capture) -> ParamMaps {
-    let t = cap.desc.truth.as_ref().expect("synthetic captures carry truth");
-    let tex = cap.desc.texture;
-    ParamMaps::load_files(
-        &cap.path(&t.diffuse),
-        &cap.path(&t.specular),
-        &cap.path(&t.roughness),
-        tex.width,
-        tex.height,
-    )
-    .expect("truth maps")
+    cap.truth_maps().expect("truth maps").expect("synthetic captures carry truth")
 }
 
 fn estimate_fold(lights: LightChoice, iterations: usize) -> Run {

@@ -336,11 +336,7 @@ fn an_observation_is_its_pixel_at_that_pixels_geometry() {
     synth::write_capture("ball", &dir, &sopts, |_, _| {}).expect("synthesise the ball");
     let cap = Capture::load(&dir).expect("load the ball");
     let scene = estimate::load_scene(&cap).unwrap();
-    let t = cap.desc.truth.as_ref().expect("synthetic captures carry truth");
-    let (w, h) = (cap.desc.texture.width, cap.desc.texture.height);
-    let truth =
-        ParamMaps::load_files(&cap.path(&t.diffuse), &cap.path(&t.specular), &cap.path(&t.roughness), w, h)
-            .unwrap();
+    let truth = cap.truth_maps().expect("truth maps").expect("synthetic captures carry truth");
     let lights: Vec<usize> = sopts.lights.clone().unwrap();
     let tracer = RayTracer::new(&gpu).unwrap();
     let scene_gpu = SceneGpu::new(&gpu, &scene).unwrap();
@@ -348,7 +344,7 @@ fn an_observation_is_its_pixel_at_that_pixels_geometry() {
     let obs = Observations::build(&scene, &cap, &geo, &lights).unwrap();
     // Texels inside one band of paint (the renderer takes the nearest texel's parameters, so a
     // pixel near a band's edge may show the other paint).
-    let (w, h) = (w as usize, h as usize);
+    let (w, h) = (cap.desc.texture.width as usize, cap.desc.texture.height as usize);
     let inside = |t: usize| {
         let (i, j) = (t % w, t / w);
         (1..w - 1).contains(&i)
