@@ -65,6 +65,9 @@ pub struct EstimateOptions {
     pub radiosity: RadiosityOptions,
     /// Method III settings.
     pub photon: PhotonMethodOptions,
+    /// With planned lights: most lights added for the materials the plan leaves short of
+    /// near-mirror views (`plan::materials`); 0 adds none.
+    pub material_lights: usize,
 }
 
 impl Default for EstimateOptions {
@@ -76,9 +79,13 @@ impl Default for EstimateOptions {
             fit: FitOptions::default(),
             radiosity: RadiosityOptions::default(),
             photon: PhotonMethodOptions::default(),
+            material_lights: MATERIAL_LIGHTS,
         }
     }
 }
+
+/// Most lights `estimate` adds for the materials by default.
+pub const MATERIAL_LIGHTS: usize = 8;
 
 /// Texels per status.
 #[derive(Clone, Debug, Serialize)]
@@ -261,7 +268,7 @@ pub fn run(
         return Err(Error::invalid(&json, "no camera sees any texel of the object"));
     }
     lap("visibility", &mut timings)?;
-    let (lights, plan) = match &opts.lights {
+    let (mut lights, mut plan) = match &opts.lights {
         LightChoice::Plan => {
             let p = plan::plan(scene, capture, &geo, &candidates, &opts.plan);
             progress(&p.summary());
@@ -277,12 +284,35 @@ pub fn run(
     };
     lap("plan", &mut timings)?;
     progress(&format!("reading the shots of lights {lights:?}"));
-    let obs = Observations::build(scene, capture, &geo, &lights)?;
+    let mut obs = Observations::build(scene, capture, &geo, &lights)?;
     lap("observations", &mut timings)?;
     progress(&format!("{} observations; Method I (inverse local rendering)", obs.obs.len()));
-    let local = methods::local(scene, &obs, &opts.fit)?;
-    let (mut evals, residual_local, local) = (local.evals, local.residual, local.estimate);
+    let mut local = methods::local(scene, &obs, &opts.fit)?;
     lap("method_local", &mut timings)?;
+    // The texel plan leaves a small paint few highlights; lights for the materials that
+    // Method I's ρd shows (plan::materials), then Method I again with them.
+    let for_materials = opts.material_lights > 0 && opts.fit.specular_fill == SpecularFill::Materials;
+    if let Some(p) = plan.as_mut().filter(|_| for_materials) {
+        let rho_d: Vec<Option<[f32; 3]>> = local
+            .estimate
+            .status
+            .iter()
+            .zip(&local.estimate.maps.texels)
+            .map(|(s, t)| matches!(s, Status::DiffuseOnly | Status::Full).then_some(t.rho_d))
+            .collect();
+        p.for_materials = plan::materials::for_materials(p, &rho_d, opts.material_lights);
+        if let Some(line) = p.for_materials.summary() {
+            progress(&line);
+        }
+        if !p.for_materials.lights.is_empty() {
+            lights.extend(&p.for_materials.lights);
+            obs = Observations::build(scene, capture, &geo, &lights)?;
+            progress(&format!("{} observations; Method I again, with the added lights", obs.obs.len()));
+            local = methods::local(scene, &obs, &opts.fit)?;
+        }
+        lap("plan_materials", &mut timings)?;
+    }
+    let (mut evals, residual_local, local) = (local.evals, local.residual, local.estimate);
     let mut radiosity = None;
     let mut residual_radiosity = None;
     let mut photon = None;
@@ -552,6 +582,9 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
         out.push_str("<h2>Measurability (Fig. 4d)</h2><div class=\"maps\">");
         html::figure(out, &format!("{prefix}measurability.png"), &plan.summary());
         out.push_str("</div>");
+        if let Some(line) = plan.for_materials.summary() {
+            let _ = write!(out, "<p>{}</p>", html::escape(&line));
+        }
         if let Some((head, regions)) = plan.advice_lines().split_first() {
             let _ = write!(out, "<h3>Where the rig runs out</h3><p>{}</p><ul>", html::escape(head));
             for r in regions {

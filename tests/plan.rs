@@ -125,3 +125,48 @@ fn plan_says_how_many_lights_give_all_the_candidates_measure() {
     assert!(!full.summary().contains("--min-gain 0"), "{}", full.summary());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// On the duck the texel plan leaves the paints few views near their mirror direction; the
+/// lights for the materials (found here on the true ρd, where `estimate` uses Method I's) add
+/// the views a material still needs, counted as the plan counts them: the second body stripe's
+/// views, summed here over its texels from the plan's per-light counts, are what the choice
+/// reports, before and after.
+#[test]
+fn lights_for_materials_add_the_views_a_small_paint_needs() {
+    use gpu_reflect::plan::materials::{for_materials, MATERIAL_VIEWS};
+    let gpu = common::gpu();
+    let dir = plan_only("duck", "material-lights");
+    let (plan, _) = plan_of(&gpu, &dir);
+    let truth = Capture::load(&dir).unwrap().truth_maps().unwrap().expect("synthetic truth");
+    let rho_d: Vec<Option<[f32; 3]>> =
+        plan.seen.iter().zip(&truth.texels).map(|(seen, t)| seen.then_some(t.rho_d)).collect();
+    let chosen = for_materials(&plan, &rho_d, 8);
+    assert!(!chosen.lights.is_empty() && chosen.lights.len() <= 8, "{:?}", chosen.summary());
+    for (k, l) in chosen.lights.iter().enumerate() {
+        assert!(!plan.lights.contains(l) && !chosen.lights[..k].contains(l), "light {l}: {chosen:?}");
+    }
+    let need = |views: usize| views.min(MATERIAL_VIEWS);
+    let before: usize = chosen.materials.iter().map(|m| need(m.views_planned)).sum();
+    let after: usize = chosen.materials.iter().map(|m| need(m.views)).sum();
+    assert!(after > before, "{:?}", chosen.summary());
+    // The second stripe (ρd 0.75, 0.35, 0.18), counted over its texels light by light.
+    let stripe = [0.75f32, 0.35, 0.18];
+    let near = |a: [f32; 3]| a.iter().zip(&stripe).all(|(x, y)| (x - y).abs() < 0.01);
+    let m = chosen.materials.iter().find(|m| near(m.rho_d)).expect("the stripe is a material");
+    let views = |lights: &[usize]| -> usize {
+        plan.candidate_counts
+            .iter()
+            .filter(|(l, _)| lights.contains(l))
+            .flat_map(|(_, c)| {
+                c.iter().zip(&rho_d).filter(|(_, r)| r.is_some_and(near)).map(|(c, _)| c.1 as usize)
+            })
+            .sum()
+    };
+    let all: Vec<usize> = plan.lights.iter().chain(&chosen.lights).copied().collect();
+    assert_eq!((m.views_planned, m.views), (views(&plan.lights), views(&all)), "{m:?}");
+    assert!(m.views_planned < MATERIAL_VIEWS && m.views > m.views_planned, "{m:?}");
+    // A smaller cap takes the same first lights; none adds none.
+    assert_eq!(for_materials(&plan, &rho_d, 3).lights, chosen.lights[..3.min(chosen.lights.len())]);
+    assert!(for_materials(&plan, &rho_d, 0).lights.is_empty());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -62,6 +62,11 @@ pub struct Args {
     /// texel rows and columns of the chart, the paper's way).
     #[arg(long, value_enum, default_value_t = SpecularFill::Materials)]
     pub specular_fill: SpecularFill,
+    /// With --lights plan: most lights added, once Method I has measured ρd, for the
+    /// materials (paints of like ρd) that the plan leaves with too few views near the mirror
+    /// direction to decide a lobe of their own; 0 adds none.
+    #[arg(long, default_value_t = estimate::MATERIAL_LIGHTS)]
+    pub material_lights: usize,
     /// Seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u32,
@@ -86,6 +91,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         retrace_ess,
         min_weight,
         specular_fill,
+        material_lights,
         seed,
         json,
     } = args;
@@ -127,6 +133,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         }
     }
     opts.fit.specular_fill = specular_fill;
+    opts.material_lights = material_lights;
     let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::progress::line)?;
     log::info!("writing the results");
     estimate::write(result.path(), &outcome)?;
@@ -156,6 +163,9 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             s.full, s.diffuse_only, s.unobserved, s.uncovered
         );
         if let Some(p) = &r.plan {
+            if let Some(line) = p.for_materials.summary() {
+                println!("{line}");
+            }
             p.advice_lines().iter().for_each(|l| println!("{l}"));
         }
         if !r.materials.is_empty() {

@@ -170,7 +170,7 @@ pub fn kmeans(points: &[Vec3], k: usize, seed: u64) -> Vec<Vec3> {
 }
 
 /// Index of the centre nearest `p`.
-fn nearest(centres: &[Vec3], p: Vec3) -> usize {
+pub fn nearest(centres: &[Vec3], p: Vec3) -> usize {
     let mut best = (0, f32::INFINITY);
     for (i, c) in centres.iter().enumerate() {
         let d = c.distance_squared(p);

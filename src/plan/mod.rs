@@ -3,6 +3,7 @@
 //! (T_spec) observations — a greedy multi-cover of the texels.
 
 pub mod advice;
+pub mod materials;
 
 use crate::capture::Capture;
 use crate::observe::{classify, Class, ClassifyOptions, Geometry};
@@ -55,6 +56,12 @@ pub struct Plan {
     /// Where even every candidate light leaves texels unmeasurable, grouped by the way they
     /// face, each with a station that would measure them (largest first).
     pub unmeasurable: Vec<advice::Region>,
+    /// Lights `estimate` added for the materials the texel plan leaves short of near-mirror
+    /// views, once Method I has measured ρd ([`materials::for_materials`]; not in `lights`).
+    pub for_materials: materials::MaterialLights,
+    /// Per candidate light (its index), per texel: the (T_diff, T_spec) counts it gives.
+    #[serde(skip)]
+    pub candidate_counts: Vec<(usize, Vec<(u8, u8)>)>,
     /// Per texel: (T_diff, T_spec) counts under the selected lights (saturating).
     #[serde(skip)]
     pub counts: Vec<(u8, u8)>,
@@ -213,8 +220,10 @@ pub fn plan(
         measurable_all: [ad, as_],
         lights_for_all: every.len(),
         unmeasurable,
+        for_materials: materials::MaterialLights::default(),
         counts: totals.iter().map(|t| (t.0.min(255) as u8, t.1.min(255) as u8)).collect(),
         seen: visible,
+        candidate_counts: counts,
     }
 }
 
