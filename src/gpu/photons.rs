@@ -322,6 +322,18 @@ fn ranges(first: u32, count: u32, part: u32) -> impl Iterator<Item = (u32, u32)>
     (first..end).step_by(part.max(1) as usize).map(move |f| (f, part.max(1).min(end - f)))
 }
 
+/// How far a chunk's average gather disc may exceed `max_disc_photons` before the chunk is
+/// split: a map whose radius was picked for exactly the cap (relighting's 256 photons per
+/// disc) lands on it up to rounding, and a plain `ceil` then re-traced every other such map
+/// whole in two chunks (a decision a last bit could flip, and 1.5× the relighting's tracing).
+const DISC_MARGIN: f64 = 1e-3;
+
+/// Chunks a traced chunk whose average gather disc holds `disc` photons is split into, so that
+/// each stays within `max` ([`DISC_MARGIN`] over it is within).
+fn disc_parts(disc: f64, max: f32) -> u32 {
+    (disc / (max as f64 * (1.0 + DISC_MARGIN))).ceil().max(1.0) as u32
+}
+
 /// Puts `first..first + count` back at the front of `queue` as `parts` chunks, in path order.
 fn requeue_split(queue: &mut VecDeque<(u32, u32)>, first: u32, count: u32, parts: u32) {
     let part = count.div_ceil(parts.clamp(1, count.max(1)));
@@ -547,7 +559,7 @@ impl PhotonTracer {
                 map.radius = auto_radius(scene.area, expected, opts.target_count).max(scene.radius * 1e-4);
             }
             let disc = stored as f64 * std::f64::consts::PI * (map.radius as f64).powi(2) / scene.area as f64;
-            let parts = (disc / opts.max_disc_photons as f64).ceil() as u32;
+            let parts = disc_parts(disc, opts.max_disc_photons);
             if parts > 1 && count > 1 {
                 // Too dense for short gather loops: trace this range again in smaller chunks.
                 requeue_split(&mut queue, first, count, parts);
@@ -584,5 +596,27 @@ impl PhotonTracer {
         }
         map.traced_ess = self.effective_sizes(gpu, &[&map])?[0];
         Ok(map)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{auto_radius, disc_parts};
+
+    #[test]
+    fn a_map_picked_for_the_disc_cap_is_not_split_by_rounding() {
+        // Relighting's settings: the radius picked for 256 photons per disc, the cap 256.
+        for stored in [177_157u32, 575_232, 666_474, 1_000_003] {
+            let (area, target) = (0.0321f32, 256.0f32);
+            let r = auto_radius(area, stored as f64, target) as f64;
+            let disc = stored as f64 * std::f64::consts::PI * r * r / area as f64;
+            assert!((disc / target as f64 - 1.0).abs() < 1e-5, "{disc}");
+            assert_eq!(disc_parts(disc, target), 1, "{stored} photons: disc {disc}");
+        }
+        assert_eq!(disc_parts(256.00002, 256.0), 1);
+        assert_eq!(disc_parts(256.0 * 1.01, 256.0), 2);
+        assert_eq!(disc_parts(600.0, 256.0), 3);
+        assert_eq!(disc_parts(100.0, 256.0), 1);
+        assert_eq!(disc_parts(0.0, 256.0), 1);
     }
 }
