@@ -15,8 +15,11 @@ use glam::Vec3;
 use serde::Serialize;
 
 /// T_spec views (under the planner's roughness guess) each material is given lights for:
-/// twice the [`MIN_MATERIAL_SPECULAR`] a material's pooled fit needs to count, since a texel's
-/// views seen from its pixel's own geometry are fewer near the mirror than its centre's.
+/// twice the [`MIN_MATERIAL_SPECULAR`] a material's pooled fit needs to count. The plan counts a
+/// view at the texel's centre under the guess; the material step counts it at its pixel's own
+/// geometry, and under the pooled lobe's α where that is sharper, so it counts fewer (the duck's
+/// second body stripe at 32² texels with the added lights: 15 by the plan's count, 2 by the
+/// material step's, enough with its other views to reject the lobe it would borrow).
 pub const MATERIAL_VIEWS: usize = 2 * MIN_MATERIAL_SPECULAR;
 
 /// Least share of the measured texels a material covers for lights to be added for it (a
