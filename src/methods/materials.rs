@@ -201,6 +201,14 @@ pub fn cluster(points: &[Vec3]) -> Vec<Vec3> {
     centres
 }
 
+/// The measured ρd that make the materials: a measured ρd above what a passive surface reflects
+/// ([`MAX_ALBEDO`](super::MAX_ALBEDO)) comes from observations that do not describe the texel
+/// (grazing, or mixed with a neighbour's pixels) and would make a material of its own, with
+/// none of the real ones' highlights. Its texel is still assigned to the nearest.
+pub fn clustered_points(rho_d: impl Iterator<Item = [f32; 3]>) -> Vec<Vec3> {
+    rho_d.map(Vec3::from).filter(|rd| rd.max_element() <= super::MAX_ALBEDO).collect()
+}
+
 /// One Lloyd step from `prior`'s centres over `points` (each moved to the mean of the points
 /// nearest it, kept where none is), then centres that have come within [`MATERIAL_TOL`] of each
 /// other merged: the first pass clusters the ρd of Methods I/II, whose errors (an overestimate
@@ -260,14 +268,7 @@ pub fn fill_specular(
     let own_before = |t: usize| prior.own_lobe.get(t).copied().unwrap_or(false);
     let prior = prior.materials;
     let measured_d = |t: usize| matches!(status[t], Status::DiffuseOnly | Status::Full);
-    // A measured ρd above what a passive surface reflects comes from observations that do not
-    // describe the texel (grazing, or mixed with a neighbour's pixels): it would make a material
-    // of its own, with none of the real ones' highlights. It is still assigned to the nearest.
-    let points: Vec<Vec3> = (0..status.len())
-        .filter(|&t| measured_d(t))
-        .map(|t| Vec3::from(maps.texels[t].rho_d))
-        .filter(|rd| rd.max_element() <= super::MAX_ALBEDO)
-        .collect();
+    let points = clustered_points((0..status.len()).filter(|&t| measured_d(t)).map(|t| maps.texels[t].rho_d));
     if opts.specular_fill == SpecularFill::Rows || points.is_empty() {
         fill_unmeasured(scene, maps, status, Fill::Specular);
         let own_lobe = status.iter().map(|s| *s == Status::Full).collect();

@@ -9,8 +9,7 @@
 //! paints instead of many for the texels.
 
 use super::Plan;
-use crate::methods::materials::{cluster, nearest, MIN_MATERIAL_SPECULAR};
-use crate::methods::MAX_ALBEDO;
+use crate::methods::materials::{cluster, clustered_points, nearest, MIN_MATERIAL_SPECULAR};
 use glam::Vec3;
 use serde::Serialize;
 
@@ -89,8 +88,7 @@ impl MaterialLights {
 /// takes the light that adds the most views still needed, summed over the materials (of equal
 /// gains, the lower candidate), until none adds any.
 pub fn for_materials(plan: &Plan, rho_d: &[Option<[f32; 3]>], max: usize) -> MaterialLights {
-    let points: Vec<Vec3> =
-        rho_d.iter().flatten().map(|r| Vec3::from(*r)).filter(|r| r.max_element() <= MAX_ALBEDO).collect();
+    let points = clustered_points(rho_d.iter().flatten().copied());
     if points.is_empty() {
         return MaterialLights::default();
     }
