@@ -322,9 +322,11 @@ fn retrace_label(parts: u32, retrace_ess: Option<f32>) -> String {
 }
 
 /// Plans `max_lights` of the built-in `scene`'s candidate lights on its geometry alone (at 64²
-/// texels, in `plan_dir`), then synthesises only their shots into `dir` with `synth`; returns
-/// the planned lights. (A capture of every candidate would path-trace hundreds of shots the
-/// estimate never reads.)
+/// texels, in `plan_dir`), adds up to `material_lights` lights for its materials (chosen as
+/// `estimate` chooses them, from the true ρd where `estimate` has Method I's), then synthesises
+/// only their shots into `dir` with `synth`; returns the lights, the planned ones first. (A
+/// capture of every candidate would path-trace hundreds of shots the estimate never reads.)
+#[expect(clippy::too_many_arguments, reason = "the scene, its two folders and the light choice")]
 pub fn planned_capture(
     gpu: &GpuContext,
     scene: &str,
@@ -332,6 +334,7 @@ pub fn planned_capture(
     dir: &Path,
     synth: &SynthOptions,
     max_lights: usize,
+    material_lights: usize,
     mut progress: impl FnMut(&str),
 ) -> Result<Vec<usize>> {
     std::fs::create_dir_all(plan_dir).map_err(|e| Error::io(plan_dir, e))?;
@@ -345,7 +348,16 @@ pub fn planned_capture(
     let scene_gpu = SceneGpu::new(gpu, &geometry)?;
     let geo = Geometry::build(gpu, &tracer, &geometry, &scene_gpu, &capture, &candidates)?;
     let popts = PlanOptions { max_lights, min_gain: 0.0, ..Default::default() };
-    let lights = plan::plan(&geometry, &capture, &geo, &candidates, &popts).lights;
+    let plan = plan::plan(&geometry, &capture, &geo, &candidates, &popts);
+    let mut lights = plan.lights.clone();
+    if material_lights > 0 {
+        let truth = capture
+            .truth_maps()?
+            .ok_or_else(|| Error::invalid(plan_dir, "the plan-only capture has no truth maps"))?;
+        let rho_d: Vec<Option<[f32; 3]>> =
+            plan.seen.iter().zip(&truth.texels).map(|(seen, t)| seen.then_some(t.rho_d)).collect();
+        lights.extend(plan::materials::for_materials(&plan, &rho_d, material_lights).lights);
+    }
     drop((geo, scene_gpu, geometry));
     // The capture: only the planned lights' shots are photographed.
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
@@ -550,6 +562,7 @@ pub fn workload(
         &dir,
         &synth_opts,
         opts.lights,
+        0,
         &mut progress,
     )?;
     let capture = Capture::load(&dir)?;

@@ -1,6 +1,7 @@
-//! Method III settles: on the 15-patch open box, the painted corner and the pig, after the
-//! fifth iteration no run of 6 successive residual changes alternates in sign with an amplitude
-//! above 3× the photon-noise scale, and no texel's status changes after the first pass.
+//! Method III settles: on the 15-patch open box, the painted corner and the pig (with the
+//! lights `estimate` adds for its materials), after the fifth iteration no run of 6 successive
+//! residual changes alternates in sign with an amplitude above 3× the photon-noise scale, and no
+//! texel's status changes after the first pass.
 //!
 //! The photon-noise scale is measured, not assumed: at the run's final estimate, fixed, the
 //! residual is computed with the indirect light of single photon maps traced with different
@@ -26,14 +27,26 @@ use std::path::Path;
 
 const ITERATIONS: usize = 16;
 
-fn settles(name: &str, size: u32, max_lights: usize) {
+fn settles(name: &str, size: u32, max_lights: usize, material_lights: usize) {
     let gpu = common::gpu();
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("convergence-{name}"));
     let _ = std::fs::remove_dir_all(&dir);
     let sopts = SynthOptions { size, image: 48, spp: 32, noise: 0.005, seed: 3, ..Default::default() };
-    let lights =
-        planned_capture(&gpu, name, &dir.join("plan"), &dir.join("capture"), &sopts, max_lights, |_| {})
-            .expect("plan and synthesise");
+    let lights = planned_capture(
+        &gpu,
+        name,
+        &dir.join("plan"),
+        &dir.join("capture"),
+        &sopts,
+        max_lights,
+        material_lights,
+        |_| {},
+    )
+    .expect("plan and synthesise");
+    assert!(
+        lights.len() > max_lights || material_lights == 0,
+        "{name}: no lights for the materials: {lights:?}"
+    );
     let cap = Capture::load(dir.join("capture")).expect("capture");
     let scene = estimate::load_scene(&cap).expect("scene");
     let mut opts = EstimateOptions {
@@ -108,15 +121,19 @@ fn settles(name: &str, size: u32, max_lights: usize) {
 
 #[test]
 fn method_iii_settles_on_the_fifteen_patch_box() {
-    settles("box", 48, 8);
+    settles("box", 48, 8, 0);
 }
 
 #[test]
 fn method_iii_settles_on_the_painted_corner() {
-    settles("corner", 32, 8);
+    settles("corner", 32, 8, 0);
 }
 
+/// With the lights `estimate` adds for the pig's materials: the snout's and the ground's few
+/// views near the mirror direction made two materials of near ρd, and the texels between them,
+/// swap lobes every pass (period 2) until a texel's material was chosen with the ρd each lobe
+/// gives it, and kept within the materials' tolerance.
 #[test]
 fn method_iii_settles_on_the_pig() {
-    settles("pig", 48, 8);
+    settles("pig", 48, 8, 8);
 }

@@ -15,15 +15,18 @@
 //! 3. a cluster whose pooled lobe fails the F test against ρs = 0, or is wider than
 //!    [`MAX_MATERIAL_ALPHA`], has ρs = 0 if it was seen
 //!    near the mirror direction at least [`MIN_MATERIAL_SPECULAR`] times (where a highlight
-//!    would show; nothing is fitted to noise); with fewer it takes the lobe of the nearest
-//!    cluster (in ρd) that decided its own, unless its own observations reject that lobe (F test
+//!    would show; nothing is fitted to noise); with fewer it takes the lobe, of the clusters
+//!    that decided their own, that explains its observations best (their tails; the last pass's
+//!    lender unless another explains them clearly better), unless its own observations reject
+//!    that lobe (F test
 //!    of its two pooled parameters against it, from at least [`MIN_OWN_HIGHLIGHTS`] near-mirror
 //!    observations, as for a texel against its material, both with hysteresis): then it keeps
 //!    its pooled lobe, and lends it to no other;
 //! 4. a texel without a specular measurement of its own (status 128, which it keeps) takes its
-//!    cluster's lobe; a fully measured texel keeps its own lobe only where its observations
-//!    reject the cluster's (F test of its two parameters against the shared lobe), so texels
-//!    that differ from their material keep what they measured;
+//!    cluster's lobe (the nearest in ρd, or the last pass's unless another is nearer by more
+//!    than [`MATERIAL_TOL`]); a fully measured texel keeps its own lobe only where its
+//!    observations reject the cluster's (F test of its two parameters against the shared lobe),
+//!    so texels that differ from their material keep what they measured;
 //! 5. a texel without a diffuse-only observation (status 64, which it keeps) but with
 //!    observations in a lobe's tail takes the material, and the ρd under it, that explains those
 //!    best, rather than its neighbours' ρd.
@@ -215,8 +218,9 @@ pub fn clustered_points(rho_d: impl Iterator<Item = [f32; 3]>) -> Vec<Vec3> {
 /// near a concave fold) can split one material into several that Method III's ρd then brings
 /// together; kept apart, each fits its own pooled lobe to a share of the observations. Materials
 /// only ever merge, so the count cannot oscillate. Returns the centres and, for each, the prior
-/// material it continues (of a merged pair, the one with more points).
-fn follow(prior: &[Material], points: &[Vec3]) -> (Vec<Vec3>, Vec<usize>) {
+/// material it continues (of a merged pair, the one with more points), and for each prior
+/// material the centre it went into.
+fn follow(prior: &[Material], points: &[Vec3]) -> (Vec<Vec3>, Vec<usize>, Vec<usize>) {
     let centres: Vec<Vec3> = prior.iter().map(|m| Vec3::from(m.rho_d)).collect();
     let mut sum = vec![(Vec3::ZERO, 0usize); centres.len()];
     for p in points {
@@ -231,6 +235,8 @@ fn follow(prior: &[Material], points: &[Vec3]) -> (Vec<Vec3>, Vec<usize>) {
         .enumerate()
         .map(|(k, ((s, n), c))| (if *n > 0 { *s / *n as f32 } else { *c }, *n, k))
         .collect();
+    // The prior materials each group holds.
+    let mut held: Vec<Vec<usize>> = (0..groups.len()).map(|k| vec![k]).collect();
     loop {
         let mut closest: Option<(usize, usize, f32)> = None;
         for i in 0..groups.len() {
@@ -243,11 +249,20 @@ fn follow(prior: &[Material], points: &[Vec3]) -> (Vec<Vec3>, Vec<usize>) {
         }
         let Some((i, j, _)) = closest else { break };
         let (a, b) = (groups[i], groups.remove(j));
+        let moved = held.remove(j);
+        held[i].extend(moved);
         let n = a.1 + b.1;
         let centre = if n > 0 { (a.0 * a.1 as f32 + b.0 * b.1 as f32) / n as f32 } else { 0.5 * (a.0 + b.0) };
         groups[i] = (centre, n, if b.1 > a.1 { b.2 } else { a.2 });
     }
-    groups.into_iter().map(|(c, _, k)| (c, k)).unzip()
+    let mut into = vec![0; prior.len()];
+    for (g, ks) in held.iter().enumerate() {
+        for &k in ks {
+            into[k] = g;
+        }
+    }
+    let (centres, origin) = groups.into_iter().map(|(c, _, k)| (c, k)).unzip();
+    (centres, origin, into)
 }
 
 /// Gives the texels without a specular measurement of their own (status below full) their ρs and
@@ -266,25 +281,39 @@ pub fn fill_specular(
     prior: Prior,
 ) -> Filled {
     let own_before = |t: usize| prior.own_lobe.get(t).copied().unwrap_or(false);
+    let prior_material = prior.material;
     let prior = prior.materials;
     let measured_d = |t: usize| matches!(status[t], Status::DiffuseOnly | Status::Full);
     let points = clustered_points((0..status.len()).filter(|&t| measured_d(t)).map(|t| maps.texels[t].rho_d));
     if opts.specular_fill == SpecularFill::Rows || points.is_empty() {
         fill_unmeasured(scene, maps, status, Fill::Specular);
         let own_lobe = status.iter().map(|s| *s == Status::Full).collect();
-        return Filled { evals: 0, materials: Vec::new(), own_lobe };
+        return Filled { evals: 0, materials: Vec::new(), own_lobe, material: Vec::new() };
     }
-    let (centres, origin) = if prior.is_empty() {
+    let (centres, origin, into) = if prior.is_empty() {
         let centres = cluster(&points);
         let origin = (0..centres.len()).collect();
-        (centres, origin)
+        (centres, origin, Vec::new())
     } else {
         follow(prior, &points)
     };
+    // Where a texel's material, and a material's lender, went (indices into `centres`).
+    let was_in = |t: usize| prior_material.get(t).copied().flatten().and_then(|k| into.get(k).copied());
     let before = |c: usize| prior.get(origin[c]);
     let rejected_before = |c: usize| before(c).is_some_and(|m| m.rejected_lobe_of.is_some());
+    // Each covered texel's material: the centre nearest its ρd, or last pass's within the
+    // tolerance. (Two materials of near ρd may have different lobes, and a texel's lobe moves its
+    // ρd, through the interreflected light its lobe takes off in stage (a): on the pig at 64²
+    // with the lights for its materials, texels between the ground's two clusters swapped lobes
+    // every pass.)
     let of: Vec<Option<usize>> = (0..status.len())
-        .map(|t| scene.atlas.texels[t].map(|_| nearest(&centres, Vec3::from(maps.texels[t].rho_d))))
+        .map(|t| {
+            scene.atlas.texels[t]?;
+            let rd = Vec3::from(maps.texels[t].rho_d);
+            let options: Vec<(usize, f32)> =
+                centres.iter().enumerate().map(|(c, x)| (c, rd.distance_squared(*x))).collect();
+            closer(&options, was_in(t), |o| o.0, |o| o.1).map(|o| o.0)
+        })
         .collect();
     let mut members = vec![Vec::new(); centres.len()];
     for (t, c) in of.iter().enumerate() {
@@ -353,24 +382,33 @@ pub fn fill_specular(
     // where its own observations reject the lobe it would borrow: a small, sharp highlight (a
     // pig's snout: 5 near-mirror views of 106 texels, F = 1 342 against ρs = 0) is not the
     // body's, and borrowing it was most of the relit error. With hysteresis, as for texels.
-    let rejects = |c: usize, m: &Material, lender: &Material| {
+    let rejects = |c: usize, m: &Material, pooled: &[SpecularTerm], borrowed: f64| {
         let (min_f, min_highlights) = to_stand(rejected_before(c));
         if m.rho_s <= 0.0 || m.specular_observations < min_highlights {
             return false;
         }
-        let pooled = pooled_of(c);
-        let borrowed = lobe_sse(&pooled, lender.rho_s, lender.alpha.max(MIN_ALPHA));
-        f_statistic(borrowed, lobe_sse(&pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
+        f_statistic(borrowed, lobe_sse(pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
     };
     for c in 0..materials.len() {
         if decided(c, &materials[c]) {
             continue;
         }
+        let pooled = pooled_of(c);
         let centre = Vec3::from(materials[c].rho_d);
-        let d = |m: usize| Vec3::from(materials[m].rho_d).distance_squared(centre);
-        match own.iter().copied().min_by(|a, b| d(*a).total_cmp(&d(*b))) {
-            Some(m) if rejects(c, &materials[c], &materials[m]) => materials[c].rejected_lobe_of = Some(m),
-            Some(m) => {
+        // (lender, squared error of its lobe on this material's observations, distance in ρd)
+        let lenders: Vec<(usize, f64, f32)> = own
+            .iter()
+            .map(|&m| {
+                let sse = lobe_sse(&pooled, materials[m].rho_s, materials[m].alpha.max(MIN_ALPHA));
+                (m, sse, Vec3::from(materials[m].rho_d).distance_squared(centre))
+            })
+            .collect();
+        let lent_before = before(c).and_then(|m| m.borrowed_from.or(m.rejected_lobe_of)).map(|k| into[k]);
+        match lender(&lenders, lent_before, pooled.len()) {
+            Some((m, sse)) if rejects(c, &materials[c], &pooled, sse) => {
+                materials[c].rejected_lobe_of = Some(m)
+            }
+            Some((m, _)) => {
                 materials[c].rho_s = materials[m].rho_s;
                 materials[c].alpha = materials[m].alpha;
                 materials[c].borrowed_from = Some(m);
@@ -434,7 +472,42 @@ pub fn fill_specular(
             false
         })
         .collect();
-    Filled { evals: evals.iter().map(|e| *e as u64).sum(), materials, own_lobe }
+    Filled { evals: evals.iter().map(|e| *e as u64).sum(), materials, own_lobe, material: of }
+}
+
+/// The option of least squared distance `d2`, except that `was` (last pass's choice) stays
+/// unless another is nearer by more than [`MATERIAL_TOL`]: ρd closer than that are not told
+/// apart (the clustering's own tolerance), and a near tie, which a texel's or a material's own
+/// lobe can tip through its ρd, would otherwise flip the choice, and the lobe with it, every
+/// pass.
+fn closer<T>(
+    options: &[T],
+    was: Option<usize>,
+    id: impl Fn(&T) -> usize,
+    d2: impl Fn(&T) -> f32,
+) -> Option<&T> {
+    let best = options.iter().min_by(|a, b| d2(a).total_cmp(&d2(b)))?;
+    match was.and_then(|w| options.iter().find(|o| id(o) == w)) {
+        Some(kept) if d2(best).sqrt() + MATERIAL_TOL >= d2(kept).sqrt() => Some(kept),
+        _ => Some(best),
+    }
+}
+
+/// The lender of a material too seldom seen near the mirror to decide its own lobe, from
+/// `lenders` (index, squared error of its lobe on the material's `n` observations, squared
+/// distance in ρd): the lobe that explains them best (their tails, where a wide lobe shows and
+/// a sharp one does not), the nearest in ρd among equals (no tails at all); and last pass's
+/// lender `was` unless another explains them better by the F test a lobe needs to stand
+/// ([`MIN_SPECULAR_F`]). (By ρd alone, an unmeasured paint halfway between two lenders took
+/// either lobe, and its ρd, which the lobe moves, flipped the choice every pass.) Returns the
+/// lender and its error.
+fn lender(lenders: &[(usize, f64, f32)], was: Option<usize>, n: usize) -> Option<(usize, f64)> {
+    let best = lenders.iter().min_by(|a, b| a.1.total_cmp(&b.1).then(a.2.total_cmp(&b.2)))?;
+    let pick = match was.and_then(|w| lenders.iter().find(|l| l.0 == w)) {
+        Some(kept) if f_statistic(kept.1, best.1, n) < MIN_SPECULAR_F => kept,
+        _ => best,
+    };
+    Some((pick.0, pick.1))
 }
 
 /// What [`fill_specular`] did.
@@ -445,6 +518,8 @@ pub struct Filled {
     pub materials: Vec<Material>,
     /// Per texel: whether it kept its own lobe against its material's.
     pub own_lobe: Vec<bool>,
+    /// Per texel: its material (an index into `materials`; none where uncovered).
+    pub material: Vec<Option<usize>>,
 }
 
 /// What the previous pass decided, for [`fill_specular`] to follow (empty: decide afresh).
@@ -454,6 +529,8 @@ pub struct Prior<'a> {
     pub materials: &'a [Material],
     /// Per texel, whether it kept its own lobe.
     pub own_lobe: &'a [bool],
+    /// Per texel, its material.
+    pub material: &'a [Option<usize>],
 }
 
 /// ρd by least squares over `observations` with the lobe of `m` (none: no lobe) taken off, and
@@ -627,7 +704,7 @@ mod tests {
             &status,
             &mut maps,
             &FitOptions::default(),
-            Prior { materials: prior, own_lobe: &[] },
+            Prior { materials: prior, own_lobe: &[], material: &[] },
         );
         let b = filled
             .materials
@@ -682,6 +759,100 @@ mod tests {
                 "{rho_s} {alpha}"
             );
         }
+    }
+
+    #[test]
+    fn a_paint_without_highlights_borrows_the_lobe_its_tails_show() {
+        // Plate A's texels alternate between two paints that each show a highlight per texel: P,
+        // bright with a sharp strong lobe, and Q, dark with a wide weak one. Plate B is nearest P
+        // in ρd but has Q's lobe, seen only in its tail (tanθh 0.35, beyond T_spec under the
+        // guess, short of T_diff).
+        let size = 16;
+        let scene = Scene::new(crate::synth::scene("fold-glossy", size).unwrap().mesh, size, size);
+        let paints = [
+            (Vec3::new(0.9, 0.6, 0.6), (0.12f32, 0.08f32)),
+            (Vec3::new(0.35, 0.22, 0.2), (0.04, 0.25)),
+            (Vec3::new(0.8, 0.5, 0.5), (0.04, 0.25)),
+        ];
+        let (mut start, mut all, mut status) = (vec![0u32], Vec::new(), Vec::new());
+        let mut maps = ParamMaps::uniform(size, size, [0.5; 3], 0.0, 0.15);
+        for (t, texel) in scene.atlas.texels.iter().enumerate() {
+            let Some(texel) = texel else {
+                status.push(Status::Uncovered);
+                start.push(all.len() as u32);
+                continue;
+            };
+            let paint = if texel.pos.x >= 0.0 { 2 } else { t % 2 };
+            let (rd, (rho_s, alpha)) = paints[paint];
+            maps.texels[t].rho_d = rd.into();
+            let n = texel.normal;
+            let (u, v) = n.any_orthonormal_pair();
+            let wo = (n * 30f32.to_radians().cos() + u * 30f32.to_radians().sin()).normalize();
+            let last = if paint == 2 { 0.35f32.atan() } else { 0.02 * (t % 4) as f32 };
+            for (k, tilt) in [0.5, -0.55, 0.6, last].into_iter().enumerate() {
+                let h = (n * tilt.cos() + v * tilt.sin()).normalize();
+                let wi = (2.0 * wo.dot(h) * h - wo).normalize();
+                let e = Vec3::splat(n.dot(wi).max(0.0));
+                let g = crate::ward::geometry(n, wi, wo);
+                let noise = 1.0 + 0.005 * (((t * 7 + k * 13) % 11) as f32 / 5.0 - 1.0);
+                let radiance =
+                    (rd * e / PI + rho_s * crate::ward::specular_basis(&g, alpha, e, Vec3::ZERO)) * noise;
+                all.push(Observation {
+                    shot: k as u32,
+                    light: k as u32,
+                    camera: 0,
+                    radiance,
+                    wi,
+                    wo,
+                    e_direct: e,
+                });
+            }
+            status.push(Status::DiffuseOnly);
+            start.push(all.len() as u32);
+        }
+        let obs = Observations { start, obs: all, bad_pixels: 0 };
+        let indirect = vec![Indirect::default(); obs.obs.len()];
+        let filled = fill_specular(
+            &scene,
+            &obs,
+            &indirect,
+            &status,
+            &mut maps,
+            &FitOptions::default(),
+            Prior::default(),
+        );
+        let m = &filled.materials;
+        let find = |rd: Vec3| m.iter().position(|x| Vec3::from(x.rho_d).distance(rd) < 0.01).unwrap();
+        let (p, q, b) = (find(paints[0].0), find(paints[1].0), find(paints[2].0));
+        assert!(m[p].borrowed_from.is_none() && m[q].borrowed_from.is_none(), "{m:?}");
+        assert_eq!(m[b].specular_observations, 0, "{:?}", m[b]);
+        assert_eq!(m[b].borrowed_from, Some(q), "{m:?}");
+        assert!((m[b].alpha / 0.25 - 1.0).abs() < 0.2 && (m[b].rho_s / 0.04 - 1.0).abs() < 0.2, "{:?}", m[b]);
+    }
+
+    #[test]
+    fn a_lender_stays_until_another_explains_the_observations_clearly_better() {
+        // (lender, squared error, squared ρd distance) over 100 observations.
+        let lenders = [(3, 1.00, 0.01f32), (5, 0.90, 0.20), (8, 0.90, 0.10)];
+        assert_eq!(lender(&lenders, None, 100), Some((8, 0.90)), "least error, then nearest");
+        // 10% less error is F = 5.4 on 98 degrees of freedom, short of 20: the last lender stays.
+        assert_eq!(lender(&lenders, Some(3), 100), Some((3, 1.00)));
+        // Half the error is F = 49: the better lobe takes over.
+        let lenders = [(3, 1.00, 0.01f32), (5, 0.50, 0.20)];
+        assert_eq!(lender(&lenders, Some(3), 100), Some((5, 0.50)));
+        assert_eq!(lender(&[], Some(3), 100), None);
+    }
+
+    #[test]
+    fn a_choice_stays_until_another_is_nearer_by_the_material_tolerance() {
+        let options = [(0, 0.10f32), (1, 0.07), (2, 0.20)];
+        let pick = |was| closer(&options, was, |o| o.0, |o| o.1 * o.1).unwrap().0;
+        assert_eq!(pick(None), 1);
+        // 0.03 nearer is within the tolerance: the last choice stays…
+        assert_eq!(pick(Some(0)), 0);
+        // …0.13 nearer is not; a last choice that is no option any more decides nothing.
+        assert_eq!(pick(Some(2)), 1);
+        assert_eq!(pick(Some(7)), 1);
     }
 
     #[test]

@@ -98,6 +98,8 @@ pub struct Estimate {
     pub materials: Vec<materials::Material>,
     /// Per texel: whether it kept its own lobe against its material's (empty before any fill).
     pub own_lobe: Vec<bool>,
+    /// Per texel: its material, an index into `materials` (empty before any fill).
+    pub material: Vec<Option<usize>>,
 }
 
 impl Estimate {
@@ -328,6 +330,25 @@ pub fn run_loop(
 ) -> Result<MethodResult> {
     let mut indirect = vec![Indirect::default(); obs.obs.len()];
     let mut current = start.clone();
+    // The α a fully estimated texel's classes are taken under: its lobe's; but where the loop
+    // follows its materials, for a texel that takes its material's lobe, the one it started with.
+    // (Which material such a texel is in follows its ρd, and its ρd the views that count as
+    // diffuse-only: on the pig at 64² a body texel at a grazing edge had ρd 0.70 under the
+    // body's α 0.12, nearest the snout, and 0.89 under the snout's 0.08, nearest the body, and
+    // went from one to the other every pass, the residual ±0.3 points with it.)
+    let step_follows = schedule.step.follow_materials;
+    let class_alpha = |e: &Estimate| -> Vec<f32> {
+        (0..e.maps.texels.len())
+            .map(|t| {
+                let borrowed = step_follows && e.own_lobe.get(t) == Some(&false);
+                if borrowed {
+                    start.maps.texels[t].alpha
+                } else {
+                    e.maps.texels[t].alpha
+                }
+            })
+            .collect()
+    };
     let mut classes: Vec<Class> = Vec::new();
     let mut kept: Option<(f64, Estimate, usize)> = None;
     let mut iterations = Vec::new();
@@ -346,10 +367,11 @@ pub fn run_loop(
             status: current.status.clone(),
             materials: Vec::new(),
             own_lobe: Vec::new(),
+            material: Vec::new(),
         };
         if step.classify {
             (classes, next.status) =
-                classify_texels(scene, obs, Some((&current.maps, &current.status[..])), fit);
+                classify_texels(scene, obs, Some((&class_alpha(&current), &current.status)), fit);
         }
         if step.diffuse {
             fit_diffuse(scene, obs, &classes, &indirect, &next.status, &mut next.maps);
@@ -360,13 +382,18 @@ pub fn run_loop(
             st.simplex_fits = next.status.iter().filter(|s| **s == Status::Full).count() as u64;
         }
         let prior = if step.follow_materials {
-            materials::Prior { materials: &current.materials, own_lobe: &current.own_lobe }
+            materials::Prior {
+                materials: &current.materials,
+                own_lobe: &current.own_lobe,
+                material: &current.material,
+            }
         } else {
             materials::Prior::default()
         };
         let filled =
             materials::fill_specular(scene, obs, &indirect, &next.status, &mut next.maps, fit, prior);
         next.own_lobe = filled.own_lobe;
+        next.material = filled.material;
         evals += filled.evals;
         st.own_lobes = next.own_lobe.iter().filter(|o| **o).count() as u64;
         st.borrowing_materials = filled.materials.iter().filter(|m| m.borrowed_from.is_some()).count() as u64;
@@ -408,6 +435,7 @@ pub fn local(scene: &Scene, obs: &Observations, fit: &FitOptions) -> Result<Meth
         status: vec![Status::Uncovered; scene.atlas.texels.len()],
         materials: Vec::new(),
         own_lobe: Vec::new(),
+        material: Vec::new(),
     };
     run_loop(scene, obs, &mut NoIndirect, &start, &Schedule::local(), fit, |_, _, _| {})
 }

@@ -23,13 +23,14 @@ use std::f32::consts::PI;
 /// fell to diffuse-only, was classified under the guess again the next iteration and regained
 /// them: the fitted set, and the residual, flipped with period 2.)
 ///
-/// The classes that stage (a) uses take the sharper of the fitted α of fully estimated texels
-/// and the guess (elsewhere the guess): a sharp measured lobe lets more views count as
-/// diffuse-only, and never fewer than the status promised. An interpolated α decides nothing.
+/// The classes that stage (a) uses take, for fully estimated texels, the sharper of the guess
+/// and `current`'s α (per texel, with the statuses of the pass before; elsewhere the guess): a
+/// sharp measured lobe lets more views count as diffuse-only, and never fewer than the status
+/// promised. An interpolated α decides nothing.
 pub fn classify_texels(
     scene: &Scene,
     obs: &Observations,
-    current: Option<(&ParamMaps, &[Status])>,
+    current: Option<(&[f32], &[Status])>,
     opts: &FitOptions,
 ) -> (Vec<Class>, Vec<Status>) {
     let classes_of = |t: usize, a: f32| -> Vec<Class> {
@@ -52,13 +53,11 @@ pub fn classify_texels(
         })
         .collect();
     // Only the fully estimated texels fitted sharper than the guess classify differently.
-    if let Some((m, s)) = current {
+    if let Some((alpha, s)) = current {
         let sharper: Vec<(usize, Vec<Class>)> = (0..obs.texels())
             .into_par_iter()
-            .filter(|&t| {
-                s[t] == Status::Full && status[t] == Status::Full && m.texels[t].alpha < opts.alpha_guess
-            })
-            .map(|t| (t, classes_of(t, m.texels[t].alpha)))
+            .filter(|&t| s[t] == Status::Full && status[t] == Status::Full && alpha[t] < opts.alpha_guess)
+            .map(|t| (t, classes_of(t, alpha[t])))
             .collect();
         for (t, c) in sharper {
             classes[obs.start[t] as usize..obs.start[t + 1] as usize].copy_from_slice(&c);
