@@ -638,84 +638,85 @@ mod tests {
         }
     }
 
-    /// Two materials on the glossy fold's plates, every texel's ρd measured: plate A (x < 0) with
-    /// a highlight in each of 20 texels, plate B with `b_count` highlights in all, fewer than a
-    /// material needs to lend its lobe. B's highlights come from `b_lobe`; `prior` is the last
-    /// pass's materials. The lobes B's texels end with, B's material and all materials are
-    /// returned.
+    /// The glossy fold at 16² texels, every texel's ρd measured (diffuse-only), seen from 30°
+    /// with lights at the half-vector tilts (radians, from the normal) `paint` gives it with its
+    /// ρd and lobe, with 0.5% noise, the same for every run; `fill_specular` run on it after
+    /// `prior`. Returns the scene, the texels' final parameters and the materials.
+    fn painted_fold(
+        mut paint: impl FnMut(usize, &crate::texels::Texel) -> (Vec3, (f32, f32), Vec<f32>),
+        prior: &[Material],
+    ) -> (Scene, ParamMaps, Vec<Material>) {
+        let size = 16;
+        let scene = Scene::new(crate::synth::scene("fold-glossy", size).unwrap().mesh, size, size);
+        let (mut start, mut all, mut status) = (vec![0u32], Vec::new(), Vec::new());
+        let mut maps = ParamMaps::uniform(size, size, [0.5; 3], 0.0, 0.15);
+        for (t, texel) in scene.atlas.texels.iter().enumerate() {
+            if let Some(texel) = texel {
+                let (rd, (rho_s, alpha), tilts) = paint(t, texel);
+                maps.texels[t].rho_d = rd.into();
+                let n = texel.normal;
+                let (u, v) = n.any_orthonormal_pair();
+                let wo = (n * 30f32.to_radians().cos() + u * 30f32.to_radians().sin()).normalize();
+                for (k, tilt) in tilts.into_iter().enumerate() {
+                    let h = (n * tilt.cos() + v * tilt.sin()).normalize();
+                    let wi = (2.0 * wo.dot(h) * h - wo).normalize();
+                    let e = Vec3::splat(n.dot(wi).max(0.0));
+                    let g = crate::ward::geometry(n, wi, wo);
+                    let noise = 1.0 + 0.005 * (((t * 7 + k * 13) % 11) as f32 / 5.0 - 1.0);
+                    let radiance =
+                        (rd * e / PI + rho_s * crate::ward::specular_basis(&g, alpha, e, Vec3::ZERO)) * noise;
+                    let (shot, light, camera) = (k as u32, k as u32, 0);
+                    all.push(Observation { shot, light, camera, radiance, wi, wo, e_direct: e });
+                }
+                status.push(Status::DiffuseOnly);
+            } else {
+                status.push(Status::Uncovered);
+            }
+            start.push(all.len() as u32);
+        }
+        let obs = Observations { start, obs: all, bad_pixels: 0 };
+        let indirect = vec![Indirect::default(); obs.obs.len()];
+        let opts = FitOptions::default();
+        let prior = Prior { materials: prior, own_lobe: &[], material: &[] };
+        let filled = fill_specular(&scene, &obs, &indirect, &status, &mut maps, &opts, prior);
+        (scene, maps, filled.materials)
+    }
+
+    /// Two materials on the glossy fold's plates: plate A (x < 0) with a highlight in each of 20
+    /// texels, plate B with `b_count` highlights in all, fewer than a material needs to lend its
+    /// lobe. B's highlights come from `b_lobe`; `prior` is the last pass's materials. The lobes
+    /// B's texels end with, B's material and all materials are returned.
     fn two_plates(
         b_lobe: (f32, f32),
         b_count: usize,
         prior: &[Material],
     ) -> (Vec<(f32, f32)>, Material, Vec<Material>) {
-        let size = 16;
-        let scene = Scene::new(crate::synth::scene("fold-glossy", size).unwrap().mesh, size, size);
         let (a_rd, b_rd) = (Vec3::new(0.9, 0.6, 0.6), Vec3::new(0.8, 0.45, 0.45));
         let a_lobe = (0.08, 0.12);
-        let mut start = vec![0u32];
-        let mut all = Vec::new();
-        let mut status = Vec::new();
-        let mut maps = ParamMaps::uniform(size, size, [0.5; 3], 0.0, 0.15);
         let (mut a_highlights, mut b_highlights) = (0, 0);
-        for (t, texel) in scene.atlas.texels.iter().enumerate() {
-            let Some(texel) = texel else {
-                status.push(Status::Uncovered);
-                start.push(all.len() as u32);
-                continue;
-            };
-            let on_a = texel.pos.x < 0.0;
-            let (rd, (rho_s, alpha)) = if on_a { (a_rd, a_lobe) } else { (b_rd, b_lobe) };
-            maps.texels[t].rho_d = rd.into();
-            let n = texel.normal;
-            let (u, v) = n.any_orthonormal_pair();
-            let wo = (n * 30f32.to_radians().cos() + u * 30f32.to_radians().sin()).normalize();
-            let toward = |half_tilt: f32| {
-                let h = (n * half_tilt.cos() + v * half_tilt.sin()).normalize();
-                (2.0 * wo.dot(h) * h - wo).normalize()
-            };
-            // Three views far from the mirror (diffuse-only), and one near it where this
-            // plate's highlights are still to be placed (tanθh from 0 to 0.09).
-            let mut wis = vec![toward(0.5), toward(-0.55), toward(0.6)];
-            let count = if on_a { &mut a_highlights } else { &mut b_highlights };
-            if *count < if on_a { 20 } else { b_count } {
-                wis.push(toward((0.02 * (*count % 5) as f32).atan()));
-                *count += 1;
-            }
-            for (k, wi) in wis.into_iter().enumerate() {
-                let e = Vec3::splat(n.dot(wi).max(0.0));
-                let g = crate::ward::geometry(n, wi, wo);
-                // 0.5% noise, the same for every run.
-                let noise = 1.0 + 0.005 * (((t * 7 + k * 13) % 11) as f32 / 5.0 - 1.0);
-                let radiance =
-                    (rd * e / PI + rho_s * crate::ward::specular_basis(&g, alpha, e, Vec3::ZERO)) * noise;
-                let o =
-                    Observation { shot: k as u32, light: k as u32, camera: 0, radiance, wi, wo, e_direct: e };
-                all.push(o);
-            }
-            status.push(Status::DiffuseOnly);
-            start.push(all.len() as u32);
-        }
-        let obs = Observations { start, obs: all, bad_pixels: 0 };
-        let indirect = vec![Indirect { e: Vec3::ZERO, s: Vec3::ZERO }; obs.obs.len()];
-        let filled = fill_specular(
-            &scene,
-            &obs,
-            &indirect,
-            &status,
-            &mut maps,
-            &FitOptions::default(),
-            Prior { materials: prior, own_lobe: &[], material: &[] },
+        let (scene, maps, materials) = painted_fold(
+            |_, texel| {
+                let on_a = texel.pos.x < 0.0;
+                let (rd, lobe) = if on_a { (a_rd, a_lobe) } else { (b_rd, b_lobe) };
+                // Three views far from the mirror (diffuse-only), and one near it where this
+                // plate's highlights are still to be placed (tanθh from 0 to 0.08).
+                let mut tilts = vec![0.5, -0.55, 0.6];
+                let count = if on_a { &mut a_highlights } else { &mut b_highlights };
+                if *count < if on_a { 20 } else { b_count } {
+                    tilts.push((0.02 * (*count % 5) as f32).atan());
+                    *count += 1;
+                }
+                (rd, lobe, tilts)
+            },
+            prior,
         );
-        let b = filled
-            .materials
-            .iter()
-            .find(|m| Vec3::from(m.rho_d).distance(b_rd) < 0.01)
-            .expect("B is a material");
-        let lobes = (0..status.len())
+        let b =
+            materials.iter().find(|m| Vec3::from(m.rho_d).distance(b_rd) < 0.01).expect("B is a material");
+        let lobes = (0..scene.atlas.texels.len())
             .filter(|&t| scene.atlas.texels[t].is_some_and(|x| x.pos.x >= 0.0))
             .map(|t| (maps.texels[t].rho_s, maps.texels[t].alpha))
             .collect();
-        (lobes, b.clone(), filled.materials)
+        (lobes, b.clone(), materials)
     }
 
     #[test]
@@ -767,61 +768,19 @@ mod tests {
         // bright with a sharp strong lobe, and Q, dark with a wide weak one. Plate B is nearest P
         // in ρd but has Q's lobe, seen only in its tail (tanθh 0.35, beyond T_spec under the
         // guess, short of T_diff).
-        let size = 16;
-        let scene = Scene::new(crate::synth::scene("fold-glossy", size).unwrap().mesh, size, size);
         let paints = [
             (Vec3::new(0.9, 0.6, 0.6), (0.12f32, 0.08f32)),
             (Vec3::new(0.35, 0.22, 0.2), (0.04, 0.25)),
             (Vec3::new(0.8, 0.5, 0.5), (0.04, 0.25)),
         ];
-        let (mut start, mut all, mut status) = (vec![0u32], Vec::new(), Vec::new());
-        let mut maps = ParamMaps::uniform(size, size, [0.5; 3], 0.0, 0.15);
-        for (t, texel) in scene.atlas.texels.iter().enumerate() {
-            let Some(texel) = texel else {
-                status.push(Status::Uncovered);
-                start.push(all.len() as u32);
-                continue;
-            };
-            let paint = if texel.pos.x >= 0.0 { 2 } else { t % 2 };
-            let (rd, (rho_s, alpha)) = paints[paint];
-            maps.texels[t].rho_d = rd.into();
-            let n = texel.normal;
-            let (u, v) = n.any_orthonormal_pair();
-            let wo = (n * 30f32.to_radians().cos() + u * 30f32.to_radians().sin()).normalize();
-            let last = if paint == 2 { 0.35f32.atan() } else { 0.02 * (t % 4) as f32 };
-            for (k, tilt) in [0.5, -0.55, 0.6, last].into_iter().enumerate() {
-                let h = (n * tilt.cos() + v * tilt.sin()).normalize();
-                let wi = (2.0 * wo.dot(h) * h - wo).normalize();
-                let e = Vec3::splat(n.dot(wi).max(0.0));
-                let g = crate::ward::geometry(n, wi, wo);
-                let noise = 1.0 + 0.005 * (((t * 7 + k * 13) % 11) as f32 / 5.0 - 1.0);
-                let radiance =
-                    (rd * e / PI + rho_s * crate::ward::specular_basis(&g, alpha, e, Vec3::ZERO)) * noise;
-                all.push(Observation {
-                    shot: k as u32,
-                    light: k as u32,
-                    camera: 0,
-                    radiance,
-                    wi,
-                    wo,
-                    e_direct: e,
-                });
-            }
-            status.push(Status::DiffuseOnly);
-            start.push(all.len() as u32);
-        }
-        let obs = Observations { start, obs: all, bad_pixels: 0 };
-        let indirect = vec![Indirect::default(); obs.obs.len()];
-        let filled = fill_specular(
-            &scene,
-            &obs,
-            &indirect,
-            &status,
-            &mut maps,
-            &FitOptions::default(),
-            Prior::default(),
+        let (_, _, m) = painted_fold(
+            |t, texel| {
+                let paint = if texel.pos.x >= 0.0 { 2 } else { t % 2 };
+                let last = if paint == 2 { 0.35f32.atan() } else { 0.02 * (t % 4) as f32 };
+                (paints[paint].0, paints[paint].1, vec![0.5, -0.55, 0.6, last])
+            },
+            &[],
         );
-        let m = &filled.materials;
         let find = |rd: Vec3| m.iter().position(|x| Vec3::from(x.rho_d).distance(rd) < 0.01).unwrap();
         let (p, q, b) = (find(paints[0].0), find(paints[1].0), find(paints[2].0));
         assert!(m[p].borrowed_from.is_none() && m[q].borrowed_from.is_none(), "{m:?}");
