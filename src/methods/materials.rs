@@ -477,9 +477,8 @@ pub fn fill_specular(
 
 /// The option of least squared distance `d2`, except that `was` (last pass's choice) stays
 /// unless another is nearer by more than [`MATERIAL_TOL`]: ρd closer than that are not told
-/// apart (the clustering's own tolerance), and a near tie, which a texel's or a material's own
-/// lobe can tip through its ρd, would otherwise flip the choice, and the lobe with it, every
-/// pass.
+/// apart (the clustering's own tolerance), and a near tie, which the texel's own lobe can tip
+/// through its ρd, would otherwise flip the choice, and the lobe with it, every pass.
 fn closer<T>(
     options: &[T],
     was: Option<usize>,
