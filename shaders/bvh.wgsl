@@ -1,41 +1,86 @@
 // The scene bind group (group 1) and BVH traversal, prepended after common.wgsl to every stage
-// that traces rays. Mirrored by src/cpu/trace_rays.rs.
+// that traces rays. Mirrored by src/cpu/trace_rays.rs; the node layout is BvhNode's (src/layout.rs).
+//
+// On lavapipe a load from a storage buffer costs a few cycles per word and lane, and an array
+// indexed per lane (a stack) costs as much: a packed node tests both children in one 32-byte
+// load, a triangle loads its 9 floats (its id only once a hit is final), and the traversal keeps
+// its stack in registers, falling back to an array stack for the rare ray that needs more.
 
 @group(1) @binding(0) var<storage, read> bvh_nodes: array<BvhNode>;
 @group(1) @binding(1) var<storage, read> bvh_tris: array<GpuTriangle>;
 @group(1) @binding(2) var<storage, read> tri_shading: array<TriangleShading>;
+@group(1) @binding(3) var<storage, read> bvh_grid: BvhGrid;
 
 const MISS: f32 = 3.0e38;
+const BVH_LEAF: u32 = 0x80000000u;
+// Entries of the register stack (s0, s1, s2 in `traverse`).
+const REGISTER_STACK: u32 = 12u;
 
-fn trace_closest(o: vec3<f32>, d: vec3<f32>, tmax: f32) -> GpuHit {
+// A ray as the traversal uses it: its origin and inverse direction also on the BVH's grid.
+struct TraceRay { o: vec3<f32>, d: vec3<f32>, oq: vec3<f32>, inv_dq: vec3<f32> }
+
+fn trace_ray(o: vec3<f32>, d: vec3<f32>) -> TraceRay {
+    return TraceRay(o, d, (o - bvh_grid.origin) * bvh_grid.scale, safe_inverse(d) / bvh_grid.scale);
+}
+
+// Entry distance into a child box of a packed node, or MISS when the ray misses it before tmax.
+fn child_entry(ray: TraceRay, c: vec4<u32>, tmax: f32) -> f32 {
+    let bmin = vec3<f32>(f32(c.x & 0xffffu), f32(c.x >> 16u), f32(c.y & 0xffffu));
+    let bmax = vec3<f32>(f32(c.y >> 16u), f32(c.z & 0xffffu), f32(c.z >> 16u));
+    let t0 = (bmin - ray.oq) * ray.inv_dq;
+    let t1 = (bmax - ray.oq) * ray.inv_dq;
+    let tn = min(t0, t1);
+    let tf = max(t0, t1);
+    let enter = max(max(tn.x, tn.y), max(tn.z, 0.0));
+    let exit = min(min(tf.x, tf.y), min(tf.z, tmax));
+    return select(MISS, enter, enter <= exit);
+}
+
+// The triangles of leaf reference c against the ray; a hit keeps the triangle's BVH index.
+fn test_leaf(ray: TraceRay, c: u32, hit: ptr<function, GpuHit>) {
+    let first = c & 0x03ffffffu;
+    let end = first + ((c >> 26u) & 31u);
+    for (var i = first; i < end; i++) {
+        let r = intersect_triangle(ray.o, ray.d, bvh_tris[i].v0, bvh_tris[i].e1, bvh_tris[i].e2, (*hit).t);
+        if (r.x > 0.0) { *hit = GpuHit(r.x, r.y, r.z, i); }
+    }
+}
+
+// One node: both children's boxes, the triangles of a leaf child the ray enters; then (the node to
+// go to, the node to come back to), either NONE. The nearer child goes first.
+fn visit(ray: TraceRay, at: u32, hit: ptr<function, GpuHit>) -> vec2<u32> {
+    let node = bvh_nodes[at];
+    let tl = child_entry(ray, node.l, (*hit).t);
+    let tr = child_entry(ray, node.r, (*hit).t);
+    let leaf_l = (node.l.w & BVH_LEAF) != 0u;
+    let leaf_r = (node.r.w & BVH_LEAF) != 0u;
+    if (tl < MISS && leaf_l) { test_leaf(ray, node.l.w, hit); }
+    if (tr < MISS && leaf_r) { test_leaf(ray, node.r.w, hit); }
+    // hit.t may have shrunk at a leaf; MISS bounds a tmax beyond it.
+    let go_l = tl < min((*hit).t, MISS) && !leaf_l;
+    let go_r = tr < min((*hit).t, MISS) && !leaf_r;
+    if (go_l && go_r) {
+        return select(vec2<u32>(node.r.w, node.l.w), vec2<u32>(node.l.w, node.r.w), tl <= tr);
+    }
+    if (go_l) { return vec2<u32>(node.l.w, NONE); }
+    if (go_r) { return vec2<u32>(node.r.w, NONE); }
+    return vec2<u32>(NONE);
+}
+
+// The traversal with an array stack, for a ray whose register stack overflowed.
+fn traverse_deep(ray: TraceRay, tmax: f32, first: bool) -> GpuHit {
     var hit = GpuHit(tmax, 0.0, 0.0, NONE);
-    let inv_d = safe_inverse(d);
-    if (box_entry(o, inv_d, bvh_nodes[0], tmax) >= MISS) { return hit; }
     var stack: array<u32, STACK_SIZE>;
     var sp = 0u;
     var at = 0u;
     loop {
-        let node = bvh_nodes[at];
-        if (node.count > 0u) {
-            for (var i = node.right_or_first; i < node.right_or_first + node.count; i++) {
-                let tri = bvh_tris[i];
-                let r = intersect_triangle(o, d, tri, hit.t);
-                if (r.x > 0.0) { hit = GpuHit(r.x, r.y, r.z, tri.id); }
-            }
-        } else {
-            let l = at + 1u;
-            let r = node.right_or_first;
-            let tl = box_entry(o, inv_d, bvh_nodes[l], hit.t);
-            let tr = box_entry(o, inv_d, bvh_nodes[r], hit.t);
-            if (tl < MISS && tr < MISS) {
-                stack[sp] = select(l, r, tl <= tr);
-                sp++;
-                at = select(r, l, tl <= tr);
-                continue;
-            }
-            if (tl < MISS) { at = l; continue; }
-            if (tr < MISS) { at = r; continue; }
+        let step = visit(ray, at, &hit);
+        if (first && hit.tri != NONE) { break; }
+        if (step.y != NONE) {
+            stack[sp] = step.y;
+            sp++;
         }
+        if (step.x != NONE) { at = step.x; continue; }
         if (sp == 0u) { break; }
         sp--;
         at = stack[sp];
@@ -43,38 +88,46 @@ fn trace_closest(o: vec3<f32>, d: vec3<f32>, tmax: f32) -> GpuHit {
     return hit;
 }
 
-// True when anything lies on the ray before tmax (shadow rays).
-fn trace_any(o: vec3<f32>, d: vec3<f32>, tmax: f32) -> bool {
-    let inv_d = safe_inverse(d);
-    if (box_entry(o, inv_d, bvh_nodes[0], tmax) >= MISS) { return false; }
-    var stack: array<u32, STACK_SIZE>;
+// Closest hit before tmax (first: any hit), its triangle as the mesh's index.
+fn traverse(o: vec3<f32>, d: vec3<f32>, tmax: f32, first: bool) -> GpuHit {
+    let ray = trace_ray(o, d);
+    var hit = GpuHit(tmax, 0.0, 0.0, NONE);
+    var s0 = vec4<u32>(0u);
+    var s1 = vec4<u32>(0u);
+    var s2 = vec4<u32>(0u);
     var sp = 0u;
     var at = 0u;
+    var deep = false;
     loop {
-        let node = bvh_nodes[at];
-        if (node.count > 0u) {
-            for (var i = node.right_or_first; i < node.right_or_first + node.count; i++) {
-                if (intersect_triangle(o, d, bvh_tris[i], tmax).x > 0.0) { return true; }
-            }
-        } else {
-            let l = at + 1u;
-            let r = node.right_or_first;
-            let tl = box_entry(o, inv_d, bvh_nodes[l], tmax);
-            let tr = box_entry(o, inv_d, bvh_nodes[r], tmax);
-            if (tl < MISS && tr < MISS) {
-                stack[sp] = r;
-                sp++;
-                at = l;
-                continue;
-            }
-            if (tl < MISS) { at = l; continue; }
-            if (tr < MISS) { at = r; continue; }
+        let step = visit(ray, at, &hit);
+        if (first && hit.tri != NONE) { break; }
+        if (step.y != NONE) {
+            if (sp == REGISTER_STACK) { deep = true; break; }
+            s2 = vec4<u32>(s1.w, s2.xyz);
+            s1 = vec4<u32>(s0.w, s1.xyz);
+            s0 = vec4<u32>(step.y, s0.xyz);
+            sp++;
         }
+        if (step.x != NONE) { at = step.x; continue; }
         if (sp == 0u) { break; }
         sp--;
-        at = stack[sp];
+        at = s0.x;
+        s0 = vec4<u32>(s0.yzw, s1.x);
+        s1 = vec4<u32>(s1.yzw, s2.x);
+        s2 = vec4<u32>(s2.yzw, 0u);
     }
-    return false;
+    if (deep) { hit = traverse_deep(ray, tmax, first); }
+    if (hit.tri != NONE) { hit.tri = bvh_tris[hit.tri].id; }
+    return hit;
+}
+
+fn trace_closest(o: vec3<f32>, d: vec3<f32>, tmax: f32) -> GpuHit {
+    return traverse(o, d, tmax, false);
+}
+
+// True when anything lies on the ray before tmax (shadow rays).
+fn trace_any(o: vec3<f32>, d: vec3<f32>, tmax: f32) -> bool {
+    return traverse(o, d, tmax, true).tri != NONE;
 }
 
 // `err` bounds the error of `pos` = o + d·t, which grows with the ray's length and the size of its

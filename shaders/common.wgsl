@@ -5,7 +5,8 @@ const PI: f32 = 3.14159265358979;
 const NONE: u32 = 0xffffffffu;
 const STACK_SIZE: u32 = 64u;
 
-struct BvhNode { bmin: vec3<f32>, right_or_first: u32, bmax: vec3<f32>, count: u32 }
+struct BvhNode { l: vec4<u32>, r: vec4<u32> }
+struct BvhGrid { origin: vec3<f32>, _pad0: u32, scale: vec3<f32>, _pad1: u32 }
 struct GpuTriangle { v0: vec3<f32>, id: u32, e1: vec3<f32>, _pad0: u32, e2: vec3<f32>, _pad1: u32 }
 struct TriangleShading { n0: vec4<f32>, n1: vec4<f32>, n2: vec4<f32>, uv01: vec4<f32>, uv2: vec4<f32> }
 struct TexelParams { rho_d: vec3<f32>, rho_s: f32, alpha: f32, _pad: array<f32, 3> }
@@ -99,18 +100,19 @@ fn light_at(light: vec4<f32>, power: vec3<f32>, p: vec3<f32>) -> LightSample {
 }
 
 // ---- ray–triangle (Möller–Trumbore, two-sided) and BVH traversal ----
-fn intersect_triangle(o: vec3<f32>, d: vec3<f32>, tri: GpuTriangle, tmax: f32) -> vec3<f32> {
-    let p = cross(d, tri.e2);
-    let det = dot(tri.e1, p);
+// The triangle v0, v0 + e1, v0 + e2 (a GpuTriangle's fields).
+fn intersect_triangle(o: vec3<f32>, d: vec3<f32>, v0: vec3<f32>, e1: vec3<f32>, e2: vec3<f32>, tmax: f32) -> vec3<f32> {
+    let p = cross(d, e2);
+    let det = dot(e1, p);
     if (det == 0.0) { return vec3<f32>(-1.0); }
     let inv = 1.0 / det;
-    let s = o - tri.v0;
+    let s = o - v0;
     let u = dot(s, p) * inv;
     if (u < 0.0 || u > 1.0) { return vec3<f32>(-1.0); }
-    let q = cross(s, tri.e1);
+    let q = cross(s, e1);
     let v = dot(d, q) * inv;
     if (v < 0.0 || u + v > 1.0) { return vec3<f32>(-1.0); }
-    let t = dot(tri.e2, q) * inv;
+    let t = dot(e2, q) * inv;
     if (t <= 0.0 || t >= tmax) { return vec3<f32>(-1.0); }
     return vec3<f32>(t, u, v);
 }
@@ -119,17 +121,6 @@ fn safe_inverse(d: vec3<f32>) -> vec3<f32> {
     let dd = select(d, select(vec3<f32>(-e), vec3<f32>(e), d >= vec3<f32>(0.0)), abs(d) < vec3<f32>(e));
     return 1.0 / dd;
 }
-// Entry distance of the ray into a node's box, or a huge value for a miss.
-fn box_entry(o: vec3<f32>, inv_d: vec3<f32>, node: BvhNode, tmax: f32) -> f32 {
-    let t0 = (node.bmin - o) * inv_d;
-    let t1 = (node.bmax - o) * inv_d;
-    let tn = min(t0, t1);
-    let tf = max(t0, t1);
-    let enter = max(max(tn.x, tn.y), max(tn.z, 0.0));
-    let exit = min(min(tf.x, tf.y), min(tf.z, tmax));
-    return select(3.0e38, enter, enter <= exit);
-}
-
 // Index of this invocation in a 1-D launch folded into a 2-D grid (see GpuContext::dispatch).
 fn flat_id(gid: vec3<u32>, nwg: vec3<u32>, wg: u32) -> u32 {
     return gid.x + gid.y * nwg.x * wg;

@@ -3,19 +3,35 @@
 
 use bytemuck::{Pod, Zeroable};
 
-/// A flattened BVH node. Leaves have `count > 0` and hold triangles `first..first+count`;
-/// inner nodes have their left child at the next index and the right child at `right_or_first`.
+/// A node of the GPU's BVH: the boxes of both children of one inner node of the binary tree, so
+/// one load tests both. A child is 4 words: its box as 16-bit coordinates on the scene's
+/// [`BvhGrid`] (`min.x | min.y << 16`, `min.z | max.x << 16`, `max.y | max.z << 16`, rounded
+/// outward), then its reference: the index of its own node, or, with [`BVH_LEAF`] set, a leaf of
+/// triangles `first..first + count` (`first` in bits 0–25, `count` in bits 26–30).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct BvhNode {
-    /// Box minimum.
-    pub bmin: [f32; 3],
-    /// Right child (inner) or first triangle (leaf).
-    pub right_or_first: u32,
-    /// Box maximum.
-    pub bmax: [f32; 3],
-    /// Triangle count (leaf) or 0 (inner).
-    pub count: u32,
+    /// Left child.
+    pub l: [u32; 4],
+    /// Right child.
+    pub r: [u32; 4],
+}
+
+/// Marks a leaf child in [`BvhNode`].
+pub const BVH_LEAF: u32 = 0x8000_0000;
+
+/// The grid of a BVH's 16-bit box coordinates: world = `origin` + grid / `scale`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct BvhGrid {
+    /// World position of grid coordinate 0.
+    pub origin: [f32; 3],
+    /// Padding.
+    pub _pad0: u32,
+    /// Grid units per world unit, per axis.
+    pub scale: [f32; 3],
+    /// Padding.
+    pub _pad1: u32,
 }
 
 /// A triangle in BVH order, ready for Möller–Trumbore: vertex 0 and two edges.
@@ -166,6 +182,7 @@ pub struct GpuHit {
 pub const NONE: u32 = u32::MAX;
 
 const _: () = assert!(std::mem::size_of::<BvhNode>() == 32);
+const _: () = assert!(std::mem::size_of::<BvhGrid>() == 32);
 const _: () = assert!(std::mem::size_of::<GpuTriangle>() == 48);
 const _: () = assert!(std::mem::size_of::<TriangleShading>() == 80);
 const _: () = assert!(std::mem::size_of::<TexelParams>() == 32);

@@ -1,5 +1,6 @@
 //! BVH traversal: the CPU traversal against a brute-force scan, and the WGSL traversal against
-//! the CPU one on ≥100k random rays over three meshes (one with ≥50k triangles).
+//! the CPU one on ≥100k random rays over three meshes (one with ≥50k triangles) and on rays whose
+//! stack outgrows the shaders' registers.
 
 mod common;
 
@@ -44,6 +45,11 @@ fn cpu_traversal_matches_brute_force() {
             let (o, d) = (Vec3::from(r.origin), Vec3::from(r.dir));
             let a = scene.bvh.trace_closest(o, d, r.tmax);
             let b = scene.bvh.trace_brute_force(o, d, r.tmax);
+            // No bound at all (the path tracer's f32::MAX) is the same work as a far one.
+            let unbounded = scene.bvh.trace_closest(o, d, f32::MAX);
+            assert_eq!(unbounded.tri, a.tri, "{name} ray {i}: tmax f32::MAX");
+            let work = |t: f32| scene.bvh.stack_needed(o, d, t);
+            assert_eq!(work(f32::MAX), work(r.tmax), "{name} ray {i}: tmax f32::MAX does more work");
             assert_eq!(a.tri == NONE, b.tri == NONE, "{name} ray {i}: hit/miss differ");
             if a.tri != NONE {
                 assert_eq!(a.t, b.t, "{name} ray {i}: t differs");
@@ -113,4 +119,55 @@ fn bench_yardstick_runs_the_same_work_on_the_cpu() {
     assert!(k.stored > 1000, "only {} photons stored; the check would prove little", k.stored);
     assert_eq!(k.cpu_stored, k.stored, "the CPU reference traced other paths than the adapter");
     assert!(k.cpu_rays_per_s > 0.0 && k.cpu_photons_per_s > 0.0 && k.cpu_threads >= 1);
+}
+
+/// 2¹⁶ small squares' halves stacked along x, 0.1 mm apart: a ray along x enters both children of
+/// every node on its way down, so its stack grows with the tree's depth.
+fn comb() -> Mesh {
+    let n = 1 << 16;
+    let triangles: Vec<_> = (0..n)
+        .map(|i| {
+            let x = i as f32 * 1e-4;
+            let p = [Vec3::new(x, -0.01, -0.01), Vec3::new(x, 0.02, -0.01), Vec3::new(x, -0.01, 0.02)];
+            gpu_reflect::capture::mesh::Triangle { p, n: [Vec3::NEG_X; 3], uv: [glam::Vec2::ZERO; 3] }
+        })
+        .collect();
+    Mesh::from_triangles(triangles)
+}
+
+#[test]
+fn rays_whose_stack_outgrows_the_registers_match_the_cpu() {
+    use gpu_reflect::cpu::trace_rays::REGISTER_STACK;
+    let scene = Scene::new(comb(), 64, 64);
+    let mut s = pcg(3);
+    let rays: Vec<GpuRay> = (0..2000)
+        .map(|_| {
+            let o =
+                Vec3::new(-0.5 - rand(&mut s), rand(&mut s) * 0.006 - 0.003, rand(&mut s) * 0.006 - 0.003);
+            let d = Vec3::new(1.0, rand(&mut s) * 1e-3, rand(&mut s) * 1e-3).normalize();
+            GpuRay { origin: o.into(), tmax: 1e30, dir: d.into(), _pad: 0 }
+        })
+        .collect();
+    let deep = rays
+        .iter()
+        .filter(|r| scene.bvh.stack_needed(r.origin.into(), r.dir.into(), r.tmax) > REGISTER_STACK)
+        .count();
+    assert!(deep > 1000, "only {deep} of 2000 rays outgrow the register stack; the test would prove little");
+    let gpu = common::gpu();
+    let hits =
+        RayTracer::new(&gpu).unwrap().trace(&gpu, &SceneGpu::new(&gpu, &scene).unwrap(), &rays).unwrap();
+    for (i, (g, r)) in hits.iter().zip(&rays).enumerate() {
+        let (o, d) = (Vec3::from(r.origin), Vec3::from(r.dir));
+        let c = scene.bvh.trace_closest(o, d, r.tmax);
+        let b = scene.bvh.trace_brute_force(o, d, r.tmax);
+        assert_eq!(
+            (g.tri, c.tri),
+            (b.tri, b.tri),
+            "ray {i}: GPU, CPU and brute force hit different triangles"
+        );
+        assert!(((g.t - b.t) / b.t).abs() <= 1e-5, "ray {i}: t {} on the GPU, {} by brute force", g.t, b.t);
+        assert_ne!(b.tri, NONE, "ray {i} misses the comb");
+        let any = |t: f32| scene.bvh.trace_any(o, d, t);
+        assert!(any(b.t * 1.001) && !any(b.t * 0.999), "ray {i}: any-hit disagrees with the closest hit");
+    }
 }

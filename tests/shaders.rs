@@ -50,7 +50,8 @@ fn shared_structs_match_the_host() {
     let all: std::collections::HashMap<_, _> =
         shaders::all().into_iter().map(|(n, s)| (n, parse(n, &s))).collect();
     let m = &all["trace_photons"];
-    check_struct!(m, BvhNode, [bmin, right_or_first, bmax, count]);
+    check_struct!(m, BvhNode, [l, r]);
+    check_struct!(m, BvhGrid, [origin, _pad0, scale, _pad1]);
     check_struct!(m, GpuTriangle, [v0, id, e1, _pad0, e2, _pad1]);
     check_struct!(m, TriangleShading, [n0, n1, n2, uv01, uv2]);
     check_struct!(m, TexelParams, [rho_d, rho_s, alpha, _pad]);
@@ -164,6 +165,8 @@ fn host_constants_match_the_shaders() {
         ("EMIT_SURFACE", photons::EMIT_SURFACE as f64),
         ("LINK_SPECULAR", LINK_SPECULAR as f64),
         ("NONE", NONE as f64),
+        ("BVH_LEAF", BVH_LEAF as f64),
+        ("REGISTER_STACK", gpu_reflect::cpu::trace_rays::REGISTER_STACK as f64),
     ] {
         assert_eq!(wgsl_const(common, name), host, "{name}: WGSL and host differ");
     }

@@ -2,10 +2,14 @@
 //! brute-force scan of all triangles that checks it.
 
 use crate::bvh::Bvh;
-use crate::layout::{GpuHit, GpuRay, GpuTriangle, NONE};
+use crate::layout::{GpuHit, GpuRay, GpuTriangle, BVH_LEAF, NONE};
 use glam::{Vec2, Vec3};
 
 const MISS: f32 = 3.0e38;
+
+/// Entries of the traversal stack the shaders keep in registers (`REGISTER_STACK` in
+/// `bvh.wgsl`); a ray that needs more is traced again with an array stack (`traverse_deep`).
+pub const REGISTER_STACK: usize = 12;
 
 /// Möller–Trumbore, two-sided: `(t, u, v)` or `None`.
 pub fn intersect_triangle(o: Vec3, d: Vec3, tri: &GpuTriangle, tmax: f32) -> Option<(f32, f32, f32)> {
@@ -49,9 +53,14 @@ fn safe_inverse(d: Vec3) -> Vec3 {
     Vec3::ONE / Vec3::new(f(d.x), f(d.y), f(d.z))
 }
 
-fn box_entry(o: Vec3, inv_d: Vec3, bmin: [f32; 3], bmax: [f32; 3], tmax: f32) -> f32 {
-    let t0 = (Vec3::from(bmin) - o) * inv_d;
-    let t1 = (Vec3::from(bmax) - o) * inv_d;
+/// Entry distance of the ray into a child box of a packed node (`child_entry` in the shaders), the
+/// ray's origin and inverse direction on the BVH's grid: `MISS` when it misses before `tmax`.
+fn child_entry(oq: Vec3, inv_dq: Vec3, c: &[u32; 4], tmax: f32) -> f32 {
+    let (lo, hi) = (|w: u32| (w & 0xffff) as f32, |w: u32| (w >> 16) as f32);
+    let bmin = Vec3::new(lo(c[0]), hi(c[0]), lo(c[1]));
+    let bmax = Vec3::new(hi(c[1]), lo(c[2]), hi(c[2]));
+    let t0 = (bmin - oq) * inv_dq;
+    let t1 = (bmax - oq) * inv_dq;
     let (tn, tf) = (t0.min(t1), t0.max(t1));
     let enter = tn.x.max(tn.y).max(tn.z.max(0.0));
     let exit = tf.x.min(tf.y).min(tf.z.min(tmax));
@@ -63,94 +72,70 @@ fn box_entry(o: Vec3, inv_d: Vec3, bmin: [f32; 3], bmax: [f32; 3], tmax: f32) ->
 }
 
 impl Bvh {
-    fn entry(&self, o: Vec3, inv_d: Vec3, i: u32, tmax: f32) -> f32 {
-        let n = &self.nodes[i as usize];
-        box_entry(o, inv_d, n.bmin, n.bmax, tmax)
-    }
-
     /// Closest hit before `tmax`, as `trace_closest` in the shaders.
     pub fn trace_closest(&self, o: Vec3, d: Vec3, tmax: f32) -> GpuHit {
-        let mut hit = GpuHit { t: tmax, u: 0.0, v: 0.0, tri: NONE };
-        let inv_d = safe_inverse(d);
-        if self.entry(o, inv_d, 0, tmax) >= MISS {
-            return hit;
-        }
-        let mut stack = Vec::with_capacity(64);
-        let mut at = 0u32;
-        loop {
-            let node = self.nodes[at as usize];
-            if node.count > 0 {
-                for tri in
-                    &self.triangles[node.right_or_first as usize..(node.right_or_first + node.count) as usize]
-                {
-                    if let Some((t, u, v)) = intersect_triangle(o, d, tri, hit.t) {
-                        hit = GpuHit { t, u, v, tri: tri.id };
-                    }
-                }
-            } else {
-                let (l, r) = (at + 1, node.right_or_first);
-                let (tl, tr) = (self.entry(o, inv_d, l, hit.t), self.entry(o, inv_d, r, hit.t));
-                if tl < MISS && tr < MISS {
-                    stack.push(if tl <= tr { r } else { l });
-                    at = if tl <= tr { l } else { r };
-                    continue;
-                }
-                if tl < MISS {
-                    at = l;
-                    continue;
-                }
-                if tr < MISS {
-                    at = r;
-                    continue;
-                }
-            }
-            match stack.pop() {
-                Some(next) => at = next,
-                None => break,
-            }
-        }
-        hit
+        self.traverse(o, d, tmax, false).0
     }
 
     /// True when anything lies on the ray before `tmax`, as `trace_any` in the shaders.
     pub fn trace_any(&self, o: Vec3, d: Vec3, tmax: f32) -> bool {
+        self.traverse(o, d, tmax, true).0.tri != NONE
+    }
+
+    /// The most entries the closest-hit traversal of this ray holds on its stack (beyond
+    /// [`REGISTER_STACK`], the shaders fall back to an array stack).
+    pub fn stack_needed(&self, o: Vec3, d: Vec3, tmax: f32) -> usize {
+        self.traverse(o, d, tmax, false).1
+    }
+
+    /// The traversal of `bvh.wgsl` (`visit` and its loops): nearer child first, leaves tested
+    /// where their parent is; with `first`, it stops at the first hit. Also returns the deepest
+    /// the stack grew.
+    fn traverse(&self, o: Vec3, d: Vec3, tmax: f32, first: bool) -> (GpuHit, usize) {
+        let mut hit = GpuHit { t: tmax, u: 0.0, v: 0.0, tri: NONE };
         let inv_d = safe_inverse(d);
-        if self.entry(o, inv_d, 0, tmax) >= MISS {
-            return false;
-        }
+        let (origin, scale) = (Vec3::from(self.grid.origin), Vec3::from(self.grid.scale));
+        let (oq, inv_dq) = ((o - origin) * scale, inv_d / scale);
         let mut stack = Vec::with_capacity(64);
+        let mut deepest = 0;
         let mut at = 0u32;
         loop {
-            let node = self.nodes[at as usize];
-            if node.count > 0 {
-                let tris = &self.triangles
-                    [node.right_or_first as usize..(node.right_or_first + node.count) as usize];
-                if tris.iter().any(|tri| intersect_triangle(o, d, tri, tmax).is_some()) {
-                    return true;
-                }
-            } else {
-                let (l, r) = (at + 1, node.right_or_first);
-                let (tl, tr) = (self.entry(o, inv_d, l, tmax), self.entry(o, inv_d, r, tmax));
-                if tl < MISS && tr < MISS {
-                    stack.push(r);
-                    at = l;
-                    continue;
-                }
-                if tl < MISS {
-                    at = l;
-                    continue;
-                }
-                if tr < MISS {
-                    at = r;
-                    continue;
+            let node = &self.nodes[at as usize];
+            let tl = child_entry(oq, inv_dq, &node.l, hit.t);
+            let tr = child_entry(oq, inv_dq, &node.r, hit.t);
+            for (t, c) in [(tl, node.l[3]), (tr, node.r[3])] {
+                if t < MISS && c & BVH_LEAF != 0 {
+                    let first = c & 0x03ff_ffff;
+                    for tri in &self.triangles[first as usize..(first + ((c >> 26) & 31)) as usize] {
+                        if let Some((t, u, v)) = intersect_triangle(o, d, tri, hit.t) {
+                            hit = GpuHit { t, u, v, tri: tri.id };
+                        }
+                    }
                 }
             }
-            match stack.pop() {
-                Some(next) => at = next,
-                None => break,
+            if first && hit.tri != NONE {
+                break;
+            }
+            // `hit.t` may have shrunk at a leaf; MISS bounds a `tmax` beyond it (f32::MAX).
+            let gl = tl < hit.t.min(MISS) && node.l[3] & BVH_LEAF == 0;
+            let gr = tr < hit.t.min(MISS) && node.r[3] & BVH_LEAF == 0;
+            if gl && gr {
+                let near_left = tl <= tr;
+                stack.push(if near_left { node.r[3] } else { node.l[3] });
+                deepest = deepest.max(stack.len());
+                at = if near_left { node.l[3] } else { node.r[3] };
+            } else if gl {
+                at = node.l[3];
+            } else if gr {
+                at = node.r[3];
+            } else {
+                match stack.pop() {
+                    Some(next) => at = next,
+                    None => break,
+                }
             }
         }
-        false
+        (hit, deepest)
     }
 
     /// Closest hit by testing every triangle: the oracle for [`Bvh::trace_closest`].

@@ -49,7 +49,7 @@ pub struct GpuContext {
     pub info: wgpu::AdapterInfo,
     /// The limits the device was created with.
     pub limits: wgpu::Limits,
-    /// Layout of bind group 1 (the scene: BVH nodes, triangles, shading), shared by all tracing stages.
+    /// Layout of bind group 1 (the scene: BVH nodes, triangles, shading, the BVH's grid), shared by all tracing stages.
     pub scene_layout: wgpu::BindGroupLayout,
     errors: Arc<Mutex<Vec<String>>>,
     /// The device-memory cap in force (`AdapterChoice::max_device_bytes`).
@@ -180,7 +180,8 @@ impl GpuContext {
             log::error!("GPU device on adapter \"{lost_name}\" was lost ({reason:?}): {msg}");
             lost_sink.lock().expect("error sink").push(format!("the device was lost ({reason:?}): {msg}"));
         });
-        let scene_layout = bind_group_layout(&device, "scene", &[Slot::Read, Slot::Read, Slot::Read]);
+        let scene_layout =
+            bind_group_layout(&device, "scene", &[Slot::Read, Slot::Read, Slot::Read, Slot::Read]);
         Ok(GpuContext {
             device,
             queue,
