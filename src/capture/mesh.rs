@@ -70,10 +70,19 @@ impl Mesh {
 
     /// Loads the mesh a capture names: OBJ or PLY by extension, with texture coordinates.
     pub fn load(path: &Path) -> Result<Mesh> {
-        match super::image_io::extension(path).as_str() {
+        let mesh = match super::image_io::extension(path).as_str() {
             "ply" => IndexedMesh::load(path)?.into_mesh(path),
             _ => Mesh::load_obj(path),
+        }?;
+        let most = crate::bvh::MAX_TRIANGLES;
+        if mesh.triangles.len() > most {
+            let n = mesh.triangles.len();
+            return Err(Error::invalid(
+                path,
+                format!("{n} triangles, more than the {most} one BVH holds: decimate the mesh"),
+            ));
         }
+        Ok(mesh)
     }
 
     /// Loads an OBJ: triangulates polygons, requires `vt`, takes `vn` where present.
