@@ -151,6 +151,19 @@ fn packed_child(bounds: &Aabb, grid: &BvhGrid, reference: u32) -> [u32; 4] {
     [lo[0] | lo[1] << 16, lo[2] | hi[0] << 16, hi[1] | hi[2] << 16, reference]
 }
 
+/// The triangles of child reference `c` when it is a leaf ([`BVH_LEAF`] set), as `test_leaf` in
+/// the shaders decodes them.
+pub(crate) fn leaf_triangles(c: u32) -> Option<std::ops::Range<usize>> {
+    let first = (c & 0x03ff_ffff) as usize;
+    (c & BVH_LEAF != 0).then(|| first..first + ((c >> 26) & 31) as usize)
+}
+
+/// The box of a packed child in grid units, `(min, max)`, as `child_entry` in the shaders reads it.
+pub(crate) fn child_box(c: &[u32; 4]) -> (Vec3, Vec3) {
+    let (lo, hi) = (|w: u32| (w & 0xffff) as f32, |w: u32| (w >> 16) as f32);
+    (Vec3::new(lo(c[0]), hi(c[0]), lo(c[1])), Vec3::new(hi(c[1]), lo(c[2]), hi(c[2])))
+}
+
 /// Packs the binary tree: one node per inner node, in the tree's depth-first order.
 fn pack(tree: &[BuildNode]) -> (Vec<BvhNode>, BvhGrid) {
     let grid = grid_of(&tree[0].bounds);
@@ -272,9 +285,8 @@ mod tests {
 
     /// The triangles under child reference `c`.
     fn under(bvh: &Bvh, c: u32, out: &mut Vec<usize>) {
-        if c & BVH_LEAF != 0 {
-            let first = (c & 0x03ff_ffff) as usize;
-            out.extend(first..first + ((c >> 26) & 31) as usize);
+        if let Some(tris) = leaf_triangles(c) {
+            out.extend(tris);
         } else {
             let n = bvh.nodes[c as usize];
             under(bvh, n.l[3], out);
@@ -290,9 +302,8 @@ mod tests {
             let mut seen = 0;
             for node in &bvh.nodes {
                 for c in [node.l, node.r] {
-                    let (lo, hi) = (|w: u32| (w & 0xffff) as f32, |w: u32| (w >> 16) as f32);
-                    let bmin = origin + Vec3::new(lo(c[0]), hi(c[0]), lo(c[1])) / scale;
-                    let bmax = origin + Vec3::new(hi(c[1]), lo(c[2]), hi(c[2])) / scale;
+                    let (qmin, qmax) = child_box(&c);
+                    let (bmin, bmax) = (origin + qmin / scale, origin + qmax / scale);
                     let mut tris = Vec::new();
                     under(&bvh, c[3], &mut tris);
                     for t in tris {

@@ -1,7 +1,7 @@
 //! Mirror of `shaders/bvh.wgsl` and `shaders/trace_rays.wgsl`: BVH traversal on the CPU, and a
 //! brute-force scan of all triangles that checks it.
 
-use crate::bvh::Bvh;
+use crate::bvh::{child_box, leaf_triangles, Bvh};
 use crate::layout::{GpuHit, GpuRay, GpuTriangle, BVH_LEAF, NONE};
 use glam::{Vec2, Vec3};
 
@@ -56,9 +56,7 @@ fn safe_inverse(d: Vec3) -> Vec3 {
 /// Entry distance of the ray into a child box of a packed node (`child_entry` in the shaders), the
 /// ray's origin and inverse direction on the BVH's grid: `MISS` when it misses before `tmax`.
 fn child_entry(oq: Vec3, inv_dq: Vec3, c: &[u32; 4], tmax: f32) -> f32 {
-    let (lo, hi) = (|w: u32| (w & 0xffff) as f32, |w: u32| (w >> 16) as f32);
-    let bmin = Vec3::new(lo(c[0]), hi(c[0]), lo(c[1]));
-    let bmax = Vec3::new(hi(c[1]), lo(c[2]), hi(c[2]));
+    let (bmin, bmax) = child_box(c);
     let t0 = (bmin - oq) * inv_dq;
     let t1 = (bmax - oq) * inv_dq;
     let (tn, tf) = (t0.min(t1), t0.max(t1));
@@ -104,12 +102,10 @@ impl Bvh {
             let tl = child_entry(oq, inv_dq, &node.l, hit.t);
             let tr = child_entry(oq, inv_dq, &node.r, hit.t);
             for (t, c) in [(tl, node.l[3]), (tr, node.r[3])] {
-                if t < MISS && c & BVH_LEAF != 0 {
-                    let first = c & 0x03ff_ffff;
-                    for tri in &self.triangles[first as usize..(first + ((c >> 26) & 31)) as usize] {
-                        if let Some((t, u, v)) = intersect_triangle(o, d, tri, hit.t) {
-                            hit = GpuHit { t, u, v, tri: tri.id };
-                        }
+                let Some(leaf) = leaf_triangles(c).filter(|_| t < MISS) else { continue };
+                for tri in &self.triangles[leaf] {
+                    if let Some((t, u, v)) = intersect_triangle(o, d, tri, hit.t) {
+                        hit = GpuHit { t, u, v, tri: tri.id };
                     }
                 }
             }
