@@ -12,6 +12,8 @@ struct GridParams { count: u32, mask: u32, inv_cell: f32, blocks: u32 }
 @group(0) @binding(5) var<storage, read_write> cursor: array<atomic<u32>>;
 @group(0) @binding(6) var<storage, read_write> unsorted: array<u32>;
 @group(0) @binding(7) var<storage, read_write> sorted: array<u32>;
+// The keys of `unsorted`'s photons, beside them.
+@group(0) @binding(8) var<storage, read_write> unsorted_keys: array<u32>;
 
 const WG: u32 = 256u;
 const PER_THREAD: u32 = 4u;
@@ -94,23 +96,30 @@ fn add_sums(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
 fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = flat_id(gid, nwg, WG);
     if (i >= G.count) { return; }
-    unsorted[atomicAdd(&cursor[bucket_of(i)], 1u)] = i;
+    let slot = atomicAdd(&cursor[bucket_of(i)], 1u);
+    unsorted[slot] = i;
+    unsorted_keys[slot] = photons[i].key;
 }
 
 // Each photon's place in its bucket is its rank by key among the bucket's photons, so the
 // order no longer depends on the atomics above. O(bucket) per photon: loops stay short, which
-// matters on llvmpipe (it caps a shader's loop iterations at 65535 per SIMD group).
+// matters on llvmpipe (it caps a shader's loop iterations at 65535 per SIMD group). Invocations
+// go in bucket order (slot t of `unsorted`), so the lanes that run in step rank within one
+// bucket, over the same contiguous keys, for the same number of steps (in photon order each
+// lane had its own bucket, and a step cost two dependent loads: 13× slower on the relighting's
+// maps, whose buckets hold hundreds of photons).
 @compute @workgroup_size(256)
 fn rank_cells(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = flat_id(gid, nwg, WG);
-    if (i >= G.count) { return; }
+    let t = flat_id(gid, nwg, WG);
+    if (t >= G.count) { return; }
+    let i = unsorted[t];
     let b = bucket_of(i);
     let start = cell_start[b];
     let end = start + atomicLoad(&cell_count[b]);
-    let key = photons[i].key;
+    let key = unsorted_keys[t];
     var rank = 0u;
     for (var k = start; k < end; k++) {
-        if (photons[unsorted[k]].key < key) { rank++; }
+        if (unsorted_keys[k] < key) { rank++; }
     }
     sorted[start + rank] = i;
 }

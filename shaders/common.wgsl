@@ -134,9 +134,16 @@ fn cell_hash(c: vec3<i32>, mask: u32) -> u32 {
     let h = (u32(c.x) * 73856093u) ^ (u32(c.y) * 19349663u) ^ (u32(c.z) * 83492791u);
     return pcg(h) & mask;
 }
-// Whether photon p counts toward query q's disc (radius² r2): within it, arriving at the front
-// and lying on a surface that faces the same way.
+// Whether a photon at pos lies within query q's disc radius (radius² r2).
+fn in_reach(pos: vec3<f32>, q: GatherQuery, r2: f32) -> bool {
+    let dv = pos - q.pos;
+    return dot(dv, dv) <= r2;
+}
+// Whether photon p, within reach, counts toward q's disc: arriving at the front and lying on a
+// surface that faces the same way.
+fn faces(p: Photon, q: GatherQuery, cos_normal: f32) -> bool {
+    return dot(p.dir, q.normal) > 0.0 && dot(oct_decode(p.normal_oct), q.normal) >= cos_normal;
+}
 fn in_disc(p: Photon, q: GatherQuery, r2: f32, cos_normal: f32) -> bool {
-    let dv = p.pos - q.pos;
-    return dot(dv, dv) <= r2 && dot(p.dir, q.normal) > 0.0 && dot(oct_decode(p.normal_oct), q.normal) >= cos_normal;
+    return in_reach(p.pos, q, r2) && faces(p, q, cos_normal);
 }

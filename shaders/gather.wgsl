@@ -4,8 +4,16 @@
 // `accumulate` is set. CPU mirror: src/cpu/gather.rs.
 //
 // `main` searches the chunk's hash grid. When only the photons' powers change between gathers
-// (re-weighting), `count_lists` and `fill_lists` record once which photons each query's disc
-// holds (offsets and entries, in the grid's order), and `gather_lists` then sums just those.
+// (re-weighting), `count_lists`, `fill_lists` and `finish_lists` record once which photons each
+// query's disc holds (offsets and entries, in the grid's order), and `gather_lists` then sums
+// just those.
+//
+// llvmpipe runs a branch's body for all its lanes whenever one needs it, so what a grid walk
+// costs is what its loop body does for every candidate photon. The list walks test only the
+// distance (one 3-word load per candidate, beside the grid's index) and record the grid
+// position; `finish_lists` then visits just the recorded photons to apply the facing tests and
+// write each entry's lobe factors. A photon within reach that fails them stays in the list,
+// marked NOT_COUNTED, and adds nothing.
 
 struct GatherParams {
     count: u32, mask: u32, inv_cell: f32, radius: f32, inv_area: f32, cos_normal: f32, accumulate: u32,
@@ -35,9 +43,12 @@ struct GatherParams {
 const SUM: u32 = 0u;
 const COUNT: u32 = 1u;
 const FILL: u32 = 2u;
+// Marks a disc entry whose photon lies within reach but fails the facing tests (layout.rs).
+const NOT_COUNTED: u32 = 0x80000000u;
 
-// Walks the grid cells around query i: SUM adds each disc photon to its estimate, COUNT counts
-// them into offsets[i], FILL writes them from entries[offsets[i]].
+// Walks the grid cells around query i: SUM adds each disc photon to its estimate; COUNT counts
+// the photons within reach into offsets[i], FILL writes their grid positions from
+// entries[offsets[i]].
 fn walk(i: u32, mode: u32) {
     let q = queries[i];
     var e = vec3<f32>(0.0);
@@ -55,15 +66,17 @@ fn walk(i: u32, mode: u32) {
             let start = cell_start[b];
             let end = start + cell_count[b];
             for (var k = start; k < end; k++) {
-                let p = photons[sorted[k]];
-                if (any(cell_of(p.pos, Q.inv_cell) != cell)) { continue; }
-                if (!in_disc(p, q, r2, Q.cos_normal)) { continue; }
+                let j = sorted[k];
+                let pos = photons[j].pos;
+                if (any(cell_of(pos, Q.inv_cell) != cell) || !in_reach(pos, q, r2)) { continue; }
                 if (mode == SUM) {
-                    e += p.power;
-                    s += p.power * ward_lobe(q.normal, p.dir, q.wo, alpha);
+                    let p = photons[j];
+                    if (faces(p, q, Q.cos_normal)) {
+                        e += p.power;
+                        s += p.power * ward_lobe(q.normal, p.dir, q.wo, alpha);
+                    }
                 } else if (mode == FILL) {
-                    let g = lobe_geometry(q.normal, p.dir, q.wo);
-                    entries[at + n] = DiscEntry(Q.base + select(sorted[k], k, Q.ranked != 0u), g.x, g.y);
+                    entries[at + n].photon = k;
                 }
                 n++;
             }
@@ -104,6 +117,25 @@ fn fill_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     if (i < Q.count) { walk(i, FILL); }
 }
 
+// The recorded grid positions of query i's disc made entries: the photon's index (its chunk's,
+// or with `ranked` its slot in a store, plus `base`), NOT_COUNTED where it fails the facing tests,
+// and its lobe's α-free factors (0 where not counted).
+@compute @workgroup_size(64)
+fn finish_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_id(gid, nwg, 64u);
+    if (i >= Q.count) { return; }
+    let q = queries[i];
+    for (var at = offsets[i]; at < offsets[i + 1u]; at++) {
+        let k = entries[at].photon;
+        let j = sorted[k];
+        let p = photons[j];
+        let counted = faces(p, q, Q.cos_normal);
+        let g = select(vec2<f32>(0.0), lobe_geometry(q.normal, p.dir, q.wo), counted);
+        let photon = (Q.base + select(j, k, Q.ranked != 0u)) | select(NOT_COUNTED, 0u, counted);
+        entries[at] = DiscEntry(photon, g.x, g.y);
+    }
+}
+
 // The estimate from the recorded discs: the same photons, in the same order, as `main`; from
 // `segments` lists in turn from `first_segment` (the chunks of a store's parts, `offsets`
 // segment after segment).
@@ -120,7 +152,8 @@ fn gather_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
             let at = seg * (Q.count + 1u) + i;
             for (var k = offsets[at]; k < offsets[at + 1u]; k++) {
                 let d = entries[k];
-                let power = photons[d.photon].power;
+                // A photon not counted adds exactly 0 (its lobe factors are 0 too).
+                let power = photons[d.photon & ~NOT_COUNTED].power * f32((d.photon >> 31u) ^ 1u);
                 e += power;
                 s += power * lobe_at(vec2<f32>(d.tan2, d.k), alpha);
             }

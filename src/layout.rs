@@ -322,12 +322,20 @@ pub struct GatherParams {
     pub _pad2: u32,
 }
 
+/// Set in [`DiscEntry::photon`] where the photon lies within the gather radius but fails the
+/// facing tests (it arrives from behind, or lies on a surface facing another way): it adds
+/// nothing to the estimate.
+pub const NOT_COUNTED: u32 = 0x8000_0000;
+
 /// One photon of a gather disc (`gather.wgsl`'s disc lists): its index in the chunk and the
-/// α-free factor of its ρs = 1 lobe toward the query's viewer (`lobe_geometry`).
+/// α-free factor of its ρs = 1 lobe toward the query's viewer (`lobe_geometry`). The lists hold
+/// every photon within the radius; those the facing tests reject are marked [`NOT_COUNTED`], with
+/// zero factors.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct DiscEntry {
-    /// Photon index in its chunk.
+    /// Photon index in its chunk (or its slot in a store), with [`NOT_COUNTED`] where it does
+    /// not count.
     pub photon: u32,
     /// tan²θh of the half vector between the photon's direction and the viewer's.
     pub tan2: f32,

@@ -16,7 +16,7 @@ use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::trace_rays::RayTracer;
 use gpu_reflect::gpu::GpuContext;
-use gpu_reflect::layout::{DiscEntry, GatherResult, GridParams, Photon, PhotonLink, NONE};
+use gpu_reflect::layout::{DiscEntry, GatherResult, GridParams, Photon, PhotonLink, NONE, NOT_COUNTED};
 use gpu_reflect::maps::ParamMaps;
 use gpu_reflect::scene::Scene;
 use gpu_reflect::synth;
@@ -254,7 +254,7 @@ fn a_reweighted_map_estimates_the_new_parameters_from(from_surface: bool) {
 #[test]
 fn gpu_grid_matches_the_cpu_reference_exactly() {
     let s = fold_setup();
-    let opts = PhotonOptions { photons: 30_000, seed: 9, radius: Some(0.01), ..Default::default() };
+    let opts = PhotonOptions { photons: 30_000, seed: 9, radius: Some(0.03), ..Default::default() };
     let map =
         s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), &opts).unwrap();
     let chunk = &map.chunks[0];
@@ -266,6 +266,9 @@ fn gpu_grid_matches_the_cpu_reference_exactly() {
         blocks: (chunk.grid.mask + 1) / 1024,
     };
     let reference = cpu::build_grid::build_grid(&photons, &g);
+    // Buckets of hundreds of photons, as relighting's maps have, ranked in full.
+    let largest = reference.cell_count.iter().max().copied().unwrap_or(0);
+    assert!(largest >= 200, "the largest bucket holds only {largest} photons");
     let table = chunk.grid.mask as usize + 1;
     assert_eq!(s.gpu.read::<u32>(&chunk.grid.cell_count, table).unwrap(), reference.cell_count);
     assert_eq!(s.gpu.read::<u32>(&chunk.grid.cell_start, table).unwrap(), reference.cell_start);
@@ -335,11 +338,12 @@ fn gpu_disc_lists_match_the_cpu_reference_and_the_grid_gather() {
     assert_eq!(offsets[n as usize] as u64, list.len);
     let photons = s.gpu.read::<Photon>(&chunk.photons, chunk.count as usize).unwrap();
     // The same photons as the brute-force disc (the GPU lists them in grid order).
-    let mut nonempty = 0;
+    let (mut nonempty, mut not_counted) = (0, 0);
     for (i, q) in queries.iter().enumerate() {
         let mut got = entries[offsets[i] as usize..offsets[i + 1] as usize].to_vec();
-        got.sort_by_key(|e| e.photon);
+        got.sort_by_key(|e| e.photon & !NOT_COUNTED);
         let want = cpu::gather::disc_list(&photons, q, map.radius, COS_NORMAL);
+        not_counted += want.iter().filter(|e| e.photon & NOT_COUNTED != 0).count();
         assert_eq!(
             got.iter().map(|e| e.photon).collect::<Vec<_>>(),
             want.iter().map(|e| e.photon).collect::<Vec<_>>(),
@@ -354,6 +358,8 @@ fn gpu_disc_lists_match_the_cpu_reference_and_the_grid_gather() {
         nonempty += !want.is_empty() as usize;
     }
     assert!(nonempty > 300, "only {nonempty} discs hold photons");
+    // Where the plates meet, photons within reach on the other plate fail the normal test.
+    assert!(not_counted > 0, "no photon within reach failed the facing tests");
     // Re-weighted to other parameters, the lists give the grid's estimate, and the CPU's.
     let other = other_maps();
     let other_params = s.gpu.storage("other params", &other.texels).unwrap();

@@ -171,6 +171,7 @@ fn host_constants_match_the_shaders() {
         assert_eq!(wgsl_const(common, name), host, "{name}: WGSL and host differ");
     }
     assert_eq!(wgsl_const(&stages["reweight"], "PHOTONS_PER_SUM"), photons::PHOTONS_PER_SUM as f64);
+    assert_eq!(wgsl_const(&stages["gather"], "NOT_COUNTED"), NOT_COUNTED as f64);
     assert_eq!(wgsl_const(&stages["build_grid"], "BLOCK"), grid::SCAN_BLOCK as f64);
     assert_eq!(wgsl_const(&stages["build_grid"], "WG"), grid::GRID_WORKGROUP as f64);
     // Every entry point's workgroup size is the one its host dispatch divides by.

@@ -2,26 +2,39 @@
 //! the disc lists (which photons a query's disc holds) with the estimate summed from them.
 
 use super::common::{lobe_at, lobe_geometry, oct_decode, ward_lobe};
-use crate::layout::{DiscEntry, GatherQuery, GatherResult, Photon, TexelParams, NONE};
+use crate::layout::{DiscEntry, GatherQuery, GatherResult, Photon, TexelParams, NONE, NOT_COUNTED};
 use glam::Vec3;
 
-/// Whether photon `p` counts toward the disc of `q` (as `in_disc` in common.wgsl).
-fn in_disc(p: &Photon, q: &GatherQuery, radius: f32, cos_normal: f32) -> bool {
-    let qn = Vec3::from(q.normal);
+/// Whether photon `p` lies within `radius` of `q` (as `in_reach` in common.wgsl).
+fn in_reach(p: &Photon, q: &GatherQuery, radius: f32) -> bool {
     Vec3::from(p.pos).distance_squared(Vec3::from(q.pos)) <= radius * radius
-        && Vec3::from(p.dir).dot(qn) > 0.0
-        && oct_decode(p.normal_oct).dot(qn) >= cos_normal
 }
 
-/// The photons of `q`'s disc, in index order, with their lobes' α-free factors toward its viewer.
+/// Whether photon `p` arrives at the front of `q` and lies on a surface facing its way (as
+/// `faces`).
+fn faces(p: &Photon, q: &GatherQuery, cos_normal: f32) -> bool {
+    let qn = Vec3::from(q.normal);
+    Vec3::from(p.dir).dot(qn) > 0.0 && oct_decode(p.normal_oct).dot(qn) >= cos_normal
+}
+
+/// Whether photon `p` counts toward the disc of `q` (as `in_disc`).
+fn in_disc(p: &Photon, q: &GatherQuery, radius: f32, cos_normal: f32) -> bool {
+    in_reach(p, q, radius) && faces(p, q, cos_normal)
+}
+
+/// The photons within `radius` of `q`, in index order, with their lobes' α-free factors toward
+/// its viewer; those that fail the facing tests marked [`NOT_COUNTED`] with zero factors.
 pub fn disc_list(photons: &[Photon], q: &GatherQuery, radius: f32, cos_normal: f32) -> Vec<DiscEntry> {
     if q.texel == NONE {
         return Vec::new();
     }
     let (qn, wo) = (Vec3::from(q.normal), Vec3::from(q.wo));
     (0..photons.len())
-        .filter(|&i| in_disc(&photons[i], q, radius, cos_normal))
+        .filter(|&i| in_reach(&photons[i], q, radius))
         .map(|i| {
+            if !faces(&photons[i], q, cos_normal) {
+                return DiscEntry { photon: i as u32 | NOT_COUNTED, tan2: 0.0, k: 0.0 };
+            }
             let [tan2, k] = lobe_geometry(qn, Vec3::from(photons[i].dir), wo);
             DiscEntry { photon: i as u32, tan2, k }
         })
@@ -41,7 +54,7 @@ pub fn gather_list(
     }
     let alpha = params[q.texel as usize].alpha;
     let (mut e, mut s) = (Vec3::ZERO, Vec3::ZERO);
-    for d in list {
+    for d in list.iter().filter(|d| d.photon & NOT_COUNTED == 0) {
         let power = Vec3::from(photons[d.photon as usize].power);
         e += power;
         s += power * lobe_at([d.tan2, d.k], alpha);

@@ -10,11 +10,12 @@ use crate::layout::{DiscEntry, GatherParams, GatherResult};
 /// Least cosine between a photon's surface normal and the query's for the photon to count.
 pub const COS_NORMAL: f32 = 0.5;
 
-/// The gather kernels: grid search, the two list passes, and the list sum.
+/// The gather kernels: grid search, the three list passes, and the list sum.
 pub struct Gatherer {
     grid: Kernel,
     count: Kernel,
     fill: Kernel,
+    finish: Kernel,
     lists: Kernel,
     /// Bound where a kernel does not use the list buffers.
     unused: wgpu::Buffer,
@@ -111,13 +112,13 @@ impl Gatherer {
         let mut slots = vec![Slot::Params];
         slots.extend([Slot::Read; 6]);
         slots.extend([Slot::ReadWrite; 3]);
-        let entries = ["main", "count_lists", "fill_lists", "gather_lists"];
-        let [grid, count, fill, lists]: [Kernel; 4] = gpu
+        let entries = ["main", "count_lists", "fill_lists", "finish_lists", "gather_lists"];
+        let [grid, count, fill, finish, lists]: [Kernel; 5] = gpu
             .kernels("gather", &module, &entries, &slots, false)?
             .try_into()
             .map_err(|_| Error::Gpu("gather: kernel count".into()))?;
         let unused = gpu.storage_zeroed("gather: unused buffer", 64)?;
-        Ok(Gatherer { grid, count, fill, lists, unused })
+        Ok(Gatherer { grid, count, fill, finish, lists, unused })
     }
 
     /// Estimates at `count` queries in `queries` (texel α from `params`) into `results`,
@@ -222,7 +223,10 @@ impl Gatherer {
     /// so later gathers with re-weighted powers need no grid search. The entries name photons by
     /// their index in their chunk, or, with `store_base`, by their slot in a store that holds
     /// the map's chunks one after another from that slot, each in its grid's order
-    /// ([`PhotonStore`](super::store::PhotonStore)).
+    /// ([`PhotonStore`](super::store::PhotonStore)). A list holds every photon within the
+    /// radius; those the facing tests reject are marked [`NOT_COUNTED`](crate::layout::NOT_COUNTED)
+    /// (on lavapipe a walk that tests the distance alone, then a pass over the recorded photons,
+    /// costs half the walk that tests everything: `gather.wgsl`).
     pub fn build_lists(
         &self,
         gpu: &GpuContext,
@@ -297,7 +301,7 @@ impl Gatherer {
             gpu.queue.write_buffer(o, 0, bytemuck::cast_slice(&at));
             lists.push(Some((gpu.storage_zeroed("disc entries", total.max(1) * entry)?, total, at)));
         }
-        // Pass 2: the photon indices.
+        // Pass 2: the grid positions of the photons within reach; pass 3: the entries.
         let pairs: Vec<(&wgpu::Buffer, &wgpu::Buffer)> = offsets
             .iter()
             .zip(&lists)
@@ -307,6 +311,7 @@ impl Gatherer {
         for (group, l) in groups(&self.fill, &pairs).iter().zip(&lists) {
             if l.is_some() {
                 gpu.dispatch(&mut enc, &self.fill, &[group], count, super::WORKGROUP);
+                gpu.dispatch(&mut enc, &self.finish, &[group], count, super::WORKGROUP);
             }
         }
         gpu.submit_wait(enc)?;

@@ -40,9 +40,10 @@ pub struct GridBuilder {
     rank: Kernel,
 }
 
-const SLOTS: [Slot; 8] = [
+const SLOTS: [Slot; 9] = [
     Slot::Params,
     Slot::Read,
+    Slot::ReadWrite,
     Slot::ReadWrite,
     Slot::ReadWrite,
     Slot::ReadWrite,
@@ -80,7 +81,18 @@ impl GridBuilder {
         let cursor = gpu.storage_zeroed("cell cursor", table * 4)?;
         let unsorted = gpu.storage_zeroed("bucketed photons", count as u64 * 4)?;
         let sorted = gpu.storage_zeroed("sorted photons", count as u64 * 4)?;
-        let buffers = [&uniform, photons, &cell_count, &cell_start, &block_sums, &cursor, &unsorted, &sorted];
+        let unsorted_keys = gpu.storage_zeroed("bucketed keys", count as u64 * 4)?;
+        let buffers = [
+            &uniform,
+            photons,
+            &cell_count,
+            &cell_start,
+            &block_sums,
+            &cursor,
+            &unsorted,
+            &sorted,
+            &unsorted_keys,
+        ];
         let group = gpu.bind(&self.count, &buffers);
         let mut enc = gpu.encoder();
         let t = table as u32;
