@@ -167,6 +167,7 @@ fn host_constants_match_the_shaders() {
         ("NONE", NONE as f64),
         ("BVH_LEAF", BVH_LEAF as f64),
         ("REGISTER_STACK", gpu_reflect::cpu::trace_rays::REGISTER_STACK as f64),
+        ("STACK_SIZE", gpu_reflect::cpu::trace_rays::STACK_SIZE as f64),
     ] {
         assert_eq!(wgsl_const(common, name), host, "{name}: WGSL and host differ");
     }

@@ -11,6 +11,10 @@ const MISS: f32 = 3.0e38;
 /// `bvh.wgsl`); a ray that needs more is traced again with an array stack (`traverse_deep`).
 pub const REGISTER_STACK: usize = 12;
 
+/// Entries of the array stack (`STACK_SIZE` in `common.wgsl`): the deepest a tree of
+/// [`crate::bvh::MAX_TRIANGLES`] gets.
+pub const STACK_SIZE: usize = 64;
+
 /// Möller–Trumbore, two-sided: `(t, u, v)` or `None`.
 pub fn intersect_triangle(o: Vec3, d: Vec3, tri: &GpuTriangle, tmax: f32) -> Option<(f32, f32, f32)> {
     let (e1, e2) = (Vec3::from(tri.e1), Vec3::from(tri.e2));
@@ -94,7 +98,10 @@ impl Bvh {
         let inv_d = safe_inverse(d);
         let (origin, scale) = (Vec3::from(self.grid.origin), Vec3::from(self.grid.scale));
         let (oq, inv_dq) = ((o - origin) * scale, inv_d / scale);
-        let mut stack = Vec::with_capacity(64);
+        // The tree's depth stays within the shaders' STACK_SIZE (bvh.rs); an array, not a Vec,
+        // since an allocation per ray was a third of a short ray's cost.
+        let mut stack = [0u32; STACK_SIZE];
+        let mut sp = 0;
         let mut deepest = 0;
         let mut at = 0u32;
         loop {
@@ -117,18 +124,20 @@ impl Bvh {
             let gr = tr < hit.t.min(MISS) && node.r[3] & BVH_LEAF == 0;
             if gl && gr {
                 let near_left = tl <= tr;
-                stack.push(if near_left { node.r[3] } else { node.l[3] });
-                deepest = deepest.max(stack.len());
+                stack[sp] = if near_left { node.r[3] } else { node.l[3] };
+                sp += 1;
+                deepest = deepest.max(sp);
                 at = if near_left { node.l[3] } else { node.r[3] };
             } else if gl {
                 at = node.l[3];
             } else if gr {
                 at = node.r[3];
             } else {
-                match stack.pop() {
-                    Some(next) => at = next,
-                    None => break,
+                if sp == 0 {
+                    break;
                 }
+                sp -= 1;
+                at = stack[sp];
             }
         }
         (hit, deepest)
