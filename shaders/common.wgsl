@@ -144,6 +144,3 @@ fn in_reach(pos: vec3<f32>, q: GatherQuery, r2: f32) -> bool {
 fn faces(p: Photon, q: GatherQuery, cos_normal: f32) -> bool {
     return dot(p.dir, q.normal) > 0.0 && dot(oct_decode(p.normal_oct), q.normal) >= cos_normal;
 }
-fn in_disc(p: Photon, q: GatherQuery, r2: f32, cos_normal: f32) -> bool {
-    return in_reach(p.pos, q, r2) && faces(p, q, cos_normal);
-}

@@ -17,7 +17,7 @@ fn faces(p: &Photon, q: &GatherQuery, cos_normal: f32) -> bool {
     Vec3::from(p.dir).dot(qn) > 0.0 && oct_decode(p.normal_oct).dot(qn) >= cos_normal
 }
 
-/// Whether photon `p` counts toward the disc of `q` (as `in_disc`).
+/// Whether photon `p` counts toward the disc of `q` (as `main` in gather.wgsl tests it).
 fn in_disc(p: &Photon, q: &GatherQuery, radius: f32, cos_normal: f32) -> bool {
     in_reach(p, q, radius) && faces(p, q, cos_normal)
 }

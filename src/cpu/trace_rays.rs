@@ -98,8 +98,8 @@ impl Bvh {
         let inv_d = safe_inverse(d);
         let (origin, scale) = (Vec3::from(self.grid.origin), Vec3::from(self.grid.scale));
         let (oq, inv_dq) = ((o - origin) * scale, inv_d / scale);
-        // The tree's depth stays within the shaders' STACK_SIZE (bvh.rs); an array, not a Vec,
-        // since an allocation per ray was a third of a short ray's cost.
+        // The tree's depth stays within the shaders' STACK_SIZE (bvh.rs): an array, no
+        // allocation per ray.
         let mut stack = [0u32; STACK_SIZE];
         let mut sp = 0;
         let mut deepest = 0;
