@@ -85,7 +85,7 @@ fn kernels(c: &mut Criterion) {
         b.iter(|| gatherer.gather(&gpu, &map, &qbuf, queries.len() as u32, &params).expect("gather"))
     });
     let n = queries.len() as u32;
-    g.bench_function("build_lists/16k texels (count and fill)", |b| {
+    g.bench_function("build_lists/16k texels (count, fill and finish)", |b| {
         b.iter(|| gatherer.build_lists(&gpu, &map, &qbuf, n, &params, None).expect("lists"))
     });
     let lists = gatherer.build_lists(&gpu, &map, &qbuf, n, &params, None).expect("lists");
