@@ -153,7 +153,7 @@ fn gather_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
             for (var k = offsets[at]; k < offsets[at + 1u]; k++) {
                 let d = entries[k];
                 // A photon not counted adds exactly 0 (its lobe factors are 0 too).
-                let power = photons[d.photon & ~NOT_COUNTED].power * f32((d.photon >> 31u) ^ 1u);
+                let power = photons[d.photon & ~NOT_COUNTED].power * select(1.0, 0.0, (d.photon & NOT_COUNTED) != 0u);
                 e += power;
                 s += power * lobe_at(vec2<f32>(d.tan2, d.k), alpha);
             }
