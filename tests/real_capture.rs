@@ -380,3 +380,86 @@ fn an_observation_is_its_pixel_at_that_pixels_geometry() {
         highlight.len()
     );
 }
+
+/// A texel many pixels across is observed as the mean of the pixels whose centre rays land in
+/// it, not the four around its centre: a photograph's noise in an observation then falls with
+/// the square root of the pixels a texel spans. A Lambertian plate under one lamp, 32² texels
+/// at about 50 pixels each, its image written here from the analytic radiance (not by the
+/// estimator's renderer) with 5% Gaussian noise per pixel: the observations must match the
+/// analytic radiance at their points to within a fraction of that noise (the four pixels around a
+/// centre, bilinearly weighted, leave about 3% of it).
+#[test]
+fn a_texel_many_pixels_across_is_observed_as_the_mean_of_its_pixels() {
+    use gpu_reflect::capture::{image_io, CaptureDesc, Shot, TextureSize, FORMAT};
+    use gpu_reflect::cpu::common::rand;
+    use gpu_reflect::gpu::trace_rays::RayTracer;
+    use gpu_reflect::observe::{Geometry, Observations, MIN_FOOTPRINT};
+    use std::collections::BTreeMap;
+    let gpu = common::gpu();
+    let dir = tmp("plate-footprint");
+    std::fs::create_dir_all(dir.join("images")).unwrap();
+    synth::plane(0.1, 4).save_obj(&dir.join("mesh.obj")).unwrap();
+    let (texels, side, rho_d, noise) = (32u32, 256u32, 0.5f32, 0.05f32);
+    let cam = Camera::look_at(Vec3::new(0.02, 0.03, 0.25), Vec3::ZERO, Vec3::Y, 24.0, side, side);
+    let (lamp, power) = (Vec3::new(-0.1, 0.1, 0.3), Vec3::splat(0.05));
+    let frame = Frame::new(&cam);
+    let mut seed = 7u32;
+    let mut gauss = || {
+        let (u, v) = (rand(&mut seed).max(1e-7), rand(&mut seed));
+        (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * v).cos()
+    };
+    let mut on_plate = 0;
+    let pixels = (0..side * side)
+        .map(|i| {
+            let d = frame.ray(i % side, i / side);
+            let p = frame.origin + d * (-frame.origin.z / d.z);
+            if d.z >= 0.0 || p.x.abs() >= 0.05 || p.y.abs() >= 0.05 {
+                return [0.0; 3];
+            }
+            on_plate += 1;
+            let to = lamp - p;
+            let l = rho_d / std::f32::consts::PI * power * to.normalize().z / to.length_squared();
+            (l * (1.0 + noise * gauss())).max(Vec3::ZERO).into()
+        })
+        .collect();
+    image_io::write_rgb_exr(
+        &dir.join("images/cam_l0.exr"),
+        &image_io::RgbImage { width: side, height: side, pixels },
+    )
+    .unwrap();
+    assert!(on_plate > 40 * texels * texels, "{on_plate} pixels on the plate for {} texels", texels * texels);
+    let desc = CaptureDesc {
+        format: FORMAT.into(),
+        mesh: "mesh.obj".into(),
+        texture: TextureSize { width: texels, height: texels },
+        cameras: BTreeMap::from([("cam".to_string(), cam)]),
+        lights: vec![Light::point(lamp, power)],
+        shots: vec![Shot::new("cam", 0, "images/cam_l0.exr")],
+        image_encoding: None,
+        saturation: None,
+        truth: None,
+    };
+    Capture::save_desc(&dir, &desc).unwrap();
+    let cap = Capture::load(&dir).expect("load the plate");
+    let scene = estimate::load_scene(&cap).unwrap();
+    let tracer = RayTracer::new(&gpu).unwrap();
+    let scene_gpu = SceneGpu::new(&gpu, &scene).unwrap();
+    let geo = Geometry::build(&gpu, &tracer, &scene, &scene_gpu, &cap, &[0]).unwrap();
+    let obs = Observations::build(&scene, &cap, &geo, &[0]).unwrap();
+    // The analytic radiance at an observation's point: ρd/π times its direct irradiance.
+    let errors: Vec<f32> = obs
+        .obs
+        .iter()
+        .map(|o| (o.radiance.x / (rho_d / std::f32::consts::PI * o.e_direct.x) - 1.0).abs())
+        .collect();
+    assert!(errors.len() > 800, "{} observations of {} texels", errors.len(), texels * texels);
+    let rms = (errors.iter().map(|e| e * e).sum::<f32>() / errors.len() as f32).sqrt();
+    let pixels_per_texel = on_plate as f32 / (texels * texels) as f32;
+    eprintln!(
+        "{} observations, {pixels_per_texel:.0} pixels per texel (at least {MIN_FOOTPRINT} for the mean): relative error {:.2}% rms against {:.0}% per pixel",
+        errors.len(),
+        rms * 100.0,
+        noise * 100.0
+    );
+    assert!(rms < 2.0 * noise / pixels_per_texel.sqrt(), "relative error {rms} rms");
+}
