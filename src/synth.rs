@@ -821,6 +821,12 @@ pub fn write_capture(
         }
         cameras.insert(name, cam);
     }
+    if let Some(&bad) = opts.lights.as_ref().and_then(|l| l.iter().find(|&&l| l >= lights.len())) {
+        return Err(Error::Argument(format!(
+            "lights: {bad} is not in the {name} rig (its lights are 0 to {})",
+            lights.len() - 1
+        )));
+    }
     let mut rendered = Vec::new();
     let render = if opts.plan_only { &shots[..0] } else { &shots[..] };
     for (k, shot) in render.iter().enumerate() {

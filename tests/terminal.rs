@@ -57,3 +57,51 @@ fn an_out_of_range_value_names_its_flag_and_range() {
         assert!(err.contains(range), "{flag} {value}: {err}");
     }
 }
+
+/// `synth --lights` renders only those lights' shots, and a light outside the rig is refused
+/// with the rig's range, leaving no output folder behind.
+#[test]
+fn synth_renders_only_the_lights_asked_for() {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("synth-lights");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let synth = |out: &str, lights: &str| {
+        Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+            .args([
+                "-q",
+                "synth",
+                "fold-glossy",
+                "--size",
+                "8",
+                "--image",
+                "8",
+                "--spp",
+                "1",
+                "--lights",
+                lights,
+            ])
+            .arg("--out")
+            .arg(dir.join(out))
+            .output()
+            .unwrap()
+    };
+    let o = synth("two", "0,61");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let desc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("two/capture.json")).unwrap()).unwrap();
+    let shots: Vec<(String, u64)> = desc["shots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| (s["camera"].as_str().unwrap().to_string(), s["light"].as_u64().unwrap()))
+        .collect();
+    assert_eq!(shots, [("mid".to_string(), 0), ("a".to_string(), 61)]);
+    assert_eq!(desc["lights"].as_array().unwrap().len(), 180, "every light of the rig stays");
+    let images = std::fs::read_dir(dir.join("two/images")).unwrap().count();
+    assert_eq!(images, 2, "only the two shots are rendered");
+    let o = synth("bad", "0,180");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("180 is not in the fold-glossy rig (its lights are 0 to 179)"), "{err}");
+    assert!(!dir.join("bad").exists(), "a refused run leaves no folder");
+}

@@ -30,19 +30,32 @@ pub struct Args {
     /// the brightest pixel fits [0, 1].
     #[arg(long)]
     pub png: Option<u8>,
+    /// Only the shots of these lights, as indices into the rig that `capture.json` lists
+    /// (every station's lights in turn), comma-separated; the other shots are left out of
+    /// `capture.json` and not rendered. Default: every shot.
+    #[arg(long, value_delimiter = ',')]
+    pub lights: Option<Vec<usize>>,
 }
 
 /// Runs it and prints its output.
 pub fn run(args: Args) -> Result<()> {
-    let Args { scene, out, size, image, spp, noise, png } = args;
+    let Args { scene, out, size, image, spp, noise, png, lights } = args;
     let images = match png {
         None => gpu_reflect::synth::ImageKind::Exr,
         Some(8) => gpu_reflect::synth::ImageKind::Png8,
         Some(16) => gpu_reflect::synth::ImageKind::Png16,
         Some(b) => anyhow::bail!("--png {b}: use 8 (sRGB) or 16 (linear)"),
     };
-    let opts =
-        gpu_reflect::synth::SynthOptions { size, image, spp, noise, seed: 1, images, ..Default::default() };
+    let opts = gpu_reflect::synth::SynthOptions {
+        size,
+        image,
+        spp,
+        noise,
+        seed: 1,
+        images,
+        lights,
+        ..Default::default()
+    };
     let result = ResultDir::begin(&out)?;
     gpu_reflect::synth::write_capture(&scene, result.path(), &opts, gpu_reflect::progress::counter("shot"))?;
     result.commit()?;
