@@ -13,7 +13,7 @@
 //! 2. each cluster's (ρs, α) is fitted by stage (b)'s simplex to the observations of all its
 //!    texels, each with its own ρd taken off;
 //! 3. a cluster whose pooled lobe fails the F test against ρs = 0, or is wider than
-//!    [`MAX_MATERIAL_ALPHA`], has ρs = 0 if it was seen
+//!    [`MAX_LOBE_ALPHA`], has ρs = 0 if it was seen
 //!    near the mirror direction at least [`MIN_MATERIAL_SPECULAR`] times (where a highlight
 //!    would show; nothing is fitted to noise); with fewer it takes the lobe, of the clusters
 //!    that decided their own, that explains its observations best (their tails; the last pass's
@@ -25,8 +25,9 @@
 //! 4. a texel without a specular measurement of its own (status 128, which it keeps) takes its
 //!    cluster's lobe (the nearest in ρd, or the last pass's unless another is nearer by more
 //!    than [`MATERIAL_TOL`]); a fully measured texel keeps its own lobe only where its
-//!    observations reject the cluster's (F test of its two parameters against the shared lobe),
-//!    so texels that differ from their material keep what they measured;
+//!    observations reject the cluster's (F test of its two parameters against the shared lobe)
+//!    with a lobe no wider than [`MAX_LOBE_ALPHA`], so texels that differ from their material
+//!    keep what they measured;
 //! 5. a texel without a diffuse-only observation (status 64, which it keeps) but with
 //!    observations in a lobe's tail takes the material, and the ρd under it, that explains those
 //!    best, rather than its neighbours' ρd.
@@ -65,9 +66,10 @@ pub const MATERIAL_TOL: f32 = 0.04;
 /// count; a material with fewer takes the lobe of the nearest material (in ρd) that has them.
 pub const MIN_MATERIAL_SPECULAR: usize = 8;
 
-/// Widest pooled lobe a material keeps (Ward's model describes highlights well up to about
-/// α = 0.2–0.3; a fit that runs to the hemisphere-wide α of 1 found no highlight).
-pub const MAX_MATERIAL_ALPHA: f32 = 0.5;
+/// Widest lobe a material's pooled fit or a texel's own fit keeps (Ward's model describes
+/// highlights well up to about α = 0.2–0.3; a fit that runs to the hemisphere-wide α of 1 found
+/// no highlight but a tilt of the diffuse term).
+pub const MAX_LOBE_ALPHA: f32 = 0.5;
 
 /// Least T_spec observations (under its own α) for a fully estimated texel's own lobe to stand
 /// against its material's.
@@ -349,9 +351,9 @@ pub fn fill_specular(
                 let start = before(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
                 fit_lobe(&pooled, start, opts)
             });
-            // A pooled lobe wider than MAX_MATERIAL_ALPHA is no highlight but a tilt of the
+            // A pooled lobe wider than MAX_LOBE_ALPHA is no highlight but a tilt of the
             // diffuse term (it takes up grazing views and ρd's errors): not kept.
-            let kept = fit.filter(|f| f.significant() && f.alpha <= MAX_MATERIAL_ALPHA);
+            let kept = fit.filter(|f| f.significant() && f.alpha <= MAX_LOBE_ALPHA);
             let material = Material {
                 rho_d: (*centre).into(),
                 texels: members[c].len(),
@@ -450,8 +452,12 @@ pub fn fill_specular(
                 let shared = lobe_sse(&terms, rho_s, alpha);
                 // With hysteresis: a texel that kept its own lobe keeps it down to half the F
                 // threshold and the count, so that neither near its limit switches it every pass.
+                // A lobe wider than MAX_LOBE_ALPHA is no highlight: three near-mirror views at
+                // about one angle fit one as well as the material's (a fold's texel at α 0.88,
+                // ρs 0.58 for a truth of 0.12, 0.12), and the F test of a handful has no power.
                 let (min_f, min_highlights) = to_stand(own_before(t));
                 if p.rho_s > 0.0
+                    && p.alpha <= MAX_LOBE_ALPHA
                     && highlights >= min_highlights
                     && f_statistic(shared, own, terms.len()) >= min_f
                 {
@@ -637,12 +643,14 @@ mod tests {
         }
     }
 
-    /// The glossy fold at 16² texels, every texel's ρd measured (diffuse-only), seen from 30°
-    /// with lights at the half-vector tilts (radians, from the normal) `paint` gives it with its
-    /// ρd and lobe, with 0.5% noise, the same for every run; `fill_specular` run on it after
-    /// `prior`. Returns the scene, the texels' final parameters and the materials.
+    /// The glossy fold at 16² texels, every texel's ρd measured (diffuse-only, or fully
+    /// estimated with the lobe `own` gives it as its own fit), seen from 30° with lights at the
+    /// half-vector tilts (radians, from the normal) `paint` gives it with its ρd and lobe, with
+    /// 0.5% noise, the same for every run; `fill_specular` run on it after `prior`. Returns the
+    /// scene, the texels' final parameters and the materials.
     fn painted_fold(
         mut paint: impl FnMut(usize, &crate::texels::Texel) -> (Vec3, (f32, f32), Vec<f32>),
+        own: impl Fn(usize) -> Option<(f32, f32)>,
         prior: &[Material],
     ) -> (Scene, ParamMaps, Vec<Material>) {
         let size = 16;
@@ -667,7 +675,13 @@ mod tests {
                     let (shot, light, camera) = (k as u32, k as u32, 0);
                     all.push(Observation { shot, light, camera, radiance, wi, wo, e_direct: e });
                 }
-                status.push(Status::DiffuseOnly);
+                match own(t) {
+                    Some((rho_s, alpha)) => {
+                        (maps.texels[t].rho_s, maps.texels[t].alpha) = (rho_s, alpha);
+                        status.push(Status::Full);
+                    }
+                    None => status.push(Status::DiffuseOnly),
+                }
             } else {
                 status.push(Status::Uncovered);
             }
@@ -707,6 +721,7 @@ mod tests {
                 }
                 (rd, lobe, tilts)
             },
+            |_| None,
             prior,
         );
         let b =
@@ -778,6 +793,7 @@ mod tests {
                 let last = if paint == 2 { 0.35f32.atan() } else { 0.02 * (t % 4) as f32 };
                 (paints[paint].0, paints[paint].1, vec![0.5, -0.55, 0.6, last])
             },
+            |_| None,
             &[],
         );
         let find = |rd: Vec3| m.iter().position(|x| Vec3::from(x.rho_d).distance(rd) < 0.01).unwrap();
@@ -786,6 +802,34 @@ mod tests {
         assert_eq!(m[b].specular_observations, 0, "{:?}", m[b]);
         assert_eq!(m[b].borrowed_from, Some(q), "{m:?}");
         assert!((m[b].alpha / 0.25 - 1.0).abs() < 0.2 && (m[b].rho_s / 0.04 - 1.0).abs() < 0.2, "{:?}", m[b]);
+    }
+
+    #[test]
+    fn a_texel_keeps_no_own_lobe_wider_than_a_highlight() {
+        // One paint whose texels all show its lobe near the mirror; one fully estimated texel's
+        // three near-mirror views, at about one angle, are fitted as well by a hemisphere-wide
+        // lobe as by a highlight, and its own fit ran there (as a fold's texel at α 0.88 did,
+        // from four views). Its views reject the material's lobe, yet it takes that lobe.
+        let (rd, lobe, wide) = (Vec3::new(0.7, 0.66, 0.6), (0.12f32, 0.12f32), (0.58f32, 0.88f32));
+        let odd = 37;
+        let (_, maps, m) = painted_fold(
+            |t, _| {
+                if t == odd {
+                    (rd, wide, vec![0.5, 0.2, 0.21, 0.22])
+                } else {
+                    (rd, lobe, vec![0.5, -0.55, 0.6, 0.02 * (t % 5) as f32])
+                }
+            },
+            |t| (t == odd).then_some(wide),
+            &[],
+        );
+        assert_eq!(m.len(), 1, "{m:?}");
+        assert!(
+            (m[0].rho_s / lobe.0 - 1.0).abs() < 0.05 && (m[0].alpha / lobe.1 - 1.0).abs() < 0.05,
+            "{m:?}"
+        );
+        let p = maps.texels[odd];
+        assert_eq!((p.rho_s, p.alpha), (m[0].rho_s, m[0].alpha.max(MIN_ALPHA)), "the odd texel kept {p:?}");
     }
 
     #[test]
