@@ -8,10 +8,7 @@
 //! pixel's value as the radiance along it) sees the texel's own surface — so pixels across a
 //! silhouette or a crease are left out — and whose value is finite and ≥ 0.
 //!
-//! A flat texel that spans at least [`MIN_FOOTPRINT`] pixels (their centre rays land in it) is
-//! observed as the mean of those pixels at the mean of the points they see, so a photograph's
-//! noise falls with the square root of the pixels a texel spans. Otherwise, where the four
-//! pixels' normals all lie within [`FLAT`] of the texel's (a plane, or a curve many pixels
+//! Where their normals all lie within [`FLAT`] of the texel's (a plane, or a curve many pixels
 //! across), the observation is their bilinear average at the texel's own point, which averages
 //! out noise. Elsewhere it is the nearest of them, taken with the geometry of the point its
 //! centre ray meets: the light and view directions there, turned by the rotation that takes
@@ -24,7 +21,6 @@
 use crate::camera::Frame;
 use crate::capture::image_io::ShotImage;
 use crate::capture::Capture;
-use crate::cpu::trace_rays::texel_of;
 use crate::error::{Error, Result};
 use crate::gpu::scene::SceneGpu;
 use crate::gpu::trace_rays::RayTracer;
@@ -109,8 +105,6 @@ pub struct CameraView {
     pub frame: Frame,
     /// Per pixel: the surface point and normal seen, `None` for background.
     pub hits: Vec<Option<(Vec3, Vec3)>>,
-    /// Per pixel: the texel its centre ray lands in ([`NONE`] for background).
-    pub texel: Vec<u32>,
     /// Per texel: in the image, unoccluded from the camera and facing it at a usable angle.
     pub visible: Vec<bool>,
 }
@@ -176,19 +170,11 @@ impl Geometry {
                     })
                 })
                 .collect();
-            let (tw, th) = (scene.atlas.width, scene.atlas.height);
-            let texel = hits_raw
-                .iter()
-                .map(|hit| match hit.tri {
-                    NONE => NONE,
-                    tri => texel_of(scene.mesh.triangles[tri as usize].uv_at(hit.u, hit.v), tw, th),
-                })
-                .collect();
             let mut visible = visible_from(&|_| frame.origin)?;
             for (v, t) in visible.iter_mut().zip(&scene.atlas.texels) {
                 *v = *v && t.is_some_and(|t| frame.in_frame(t.pos));
             }
-            cameras.push(CameraView { name: name.clone(), frame, hits, texel, visible });
+            cameras.push(CameraView { name: name.clone(), frame, hits, visible });
         }
         // A camera that a used shot names must see some of the object.
         for view in &cameras {
@@ -328,7 +314,6 @@ impl Observations {
                 }
                 let light = capture.desc.lights[shot.light].emitter();
                 let lit = &geo.lit[shot.light];
-                let footprints = footprints(&img, view, scene);
                 let mut out = Vec::new();
                 for (t, texel) in scene.atlas.texels.iter().enumerate() {
                     let Some(texel) = texel else { continue };
@@ -338,14 +323,7 @@ impl Observations {
                     if !texel.centre_inside || !view.visible[t] || !lit[t] {
                         continue;
                     }
-                    let pixel = match footprints[t].sample(texel.normal) {
-                        Footprint::Average(pixel) => pixel,
-                        Footprint::Clipped => continue,
-                        Footprint::Few => {
-                            let Some(pixel) = sample(&img, view, texel.pos, texel.normal) else { continue };
-                            pixel
-                        }
-                    };
+                    let Some(pixel) = sample(&img, view, texel.pos, texel.normal) else { continue };
                     let (wi, _, e) = light.incident(pixel.pos);
                     let wo = (view.frame.origin - pixel.pos).normalize();
                     let (cos_i, cos_o) = (pixel.normal.dot(wi), pixel.normal.dot(wo));
@@ -423,75 +401,6 @@ struct PixelSample {
 /// projection for the pixels to be interpolated: a tenth of a lobe of α = 0.05, under which the
 /// average over them is the lobe at the texel's centre within 1% at its peak.
 pub const FLAT: f32 = 0.005;
-
-/// Least number of usable pixels whose centre rays land in a texel for the texel's observation
-/// to be their average: with fewer, the bilinear sample around its centre averages as many.
-pub const MIN_FOOTPRINT: u32 = 4;
-
-/// The pixels of one shot whose centre rays land in one texel.
-#[derive(Clone, Copy, Default)]
-struct Pixels {
-    /// Sums over the usable ones of their radiance and of the points they see.
-    radiance: Vec3,
-    pos: Vec3,
-    usable: u32,
-    /// A usable one sees a normal more than [`FLAT`] from the texel's.
-    curved: bool,
-    /// One of them (usable or not) is at the saturation level.
-    clipped: bool,
-}
-
-/// What a texel's own pixels give.
-enum Footprint {
-    /// At least [`MIN_FOOTPRINT`] usable pixels on a flat texel: their average, at the mean of the
-    /// points they see, which is the radiance there to second order.
-    Average(PixelSample),
-    /// A highlight there is cut off.
-    Clipped,
-    /// Too few, or the surface curves: the bilinear sample at the texel's centre decides.
-    Few,
-}
-
-impl Pixels {
-    fn sample(&self, normal: Vec3) -> Footprint {
-        if self.clipped {
-            return Footprint::Clipped;
-        }
-        if self.usable < MIN_FOOTPRINT || self.curved {
-            return Footprint::Few;
-        }
-        let n = self.usable as f32;
-        Footprint::Average(PixelSample { radiance: self.radiance / n, pos: self.pos / n, normal })
-    }
-}
-
-/// Per texel, the pixels of `img` whose centre rays land in it. Where a texel spans many pixels
-/// (photographs of megapixels over a texture of a few hundred texels a side), their average
-/// carries all of them instead of the four around its centre, so the image noise in an
-/// observation falls with the square root of the pixels a texel spans.
-fn footprints(img: &ShotImage, view: &CameraView, scene: &Scene) -> Vec<Pixels> {
-    let mut out = vec![Pixels::default(); scene.atlas.texels.len()];
-    for (i, (&t, hit)) in view.texel.iter().zip(&view.hits).enumerate() {
-        let (Some((q, m)), Some(Some(texel))) = (hit, scene.atlas.texels.get(t as usize)) else { continue };
-        // A pixel of another chart that shares the texel's UVs is not the texel's.
-        let z = (*q - view.frame.origin).dot(view.frame.forward);
-        if !same_surface(texel.pos, texel.normal, *q, *m, 2.0 * view.frame.pixel_size(z)) {
-            continue;
-        }
-        let p = &mut out[t as usize];
-        if img.saturated[i] {
-            p.clipped = true;
-        }
-        if !img.usable[i] {
-            continue;
-        }
-        p.radiance += Vec3::from(img.image.pixels[i]);
-        p.pos += *q;
-        p.usable += 1;
-        p.curved |= m.dot(texel.normal) < FLAT.cos();
-    }
-    out
-}
 
 /// The radiance at the projection of `pos`, from the four pixels around it that are usable and
 /// see its surface: where their normals are all within [`FLAT`] of `normal` (a plane, or a curve
