@@ -783,9 +783,6 @@ pub fn write_capture(
 ) -> Result<()> {
     let SynthScene { mesh, truth, cameras: stations, rig: shared_rig, real } = scene(name, opts.size)?;
     let scene = Scene::new(mesh, opts.size, opts.size);
-    scene.mesh.save_obj(&out.join("mesh.obj"))?;
-    let covered: Vec<bool> = scene.atlas.texels.iter().map(Option::is_some).collect();
-    truth.save(&out.join("truth"), &covered)?;
     let mut cameras = BTreeMap::new();
     let mut lights = Vec::new();
     let mut shots = Vec::new();
@@ -827,6 +824,9 @@ pub fn write_capture(
             lights.len() - 1
         )));
     }
+    scene.mesh.save_obj(&out.join("mesh.obj"))?;
+    let covered: Vec<bool> = scene.atlas.texels.iter().map(Option::is_some).collect();
+    truth.save(&out.join("truth"), &covered)?;
     let mut rendered = Vec::new();
     let render = if opts.plan_only { &shots[..0] } else { &shots[..] };
     for (k, shot) in render.iter().enumerate() {

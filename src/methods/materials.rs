@@ -452,10 +452,10 @@ pub fn fill_specular(
                 let shared = lobe_sse(&terms, rho_s, alpha);
                 // With hysteresis: a texel that kept its own lobe keeps it down to half the F
                 // threshold and the count, so that neither near its limit switches it every pass.
+                let (min_f, min_highlights) = to_stand(own_before(t));
                 // A lobe wider than MAX_LOBE_ALPHA is no highlight: three near-mirror views at
                 // about one angle fit one as well as the material's (a fold's texel at α 0.88,
                 // ρs 0.58 for a truth of 0.12, 0.12), and the F test of a handful has no power.
-                let (min_f, min_highlights) = to_stand(own_before(t));
                 if p.rho_s > 0.0
                     && p.alpha <= MAX_LOBE_ALPHA
                     && highlights >= min_highlights
