@@ -188,3 +188,215 @@ pub fn differences(real: &[RgbImage], synthetic: &[RgbImage]) -> Differences {
         rel_rmse: (num / den.max(1e-30)).sqrt(),
     }
 }
+
+/// Lights kept out of every fit by `estimate --holdout`: `share` of `lights` (at least one, and
+/// at least one left to fit), spread over the rig by farthest-point sampling of their directions
+/// from `centre`, starting from the light nearest the rig's mean direction. Whole lights, so
+/// every station's shot under a held-out light is held out with it. Returns them ascending.
+pub fn holdout_lights(
+    lights: &[crate::capture::Light],
+    candidates: &[usize],
+    share: f32,
+    centre: glam::Vec3,
+) -> Vec<usize> {
+    if candidates.len() < 2 || share <= 0.0 {
+        return Vec::new();
+    }
+    let count = ((share * candidates.len() as f32).round() as usize).clamp(1, candidates.len() - 1);
+    let dirs: Vec<glam::Vec3> = candidates.iter().map(|&l| lights[l].emitter().incident(centre).0).collect();
+    let mean = dirs.iter().copied().sum::<glam::Vec3>().normalize_or_zero();
+    let first = (0..dirs.len()).max_by(|&a, &b| dirs[a].dot(mean).total_cmp(&dirs[b].dot(mean))).unwrap_or(0);
+    let mut picked = vec![first];
+    let mut gap: Vec<f32> = dirs.iter().map(|d| 1.0 - d.dot(dirs[first])).collect();
+    while picked.len() < count {
+        // Ties go to the lower index: the choice is deterministic.
+        let next = (0..dirs.len())
+            .filter(|i| !picked.contains(i))
+            .max_by(|&a, &b| gap[a].total_cmp(&gap[b]).then(b.cmp(&a)))
+            .expect("fewer picked than candidates");
+        picked.push(next);
+        for (g, d) in gap.iter_mut().zip(&dirs) {
+            *g = g.min(1.0 - d.dot(dirs[next]));
+        }
+    }
+    let mut held: Vec<usize> = picked.into_iter().map(|i| candidates[i]).collect();
+    held.sort_unstable();
+    held
+}
+
+/// How well relit images match photographs over their scored pixels (photo pixels that are
+/// usable: inside the mask, finite and not clipped).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Score {
+    /// Scored pixels.
+    pub pixels: usize,
+    /// Relative RMSE in linear radiance: √(Σ(relit − photo)² / Σ photo²) over pixels and
+    /// channels.
+    pub rel_rmse: f64,
+    /// The same with the relit image clipped at the sensor's level first (as the camera would
+    /// have recorded it); equal to `rel_rmse` without a declared `saturation`.
+    pub rel_rmse_clipped: f64,
+    /// Table 1's figures in 8-bit units: both images at the photo's preview exposure,
+    /// sRGB-encoded and rounded; the mean of |relit − photo| over pixels and channels.
+    pub abs8_mean: f64,
+    /// The variance of |relit − photo| in those units.
+    pub abs8_var: f64,
+    /// The mean of (relit − photo) in those units (positive: the relit image is too bright).
+    pub signed8_mean: f64,
+}
+
+/// Sums behind a [`Score`], pooled over shots.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ScoreSums {
+    n: f64,
+    num: f64,
+    num_clipped: f64,
+    den: f64,
+    abs: f64,
+    abs2: f64,
+    signed: f64,
+}
+
+impl ScoreSums {
+    /// Adds `relit` against `photo`; `saturation` is the sensor's level in radiance.
+    pub fn add(
+        &mut self,
+        photo: &crate::capture::image_io::ShotImage,
+        relit: &RgbImage,
+        saturation: Option<[f32; 3]>,
+    ) {
+        let exposure = image_io::auto_exposure(&photo.image);
+        let eight =
+            |v: f32| (image_io::linear_to_srgb((v * exposure).clamp(0.0, 1.0)) * 255.0).round() as f64;
+        for ((p, ok), r) in photo.image.pixels.iter().zip(&photo.usable).zip(&relit.pixels) {
+            if !ok || p.iter().all(|v| *v <= 0.0) {
+                continue;
+            }
+            self.n += 1.0;
+            for c in 0..3 {
+                let d = (r[c] - p[c]) as f64;
+                let clipped = saturation.map_or(r[c], |s| r[c].min(s[c]));
+                self.num += d * d;
+                self.num_clipped += ((clipped - p[c]) as f64).powi(2);
+                self.den += (p[c] as f64).powi(2);
+                let d8 = eight(r[c]) - eight(p[c]);
+                self.abs += d8.abs();
+                self.abs2 += d8 * d8;
+                self.signed += d8;
+            }
+        }
+    }
+
+    /// Pools another's sums into these.
+    pub fn merge(&mut self, o: &ScoreSums) {
+        self.n += o.n;
+        self.num += o.num;
+        self.num_clipped += o.num_clipped;
+        self.den += o.den;
+        self.abs += o.abs;
+        self.abs2 += o.abs2;
+        self.signed += o.signed;
+    }
+
+    /// The figures.
+    pub fn score(&self) -> Score {
+        let values = (3.0 * self.n).max(1.0);
+        let abs8_mean = self.abs / values;
+        Score {
+            pixels: self.n as usize,
+            rel_rmse: (self.num / self.den.max(1e-30)).sqrt(),
+            rel_rmse_clipped: (self.num_clipped / self.den.max(1e-30)).sqrt(),
+            abs8_mean,
+            abs8_var: (self.abs2 / values - abs8_mean * abs8_mean).max(0.0),
+            signed8_mean: self.signed / values,
+        }
+    }
+}
+
+/// One held-out shot's score.
+#[derive(Clone, Debug, Serialize)]
+pub struct ShotScore {
+    /// Its image, relative to the capture.
+    pub image: String,
+    /// Its camera.
+    pub camera: String,
+    /// Its light (an index into the capture's lights).
+    pub light: usize,
+    /// How the relit image matches it.
+    #[serde(flatten)]
+    pub score: Score,
+}
+
+/// `estimate --holdout`: the lights no fit saw, and how the final maps relight their shots.
+#[derive(Clone, Debug, Serialize)]
+pub struct Holdout {
+    /// The share of the lights asked for.
+    pub share: f32,
+    /// The lights held out (indices into the capture's lights).
+    pub lights: Vec<usize>,
+    /// Pooled over every held-out shot.
+    pub pooled: Score,
+    /// Per shot.
+    pub shots: Vec<ShotScore>,
+    /// The diverging scale of the difference images (8-bit units at each photo's exposure):
+    /// the 99th percentile of |relit − photo| over the scored pixels.
+    pub difference_limit: f64,
+}
+
+/// Relights the shots of `held` lights with `maps` (direct light and photon-mapped
+/// interreflection, as `render` does) and scores them against their photographs. Returns the
+/// figures and, per shot, the photograph and the relit image.
+pub fn validate(
+    gpu: &crate::gpu::GpuContext,
+    capture: &crate::capture::Capture,
+    scene: &crate::scene::Scene,
+    maps: &ParamMaps,
+    held: &[usize],
+    share: f32,
+    photons: &crate::gpu::photons::PhotonOptions,
+) -> crate::Result<(Holdout, Vec<(RgbImage, RgbImage)>)> {
+    let mut list = capture.shot_list();
+    list.shots.retain(|s| held.contains(&s.light));
+    let photos: Vec<crate::capture::image_io::ShotImage> = list
+        .shots
+        .iter()
+        .enumerate()
+        .map(|(i, s)| capture.read_shot(s, &format!("held-out shot {i}")))
+        .collect::<crate::Result<_>>()?;
+    let renderer = crate::render::Renderer::new(gpu)?;
+    let relit = renderer.render_shots(
+        gpu,
+        scene,
+        maps,
+        &list,
+        crate::render::Light::Global,
+        photons,
+        crate::progress::counter("relighting held-out shot"),
+    )?;
+    let mut pooled = ScoreSums::default();
+    let mut shots = Vec::new();
+    let mut diffs = Vec::new();
+    for ((s, photo), r) in list.shots.iter().zip(&photos).zip(&relit) {
+        let saturation = capture.saturation_radiance(s);
+        let mut sums = ScoreSums::default();
+        sums.add(photo, r, saturation);
+        pooled.merge(&sums);
+        shots.push(ShotScore {
+            image: s.image.clone(),
+            camera: s.camera.clone(),
+            light: s.light,
+            score: sums.score(),
+        });
+        let e = image_io::auto_exposure(&photo.image) * 255.0;
+        for ((p, ok), q) in photo.image.pixels.iter().zip(&photo.usable).zip(&r.pixels) {
+            if *ok && p.iter().any(|v| *v > 0.0) {
+                diffs.push(crate::plot::signed_difference(*p, *q, e).abs());
+            }
+        }
+    }
+    diffs.sort_by(f32::total_cmp);
+    let difference_limit =
+        diffs.get(diffs.len().saturating_sub(1) * 99 / 100).map_or(1.0, |v| (*v as f64).max(1.0));
+    let images = photos.into_iter().map(|p| p.masked_radiance()).zip(relit).collect();
+    Ok((Holdout { share, lights: held.to_vec(), pooled: pooled.score(), shots, difference_limit }, images))
+}

@@ -1,11 +1,12 @@
 //! `gpu-reflect estimate`: capture → geometry (GPU) → light plan → observations → Method I →
 //! Method II → Method III → maps, status, plots and `report.json`.
 
-use crate::capture::image_io;
+use crate::capture::image_io::{self, RgbImage};
 use crate::capture::Capture;
+use crate::compare::{self, Holdout};
 use crate::error::{Error, Result};
 use crate::gpu::gather::Gatherer;
-use crate::gpu::photons::PhotonTracer;
+use crate::gpu::photons::{PhotonOptions, PhotonTracer};
 use crate::gpu::scene::SceneGpu;
 use crate::gpu::store::StorePlacer;
 use crate::gpu::trace_rays::RayTracer;
@@ -68,6 +69,9 @@ pub struct EstimateOptions {
     /// With planned lights: most lights added for the materials the plan leaves short of
     /// near-mirror views (`plan::materials`); 0 adds none.
     pub material_lights: usize,
+    /// `--holdout`: the share of the lights kept out of every fit and relit with the final maps
+    /// to score them ([`crate::compare::holdout_lights`]); `None` fits every light.
+    pub holdout: Option<f32>,
 }
 
 impl Default for EstimateOptions {
@@ -80,6 +84,7 @@ impl Default for EstimateOptions {
             radiosity: RadiosityOptions::default(),
             photon: PhotonMethodOptions::default(),
             material_lights: MATERIAL_LIGHTS,
+            holdout: None,
         }
     }
 }
@@ -141,6 +146,8 @@ pub struct Report {
     pub specular_fill: SpecularFill,
     /// The materials (clusters of like ρd) and their pooled lobes, for `specular_fill` materials.
     pub materials: Vec<Material>,
+    /// With `--holdout`: the held-out lights and how the final maps relight their shots.
+    pub holdout: Option<Holdout>,
 }
 
 /// All methods' results of one run.
@@ -153,6 +160,8 @@ pub struct Outcome {
     pub photon: Option<Estimate>,
     /// The report.
     pub report: Report,
+    /// With `--holdout`: per held-out shot, its photograph (unscored pixels 0) and the relit image.
+    pub holdout_images: Vec<(RgbImage, RgbImage)>,
 }
 
 impl Outcome {
@@ -230,7 +239,7 @@ pub fn run(
         crate::cancel::check()
     };
     let json = capture.root.join("capture.json");
-    let candidates = shot_lights(capture);
+    let mut candidates = shot_lights(capture);
     if candidates.is_empty() {
         return Err(Error::invalid(&json, "the capture has no shots"));
     }
@@ -257,6 +266,29 @@ pub fn run(
         }
         _ => candidates.clone(),
     };
+    // Held-out lights leave every list the fit draws from: the planner's candidates and the
+    // traced lights.
+    let held = match opts.holdout {
+        Some(share) => {
+            let held = compare::holdout_lights(&capture.desc.lights, &traced, share, scene.center);
+            if held.is_empty() {
+                return Err(Error::Argument(format!(
+                    "--holdout: {} light(s) to estimate from leave none to hold out",
+                    traced.len()
+                )));
+            }
+            progress(&format!(
+                "holding out {} of {} lights for validation: {}",
+                held.len(),
+                traced.len(),
+                index_ranges(&held)
+            ));
+            held
+        }
+        None => Vec::new(),
+    };
+    let traced: Vec<usize> = traced.into_iter().filter(|l| !held.contains(l)).collect();
+    candidates.retain(|l| !held.contains(l));
     progress(&format!(
         "tracing visibility of {} texels for {} cameras and {} lights",
         scene.atlas.covered(),
@@ -280,7 +312,7 @@ pub fn run(
             (p.lights.clone(), Some(p))
         }
         LightChoice::All => (candidates.clone(), None),
-        LightChoice::List(l) => (l.clone(), None),
+        LightChoice::List(_) => (traced.clone(), None),
     };
     lap("plan", &mut timings)?;
     progress(&format!("reading the shots of lights {lights:?}"));
@@ -397,7 +429,9 @@ pub fn run(
             simplex_evals: evals,
             specular_fill: opts.fit.specular_fill,
             materials: Vec::new(),
+            holdout: None,
         },
+        holdout_images: Vec::new(),
     };
     for e in
         [Some(&mut outcome.local), outcome.radiosity.as_mut(), outcome.photon.as_mut()].into_iter().flatten()
@@ -405,6 +439,23 @@ pub fn run(
         clear_uncovered(e);
     }
     outcome.report.materials = outcome.final_estimate().materials.clone();
+    if let Some(share) = opts.holdout {
+        let clock = Instant::now();
+        progress(&format!("relighting the shots of the {} held-out lights with the final maps", held.len()));
+        let popts = PhotonOptions { seed: opts.photon.photons.seed ^ 0x5C0E, ..opts.photon.photons.clone() };
+        let (h, images) =
+            compare::validate(gpu, capture, scene, &outcome.final_estimate().maps, &held, share, &popts)?;
+        progress(&format!(
+            "held-out lights: relit rel. RMSE {:.2}% pooled over {} shots (8-bit |diff| mean {:.2}, variance {:.1})",
+            h.pooled.rel_rmse * 100.0,
+            h.shots.len(),
+            h.pooled.abs8_mean,
+            h.pooled.abs8_var
+        ));
+        outcome.report.holdout = Some(h);
+        outcome.holdout_images = images;
+        outcome.report.timings.insert("holdout".to_string(), clock.elapsed().as_secs_f64());
+    }
     let c = outcome.final_estimate().status_counts();
     outcome.report.status =
         StatusCounts { uncovered: c[0], unobserved: c[1], diffuse_only: c[2], full: c[3] };
@@ -521,6 +572,9 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
         .map_err(|err| Error::invalid(&path, err.to_string()))?;
         image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))?;
     }
+    if let Some(h) = &outcome.report.holdout {
+        write_holdout_images(out, h, &outcome.holdout_images)?;
+    }
     write_html(out, &outcome.report)?;
     // The maps' checksums, so that a reader (or a test) can tell the report and its maps belong
     // together.
@@ -595,10 +649,94 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
     }
 }
 
+/// The file of held-out shot `k`'s side-by-side picture (photo | relit | signed difference).
+fn holdout_file(k: usize, s: &compare::ShotScore) -> String {
+    let stem = Path::new(&s.image).file_stem().map(|x| x.to_string_lossy().into_owned()).unwrap_or_default();
+    let safe: String = stem
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .collect();
+    format!("holdout/{k:03}_{safe}.png")
+}
+
+/// `OUT/holdout/`: per held-out shot, the photograph, the relit image (both at the photo's
+/// preview exposure) and their signed difference (relit − photo, on the pooled ±limit scale),
+/// side by side; and the scale.
+fn write_holdout_images(out: &Path, h: &Holdout, images: &[(RgbImage, RgbImage)]) -> Result<()> {
+    const GAP: u32 = 4;
+    for (k, (s, (photo, relit))) in h.shots.iter().zip(images).enumerate() {
+        let (w, ht) = (photo.width, photo.height);
+        let mut canvas = image::RgbImage::from_pixel(3 * w + 2 * GAP, ht, image::Rgb([255, 255, 255]));
+        let e = image_io::auto_exposure(photo);
+        let srgb =
+            |p: &[f32; 3]| image::Rgb(p.map(|v| (image_io::linear_to_srgb(v * e) * 255.0 + 0.5) as u8));
+        let diff = plot::signed_image(photo, relit, e * 255.0, h.difference_limit as f32);
+        for y in 0..ht {
+            for x in 0..w {
+                let i = (y * w + x) as usize;
+                canvas.put_pixel(x, y, srgb(&photo.pixels[i]));
+                canvas.put_pixel(w + GAP + x, y, srgb(&relit.pixels[i]));
+                canvas.put_pixel(2 * (w + GAP) + x, y, *diff.get_pixel(x, y));
+            }
+        }
+        image_io::write_png(&out.join(holdout_file(k, s)), image::DynamicImage::ImageRgb8(canvas))?;
+    }
+    let path = out.join("holdout/difference_scale.png");
+    let bar = plot::diverging_bar(h.difference_limit, "relit − photo, 8-bit units at the photo's exposure")
+        .map_err(|err| Error::invalid(&path, err.to_string()))?;
+    image_io::write_png(&path, image::DynamicImage::ImageRgb8(bar))
+}
+
+/// The held-out validation's section of `report.html`.
+fn holdout_html(out: &mut String, h: &Holdout, prefix: &str) {
+    let p = &h.pooled;
+    let _ = write!(
+        out,
+        "<h2>Validation on held-out lights</h2><p>{} of the lights ({}) were kept out of every fit; their {} shots are relit with the final maps and compared with the photographs, over the pixels a photo recorded (inside the mask, not clipped). Pooled: <b>relative RMSE {:.2}%</b> in linear radiance ({:.2}% with the relit image clipped at the sensor's level); 8-bit |relit − photo| mean {:.2}, variance {:.1}; mean signed difference {:+.2} (positive: relit too bright). This is the error to expect when the maps relight the object under lights they were not fitted to.</p>",
+        h.lights.len(),
+        html::escape(&index_ranges(&h.lights)),
+        h.shots.len(),
+        p.rel_rmse * 100.0,
+        p.rel_rmse_clipped * 100.0,
+        p.abs8_mean,
+        p.abs8_var,
+        p.signed8_mean
+    );
+    out.push_str("<table><tr><th>shot</th><th>light</th><th>pixels</th><th>rel. RMSE</th><th>clipped at the sensor</th><th>8-bit |diff| mean</th><th>variance</th><th>signed mean</th></tr>");
+    for s in &h.shots {
+        let c = &s.score;
+        let _ = write!(
+            out,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.2}%</td><td>{:.2}%</td><td>{:.2}</td><td>{:.1}</td><td>{:+.2}</td></tr>",
+            html::escape(&s.image),
+            s.light,
+            c.pixels,
+            c.rel_rmse * 100.0,
+            c.rel_rmse_clipped * 100.0,
+            c.abs8_mean,
+            c.abs8_var,
+            c.signed8_mean
+        );
+    }
+    out.push_str("</table><p>Each row below: the photograph, the relit image (both at the photo's preview exposure) and relit − photo on the scale under them.</p><div class=\"holdout\">");
+    for (k, s) in h.shots.iter().enumerate() {
+        html::figure(
+            out,
+            &format!("{prefix}{}", holdout_file(k, s)),
+            &format!("{} (light {}): rel. RMSE {:.2}%", s.image, s.light, s.score.rel_rmse * 100.0),
+        );
+    }
+    html::figure(out, &format!("{prefix}holdout/difference_scale.png"), "difference scale");
+    out.push_str("</div>");
+}
+
 /// Writes `OUT/report.html` for an estimate folder.
 fn write_html(out: &Path, report: &Report) -> Result<()> {
     let mut body = String::new();
     html_body(&mut body, report, "");
+    if let Some(h) = &report.holdout {
+        holdout_html(&mut body, h, "");
+    }
     crate::fsutil::write_atomic(
         &out.join("report.html"),
         html::page("gpu-reflect estimate", &body).as_bytes(),

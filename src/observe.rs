@@ -263,6 +263,13 @@ pub struct Observations {
     pub start: Vec<u32>,
     /// All observations.
     pub obs: Vec<Observation>,
+    /// `censored[censored_start[t]..censored_start[t + 1]]` are texel t's censored observations:
+    /// views whose pixel clipped at the sensor's level. Their radiance is what the pixel
+    /// recorded, a lower bound of what it saw (the prediction must reach it: a constraint, not a
+    /// value). Only the specular fits use them; every other stage sees `obs` alone.
+    pub censored: Vec<Observation>,
+    /// Offsets into `censored`, as `start` is into `obs`.
+    pub censored_start: Vec<u32>,
     /// Pixels masked because their value was NaN, infinite or negative.
     pub bad_pixels: usize,
 }
@@ -271,6 +278,14 @@ impl Observations {
     /// Texel `t`'s observations.
     pub fn of(&self, t: usize) -> &[Observation] {
         &self.obs[self.start[t] as usize..self.start[t + 1] as usize]
+    }
+
+    /// Texel `t`'s censored observations (clipped pixels; none where `censored_start` is empty).
+    pub fn censored_of(&self, t: usize) -> &[Observation] {
+        match (self.censored_start.get(t), self.censored_start.get(t + 1)) {
+            (Some(&a), Some(&b)) => &self.censored[a as usize..b as usize],
+            _ => &[],
+        }
     }
 
     /// Number of texels.
@@ -284,9 +299,9 @@ impl Observations {
         let n_texels = scene.atlas.texels.len();
         let shots: Vec<(usize, &crate::capture::Shot)> =
             capture.desc.shots.iter().enumerate().filter(|(_, s)| lights.contains(&s.light)).collect();
-        let per_shot: Vec<(Vec<(u32, Observation)>, usize)> = shots
+        let per_shot: Vec<(Vec<Sampled>, usize)> = shots
             .par_iter()
-            .map(|&(si, shot)| -> Result<(Vec<(u32, Observation)>, usize)> {
+            .map(|&(si, shot)| -> Result<(Vec<Sampled>, usize)> {
                 crate::cancel::check()?;
                 let path = capture.path(&shot.image);
                 let ci = geo.camera_index(&shot.camera).ok_or_else(|| {
@@ -323,7 +338,9 @@ impl Observations {
                     if !texel.centre_inside || !view.visible[t] || !lit[t] {
                         continue;
                     }
-                    let Some(pixel) = sample(&img, view, texel.pos, texel.normal) else { continue };
+                    let Some((pixel, clipped)) = sample(&img, view, texel.pos, texel.normal) else {
+                        continue;
+                    };
                     let (wi, _, e) = light.incident(pixel.pos);
                     let wo = (view.frame.origin - pixel.pos).normalize();
                     let (cos_i, cos_o) = (pixel.normal.dot(wi), pixel.normal.dot(wo));
@@ -340,6 +357,7 @@ impl Observations {
                     let e_direct = e * cos_i;
                     out.push((
                         t as u32,
+                        clipped,
                         Observation {
                             shot: si as u32,
                             light: shot.light as u32,
@@ -354,41 +372,47 @@ impl Observations {
                 Ok((out, bad))
             })
             .collect::<Result<_>>()?;
-        let mut counts = vec![0u32; n_texels + 1];
-        for (list, _) in &per_shot {
-            for (t, _) in list {
-                counts[*t as usize + 1] += 1;
+        // Per texel, in shot order: the observations (class false) and the censored (true).
+        let group = |censored: bool| -> (Vec<u32>, Vec<Observation>) {
+            let mut counts = vec![0u32; n_texels + 1];
+            for (list, _) in &per_shot {
+                for (t, c, _) in list {
+                    counts[*t as usize + 1] += (*c == censored) as u32;
+                }
             }
-        }
-        for i in 0..n_texels {
-            counts[i + 1] += counts[i];
-        }
-        let start = counts.clone();
-        let mut fill = counts;
-        let total = start[n_texels] as usize;
-        let mut obs = vec![
-            Observation {
+            for i in 0..n_texels {
+                counts[i + 1] += counts[i];
+            }
+            let start = counts.clone();
+            let mut fill = counts;
+            let empty = Observation {
                 shot: 0,
                 light: 0,
                 camera: 0,
                 radiance: Vec3::ZERO,
                 wi: Vec3::Z,
                 wo: Vec3::Z,
-                e_direct: Vec3::ZERO
+                e_direct: Vec3::ZERO,
             };
-            total
-        ];
-        let mut bad_pixels = 0;
-        for (list, bad) in per_shot {
-            bad_pixels += bad;
-            for (t, o) in list {
-                obs[fill[t as usize] as usize] = o;
-                fill[t as usize] += 1;
+            let mut obs = vec![empty; start[n_texels] as usize];
+            for (list, _) in &per_shot {
+                for (t, _, o) in list.iter().filter(|(_, c, _)| *c == censored) {
+                    obs[fill[*t as usize] as usize] = *o;
+                    fill[*t as usize] += 1;
+                }
             }
-        }
-        Ok(Observations { start, obs, bad_pixels })
+            (start, obs)
+        };
+        let (start, obs) = group(false);
+        let (censored_start, censored) = group(true);
+        let bad_pixels = per_shot.iter().map(|(_, bad)| bad).sum();
+        Ok(Observations { start, obs, censored, censored_start, bad_pixels })
     }
 }
+
+/// One shot's observation of a texel: the texel, whether it is censored (a clipped pixel), the
+/// observation.
+type Sampled = (u32, bool, Observation);
 
 /// What an observation saw: its radiance and the point and shading normal it was seen at.
 struct PixelSample {
@@ -407,9 +431,10 @@ pub const FLAT: f32 = 0.005;
 /// many pixels across), their bilinear average at the texel's own point and normal, which
 /// averages out noise; elsewhere the nearest of them, at the point and normal its centre ray
 /// meets, since an average over normals that differ would blur a highlight. None where those
-/// pixels carry less than [`MIN_WEIGHT`] of the bilinear weight or one of the four is clipped
-/// (a highlight there is cut off).
-fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option<PixelSample> {
+/// pixels carry less than [`MIN_WEIGHT`] of the bilinear weight. Where one of the four is
+/// clipped (a highlight there is cut off), the heaviest clipped one, at its own point and normal,
+/// as a censored sample (`true`): its value is a lower bound, not a measurement.
+fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option<(PixelSample, bool)> {
     let f = &view.frame;
     let (px, py, z) = f.project(pos)?;
     let (px, py) = (px - 0.5, py - 0.5);
@@ -418,6 +443,7 @@ fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option
     let footprint = 2.0 * f.pixel_size(z);
     let (mut sum, mut weight, mut flat) = (Vec3::ZERO, 0.0f32, true);
     let mut nearest: Option<(f32, usize, Vec3, Vec3)> = None;
+    let mut clipped: Option<(f32, usize, Vec3, Vec3)> = None;
     for (dx, dy, wgt) in
         [(0, 0, (1.0 - fx) * (1.0 - fy)), (1, 0, fx * (1.0 - fy)), (0, 1, (1.0 - fx) * fy), (1, 1, fx * fy)]
     {
@@ -431,7 +457,10 @@ fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option
             continue;
         }
         if img.saturated[i] {
-            return None;
+            if clipped.is_none_or(|(w, ..)| wgt > w) {
+                clipped = Some((wgt, i, q, m));
+            }
+            continue;
         }
         if !img.usable[i] {
             continue;
@@ -444,14 +473,17 @@ fn sample(img: &ShotImage, view: &CameraView, pos: Vec3, normal: Vec3) -> Option
             nearest = Some((wgt, i, q, m));
         }
     }
+    if let Some((_, i, q, m)) = clipped {
+        return Some((PixelSample { radiance: Vec3::from(img.image.pixels[i]), pos: q, normal: m }, true));
+    }
     if weight < MIN_WEIGHT {
         return None;
     }
     if flat {
-        return Some(PixelSample { radiance: sum / weight, pos, normal });
+        return Some((PixelSample { radiance: sum / weight, pos, normal }, false));
     }
     let (_, i, q, m) = nearest?;
-    Some(PixelSample { radiance: Vec3::from(img.image.pixels[i]), pos: q, normal: m })
+    Some((PixelSample { radiance: Vec3::from(img.image.pixels[i]), pos: q, normal: m }, false))
 }
 
 /// How an observation can be used (the paper's T_diff, T_spec, T_none).

@@ -67,6 +67,11 @@ pub struct Args {
     /// direction to decide a lobe of their own; 0 adds none.
     #[arg(long, default_value_t = estimate::MATERIAL_LIGHTS)]
     pub material_lights: usize,
+    /// Keep this share of the lights (whole lights, spread over the rig) out of every fit,
+    /// relight their shots with the final maps and report how well they match the photographs
+    /// (report.json `holdout`, report.html, holdout/*.png): the error to expect under new lights.
+    #[arg(long, value_parser = fraction)]
+    pub holdout: Option<f32>,
     /// Seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u32,
@@ -92,6 +97,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         min_weight,
         specular_fill,
         material_lights,
+        holdout,
         seed,
         json,
     } = args;
@@ -134,6 +140,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     }
     opts.fit.specular_fill = specular_fill;
     opts.material_lights = material_lights;
+    opts.holdout = holdout;
     let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::progress::line)?;
     log::info!("writing the results");
     estimate::write(result.path(), &outcome)?;
@@ -172,16 +179,30 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             println!("materials (ρd → ρs, α; texels):");
             for (k, m) in r.materials.iter().enumerate() {
                 let [r0, g0, b0] = m.rho_d;
-                let from = match (m.borrowed_from, m.rejected_lobe_of) {
-                    (Some(k), _) => format!(" (lobe of material {k})"),
-                    (None, Some(k)) => format!(" (own lobe: its observations reject material {k}'s)"),
-                    (None, None) => String::new(),
+                let from = match (m.borrowed_from, m.rejected_lobe_of, m.shares_lobe_of) {
+                    (Some(k), ..) => format!(" (lobe of material {k})"),
+                    (None, Some(k), _) => format!(" (own lobe: its observations reject material {k}'s)"),
+                    (None, None, Some(k)) => {
+                        format!(" (lobe of material {k}: it predicts this one's views as well as its own)")
+                    }
+                    (None, None, None) => String::new(),
                 };
                 println!(
                     "  {k}: ({r0:.3}, {g0:.3}, {b0:.3}) → {:.3}, {:.3}; {}{from}",
                     m.rho_s, m.alpha, m.texels
                 );
             }
+        }
+        if let Some(h) = &r.holdout {
+            println!(
+                "held-out lights {}: relit rel. RMSE {:.2}% pooled over {} shots ({:.2}% clipped at the sensor); 8-bit |diff| mean {:.2}, variance {:.1}",
+                estimate::index_ranges(&h.lights),
+                h.pooled.rel_rmse * 100.0,
+                h.shots.len(),
+                h.pooled.rel_rmse_clipped * 100.0,
+                h.pooled.abs8_mean,
+                h.pooled.abs8_var
+            );
         }
         println!("wrote {}", out.display());
     }

@@ -33,7 +33,7 @@
 //!    best, rather than its neighbours' ρd.
 
 use super::model::{geometry, lobe_sse, specular, specular_terms, Indirect, SpecularTerm};
-use super::refit::{f_statistic, fit_lobe};
+use super::refit::{cv_sse, f_statistic, fit_lobe, Validated};
 use super::{fill_unmeasured, Fill, FitOptions, Status, MIN_SPECULAR_F};
 use crate::maps::{ParamMaps, MIN_ALPHA};
 use crate::observe::{classify, Class, Observation, Observations};
@@ -113,6 +113,13 @@ pub struct Material {
     /// The material whose lobe it would have taken for want of T_spec observations, had its own
     /// observations not rejected that lobe (it keeps its pooled lobe, and lends it to none).
     pub rejected_lobe_of: Option<usize>,
+    /// The material whose lobe it took although it decided one of its own: that lobe predicted
+    /// its observations as well as its own lobe predicted them from the other lights (folds
+    /// over lights), so the two are one lobe within the validation's noise.
+    pub shares_lobe_of: Option<usize>,
+    /// Cross-validated squared error of its own pooled lobe on its seen observations (0 when
+    /// not computed).
+    pub cv_own: f64,
     /// The pooled lobe's ρs (0 when it failed the F test).
     pub rho_s: f32,
     /// The pooled lobe's α.
@@ -361,6 +368,8 @@ pub fn fill_specular(
                 specular_observations: near(kept.map_or(opts.alpha_guess, |f| f.alpha)),
                 borrowed_from: None,
                 rejected_lobe_of: None,
+                shares_lobe_of: None,
+                cv_own: 0.0,
                 rho_s: kept.map_or(0.0, |f| f.rho_s),
                 alpha: kept.map_or(opts.alpha_guess, |f| f.alpha),
                 f_stat: fit.map_or(0.0, |f| f.f_stat),
@@ -379,17 +388,64 @@ pub fn fill_specular(
         let need = if decided_before(c) { MIN_MATERIAL_SPECULAR / 2 } else { MIN_MATERIAL_SPECULAR };
         m.specular_observations >= need
     };
-    let own: Vec<usize> = (0..materials.len()).filter(|&c| decided(c, &materials[c])).collect();
+    let mut own: Vec<usize> = (0..materials.len()).filter(|&c| decided(c, &materials[c])).collect();
+    // One paint seen at different angles (a coat transmits less at grazing views, which Ward has
+    // no term for, so its ρd falls toward a ball's rim) clusters into several materials, each of
+    // which fits a lobe of its own to its share of the views. A material keeps its own lobe only
+    // where that lobe, fitted to the other folds of lights, predicts its observations better
+    // than the lobe of a larger material that keeps its own predicts them: decided in order of
+    // size, so the largest keeps its own.
+    // A material whose pooled fit found no lobe (ρs = 0) is validated the same way: ρs = 0 is
+    // fitted to nothing, so its error on the observations is already out of sample.
+    let mut by_size: Vec<usize> = own.clone();
+    by_size.sort_by_key(|&c| std::cmp::Reverse(materials[c].texels));
+    let mut keepers: Vec<usize> = Vec::new();
+    for c in by_size {
+        let pooled = pooled_of(c);
+        let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha);
+        let cv_own = if rho_s > 0.0 {
+            cv_sse(&pooled, (rho_s, alpha), opts)
+        } else {
+            Some(Validated::of(&pooled, 0.0, alpha.max(MIN_ALPHA)))
+        };
+        // Its highlights from one fold of lights, a lobe of its own cannot be validated: it
+        // keeps it, as before.
+        let Some(cv_own) = cv_own else {
+            keepers.push(c);
+            continue;
+        };
+        materials[c].cv_own = cv_own.seen;
+        let best = keepers
+            .iter()
+            .map(|&k| (k, Validated::of(&pooled, materials[k].rho_s, materials[k].alpha.max(MIN_ALPHA))))
+            .min_by(|a, b| a.1.seen.total_cmp(&b.1.seen));
+        match best {
+            Some((k, other)) if if rho_s > 0.0 { !cv_own.beats(&other) } else { other.beats(&cv_own) } => {
+                materials[c].rho_s = materials[k].rho_s;
+                materials[c].alpha = materials[k].alpha;
+                materials[c].shares_lobe_of = Some(k);
+            }
+            _ => keepers.push(c),
+        }
+    }
+    own.retain(|c| materials[*c].shares_lobe_of.is_none());
     // Too seldom seen near the mirror to lend its lobe, a material still keeps its pooled lobe
     // where its own observations reject the lobe it would borrow: a small, sharp highlight (a
     // pig's snout: 5 near-mirror views of 106 texels, F = 1 342 against ρs = 0) is not the
     // body's, and borrowing it was most of the relit error. With hysteresis, as for texels.
-    let rejects = |c: usize, m: &Material, pooled: &[SpecularTerm], borrowed: f64| {
+    // By validation, as for a texel: its pooled lobe, refitted to each fold of lights'
+    // complement, must predict the fold's views better than the borrowed lobe does.
+    let rejects = |c: usize, m: &Material, pooled: &[SpecularTerm], borrowed: (f32, f32)| {
         let (min_f, min_highlights) = to_stand(rejected_before(c));
         if m.rho_s <= 0.0 || m.specular_observations < min_highlights {
             return false;
         }
-        f_statistic(borrowed, lobe_sse(pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
+        validated_better(pooled, (m.rho_s, m.alpha.max(MIN_ALPHA)), borrowed, min_f, opts).unwrap_or_else(
+            || {
+                let sse = lobe_sse(pooled, borrowed.0, borrowed.1);
+                f_statistic(sse, lobe_sse(pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
+            },
+        )
     };
     for c in 0..materials.len() {
         if decided(c, &materials[c]) {
@@ -407,7 +463,14 @@ pub fn fill_specular(
             .collect();
         let lent_before = before(c).and_then(|m| m.borrowed_from.or(m.rejected_lobe_of)).map(|k| into[k]);
         match lender(&lenders, lent_before, pooled.len()) {
-            Some((m, sse)) if rejects(c, &materials[c], &pooled, sse) => {
+            Some((m, _))
+                if rejects(
+                    c,
+                    &materials[c],
+                    &pooled,
+                    (materials[m].rho_s, materials[m].alpha.max(MIN_ALPHA)),
+                ) =>
+            {
                 materials[c].rejected_lobe_of = Some(m)
             }
             Some((m, _)) => {
@@ -433,6 +496,7 @@ pub fn fill_specular(
             m.f_stat,
             m.borrowed_from.map_or(String::new(), |b| format!(", lobe of {b}"))
                 + &m.rejected_lobe_of.map_or(String::new(), |b| format!(", rejects the lobe of {b}"))
+                + &m.shares_lobe_of.map_or(String::new(), |b| format!(", shares the lobe of {b}"))
         );
     }
     let own_lobe = maps
@@ -456,10 +520,18 @@ pub fn fill_specular(
                 // A lobe wider than MAX_LOBE_ALPHA is no highlight: three near-mirror views at
                 // about one angle fit one as well as the material's (a fold's texel at α 0.88,
                 // ρs 0.58 for a truth of 0.12, 0.12), and the F test of a handful has no power.
+                // And it stands only where it predicts the texel's views from the other lights
+                // better than the material's lobe does: fitted to a clipped highlight's tails, a
+                // lobe whose peak no photograph saw passes the F test on the views it was fitted
+                // to (the real ball: 38 texels, peaks up to 230× the material's). A lobe that no
+                // fold of lights can test (its highlights all from lights of one fold) is not
+                // kept: on the real ball one such texel took ρs 1.0, a peak 89× its material's.
                 if p.rho_s > 0.0
                     && p.alpha <= MAX_LOBE_ALPHA
                     && highlights >= min_highlights
                     && f_statistic(shared, own, terms.len()) >= min_f
+                    && validated_better(&terms, (p.rho_s, p.alpha), (rho_s, alpha), min_f, opts)
+                        .unwrap_or(false)
                 {
                     return true;
                 }
@@ -513,6 +585,27 @@ fn lender(lenders: &[(usize, f64, f32)], was: Option<usize>, n: usize) -> Option
         _ => best,
     };
     Some((pick.0, pick.1))
+}
+
+/// Whether a texel's own lobe `own` (fitted to `terms`) stands against its material's `shared`
+/// by validation: refitted to each fold of lights' complement, it predicts the fold's views with
+/// less error than `shared` does (no more shortfall below clipped views, less error on the seen
+/// ones), by the margin a fitted lobe needs: the F statistic of the two parameters on the
+/// validated errors at least `min_f`. Fitted to a handful of views, a lobe of its own otherwise
+/// wins by noise (the real ball: 127 texels kept lobes of their own by a plain comparison, and
+/// relit 0.2 points worse than with none). `None` where no fold of lights can test it
+/// ([`cv_sse`]).
+fn validated_better(
+    terms: &[SpecularTerm],
+    own: (f32, f32),
+    shared: (f32, f32),
+    min_f: f64,
+    opts: &FitOptions,
+) -> Option<bool> {
+    let cv = cv_sse(terms, own, opts)?;
+    let other = Validated::of(terms, shared.0, shared.1);
+    let seen = terms.iter().filter(|t| !t.censored).count();
+    Some(cv.beats(&other) && f_statistic(other.seen, cv.seen, seen) >= min_f)
 }
 
 /// What [`fill_specular`] did.
@@ -687,7 +780,8 @@ mod tests {
             }
             start.push(all.len() as u32);
         }
-        let obs = Observations { start, obs: all, bad_pixels: 0 };
+        let obs =
+            Observations { start, obs: all, censored: Vec::new(), censored_start: Vec::new(), bad_pixels: 0 };
         let indirect = vec![Indirect::default(); obs.obs.len()];
         let opts = FitOptions::default();
         let prior = Prior { materials: prior, own_lobe: &[], material: &[] };

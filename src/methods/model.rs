@@ -65,19 +65,34 @@ pub(crate) fn normal_of(scene: &Scene, t: usize) -> Vec3 {
 }
 
 /// One observation as stage (b) sees it: the radiance left after the diffuse part, the lobe's
-/// geometry, the direct irradiance and the indirect radiance through the ρs = 1 lobe.
+/// geometry, the direct irradiance and the indirect radiance through the ρs = 1 lobe; its light,
+/// for folds over lights; and whether it is censored (a clipped pixel: `rest` is a lower bound
+/// that the lobe must reach, and only a shortfall counts as error).
 #[derive(Clone, Copy)]
 pub(crate) struct SpecularTerm {
     pub rest: Vec3,
     pub geometry: LobeGeometry,
     pub e_direct: Vec3,
     pub s_ind: Vec3,
+    pub light: u32,
+    pub censored: bool,
 }
 
 impl SpecularTerm {
     /// Its specular term for ρs = 1 under roughness `alpha`.
     pub fn basis(&self, alpha: f32) -> Vec3 {
         ward::specular_basis(&self.geometry, alpha, self.e_direct, self.s_ind)
+    }
+
+    /// Its squared error under the lobe (ρs, α): of the difference, or for a censored term of
+    /// the shortfall below its bound.
+    pub fn error(&self, rho_s: f32, alpha: f32) -> f64 {
+        let d = self.rest - rho_s * self.basis(alpha);
+        if self.censored {
+            d.max(Vec3::ZERO).length_squared() as f64
+        } else {
+            d.length_squared() as f64
+        }
     }
 }
 
@@ -92,22 +107,23 @@ pub(crate) fn specular_terms<'a>(
     let n = normal_of(scene, t);
     let first = obs.start[t] as usize;
     let rd = Vec3::from(rho_d) / PI;
-    obs.of(t).iter().enumerate().map(move |(k, o)| {
-        let ind = &indirect[first + k];
-        SpecularTerm {
-            rest: o.radiance - rd * irradiance(o, ind),
-            geometry: geometry(n, o),
-            e_direct: o.e_direct,
-            s_ind: ind.s,
-        }
-    })
+    let term = move |o: &Observation, ind: &Indirect, censored: bool| SpecularTerm {
+        rest: o.radiance - rd * irradiance(o, ind),
+        geometry: geometry(n, o),
+        e_direct: o.e_direct,
+        s_ind: ind.s,
+        light: o.light,
+        censored,
+    };
+    let seen = obs.of(t).iter().enumerate().map(move |(k, o)| term(o, &indirect[first + k], false));
+    // A clipped view's indirect light is not gathered: it is the highlight's, and the bound
+    // counts only where the lobe falls short of it.
+    seen.chain(obs.censored_of(t).iter().map(move |o| term(o, &Indirect::default(), true)))
 }
 
 /// Squared error of `terms` under the lobe (ρs, α).
 pub(crate) fn lobe_sse(terms: &[SpecularTerm], rho_s: f32, alpha: f32) -> f64 {
-    let sse = |terms: &[SpecularTerm]| -> f64 {
-        terms.iter().map(|t| (t.rest - rho_s * t.basis(alpha)).length_squared() as f64).sum()
-    };
+    let sse = |terms: &[SpecularTerm]| -> f64 { terms.iter().map(|t| t.error(rho_s, alpha)).sum() };
     // A material's pooled terms are many: split them over the cores (in fixed pieces, so the
     // sum does not depend on the scheduling).
     if terms.len() >= 2 * POOLED_PIECE {

@@ -133,7 +133,18 @@ impl LobeFit {
 /// the better of `start` and a coarse scan of α (ρs in closed form at each α), with the F test
 /// of the lobe against ρs = 0 (a sharp lobe can always explain one noisy observation; a real
 /// highlight explains many times the residual variance).
+///
+/// Censored terms (clipped pixels) are left out of the fit: as a constraint that the lobe reach
+/// the sensor's level they made the real ball's pooled lobe sharper and stronger (ρs 0.019, α
+/// 0.022 against 0.013, 0.043) and its relighting under held-out lights worse (10.0% against
+/// 7.4% with the same ρd): the real highlight's core is sharper than a Ward lobe that fits its
+/// shoulders. They count where a lobe is validated ([`cv_sse`]): a lobe that falls short of a
+/// clipped view predicts it wrong.
 pub(crate) fn fit_lobe(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOptions) -> LobeFit {
+    if terms.iter().any(|t| t.censored) {
+        let seen: Vec<SpecularTerm> = terms.iter().filter(|t| !t.censored).copied().collect();
+        return fit_lobe(&seen, start, opts);
+    }
     let sse = |rho_s: f32, alpha: f32| lobe_sse(terms, rho_s, alpha);
     let closed_form = |alpha: f32| -> f32 {
         let (mut num, mut den) = (0.0f64, 0.0f64);
@@ -175,6 +186,94 @@ pub(crate) fn fit_lobe(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOpti
     };
     let f_stat = f_statistic(sse(0.0, alpha), fitted, terms.len());
     LobeFit { rho_s, alpha, f_stat, evals: m.evals + 13 }
+}
+
+/// Folds over lights of the cross-validation that decides the model choices (a texel's own lobe
+/// against its material's, a material's own against another's).
+pub(crate) const FOLDS: u32 = 4;
+
+/// The fold of `light`: a multiplicative hash, so that a rig's lights in order (rows of a grid,
+/// the planner's picks) do not fall into folds by their position.
+pub(crate) fn fold_of(light: u32) -> u32 {
+    (light.wrapping_add(1).wrapping_mul(0x9E37_79B1) >> 16) % FOLDS
+}
+
+/// Cross-validated squared error of a lobe fitted to `terms`: for each fold of lights, the lobe
+/// fitted (from `start`) to the other folds' terms predicts the fold's, and the errors add up.
+/// It measures how well a lobe of its own predicts views it was not fitted to, which the fit's
+/// own residual (or an F test on it) cannot: a lobe extrapolated from a clipped highlight's
+/// tails fits them as well as any, and predicts the next light's highlight many times too high.
+/// A fold whose complement has no term is predicted by ρs = 0. `None` where the views near
+/// the mirror direction (T_spec under the roughness guess) fall into fewer than two folds: all
+/// of a highlight from one light, no fold of lights can test a lobe fitted to it, and the
+/// caller decides as before, by the F test.
+pub(crate) fn cv_sse(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOptions) -> Option<Validated> {
+    let near = (opts.classify.specular_tan * opts.alpha_guess).powi(2);
+    let mut folds = [false; FOLDS as usize];
+    for t in terms.iter().filter(|t| t.geometry.tan2 <= near) {
+        folds[fold_of(t.light) as usize] = true;
+    }
+    if folds.iter().filter(|f| **f).count() < 2 {
+        return None;
+    }
+    let mut total = Validated::default();
+    for k in 0..FOLDS {
+        let (held, fitted): (Vec<SpecularTerm>, Vec<SpecularTerm>) =
+            terms.iter().partition(|t| fold_of(t.light) == k);
+        if held.is_empty() {
+            continue;
+        }
+        let (rho_s, alpha) = if fitted.is_empty() {
+            (0.0, start.1)
+        } else {
+            let f = fit_lobe(&fitted, start, opts);
+            if f.significant() {
+                (f.rho_s, f.alpha)
+            } else {
+                (0.0, f.alpha)
+            }
+        };
+        total.add(&Validated::of(&held, rho_s, alpha.max(MIN_ALPHA)));
+    }
+    Some(total)
+}
+
+/// A lobe's squared error on views, apart: the seen ones, and the shortfall below the censored
+/// ones' bounds (clipped pixels).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Validated {
+    pub seen: f64,
+    pub censored: f64,
+}
+
+impl Validated {
+    /// The errors of the lobe (ρs, α) on `terms`.
+    pub fn of(terms: &[SpecularTerm], rho_s: f32, alpha: f32) -> Validated {
+        let mut v = Validated::default();
+        for t in terms {
+            let e = t.error(rho_s, alpha);
+            if t.censored {
+                v.censored += e;
+            } else {
+                v.seen += e;
+            }
+        }
+        v
+    }
+
+    fn add(&mut self, o: &Validated) {
+        self.seen += o.seen;
+        self.censored += o.censored;
+    }
+
+    /// Whether a lobe with these (cross-validated) errors predicts better than one with
+    /// `other`'s: less error on the seen views, and no more shortfall on the clipped ones (a
+    /// clipped view is a constraint that the prediction must reach, not evidence for a stronger
+    /// lobe: a texel whose every near-mirror view clipped would otherwise take a lobe whose peak
+    /// grows without bound, as nothing seen says otherwise).
+    pub fn beats(&self, other: &Validated) -> bool {
+        self.seen < other.seen && self.censored <= other.censored * (1.0 + 1e-6) + 1e-12
+    }
 }
 
 /// Stage (b): ρs and α per fully observed texel by `fit_lobe` on all its observations with ρd
