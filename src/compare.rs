@@ -400,3 +400,36 @@ pub fn validate(
     let images = photos.into_iter().map(|p| p.masked_radiance()).zip(relit).collect();
     Ok((Holdout { share, lights: held.to_vec(), pooled: pooled.score(), shots, difference_limit }, images))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::holdout_lights;
+    use crate::capture::Light;
+    use glam::Vec3;
+
+    #[test]
+    fn held_out_lights_are_a_share_spread_over_the_rig() {
+        // An 8 × 8 grid of far lights over the hemisphere above the object.
+        let lights: Vec<Light> = (0..64)
+            .map(|i| {
+                let (x, y) = ((i % 8) as f32 / 7.0 - 0.5, (i / 8) as f32 / 7.0 - 0.5);
+                Light::point(Vec3::new(x, y, 1.0).normalize() * 1000.0, Vec3::ONE)
+            })
+            .collect();
+        let all: Vec<usize> = (0..64).collect();
+        let held = holdout_lights(&lights, &all, 0.25, Vec3::ZERO);
+        assert_eq!(held.len(), 16);
+        assert_eq!(held, holdout_lights(&lights, &all, 0.25, Vec3::ZERO), "deterministic");
+        // Spread: every quadrant of the grid loses lights, none all of its own.
+        for q in 0..4 {
+            let in_q = |l: usize| ((l % 8 >= 4) as usize) + 2 * ((l / 8 >= 4) as usize) == q;
+            let n = held.iter().filter(|&&l| in_q(l)).count();
+            assert!((2..=6).contains(&n), "quadrant {q}: {n} of 16 held out ({held:?})");
+        }
+        // At least one to fit, at least one held out; only from the candidates.
+        assert_eq!(holdout_lights(&lights, &[3, 9], 0.99, Vec3::ZERO).len(), 1);
+        assert_eq!(holdout_lights(&lights, &[3, 9], 0.01, Vec3::ZERO).len(), 1);
+        assert!(holdout_lights(&lights, &[5], 0.5, Vec3::ZERO).is_empty());
+        assert!(holdout_lights(&lights, &[3, 9, 40], 0.5, Vec3::ZERO).iter().all(|l| [3, 9, 40].contains(l)));
+    }
+}

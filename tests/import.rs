@@ -397,4 +397,23 @@ fn the_readme_guide_runs_on_the_fixture() {
         }
         ok(&run_in(&dir, &args), c);
     }
+    // The guide's estimate held lights out: their shots are scored and shown.
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("ball-maps/report.json")).unwrap()).unwrap();
+    let h = &report["holdout"];
+    let shots = h["shots"].as_array().expect("report.json has the held-out shots");
+    assert!(!shots.is_empty() && !h["lights"].as_array().unwrap().is_empty(), "{h}");
+    let pooled = h["pooled"]["rel_rmse"].as_f64().unwrap();
+    assert!(pooled > 0.0 && pooled < 0.5, "held-out relit rel. RMSE {pooled}");
+    assert!(h["pooled"]["pixels"].as_u64().unwrap() > 100, "{h}");
+    let lights: Vec<u64> = report["lights"].as_array().unwrap().iter().map(|l| l.as_u64().unwrap()).collect();
+    for l in h["lights"].as_array().unwrap() {
+        assert!(!lights.contains(&l.as_u64().unwrap()), "held-out light {l} was fitted: {lights:?}");
+    }
+    let page = std::fs::read_to_string(dir.join("ball-maps/report.html")).unwrap();
+    assert!(page.contains("Validation on held-out lights"));
+    for src in gpu_reflect::html::linked_images(&page).iter().filter(|s| s.starts_with("holdout/")) {
+        assert!(dir.join("ball-maps").join(src).is_file(), "report.html links a missing {src}");
+    }
+    assert!(dir.join("ball-maps/holdout/difference_scale.png").is_file());
 }

@@ -93,6 +93,10 @@ fn to_stand(stood_before: bool) -> (f64, usize) {
 /// Most observations one material's pooled fit uses (an even subsample beyond).
 const MAX_POOLED: usize = 1 << 18;
 
+/// Most observations one material's validation over folds of lights uses (an even subsample
+/// beyond).
+const MAX_VALIDATED: usize = 1 << 15;
+
 /// Texels the clustering looks at (an even subsample beyond).
 const MAX_CLUSTERED: usize = 1 << 14;
 
@@ -401,7 +405,10 @@ pub fn fill_specular(
     by_size.sort_by_key(|&c| std::cmp::Reverse(materials[c].texels));
     let mut keepers: Vec<usize> = Vec::new();
     for c in by_size {
-        let pooled = pooled_of(c);
+        // Validated on an even subsample: four refits per material and pass.
+        let all = pooled_of(c);
+        let pooled: Vec<SpecularTerm> =
+            all.iter().step_by(all.len().div_ceil(MAX_VALIDATED).max(1)).copied().collect();
         let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha);
         let cv_own = if rho_s > 0.0 {
             cv_sse(&pooled, (rho_s, alpha), opts)
@@ -419,8 +426,18 @@ pub fn fill_specular(
             .iter()
             .map(|&k| (k, Validated::of(&pooled, materials[k].rho_s, materials[k].alpha.max(MIN_ALPHA))))
             .min_by(|a, b| a.1.seen.total_cmp(&b.1.seen));
+        // Its own lobe stands by the margin a texel's needs (`validated_better`); ρs = 0, fitted
+        // to nothing, against a lobe that predicts its views better at all.
+        let stands = |other: &Validated| {
+            let seen = pooled.iter().filter(|t| !t.censored).count();
+            if rho_s > 0.0 {
+                cv_own.beats(other) && f_statistic(other.seen, cv_own.seen, seen) >= MIN_SPECULAR_F
+            } else {
+                !other.beats(&cv_own)
+            }
+        };
         match best {
-            Some((k, other)) if if rho_s > 0.0 { !cv_own.beats(&other) } else { other.beats(&cv_own) } => {
+            Some((k, other)) if !stands(&other) => {
                 materials[c].rho_s = materials[k].rho_s;
                 materials[c].alpha = materials[k].alpha;
                 materials[c].shares_lobe_of = Some(k);
@@ -746,9 +763,38 @@ mod tests {
         own: impl Fn(usize) -> Option<(f32, f32)>,
         prior: &[Material],
     ) -> (Scene, ParamMaps, Vec<Material>) {
+        // The k-th view is under light k, nothing clips.
+        let views = move |t: usize, texel: &crate::texels::Texel| {
+            let (rd, lobe, tilts) = paint(t, texel);
+            (
+                rd,
+                lobe,
+                tilts.into_iter().enumerate().map(|(k, x)| View { tilt: x, light: k as u32 }).collect(),
+            )
+        };
+        lit_fold(views, own, prior, f32::INFINITY)
+    }
+
+    /// One view of a texel in [`lit_fold`]: the half vector's tilt from the normal (radians) and
+    /// the light's index.
+    #[derive(Clone, Copy)]
+    struct View {
+        tilt: f32,
+        light: u32,
+    }
+
+    /// [`painted_fold`] with each view's light given, and a sensor that clips at `level`: a view
+    /// whose radiance reaches it in any channel is a censored observation at the clipped value.
+    fn lit_fold(
+        mut paint: impl FnMut(usize, &crate::texels::Texel) -> (Vec3, (f32, f32), Vec<View>),
+        own: impl Fn(usize) -> Option<(f32, f32)>,
+        prior: &[Material],
+        level: f32,
+    ) -> (Scene, ParamMaps, Vec<Material>) {
         let size = 16;
         let scene = Scene::new(crate::synth::scene("fold-glossy", size).unwrap().mesh, size, size);
         let (mut start, mut all, mut status) = (vec![0u32], Vec::new(), Vec::new());
+        let (mut censored_start, mut censored) = (vec![0u32], Vec::new());
         let mut maps = ParamMaps::uniform(size, size, [0.5; 3], 0.0, 0.15);
         for (t, texel) in scene.atlas.texels.iter().enumerate() {
             if let Some(texel) = texel {
@@ -757,7 +803,7 @@ mod tests {
                 let n = texel.normal;
                 let (u, v) = n.any_orthonormal_pair();
                 let wo = (n * 30f32.to_radians().cos() + u * 30f32.to_radians().sin()).normalize();
-                for (k, tilt) in tilts.into_iter().enumerate() {
+                for (k, View { tilt, light }) in tilts.into_iter().enumerate() {
                     let h = (n * tilt.cos() + v * tilt.sin()).normalize();
                     let wi = (2.0 * wo.dot(h) * h - wo).normalize();
                     let e = Vec3::splat(n.dot(wi).max(0.0));
@@ -765,8 +811,13 @@ mod tests {
                     let noise = 1.0 + 0.005 * (((t * 7 + k * 13) % 11) as f32 / 5.0 - 1.0);
                     let radiance =
                         (rd * e / PI + rho_s * crate::ward::specular_basis(&g, alpha, e, Vec3::ZERO)) * noise;
-                    let (shot, light, camera) = (k as u32, k as u32, 0);
-                    all.push(Observation { shot, light, camera, radiance, wi, wo, e_direct: e });
+                    let (shot, camera) = (k as u32, 0);
+                    if radiance.max_element() >= level {
+                        let radiance = radiance.min(Vec3::splat(level));
+                        censored.push(Observation { shot, light, camera, radiance, wi, wo, e_direct: e });
+                    } else {
+                        all.push(Observation { shot, light, camera, radiance, wi, wo, e_direct: e });
+                    }
                 }
                 match own(t) {
                     Some((rho_s, alpha)) => {
@@ -779,9 +830,9 @@ mod tests {
                 status.push(Status::Uncovered);
             }
             start.push(all.len() as u32);
+            censored_start.push(censored.len() as u32);
         }
-        let obs =
-            Observations { start, obs: all, censored: Vec::new(), censored_start: Vec::new(), bad_pixels: 0 };
+        let obs = Observations { start, obs: all, censored, censored_start, bad_pixels: 0 };
         let indirect = vec![Indirect::default(); obs.obs.len()];
         let opts = FitOptions::default();
         let prior = Prior { materials: prior, own_lobe: &[], material: &[] };
@@ -896,6 +947,50 @@ mod tests {
         assert_eq!(m[b].specular_observations, 0, "{:?}", m[b]);
         assert_eq!(m[b].borrowed_from, Some(q), "{m:?}");
         assert!((m[b].alpha / 0.25 - 1.0).abs() < 0.2 && (m[b].rho_s / 0.04 - 1.0).abs() < 0.2, "{:?}", m[b]);
+    }
+
+    /// Two plates of ρd 0.15 apart (two materials), each texel with three diffuse-only views and
+    /// one near the mirror under a light of its own (so the highlights spread over the folds of
+    /// lights), A's lobe `a` and B's `b`. Returns the materials.
+    fn two_paints(a: (f32, f32), b: (f32, f32)) -> Vec<Material> {
+        let (a_rd, b_rd) = (Vec3::new(0.83, 0.70, 0.45), Vec3::new(0.72, 0.61, 0.40));
+        let (_, _, m) = lit_fold(
+            |t, texel| {
+                let (rd, lobe) = if texel.pos.x < 0.0 { (a_rd, a) } else { (b_rd, b) };
+                let mut views: Vec<View> = [0.5, -0.55, 0.6]
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &x)| View { tilt: x, light: k as u32 })
+                    .collect();
+                views.push(View { tilt: (0.015 * (t % 6) as f32).atan(), light: 3 + (t % 24) as u32 });
+                (rd, lobe, views)
+            },
+            |_| None,
+            &[],
+            f32::INFINITY,
+        );
+        m
+    }
+
+    #[test]
+    fn one_paint_clustered_twice_shares_one_lobe_and_two_paints_keep_theirs() {
+        // The real ball's one paint came out as four ρd clusters (its coat transmits less toward
+        // the rim), and each fitted a lobe of its own to its views: (0.039, 0.498), (0, 0.150),
+        // (0.012, 0.044). With the same lobe on both plates, the larger material's lobe predicts
+        // the other's views as well as that one's own lobe predicts them from the other lights:
+        // one lobe.
+        let lobe = (0.05f32, 0.06f32);
+        let m = two_paints(lobe, lobe);
+        assert_eq!(m.len(), 2, "{m:?}");
+        assert!(m.iter().all(|m| m.specular_observations >= MIN_MATERIAL_SPECULAR), "{m:?}");
+        assert!(m.iter().any(|m| m.shares_lobe_of.is_some()), "{m:?}");
+        assert_eq!((m[0].rho_s, m[0].alpha), (m[1].rho_s, m[1].alpha), "{m:?}");
+        assert!((m[0].rho_s / lobe.0 - 1.0).abs() < 0.1 && (m[0].alpha / lobe.1 - 1.0).abs() < 0.1, "{m:?}");
+        // Two paints whose lobes differ keep their own.
+        let m = two_paints(lobe, (0.05, 0.12));
+        assert!(m.iter().all(|m| m.shares_lobe_of.is_none() && m.borrowed_from.is_none()), "{m:?}");
+        let b = m.iter().find(|m| m.rho_d[0] < 0.8).unwrap();
+        assert!((b.alpha / 0.12 - 1.0).abs() < 0.1, "{m:?}");
     }
 
     #[test]

@@ -333,3 +333,63 @@ pub fn residual(
         .reduce(|| (0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
     (sse / norm.max(1e-30)).sqrt()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ward::LobeGeometry;
+
+    /// A view for the lobe fits: tan²θh `tan2`, under light `light`, with the radiance the lobe
+    /// (ρs, α) gives it, or for a censored view the level it clipped at.
+    fn view(tan2: f32, light: u32, lobe: (f32, f32), clip: Option<f32>) -> SpecularTerm {
+        let geometry = LobeGeometry { tan2, k: 1.0 / (4.0 * std::f32::consts::PI) };
+        let e_direct = Vec3::ONE;
+        let mut t =
+            SpecularTerm { rest: Vec3::ZERO, geometry, e_direct, s_ind: Vec3::ZERO, light, censored: false };
+        t.rest = lobe.0 * t.basis(lobe.1);
+        if let Some(level) = clip {
+            t.rest = t.rest.min(Vec3::splat(level));
+            t.censored = true;
+        }
+        t
+    }
+
+    #[test]
+    fn a_highlight_from_lights_of_one_fold_cannot_be_validated() {
+        let lobe = (0.05, 0.06);
+        let lights: Vec<u32> = (0..64).filter(|&l| fold_of(l) == 0).take(4).collect();
+        let one_fold: Vec<SpecularTerm> =
+            lights.iter().map(|&l| view(0.0004 * l as f32, l, lobe, None)).collect();
+        assert!(cv_sse(&one_fold, lobe, &FitOptions::default()).is_none());
+        let spread: Vec<SpecularTerm> = (0..8).map(|l| view(0.0004 * l as f32, l, lobe, None)).collect();
+        assert!((0..8).map(fold_of).collect::<std::collections::BTreeSet<_>>().len() >= 2);
+        assert!(cv_sse(&spread, lobe, &FitOptions::default()).is_some());
+    }
+
+    #[test]
+    fn a_clipped_view_is_a_bound_the_lobe_must_reach() {
+        // The lobe's peak clips at 0.2: a lobe that reaches it has no error there, one that falls
+        // short has its shortfall; and no lower error on the views seen makes up for falling
+        // short of a clipped one.
+        let lobe = (0.05, 0.06);
+        let peak = view(0.0, 0, lobe, None).rest.x;
+        let clipped = view(0.0, 0, lobe, Some(0.5 * peak));
+        assert!(clipped.censored);
+        assert_eq!(clipped.error(lobe.0, lobe.1), 0.0);
+        assert_eq!(clipped.error(10.0 * lobe.0, lobe.1), 0.0, "overshooting a bound is no error");
+        let short = clipped.error(0.25 * lobe.0, lobe.1);
+        assert!((short - 3.0 * (0.25 * peak as f64).powi(2)).abs() < 1e-6 * short, "{short}");
+        let reaches = Validated { seen: 1.0, censored: 0.0 };
+        let falls_short = Validated { seen: 0.5, censored: 0.1 };
+        assert!(!falls_short.beats(&reaches) && reaches.beats(&Validated { seen: 2.0, censored: 0.0 }));
+        // The fit leaves the bound out: it is fitted to the views seen alone.
+        let seen: Vec<SpecularTerm> = (1..12).map(|l| view(0.0008 * l as f32, l, lobe, None)).collect();
+        let mut with_clip = seen.clone();
+        with_clip.push(view(0.0, 0, lobe, Some(0.1 * peak)));
+        let (a, b) = (
+            fit_lobe(&seen, (0.02, 0.1), &FitOptions::default()),
+            fit_lobe(&with_clip, (0.02, 0.1), &FitOptions::default()),
+        );
+        assert_eq!((a.rho_s, a.alpha), (b.rho_s, b.alpha));
+    }
+}
