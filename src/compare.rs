@@ -258,14 +258,10 @@ pub struct ScoreSums {
 }
 
 impl ScoreSums {
-    /// Adds `relit` against `photo`; `saturation` is the sensor's level in radiance.
-    pub fn add(
-        &mut self,
-        photo: &crate::capture::image_io::ShotImage,
-        relit: &RgbImage,
-        saturation: Option<[f32; 3]>,
-    ) {
-        let exposure = image_io::auto_exposure(&photo.image);
+    /// Adds `relit` against `photo` (clipped at the photo's sensor level for `rel_rmse_clipped`),
+    /// 8-bit figures at `exposure`.
+    pub fn add(&mut self, photo: &crate::capture::image_io::ShotImage, relit: &RgbImage, exposure: f32) {
+        let saturation = photo.saturation;
         let eight =
             |v: f32| (image_io::linear_to_srgb((v * exposure).clamp(0.0, 1.0)) * 255.0).round() as f64;
         for ((p, ok), r) in photo.image.pixels.iter().zip(&photo.usable).zip(&relit.pixels) {
@@ -343,9 +339,20 @@ pub struct Holdout {
     pub difference_limit: f64,
 }
 
+/// One held-out shot's pictures: the photograph (unscored pixels 0), the relit image, and the
+/// preview exposure its 8-bit figures and the difference scale were taken at.
+pub struct HeldOutImages {
+    /// The photograph.
+    pub photo: RgbImage,
+    /// The relit image.
+    pub relit: RgbImage,
+    /// Preview exposure (the photo's 99th percentile at 0.9).
+    pub exposure: f32,
+}
+
 /// Relights the shots of `held` lights with `maps` (direct light and photon-mapped
 /// interreflection, as `render` does) and scores them against their photographs. Returns the
-/// figures and, per shot, the photograph and the relit image.
+/// figures and each shot's pictures.
 pub fn validate(
     gpu: &crate::gpu::GpuContext,
     capture: &crate::capture::Capture,
@@ -354,7 +361,7 @@ pub fn validate(
     held: &[usize],
     share: f32,
     photons: &crate::gpu::photons::PhotonOptions,
-) -> crate::Result<(Holdout, Vec<(RgbImage, RgbImage)>)> {
+) -> crate::Result<(Holdout, Vec<HeldOutImages>)> {
     let mut list = capture.shot_list();
     list.shots.retain(|s| held.contains(&s.light));
     let photos: Vec<crate::capture::image_io::ShotImage> = list
@@ -376,10 +383,10 @@ pub fn validate(
     let mut pooled = ScoreSums::default();
     let mut shots = Vec::new();
     let mut diffs = Vec::new();
-    for ((s, photo), r) in list.shots.iter().zip(&photos).zip(&relit) {
-        let saturation = capture.saturation_radiance(s);
+    let exposures: Vec<f32> = photos.iter().map(|p| image_io::auto_exposure(&p.image)).collect();
+    for (((s, photo), r), &exposure) in list.shots.iter().zip(&photos).zip(&relit).zip(&exposures) {
         let mut sums = ScoreSums::default();
-        sums.add(photo, r, saturation);
+        sums.add(photo, r, exposure);
         pooled.merge(&sums);
         shots.push(ShotScore {
             image: s.image.clone(),
@@ -387,17 +394,21 @@ pub fn validate(
             light: s.light,
             score: sums.score(),
         });
-        let e = image_io::auto_exposure(&photo.image) * 255.0;
         for ((p, ok), q) in photo.image.pixels.iter().zip(&photo.usable).zip(&r.pixels) {
             if *ok && p.iter().any(|v| *v > 0.0) {
-                diffs.push(crate::plot::signed_difference(*p, *q, e).abs());
+                diffs.push(crate::plot::signed_difference(*p, *q, exposure * 255.0).abs());
             }
         }
     }
     diffs.sort_by(f32::total_cmp);
     let difference_limit =
         diffs.get(diffs.len().saturating_sub(1) * 99 / 100).map_or(1.0, |v| (*v as f64).max(1.0));
-    let images = photos.into_iter().map(|p| p.masked_radiance()).zip(relit).collect();
+    let images = photos
+        .into_iter()
+        .zip(relit)
+        .zip(exposures)
+        .map(|((p, relit), exposure)| HeldOutImages { photo: p.masked_radiance(), relit, exposure })
+        .collect();
     Ok((Holdout { share, lights: held.to_vec(), pooled: pooled.score(), shots, difference_limit }, images))
 }
 

@@ -1,9 +1,9 @@
 //! `gpu-reflect estimate`: capture → geometry (GPU) → light plan → observations → Method I →
 //! Method II → Method III → maps, status, plots and `report.json`.
 
-use crate::capture::image_io::{self, RgbImage};
+use crate::capture::image_io;
 use crate::capture::Capture;
-use crate::compare::{self, Holdout};
+use crate::compare::{self, HeldOutImages, Holdout};
 use crate::error::{Error, Result};
 use crate::gpu::gather::Gatherer;
 use crate::gpu::photons::{PhotonOptions, PhotonTracer};
@@ -160,8 +160,8 @@ pub struct Outcome {
     pub photon: Option<Estimate>,
     /// The report.
     pub report: Report,
-    /// With `--holdout`: per held-out shot, its photograph (unscored pixels 0) and the relit image.
-    pub holdout_images: Vec<(RgbImage, RgbImage)>,
+    /// With `--holdout`: each held-out shot's pictures.
+    pub holdout_images: Vec<HeldOutImages>,
 }
 
 impl Outcome {
@@ -662,12 +662,11 @@ fn holdout_file(k: usize, s: &compare::ShotScore) -> String {
 /// `OUT/holdout/`: per held-out shot, the photograph, the relit image (both at the photo's
 /// preview exposure) and their signed difference (relit − photo, on the pooled ±limit scale),
 /// side by side; and the scale.
-fn write_holdout_images(out: &Path, h: &Holdout, images: &[(RgbImage, RgbImage)]) -> Result<()> {
+fn write_holdout_images(out: &Path, h: &Holdout, images: &[HeldOutImages]) -> Result<()> {
     const GAP: u32 = 4;
-    for (k, (s, (photo, relit))) in h.shots.iter().zip(images).enumerate() {
+    for (k, (s, HeldOutImages { photo, relit, exposure: e })) in h.shots.iter().zip(images).enumerate() {
         let (w, ht) = (photo.width, photo.height);
         let mut canvas = image::RgbImage::from_pixel(3 * w + 2 * GAP, ht, image::Rgb([255, 255, 255]));
-        let e = image_io::auto_exposure(photo);
         let srgb =
             |p: &[f32; 3]| image::Rgb(p.map(|v| (image_io::linear_to_srgb(v * e) * 255.0 + 0.5) as u8));
         let diff = plot::signed_image(photo, relit, e * 255.0, h.difference_limit as f32);

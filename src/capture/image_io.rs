@@ -225,6 +225,8 @@ pub struct ShotImage {
     pub masked: usize,
     /// Pixels that are NaN, infinite or negative.
     pub bad: usize,
+    /// The clipping level in linear radiance (the decoded level ÷ exposure), if there is one.
+    pub saturation: Option<[f32; 3]>,
 }
 
 impl ShotImage {
@@ -255,7 +257,8 @@ impl ShotImage {
             }
             *p = p.map(|v| v / exposure);
         }
-        ShotImage { image, usable, saturated, clipped, masked, bad }
+        let saturation = saturation.map(|s| s.map(|v| v / exposure));
+        ShotImage { image, usable, saturated, clipped, masked, bad, saturation }
     }
 
     /// The radiance with unusable pixels set to 0, so that comparisons skip them as they skip

@@ -699,17 +699,6 @@ impl Capture {
         }
     }
 
-    /// The sensor's clipping level of `shot` in linear radiance (the declared `saturation`, or
-    /// its image format's own, divided by the shot's exposure), if it has one.
-    pub fn saturation_radiance(&self, shot: &Shot) -> Option<[f32; 3]> {
-        let levels = self.desc.saturation.map(|s| s.levels()).or_else(|| {
-            let path = self.path(&shot.image);
-            image_io::read_decoded(&path, self.desc.encoding_of(shot)).ok()?.default_saturation
-        })?;
-        let exposure = shot.exposure.unwrap_or(1.0);
-        Some(levels.map(|v| v / exposure))
-    }
-
     /// Reads shot `index`'s image as linear radiance, with the pixels that give no observation
     /// (masked, clipped, not finite or negative) marked unusable.
     pub fn shot_image(&self, index: usize) -> Result<image_io::ShotImage> {

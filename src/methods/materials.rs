@@ -431,7 +431,7 @@ pub fn fill_specular(
         let stands = |other: &Validated| {
             let seen = pooled.iter().filter(|t| !t.censored).count();
             if rho_s > 0.0 {
-                cv_own.beats(other) && f_statistic(other.seen, cv_own.seen, seen) >= MIN_SPECULAR_F
+                cv_own.stands_against(other, seen, MIN_SPECULAR_F)
             } else {
                 !other.beats(&cv_own)
             }
@@ -620,9 +620,8 @@ fn validated_better(
     opts: &FitOptions,
 ) -> Option<bool> {
     let cv = cv_sse(terms, own, opts)?;
-    let other = Validated::of(terms, shared.0, shared.1);
     let seen = terms.iter().filter(|t| !t.censored).count();
-    Some(cv.beats(&other) && f_statistic(other.seen, cv.seen, seen) >= min_f)
+    Some(cv.stands_against(&Validated::of(terms, shared.0, shared.1), seen, min_f))
 }
 
 /// What [`fill_specular`] did.

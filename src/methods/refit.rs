@@ -274,6 +274,13 @@ impl Validated {
     pub fn beats(&self, other: &Validated) -> bool {
         self.seen < other.seen && self.censored <= other.censored * (1.0 + 1e-6) + 1e-12
     }
+
+    /// Whether a lobe of two fitted parameters with these cross-validated errors stands against
+    /// one fitted to nothing here (`other`): it [`beats`](Self::beats) it, by the F statistic of
+    /// its two parameters on the validated errors over `seen` views of at least `min_f`.
+    pub fn stands_against(&self, other: &Validated, seen: usize, min_f: f64) -> bool {
+        self.beats(other) && f_statistic(other.seen, self.seen, seen) >= min_f
+    }
 }
 
 /// Stage (b): ρs and α per fully observed texel by `fit_lobe` on all its observations with ρd
