@@ -34,7 +34,7 @@
 
 use super::model::{geometry, lobe_sse, specular, specular_terms, Indirect, SpecularTerm};
 use super::refit::{cv_sse, f_statistic, fit_lobe, Validated};
-use super::{fill_unmeasured, Fill, FitOptions, Status, MIN_SPECULAR_F};
+use super::{fill_unmeasured, max_rho_s, Fill, FitOptions, Status, MIN_SPECULAR_F};
 use crate::maps::{ParamMaps, MIN_ALPHA};
 use crate::observe::{classify, Class, Observation, Observations};
 use crate::scene::Scene;
@@ -360,7 +360,7 @@ pub fn fill_specular(
             // against the one it would borrow, the material is not fitted (it borrows).
             let fit = (near(opts.alpha_guess) >= to_stand(rejected_before(c)).1).then(|| {
                 let start = before(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
-                fit_lobe(&pooled, start, opts)
+                fit_lobe(&pooled, start, max_rho_s((*centre).into()), opts)
             });
             // A pooled lobe wider than MAX_LOBE_ALPHA is no highlight but a tilt of the
             // diffuse term (it takes up grazing views and ρd's errors): not kept.
@@ -401,8 +401,17 @@ pub fn fill_specular(
     // size, so the largest keeps its own.
     // A material whose pooled fit found no lobe (ρs = 0) is validated the same way: ρs = 0 is
     // fitted to nothing, so its error on the observations is already out of sample.
+    // With hysteresis, as for texels and lenders: those that kept their own lobe last pass are
+    // decided first and keep it down to half the F margin, and one that shared a lobe keeps
+    // sharing it unless another explains its views clearly better (`lender`); without it the
+    // 15-patch box's materials swapped lobes every pass (period 2).
+    let kept_before = |c: usize| {
+        before(c).is_some_and(|m| {
+            m.borrowed_from.is_none() && m.rejected_lobe_of.is_none() && m.shares_lobe_of.is_none()
+        })
+    };
     let mut by_size: Vec<usize> = own.clone();
-    by_size.sort_by_key(|&c| std::cmp::Reverse(materials[c].texels));
+    by_size.sort_by_key(|&c| (std::cmp::Reverse(kept_before(c)), std::cmp::Reverse(materials[c].texels)));
     let mut keepers: Vec<usize> = Vec::new();
     for c in by_size {
         // Validated on an even subsample: four refits per material and pass.
@@ -411,7 +420,7 @@ pub fn fill_specular(
             all.iter().step_by(all.len().div_ceil(MAX_VALIDATED).max(1)).copied().collect();
         let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha);
         let cv_own = if rho_s > 0.0 {
-            cv_sse(&pooled, (rho_s, alpha), opts)
+            cv_sse(&pooled, (rho_s, alpha), max_rho_s(materials[c].rho_d), opts)
         } else {
             Some(Validated::of(&pooled, 0.0, alpha.max(MIN_ALPHA)))
         };
@@ -422,27 +431,39 @@ pub fn fill_specular(
             continue;
         };
         materials[c].cv_own = cv_own.seen;
-        let best = keepers
+        let lobe_of = |k: usize| (materials[k].rho_s, materials[k].alpha.max(MIN_ALPHA));
+        let centre = Vec3::from(materials[c].rho_d);
+        let sharers: Vec<(usize, f64, f32)> = keepers
             .iter()
-            .map(|&k| (k, Validated::of(&pooled, materials[k].rho_s, materials[k].alpha.max(MIN_ALPHA))))
-            .min_by(|a, b| a.1.seen.total_cmp(&b.1.seen));
+            .map(|&k| {
+                let (rs, a) = lobe_of(k);
+                (
+                    k,
+                    Validated::of(&pooled, rs, a).seen,
+                    Vec3::from(materials[k].rho_d).distance_squared(centre),
+                )
+            })
+            .collect();
+        let shared_before = before(c).and_then(|m| m.shares_lobe_of).map(|k| into[k]);
+        let Some((k, _)) = lender(&sharers, shared_before, pooled.len()) else {
+            keepers.push(c);
+            continue;
+        };
+        let other = Validated::of(&pooled, lobe_of(k).0, lobe_of(k).1);
         // Its own lobe stands by the margin a texel's needs (`validated_better`); ρs = 0, fitted
         // to nothing, against a lobe that predicts its views better at all.
-        let stands = |other: &Validated| {
-            let seen = pooled.iter().filter(|t| !t.censored).count();
-            if rho_s > 0.0 {
-                cv_own.stands_against(other, seen, MIN_SPECULAR_F)
-            } else {
-                !other.beats(&cv_own)
-            }
+        let seen = pooled.iter().filter(|t| !t.censored).count();
+        let stands = if rho_s > 0.0 {
+            cv_own.stands_against(&other, seen, to_stand(kept_before(c)).0)
+        } else {
+            !other.beats(&cv_own)
         };
-        match best {
-            Some((k, other)) if !stands(&other) => {
-                materials[c].rho_s = materials[k].rho_s;
-                materials[c].alpha = materials[k].alpha;
-                materials[c].shares_lobe_of = Some(k);
-            }
-            _ => keepers.push(c),
+        if stands {
+            keepers.push(c);
+        } else {
+            materials[c].rho_s = materials[k].rho_s;
+            materials[c].alpha = materials[k].alpha;
+            materials[c].shares_lobe_of = Some(k);
         }
     }
     own.retain(|c| materials[*c].shares_lobe_of.is_none());
@@ -457,12 +478,11 @@ pub fn fill_specular(
         if m.rho_s <= 0.0 || m.specular_observations < min_highlights {
             return false;
         }
-        validated_better(pooled, (m.rho_s, m.alpha.max(MIN_ALPHA)), borrowed, min_f, opts).unwrap_or_else(
-            || {
-                let sse = lobe_sse(pooled, borrowed.0, borrowed.1);
-                f_statistic(sse, lobe_sse(pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
-            },
-        )
+        let own = (m.rho_s, m.alpha.max(MIN_ALPHA));
+        validated_better(pooled, own, borrowed, max_rho_s(m.rho_d), min_f, opts).unwrap_or_else(|| {
+            let sse = lobe_sse(pooled, borrowed.0, borrowed.1);
+            f_statistic(sse, lobe_sse(pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
+        })
     };
     for c in 0..materials.len() {
         if decided(c, &materials[c]) {
@@ -547,20 +567,28 @@ pub fn fill_specular(
                     && p.alpha <= MAX_LOBE_ALPHA
                     && highlights >= min_highlights
                     && f_statistic(shared, own, terms.len()) >= min_f
-                    && validated_better(&terms, (p.rho_s, p.alpha), (rho_s, alpha), min_f, opts)
-                        .unwrap_or(false)
+                    && validated_better(
+                        &terms,
+                        (p.rho_s, p.alpha),
+                        (rho_s, alpha),
+                        max_rho_s(p.rho_d),
+                        min_f,
+                        opts,
+                    )
+                    .unwrap_or(false)
                 {
                     return true;
                 }
             }
-            p.rho_s = rho_s;
+            // A material's lobe on a texel brighter than its centre keeps ρd + ρs ≤ 1.
+            p.rho_s = rho_s.min(max_rho_s(p.rho_d));
             p.alpha = alpha;
             if status[t] == Status::Unobserved {
                 if let Some((rho_d, c)) =
                     unobserved_material(scene, obs, indirect, t, &centres, &materials, opts)
                 {
                     p.rho_d = rho_d;
-                    p.rho_s = materials[c].rho_s;
+                    p.rho_s = materials[c].rho_s.min(max_rho_s(rho_d));
                     p.alpha = materials[c].alpha.max(MIN_ALPHA);
                 }
             }
@@ -616,10 +644,11 @@ fn validated_better(
     terms: &[SpecularTerm],
     own: (f32, f32),
     shared: (f32, f32),
+    max_rho_s: f32,
     min_f: f64,
     opts: &FitOptions,
 ) -> Option<bool> {
-    let cv = cv_sse(terms, own, opts)?;
+    let cv = cv_sse(terms, own, max_rho_s, opts)?;
     let seen = terms.iter().filter(|t| !t.censored).count();
     Some(cv.stands_against(&Validated::of(terms, shared.0, shared.1), seen, min_f))
 }

@@ -62,6 +62,12 @@ pub const MIN_SPECULAR_F: f64 = 20.0;
 /// Largest ρs the fit accepts (a passive surface reflects at most what it receives).
 pub const MAX_RHO_S: f32 = 1.0;
 
+/// Largest ρs a texel or material of diffuse albedo `rho_d` may take: a passive surface reflects
+/// at most what it receives, ρd + ρs ≤ 1 in every channel, and ρs is one grey value.
+pub fn max_rho_s(rho_d: [f32; 3]) -> f32 {
+    (1.0 - rho_d[0].max(rho_d[1]).max(rho_d[2])).clamp(0.0, MAX_RHO_S)
+}
+
 /// Settings shared by the methods.
 #[derive(Clone, Copy, Debug)]
 pub struct FitOptions {

@@ -5,7 +5,7 @@
 use super::model::{
     geometry, irradiance, lobe_sse, model, normal_of, specular, specular_terms, Indirect, SpecularTerm,
 };
-use super::{FitOptions, Status, MAX_ALPHA, MAX_RHO_S, MIN_SPECULAR_F};
+use super::{max_rho_s, FitOptions, Status, MAX_ALPHA, MIN_SPECULAR_F};
 use crate::maps::{ParamMaps, MIN_ALPHA};
 use crate::observe::{classify, Class, Observations};
 use crate::plan::{NEED_DIFFUSE, NEED_SPECULAR};
@@ -140,10 +140,17 @@ impl LobeFit {
 /// 7.4% with the same ρd): the real highlight's core is sharper than a Ward lobe that fits its
 /// shoulders. They count where a lobe is validated ([`cv_sse`]): a lobe that falls short of a
 /// clipped view predicts it wrong.
-pub(crate) fn fit_lobe(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOptions) -> LobeFit {
+///
+/// ρs stays within `max_rho_s` ([`super::max_rho_s`] of the ρd taken off the terms).
+pub(crate) fn fit_lobe(
+    terms: &[SpecularTerm],
+    start: (f32, f32),
+    max_rho_s: f32,
+    opts: &FitOptions,
+) -> LobeFit {
     if terms.iter().any(|t| t.censored) {
         let seen: Vec<SpecularTerm> = terms.iter().filter(|t| !t.censored).copied().collect();
-        return fit_lobe(&seen, start, opts);
+        return fit_lobe(&seen, start, max_rho_s, opts);
     }
     let sse = |rho_s: f32, alpha: f32| lobe_sse(terms, rho_s, alpha);
     let closed_form = |alpha: f32| -> f32 {
@@ -154,12 +161,12 @@ pub(crate) fn fit_lobe(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOpti
             den += x.dot(x) as f64;
         }
         if den > 0.0 {
-            ((num / den) as f32).clamp(0.0, MAX_RHO_S)
+            ((num / den) as f32).clamp(0.0, max_rho_s)
         } else {
             0.0
         }
     };
-    let mut start = (start.0.clamp(0.0, MAX_RHO_S), start.1.clamp(MIN_ALPHA, MAX_ALPHA));
+    let mut start = (start.0.clamp(0.0, max_rho_s), start.1.clamp(MIN_ALPHA, MAX_ALPHA));
     let mut best = sse(start.0, start.1);
     for k in 0..12 {
         let a = 0.02 * (MAX_ALPHA / 0.02).powf(k as f32 / 11.0) * 0.6;
@@ -172,7 +179,7 @@ pub(crate) fn fit_lobe(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOpti
     }
     let (lo, hi) = ((MIN_ALPHA as f64).ln(), (MAX_ALPHA as f64).ln());
     let objective = |x: &[f64; 2]| {
-        if x[0] < 0.0 || x[0] > MAX_RHO_S as f64 || x[1] < lo || x[1] > hi {
+        if x[0] < 0.0 || x[0] > max_rho_s as f64 || x[1] < lo || x[1] > hi {
             return f64::INFINITY;
         }
         sse(x[0] as f32, x[1].exp() as f32)
@@ -207,7 +214,12 @@ pub(crate) fn fold_of(light: u32) -> u32 {
 /// the mirror direction (T_spec under the roughness guess) fall into fewer than two folds: all
 /// of a highlight from one light, no fold of lights can test a lobe fitted to it, and the
 /// caller decides as before, by the F test.
-pub(crate) fn cv_sse(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOptions) -> Option<Validated> {
+pub(crate) fn cv_sse(
+    terms: &[SpecularTerm],
+    start: (f32, f32),
+    max_rho_s: f32,
+    opts: &FitOptions,
+) -> Option<Validated> {
     let near = (opts.classify.specular_tan * opts.alpha_guess).powi(2);
     let mut folds = [false; FOLDS as usize];
     for t in terms.iter().filter(|t| t.geometry.tan2 <= near) {
@@ -226,7 +238,7 @@ pub(crate) fn cv_sse(terms: &[SpecularTerm], start: (f32, f32), opts: &FitOption
         let (rho_s, alpha) = if fitted.is_empty() {
             (0.0, start.1)
         } else {
-            let f = fit_lobe(&fitted, start, opts);
+            let f = fit_lobe(&fitted, start, max_rho_s, opts);
             if f.significant() {
                 (f.rho_s, f.alpha)
             } else {
@@ -303,7 +315,7 @@ pub fn fit_specular(
                 return 0;
             }
             let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
-            let fit = fit_lobe(&terms, (p.rho_s, p.alpha), opts);
+            let fit = fit_lobe(&terms, (p.rho_s, p.alpha), max_rho_s(p.rho_d), opts);
             if fit.significant() {
                 p.rho_s = fit.rho_s;
                 p.alpha = fit.alpha;
@@ -344,6 +356,7 @@ pub fn residual(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::methods::MAX_RHO_S;
     use crate::ward::LobeGeometry;
 
     /// A view for the lobe fits: tan²θh `tan2`, under light `light`, with the radiance the lobe
@@ -362,15 +375,28 @@ mod tests {
     }
 
     #[test]
+    fn a_lobe_keeps_rho_d_plus_rho_s_within_one() {
+        assert_eq!(max_rho_s([0.8, 0.95, 0.5]), 1.0 - 0.95);
+        assert_eq!(max_rho_s([1.2, 0.5, 0.5]), 0.0);
+        // Views that a lobe of ρs 0.3 explains, on a texel whose ρd leaves room for 0.1.
+        let views: Vec<SpecularTerm> =
+            (0..12).map(|l| view(0.0008 * l as f32, l, (0.3, 0.06), None)).collect();
+        let free = fit_lobe(&views, (0.05, 0.1), MAX_RHO_S, &FitOptions::default());
+        assert!((free.rho_s / 0.3 - 1.0).abs() < 0.02, "{free:?}");
+        let bound = fit_lobe(&views, (0.05, 0.1), 0.1, &FitOptions::default());
+        assert!(bound.rho_s <= 0.1 && bound.rho_s > 0.05, "{bound:?}");
+    }
+
+    #[test]
     fn a_highlight_from_lights_of_one_fold_cannot_be_validated() {
         let lobe = (0.05, 0.06);
         let lights: Vec<u32> = (0..64).filter(|&l| fold_of(l) == 0).take(4).collect();
         let one_fold: Vec<SpecularTerm> =
             lights.iter().map(|&l| view(0.0004 * l as f32, l, lobe, None)).collect();
-        assert!(cv_sse(&one_fold, lobe, &FitOptions::default()).is_none());
+        assert!(cv_sse(&one_fold, lobe, MAX_RHO_S, &FitOptions::default()).is_none());
         let spread: Vec<SpecularTerm> = (0..8).map(|l| view(0.0004 * l as f32, l, lobe, None)).collect();
         assert!((0..8).map(fold_of).collect::<std::collections::BTreeSet<_>>().len() >= 2);
-        assert!(cv_sse(&spread, lobe, &FitOptions::default()).is_some());
+        assert!(cv_sse(&spread, lobe, MAX_RHO_S, &FitOptions::default()).is_some());
     }
 
     #[test]
@@ -394,8 +420,8 @@ mod tests {
         let mut with_clip = seen.clone();
         with_clip.push(view(0.0, 0, lobe, Some(0.1 * peak)));
         let (a, b) = (
-            fit_lobe(&seen, (0.02, 0.1), &FitOptions::default()),
-            fit_lobe(&with_clip, (0.02, 0.1), &FitOptions::default()),
+            fit_lobe(&seen, (0.02, 0.1), MAX_RHO_S, &FitOptions::default()),
+            fit_lobe(&with_clip, (0.02, 0.1), MAX_RHO_S, &FitOptions::default()),
         );
         assert_eq!((a.rho_s, a.alpha), (b.rho_s, b.alpha));
     }
