@@ -18,10 +18,10 @@ use gpu_reflect::gpu::photons::{PhotonOptions, PhotonTracer};
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::trace_rays::RayTracer;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
-use gpu_reflect::layout::GpuRay;
-use gpu_reflect::maps::ParamMaps;
+use gpu_reflect::model::layout::GpuRay;
+use gpu_reflect::model::maps::ParamMaps;
 use gpu_reflect::scene::Scene;
-use gpu_reflect::synth;
+use gpu_reflect::truth::synth;
 
 fn kernels(c: &mut Criterion) {
     let gpu = GpuContext::new(&AdapterChoice::default()).expect("a Vulkan adapter");

@@ -1,7 +1,7 @@
 //! Estimate a capture with the library and write the maps and report, as `gpu-reflect estimate`
 //! does: `cargo run --release --example estimate_capture -- CAPTURE_DIR OUT_DIR`.
 
-use gpu_reflect::estimate::{self, EstimateOptions};
+use gpu_reflect::inverse::estimate::{self, EstimateOptions};
 use gpu_reflect::Capture;
 
 fn main() -> gpu_reflect::Result<()> {

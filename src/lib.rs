@@ -11,7 +11,7 @@
 //! reflectance ([`estimate()`], Methods I–III) and relight it ([`render()`]):
 //!
 //! ```
-//! use gpu_reflect::{estimate::EstimateOptions, synth, Capture};
+//! use gpu_reflect::{truth::synth, Capture, EstimateOptions, LightChoice};
 //! # fn main() -> gpu_reflect::Result<()> {
 //! // A tiny synthetic capture (the glossy fold, two shots) to stand for your own folder.
 //! let dir = std::env::temp_dir().join(format!("gpu-reflect-doc-{}", std::process::id()));
@@ -20,7 +20,7 @@
 //!
 //! let capture = Capture::load(&dir)?;
 //! let mut opts = EstimateOptions::default(); // Method III, planned lights
-//! opts.lights = gpu_reflect::estimate::LightChoice::All;
+//! opts.lights = gpu_reflect::inverse::estimate::LightChoice::All;
 //! opts.photon.iterations = 2;
 //! opts.photon.photons.photons = 20_000;
 //! let outcome = gpu_reflect::estimate(&capture, &opts)?;
@@ -34,52 +34,33 @@
 //! # }
 //! ```
 
-pub mod bench;
-pub mod bvh;
-pub mod camera;
-pub mod cancel;
 pub mod capture;
-pub mod compare;
-pub mod coverage;
 pub mod cpu;
-pub mod demo;
-pub mod error;
-pub mod estimate;
+mod error;
 pub mod export;
-pub mod fsutil;
-pub mod fuzzing;
+pub mod forward;
 pub mod gpu;
-pub mod html;
-pub mod import;
-pub mod layout;
-pub mod maps;
-pub mod methods;
-pub mod observe;
-pub mod pathtrace;
-pub mod photon;
-pub mod plan;
-pub mod plot;
-pub mod progress;
-pub mod render;
+pub mod inverse;
+pub mod model;
+pub mod report;
 pub mod scene;
-pub mod simplex;
-pub mod stats;
-pub mod synth;
-pub mod texels;
-pub mod unwrap;
-pub mod ward;
+pub mod studies;
+pub mod truth;
+pub mod util;
 
 pub use capture::Capture;
 pub use error::{Error, Result};
+pub use inverse::estimate::{EstimateOptions, LightChoice, Method, Outcome};
+pub use model::maps::ParamMaps;
 
 /// Estimates the reflectance of `capture` on the preferred adapter (a discrete GPU, else
 /// lavapipe; `GPU_REFLECT_ADAPTER` picks another): the whole pipeline of `gpu-reflect estimate`
 /// without writing anything. `Outcome::final_estimate` holds the maps of `opts.method`.
-pub fn estimate(capture: &Capture, opts: &estimate::EstimateOptions) -> Result<estimate::Outcome> {
+pub fn estimate(capture: &Capture, opts: &EstimateOptions) -> Result<Outcome> {
     let gpu = gpu::GpuContext::new(&Default::default())?;
-    estimate::check_texture_fits(&gpu, capture)?;
-    let scene = estimate::load_scene(capture)?;
-    estimate::run(&gpu, capture, &scene, opts, |line| log::info!("{line}"))
+    inverse::estimate::check_texture_fits(&gpu, capture)?;
+    let scene = inverse::estimate::load_scene(capture)?;
+    inverse::estimate::run(&gpu, capture, &scene, opts, |line| log::info!("{line}"))
 }
 
 /// Renders `shots` (cameras, lights, shots in the capture format) of the capture's mesh with the
@@ -87,14 +68,14 @@ pub fn estimate(capture: &Capture, opts: &estimate::EstimateOptions) -> Result<e
 /// paths per light. Returns linear RGB images in shot order.
 pub fn render(
     capture: &Capture,
-    maps: &maps::ParamMaps,
+    maps: &ParamMaps,
     shots: &capture::ShotList,
     photons: u32,
 ) -> Result<Vec<capture::image_io::RgbImage>> {
     let gpu = gpu::GpuContext::new(&Default::default())?;
-    estimate::check_texture_fits(&gpu, capture)?;
-    let scene = estimate::load_scene(capture)?;
-    let renderer = render::Renderer::new(&gpu)?;
+    inverse::estimate::check_texture_fits(&gpu, capture)?;
+    let scene = inverse::estimate::load_scene(capture)?;
+    let renderer = forward::render::Renderer::new(&gpu)?;
     let opts = gpu::photons::PhotonOptions { photons, ..Default::default() };
-    renderer.render_shots(&gpu, &scene, maps, shots, render::Light::Global, &opts, |_, _| {})
+    renderer.render_shots(&gpu, &scene, maps, shots, forward::render::Light::Global, &opts, |_, _| {})
 }

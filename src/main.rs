@@ -73,8 +73,8 @@ fn run() -> Result<()> {
         _ => "debug",
     };
     init_logging(level);
-    gpu_reflect::progress::set_quiet(cli.quiet);
-    gpu_reflect::cancel::install_handler();
+    gpu_reflect::util::progress::set_quiet(cli.quiet);
+    gpu_reflect::util::cancel::install_handler();
     let choice =
         AdapterChoice { name: cli.adapter.clone(), max_device_bytes: cli.max_device_mib.map(|m| m << 20) };
     match cli.command {

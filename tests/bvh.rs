@@ -9,9 +9,9 @@ use gpu_reflect::capture::mesh::Mesh;
 use gpu_reflect::cpu::common::{pcg, rand};
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::trace_rays::RayTracer;
-use gpu_reflect::layout::{GpuRay, NONE};
+use gpu_reflect::model::layout::{GpuRay, NONE};
 use gpu_reflect::scene::Scene;
-use gpu_reflect::synth;
+use gpu_reflect::truth::synth;
 
 fn meshes() -> Vec<(&'static str, Mesh)> {
     vec![
@@ -109,7 +109,7 @@ fn gpu_traversal_matches_cpu_on_100k_rays_per_mesh() {
 #[test]
 fn bench_yardstick_runs_the_same_work_on_the_cpu() {
     let gpu = common::gpu();
-    let k = gpu_reflect::bench::kernels(&gpu, 40_000, 20_000).unwrap();
+    let k = gpu_reflect::studies::bench::kernels(&gpu, 40_000, 20_000).unwrap();
     assert!(
         k.rays_disagreeing * 1000 <= k.rays as usize,
         "{} of {} rays disagree",

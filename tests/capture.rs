@@ -4,7 +4,7 @@ use gpu_reflect::capture::image_io;
 use gpu_reflect::capture::mesh::Mesh;
 use gpu_reflect::capture::Capture;
 use gpu_reflect::scene::Scene;
-use gpu_reflect::synth::{self, SynthOptions};
+use gpu_reflect::truth::synth::{self, SynthOptions};
 use std::path::{Path, PathBuf};
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -177,7 +177,7 @@ fn plan_and_estimate_through_the_cli() {
     assert_eq!(status.dimensions(), (16, 16));
     assert!(status.as_raw().iter().all(|v| [0u8, 64, 128, 255].contains(v)));
     // The maps read back through the capture-format reader.
-    gpu_reflect::maps::ParamMaps::load(&out, 16, 16).unwrap();
+    gpu_reflect::model::maps::ParamMaps::load(&out, 16, 16).unwrap();
     // A light without a shot is refused by name.
     let o = run(&["estimate", cap_dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--lights", "999"]);
     assert!(!o.status.success());

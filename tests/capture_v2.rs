@@ -5,10 +5,10 @@
 mod common;
 
 use glam::{DVec3, Vec3};
-use gpu_reflect::camera::Frame;
 use gpu_reflect::capture::image_io::{self, RgbImage};
 use gpu_reflect::capture::{Camera, Capture, ImageEncoding};
-use gpu_reflect::synth::{self, SynthOptions};
+use gpu_reflect::scene::camera::Frame;
+use gpu_reflect::truth::synth::{self, SynthOptions};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
@@ -360,7 +360,7 @@ fn a_version_2_capture_estimates_as_its_version_1_original() {
             "-q",
         ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        gpu_reflect::maps::ParamMaps::load(&out, 16, 16).unwrap()
+        gpu_reflect::model::maps::ParamMaps::load(&out, 16, 16).unwrap()
     };
     let (a, b) = (maps(&v1), maps(&v2));
     let worst = a

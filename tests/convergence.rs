@@ -10,19 +10,19 @@
 
 mod common;
 
-use gpu_reflect::bench::planned_capture;
 use gpu_reflect::capture::Capture;
-use gpu_reflect::estimate::{self, EstimateOptions, LightChoice, Method};
 use gpu_reflect::gpu::gather::Gatherer;
 use gpu_reflect::gpu::photons::PhotonTracer;
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::trace_rays::RayTracer;
-use gpu_reflect::methods::indirect::photon::PhotonSource;
-use gpu_reflect::methods::indirect::IndirectSource;
-use gpu_reflect::methods::{self, Indirect, IterationStats};
-use gpu_reflect::observe::{Geometry, Observations};
-use gpu_reflect::photon::PhotonStages;
-use gpu_reflect::synth::SynthOptions;
+use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, Method};
+use gpu_reflect::inverse::methods::indirect::photon::PhotonSource;
+use gpu_reflect::inverse::methods::indirect::IndirectSource;
+use gpu_reflect::inverse::methods::{self, Indirect, IterationStats};
+use gpu_reflect::inverse::observe::{Geometry, Observations};
+use gpu_reflect::inverse::photon::PhotonStages;
+use gpu_reflect::studies::bench::planned_capture;
+use gpu_reflect::truth::synth::SynthOptions;
 use std::path::Path;
 
 const ITERATIONS: usize = 16;

@@ -6,10 +6,10 @@
 mod common;
 
 use gpu_reflect::capture::Capture;
-use gpu_reflect::compare;
-use gpu_reflect::estimate::{self, EstimateOptions, LightChoice, Method};
 use gpu_reflect::gpu::photons::PhotonOptions;
-use gpu_reflect::synth::{self, SynthOptions};
+use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, Method};
+use gpu_reflect::truth::compare;
+use gpu_reflect::truth::synth::{self, SynthOptions};
 use std::path::Path;
 
 #[test]
@@ -43,7 +43,7 @@ fn photon_mapping_relights_the_painted_corner_under_held_out_lights() {
     ];
     let found = &outcome.report.materials;
     for (rho_d, rho_s, alpha) in truth {
-        let d = |m: &gpu_reflect::methods::materials::Material| {
+        let d = |m: &gpu_reflect::inverse::methods::materials::Material| {
             (0..3).map(|c| (m.rho_d[c] - rho_d[c]).powi(2)).sum::<f32>()
         };
         let m = found.iter().min_by(|a, b| d(a).total_cmp(&d(b))).expect("materials were found");

@@ -3,12 +3,12 @@
 
 mod common;
 
-use gpu_reflect::coverage::disc_coverage;
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::trace_rays::RayTracer;
-use gpu_reflect::layout::GatherQuery;
+use gpu_reflect::inverse::coverage::disc_coverage;
+use gpu_reflect::model::layout::GatherQuery;
 use gpu_reflect::scene::Scene;
-use gpu_reflect::synth;
+use gpu_reflect::truth::synth;
 
 fn query(pos: [f32; 3], normal: [f32; 3]) -> GatherQuery {
     GatherQuery { pos, texel: 0, normal, wo: normal, ..Default::default() }

@@ -37,7 +37,7 @@ fn demo_method_three_beats_one_and_two_on_both_table1_figures() {
     for page in ["report.html", "estimate/report.html"] {
         let html = std::fs::read_to_string(out.join(page)).unwrap();
         let dir = out.join(page).parent().unwrap().to_path_buf();
-        let links = gpu_reflect::html::linked_images(&html);
+        let links = gpu_reflect::report::html::linked_images(&html);
         assert!(links.len() >= 6, "{page} links only {links:?}");
         for l in &links {
             assert!(dir.join(l).is_file(), "{page} links {l}, which does not exist");

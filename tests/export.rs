@@ -4,8 +4,8 @@
 use gpu_reflect::capture::image_io::linear_to_srgb;
 use gpu_reflect::capture::Capture;
 use gpu_reflect::export::{ggx_alpha_for_ward, glb, lobe_fit_error};
-use gpu_reflect::maps::ParamMaps;
-use gpu_reflect::synth::{self, SynthOptions};
+use gpu_reflect::model::maps::ParamMaps;
+use gpu_reflect::truth::synth::{self, SynthOptions};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -91,7 +91,7 @@ fn textures_hold_the_converted_maps() {
     };
     let (base, mr, spec) = (image(0), image(1), image(2));
     let cap = Capture::load(&d).unwrap();
-    let scene = gpu_reflect::estimate::load_scene(&cap).unwrap();
+    let scene = gpu_reflect::inverse::estimate::load_scene(&cap).unwrap();
     let mut checked = 0;
     for (i, t) in truth.texels.iter().enumerate() {
         if scene.atlas.texels[i].is_none() {

@@ -1,14 +1,14 @@
 //! From photographs to maps: a COLMAP model written here from a synthetic scene (PINHOLE,
 //! fx ≠ fy, principal point off centre) imports to a capture whose estimate equals the native
-//! capture's; meshes come as PLY with or without UVs, and `unwrap` builds an atlas; the README's
-//! guide runs as written on that fixture.
+//! capture's; meshes come as PLY with or without UVs, and `unwrap` builds an atlas; the guide's
+//! commands (docs/guide.md) run as written on that fixture.
 
 use glam::{DMat3, DVec3, Vec3};
 use gpu_reflect::capture::mesh::{IndexedMesh, Mesh};
 use gpu_reflect::capture::Capture;
-use gpu_reflect::maps::ParamMaps;
+use gpu_reflect::model::maps::ParamMaps;
 use gpu_reflect::scene::Scene;
-use gpu_reflect::synth::{self, ImageKind, SynthOptions};
+use gpu_reflect::truth::synth::{self, ImageKind, SynthOptions};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -371,18 +371,20 @@ fn ply_meshes_read_with_or_without_uvs_and_unwrap_builds_an_atlas() {
     assert!(e.contains("bad.ply"), "{e}");
 }
 
-/// The README's "Your own object" guide, run as written on the fixture (only Method III's
-/// iterations and photons are cut, so the test stays short).
+/// The guide (docs/guide.md, "Your own object", which the README's ten lines follow), run as
+/// written on the fixture (only Method III's iterations and photons are cut, so the test stays
+/// short).
 #[test]
 fn the_readme_guide_runs_on_the_fixture() {
     let dir = temp_dir("guide");
     let cap = ball(&dir.join("native"));
     write_fixture(&cap, &dir);
-    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
-    let guide = readme
+    let page = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/guide.md");
+    let text = std::fs::read_to_string(&page).unwrap();
+    let guide = text
         .split("## Your own object, from photographs to maps")
         .nth(1)
-        .expect("the README has the guide");
+        .expect("docs/guide.md has the guide");
     let guide = guide.split("\n## ").next().unwrap();
     let commands: Vec<&str> =
         guide.lines().map(str::trim).filter(|l| l.starts_with("gpu-reflect ")).collect();
@@ -412,7 +414,7 @@ fn the_readme_guide_runs_on_the_fixture() {
     }
     let page = std::fs::read_to_string(dir.join("ball-maps/report.html")).unwrap();
     assert!(page.contains("Validation on held-out lights"));
-    for src in gpu_reflect::html::linked_images(&page).iter().filter(|s| s.starts_with("holdout/")) {
+    for src in gpu_reflect::report::html::linked_images(&page).iter().filter(|s| s.starts_with("holdout/")) {
         assert!(dir.join("ball-maps").join(src).is_file(), "report.html links a missing {src}");
     }
     assert!(dir.join("ball-maps/holdout/difference_scale.png").is_file());

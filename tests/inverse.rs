@@ -4,12 +4,12 @@
 mod common;
 
 use gpu_reflect::capture::Capture;
-use gpu_reflect::compare::{param_errors, ParamErrors};
-use gpu_reflect::estimate::{self, EstimateOptions, LightChoice, Method, Outcome};
-use gpu_reflect::maps::ParamMaps;
-use gpu_reflect::methods::Status;
+use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, Method, Outcome};
+use gpu_reflect::inverse::methods::Status;
+use gpu_reflect::model::maps::ParamMaps;
 use gpu_reflect::scene::Scene;
-use gpu_reflect::synth::{self, SynthOptions};
+use gpu_reflect::truth::compare::{param_errors, ParamErrors};
+use gpu_reflect::truth::synth::{self, SynthOptions};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -123,9 +123,15 @@ fn the_kept_iteration_has_the_least_residual_and_residuals_fall() {
     let res = &r.residuals;
     // Ten passes at most; fewer only where the stopping rule found the residual settled.
     match r.stopped {
-        Some(gpu_reflect::methods::Stop::Schedule { passes }) => assert_eq!((passes, res.len()), (10, 10)),
-        Some(gpu_reflect::methods::Stop::Converged { passes, .. }) => {
+        Some(gpu_reflect::inverse::methods::Stop::Schedule { passes }) => {
+            assert_eq!((passes, res.len()), (10, 10))
+        }
+        Some(gpu_reflect::inverse::methods::Stop::Converged { passes, .. }) => {
             assert!(passes == res.len() && (5..=10).contains(&passes), "{res:?}")
+        }
+        // The fold is concave: its interreflected light is most of what Method III takes out.
+        Some(ref s @ gpu_reflect::inverse::methods::Stop::NoIndirect { .. }) => {
+            panic!("the fold {}", s.describe())
         }
         None => panic!("Method III did not say why it stopped"),
     }
@@ -199,7 +205,8 @@ fn compare_truth_as_estimate_has_zero_map_errors_and_noise_floor_images() {
     list.shots = list.shots.into_iter().step_by(15).collect();
     let popts = gpu_reflect::gpu::photons::PhotonOptions { photons: 400_000, ..Default::default() };
     let truth_dir = cap.path("truth");
-    let r = gpu_reflect::compare::compare(&gpu, &cap, &truth_dir, Some(list), &popts).expect("compare");
+    let r =
+        gpu_reflect::truth::compare::compare(&gpu, &cap, &truth_dir, Some(list), &popts).expect("compare");
     let all = r.params_all.expect("the capture has truth");
     assert_eq!(all.texels, estimate::load_scene(&cap).unwrap().atlas.covered());
     for e in [all.diffuse, all.specular, all.roughness] {

@@ -5,7 +5,7 @@
 mod common;
 
 use gpu_reflect::capture::Capture;
-use gpu_reflect::estimate::{self, EstimateOptions, LightChoice, Method};
+use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, Method};
 use std::path::Path;
 
 /// Resident set size of this process, bytes.

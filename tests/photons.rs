@@ -16,10 +16,12 @@ use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::trace_rays::RayTracer;
 use gpu_reflect::gpu::GpuContext;
-use gpu_reflect::layout::{DiscEntry, GatherResult, GridParams, Photon, PhotonLink, NONE, NOT_COUNTED};
-use gpu_reflect::maps::ParamMaps;
+use gpu_reflect::model::layout::{
+    DiscEntry, GatherResult, GridParams, Photon, PhotonLink, NONE, NOT_COUNTED,
+};
+use gpu_reflect::model::maps::ParamMaps;
 use gpu_reflect::scene::Scene;
-use gpu_reflect::synth;
+use gpu_reflect::truth::synth;
 
 struct Setup {
     gpu: GpuContext,
@@ -312,7 +314,7 @@ fn gpu_gather_matches_brute_force() {
 }
 
 /// Texel queries seen from a camera-like point, so the lobe term is exercised.
-fn viewed_queries(s: &Setup) -> Vec<gpu_reflect::layout::GatherQuery> {
+fn viewed_queries(s: &Setup) -> Vec<gpu_reflect::model::layout::GatherQuery> {
     let mut queries = s.scene.texel_queries();
     for q in &mut queries {
         q.wo = (Vec3::new(0.0, 0.1, 0.5) - Vec3::from(q.pos)).normalize().into();

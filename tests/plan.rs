@@ -6,12 +6,12 @@
 mod common;
 
 use gpu_reflect::capture::{Camera, Capture, Shot};
-use gpu_reflect::estimate;
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::trace_rays::RayTracer;
-use gpu_reflect::observe::Geometry;
-use gpu_reflect::plan::{self, Plan, PlanOptions};
-use gpu_reflect::synth::{self, SynthOptions};
+use gpu_reflect::inverse::estimate;
+use gpu_reflect::inverse::observe::Geometry;
+use gpu_reflect::inverse::plan::{self, Plan, PlanOptions};
+use gpu_reflect::truth::synth::{self, SynthOptions};
 use std::path::Path;
 
 fn plan_of(gpu: &gpu_reflect::gpu::GpuContext, dir: &Path) -> (Plan, gpu_reflect::scene::Scene) {
@@ -133,7 +133,7 @@ fn plan_says_how_many_lights_give_all_the_candidates_measure() {
 /// reports, before and after.
 #[test]
 fn lights_for_materials_add_the_views_a_small_paint_needs() {
-    use gpu_reflect::plan::materials::{for_materials, MATERIAL_VIEWS};
+    use gpu_reflect::inverse::plan::materials::{for_materials, MATERIAL_VIEWS};
     let gpu = common::gpu();
     let dir = plan_only("duck", "material-lights");
     let (plan, _) = plan_of(&gpu, &dir);

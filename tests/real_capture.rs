@@ -6,18 +6,18 @@
 mod common;
 
 use glam::Vec3;
-use gpu_reflect::camera::Frame;
 use gpu_reflect::capture::{Camera, Capture, Light, ShotList};
-use gpu_reflect::compare;
-use gpu_reflect::estimate::{self, EstimateOptions, LightChoice, Method};
+use gpu_reflect::forward::render::{Light as Mode, Renderer};
 use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
 use gpu_reflect::gpu::scene::SceneGpu;
-use gpu_reflect::layout::Photon;
-use gpu_reflect::maps::ParamMaps;
-use gpu_reflect::pathtrace::{self, PathOptions};
-use gpu_reflect::render::{Light as Mode, Renderer};
+use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, Method};
+use gpu_reflect::model::layout::Photon;
+use gpu_reflect::model::maps::ParamMaps;
+use gpu_reflect::scene::camera::Frame;
 use gpu_reflect::scene::Scene;
-use gpu_reflect::synth::{self, ImageKind, SynthOptions};
+use gpu_reflect::truth::compare;
+use gpu_reflect::truth::pathtrace::{self, PathOptions};
+use gpu_reflect::truth::synth::{self, ImageKind, SynthOptions};
 use std::path::{Path, PathBuf};
 
 fn tmp(name: &str) -> PathBuf {
@@ -68,6 +68,20 @@ fn the_real_capture_lookalike_runs_method_iii_and_relights_without_holes() {
     opts.photon.photons.photons = 100_000;
     // Method III's first photon pass used to fail here: a convex object stores no photon.
     let outcome = estimate::run(&gpu, &cap, &scene, &opts, |l| eprintln!("{l}")).expect("Method III runs");
+    // A convex ball sends no light back onto itself: Method III says so after its first pass and
+    // keeps Method II's maps instead of iterating on photon noise.
+    let stopped = outcome.report.stopped.clone();
+    assert!(
+        matches!(stopped, Some(gpu_reflect::inverse::methods::Stop::NoIndirect { share, .. }) if share == 0.0),
+        "{stopped:?}"
+    );
+    assert_eq!(outcome.report.residuals.len(), 1);
+    let (ours, method_ii) = (&outcome.final_estimate().maps, &outcome.radiosity.as_ref().unwrap().maps);
+    assert!(ours
+        .texels
+        .iter()
+        .zip(&method_ii.texels)
+        .all(|(a, b)| a.rho_d == b.rho_d && a.rho_s == b.rho_s && a.alpha == b.alpha));
     let est_dir = dir.join("estimate");
     estimate::write(&est_dir, &outcome).unwrap();
     let est = ParamMaps::load(&est_dir, 64, 64).unwrap();
@@ -247,7 +261,7 @@ fn lobe_of(cap: &Capture, lights: &[usize]) -> (f32, f32) {
     let est = estimate::run(&gpu, cap, &scene, &opts, |_| {}).unwrap();
     let e = est.final_estimate();
     let full: Vec<usize> =
-        (0..e.status.len()).filter(|&t| e.status[t] == gpu_reflect::methods::Status::Full).collect();
+        (0..e.status.len()).filter(|&t| e.status[t] == gpu_reflect::inverse::methods::Status::Full).collect();
     assert!(full.len() > 100, "{} fully estimated texels", full.len());
     (
         median(full.iter().map(|&t| e.maps.texels[t].rho_s).collect()),
@@ -322,8 +336,8 @@ fn clipped_highlights_are_left_out_of_the_fit() {
 #[test]
 fn an_observation_is_its_pixel_at_that_pixels_geometry() {
     use gpu_reflect::gpu::trace_rays::RayTracer;
-    use gpu_reflect::methods::model::{self, Indirect};
-    use gpu_reflect::observe::{Geometry, Observations};
+    use gpu_reflect::inverse::methods::model::{self, Indirect};
+    use gpu_reflect::inverse::observe::{Geometry, Observations};
     let gpu = common::gpu();
     let dir = tmp("ball-pixel-geometry");
     let sopts = SynthOptions {
@@ -357,7 +371,7 @@ fn an_observation_is_its_pixel_at_that_pixels_geometry() {
     for t in (0..obs.texels()).filter(|&t| inside(t)) {
         let Some(texel) = scene.atlas.texels[t] else { continue };
         let p = truth.texels[t];
-        let diffuse_only = gpu_reflect::layout::TexelParams { rho_s: 0.0, ..p };
+        let diffuse_only = gpu_reflect::model::layout::TexelParams { rho_s: 0.0, ..p };
         for o in obs.of(t) {
             let m = model::model(&p, texel.normal, o, &Indirect::default());
             let d = model::model(&diffuse_only, texel.normal, o, &Indirect::default());
@@ -379,4 +393,62 @@ fn an_observation_is_its_pixel_at_that_pixels_geometry() {
         "highlight observations: median relative error {hi}, 95th percentile {worst} ({} observations)",
         highlight.len()
     );
+}
+
+/// The look-alike whose truth is not the estimator's model (`synth plastic-ball`): a coated
+/// rough plastic (GGX under Fresnel, the base weighted by the coat's transmission), highlights
+/// clipped at a declared `saturation`, silhouette pixels that mix ball and background, and
+/// sensor noise. The capture is what it says; the estimate, validated on held-out lights, keeps
+/// no lobe that its own peak limit forbids, and relights the held-out shots (measured 8.2% at
+/// this size, against the per-pixel Ward fit's 6.5% and Lambert's 24% at 192² in the real rig,
+/// docs/real-photographs.md).
+#[test]
+fn the_plastic_lookalike_is_photograph_like_and_estimates_within_its_limits() {
+    let gpu = common::gpu();
+    let dir = tmp("plastic-ball");
+    let sopts = SynthOptions { size: 64, image: 128, spp: 2, seed: 5, ..Default::default() };
+    synth::write_capture("plastic-ball", &dir, &sopts, |_, _| {}).expect("synthesise the plastic ball");
+    let cap = Capture::load(&dir).expect("load it");
+    // Not the estimator's model: no truth in its terms, a note on what the maps under truth/ are.
+    assert!(cap.desc.truth.is_none(), "the coated ball declares Ward truth");
+    assert!(dir.join("truth/README.md").is_file());
+    // Clipped highlights, declared.
+    let level = cap.desc.saturation.expect("saturation declared").levels()[0];
+    let images: Vec<_> = (0..cap.desc.shots.len()).map(|i| cap.shot_image(i).unwrap()).collect();
+    let clipping = images.iter().filter(|i| i.clipped > 0).count();
+    assert!(2 * clipping >= images.len(), "only {clipping} of {} shots clip", images.len());
+    // Mixed pixels: lit pixels whose centre ray misses the ball.
+    let scene = estimate::load_scene(&cap).unwrap();
+    let frame = Frame::new(&cap.desc.cameras["tele"]);
+    let img = &images[27].image;
+    let mixed = (0..img.width * img.height)
+        .filter(|&i| {
+            let hit =
+                scene.bvh.trace_closest(frame.origin, frame.ray(i % img.width, i / img.width), f32::MAX);
+            hit.tri == gpu_reflect::model::layout::NONE && img.pixels[i as usize].iter().any(|v| *v > 0.0)
+        })
+        .count();
+    assert!(mixed > 50, "{mixed} silhouette pixels mix ball and background");
+    assert!(img.pixels.iter().flatten().all(|v| *v <= level), "a pixel above the sensor's level");
+
+    let opts = EstimateOptions { method: Method::Radiosity, holdout: Some(0.25), ..Default::default() };
+    let outcome = estimate::run(&gpu, &cap, &scene, &opts, |l| eprintln!("{l}")).expect("estimate");
+    let h = outcome.report.holdout.as_ref().expect("held-out scores");
+    eprintln!("held out {:?}: relit rel. RMSE {:.4} pooled", h.lights, h.pooled.rel_rmse);
+    assert!(h.pooled.rel_rmse.is_finite() && h.pooled.rel_rmse < 0.12, "relit {:.4}", h.pooled.rel_rmse);
+    // No texel keeps a lobe whose peak ρs/(4πα²) is over 3× its material's.
+    let e = outcome.final_estimate();
+    let peak = |rs: f32, a: f32| rs / (4.0 * std::f32::consts::PI * a * a);
+    for t in (0..e.own_lobe.len()).filter(|&t| e.own_lobe[t]) {
+        let Some(m) = e.material[t].map(|m| &e.materials[m]) else { continue };
+        let p = &e.maps.texels[t];
+        assert!(
+            peak(p.rho_s, p.alpha) <= 3.0 * peak(m.rho_s, m.alpha).max(1e-6),
+            "texel {t}: own lobe ({}, {}) against its material's ({}, {})",
+            p.rho_s,
+            p.alpha,
+            m.rho_s,
+            m.alpha
+        );
+    }
 }

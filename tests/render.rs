@@ -4,15 +4,15 @@
 mod common;
 
 use glam::Vec3;
-use gpu_reflect::camera::Frame;
 use gpu_reflect::capture::{Camera, Light as CaptureLight, Shot, ShotList};
 use gpu_reflect::cpu::common::ward;
+use gpu_reflect::forward::render::{Light, Renderer};
 use gpu_reflect::gpu::photons::PhotonOptions;
-use gpu_reflect::maps::ParamMaps;
-use gpu_reflect::pathtrace::{self, PathOptions};
-use gpu_reflect::render::{Light, Renderer};
+use gpu_reflect::model::maps::ParamMaps;
+use gpu_reflect::scene::camera::Frame;
 use gpu_reflect::scene::Scene;
-use gpu_reflect::synth;
+use gpu_reflect::truth::pathtrace::{self, PathOptions};
+use gpu_reflect::truth::synth;
 use std::collections::BTreeMap;
 
 fn shot_list(cam: Camera, light: CaptureLight) -> ShotList {
@@ -147,7 +147,7 @@ fn gpu_render_matches_the_independent_path_tracer_on_a_glossy_fold() {
 fn gpu_direct_shading_matches_the_cpu_reference() {
     use gpu_reflect::gpu::scene::SceneGpu;
     use gpu_reflect::gpu::shade::{shade_params, DirectShader};
-    use gpu_reflect::layout::GatherQuery;
+    use gpu_reflect::model::layout::GatherQuery;
     let gpu = common::gpu();
     let scene = Scene::new(synth::fold(0.2, 8, 32), 32, 32);
     let maps = ParamMaps::uniform(32, 32, [0.6, 0.5, 0.4], 0.3, 0.1);

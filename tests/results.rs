@@ -57,7 +57,7 @@ fn complete(dir: &Path) -> Result<(), String> {
     if report["complete"] != true {
         return Err("report not complete".into());
     }
-    for name in gpu_reflect::estimate::MAP_FILES {
+    for name in gpu_reflect::inverse::estimate::MAP_FILES {
         let bytes = std::fs::read(dir.join(name)).map_err(|e| format!("{name}: {e}"))?;
         let want = report["files"][name].as_str().ok_or(format!("report lists no checksum of {name}"))?;
         let got = format!("crc32:{:08x}", crc32fast::hash(&bytes));
@@ -74,7 +74,7 @@ fn old_or_new(out: &Path) -> Result<(), String> {
     if out.exists() {
         complete(out)
     } else {
-        complete(&gpu_reflect::fsutil::previous_of(out))
+        complete(&gpu_reflect::util::fsutil::previous_of(out))
             .map_err(|e| format!("no {}, and its previous: {e}", out.display()))
     }
 }
@@ -135,7 +135,7 @@ fn kill_9_at_20_moments_of_the_write_phase_leaves_the_old_or_the_new_result() {
     let last = run(&estimate_args(&out));
     assert!(last.status.success(), "{}", String::from_utf8_lossy(&last.stderr));
     complete(&out).unwrap();
-    assert!(!gpu_reflect::fsutil::previous_of(&out).exists());
+    assert!(!gpu_reflect::util::fsutil::previous_of(&out).exists());
 }
 
 /// A tmpfs mounted at `dir`, unmounted on drop.

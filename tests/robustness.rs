@@ -6,7 +6,7 @@ mod common;
 
 use gpu_reflect::capture::image_io::{self, GreyImage, RgbImage};
 use gpu_reflect::capture::mesh::Mesh;
-use gpu_reflect::synth;
+use gpu_reflect::truth::synth;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::sync::OnceLock;
@@ -400,7 +400,7 @@ fn a_killed_or_interrupted_estimate_keeps_the_earlier_result() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["complete"], true);
-    assert!(!gpu_reflect::fsutil::previous_of(&out).exists());
+    assert!(!gpu_reflect::util::fsutil::previous_of(&out).exists());
 }
 
 /// A second run into a folder that another run is writing refuses at once, naming its process.
@@ -442,7 +442,10 @@ fn a_lost_device_is_an_error_naming_the_adapter() {
     let tracer = gpu_reflect::gpu::trace_rays::RayTracer::new(&gpu).unwrap();
     gpu.device.destroy();
     let rays =
-        vec![gpu_reflect::layout::GpuRay { dir: [0.0, 0.0, -1.0], tmax: 1e9, ..Default::default() }; 8];
+        vec![
+            gpu_reflect::model::layout::GpuRay { dir: [0.0, 0.0, -1.0], tmax: 1e9, ..Default::default() };
+            8
+        ];
     let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| tracer.trace(&gpu, &scene_gpu, &rays)));
     let e = match r {
         Ok(Err(e)) => e.to_string(),

@@ -2,7 +2,7 @@
 //! same size and member offsets on both sides.
 
 use gpu_reflect::gpu::shaders;
-use gpu_reflect::layout::*;
+use gpu_reflect::model::layout::*;
 use std::mem::{offset_of, size_of};
 
 fn parse(name: &str, source: &str) -> naga::Module {

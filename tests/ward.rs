@@ -6,7 +6,7 @@
 
 use glam::Vec3;
 use gpu_reflect::cpu::common::pcg;
-use gpu_reflect::ward::{half_pdf, reflected_pdf, sample_half};
+use gpu_reflect::model::ward::{half_pdf, reflected_pdf, sample_half};
 use std::f64::consts::PI;
 
 const THETA_BINS: usize = 40;

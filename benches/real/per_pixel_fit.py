@@ -1,14 +1,18 @@
 #!/usr/bin/env python3
-"""The per-pixel baselines of docs/real-photographs.md on the DiLiGenT ball, independent of
-gpu-reflect's code: per pixel, with the true normals of the fitted sphere, ρd (RGB) by linear
-least squares under one Ward lobe shared by every pixel (grid-searched on the fitting lights), or
-ρd alone (Lambert); scored on the held-out lights of an estimate's report.json (`--holdout`) as
-the tool scores: √(Σ(render − photo)² / Σ photo²) over unclipped pixels inside the sphere.
+"""The per-pixel baselines of docs/real-photographs.md on the DiLiGenT ball and on its
+look-alike (`gpu-reflect synth plastic-ball --rig ../shared/real/diligent-ball`), independent of
+gpu-reflect's code: per pixel, with the true normals of the sphere, ρd (RGB) by linear least
+squares under one Ward lobe shared by every pixel (grid-searched, then refined), or ρd alone
+(Lambert); scored on the held-out lights of an estimate's report.json (`--holdout`) as the tool
+scores: √(Σ(render − photo)² / Σ photo²) over unclipped pixels inside the sphere. Fitted on the
+estimate's lights, on every fitting light, and on every light held out ones included: the last is
+Ward's floor on these photographs (the best one lobe with per-pixel ρd can do on them).
 
     pip install numpy OpenEXR
-    python3 benches/real/per_pixel_fit.py ../shared/real/diligent-ball ESTIMATE/report.json [RELIT_DIR]
+    python3 benches/real/per_pixel_fit.py CAPTURE ESTIMATE/report.json [RELIT_DIR]
 
-RELIT_DIR (from `gpu-reflect render ... --shots`) is scored over the same pixels too.
+The sphere (radius 5 cm at the origin, seen from +z) is placed in the image by the capture's
+camera. RELIT_DIR (from `gpu-reflect render ... --shots`) is scored over the same pixels too.
 """
 import json, os, sys
 import numpy as np
@@ -17,12 +21,15 @@ import OpenEXR
 root, report = sys.argv[1], json.load(open(sys.argv[2]))
 relit_dir = sys.argv[3] if len(sys.argv) > 3 else None
 cap = json.load(open(os.path.join(root, "capture.json")))
-prov = json.load(open(os.path.join(root, "provenance.json")))
 held = set(report["holdout"]["lights"])
 used = set(report["lights"])
-sphere = prov["sphere_fit_from_normal_gt_px"]
-cx, cy, r = sphere["cx"] - prov["crop"]["x0"], sphere["cy"] - prov["crop"]["y0"], sphere["r"]
-W = cap["cameras"]["cam0"]["width"]
+# The camera looks down −z from (ox, oy, dist) at the sphere's plane: the centre and radius of
+# the sphere in pixels (pixel i covers [i, i + 1)).
+(cam,) = cap["cameras"].values()
+W = cam["width"]
+ox, oy, dist = cam["origin"]
+f = 0.5 * cam["height"] / np.tan(np.radians(cam["fov_y_deg"]) / 2)
+cx, cy, r = 0.5 * W - ox * f / dist, 0.5 * cam["height"] + oy * f / dist, 0.05 * f / dist
 ys, xs = np.mgrid[0:W, 0:W] + 0.5
 nx, ny = (xs - cx) / r, -(ys - cy) / r
 inside = nx**2 + ny**2 < 1
@@ -79,17 +86,26 @@ def score(pairs):
     return np.sqrt(num / den)
 
 
+def best_lobe(fitting):
+    """The (ρs, α) of least fitting error: a log grid, then a finer one around its best."""
+    grid = [(rs, a) for rs in np.geomspace(0.004, 0.1, 11) for a in np.geomspace(0.015, 0.15, 11)]
+    _, rs, a = min((fit(fitting, rs, a)[1], rs, a) for rs, a in grid)
+    for step in (1.15, 1.04):
+        grid = [(rs * step**i, a * step**j) for i in (-2, -1, 0, 1, 2) for j in (-2, -1, 0, 1, 2)]
+        _, rs, a = min((fit(fitting, rs, a)[1], rs, a) for rs, a in grid)
+    return rs, a
+
+
 test = [sh for sh in shots if sh["s"]["light"] in held]
-for name, fitting in [("every fitting light", [sh for sh in shots if sh["s"]["light"] not in held]),
-                      ("the estimate's lights", [sh for sh in shots if sh["s"]["light"] in used])]:
-    best = min(((fit(fitting, rs, a)[1], rs, a) for a in (0.03, 0.035, 0.04, 0.045, 0.05)
-                for rs in (0.008, 0.01, 0.012, 0.014, 0.016)))
-    _, rs, a = best
+for name, fitting in [("the estimate's lights", [sh for sh in shots if sh["s"]["light"] in used]),
+                      ("every fitting light", [sh for sh in shots if sh["s"]["light"] not in held]),
+                      ("every light, held-out ones too (Ward's floor)", shots)]:
+    rs, a = best_lobe(fitting)
     rho_d, _ = fit(fitting, rs, a)
     ward = score([(sh, rho_d * sh["e"] / np.pi + lobe(sh, rs, a)) for sh in test])
     rho_l, _ = fit(fitting, 0.0, 0.04)
     lambert = score([(sh, rho_l * sh["e"] / np.pi) for sh in test])
-    print(f"{name} ({len(fitting)}): per-pixel rho_d + one Ward lobe ({rs}, {a}) {100 * ward:.2f}%, per-pixel Lambert {100 * lambert:.2f}%")
+    print(f"{name} ({len(fitting)}): per-pixel rho_d + one Ward lobe ({rs:.4f}, {a:.4f}) {100 * ward:.2f}%, per-pixel Lambert {100 * lambert:.2f}%")
 if relit_dir:
     pairs = [(sh, read(os.path.join(relit_dir, os.path.basename(sh["s"]["image"])))) for sh in test]
     print(f"the estimate's relit images over the same pixels: {100 * score(pairs):.2f}%")

@@ -304,7 +304,7 @@ fn write_exr_channels(path: &Path, width: u32, height: u32, channels: Vec<(&str,
         Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS },
         AnyChannels::sort(list),
     );
-    crate::fsutil::write_atomic_with(path, |tmp| {
+    crate::util::fsutil::write_atomic_with(path, |tmp| {
         Image::from_layer(layer)
             .write()
             .to_file(tmp)
@@ -334,7 +334,7 @@ pub fn write_srgb_png(path: &Path, img: &RgbImage, scale: f32) -> Result<()> {
 
 /// Writes a PNG atomically.
 pub fn write_png(path: &Path, img: image::DynamicImage) -> Result<()> {
-    crate::fsutil::write_atomic_with(path, |tmp| {
+    crate::util::fsutil::write_atomic_with(path, |tmp| {
         img.save_with_format(tmp, image::ImageFormat::Png)
             .map_err(|e| Error::invalid(path, format!("could not write PNG: {e}")))
     })

@@ -74,7 +74,7 @@ impl Mesh {
             "ply" => IndexedMesh::load(path)?.into_mesh(path),
             _ => Mesh::load_obj(path),
         }?;
-        let most = crate::bvh::MAX_TRIANGLES;
+        let most = crate::scene::bvh::MAX_TRIANGLES;
         if mesh.triangles.len() > most {
             let n = mesh.triangles.len();
             return Err(Error::invalid(
@@ -200,7 +200,7 @@ impl Mesh {
             let b = i * 3;
             let _ = writeln!(s, "f {0}/{0}/{0} {1}/{1}/{1} {2}/{2}/{2}", b + 1, b + 2, b + 3);
         }
-        crate::fsutil::write_atomic(path, s.as_bytes())
+        crate::util::fsutil::write_atomic(path, s.as_bytes())
     }
 
     /// Centre and radius of a sphere that bounds every vertex.
@@ -405,6 +405,6 @@ impl IndexedMesh {
             };
             let _ = writeln!(s, "f {} {} {}", corner(f[0]), corner(f[1]), corner(f[2]));
         }
-        crate::fsutil::write_atomic(path, s.as_bytes())
+        crate::util::fsutil::write_atomic(path, s.as_bytes())
     }
 }

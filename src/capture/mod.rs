@@ -1,7 +1,9 @@
 //! The data contract: capture sets as described in `docs/capture-format.md`.
 
 pub mod image_io;
+pub mod import;
 pub mod mesh;
+pub mod unwrap;
 
 use crate::error::{Error, Result};
 use glam::Vec3;
@@ -677,10 +679,10 @@ impl Capture {
     }
 
     /// The truth maps a synthetic capture carries (`None` for a real one).
-    pub fn truth_maps(&self) -> Result<Option<crate::maps::ParamMaps>> {
+    pub fn truth_maps(&self) -> Result<Option<crate::model::maps::ParamMaps>> {
         let Some(t) = &self.desc.truth else { return Ok(None) };
         let tex = self.desc.texture;
-        crate::maps::ParamMaps::load_files(
+        crate::model::maps::ParamMaps::load_files(
             &self.path(&t.diffuse),
             &self.path(&t.specular),
             &self.path(&t.roughness),
@@ -748,7 +750,7 @@ impl Capture {
         std::fs::create_dir_all(root).map_err(|e| Error::io(root, e))?;
         let path = root.join("capture.json");
         let text = serde_json::to_string_pretty(desc).expect("capture description serialises");
-        crate::fsutil::write_atomic(&path, text.as_bytes())
+        crate::util::fsutil::write_atomic(&path, text.as_bytes())
     }
 }
 

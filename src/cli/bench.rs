@@ -78,7 +78,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let workload = if args.kernels_only {
         None
     } else {
-        let opts = gpu_reflect::bench::WorkloadOptions {
+        let opts = gpu_reflect::studies::bench::WorkloadOptions {
             scene: args.scene,
             size: args.size,
             lights: args.lights,
@@ -95,7 +95,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             stop_window: args.stop_window,
             from_surface: args.paths_from == PathsFrom::Surface,
         };
-        let w = gpu_reflect::bench::workload(&gpu, &opts, |line| {
+        let w = gpu_reflect::studies::bench::workload(&gpu, &opts, |line| {
             if !json {
                 eprintln!("{line}")
             }
@@ -105,7 +105,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         }
         Some(w)
     };
-    let kernels = gpu_reflect::bench::kernels(&gpu, args.photons, args.rays)?;
+    let kernels = gpu_reflect::studies::bench::kernels(&gpu, args.photons, args.rays)?;
     if json {
         let all = serde_json::json!({ "workload": workload, "kernels": kernels });
         println!("{}", serde_json::to_string_pretty(&all)?);

@@ -5,9 +5,9 @@
 use super::{check_photons, CaptureArg};
 use anyhow::Result;
 use gpu_reflect::capture::{Capture, ShotList};
-use gpu_reflect::estimate;
 use gpu_reflect::gpu::photons::PhotonOptions;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
+use gpu_reflect::inverse::estimate;
 use std::path::PathBuf;
 
 /// Its flags.
@@ -41,11 +41,11 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let gpu = GpuContext::new(choice)?;
     estimate::check_texture_fits(&gpu, &cap)?;
     let popts = PhotonOptions { photons, target_count: gather, ..Default::default() };
-    let r = gpu_reflect::compare::compare(&gpu, &cap, &est, list, &popts)?;
+    let r = gpu_reflect::truth::compare::compare(&gpu, &cap, &est, list, &popts)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
-        let row = |name: &str, e: &gpu_reflect::compare::ParamErrors| {
+        let row = |name: &str, e: &gpu_reflect::truth::compare::ParamErrors| {
             println!(
                     "{:<14} {:>7} | ρd RMSE {:.4} MAE {:.4} med {:>5.1}% | ρs RMSE {:.4} med {:>5.1}% | α RMSE {:.4} med {:>5.1}%",
                     name, e.texels, e.diffuse.rmse, e.diffuse.mae, e.diffuse.median_rel * 100.0,

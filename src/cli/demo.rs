@@ -3,8 +3,8 @@
 //! estimate under held-out lights and compare (Table 1).
 
 use anyhow::Result;
-use gpu_reflect::fsutil::ResultDir;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
+use gpu_reflect::util::fsutil::ResultDir;
 use std::path::PathBuf;
 
 /// Its flags.
@@ -26,7 +26,11 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let Args { out, quick, json } = args;
     let result = ResultDir::begin(&out)?;
     let gpu = GpuContext::new(choice)?;
-    let r = gpu_reflect::demo::run(&gpu, result.path(), &gpu_reflect::demo::DemoOptions::new(quick))?;
+    let r = gpu_reflect::studies::demo::run(
+        &gpu,
+        result.path(),
+        &gpu_reflect::studies::demo::DemoOptions::new(quick),
+    )?;
     result.commit()?;
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);

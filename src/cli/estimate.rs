@@ -6,10 +6,10 @@ use super::{
 };
 use anyhow::Result;
 use gpu_reflect::capture::Capture;
-use gpu_reflect::estimate::{self, EstimateOptions, Method};
-use gpu_reflect::fsutil::ResultDir;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
-use gpu_reflect::methods::materials::SpecularFill;
+use gpu_reflect::inverse::estimate::{self, EstimateOptions, Method};
+use gpu_reflect::inverse::methods::materials::SpecularFill;
+use gpu_reflect::util::fsutil::ResultDir;
 use std::path::PathBuf;
 
 /// Its flags.
@@ -46,7 +46,7 @@ pub struct Args {
     /// Parts per photon map: kept between iterations and re-weighted to the new estimate;
     /// one part is re-traced per iteration (or, with --retrace-ess, only when re-weighting
     /// gets noisy). 1 (the default) without --retrace-ess re-traces every path every
-    /// iteration, which at equal time averages out more photon noise (README, Benchmarks).
+    /// iteration, which at equal time averages out more photon noise (docs/benchmarks.md).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub parts: u32,
     /// Keep the photon maps and re-trace a part only when its re-weighting's effective
@@ -141,7 +141,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     opts.fit.specular_fill = specular_fill;
     opts.material_lights = material_lights;
     opts.holdout = holdout;
-    let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::progress::line)?;
+    let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::util::progress::line)?;
     log::info!("writing the results");
     estimate::write(result.path(), &outcome)?;
     result.commit()?;
@@ -155,13 +155,12 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             r.residual_local * 100.0,
             r.residual_radiosity.map(|v| format!(", Method II {:.3}%", v * 100.0)).unwrap_or_default()
         );
-        if let Some(c) = r.chosen_iteration {
+        if let (Some(c), Some(stop)) = (r.chosen_iteration, &r.stopped) {
             println!(
-                "Method III: kept iteration {} of {} (residual {:.3}%); {}",
-                c + 1,
-                r.residuals.len(),
+                "Method III: {} (residual {:.3}%); {}",
+                stop.kept(c, r.residuals.len()),
                 r.residuals[c] * 100.0,
-                r.stopped.as_ref().map(|s| s.describe()).unwrap_or_default()
+                stop.describe()
             );
         }
         let s = &r.status;

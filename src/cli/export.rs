@@ -4,7 +4,7 @@
 use super::CaptureArg;
 use anyhow::Result;
 use gpu_reflect::capture::Capture;
-use gpu_reflect::fsutil::ResultDir;
+use gpu_reflect::util::fsutil::ResultDir;
 use std::path::PathBuf;
 
 /// Its flags.

@@ -45,8 +45,9 @@ pub struct Args {
 /// Runs it and prints its output.
 pub fn run(args: Args) -> Result<()> {
     let Args { from: From::Colmap { model, images, lights, mesh, out, texture, json } } = args;
-    let opts = gpu_reflect::import::ColmapImport { model, images, lights, mesh, out: out.clone(), texture };
-    let r = gpu_reflect::import::import_colmap(&opts)?;
+    let opts =
+        gpu_reflect::capture::import::ColmapImport { model, images, lights, mesh, out: out.clone(), texture };
+    let r = gpu_reflect::capture::import::import_colmap(&opts)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {

@@ -16,8 +16,8 @@ pub mod unwrap;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use gpu_reflect::estimate::LightChoice;
-use gpu_reflect::plan::PlanOptions;
+use gpu_reflect::inverse::estimate::LightChoice;
+use gpu_reflect::inverse::plan::PlanOptions;
 use std::path::PathBuf;
 
 #[derive(Parser)]

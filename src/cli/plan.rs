@@ -5,10 +5,10 @@
 use super::PlanLimits;
 use anyhow::Result;
 use gpu_reflect::capture::Capture;
-use gpu_reflect::estimate;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
-use gpu_reflect::observe::Geometry;
-use gpu_reflect::plan::PlanOptions;
+use gpu_reflect::inverse::estimate;
+use gpu_reflect::inverse::observe::Geometry;
+use gpu_reflect::inverse::plan::PlanOptions;
 use std::path::PathBuf;
 
 /// Its flags.
@@ -41,7 +41,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let candidates = estimate::shot_lights(&cap);
     let geo = Geometry::build(&gpu, &tracer, &scene, &scene_gpu, &cap, &candidates)?;
     let opts = PlanOptions { alpha, max_lights, min_gain, ..Default::default() };
-    let p = gpu_reflect::plan::plan(&scene, &cap, &geo, &candidates, &opts);
+    let p = gpu_reflect::inverse::plan::plan(&scene, &cap, &geo, &candidates, &opts);
     if json {
         println!("{}", serde_json::to_string_pretty(&p)?);
     } else {
@@ -50,7 +50,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         p.advice_lines().iter().for_each(|l| println!("{l}"));
     }
     if let Some(out) = out {
-        gpu_reflect::fsutil::write_atomic(&out, serde_json::to_string_pretty(&p)?.as_bytes())?;
+        gpu_reflect::util::fsutil::write_atomic(&out, serde_json::to_string_pretty(&p)?.as_bytes())?;
     }
     Ok(())
 }

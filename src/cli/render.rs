@@ -4,12 +4,12 @@
 use super::{check_photons, CaptureArg, PathsFrom};
 use anyhow::{Context, Result};
 use gpu_reflect::capture::{image_io, Capture, ShotList};
-use gpu_reflect::estimate;
-use gpu_reflect::fsutil::ResultDir;
+use gpu_reflect::forward::render::{Light, Renderer};
 use gpu_reflect::gpu::photons::PhotonOptions;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
-use gpu_reflect::maps::ParamMaps;
-use gpu_reflect::render::{Light, Renderer};
+use gpu_reflect::inverse::estimate;
+use gpu_reflect::model::maps::ParamMaps;
+use gpu_reflect::util::fsutil::ResultDir;
 use std::path::PathBuf;
 
 /// Its flags.
@@ -72,7 +72,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         &list,
         mode,
         &opts,
-        gpu_reflect::progress::counter("rendering shot"),
+        gpu_reflect::util::progress::counter("rendering shot"),
     )?;
     for (shot, img) in list.shots.iter().zip(&images) {
         let name = std::path::Path::new(&shot.image)

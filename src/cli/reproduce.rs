@@ -43,11 +43,11 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let gpu = GpuContext::new(choice)?;
     let names: Vec<String> = match scenes {
         Some(list) => list.split(',').map(|s| s.trim().to_string()).collect(),
-        None => gpu_reflect::synth::SCENES.iter().map(|s| s.to_string()).collect(),
+        None => gpu_reflect::truth::synth::SCENES.iter().map(|s| s.to_string()).collect(),
     };
     let mut reports = Vec::new();
     for name in names {
-        let mut opts = gpu_reflect::demo::DemoOptions::new(false);
+        let mut opts = gpu_reflect::studies::demo::DemoOptions::new(false);
         opts.scene = name.clone();
         opts.synth.size = size;
         opts.synth.image = image;
@@ -55,12 +55,12 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         opts.iterations = iterations;
         opts.photons = photons;
         opts.held_out_stride = 12;
-        gpu_reflect::progress::line(&format!("== {name}"));
-        let r = gpu_reflect::demo::run(&gpu, &out.join(&name), &opts)?;
+        gpu_reflect::util::progress::line(&format!("== {name}"));
+        let r = gpu_reflect::studies::demo::run(&gpu, &out.join(&name), &opts)?;
         reports.push((name, r));
     }
-    let md = gpu_reflect::demo::table_markdown(&reports);
-    gpu_reflect::fsutil::write_atomic(&out.join("table1.md"), md.as_bytes())?;
+    let md = gpu_reflect::studies::demo::table_markdown(&reports);
+    gpu_reflect::util::fsutil::write_atomic(&out.join("table1.md"), md.as_bytes())?;
     if json {
         let all: serde_json::Map<String, serde_json::Value> =
             reports.iter().map(|(n, r)| Ok((n.clone(), serde_json::to_value(r)?))).collect::<Result<_>>()?;

@@ -3,13 +3,13 @@
 
 use super::non_negative;
 use anyhow::Result;
-use gpu_reflect::fsutil::ResultDir;
+use gpu_reflect::util::fsutil::ResultDir;
 use std::path::PathBuf;
 
 /// Its flags.
 #[derive(clap::Args)]
 pub struct Args {
-    /// fold-diffuse, fold-glossy, corner, box (15 patches), duck, pig, or the real-capture look-alikes ball and ball-directional.
+    /// fold-diffuse, fold-glossy, corner, box (15 patches), duck, pig, or the real-capture look-alikes: ball and ball-directional (Ward), plastic-ball (a coated rough plastic, which the estimator's Ward model does not fit, with clipped highlights, mixed silhouette pixels and sensor noise).
     pub scene: String,
     /// Output folder. An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
     #[arg(long)]
@@ -35,18 +35,23 @@ pub struct Args {
     /// `capture.json` and not rendered. Default: every shot.
     #[arg(long, value_delimiter = ',')]
     pub lights: Option<Vec<usize>>,
+    /// Shoot the scene with the cameras and lights of this capture set instead of the scene's own
+    /// (e.g. `--rig ../shared/real/diligent-ball`: the object in a real capture's rig). Its
+    /// cameras keep their image size; `--image` is then not used.
+    #[arg(long, value_name = "CAPTURE")]
+    pub rig: Option<PathBuf>,
 }
 
 /// Runs it and prints its output.
 pub fn run(args: Args) -> Result<()> {
-    let Args { scene, out, size, image, spp, noise, png, lights } = args;
+    let Args { scene, out, size, image, spp, noise, png, lights, rig } = args;
     let images = match png {
-        None => gpu_reflect::synth::ImageKind::Exr,
-        Some(8) => gpu_reflect::synth::ImageKind::Png8,
-        Some(16) => gpu_reflect::synth::ImageKind::Png16,
+        None => gpu_reflect::truth::synth::ImageKind::Exr,
+        Some(8) => gpu_reflect::truth::synth::ImageKind::Png8,
+        Some(16) => gpu_reflect::truth::synth::ImageKind::Png16,
         Some(b) => anyhow::bail!("--png {b}: use 8 (sRGB) or 16 (linear)"),
     };
-    let opts = gpu_reflect::synth::SynthOptions {
+    let opts = gpu_reflect::truth::synth::SynthOptions {
         size,
         image,
         spp,
@@ -54,10 +59,16 @@ pub fn run(args: Args) -> Result<()> {
         seed: 1,
         images,
         lights,
+        rig,
         ..Default::default()
     };
     let result = ResultDir::begin(&out)?;
-    gpu_reflect::synth::write_capture(&scene, result.path(), &opts, gpu_reflect::progress::counter("shot"))?;
+    gpu_reflect::truth::synth::write_capture(
+        &scene,
+        result.path(),
+        &opts,
+        gpu_reflect::util::progress::counter("shot"),
+    )?;
     result.commit()?;
     println!("wrote capture set {}", out.display());
     Ok(())

@@ -26,8 +26,8 @@ pub struct Args {
 /// Runs it and prints its output.
 pub fn run(args: Args) -> Result<()> {
     let Args { mesh, out, size, padding, json } = args;
-    let opts = gpu_reflect::unwrap::UnwrapOptions { size, padding };
-    let r = gpu_reflect::unwrap::unwrap_file(&mesh, &out, &opts)?;
+    let opts = gpu_reflect::capture::unwrap::UnwrapOptions { size, padding };
+    let r = gpu_reflect::capture::unwrap::unwrap_file(&mesh, &out, &opts)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {

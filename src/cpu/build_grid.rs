@@ -1,7 +1,7 @@
 //! Mirror of `shaders/build_grid.wgsl`: the same buckets, starts and per-bucket key order.
 
 use super::common::pcg;
-use crate::layout::{GridParams, Photon};
+use crate::model::layout::{GridParams, Photon};
 use glam::{IVec3, Vec3};
 
 /// Cell of a point, as `cell_of` in the shaders.

@@ -1,6 +1,6 @@
 //! Mirror of `shaders/common.wgsl`: RNG, bases, normal packing and the isotropic Ward BRDF.
 
-use crate::layout::TexelParams;
+use crate::model::layout::TexelParams;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -18,7 +18,7 @@ pub fn rand(s: &mut u32) -> f32 {
 }
 
 /// The tangent frame, defined beside the lobe it serves.
-pub use crate::ward::basis;
+pub use crate::model::ward::basis;
 
 fn pack_snorm(v: f32) -> u32 {
     ((v.clamp(-1.0, 1.0) * 32767.0).round() as i32 as u32) & 0xffff
@@ -55,7 +55,7 @@ pub fn ward_lobe(n: Vec3, wi: Vec3, wo: Vec3, alpha: f32) -> f32 {
 
 /// The factor of the ρs = 1 lobe that depends on the directions only: (tan²θh, 1 / (4π
 /// √(cos θi cos θo))), or (0, 0) where the lobe vanishes — as `lobe_geometry` in common.wgsl
-/// writes it into disc entries ([`crate::ward::geometry`] keeps tan²θh there too).
+/// writes it into disc entries ([`crate::model::ward::geometry`] keeps tan²θh there too).
 pub fn lobe_geometry(n: Vec3, wi: Vec3, wo: Vec3) -> [f32; 2] {
     let (ci, co) = (n.dot(wi), n.dot(wo));
     if ci <= 0.0 || co <= 0.0 {
@@ -70,9 +70,9 @@ pub fn lobe_geometry(n: Vec3, wi: Vec3, wo: Vec3) -> [f32; 2] {
     [(1.0 - c2) / c2, 1.0 / (4.0 * PI * (ci * co).sqrt())]
 }
 
-/// The lobe from its geometric factor `g` (`lobe_geometry`) and α ([`crate::ward::lobe`]).
+/// The lobe from its geometric factor `g` (`lobe_geometry`) and α ([`crate::model::ward::lobe`]).
 pub fn lobe_at(g: [f32; 2], alpha: f32) -> f32 {
-    crate::ward::lobe(&crate::ward::LobeGeometry { tan2: g[0], k: g[1] }, alpha)
+    crate::model::ward::lobe(&crate::model::ward::LobeGeometry { tan2: g[0], k: g[1] }, alpha)
 }
 
 /// The full isotropic Ward BRDF per RGB channel.

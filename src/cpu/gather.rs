@@ -2,7 +2,7 @@
 //! the disc lists (which photons a query's disc holds) with the estimate summed from them.
 
 use super::common::{lobe_at, lobe_geometry, oct_decode, ward_lobe};
-use crate::layout::{DiscEntry, GatherQuery, GatherResult, Photon, TexelParams, NONE, NOT_COUNTED};
+use crate::model::layout::{DiscEntry, GatherQuery, GatherResult, Photon, TexelParams, NONE, NOT_COUNTED};
 use glam::Vec3;
 
 /// Whether photon `p` lies within `radius` of `q` (as `in_reach` in common.wgsl).

@@ -3,7 +3,7 @@
 //! the powers.
 
 use super::common::{oct_decode, ward_lobe};
-use crate::layout::{Photon, PhotonLink, TexelParams, LINK_SPECULAR, NONE};
+use crate::model::layout::{Photon, PhotonLink, TexelParams, LINK_SPECULAR, NONE};
 use glam::Vec3;
 use std::f32::consts::PI;
 

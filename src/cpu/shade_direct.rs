@@ -2,8 +2,8 @@
 
 use super::common::{light_at, ward};
 use super::trace_rays::texel_of;
-use crate::bvh::Bvh;
-use crate::layout::{GatherQuery, ShadeParams, TexelParams, NONE};
+use crate::model::layout::{GatherQuery, ShadeParams, TexelParams, NONE};
+use crate::scene::bvh::Bvh;
 use glam::Vec3;
 
 /// Direct radiance and gather query of every pixel.

@@ -1,7 +1,7 @@
 //! Mirror of `shaders/store.wgsl`: a chunk's photons and links placed from slot `base` in the
 //! order of its grid's `sorted`, each link's `prev` following its photon.
 
-use crate::layout::{Photon, PhotonLink, NONE};
+use crate::model::layout::{Photon, PhotonLink, NONE};
 
 /// The chunk (`photons`, `links`) in grid order, links made absolute from `base`.
 pub fn place(

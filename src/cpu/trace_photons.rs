@@ -3,9 +3,9 @@
 
 use super::common::{basis, oct_encode, pcg, rand};
 use super::trace_rays::{texel_of, Surface};
-use crate::bvh::Bvh;
 use crate::gpu::photons::{EMIT_DISC, EMIT_SURFACE};
-use crate::layout::{GpuHit, Photon, PhotonLink, PhotonParams, TexelParams, LINK_SPECULAR, NONE};
+use crate::model::layout::{GpuHit, Photon, PhotonLink, PhotonParams, TexelParams, LINK_SPECULAR, NONE};
+use crate::scene::bvh::Bvh;
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -164,7 +164,7 @@ pub fn trace_photons(
                 link.texel = texel;
                 link.g = PI / pd;
             } else if xi < pd + ps {
-                let h = crate::ward::sample_half(n, m.alpha, v1, v2);
+                let h = crate::model::ward::sample_half(n, m.alpha, v1, v2);
                 let ih = wi.dot(h);
                 if ih <= 0.0 {
                     break;

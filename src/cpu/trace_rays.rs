@@ -1,8 +1,8 @@
 //! Mirror of `shaders/bvh.wgsl` and `shaders/trace_rays.wgsl`: BVH traversal on the CPU, and a
 //! brute-force scan of all triangles that checks it.
 
-use crate::bvh::{child_box, leaf_triangles, Bvh};
-use crate::layout::{GpuHit, GpuRay, GpuTriangle, BVH_LEAF, NONE};
+use crate::model::layout::{GpuHit, GpuRay, GpuTriangle, BVH_LEAF, NONE};
+use crate::scene::bvh::{child_box, leaf_triangles, Bvh};
 use glam::{Vec2, Vec3};
 
 const MISS: f32 = 3.0e38;
@@ -12,7 +12,7 @@ const MISS: f32 = 3.0e38;
 pub const REGISTER_STACK: usize = 12;
 
 /// Entries of the array stack (`STACK_SIZE` in `common.wgsl`): the deepest a tree of
-/// [`crate::bvh::MAX_TRIANGLES`] gets.
+/// [`crate::scene::bvh::MAX_TRIANGLES`] gets.
 pub const STACK_SIZE: usize = 64;
 
 /// Möller–Trumbore, two-sided: `(t, u, v)` or `None`.

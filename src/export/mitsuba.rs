@@ -4,11 +4,11 @@
 //! `shots.json`, and the Ward BSDF of `docs/capture-format.md` as a Python plugin (`ward.py`)
 //! that `render.py`, the loader, registers before it loads the scene.
 
-use crate::camera::Frame;
 use crate::capture::{Capture, Emitter};
 use crate::error::{Error, Result};
-use crate::fsutil::write_atomic;
-use crate::html::escape;
+use crate::report::html::escape;
+use crate::scene::camera::Frame;
+use crate::util::fsutil::write_atomic;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::Path;
@@ -118,7 +118,7 @@ pub fn write(capture: &Capture, estimate_dir: &Path, dir: &Path) -> Result<Mitsu
     let scene = crate::scene::load_scene(capture)?;
     let tex = capture.desc.texture;
     // Read first: a bad or missing map fails before anything is written.
-    crate::maps::ParamMaps::load(estimate_dir, tex.width, tex.height)?;
+    crate::model::maps::ParamMaps::load(estimate_dir, tex.width, tex.height)?;
     std::fs::create_dir_all(dir.join("textures")).map_err(|e| Error::io(dir.join("textures"), e))?;
     std::fs::create_dir_all(dir.join("lights")).map_err(|e| Error::io(dir.join("lights"), e))?;
     for map in ["diffuse.exr", "specular.exr", "roughness.exr"] {

@@ -16,7 +16,7 @@
 
 use crate::capture::Capture;
 use crate::error::{Error, Result};
-use crate::maps::ParamMaps;
+use crate::model::maps::ParamMaps;
 use crate::scene::Scene;
 use serde::Serialize;
 use serde_json::json;
@@ -296,6 +296,6 @@ pub fn export(capture: &Capture, estimate_dir: &Path, out: &Path) -> Result<Expo
     let maps = ParamMaps::load(estimate_dir, tex.width, tex.height)?;
     let name = capture.root.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or("object".into());
     let (bytes, report) = glb(&scene, &maps, &name)?;
-    crate::fsutil::write_atomic(out, &bytes)?;
+    crate::util::fsutil::write_atomic(out, &bytes)?;
     Ok(report)
 }

@@ -5,7 +5,7 @@ use super::context::{Kernel, Slot};
 use super::photons::{PhotonChunk, PhotonMap};
 use super::{shaders, GpuContext};
 use crate::error::{Error, Result};
-use crate::layout::{DiscEntry, GatherParams, GatherResult};
+use crate::model::layout::{DiscEntry, GatherParams, GatherResult};
 
 /// Least cosine between a photon's surface normal and the query's for the photon to count.
 pub const COS_NORMAL: f32 = 0.5;
@@ -224,7 +224,7 @@ impl Gatherer {
     /// their index in their chunk, or, with `store_base`, by their slot in a store that holds
     /// the map's chunks one after another from that slot, each in its grid's order
     /// ([`PhotonStore`](super::store::PhotonStore)). A list holds every photon within the
-    /// radius; those the facing tests reject are marked [`NOT_COUNTED`](crate::layout::NOT_COUNTED)
+    /// radius; those the facing tests reject are marked [`NOT_COUNTED`](crate::model::layout::NOT_COUNTED)
     /// (on lavapipe a walk that tests the distance alone, then a pass over the recorded photons,
     /// costs half the walk that tests everything: `gather.wgsl`).
     pub fn build_lists(

@@ -3,7 +3,7 @@
 use super::context::{Kernel, Slot};
 use super::{shaders, GpuContext};
 use crate::error::Result;
-use crate::layout::GridParams;
+use crate::model::layout::GridParams;
 
 /// Buckets handled by one scan workgroup.
 pub const SCAN_BLOCK: u32 = 1024;

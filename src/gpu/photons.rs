@@ -11,7 +11,7 @@ use super::scene::SceneGpu;
 use super::{shaders, GpuContext};
 use crate::capture::Emitter;
 use crate::error::{Error, Result};
-use crate::layout::{Photon, PhotonLink, PhotonParams, ReweightParams};
+use crate::model::layout::{Photon, PhotonLink, PhotonParams, ReweightParams};
 use crate::scene::Scene;
 use glam::Vec3;
 use std::collections::VecDeque;

@@ -3,10 +3,10 @@
 use super::context::{Kernel, Slot};
 use super::scene::SceneGpu;
 use super::{shaders, GpuContext};
-use crate::camera::Frame;
 use crate::capture::Emitter;
 use crate::error::Result;
-use crate::layout::{GatherQuery, ShadeParams};
+use crate::model::layout::{GatherQuery, ShadeParams};
+use crate::scene::camera::Frame;
 use crate::scene::Scene;
 
 /// The direct-shading kernel.

@@ -13,7 +13,7 @@ use super::photons::{
 };
 use super::{shaders, GpuContext};
 use crate::error::{Error, Result};
-use crate::layout::{Photon, PhotonLink, PlaceParams};
+use crate::model::layout::{Photon, PhotonLink, PlaceParams};
 use std::mem::size_of;
 
 /// The kernels of `store.wgsl`: a chunk's photons ranked by their grid order, then placed.

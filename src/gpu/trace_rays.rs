@@ -4,7 +4,7 @@ use super::context::{Kernel, Slot};
 use super::scene::SceneGpu;
 use super::{shaders, GpuContext};
 use crate::error::Result;
-use crate::layout::{GpuHit, GpuRay, TraceParams};
+use crate::model::layout::{GpuHit, GpuRay, TraceParams};
 
 /// The ray-batch kernel.
 pub struct RayTracer {

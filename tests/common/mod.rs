@@ -52,8 +52,8 @@ pub fn dump(
 
 /// The small valid capture several tests share: five shots of the glossy fold at 16² texels,
 /// 24² images, 4 paths per pixel.
-pub fn small_fold_options() -> gpu_reflect::synth::SynthOptions {
-    gpu_reflect::synth::SynthOptions {
+pub fn small_fold_options() -> gpu_reflect::truth::synth::SynthOptions {
+    gpu_reflect::truth::synth::SynthOptions {
         size: 16,
         image: 24,
         spp: 4,
@@ -64,5 +64,5 @@ pub fn small_fold_options() -> gpu_reflect::synth::SynthOptions {
 
 /// Writes the [`small_fold_options`] capture into `dir`.
 pub fn write_small_fold(dir: &std::path::Path) {
-    gpu_reflect::synth::write_capture("fold-glossy", dir, &small_fold_options(), |_, _| {}).unwrap();
+    gpu_reflect::truth::synth::write_capture("fold-glossy", dir, &small_fold_options(), |_, _| {}).unwrap();
 }

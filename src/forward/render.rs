@@ -1,0 +1,226 @@
+//! Forward rendering of shots: exact direct light plus the photon-map estimate of the indirect
+//! light (boundary-corrected, `coverage.rs`), per camera pixel (GPU); the host adds the two.
+
+use crate::capture::image_io::RgbImage;
+use crate::capture::{Emitter, ShotList};
+use crate::error::Result;
+use crate::gpu::emit::EmissionTable;
+use crate::gpu::gather::Gatherer;
+use crate::gpu::photons::{PhotonMap, PhotonOptions, PhotonTracer};
+use crate::gpu::scene::SceneGpu;
+use crate::gpu::shade::DirectShader;
+use crate::gpu::trace_rays::RayTracer;
+use crate::gpu::GpuContext;
+use crate::inverse::coverage::disc_coverage;
+use crate::model::layout::{GatherQuery, GatherResult, NONE};
+use crate::model::maps::ParamMaps;
+use crate::scene::camera::Frame;
+use crate::scene::Scene;
+use glam::Vec3;
+use std::f32::consts::PI;
+
+/// The compiled stages of the forward renderer.
+pub struct Renderer {
+    shader: DirectShader,
+    /// Photon tracer (shared with the inverse methods).
+    pub tracer: PhotonTracer,
+    /// Gather kernel.
+    pub gatherer: Gatherer,
+    /// Ray batches (disc coverage of the gathers, the texels' shadow rays of paths from the
+    /// surface).
+    rays: RayTracer,
+    /// Start photon paths on the surface where the light falls (`gpu::emit`) instead of at
+    /// the lamp.
+    pub from_surface: bool,
+}
+
+/// What to include in a rendered image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Light {
+    /// Direct light only.
+    Direct,
+    /// Direct plus photon-mapped indirect.
+    Global,
+}
+
+/// Adds the direct radiance and the indirect estimate `ρd/π·E + ρs·S` per pixel.
+pub fn compose(
+    direct: &[[f32; 4]],
+    queries: &[GatherQuery],
+    gathered: Option<&[GatherResult]>,
+    maps: &ParamMaps,
+) -> Vec<[f32; 3]> {
+    (0..direct.len())
+        .map(|i| {
+            let mut l = Vec3::new(direct[i][0], direct[i][1], direct[i][2]);
+            if let (Some(g), true) = (gathered, queries[i].texel != NONE) {
+                let p = &maps.texels[queries[i].texel as usize];
+                let e = Vec3::new(g[i].irradiance[0], g[i].irradiance[1], g[i].irradiance[2]);
+                let s = Vec3::new(g[i].specular[0], g[i].specular[1], g[i].specular[2]);
+                l += Vec3::from(p.rho_d) / PI * e + p.rho_s * s;
+            }
+            l.into()
+        })
+        .collect()
+}
+
+impl Renderer {
+    /// Compiles the stages.
+    pub fn new(gpu: &GpuContext) -> Result<Renderer> {
+        Ok(Renderer {
+            shader: DirectShader::new(gpu)?,
+            tracer: PhotonTracer::new(gpu)?,
+            gatherer: Gatherer::new(gpu)?,
+            rays: RayTracer::new(gpu)?,
+            from_surface: true,
+        })
+    }
+
+    /// Renders one view under one light, with the indirect light from `map` when given (its
+    /// photon powers must be those of `params`). `cover` holds the view's disc coverage once it
+    /// is known: it depends on the view and the map's radius only, not on the parameters, so
+    /// several estimates rendered from one map share it.
+    #[expect(clippy::too_many_arguments, reason = "a view, a light, the scene and its maps")]
+    pub fn render_view(
+        &self,
+        gpu: &GpuContext,
+        scene: &Scene,
+        scene_gpu: &SceneGpu,
+        maps: &ParamMaps,
+        params: &wgpu::Buffer,
+        frame: &Frame,
+        light: &Emitter,
+        map: Option<&PhotonMap>,
+        cover: &mut Option<Vec<f32>>,
+    ) -> Result<RgbImage> {
+        let mut enc = gpu.encoder();
+        let view = self.shader.record(gpu, &mut enc, scene, scene_gpu, params, frame, light)?;
+        let results = gpu.storage_zeroed("gather results", view.count as u64 * 32)?;
+        if let Some(map) = map {
+            self.gatherer.record(gpu, &mut enc, &[(map, None)], &view.queries, view.count, params, &results);
+        }
+        gpu.submit_wait(enc)?;
+        let direct: Vec<[f32; 4]> = gpu.read(&view.direct, view.count as usize)?;
+        let queries: Vec<GatherQuery> = gpu.read(&view.queries, view.count as usize)?;
+        let gathered: Option<Vec<GatherResult>> = match map {
+            Some(map) => {
+                let mut g: Vec<GatherResult> = gpu.read(&results, view.count as usize)?;
+                // Boundary correction, as the estimator applies it (coverage.rs).
+                if cover.is_none() {
+                    *cover = Some(disc_coverage(gpu, &self.rays, scene, scene_gpu, &queries, map.radius)?);
+                }
+                for (r, f) in g.iter_mut().zip(cover.iter().flatten()) {
+                    r.irradiance = r.irradiance.map(|v| v / f);
+                    r.specular = r.specular.map(|v| v / f);
+                }
+                Some(g)
+            }
+            None => None,
+        };
+        let pixels = compose(&direct, &queries, gathered.as_deref(), maps);
+        Ok(RgbImage { width: frame.width, height: frame.height, pixels })
+    }
+
+    /// Renders every shot of `shots`; photon maps are traced once per light.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "scene, maps, shots, mode, options and a progress callback"
+    )]
+    pub fn render_shots(
+        &self,
+        gpu: &GpuContext,
+        scene: &Scene,
+        maps: &ParamMaps,
+        shots: &ShotList,
+        mode: Light,
+        opts: &PhotonOptions,
+        progress: impl FnMut(usize, usize),
+    ) -> Result<Vec<RgbImage>> {
+        let mut each = self.render_shots_each(gpu, scene, &[maps], shots, mode, opts, progress)?;
+        Ok(each.remove(0))
+    }
+
+    /// Renders every shot of `shots` under each of several parameter maps (e.g. the estimates
+    /// of Methods I, II and III): per light, one photon map is traced with the last maps'
+    /// parameters and re-weighted to each of the others (the same paths, their powers
+    /// recomputed: common random numbers, so the images differ by the parameters, not by photon
+    /// noise), and each view's disc coverage is found once. The last maps' images are those
+    /// `render_shots` gives for them alone. `progress` counts shots × maps.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "scene, maps, shots, mode, options and a progress callback"
+    )]
+    pub fn render_shots_each(
+        &self,
+        gpu: &GpuContext,
+        scene: &Scene,
+        maps: &[&ParamMaps],
+        shots: &ShotList,
+        mode: Light,
+        opts: &PhotonOptions,
+        mut progress: impl FnMut(usize, usize),
+    ) -> Result<Vec<Vec<RgbImage>>> {
+        let scene_gpu = SceneGpu::new(gpu, scene)?;
+        let params: Vec<wgpu::Buffer> =
+            maps.iter().map(|m| gpu.storage("texel params", &m.texels)).collect::<Result<_>>()?;
+        let traced = maps.len() - 1;
+        let mut images: Vec<Vec<Option<RgbImage>>> = vec![vec![None; shots.shots.len()]; maps.len()];
+        let mut lights: Vec<usize> = shots.shots.iter().map(|s| s.light).collect();
+        lights.sort_unstable();
+        lights.dedup();
+        let (mut done, total) = (0, shots.shots.len() * maps.len());
+        for li in lights {
+            let light = shots.lights[li].emitter();
+            let map = match mode {
+                Light::Global => {
+                    let emission = match self.from_surface {
+                        true => EmissionTable::traced(gpu, &self.rays, scene, &scene_gpu, &light)?,
+                        false => None,
+                    };
+                    let source = (&light, emission.as_ref());
+                    Some(self.tracer.trace_paths(
+                        gpu,
+                        scene,
+                        &scene_gpu,
+                        &params[traced],
+                        source,
+                        opts,
+                        0..opts.photons,
+                    )?)
+                }
+                Light::Direct => None,
+            };
+            let here: Vec<usize> = (0..shots.shots.len()).filter(|&i| shots.shots[i].light == li).collect();
+            let mut covers: Vec<Option<Vec<f32>>> = vec![None; here.len()];
+            // The traced parameters first, then each other's re-weighting.
+            for k in std::iter::once(traced).chain(0..traced) {
+                if let (Some(map), true) = (&map, k != traced) {
+                    let mut enc = gpu.encoder();
+                    self.tracer.record_reweight(gpu, &mut enc, map, &params[k]);
+                    gpu.submit_wait(enc)?;
+                }
+                for (&i, cover) in here.iter().zip(&mut covers) {
+                    crate::util::cancel::check()?;
+                    let frame = Frame::new(&shots.cameras[&shots.shots[i].camera]);
+                    images[k][i] = Some(self.render_view(
+                        gpu,
+                        scene,
+                        &scene_gpu,
+                        maps[k],
+                        &params[k],
+                        &frame,
+                        &light,
+                        map.as_ref(),
+                        cover,
+                    )?);
+                    done += 1;
+                    progress(done, total);
+                }
+            }
+        }
+        Ok(images
+            .into_iter()
+            .map(|per| per.into_iter().map(|i| i.expect("every shot rendered")).collect())
+            .collect())
+    }
+}

@@ -1,0 +1,759 @@
+//! `gpu-reflect estimate`: capture → geometry (GPU) → light plan → observations → Method I →
+//! Method II → Method III → maps, status, plots and `report.json`.
+
+use crate::capture::image_io;
+use crate::capture::Capture;
+use crate::error::{Error, Result};
+use crate::gpu::gather::Gatherer;
+use crate::gpu::photons::{PhotonOptions, PhotonTracer};
+use crate::gpu::scene::SceneGpu;
+use crate::gpu::store::StorePlacer;
+use crate::gpu::trace_rays::RayTracer;
+use crate::gpu::GpuContext;
+use crate::inverse::methods::indirect::photon::PhotonMethodOptions;
+use crate::inverse::methods::indirect::radiosity::{Links, RadiosityOptions};
+use crate::inverse::methods::materials::{Material, SpecularFill};
+use crate::inverse::methods::{self, Estimate, FitOptions, IterationStats, Status};
+use crate::inverse::observe::{Geometry, Observations};
+use crate::inverse::photon::PhotonStages;
+use crate::inverse::plan::{self, Plan, PlanOptions};
+use crate::model::layout::TexelParams;
+use crate::report::html;
+use crate::report::plot::{self, Marker, Plot, Reference, Series, COLORS};
+use crate::scene::Scene;
+use crate::truth::compare::{self, HeldOutImages, Holdout};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::Path;
+use std::time::Instant;
+
+/// The inverse method whose result is written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Method I: inverse local rendering.
+    Local,
+    /// Method II: inverse radiosity.
+    Radiosity,
+    /// Method III: inverse photon mapping.
+    Photon,
+}
+
+/// Which lights' shots to estimate from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum LightChoice {
+    /// The planner's choice among the lights that have shots.
+    Plan,
+    /// Every light that has a shot.
+    All,
+    /// These light indices.
+    List(Vec<usize>),
+}
+
+/// Everything `estimate` can be told.
+#[derive(Clone, Debug)]
+pub struct EstimateOptions {
+    /// Method whose result is final.
+    pub method: Method,
+    /// Lights used.
+    pub lights: LightChoice,
+    /// Planner settings.
+    pub plan: PlanOptions,
+    /// Fitting settings.
+    pub fit: FitOptions,
+    /// Method II settings.
+    pub radiosity: RadiosityOptions,
+    /// Method III settings.
+    pub photon: PhotonMethodOptions,
+    /// With planned lights: most lights added for the materials the plan leaves short of
+    /// near-mirror views (`plan::materials`); 0 adds none.
+    pub material_lights: usize,
+    /// `--holdout`: the share of the lights kept out of every fit and relit with the final maps
+    /// to score them ([`crate::truth::compare::holdout_lights`]); `None` fits every light.
+    pub holdout: Option<f32>,
+}
+
+impl Default for EstimateOptions {
+    fn default() -> Self {
+        EstimateOptions {
+            method: Method::Photon,
+            lights: LightChoice::Plan,
+            plan: PlanOptions::default(),
+            fit: FitOptions::default(),
+            radiosity: RadiosityOptions::default(),
+            photon: PhotonMethodOptions::default(),
+            material_lights: MATERIAL_LIGHTS,
+            holdout: None,
+        }
+    }
+}
+
+/// Most lights `estimate` adds for the materials by default.
+pub const MATERIAL_LIGHTS: usize = 8;
+
+/// Texels per status.
+#[derive(Clone, Debug, Serialize)]
+pub struct StatusCounts {
+    /// No triangle.
+    pub uncovered: usize,
+    /// No diffuse-only observation.
+    pub unobserved: usize,
+    /// Specular interpolated.
+    pub diffuse_only: usize,
+    /// Everything measured.
+    pub full: usize,
+}
+
+/// `report.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    /// Always `gpu-reflect/estimate-report@1`.
+    pub format: &'static str,
+    /// Written last: a report exists only for a finished run.
+    pub complete: bool,
+    /// Method of the written maps.
+    pub method: Method,
+    /// Adapter.
+    pub adapter: String,
+    /// Light indices used.
+    pub lights: Vec<usize>,
+    /// The plan (when lights were planned).
+    pub plan: Option<Plan>,
+    /// Observations used.
+    pub observations: usize,
+    /// Pixels masked for NaN, infinite or negative values.
+    pub bad_pixels: usize,
+    /// Relative residual of Method I and Method II.
+    pub residual_local: f64,
+    /// Relative residual of Method II.
+    pub residual_radiosity: Option<f64>,
+    /// Method III: relative residual per iteration (Fig. 9).
+    pub residuals: Vec<f64>,
+    /// Method III: the iteration kept (least residual).
+    pub chosen_iteration: Option<usize>,
+    /// Method III: why its loop ended (converged, or the iteration limit).
+    pub stopped: Option<methods::Stop>,
+    /// Method III: per-iteration details.
+    pub iterations: Vec<IterationStats>,
+    /// Seconds per stage.
+    pub timings: BTreeMap<String, f64>,
+    /// Texels per status.
+    pub status: StatusCounts,
+    /// Simplex objective evaluations.
+    pub simplex_evals: u64,
+    /// How texels without a specular measurement of their own got ρs and α.
+    pub specular_fill: SpecularFill,
+    /// The materials (clusters of like ρd) and their pooled lobes, for `specular_fill` materials.
+    pub materials: Vec<Material>,
+    /// With `--holdout`: the held-out lights and how the final maps relight their shots.
+    pub holdout: Option<Holdout>,
+}
+
+/// All methods' results of one run.
+pub struct Outcome {
+    /// Method I.
+    pub local: Estimate,
+    /// Method II (when run).
+    pub radiosity: Option<Estimate>,
+    /// Method III (when run).
+    pub photon: Option<Estimate>,
+    /// The report.
+    pub report: Report,
+    /// With `--holdout`: each held-out shot's pictures.
+    pub holdout_images: Vec<HeldOutImages>,
+}
+
+impl Outcome {
+    /// The estimate of the requested method.
+    pub fn final_estimate(&self) -> &Estimate {
+        self.photon.as_ref().or(self.radiosity.as_ref()).unwrap_or(&self.local)
+    }
+}
+
+pub use crate::scene::load_scene;
+
+/// Refuses, before anything is allocated, a capture whose texel maps cannot be bound on `gpu`
+/// (one `TexelParams` per texel in one storage binding).
+pub fn check_texture_fits(gpu: &GpuContext, capture: &Capture) -> Result<()> {
+    let tex = capture.desc.texture;
+    let bytes = tex.width as u64 * tex.height as u64 * std::mem::size_of::<TexelParams>() as u64;
+    let max = gpu.max_binding();
+    if bytes > max {
+        let side = ((max / std::mem::size_of::<TexelParams>() as u64) as f64).sqrt() as u64;
+        return Err(Error::invalid(
+            capture.root.join("capture.json"),
+            format!(
+                "texture {}×{} needs {:.0} MiB of texel parameters in one GPU binding, but adapter \"{}\" binds at most {:.0} MiB: use at most about {side}×{side} texels",
+                tex.width,
+                tex.height,
+                bytes as f64 / 1048576.0,
+                gpu.info.name,
+                max as f64 / 1048576.0
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Lights that have at least one shot, ascending.
+pub fn shot_lights(capture: &Capture) -> Vec<usize> {
+    let mut l: Vec<usize> = capture.desc.shots.iter().map(|s| s.light).collect();
+    l.sort_unstable();
+    l.dedup();
+    l
+}
+
+/// Sorted indices as ranges: "0–3, 7, 9–12".
+pub fn index_ranges(sorted: &[usize]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut k = 0;
+    while k < sorted.len() {
+        let start = k;
+        while k + 1 < sorted.len() && sorted[k + 1] == sorted[k] + 1 {
+            k += 1;
+        }
+        parts.push(if k > start {
+            format!("{}–{}", sorted[start], sorted[k])
+        } else {
+            sorted[k].to_string()
+        });
+        k += 1;
+    }
+    parts.join(", ")
+}
+
+/// Runs the pipeline up to `opts.method`; `progress` gets one line per stage.
+pub fn run(
+    gpu: &GpuContext,
+    capture: &Capture,
+    scene: &Scene,
+    opts: &EstimateOptions,
+    mut progress: impl FnMut(&str),
+) -> Result<Outcome> {
+    let mut timings = BTreeMap::new();
+    let mut clock = Instant::now();
+    let mut lap = |name: &str, timings: &mut BTreeMap<String, f64>| -> Result<()> {
+        timings.insert(name.to_string(), clock.elapsed().as_secs_f64());
+        clock = Instant::now();
+        crate::util::cancel::check()
+    };
+    let json = capture.root.join("capture.json");
+    let mut candidates = shot_lights(capture);
+    if candidates.is_empty() {
+        return Err(Error::invalid(&json, "the capture has no shots"));
+    }
+    if scene.atlas.covered() == 0 {
+        return Err(Error::invalid(
+            capture.path(&capture.desc.mesh),
+            "no triangle covers any texel of the atlas",
+        ));
+    }
+    let tracer = RayTracer::new(gpu)?;
+    let scene_gpu = SceneGpu::new(gpu, scene)?;
+    let traced: Vec<usize> = match &opts.lights {
+        LightChoice::List(l) => {
+            for &i in l {
+                if !candidates.contains(&i) {
+                    return Err(Error::Argument(format!(
+                        "--lights: light {i} has no shot in {} (lights with shots: {})",
+                        json.display(),
+                        index_ranges(&candidates)
+                    )));
+                }
+            }
+            l.clone()
+        }
+        _ => candidates.clone(),
+    };
+    // Held-out lights leave every list the fit draws from: the planner's candidates and the
+    // traced lights.
+    let held = match opts.holdout {
+        Some(share) => {
+            let held = compare::holdout_lights(&capture.desc.lights, &traced, share, scene.center);
+            if held.is_empty() {
+                return Err(Error::Argument(format!(
+                    "--holdout: {} light(s) to estimate from leave none to hold out",
+                    traced.len()
+                )));
+            }
+            progress(&format!(
+                "holding out {} of {} lights for validation: {}",
+                held.len(),
+                traced.len(),
+                index_ranges(&held)
+            ));
+            held
+        }
+        None => Vec::new(),
+    };
+    let traced: Vec<usize> = traced.into_iter().filter(|l| !held.contains(l)).collect();
+    candidates.retain(|l| !held.contains(l));
+    progress(&format!(
+        "tracing visibility of {} texels for {} cameras and {} lights",
+        scene.atlas.covered(),
+        capture.desc.cameras.len(),
+        traced.len()
+    ));
+    let geo = Geometry::build(gpu, &tracer, scene, &scene_gpu, capture, &traced)?;
+    if geo.cameras.iter().all(|c| !c.visible.iter().any(|v| *v)) {
+        return Err(Error::invalid(&json, "no camera sees any texel of the object"));
+    }
+    lap("visibility", &mut timings)?;
+    let (mut lights, mut plan) = match &opts.lights {
+        LightChoice::Plan => {
+            let p = plan::plan(scene, capture, &geo, &candidates, &opts.plan);
+            progress(&p.summary());
+            if let Some(head) = p.advice_lines().first() {
+                progress(&format!(
+                    "{head}; the regions, and stations that would measure them, are listed at the end"
+                ));
+            }
+            (p.lights.clone(), Some(p))
+        }
+        LightChoice::All => (candidates.clone(), None),
+        LightChoice::List(_) => (traced.clone(), None),
+    };
+    lap("plan", &mut timings)?;
+    progress(&format!("reading the shots of lights {lights:?}"));
+    let mut obs = Observations::build(scene, capture, &geo, &lights)?;
+    lap("observations", &mut timings)?;
+    progress(&format!("{} observations; Method I (inverse local rendering)", obs.obs.len()));
+    let mut local = methods::local(scene, &obs, &opts.fit)?;
+    lap("method_local", &mut timings)?;
+    // The texel plan leaves a small paint few highlights; lights for the materials that
+    // Method I's ρd shows (plan::materials), then Method I again with them.
+    let for_materials = opts.material_lights > 0 && opts.fit.specular_fill == SpecularFill::Materials;
+    if let Some(p) = plan.as_mut().filter(|_| for_materials) {
+        let rho_d: Vec<Option<[f32; 3]>> = local
+            .estimate
+            .status
+            .iter()
+            .zip(&local.estimate.maps.texels)
+            .map(|(s, t)| matches!(s, Status::DiffuseOnly | Status::Full).then_some(t.rho_d))
+            .collect();
+        p.for_materials = plan::materials::for_materials(p, &rho_d, opts.material_lights);
+        if let Some(line) = p.for_materials.summary() {
+            progress(&line);
+        }
+        if !p.for_materials.lights.is_empty() {
+            lights.extend(&p.for_materials.lights);
+            obs = Observations::build(scene, capture, &geo, &lights)?;
+            progress(&format!("{} observations; Method I again, with the added lights", obs.obs.len()));
+            local = methods::local(scene, &obs, &opts.fit)?;
+        }
+        lap("plan_materials", &mut timings)?;
+    }
+    let (mut evals, residual_local, local) = (local.evals, local.residual, local.estimate);
+    let mut radiosity = None;
+    let mut residual_radiosity = None;
+    let mut photon = None;
+    let (mut residuals, mut chosen, mut iterations, mut stopped) = (Vec::new(), None, Vec::new(), None);
+    if opts.method != Method::Local {
+        progress("Method II (inverse radiosity)");
+        let links = Links::build(gpu, &tracer, scene, &scene_gpu, opts.radiosity.rays)?;
+        let r = methods::radiosity(
+            scene,
+            capture,
+            &geo,
+            &obs,
+            &links,
+            &lights,
+            &local,
+            &opts.fit,
+            &opts.radiosity,
+        )?;
+        evals += r.evals;
+        residual_radiosity = Some(r.residual);
+        radiosity = Some(r.estimate);
+        lap("method_radiosity", &mut timings)?;
+    }
+    if opts.method == Method::Photon {
+        progress(&format!(
+            "Method III (inverse photon mapping): at most {} iterations, {} photon paths per light",
+            opts.photon.iterations, opts.photon.photons.photons
+        ));
+        let photons = PhotonTracer::new(gpu)?;
+        let gatherer = Gatherer::new(gpu)?;
+        let placer = StorePlacer::new(gpu)?;
+        let start = radiosity.as_ref().expect("Method II ran");
+        let stages = PhotonStages {
+            gpu,
+            tracer: &photons,
+            placer: &placer,
+            gatherer: &gatherer,
+            rays: &tracer,
+            scene_gpu: &scene_gpu,
+        };
+        let r = methods::photon(
+            stages,
+            scene,
+            capture,
+            &obs,
+            &lights,
+            start,
+            &opts.photon,
+            &opts.fit,
+            |done, total, res| progress(&format!("  iteration {done}/{total}: residual {:.4}%", res * 100.0)),
+        )?;
+        evals += r.evals;
+        residuals = r.iterations.iter().map(|i| i.residual).collect();
+        chosen = Some(r.chosen);
+        iterations = r.iterations;
+        progress(&format!("Method III {}", r.stop.describe()));
+        stopped = Some(r.stop);
+        photon = Some(r.estimate);
+        lap("method_photon", &mut timings)?;
+    }
+    let mut outcome = Outcome {
+        local,
+        radiosity,
+        photon,
+        report: Report {
+            format: "gpu-reflect/estimate-report@1",
+            complete: true,
+            method: opts.method,
+            adapter: gpu.describe(),
+            lights,
+            plan,
+            observations: obs.obs.len(),
+            bad_pixels: obs.bad_pixels,
+            residual_local,
+            residual_radiosity,
+            residuals,
+            chosen_iteration: chosen,
+            stopped,
+            iterations,
+            timings,
+            status: StatusCounts { uncovered: 0, unobserved: 0, diffuse_only: 0, full: 0 },
+            simplex_evals: evals,
+            specular_fill: opts.fit.specular_fill,
+            materials: Vec::new(),
+            holdout: None,
+        },
+        holdout_images: Vec::new(),
+    };
+    for e in
+        [Some(&mut outcome.local), outcome.radiosity.as_mut(), outcome.photon.as_mut()].into_iter().flatten()
+    {
+        clear_uncovered(e);
+    }
+    outcome.report.materials = outcome.final_estimate().materials.clone();
+    if let Some(share) = opts.holdout {
+        let clock = Instant::now();
+        progress(&format!("relighting the shots of the {} held-out lights with the final maps", held.len()));
+        let popts = PhotonOptions { seed: opts.photon.photons.seed ^ 0x5C0E, ..opts.photon.photons.clone() };
+        let (h, images) =
+            compare::validate(gpu, capture, scene, &outcome.final_estimate().maps, &held, share, &popts)?;
+        progress(&format!(
+            "held-out lights: relit rel. RMSE {:.2}% pooled over {} shots (8-bit |diff| mean {:.2}, variance {:.1})",
+            h.pooled.rel_rmse * 100.0,
+            h.shots.len(),
+            h.pooled.abs8_mean,
+            h.pooled.abs8_var
+        ));
+        outcome.report.holdout = Some(h);
+        outcome.holdout_images = images;
+        outcome.report.timings.insert("holdout".to_string(), clock.elapsed().as_secs_f64());
+    }
+    let c = outcome.final_estimate().status_counts();
+    outcome.report.status =
+        StatusCounts { uncovered: c[0], unobserved: c[1], diffuse_only: c[2], full: c[3] };
+    Ok(outcome)
+}
+
+/// Uncovered texels hold 0 (capture-format.md).
+fn clear_uncovered(e: &mut Estimate) {
+    for (p, s) in e.maps.texels.iter_mut().zip(&e.status) {
+        if *s == Status::Uncovered {
+            *p = TexelParams::default();
+        }
+    }
+}
+
+/// Writes the maps, `status.png`, the maps' figures and the status figure of `e` into `out` (no
+/// report).
+pub fn write_maps(out: &Path, e: &Estimate) -> Result<()> {
+    let covered: Vec<bool> = e.status.iter().map(|s| *s != Status::Uncovered).collect();
+    e.maps.save(out, &covered)?;
+    e.maps.save_png16(out)?;
+    let (w, h) = (e.maps.width, e.maps.height);
+    let bytes = e.status_bytes();
+    let status = image::GrayImage::from_raw(w, h, bytes.clone()).expect("status has one byte per texel");
+    image_io::write_png(&out.join("status.png"), image::DynamicImage::ImageLuma8(status))?;
+    let path = out.join("status_map.png");
+    let img =
+        plot::category_figure("What each texel's parameters rest on", (w, h), &bytes, &status_categories())
+            .map_err(|err| Error::invalid(&path, err.to_string()))?;
+    image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))
+}
+
+/// The legend of `status.png`'s values (colour-blind safe, Dark2).
+pub fn status_categories() -> [plot::Category; 4] {
+    let c =
+        |value: Status, color, label: &str| plot::Category { value: value as u8, color, label: label.into() };
+    [
+        c(Status::Full, [27, 158, 119], "255 fully estimated: ρd, ρs, α measured"),
+        c(Status::DiffuseOnly, [117, 112, 179], "128 ρd measured; ρs, α interpolated"),
+        c(Status::Unobserved, [217, 95, 2], "64 unobserved: all interpolated"),
+        c(Status::Uncovered, [236, 236, 236], "0 uncovered: no surface"),
+    ]
+}
+
+/// The legend of the plan's measurability map (Fig. 4d).
+pub fn measurability_categories() -> [plot::Category; 4] {
+    let c = |value, color, label: &str| plot::Category { value, color, label: label.into() };
+    [
+        c(255, [27, 158, 119], "diffuse and specular measurable"),
+        c(160, [117, 112, 179], "diffuse only"),
+        c(80, [217, 95, 2], "visible, not measurable"),
+        c(0, [236, 236, 236], "not visible, or no surface"),
+    ]
+}
+
+/// The Fig. 9 plot: relative residual per iteration on Method III's own scale, Methods I and II
+/// as reference lines, the kept iteration ringed.
+pub fn residual_plot(report: &Report) -> Plot {
+    let points: Vec<(f64, f64)> =
+        report.residuals.iter().enumerate().map(|(i, r)| ((i + 1) as f64, r * 100.0)).collect();
+    let series =
+        vec![Series { label: "Method III (photon mapping)".into(), color: COLORS[2], points, dashed: false }];
+    let references = [
+        ("Method I (local)", Some(report.residual_local), COLORS[0]),
+        ("Method II (radiosity)", report.residual_radiosity, COLORS[1]),
+    ]
+    .into_iter()
+    .filter_map(|(name, v, color)| {
+        v.map(|v| Reference { label: format!("{name}: {:.2}%", v * 100.0), value: v * 100.0, color })
+    })
+    .collect();
+    Plot {
+        title: "Residual per iteration (Fig. 9)".into(),
+        x_label: "iteration".into(),
+        y_label: "relative residual (%)".into(),
+        marker: report.chosen_iteration.map(|c| Marker {
+            label: format!("kept: iteration {} ({:.3}%)", c + 1, report.residuals[c] * 100.0),
+            at: ((c + 1) as f64, report.residuals[c] * 100.0),
+        }),
+        series,
+        references,
+    }
+}
+
+/// Writes everything `estimate` promises into `out`; `report.json` goes last, so a folder with
+/// a report is complete.
+pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
+    let report_path = out.join("report.json");
+    // A re-run must never leave the previous report beside half-written maps.
+    if report_path.exists() {
+        std::fs::remove_file(&report_path).map_err(|e| Error::io(&report_path, e))?;
+    }
+    write_maps(out, outcome.final_estimate())?;
+    // The earlier methods' maps, for comparison.
+    let fin = outcome.report.method;
+    if fin != Method::Local {
+        write_maps(&out.join("methods/local"), &outcome.local)?;
+    }
+    if let (Some(r), Method::Photon) = (&outcome.radiosity, fin) {
+        write_maps(&out.join("methods/radiosity"), r)?;
+    }
+    if !outcome.report.residuals.is_empty() {
+        residual_plot(&outcome.report).save(&out.join("residuals.png"), 720, 420)?;
+    }
+    if let Some(p) = &outcome.report.plan {
+        let (w, h) = (outcome.local.maps.width, outcome.local.maps.height);
+        let path = out.join("measurability.png");
+        let img = plot::category_figure(
+            "Measurability under the chosen lights (Fig. 4d)",
+            (w, h),
+            &p.measurability_map(),
+            &measurability_categories(),
+        )
+        .map_err(|err| Error::invalid(&path, err.to_string()))?;
+        image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))?;
+    }
+    if let Some(h) = &outcome.report.holdout {
+        write_holdout_images(out, h, &outcome.holdout_images)?;
+    }
+    write_html(out, &outcome.report)?;
+    // The maps' checksums, so that a reader (or a test) can tell the report and its maps belong
+    // together.
+    let mut files = serde_json::Map::new();
+    for name in MAP_FILES {
+        let path = out.join(name);
+        let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+        files.insert(name.to_string(), format!("crc32:{:08x}", crc32fast::hash(&bytes)).into());
+    }
+    let mut value = serde_json::to_value(&outcome.report).expect("report serialises");
+    value["files"] = files.into();
+    let json = serde_json::to_string_pretty(&value).expect("report serialises");
+    crate::util::fsutil::write_atomic(&report_path, json.as_bytes())
+}
+
+/// The files of an estimate whose checksums `report.json` lists under `files`.
+pub const MAP_FILES: [&str; 4] = ["diffuse.exr", "specular.exr", "roughness.exr", "status.png"];
+
+/// The maps, status, residual curve and measurability of an estimate folder; `prefix` is the
+/// folder's path relative to the page.
+pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
+    let _ = write!(
+        out,
+        "<p>Method {:?} on adapter {}; lights {:?}; {} observations ({} bad pixels masked). Texels: {} fully estimated, {} with ρs, α interpolated, {} unobserved.</p>",
+        report.method,
+        html::escape(&report.adapter),
+        report.lights,
+        report.observations,
+        report.bad_pixels,
+        report.status.full,
+        report.status.diffuse_only,
+        report.status.unobserved
+    );
+    out.push_str("<h2>Estimated maps</h2><div class=\"maps\">");
+    for (file, caption) in [
+        ("diffuse.png", "ρd per texel (diffuse.exr)"),
+        ("specular.png", "ρs per texel (specular.exr)"),
+        ("roughness.png", "α per texel (roughness.exr)"),
+        ("status_map.png", "what each texel rests on (status.png holds the values 0, 64, 128, 255)"),
+    ] {
+        html::figure(out, &format!("{prefix}{file}"), caption);
+    }
+    out.push_str("</div>");
+    if !report.residuals.is_empty() {
+        out.push_str("<h2>Residual per iteration (Fig. 9)</h2><div class=\"plot\">");
+        html::figure(
+            out,
+            &format!("{prefix}residuals.svg"),
+            &match &report.stopped {
+                Some(s) => format!(
+                    "{}; {}",
+                    s.kept(report.chosen_iteration.unwrap_or(0), report.residuals.len()),
+                    s.describe()
+                ),
+                None => format!(
+                    "kept iteration {} of {}",
+                    report.chosen_iteration.map(|c| c + 1).unwrap_or(0),
+                    report.residuals.len()
+                ),
+            },
+        );
+        out.push_str("</div>");
+    }
+    if let Some(plan) = &report.plan {
+        out.push_str("<h2>Measurability (Fig. 4d)</h2><div class=\"maps\">");
+        html::figure(out, &format!("{prefix}measurability.png"), &plan.summary());
+        out.push_str("</div>");
+        if let Some(line) = plan.for_materials.summary() {
+            let _ = write!(out, "<p>{}</p>", html::escape(&line));
+        }
+        if let Some((head, regions)) = plan.advice_lines().split_first() {
+            let _ = write!(out, "<h3>Where the rig runs out</h3><p>{}</p><ul>", html::escape(head));
+            for r in regions {
+                let _ = write!(out, "<li>{}</li>", html::escape(r.trim()));
+            }
+            out.push_str("</ul>");
+        }
+    }
+}
+
+/// The file of held-out shot `k`'s side-by-side picture (photo | relit | signed difference).
+fn holdout_file(k: usize, s: &compare::ShotScore) -> String {
+    let stem = Path::new(&s.image).file_stem().map(|x| x.to_string_lossy().into_owned()).unwrap_or_default();
+    let safe: String = stem
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .collect();
+    format!("holdout/{k:03}_{safe}.png")
+}
+
+/// `OUT/holdout/`: per held-out shot, the photograph, the relit image (both at the photo's
+/// preview exposure) and their signed difference (relit − photo, on the pooled ±limit scale),
+/// side by side; and the scale.
+fn write_holdout_images(out: &Path, h: &Holdout, images: &[HeldOutImages]) -> Result<()> {
+    const GAP: u32 = 4;
+    for (k, (s, HeldOutImages { photo, relit, exposure: e })) in h.shots.iter().zip(images).enumerate() {
+        let (w, ht) = (photo.width, photo.height);
+        let mut canvas = image::RgbImage::from_pixel(3 * w + 2 * GAP, ht, image::Rgb([255, 255, 255]));
+        let srgb =
+            |p: &[f32; 3]| image::Rgb(p.map(|v| (image_io::linear_to_srgb(v * e) * 255.0 + 0.5) as u8));
+        let diff = plot::signed_image(photo, relit, e * 255.0, h.difference_limit as f32);
+        for y in 0..ht {
+            for x in 0..w {
+                let i = (y * w + x) as usize;
+                canvas.put_pixel(x, y, srgb(&photo.pixels[i]));
+                canvas.put_pixel(w + GAP + x, y, srgb(&relit.pixels[i]));
+                canvas.put_pixel(2 * (w + GAP) + x, y, *diff.get_pixel(x, y));
+            }
+        }
+        image_io::write_png(&out.join(holdout_file(k, s)), image::DynamicImage::ImageRgb8(canvas))?;
+    }
+    let path = out.join("holdout/difference_scale.png");
+    let bar = plot::diverging_bar(h.difference_limit, "relit − photo, 8-bit units at the photo's exposure")
+        .map_err(|err| Error::invalid(&path, err.to_string()))?;
+    image_io::write_png(&path, image::DynamicImage::ImageRgb8(bar))
+}
+
+/// The held-out validation's section of `report.html`.
+fn holdout_html(out: &mut String, h: &Holdout, prefix: &str) {
+    let p = &h.pooled;
+    let _ = write!(
+        out,
+        "<h2>Validation on held-out lights</h2><p>{} of the lights ({}) were kept out of every fit; their {} shots are relit with the final maps and compared with the photographs, over the pixels a photo recorded (inside the mask, not clipped). Pooled: <b>relative RMSE {:.2}%</b> in linear radiance ({:.2}% with the relit image clipped at the sensor's level); 8-bit |relit − photo| mean {:.2}, variance {:.1}; mean signed difference {:+.2} (positive: relit too bright). This is the error to expect when the maps relight the object under lights they were not fitted to.</p>",
+        h.lights.len(),
+        html::escape(&index_ranges(&h.lights)),
+        h.shots.len(),
+        p.rel_rmse * 100.0,
+        p.rel_rmse_clipped * 100.0,
+        p.abs8_mean,
+        p.abs8_var,
+        p.signed8_mean
+    );
+    out.push_str("<table><tr><th>shot</th><th>light</th><th>pixels</th><th>rel. RMSE</th><th>clipped at the sensor</th><th>8-bit |diff| mean</th><th>variance</th><th>signed mean</th></tr>");
+    for s in &h.shots {
+        let c = &s.score;
+        let _ = write!(
+            out,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.2}%</td><td>{:.2}%</td><td>{:.2}</td><td>{:.1}</td><td>{:+.2}</td></tr>",
+            html::escape(&s.image),
+            s.light,
+            c.pixels,
+            c.rel_rmse * 100.0,
+            c.rel_rmse_clipped * 100.0,
+            c.abs8_mean,
+            c.abs8_var,
+            c.signed8_mean
+        );
+    }
+    out.push_str("</table><p>Each row below: the photograph, the relit image (both at the photo's preview exposure) and relit − photo on the scale under them.</p><div class=\"holdout\">");
+    for (k, s) in h.shots.iter().enumerate() {
+        html::figure(
+            out,
+            &format!("{prefix}{}", holdout_file(k, s)),
+            &format!("{} (light {}): rel. RMSE {:.2}%", s.image, s.light, s.score.rel_rmse * 100.0),
+        );
+    }
+    html::figure(out, &format!("{prefix}holdout/difference_scale.png"), "difference scale");
+    out.push_str("</div>");
+}
+
+/// Writes `OUT/report.html` for an estimate folder.
+fn write_html(out: &Path, report: &Report) -> Result<()> {
+    let mut body = String::new();
+    html_body(&mut body, report, "");
+    if let Some(h) = &report.holdout {
+        holdout_html(&mut body, h, "");
+    }
+    crate::util::fsutil::write_atomic(
+        &out.join("report.html"),
+        html::page("gpu-reflect estimate", &body).as_bytes(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn indices_read_as_ranges() {
+        assert_eq!(super::index_ranges(&[0, 1, 2, 3, 7, 9, 10, 11, 12]), "0–3, 7, 9–12");
+        assert_eq!(super::index_ranges(&[5]), "5");
+        assert_eq!(super::index_ranges(&[]), "");
+    }
+}

@@ -1,0 +1,195 @@
+//! Method II's indirect light — inverse radiosity: diffuse interreflection only. Each texel's
+//! hemisphere is sampled once by cosine-weighted rays traced on the GPU (`trace_rays.wgsl`); the
+//! texels they hit (fronts only: backs absorb) form a sparse gathering operator, with which the
+//! indirect irradiance of every selected light is solved from the current ρd (diffuse bounces,
+//! Jacobi). S_ind is 0.
+
+use super::IndirectSource;
+use crate::capture::Capture;
+use crate::cpu::common::basis;
+use crate::cpu::trace_rays::texel_of;
+use crate::error::Result;
+use crate::gpu::scene::SceneGpu;
+use crate::gpu::trace_rays::RayTracer;
+use crate::gpu::GpuContext;
+use crate::inverse::methods::{physical, Estimate, Indirect, IterationStats};
+use crate::inverse::observe::{Geometry, Observations};
+use crate::model::layout::{GpuRay, NONE};
+use crate::scene::Scene;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::f32::consts::PI;
+
+/// Per texel, the texels its `k` cosine-weighted hemisphere rays hit (`NONE`: nothing or a back).
+pub struct Links {
+    /// Rays per texel.
+    pub k: usize,
+    /// `hits[t * k + j]`.
+    pub hits: Vec<u32>,
+}
+
+/// Direction `j` of `k` (stratified on a √k × √k grid, jittered by `seed`) in the cosine-weighted
+/// hemisphere around `n`.
+fn hemisphere_dir(n: Vec3, j: usize, k: usize, seed: u32) -> Vec3 {
+    let side = (k as f32).sqrt().ceil() as usize;
+    let mut s = crate::cpu::common::pcg(seed ^ (j as u32).wrapping_mul(0x9E37_79B9));
+    let (jx, jy) = (crate::cpu::common::rand(&mut s), crate::cpu::common::rand(&mut s));
+    let u1 = ((j % side) as f32 + jx) / side as f32;
+    let u2 = ((j / side) as f32 + jy) / side as f32;
+    let (r, phi) = (u1.sqrt(), 2.0 * PI * u2);
+    let local = Vec3::new(r * phi.cos(), r * phi.sin(), (1.0 - u1).max(0.0).sqrt());
+    basis(n) * local
+}
+
+impl Links {
+    /// Traces `k` rays per covered texel.
+    pub fn build(
+        gpu: &GpuContext,
+        tracer: &RayTracer,
+        scene: &Scene,
+        scene_gpu: &SceneGpu,
+        k: usize,
+    ) -> Result<Links> {
+        let off = scene.visibility_offset();
+        let n = scene.atlas.texels.len();
+        let rays: Vec<GpuRay> = (0..n * k)
+            .into_par_iter()
+            .map(|i| {
+                let (t, j) = (i / k, i % k);
+                match scene.atlas.texels[t] {
+                    Some(x) => GpuRay {
+                        origin: (x.pos + x.normal * off).into(),
+                        tmax: f32::MAX,
+                        dir: hemisphere_dir(x.normal, j, k, t as u32).into(),
+                        _pad: 0,
+                    },
+                    None => GpuRay { tmax: 0.0, dir: [0.0, 0.0, 1.0], ..Default::default() },
+                }
+            })
+            .collect();
+        let hits = tracer.trace(gpu, scene_gpu, &rays)?;
+        let (w, h) = (scene.tex_w(), scene.tex_h());
+        let hits = hits
+            .par_iter()
+            .zip(&rays)
+            .map(|(hit, r)| {
+                if hit.tri == NONE || r.tmax == 0.0 {
+                    return NONE;
+                }
+                let tri = &scene.mesh.triangles[hit.tri as usize];
+                if tri.face_normal().dot(Vec3::from(r.dir)) >= 0.0 {
+                    return NONE; // the back of a triangle absorbs
+                }
+                texel_of(tri.uv_at(hit.u, hit.v), w, h)
+            })
+            .collect();
+        Ok(Links { k, hits })
+    }
+
+    /// Indirect irradiance per texel for direct irradiance `e_direct` and diffuse albedo `rho_d`,
+    /// after `bounces` diffuse bounces: E_ind(t) = π/k Σ_j ρd(h)/π (E_direct(h) + E_ind(h)).
+    pub fn indirect(&self, rho_d: &[Vec3], e_direct: &[Vec3], bounces: usize) -> Vec<Vec3> {
+        let n = rho_d.len();
+        let mut e_ind = vec![Vec3::ZERO; n];
+        for _ in 0..bounces {
+            let radiance: Vec<Vec3> = (0..n).map(|t| rho_d[t] / PI * (e_direct[t] + e_ind[t])).collect();
+            e_ind = (0..n)
+                .into_par_iter()
+                .map(|t| {
+                    let sum: Vec3 = self.hits[t * self.k..(t + 1) * self.k]
+                        .iter()
+                        .filter(|&&h| h != NONE)
+                        .map(|&h| radiance[h as usize])
+                        .sum();
+                    sum * (PI / self.k as f32)
+                })
+                .collect();
+        }
+        e_ind
+    }
+}
+
+/// Per texel, the irradiance of light `l` alone (0 where the light does not reach).
+pub fn direct_irradiance(scene: &Scene, capture: &Capture, geo: &Geometry, l: usize) -> Vec<Vec3> {
+    let light = capture.desc.lights[l].emitter();
+    let lit = &geo.lit[l];
+    scene
+        .atlas
+        .texels
+        .iter()
+        .enumerate()
+        .map(|(t, x)| match x {
+            Some(x) if !lit.is_empty() && lit[t] => {
+                let (wl, _, e) = light.incident(x.pos);
+                e * x.normal.dot(wl).max(0.0)
+            }
+            _ => Vec3::ZERO,
+        })
+        .collect()
+}
+
+/// Settings of Method II.
+#[derive(Clone, Copy, Debug)]
+pub struct RadiosityOptions {
+    /// Hemisphere rays per texel.
+    pub rays: usize,
+    /// Diffuse bounces per solve.
+    pub bounces: usize,
+    /// Alternations between solving and refitting ρd.
+    pub rounds: usize,
+}
+
+impl Default for RadiosityOptions {
+    fn default() -> Self {
+        RadiosityOptions { rays: 64, bounces: 6, rounds: 4 }
+    }
+}
+
+/// The radiosity solve as the driver loop's source of indirect light.
+pub struct RadiositySource<'a> {
+    obs: &'a Observations,
+    links: &'a Links,
+    /// Per selected light, its direct irradiance per texel.
+    direct: Vec<(usize, Vec<Vec3>)>,
+    bounces: usize,
+}
+
+impl<'a> RadiositySource<'a> {
+    /// The direct irradiance of `lights`, to be bounced over `links`.
+    pub fn new(
+        scene: &Scene,
+        capture: &Capture,
+        geo: &Geometry,
+        obs: &'a Observations,
+        links: &'a Links,
+        lights: &[usize],
+        opts: &RadiosityOptions,
+    ) -> RadiositySource<'a> {
+        let direct = lights.iter().map(|&l| (l, direct_irradiance(scene, capture, geo, l))).collect();
+        RadiositySource { obs, links, direct, bounces: opts.bounces }
+    }
+}
+
+impl IndirectSource for RadiositySource<'_> {
+    fn update(
+        &mut self,
+        current: &Estimate,
+        _it: usize,
+        indirect: &mut [Indirect],
+        _st: &mut IterationStats,
+    ) -> Result<()> {
+        let obs = self.obs;
+        let rho_d: Vec<Vec3> = current.maps.texels.iter().map(|p| physical(p).rho_d.into()).collect();
+        let e_ind: Vec<(usize, Vec<Vec3>)> =
+            self.direct.iter().map(|(l, e)| (*l, self.links.indirect(&rho_d, e, self.bounces))).collect();
+        for t in 0..obs.texels() {
+            let first = obs.start[t] as usize;
+            for (k, o) in obs.of(t).iter().enumerate() {
+                let e =
+                    e_ind.iter().find(|(l, _)| *l == o.light as usize).map(|(_, e)| e[t]).unwrap_or_default();
+                indirect[first + k] = Indirect { e, s: Vec3::ZERO };
+            }
+        }
+        Ok(())
+    }
+}

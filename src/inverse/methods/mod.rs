@@ -1,0 +1,580 @@
+//! The inverse methods as one driver loop: each iteration asks a *source of indirect light*
+//! for every observation's indirect light under the current estimate, refits the parameters
+//! (stage (a) ρd, stage (b) ρs and α, then the materials' lobes for texels without their own),
+//! measures the residual of Eq. (5) and keeps the best estimate. The three methods differ only
+//! in the source ([`indirect`]) and in their schedule ([`Schedule`]):
+//!
+//! - Method I, inverse local rendering: no indirect light, two passes (the second classifies
+//!   the observations by the fitted roughness);
+//! - Method II, inverse radiosity: diffuse interreflection solved from the current ρd, a few
+//!   passes of stage (a), then stage (b) once;
+//! - Method III, inverse photon mapping: diffuse and specular interreflection gathered from
+//!   photon maps traced with the current estimate, `th` iterations, the least residual kept.
+//!
+//! The forward model of one observation is in [`model`](mod@model), the refit's stages in [`refit`], the
+//! interpolation of unmeasured texels in [`fill`](mod@fill) and the shared lobes of materials in
+//! [`materials`].
+
+pub mod fill;
+pub mod indirect;
+pub mod materials;
+pub mod model;
+pub mod refit;
+
+pub use fill::{fill, fill_unmeasured, Fill};
+pub use model::{model, physical, Indirect};
+pub use refit::{classify_texels, fit_diffuse, fit_specular, residual};
+
+use crate::capture::Capture;
+use crate::error::Result;
+use crate::inverse::observe::{Class, ClassifyOptions, Geometry, Observations};
+use crate::inverse::photon::PhotonStages;
+use crate::model::maps::ParamMaps;
+use crate::scene::Scene;
+use crate::util::simplex::SimplexOptions;
+use indirect::none::NoIndirect;
+use indirect::photon::{PhotonMethodOptions, PhotonSource};
+use indirect::radiosity::{Links, RadiosityOptions, RadiositySource};
+use indirect::IndirectSource;
+use serde::Serialize;
+use std::time::Instant;
+
+/// What a texel's parameters rest on (the values of `status.png`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Status {
+    /// No triangle covers the texel.
+    Uncovered = 0,
+    /// Covered but without a diffuse-only observation: every parameter interpolated.
+    Unobserved = 64,
+    /// ρd measured; ρs and α interpolated (the highlight was not observable).
+    DiffuseOnly = 128,
+    /// ρd, ρs and α all measured.
+    Full = 255,
+}
+
+/// Largest roughness the fit accepts.
+pub const MAX_ALPHA: f32 = 1.0;
+
+/// Least F statistic (explained variance of the two specular parameters over the residual
+/// variance) for a fitted lobe to be kept; below it the texel is measured as ρs = 0.
+pub const MIN_SPECULAR_F: f64 = 20.0;
+
+/// Largest ρs the fit accepts (a passive surface reflects at most what it receives).
+pub const MAX_RHO_S: f32 = 1.0;
+
+/// Largest ρs a texel or material of diffuse albedo `rho_d` may take: a passive surface reflects
+/// at most what it receives, ρd + ρs ≤ 1 in every channel, and ρs is one grey value.
+pub fn max_rho_s(rho_d: [f32; 3]) -> f32 {
+    (1.0 - rho_d[0].max(rho_d[1]).max(rho_d[2])).clamp(0.0, MAX_RHO_S)
+}
+
+/// Settings shared by the methods.
+#[derive(Clone, Copy, Debug)]
+pub struct FitOptions {
+    /// Observation classes.
+    pub classify: ClassifyOptions,
+    /// Roughness assumed before anything is fitted.
+    pub alpha_guess: f32,
+    /// The simplex's stopping rule.
+    pub simplex: SimplexOptions,
+    /// How texels without a specular measurement of their own get ρs and α.
+    pub specular_fill: materials::SpecularFill,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            classify: ClassifyOptions::default(),
+            alpha_guess: 0.15,
+            simplex: SimplexOptions { max_evals: 300, f_tol: 1e-7, f_abs: 1e-14, x_tol: 1e-5 },
+            specular_fill: materials::SpecularFill::default(),
+        }
+    }
+}
+
+/// An estimate: the maps and what each texel rests on.
+#[derive(Clone, Debug)]
+pub struct Estimate {
+    /// Parameter maps.
+    pub maps: ParamMaps,
+    /// Per texel.
+    pub status: Vec<Status>,
+    /// The materials whose pooled lobes filled the texels without a specular measurement (empty
+    /// when they were interpolated along rows).
+    pub materials: Vec<materials::Material>,
+    /// Per texel: whether it kept its own lobe against its material's (empty before any fill).
+    pub own_lobe: Vec<bool>,
+    /// Per texel: its material, an index into `materials` (empty before any fill).
+    pub material: Vec<Option<usize>>,
+}
+
+impl Estimate {
+    /// Texels per status: uncovered, unobserved, diffuse only, full.
+    pub fn status_counts(&self) -> [usize; 4] {
+        let mut c = [0; 4];
+        for s in &self.status {
+            c[match s {
+                Status::Uncovered => 0,
+                Status::Unobserved => 1,
+                Status::DiffuseOnly => 2,
+                Status::Full => 3,
+            }] += 1;
+        }
+        c
+    }
+
+    /// `status.png` values.
+    pub fn status_bytes(&self) -> Vec<u8> {
+        self.status.iter().map(|s| *s as u8).collect()
+    }
+}
+
+/// Largest albedo the forward simulations use: an estimate above it (noise, or a local model's
+/// overestimate) would make light multiply between surfaces.
+pub const MAX_ALBEDO: f32 = 0.98;
+
+pub use crate::util::stats::IterationStats;
+
+/// What one pass of the driver loop does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Step {
+    /// Bring the indirect light up to the current estimate first.
+    pub source: bool,
+    /// Classify the observations anew under the current roughness (else keep the classes and
+    /// statuses of the previous pass).
+    pub classify: bool,
+    /// Stage (a): ρd, then ρd filled where it was not measured.
+    pub diffuse: bool,
+    /// Stage (b): the fully observed texels' own lobes.
+    pub specular: bool,
+    /// Start the materials from the previous pass's (else cluster ρd afresh).
+    pub follow_materials: bool,
+}
+
+/// Which pass's estimate a method returns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Keep {
+    /// The last.
+    Last,
+    /// The one with the least residual (the first of equals).
+    LeastResidual,
+}
+
+/// Why a method's loop ended.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "reason", rename_all = "snake_case")]
+pub enum Stop {
+    /// Its schedule ran out (for Method III: `--iterations` reached).
+    Schedule {
+        /// Passes run.
+        passes: usize,
+    },
+    /// The least residual did not improve by more than the residual's noise scale over the last
+    /// `window` passes.
+    Converged {
+        /// Passes run.
+        passes: usize,
+        /// The window k.
+        window: usize,
+        /// How much the last `window` passes lowered the least residual (≤ 0: not at all).
+        improvement: f64,
+        /// The residual's noise scale from pass to pass (see [`noise_scale`]).
+        noise: f64,
+    },
+    /// The interreflected light the first pass gathered changes the modelled radiance by less
+    /// than [`NO_INDIRECT_SHARE`] of the start's residual (a convex object): iterating would fit
+    /// noise, so the start's maps (Method II's) are kept.
+    NoIndirect {
+        /// [`refit::indirect_share`] of the first pass's light under the start's maps.
+        share: f64,
+        /// The start's residual under that light.
+        residual: f64,
+    },
+}
+
+/// Below this share of the start's residual, the interreflected light Method III gathers is not
+/// worth iterating on ([`Stop::NoIndirect`]). On the concave scenes it is many times the residual
+/// (the glossy fold: Method II's 6.75% relit against Method III's 2.40%); on a convex ball it is
+/// 0.
+pub const NO_INDIRECT_SHARE: f64 = 0.1;
+
+impl Stop {
+    /// What the kept estimate is, for the terminal and the report: the iteration kept (`chosen`
+    /// counts from 0) of `passes`, or the start's maps.
+    pub fn kept(&self, chosen: usize, passes: usize) -> String {
+        match self {
+            Stop::NoIndirect { .. } => "kept Method II's maps".to_string(),
+            _ => format!("kept iteration {} of {passes}", chosen + 1),
+        }
+    }
+
+    /// One line for the terminal.
+    pub fn describe(&self) -> String {
+        match self {
+            Stop::Schedule { passes } => format!("stopped at the iteration limit ({passes})"),
+            Stop::Converged { passes, window, improvement, noise } => format!(
+                "converged after {passes} iterations: the last {window} lowered the least residual by {:.4} points, within its noise scale {:.4}",
+                improvement.max(0.0) * 100.0,
+                noise * 100.0
+            ),
+            Stop::NoIndirect { share, residual } => format!(
+                "stopped after one iteration: the interreflected light it gathers changes the modelled radiance by {:.4}%, under a tenth of the residual ({:.3}%), so there is none to take out (a convex object); Method II's maps are kept",
+                share * 100.0,
+                residual * 100.0
+            ),
+        }
+    }
+}
+
+/// Noise scale of a residual series from pass to pass: the robust standard deviation of its
+/// second differences over the last `3·window` passes (1.4826 · median |r″| / √6 — a second
+/// difference of independent noise has variance 6σ², and a steady trend cancels out), or `None`
+/// with fewer than three of them.
+pub fn noise_scale(residuals: &[f64], window: usize) -> Option<f64> {
+    let tail = &residuals[residuals.len().saturating_sub(3 * window.max(1))..];
+    let mut d: Vec<f64> = tail.windows(3).map(|w| (w[2] - 2.0 * w[1] + w[0]).abs()).collect();
+    if d.len() < 3 {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    let median = if d.len() % 2 == 1 { d[d.len() / 2] } else { 0.5 * (d[d.len() / 2 - 1] + d[d.len() / 2]) };
+    Some(1.4826 * median / 6f64.sqrt())
+}
+
+/// The stopping rule of a loop that keeps its least residual: stop once the last `window`
+/// passes have not lowered the least residual by more than [`noise_scale`], after at least
+/// `window + 3` passes. `None` while the loop should go on.
+pub fn converged(residuals: &[f64], window: usize) -> Option<Stop> {
+    let n = residuals.len();
+    if window == 0 || n < window + 3 {
+        return None;
+    }
+    let noise = noise_scale(residuals, window)?;
+    let least = |r: &[f64]| r.iter().copied().fold(f64::INFINITY, f64::min);
+    let improvement = least(&residuals[..n - window]) - least(&residuals[n - window..]);
+    (improvement <= noise).then_some(Stop::Converged { passes: n, window, improvement, noise })
+}
+
+/// A method's passes: `rounds` of `step`, then `finish` once.
+#[derive(Clone, Copy, Debug)]
+pub struct Schedule {
+    /// Passes of `step` (at most, with `stop_window`).
+    pub rounds: usize,
+    /// Each of those passes.
+    pub step: Step,
+    /// A last pass.
+    pub finish: Option<Step>,
+    /// Which pass's estimate is returned.
+    pub keep: Keep,
+    /// The window of the stopping rule ([`converged`]); 0 runs every pass.
+    pub stop_window: usize,
+    /// Stop after the first pass, keeping the start's maps, where the light that pass's source
+    /// gathered is negligible ([`Stop::NoIndirect`]).
+    pub stop_without_indirect: bool,
+}
+
+impl Schedule {
+    /// Method I: two full passes, the first under the roughness guess.
+    pub fn local() -> Schedule {
+        Schedule {
+            rounds: 2,
+            step: Step {
+                source: false,
+                classify: true,
+                diffuse: true,
+                specular: true,
+                follow_materials: false,
+            },
+            finish: None,
+            keep: Keep::Last,
+            stop_window: 0,
+            stop_without_indirect: false,
+        }
+    }
+
+    /// Method II: `rounds` of stage (a) against the solved indirect irradiance, then stage (b).
+    pub fn radiosity(rounds: usize) -> Schedule {
+        Schedule {
+            rounds,
+            step: Step {
+                source: true,
+                classify: true,
+                diffuse: true,
+                specular: false,
+                follow_materials: false,
+            },
+            finish: Some(Step {
+                source: false,
+                classify: false,
+                diffuse: false,
+                specular: true,
+                follow_materials: false,
+            }),
+            keep: Keep::Last,
+            stop_window: 0,
+            stop_without_indirect: false,
+        }
+    }
+
+    /// Method III: at most `iterations` full passes on fresh indirect light, the least
+    /// residual kept, stopped by [`converged`] over `stop_window` passes, and (with a stopping
+    /// rule, `stop_window` > 0) after the first where it gathers no interreflected light worth
+    /// iterating on ([`Stop::NoIndirect`]).
+    pub fn photon(iterations: usize, stop_window: usize) -> Schedule {
+        Schedule {
+            rounds: iterations,
+            step: Step {
+                source: true,
+                classify: true,
+                diffuse: true,
+                specular: true,
+                follow_materials: true,
+            },
+            finish: None,
+            keep: Keep::LeastResidual,
+            stop_window,
+            stop_without_indirect: stop_window > 0,
+        }
+    }
+
+    /// Passes in all.
+    pub fn passes(&self) -> usize {
+        self.rounds + self.finish.is_some() as usize
+    }
+}
+
+/// What a method returns.
+#[derive(Clone, Debug)]
+pub struct MethodResult {
+    /// The kept estimate.
+    pub estimate: Estimate,
+    /// Its relative residual.
+    pub residual: f64,
+    /// Per pass.
+    pub iterations: Vec<IterationStats>,
+    /// Index of the kept pass.
+    pub chosen: usize,
+    /// Simplex evaluations spent.
+    pub evals: u64,
+    /// Why the loop ended.
+    pub stop: Stop,
+}
+
+/// The driver loop: `schedule`'s passes from `start`, each getting its indirect light from
+/// `source`, then refitting. `progress(done, total, residual)` after every pass.
+pub fn run_loop(
+    scene: &Scene,
+    obs: &Observations,
+    source: &mut dyn IndirectSource,
+    start: &Estimate,
+    schedule: &Schedule,
+    fit: &FitOptions,
+    mut progress: impl FnMut(usize, usize, f64),
+) -> Result<MethodResult> {
+    let mut indirect = vec![Indirect::default(); obs.obs.len()];
+    let mut current = start.clone();
+    // The α a fully estimated texel's classes are taken under: its lobe's; but where the loop
+    // follows its materials, for a texel that takes its material's lobe, the one it started with.
+    // (Which material such a texel is in follows its ρd, and its ρd the views that count as
+    // diffuse-only: on the pig at 64² a body texel at a grazing edge had ρd 0.70 under the
+    // body's α 0.12, nearest the snout, and 0.89 under the snout's 0.08, nearest the body, and
+    // went from one to the other every pass, the residual ±0.3 points with it.)
+    let step_follows = schedule.step.follow_materials;
+    let class_alpha = |e: &Estimate| -> Vec<f32> {
+        (0..e.maps.texels.len())
+            .map(|t| {
+                let borrowed = step_follows && e.own_lobe.get(t) == Some(&false);
+                if borrowed {
+                    start.maps.texels[t].alpha
+                } else {
+                    e.maps.texels[t].alpha
+                }
+            })
+            .collect()
+    };
+    let mut classes: Vec<Class> = Vec::new();
+    let mut kept: Option<(f64, Estimate, usize)> = None;
+    let mut iterations = Vec::new();
+    let mut evals = 0;
+    let total = schedule.passes();
+    let mut stop = Stop::Schedule { passes: 0 };
+    let steps = std::iter::repeat_n(schedule.step, schedule.rounds).chain(schedule.finish);
+    for (it, step) in steps.enumerate() {
+        let mut st = IterationStats::default();
+        if step.source {
+            source.update(&current, it, &mut indirect, &mut st)?;
+            if it == 0 && schedule.stop_without_indirect {
+                let share = refit::indirect_share(scene, obs, &indirect, &start.status, &start.maps);
+                let residual = residual(scene, obs, &indirect, &start.status, &start.maps);
+                if share < NO_INDIRECT_SHARE * residual {
+                    st.residual = residual;
+                    iterations.push(st);
+                    progress(1, total, residual);
+                    let stop = Stop::NoIndirect { share, residual };
+                    return Ok(MethodResult {
+                        estimate: start.clone(),
+                        residual,
+                        iterations,
+                        chosen: 0,
+                        evals,
+                        stop,
+                    });
+                }
+            }
+        }
+        let t = Instant::now();
+        let mut next = Estimate {
+            maps: current.maps.clone(),
+            status: current.status.clone(),
+            materials: Vec::new(),
+            own_lobe: Vec::new(),
+            material: Vec::new(),
+        };
+        if step.classify {
+            (classes, next.status) =
+                classify_texels(scene, obs, Some((&class_alpha(&current), &current.status)), fit);
+        }
+        if step.diffuse {
+            fit_diffuse(scene, obs, &classes, &indirect, &next.status, &mut next.maps);
+            fill_unmeasured(scene, &mut next.maps, &next.status, Fill::Diffuse);
+        }
+        if step.specular {
+            evals += fit_specular(scene, obs, &indirect, &next.status, &mut next.maps, fit);
+            st.simplex_fits = next.status.iter().filter(|s| **s == Status::Full).count() as u64;
+        }
+        let prior = if step.follow_materials {
+            materials::Prior {
+                materials: &current.materials,
+                own_lobe: &current.own_lobe,
+                material: &current.material,
+            }
+        } else {
+            materials::Prior::default()
+        };
+        let filled =
+            materials::fill_specular(scene, obs, &indirect, &next.status, &mut next.maps, fit, prior);
+        next.own_lobe = filled.own_lobe;
+        next.material = filled.material;
+        evals += filled.evals;
+        st.own_lobes = next.own_lobe.iter().filter(|o| **o).count() as u64;
+        st.borrowing_materials = filled.materials.iter().filter(|m| m.borrowed_from.is_some()).count() as u64;
+        next.materials = filled.materials;
+        let rel = residual(scene, obs, &indirect, &next.status, &next.maps);
+        current = next;
+        let better = match schedule.keep {
+            Keep::Last => true,
+            Keep::LeastResidual => kept.as_ref().is_none_or(|k| rel < k.0),
+        };
+        if better {
+            kept = Some((rel, current.clone(), it));
+        }
+        st.fit_s = t.elapsed().as_secs_f64();
+        st.residual = rel;
+        log::info!("pass {}: residual {:.4}%", it + 1, rel * 100.0);
+        iterations.push(st);
+        progress(it + 1, total, rel);
+        if it < schedule.rounds {
+            let residuals: Vec<f64> = iterations.iter().map(|i| i.residual).collect();
+            if let Some(s) = converged(&residuals, schedule.stop_window) {
+                stop = s;
+                break;
+            }
+        }
+    }
+    if let Stop::Schedule { passes } = &mut stop {
+        *passes = iterations.len();
+    }
+    let (residual, estimate, chosen) = kept.unwrap_or((f64::NAN, start.clone(), 0));
+    Ok(MethodResult { estimate, residual, iterations, chosen, evals, stop })
+}
+
+/// Method I — inverse local rendering, from uniform maps.
+pub fn local(scene: &Scene, obs: &Observations, fit: &FitOptions) -> Result<MethodResult> {
+    let (w, h) = (scene.tex_w(), scene.tex_h());
+    let start = Estimate {
+        maps: ParamMaps::uniform(w, h, [0.0; 3], 0.0, fit.alpha_guess),
+        status: vec![Status::Uncovered; scene.atlas.texels.len()],
+        materials: Vec::new(),
+        own_lobe: Vec::new(),
+        material: Vec::new(),
+    };
+    run_loop(scene, obs, &mut NoIndirect, &start, &Schedule::local(), fit, |_, _, _| {})
+}
+
+/// Method II — inverse radiosity, from Method I's estimate `start`.
+#[expect(clippy::too_many_arguments, reason = "the capture's parts and the two option sets")]
+pub fn radiosity(
+    scene: &Scene,
+    capture: &Capture,
+    geo: &Geometry,
+    obs: &Observations,
+    links: &Links,
+    lights: &[usize],
+    start: &Estimate,
+    fit: &FitOptions,
+    opts: &RadiosityOptions,
+) -> Result<MethodResult> {
+    let mut source = RadiositySource::new(scene, capture, geo, obs, links, lights, opts);
+    run_loop(scene, obs, &mut source, start, &Schedule::radiosity(opts.rounds), fit, |_, _, _| {})
+}
+
+/// Method III — inverse photon mapping, from Method II's estimate `start`.
+#[expect(clippy::too_many_arguments, reason = "the GPU stages, the capture's parts and the options")]
+pub fn photon(
+    stages: PhotonStages,
+    scene: &Scene,
+    capture: &Capture,
+    obs: &Observations,
+    lights: &[usize],
+    start: &Estimate,
+    opts: &PhotonMethodOptions,
+    fit: &FitOptions,
+    progress: impl FnMut(usize, usize, f64),
+) -> Result<MethodResult> {
+    let mut source = PhotonSource::new(stages, scene, capture, obs, lights, opts)?;
+    run_loop(
+        scene,
+        obs,
+        &mut source,
+        start,
+        &Schedule::photon(opts.iterations, opts.stop_window),
+        fit,
+        progress,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_steady_descent_does_not_stop() {
+        // 1% lower every pass: each window improves the least residual by ~5 noise-free steps.
+        let r: Vec<f64> = (0..40).map(|i| 0.05 * 0.99f64.powi(i)).collect();
+        for n in 1..=r.len() {
+            assert_eq!(converged(&r[..n], 5), None, "stopped at {n} during a steady descent");
+        }
+    }
+
+    #[test]
+    fn noise_around_a_plateau_stops_within_a_few_windows() {
+        // A plateau with independent noise of σ = 1e-4 after a descent.
+        let mut s = 0x1234_5678u32;
+        let mut noise = || {
+            s = crate::cpu::common::pcg(s);
+            (s as f64 / u32::MAX as f64 - 0.5) * 2.0 * 1.7e-4
+        };
+        let r: Vec<f64> = (0..50).map(|i| 0.02 + 0.01 * (-(i as f64) / 2.0).exp() + noise()).collect();
+        let stop = (1..=r.len()).find_map(|n| converged(&r[..n], 5)).expect("the plateau stops");
+        let Stop::Converged { passes, noise, .. } = stop else { unreachable!() };
+        assert!((8..=25).contains(&passes), "stopped after {passes}");
+        assert!(noise > 2e-5 && noise < 5e-4, "noise scale {noise}");
+    }
+
+    #[test]
+    fn the_noise_scale_ignores_a_linear_trend() {
+        let r: Vec<f64> = (0..20).map(|i| 1.0 - 0.01 * i as f64).collect();
+        assert!(noise_scale(&r, 5).unwrap() < 1e-12);
+        assert_eq!(noise_scale(&r[..4], 5), None);
+    }
+}

@@ -1,0 +1,137 @@
+//! The per-observation forward model, written once:
+//!
+//! ```text
+//! L = ρd/π · (E_direct + E_ind) + ρs · (lobe(ωi, ωo; α) · E_direct + S_ind)
+//! ```
+//!
+//! with `lobe` the Ward specular term for ρs = 1 ([`crate::model::ward`]), `E_ind` the indirect
+//! irradiance and `S_ind` the indirect radiance through the ρs = 1 lobe toward the camera.
+
+use super::{MAX_ALBEDO, MAX_ALPHA};
+use crate::inverse::observe::{Observation, Observations};
+use crate::model::layout::TexelParams;
+use crate::model::maps::MIN_ALPHA;
+use crate::model::ward::{self, LobeGeometry};
+use crate::scene::Scene;
+use glam::Vec3;
+use rayon::prelude::*;
+use std::f32::consts::PI;
+
+/// Indirect light of one observation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Indirect {
+    /// Indirect irradiance (RGB).
+    pub e: Vec3,
+    /// Indirect radiance through the ρs = 1 lobe toward the camera (RGB).
+    pub s: Vec3,
+}
+
+/// `p` limited to what a passive surface can do, for the forward simulations (radiosity solve,
+/// photon tracing); the maps themselves keep the fitted values.
+pub fn physical(p: &TexelParams) -> TexelParams {
+    TexelParams {
+        rho_d: p.rho_d.map(|v| v.clamp(0.0, MAX_ALBEDO)),
+        rho_s: p.rho_s.clamp(0.0, MAX_ALBEDO),
+        alpha: p.alpha.clamp(MIN_ALPHA, MAX_ALPHA),
+        _pad: p._pad,
+    }
+}
+
+/// The lobe's geometry of one observation at a texel with normal `n`.
+pub(crate) fn geometry(n: Vec3, o: &Observation) -> LobeGeometry {
+    ward::geometry(n, o.wi, o.wo)
+}
+
+/// The specular term of one observation for ρs = 1 (the model's specular part is ρs times it).
+pub(crate) fn specular(g: &LobeGeometry, alpha: f32, o: &Observation, ind: &Indirect) -> Vec3 {
+    ward::specular_basis(g, alpha, o.e_direct, ind.s)
+}
+
+/// The diffuse term of one observation for ρd = π (the model's diffuse part is ρd/π times it:
+/// the total irradiance).
+pub(crate) fn irradiance(o: &Observation, ind: &Indirect) -> Vec3 {
+    o.e_direct + ind.e
+}
+
+/// Modelled radiance of an observation.
+pub fn model(p: &TexelParams, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 {
+    let g = geometry(n, o);
+    Vec3::from(p.rho_d) / PI * irradiance(o, ind) + p.rho_s * specular(&g, p.alpha, o, ind)
+}
+
+/// The normal of texel `t` (+z where no triangle covers it).
+pub(crate) fn normal_of(scene: &Scene, t: usize) -> Vec3 {
+    scene.atlas.texels[t].map(|x| x.normal).unwrap_or(Vec3::Z)
+}
+
+/// One observation as stage (b) sees it: the radiance left after the diffuse part, the lobe's
+/// geometry, the direct irradiance and the indirect radiance through the ρs = 1 lobe; its light,
+/// for folds over lights; and whether it is censored (a clipped pixel: `rest` is a lower bound
+/// that the lobe must reach, and only a shortfall counts as error).
+#[derive(Clone, Copy)]
+pub(crate) struct SpecularTerm {
+    pub rest: Vec3,
+    pub geometry: LobeGeometry,
+    pub e_direct: Vec3,
+    pub s_ind: Vec3,
+    pub light: u32,
+    pub censored: bool,
+}
+
+impl SpecularTerm {
+    /// Its specular term for ρs = 1 under roughness `alpha`.
+    pub fn basis(&self, alpha: f32) -> Vec3 {
+        ward::specular_basis(&self.geometry, alpha, self.e_direct, self.s_ind)
+    }
+
+    /// Its squared error under the lobe (ρs, α): of the difference, or for a censored term of
+    /// the shortfall below its bound.
+    pub fn error(&self, rho_s: f32, alpha: f32) -> f64 {
+        let d = self.rest - rho_s * self.basis(alpha);
+        if self.censored {
+            d.max(Vec3::ZERO).length_squared() as f64
+        } else {
+            d.length_squared() as f64
+        }
+    }
+}
+
+/// Texel `t`'s observations as stage (b) terms, with its current ρd.
+pub(crate) fn specular_terms<'a>(
+    scene: &'a Scene,
+    obs: &'a Observations,
+    indirect: &'a [Indirect],
+    t: usize,
+    rho_d: [f32; 3],
+) -> impl Iterator<Item = SpecularTerm> + 'a {
+    let n = normal_of(scene, t);
+    let first = obs.start[t] as usize;
+    let rd = Vec3::from(rho_d) / PI;
+    let term = move |o: &Observation, ind: &Indirect, censored: bool| SpecularTerm {
+        rest: o.radiance - rd * irradiance(o, ind),
+        geometry: geometry(n, o),
+        e_direct: o.e_direct,
+        s_ind: ind.s,
+        light: o.light,
+        censored,
+    };
+    let seen = obs.of(t).iter().enumerate().map(move |(k, o)| term(o, &indirect[first + k], false));
+    // A clipped view's indirect light is not gathered: it is the highlight's, and the bound
+    // counts only where the lobe falls short of it.
+    seen.chain(obs.censored_of(t).iter().map(move |o| term(o, &Indirect::default(), true)))
+}
+
+/// Squared error of `terms` under the lobe (ρs, α).
+pub(crate) fn lobe_sse(terms: &[SpecularTerm], rho_s: f32, alpha: f32) -> f64 {
+    let sse = |terms: &[SpecularTerm]| -> f64 { terms.iter().map(|t| t.error(rho_s, alpha)).sum() };
+    // A material's pooled terms are many: split them over the cores (in fixed pieces, so the
+    // sum does not depend on the scheduling).
+    if terms.len() >= 2 * POOLED_PIECE {
+        terms.par_chunks(POOLED_PIECE).map(sse).collect::<Vec<_>>().iter().sum()
+    } else {
+        sse(terms)
+    }
+}
+
+/// Terms per piece when one lobe's error is summed in parallel.
+const POOLED_PIECE: usize = 4096;

@@ -1,0 +1,654 @@
+//! The photon maps of Method III, kept between iterations (the paper's step E traces them
+//! anew every iteration).
+//!
+//! Each light's paths can be kept, in `parts` parts, and re-weighted to each new estimate
+//! (`reweight.wgsl`: exact for any parameters, since each photon keeps its path's sampling
+//! weights). Only the photons' powers change then, so which photons each observation's gather
+//! disc holds is recorded once per part (disc lists) and a gather only sums them. Parts are
+//! re-traced as re-weighting gets noisy: at a rate that follows how far the effective sample
+//! size of the noisiest part's photon powers, (ΣY)² / (n ΣY²), relative to its value as traced,
+//! has fallen toward `retrace_ess` — one part per iteration at it (or, without it, one part
+//! every iteration, in turn). A kept map's parts lie in one store
+//! (`gpu/store.rs`), re-weighted in one dispatch; where the store or its lists do not fit the
+//! memory budget, the parts are kept as maps gathered from their grids, or not kept at all.
+
+use super::PhotonMethodOptions;
+use crate::capture::Capture;
+use crate::error::Result;
+use crate::gpu::emit::EmissionTable;
+use crate::gpu::gather::{Gatherer, MapLists, PreparedGather, SegmentLists};
+use crate::gpu::photons::{effective_size_of, relative_ess, PhotonMap, PhotonTracer, PreparedReweight};
+use crate::gpu::scene::SceneGpu;
+use crate::gpu::store::{PhotonStore, StorePlacer};
+use crate::gpu::trace_rays::RayTracer;
+use crate::gpu::GpuContext;
+use crate::inverse::coverage::disc_coverage;
+use crate::inverse::observe::Observations;
+use crate::model::layout::{GatherQuery, GatherResult, TexelParams};
+use crate::scene::Scene;
+use crate::util::stats::IterationStats;
+use glam::Vec3;
+use std::mem::size_of;
+use std::time::Instant;
+
+/// One observation's gathered indirect light, corrected for its disc's coverage.
+#[derive(Clone, Copy, Debug)]
+pub struct Gathered {
+    /// Observation index.
+    pub obs: usize,
+    /// Its texel.
+    pub texel: usize,
+    /// Indirect irradiance.
+    pub e: Vec3,
+    /// Indirect radiance through the ρs = 1 lobe toward the camera.
+    pub s: Vec3,
+}
+
+/// The GPU stages Method III runs on.
+#[derive(Clone, Copy)]
+pub struct PhotonStages<'a> {
+    /// The device.
+    pub gpu: &'a GpuContext,
+    /// Photon tracing and re-weighting.
+    pub tracer: &'a PhotonTracer,
+    /// Placing traced parts into photon stores.
+    pub placer: &'a StorePlacer,
+    /// Gathering.
+    pub gatherer: &'a Gatherer,
+    /// Ray tracing (disc coverage).
+    pub rays: &'a RayTracer,
+    /// The scene on the device.
+    pub scene_gpu: &'a SceneGpu,
+}
+
+/// Every selected light's gather queries and photon map, kept between iterations as far as the
+/// memory budget allows.
+pub struct PhotonCache<'a> {
+    stages: PhotonStages<'a>,
+    scene: &'a Scene,
+    capture: &'a Capture,
+    lights: Vec<usize>,
+    opts: PhotonMethodOptions,
+    per_light: Vec<LightQueries>,
+    /// The texel parameters the photons are traced and re-weighted with.
+    params: wgpu::Buffer,
+    parts: u32,
+    part_paths: u32,
+    /// The paper's way (one part, re-traced every iteration) keeps nothing.
+    may_keep: bool,
+    radius: Option<f32>,
+    query_bytes: u64,
+    kept_bytes: u64,
+    lists_fit: bool,
+}
+
+impl<'a> PhotonCache<'a> {
+    /// The queries of every observation of `lights` (geometry: built and uploaded once).
+    pub fn new(
+        stages: PhotonStages<'a>,
+        scene: &'a Scene,
+        capture: &'a Capture,
+        obs: &Observations,
+        lights: &[usize],
+        opts: &PhotonMethodOptions,
+    ) -> Result<PhotonCache<'a>> {
+        let gpu = stages.gpu;
+        // Queries are geometry: built and uploaded once.
+        let mut per_light: Vec<LightQueries> = Vec::new();
+        for &l in lights {
+            let mut idx = Vec::new();
+            let mut queries = Vec::new();
+            for t in 0..obs.texels() {
+                let Some(x) = scene.atlas.texels[t] else { continue };
+                let first = obs.start[t] as usize;
+                for (k, o) in obs.of(t).iter().enumerate() {
+                    if o.light as usize == l {
+                        idx.push(first + k);
+                        queries.push(GatherQuery {
+                            pos: x.pos.into(),
+                            texel: t as u32,
+                            normal: x.normal.into(),
+                            wo: o.wo.into(),
+                            ..Default::default()
+                        });
+                    }
+                }
+            }
+            let buffers = queries
+                .chunks(QUERIES_PER_BUFFER)
+                .map(|c| Ok((gpu.storage("gather queries", c)?, c.len() as u32)))
+                .collect::<Result<Vec<_>>>()?;
+            let results = buffers
+                .iter()
+                .map(|(_, n)| {
+                    gpu.storage_zeroed("gather results", *n as u64 * size_of::<GatherResult>() as u64)
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let emission = if opts.from_surface {
+                let light = capture.desc.lights[l].emitter();
+                EmissionTable::traced(gpu, stages.rays, scene, stages.scene_gpu, &light)?
+            } else {
+                None
+            };
+            per_light.push(LightQueries {
+                light: l as u32,
+                emission,
+                owed: 0.0,
+                obs: idx,
+                queries,
+                buffers,
+                coverage: None,
+                kept: Kept::Nothing,
+                keep: true,
+                bytes: 0,
+                results,
+                gathers: Vec::new(),
+            });
+        }
+
+        let params =
+            gpu.storage_zeroed("texel params", (scene.atlas.texels.len() * size_of::<TexelParams>()) as u64)?;
+        let parts = opts.parts.clamp(1, opts.photons.photons.max(1));
+        let query_bytes: u64 = per_light.iter().flat_map(|q| q.buffers.iter().map(|(b, _)| b.size())).sum();
+        Ok(PhotonCache {
+            stages,
+            scene,
+            capture,
+            lights: lights.to_vec(),
+            opts: opts.clone(),
+            per_light,
+            params,
+            parts,
+            part_paths: opts.photons.photons.div_ceil(parts),
+            may_keep: parts > 1 || opts.retrace_ess.is_some(),
+            radius: opts.photons.radius,
+            query_bytes,
+            kept_bytes: 0,
+            lists_fit: true,
+        })
+    }
+
+    /// Brings every light's photon map up to the texel parameters `physical` (traced anew,
+    /// re-weighted or in part re-traced), gathers it at the light's observations and hands each
+    /// observation's coverage-corrected indirect light to `each`.
+    pub fn gather(
+        &mut self,
+        physical: &[TexelParams],
+        it: usize,
+        st: &mut IterationStats,
+        mut each: impl FnMut(Gathered),
+    ) -> Result<()> {
+        let stages = self.stages;
+        let PhotonStages { gpu, tracer, gatherer, rays, scene_gpu, .. } = stages;
+        let (scene, capture, opts) = (self.scene, self.capture, &self.opts);
+        let (parts, part_paths, may_keep) = (self.parts, self.part_paths, self.may_keep);
+        let lights = &self.lights;
+        let per_light = &mut self.per_light;
+        let params = &self.params;
+        let mut radius = self.radius;
+        let mut kept_bytes = self.kept_bytes;
+        let mut lists_fit = self.lists_fit;
+        let t = Instant::now();
+        gpu.queue.write_buffer(params, 0, bytemuck::cast_slice(physical));
+        st.transfer_s += t.elapsed().as_secs_f64();
+        // Re-weight every kept map to the current parameters, all lights in one submit, and
+        // measure how noisy each part became.
+        let t = Instant::now();
+        let mut prepared: Vec<&PreparedReweight> = Vec::new();
+        for q in per_light.iter() {
+            match &q.kept {
+                Kept::Nothing => {}
+                Kept::Store(k) => {
+                    prepared.push(&k.reweight);
+                    st.photons_reweighted += k.store.parts.iter().map(|p| p.count as u64).sum::<u64>();
+                }
+                Kept::Parts(parts) => {
+                    prepared.extend(parts.iter().map(|p| &p.reweight));
+                    st.photons_reweighted += parts.iter().map(|p| p.map.stored).sum::<u64>();
+                }
+            }
+        }
+        if !prepared.is_empty() {
+            let mut enc = gpu.encoder();
+            tracer.record_prepared(gpu, &mut enc, &prepared);
+            gpu.submit_wait(enc)?;
+            // Every kept map's sums in one read-back.
+            let reads: Vec<(&wgpu::Buffer, usize)> = per_light
+                .iter()
+                .flat_map(|q| match &q.kept {
+                    Kept::Nothing => Vec::new(),
+                    Kept::Store(k) => vec![k.store.sums_read()],
+                    Kept::Parts(parts) => parts.iter().flat_map(|p| p.map.sums_reads()).collect(),
+                })
+                .collect();
+            let mut sums = gpu.read_many::<[f32; 4]>(&reads)?.into_iter();
+            for q in per_light.iter_mut() {
+                match &mut q.kept {
+                    Kept::Nothing => {}
+                    Kept::Store(k) => k.ess = k.store.effective_sizes_from(&sums.next().unwrap_or_default()),
+                    Kept::Parts(parts) => {
+                        for p in parts.iter_mut() {
+                            let part: Vec<[f32; 4]> =
+                                sums.by_ref().take(p.map.chunks.len()).flatten().collect();
+                            p.ess = relative_ess(effective_size_of(&part), p.map.traced_ess);
+                        }
+                    }
+                }
+                for e in q.kept.part_ess() {
+                    st.effective_size = st.effective_size.min(e.0);
+                }
+            }
+        }
+        st.reweight_s += t.elapsed().as_secs_f64();
+        for (li, q) in per_light.iter_mut().enumerate() {
+            crate::util::cancel::check()?;
+            let light = capture.desc.lights[q.light as usize].emitter();
+            let mut popts = opts.photons.clone();
+            popts.seed = opts.photons.seed.wrapping_add((it * lights.len() + li) as u32 * 7919);
+            let emission = q.emission.as_ref();
+            let mut trace = |p: usize, st: &mut IterationStats| -> Result<PhotonMap> {
+                popts.radius = radius;
+                let first = p as u32 * part_paths;
+                let map = tracer.trace_paths(
+                    gpu,
+                    scene,
+                    scene_gpu,
+                    params,
+                    (&light, emission),
+                    &popts,
+                    first..first + part_paths,
+                )?;
+                radius = Some(map.radius);
+                st.trace_s += map.trace_s;
+                st.grid_s += map.grid_s;
+                st.paths_traced += map.emitted as u64;
+                st.parts_traced += 1;
+                Ok(map)
+            };
+            // Which parts to trace: all of them at first (or when the map is not kept), then
+            // the one whose re-weighting is noisiest (or the oldest, in turn).
+            let state = q.kept.part_ess();
+            let fresh: Vec<usize> = if state.is_empty() {
+                (0..parts as usize).collect()
+            } else {
+                let worst = (0..state.len())
+                    .min_by(|&a, &b| state[a].0.total_cmp(&state[b].0).then(state[a].1.cmp(&state[b].1)));
+                let oldest = (0..state.len()).min_by_key(|&p| state[p].1);
+                match (opts.retrace_ess, worst, oldest) {
+                    (Some(limit), Some(w), _) => {
+                        // Re-trace at a rate that follows how far the noisiest part has fallen
+                        // (sigma-delta): its shortfall, (1 − ESS) / (1 − limit), accumulates,
+                        // and a part is re-traced whenever a whole one is owed. Work is then a
+                        // continuous function of the effective sample size: at the limit one
+                        // part per iteration, halfway to 1 every other iteration. (A plain
+                        // threshold made it a step: an ESS settling just above or below the
+                        // limit, as another machine's last bits decide, gave no re-tracing or
+                        // one part every iteration.)
+                        if owes_retrace(&mut q.owed, state[w].0, limit) {
+                            vec![w]
+                        } else {
+                            Vec::new()
+                        }
+                    }
+                    (None, _, Some(o)) => vec![o],
+                    _ => Vec::new(),
+                }
+            };
+            let mut traced: Vec<(usize, PhotonMap)> = Vec::new();
+            for &p in &fresh {
+                traced.push((p, trace(p, st)?));
+            }
+            // Bring the kept map up to date; `whole` is a new map of all parts to keep.
+            let t = Instant::now();
+            let traced_before = st.trace_s + st.grid_s;
+            let whole: Option<Vec<PhotonMap>> = match &mut q.kept {
+                Kept::Nothing => Some(traced.into_iter().map(|(_, m)| m).collect()),
+                Kept::Parts(kept) => {
+                    for (p, map) in traced {
+                        let reweight = tracer.prepare_reweight(gpu, &map, params);
+                        kept[p] = Part { map, reweight, traced_at: it, ess: 1.0 };
+                    }
+                    None
+                }
+                Kept::Store(k) => {
+                    if k.update(&stages, &q.buffers, &traced, params, it)? {
+                        None
+                    } else {
+                        // A part outgrew its slots (or its lists a binding): a whole new trace.
+                        log::info!("light {}: its photon store is laid out anew", q.light);
+                        Some((0..parts as usize).map(|p| trace(p, st)).collect::<Result<_>>()?)
+                    }
+                }
+            };
+            let mut once: Vec<PhotonMap> = Vec::new();
+            if let Some(maps) = whole {
+                kept_bytes -= q.bytes;
+                q.kept = Kept::Nothing;
+                once = maps;
+                if q.keep && may_keep {
+                    let budget = opts.keep_bytes.saturating_sub(kept_bytes);
+                    (q.kept, once) = keep_map(&stages, &q.buffers, once, params, it, budget, &mut lists_fit)?;
+                    if matches!(q.kept, Kept::Nothing) {
+                        q.keep = false;
+                        log::info!(
+                            "light {}: its photon map does not fit the {} MiB budget; re-traced every iteration",
+                            q.light,
+                            opts.keep_bytes >> 20
+                        );
+                    }
+                }
+                q.bytes = q.kept.device_bytes();
+                kept_bytes += q.bytes;
+            }
+            // A store laid out anew was traced in here: that time is the tracing's.
+            st.lists_s += t.elapsed().as_secs_f64() - (st.trace_s + st.grid_s - traced_before);
+            // The dispatches that gather the whole map at this light's observations.
+            let t = Instant::now();
+            if !fresh.is_empty() || q.gathers.is_empty() {
+                q.gathers = q
+                    .buffers
+                    .iter()
+                    .zip(&q.results)
+                    .enumerate()
+                    .map(|(bi, ((buf, count), out))| match &q.kept {
+                        Kept::Store(k) => gatherer.prepare_segments(
+                            gpu,
+                            &k.store.photons,
+                            k.store.radius,
+                            &k.lists[bi],
+                            buf,
+                            *count,
+                            params,
+                            out,
+                        ),
+                        Kept::Parts(kept) => {
+                            let sources: Vec<_> = kept.iter().map(|p| (&p.map, None)).collect();
+                            gatherer.prepare(gpu, &sources, buf, *count, params, out)
+                        }
+                        Kept::Nothing => {
+                            let sources: Vec<_> = once.iter().map(|m| (m, None)).collect();
+                            gatherer.prepare(gpu, &sources, buf, *count, params, out)
+                        }
+                    })
+                    .collect();
+            }
+            st.gather_s += t.elapsed().as_secs_f64();
+            st.photons_stored += match &q.kept {
+                Kept::Store(k) => k.store.parts.iter().map(|p| p.count as u64).sum(),
+                Kept::Parts(kept) => kept.iter().map(|p| p.map.stored).sum(),
+                Kept::Nothing => once.iter().map(|m| m.stored).sum::<u64>(),
+            };
+            if matches!(q.kept, Kept::Nothing) {
+                // A map traced for this iteration only is gathered at once and let go (lights
+                // whose maps are not kept would otherwise all be held together).
+                let t = Instant::now();
+                let mut enc = gpu.encoder();
+                record_gathers(gpu, gatherer, q, &mut enc, st);
+                gpu.submit_wait(enc)?;
+                q.gathers.clear();
+                drop(once);
+                st.gather_s += t.elapsed().as_secs_f64();
+            }
+        }
+        // The kept maps' gathers, every light's in one submission, and all results in one
+        // read-back.
+        let t = Instant::now();
+        let mut enc = gpu.encoder();
+        for q in per_light.iter().filter(|q| !matches!(q.kept, Kept::Nothing)) {
+            record_gathers(gpu, gatherer, q, &mut enc, st);
+        }
+        gpu.submit_wait(enc)?;
+        st.gather_s += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let pending: Vec<_> = per_light
+            .iter()
+            .flat_map(|q| q.results.iter().zip(&q.buffers).map(|(out, (_, n))| (out, *n as usize)))
+            .collect();
+        let mut results = gpu.read_many::<GatherResult>(&pending)?.into_iter();
+        st.transfer_s += t.elapsed().as_secs_f64();
+        for q in per_light.iter_mut() {
+            let results: Vec<GatherResult> = results.by_ref().take(q.results.len()).flatten().collect();
+            st.queries += q.obs.len() as u64;
+            // Boundary correction: measured once per light (the radius stays fixed).
+            let t = Instant::now();
+            if q.coverage.is_none() {
+                let r = radius.expect("a map was traced");
+                q.coverage = Some(disc_coverage(gpu, rays, scene, scene_gpu, &q.queries, r)?);
+            }
+            st.coverage_s += t.elapsed().as_secs_f64();
+            let coverage = q.coverage.as_ref().expect("coverage measured");
+            for (((&oi, r), f), query) in q.obs.iter().zip(&results).zip(coverage).zip(&q.queries) {
+                let e = Vec3::new(r.irradiance[0], r.irradiance[1], r.irradiance[2]) / *f;
+                let s = Vec3::new(r.specular[0], r.specular[1], r.specular[2]) / *f;
+                each(Gathered { obs: oi, texel: query.texel as usize, e, s });
+            }
+        }
+
+        (self.radius, self.kept_bytes, self.lists_fit) = (radius, kept_bytes, lists_fit);
+        st.device_bytes = kept_bytes + self.query_bytes;
+        Ok(())
+    }
+}
+
+/// The re-tracing policy for one light: adds the noisiest part's shortfall, (1 − `ess`) / (1 −
+/// `limit`), to `owed`, and says whether a part is re-traced now (a whole one owed; at most one
+/// per iteration, and at most one more owed after it).
+pub fn owes_retrace(owed: &mut f64, ess: f64, limit: f32) -> bool {
+    *owed += ((1.0 - ess) / (1.0 - limit as f64).max(1e-6)).max(0.0);
+    if *owed >= 1.0 {
+        *owed = (*owed - 1.0).min(1.0);
+        return true;
+    }
+    false
+}
+
+/// The gather queries of one light's observations, and its photon map.
+struct LightQueries {
+    light: u32,
+    /// Where its paths start on the surface (`None`: at the lamp).
+    emission: Option<EmissionTable>,
+    /// Parts of re-tracing owed (see the re-tracing policy in `gather`).
+    owed: f64,
+    /// Observation indices, in query order.
+    obs: Vec<usize>,
+    queries: Vec<GatherQuery>,
+    buffers: Vec<(wgpu::Buffer, u32)>,
+    /// Disc coverage per query (the radius is fixed by the first trace).
+    coverage: Option<Vec<f32>>,
+    /// The photon map as kept between iterations.
+    kept: Kept,
+    /// Whether the map may be kept (false once it did not fit the memory budget).
+    keep: bool,
+    /// Device bytes its kept map holds.
+    bytes: u64,
+    /// Per query buffer: the gather results, and the gather's dispatches (bound again when a
+    /// part is re-traced).
+    results: Vec<wgpu::Buffer>,
+    gathers: Vec<Vec<PreparedGather>>,
+}
+
+/// How a light's photon map is kept between iterations.
+enum Kept {
+    /// Not (before the first trace, or re-traced every iteration).
+    Nothing,
+    /// In one store, gathered from its parts' disc lists: one dispatch each to re-weight and to
+    /// gather.
+    Store(Box<KeptStore>),
+    /// As separate part maps gathered from their grids (where the store or its lists would not
+    /// fit).
+    Parts(Vec<Part>),
+}
+
+/// A light's map kept in a store.
+struct KeptStore {
+    store: PhotonStore,
+    /// Per query buffer.
+    lists: Vec<SegmentLists>,
+    reweight: PreparedReweight,
+    /// Per part: the iteration it was traced at, and its latest effective sample size.
+    traced_at: Vec<usize>,
+    ess: Vec<f64>,
+}
+
+impl KeptStore {
+    fn device_bytes(&self) -> u64 {
+        self.store.device_bytes() + self.lists.iter().map(SegmentLists::device_bytes).sum::<u64>()
+    }
+}
+
+/// One part of a light's photon map, kept on its own.
+struct Part {
+    map: PhotonMap,
+    /// Its re-weighting's dispatches.
+    reweight: PreparedReweight,
+    /// Iteration it was traced at.
+    traced_at: usize,
+    /// Effective sample size of its latest re-weighting.
+    ess: f64,
+}
+
+impl Kept {
+    /// Per kept part: its latest effective sample size and the iteration it was traced at
+    /// (empty when nothing is kept).
+    fn part_ess(&self) -> Vec<(f64, usize)> {
+        match self {
+            Kept::Nothing => Vec::new(),
+            Kept::Store(k) => k.ess.iter().copied().zip(k.traced_at.iter().copied()).collect(),
+            Kept::Parts(parts) => parts.iter().map(|p| (p.ess, p.traced_at)).collect(),
+        }
+    }
+
+    fn device_bytes(&self) -> u64 {
+        match self {
+            Kept::Nothing => 0,
+            Kept::Store(k) => k.device_bytes(),
+            Kept::Parts(parts) => parts.iter().map(|p| p.map.device_bytes()).sum(),
+        }
+    }
+}
+
+impl KeptStore {
+    /// Puts the re-traced parts `traced` into the store and their disc lists into the lists;
+    /// false when a part no longer fits its slots (or the lists a binding).
+    fn update(
+        &mut self,
+        stages: &PhotonStages,
+        buffers: &[(wgpu::Buffer, u32)],
+        traced: &[(usize, PhotonMap)],
+        params: &wgpu::Buffer,
+        it: usize,
+    ) -> Result<bool> {
+        let PhotonStages { gpu, placer, gatherer, .. } = *stages;
+        for (p, map) in traced {
+            if !self.store.replace(gpu, placer, *p, map)? {
+                return Ok(false);
+            }
+            for (bi, (buf, count)) in buffers.iter().enumerate() {
+                let base = Some(self.store.parts[*p].base);
+                let fresh = gatherer.build_lists(gpu, map, buf, *count, params, base)?;
+                match self.lists[bi].replace(gpu, *p, &fresh)? {
+                    Some(l) => self.lists[bi] = l,
+                    None => return Ok(false),
+                }
+            }
+            self.traced_at[*p] = it;
+            self.ess[*p] = 1.0;
+        }
+        Ok(true)
+    }
+}
+
+/// Keeps a light's freshly traced parts `maps` within `budget` device bytes: in a store with
+/// disc lists, else (where those do not fit) as part maps gathered from their grids, else not at
+/// all; the maps not kept come back, to be gathered from once. `lists_fit` turns false when a
+/// light's lists do not fit, so that later lights (of like size) do not build them in vain.
+fn keep_map(
+    stages: &PhotonStages,
+    buffers: &[(wgpu::Buffer, u32)],
+    maps: Vec<PhotonMap>,
+    params: &wgpu::Buffer,
+    it: usize,
+    budget: u64,
+    lists_fit: &mut bool,
+) -> Result<(Kept, Vec<PhotonMap>)> {
+    let PhotonStages { gpu, tracer, gatherer, placer, .. } = *stages;
+    let store = if *lists_fit { PhotonStore::new(gpu, placer, &maps)? } else { None };
+    if let Some(store) = store.filter(|s| s.device_bytes() <= budget) {
+        let mut lists = Vec::with_capacity(buffers.len());
+        for (buf, count) in buffers {
+            let per_part: Vec<MapLists> = maps
+                .iter()
+                .zip(&store.parts)
+                .map(|(m, p)| gatherer.build_lists(gpu, m, buf, *count, params, Some(p.base)))
+                .collect::<Result<_>>()?;
+            log::debug!(
+                "{} disc entries for {count} queries",
+                per_part.iter().flatten().flatten().map(|l| l.len).sum::<u64>()
+            );
+            match SegmentLists::new(gpu, &per_part, *count)? {
+                Some(l) => lists.push(l),
+                None => break,
+            }
+        }
+        if lists.len() == buffers.len() {
+            let reweight = store.prepare_reweight(gpu, tracer, params);
+            let n = maps.len();
+            let kept = KeptStore { store, lists, reweight, traced_at: vec![it; n], ess: vec![1.0; n] };
+            if kept.device_bytes() <= budget {
+                return Ok((Kept::Store(Box::new(kept)), Vec::new()));
+            }
+        }
+        *lists_fit = false;
+    }
+    if maps.iter().map(PhotonMap::device_bytes).sum::<u64>() <= budget {
+        let parts = maps
+            .into_iter()
+            .map(|map| {
+                let reweight = tracer.prepare_reweight(gpu, &map, params);
+                Part { map, reweight, traced_at: it, ess: 1.0 }
+            })
+            .collect();
+        return Ok((Kept::Parts(parts), Vec::new()));
+    }
+    Ok((Kept::Nothing, maps))
+}
+
+const QUERIES_PER_BUFFER: usize = 1 << 20;
+
+/// Records the gathers of light `q`'s prepared dispatches into `enc`.
+fn record_gathers(
+    gpu: &GpuContext,
+    gatherer: &Gatherer,
+    q: &LightQueries,
+    enc: &mut wgpu::CommandEncoder,
+    st: &mut IterationStats,
+) {
+    for ((gathers, out), (_, count)) in q.gathers.iter().zip(&q.results).zip(&q.buffers) {
+        if gathers.is_empty() {
+            enc.clear_buffer(out, 0, None);
+        }
+        gatherer.record_prepared(gpu, enc, gathers);
+        st.list_queries += gathers.iter().all(PreparedGather::from_lists) as u64 * *count as u64;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::owes_retrace;
+
+    fn retraced(ess: f64, iterations: usize) -> usize {
+        let mut owed = 0.0;
+        (0..iterations).filter(|_| owes_retrace(&mut owed, ess, 0.9)).count()
+    }
+
+    #[test]
+    fn the_retrace_rate_follows_the_shortfall() {
+        assert_eq!(retraced(1.0, 100), 0);
+        assert!((99..=100).contains(&retraced(0.9, 100)), "one part per iteration at the limit");
+        assert_eq!(retraced(0.5, 100), 100, "at most one part per iteration");
+        assert!((49..=51).contains(&retraced(0.95, 100)), "every other iteration halfway to 1");
+        // Continuous: an ESS just above or just below the limit does about the same work.
+        let (above, below) = (retraced(0.9001, 1000), retraced(0.8999, 1000));
+        assert!(above.abs_diff(below) <= 2, "{above} vs {below}");
+    }
+}

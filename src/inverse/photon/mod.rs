@@ -1,0 +1,57 @@
+//! Photon maps between iterations: the cache of kept, re-weighted and re-traced parts that
+//! Method III's indirect light comes from, and Method III's settings (the GPU stages themselves
+//! are in `gpu/`).
+
+pub mod cache;
+
+pub use cache::{Gathered, PhotonCache, PhotonStages};
+
+use crate::gpu::photons::PhotonOptions;
+
+/// Settings of Method III.
+#[derive(Clone, Debug)]
+pub struct PhotonMethodOptions {
+    /// Most iterations (`th` in the paper).
+    pub iterations: usize,
+    /// Stop once this many iterations in a row have not lowered the least residual by more than
+    /// its noise scale ([`crate::inverse::methods::converged`]); 0 runs all `iterations`. The default, 5,
+    /// is the memory of the running average of indirect light (1 / `min_weight`): a shorter
+    /// window can stop while the average is still taking noise out (docs/benchmarks.md).
+    pub stop_window: usize,
+    /// Photon tracing per light and iteration (its seed is varied per light and iteration).
+    pub photons: PhotonOptions,
+    /// Least weight of a new iteration's gathered indirect light in the running estimate: the
+    /// indirect light used at iteration k is a moving average with weight max(1/k,
+    /// `min_weight`), which keeps up with the parameters (they change little after the first
+    /// iterations) while averaging out photon noise over ~2/`min_weight` maps. 1 uses only the
+    /// latest map, as the paper does.
+    pub min_weight: f32,
+    /// Parts each light's photon paths are kept in. 1 with `retrace_ess` `None` re-traces every
+    /// path every iteration, as the paper does.
+    pub parts: u32,
+    /// Re-trace a kept part only when its re-weighted powers' effective sample size, relative
+    /// to its value as traced (1 = as even as when traced), is below this, the lowest part
+    /// first, one per iteration and light. `None`: one part every iteration, in turn.
+    pub retrace_ess: Option<f32>,
+    /// Most device memory the kept photon maps (stores and disc lists) may hold; lights beyond
+    /// it are kept as part maps gathered from their grids, or re-traced whole every iteration.
+    pub keep_bytes: u64,
+    /// Start photon paths on the surface, where the light falls (`gpu::emit`), instead of at
+    /// the lamp: the same maps for about half the rays.
+    pub from_surface: bool,
+}
+
+impl Default for PhotonMethodOptions {
+    fn default() -> Self {
+        PhotonMethodOptions {
+            iterations: 50,
+            stop_window: 5,
+            photons: PhotonOptions { photons: 1_000_000, ..Default::default() },
+            min_weight: 0.2,
+            parts: 1,
+            retrace_ess: None,
+            keep_bytes: 1 << 30,
+            from_surface: true,
+        }
+    }
+}

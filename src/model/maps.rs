@@ -1,0 +1,168 @@
+//! Parameter maps (capture-format.md, Parameter maps): ρd (RGB), ρs and α per texel.
+
+use crate::capture::image_io::{self, GreyImage, RgbImage};
+use crate::error::{Error, Result};
+use crate::model::layout::TexelParams;
+use crate::report::plot;
+use std::path::Path;
+
+/// Ward parameters for every texel of the atlas.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamMaps {
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+    /// Row-major from the top row.
+    pub texels: Vec<TexelParams>,
+}
+
+/// Smallest roughness accepted: below it the Ward lobe is a spike no texel can resolve.
+pub const MIN_ALPHA: f32 = 0.01;
+
+impl ParamMaps {
+    /// The same parameters everywhere.
+    pub fn uniform(width: u32, height: u32, rho_d: [f32; 3], rho_s: f32, alpha: f32) -> ParamMaps {
+        let t = TexelParams { rho_d, rho_s, alpha: alpha.max(MIN_ALPHA), _pad: [0.0; 3] };
+        ParamMaps { width, height, texels: vec![t; (width * height) as usize] }
+    }
+
+    /// Writes `diffuse16.png` (RGB), `specular16.png` and `roughness16.png` (grey): 16-bit
+    /// linear PNGs holding value × 65535, clamped to [0, 1] (for tools without EXR).
+    pub fn save_png16(&self, dir: &Path) -> Result<()> {
+        let q = |v: f32| (v.clamp(0.0, 1.0) * 65535.0 + 0.5) as u16;
+        let (w, h) = (self.width, self.height);
+        let rgb: Vec<u16> = self.texels.iter().flat_map(|t| t.rho_d.map(q)).collect();
+        let grey = |f: fn(&TexelParams) -> f32| -> Vec<u16> { self.texels.iter().map(|t| q(f(t))).collect() };
+        let rgb = image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(w, h, rgb).expect("3 values per texel");
+        image_io::write_png(&dir.join("diffuse16.png"), image::DynamicImage::ImageRgb16(rgb))?;
+        for (name, f) in [
+            ("specular16.png", (|t: &TexelParams| t.rho_s) as fn(&TexelParams) -> f32),
+            ("roughness16.png", |t| t.alpha),
+        ] {
+            let g = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, grey(f))
+                .expect("1 value per texel");
+            image_io::write_png(&dir.join(name), image::DynamicImage::ImageLuma16(g))?;
+        }
+        Ok(())
+    }
+
+    /// Reads `diffuse.exr`, `specular.exr` and `roughness.exr` from `dir`, checking their size.
+    pub fn load(dir: &Path, width: u32, height: u32) -> Result<ParamMaps> {
+        Self::load_files(
+            &dir.join("diffuse.exr"),
+            &dir.join("specular.exr"),
+            &dir.join("roughness.exr"),
+            width,
+            height,
+        )
+    }
+
+    /// Reads three named map files.
+    pub fn load_files(
+        diffuse: &Path,
+        specular: &Path,
+        roughness: &Path,
+        width: u32,
+        height: u32,
+    ) -> Result<ParamMaps> {
+        let d = image_io::read_rgb(diffuse, Default::default())?;
+        let s = image_io::read_grey(specular)?;
+        let r = image_io::read_grey(roughness)?;
+        for (path, (w, h)) in [
+            (diffuse, (d.width, d.height)),
+            (specular, (s.width, s.height)),
+            (roughness, (r.width, r.height)),
+        ] {
+            if (w, h) != (width, height) {
+                return Err(Error::invalid(
+                    path,
+                    format!("map is {w}×{h} but the capture's texture is {width}×{height}"),
+                ));
+            }
+        }
+        let bad = |p: &Path, what: &str| Error::invalid(p, format!("{what} values must be finite and ≥ 0"));
+        let mut texels = Vec::with_capacity((width * height) as usize);
+        for i in 0..(width * height) as usize {
+            let (rd, rs, a) = (d.pixels[i], s.values[i], r.values[i]);
+            if rd.iter().any(|v| !v.is_finite() || *v < 0.0) {
+                return Err(bad(diffuse, "diffuse"));
+            }
+            if !rs.is_finite() || rs < 0.0 {
+                return Err(bad(specular, "specular"));
+            }
+            if !a.is_finite() || a < 0.0 {
+                return Err(bad(roughness, "roughness"));
+            }
+            texels.push(TexelParams { rho_d: rd, rho_s: rs, alpha: a.max(MIN_ALPHA), _pad: [0.0; 3] });
+        }
+        Ok(ParamMaps { width, height, texels })
+    }
+
+    /// Writes the three maps into `dir` (float32 EXR) with their figures (`diffuse.png` in colour,
+    /// `specular.png` and `roughness.png` through viridis with a colour bar and their range);
+    /// `covered` marks the texels with surface.
+    pub fn save(&self, dir: &Path, covered: &[bool]) -> Result<()> {
+        let (w, h) = (self.width, self.height);
+        let diffuse = RgbImage { width: w, height: h, pixels: self.texels.iter().map(|t| t.rho_d).collect() };
+        let spec = GreyImage { width: w, height: h, values: self.texels.iter().map(|t| t.rho_s).collect() };
+        let rough = GreyImage { width: w, height: h, values: self.texels.iter().map(|t| t.alpha).collect() };
+        image_io::write_rgb_exr(&dir.join("diffuse.exr"), &diffuse)?;
+        image_io::write_grey_exr(&dir.join("specular.exr"), &spec)?;
+        image_io::write_grey_exr(&dir.join("roughness.exr"), &rough)?;
+        self.save_figures(dir, covered)
+    }
+
+    /// The maps' figures (see `save`).
+    pub fn save_figures(&self, dir: &Path, covered: &[bool]) -> Result<()> {
+        let size = (self.width, self.height);
+        let n = covered.iter().filter(|&&c| c).count();
+        let on = |i: usize| covered.get(i).copied().unwrap_or(false);
+        let rgb: Vec<Option<[f32; 3]>> =
+            self.texels.iter().enumerate().map(|(i, t)| on(i).then_some(t.rho_d)).collect();
+        let mean = rgb.iter().flatten().fold([0f64; 3], |a, v| [0, 1, 2].map(|c| a[c] + v[c] as f64));
+        let mean = mean.map(|v| v / n.max(1) as f64);
+        let note = format!(
+            "mean ρd ({:.3}, {:.3}, {:.3}) over {n} texels; grey: no surface",
+            mean[0], mean[1], mean[2]
+        );
+        let path = dir.join("diffuse.png");
+        let img = plot::colour_figure("ρd (diffuse albedo, shown in sRGB)", size, &rgb, &note)
+            .map_err(|e| Error::invalid(&path, e.to_string()))?;
+        image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))?;
+        for (file, title, symbol, get) in [
+            (
+                "specular.png",
+                "ρs (specular albedo)",
+                "ρs",
+                (|t: &TexelParams| t.rho_s) as fn(&TexelParams) -> f32,
+            ),
+            ("roughness.png", "α (Ward roughness)", "α", |t| t.alpha),
+        ] {
+            let values: Vec<Option<f32>> =
+                self.texels.iter().enumerate().map(|(i, t)| on(i).then(|| get(t))).collect();
+            let (lo, hi) =
+                values.iter().flatten().fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+            let (lo, hi) = if lo > hi { (0.0, 1.0) } else { (lo as f64, hi as f64) };
+            // A uniform map still gets a readable bar around its one value.
+            let pad = if hi - lo < 1e-3 { 0.01 } else { 0.0 };
+            let note = format!(
+                "{symbol} {} – {} over {n} texels; grey: no surface",
+                plot::label(lo),
+                plot::label(hi)
+            );
+            let path = dir.join(file);
+            let img = plot::scalar_figure(
+                title,
+                size,
+                &values,
+                (lo - pad, hi + pad),
+                plot::Gradient::Viridis,
+                &note,
+            )
+            .map_err(|e| Error::invalid(&path, e.to_string()))?;
+            image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))?;
+        }
+        Ok(())
+    }
+}

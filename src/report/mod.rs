@@ -1,0 +1,4 @@
+//! What people look at: HTML pages and the plots and map figures in them.
+
+pub mod html;
+pub mod plot;
