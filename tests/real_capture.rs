@@ -436,8 +436,20 @@ fn the_plastic_lookalike_is_photograph_like_and_estimates_within_its_limits() {
     let h = outcome.report.holdout.as_ref().expect("held-out scores");
     eprintln!("held out {:?}: relit rel. RMSE {:.4} pooled", h.lights, h.pooled.rel_rmse);
     assert!(h.pooled.rel_rmse.is_finite() && h.pooled.rel_rmse < 0.12, "relit {:.4}", h.pooled.rel_rmse);
-    // No texel keeps a lobe whose peak ρs/(4πα²) is over 3× its material's.
+    // One coat: the materials' lobes agree (the ball's colours and rims are materials of ρd,
+    // not of finish), within a tenth.
     let e = outcome.final_estimate();
+    let lobes: Vec<(f32, f32)> =
+        e.materials.iter().filter(|m| m.rho_s > 0.0).map(|m| (m.rho_s, m.alpha)).collect();
+    eprintln!("materials' lobes {lobes:?}");
+    let (first, rest) = lobes.split_first().expect("a material with a lobe");
+    for l in rest {
+        assert!(
+            (l.0 / first.0 - 1.0).abs() < 0.1 && (l.1 / first.1 - 1.0).abs() < 0.1,
+            "lobes {lobes:?} disagree"
+        );
+    }
+    // No texel keeps a lobe whose peak ρs/(4πα²) is over 3× its material's.
     let peak = |rs: f32, a: f32| rs / (4.0 * std::f32::consts::PI * a * a);
     for t in (0..e.own_lobe.len()).filter(|&t| e.own_lobe[t]) {
         let Some(m) = e.material[t].map(|m| &e.materials[m]) else { continue };

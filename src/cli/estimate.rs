@@ -23,8 +23,10 @@ pub struct Args {
     /// local (Method I), radiosity (Method II) or photon (Method III).
     #[arg(long, value_enum, default_value_t = MethodArg::Photon)]
     pub method: MethodArg,
-    /// plan, all, or a comma-separated list of light indices.
-    #[arg(long, default_value = "plan")]
+    /// all (every light with a shot), plan (the planner's choice among them, as the paper
+    /// estimates: fewer lights, faster, less accurate), or a comma-separated list of light
+    /// indices.
+    #[arg(long, default_value = "all")]
     pub lights: String,
     #[command(flatten)]
     pub plan: PlanLimits,

@@ -43,9 +43,11 @@ pub enum Method {
 /// Which lights' shots to estimate from.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum LightChoice {
-    /// The planner's choice among the lights that have shots.
+    /// The planner's choice among the lights that have shots, as the paper estimates from the
+    /// lights it planned.
     Plan,
-    /// Every light that has a shot.
+    /// Every light that has a shot (the default: more views fit better; on the real ball
+    /// 48 lights relight held-out ones at 7.15% where the plan's 14 give 7.62%).
     All,
     /// These light indices.
     List(Vec<usize>),
@@ -78,7 +80,7 @@ impl Default for EstimateOptions {
     fn default() -> Self {
         EstimateOptions {
             method: Method::Photon,
-            lights: LightChoice::Plan,
+            lights: LightChoice::All,
             plan: PlanOptions::default(),
             fit: FitOptions::default(),
             radiosity: RadiosityOptions::default(),

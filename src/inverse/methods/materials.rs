@@ -420,7 +420,7 @@ pub fn fill_specular(
             all.iter().step_by(all.len().div_ceil(MAX_VALIDATED).max(1)).copied().collect();
         let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha);
         let cv_own = if rho_s > 0.0 {
-            cv_sse(&pooled, (rho_s, alpha), max_rho_s(materials[c].rho_d), opts)
+            cv_sse(&pooled, (rho_s, alpha), max_rho_s(materials[c].rho_d), opts.alpha_guess, opts)
         } else {
             Some(Validated::of(&pooled, 0.0, alpha.max(MIN_ALPHA)))
         };
@@ -479,10 +479,11 @@ pub fn fill_specular(
             return false;
         }
         let own = (m.rho_s, m.alpha.max(MIN_ALPHA));
-        validated_better(pooled, own, borrowed, max_rho_s(m.rho_d), min_f, opts).unwrap_or_else(|| {
-            let sse = lobe_sse(pooled, borrowed.0, borrowed.1);
-            f_statistic(sse, lobe_sse(pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
-        })
+        validated_better(pooled, own, borrowed, max_rho_s(m.rho_d), min_f, opts.alpha_guess, opts)
+            .unwrap_or_else(|| {
+                let sse = lobe_sse(pooled, borrowed.0, borrowed.1);
+                f_statistic(sse, lobe_sse(pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
+            })
     };
     for c in 0..materials.len() {
         if decided(c, &materials[c]) {
@@ -547,7 +548,14 @@ pub fn fill_specular(
                 // A texel's own lobe stands only where its observations reject its material's: two
                 // parameters fitted to a handful of observations otherwise follow their noise.
                 let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
-                let near = (opts.classify.specular_tan * p.alpha.max(opts.alpha_guess)).powi(2);
+                // Its views must reach the peak of the sharper of the two lobes, where they
+                // differ most: views only in the tails, where the material's sharp lobe predicts
+                // nothing and a broad one of its own explains a real coat's long tails, cannot
+                // tell whether the texel has that peak (the real ball with every light: 220
+                // texels kept broad lobes by views 5–12° from the mirror, and relit held-out
+                // lights 0.56 point worse than with the material's).
+                let reach = p.alpha.min(alpha);
+                let near = (opts.classify.specular_tan * reach).powi(2);
                 let highlights = terms.iter().filter(|x| x.geometry.tan2 <= near).count();
                 let own = lobe_sse(&terms, p.rho_s, p.alpha);
                 let shared = lobe_sse(&terms, rho_s, alpha);
@@ -573,6 +581,7 @@ pub fn fill_specular(
                         (rho_s, alpha),
                         max_rho_s(p.rho_d),
                         min_f,
+                        reach,
                         opts,
                     )
                     .unwrap_or(false)
@@ -646,9 +655,10 @@ fn validated_better(
     shared: (f32, f32),
     max_rho_s: f32,
     min_f: f64,
+    reach: f32,
     opts: &FitOptions,
 ) -> Option<bool> {
-    let cv = cv_sse(terms, own, max_rho_s, opts)?;
+    let cv = cv_sse(terms, own, max_rho_s, reach, opts)?;
     let seen = terms.iter().filter(|t| !t.censored).count();
     Some(cv.stands_against(&Validated::of(terms, shared.0, shared.1), seen, min_f))
 }
@@ -1048,6 +1058,42 @@ mod tests {
         );
         let p = maps.texels[odd];
         assert_eq!((p.rho_s, p.alpha), (m[0].rho_s, m[0].alpha.max(MIN_ALPHA)), "the odd texel kept {p:?}");
+    }
+
+    #[test]
+    fn a_texel_whose_views_miss_its_materials_peak_keeps_the_materials_lobe() {
+        // Shaped like the real ball: one paint with a sharp lobe (α 0.04) that its texels see
+        // near the mirror, and one fully estimated texel whose views all fall in the tails
+        // (7–12° from its mirror direction), where a broad lobe of its own explains them and
+        // the material's predicts nothing. Its folds of lights agree with the broad lobe, but
+        // none of them tests the peak the two lobes disagree on: kept, it relit held-out lights
+        // whose highlight fell between the fitting ones' (220 texels on the real ball, 7.71%
+        // against 7.15% with every light). It takes the material's lobe.
+        let (rd, lobe, broad) = (Vec3::new(0.8, 0.68, 0.44), (0.02f32, 0.04f32), (0.05f32, 0.2f32));
+        let odd = 37;
+        let fold = |tails: Vec<f32>| {
+            painted_fold(
+                |t, _| {
+                    if t == odd {
+                        (rd, broad, tails.clone())
+                    } else {
+                        (rd, lobe, vec![0.5, 0.01, 0.03, 0.05, 0.2])
+                    }
+                },
+                |t| (t == odd).then_some(broad),
+                &[],
+            )
+        };
+        let (_, maps, m) = fold(vec![0.5, 0.12, 0.16, 0.2, 0.14, 0.13]);
+        assert_eq!(m.len(), 1, "{m:?}");
+        assert!((m[0].alpha / lobe.1 - 1.0).abs() < 0.1, "{m:?}");
+        let p = maps.texels[odd];
+        assert_eq!((p.rho_s, p.alpha), (m[0].rho_s, m[0].alpha.max(MIN_ALPHA)), "the odd texel kept {p:?}");
+        // Seen at its mirror direction under lights of two folds (1, 2: fold 2; 3: fold 1), the
+        // same texel shows that it has no sharp peak, and its own lobe stands.
+        let (_, maps, _) = fold(vec![0.5, 0.0, 0.02, 0.04, 0.1, 0.15]);
+        let p = maps.texels[odd];
+        assert_eq!((p.rho_s, p.alpha), broad, "the odd texel took {p:?}");
     }
 
     #[test]

@@ -212,16 +212,17 @@ pub(crate) fn fold_of(light: u32) -> u32 {
 /// own residual (or an F test on it) cannot: a lobe extrapolated from a clipped highlight's
 /// tails fits them as well as any, and predicts the next light's highlight many times too high.
 /// A fold whose complement has no term is predicted by ρs = 0. `None` where the views near
-/// the mirror direction (T_spec under the roughness guess) fall into fewer than two folds: all
+/// the mirror direction (T_spec under the roughness `reach`) fall into fewer than two folds: all
 /// of a highlight from one light, no fold of lights can test a lobe fitted to it, and the
 /// caller decides as before, by the F test.
 pub(crate) fn cv_sse(
     terms: &[SpecularTerm],
     start: (f32, f32),
     max_rho_s: f32,
+    reach: f32,
     opts: &FitOptions,
 ) -> Option<Validated> {
-    let near = (opts.classify.specular_tan * opts.alpha_guess).powi(2);
+    let near = (opts.classify.specular_tan * reach).powi(2);
     let mut folds = [false; FOLDS as usize];
     for t in terms.iter().filter(|t| t.geometry.tan2 <= near) {
         folds[fold_of(t.light) as usize] = true;
@@ -422,10 +423,10 @@ mod tests {
         let lights: Vec<u32> = (0..64).filter(|&l| fold_of(l) == 0).take(4).collect();
         let one_fold: Vec<SpecularTerm> =
             lights.iter().map(|&l| view(0.0004 * l as f32, l, lobe, None)).collect();
-        assert!(cv_sse(&one_fold, lobe, MAX_RHO_S, &FitOptions::default()).is_none());
+        assert!(cv_sse(&one_fold, lobe, MAX_RHO_S, 0.15, &FitOptions::default()).is_none());
         let spread: Vec<SpecularTerm> = (0..8).map(|l| view(0.0004 * l as f32, l, lobe, None)).collect();
         assert!((0..8).map(fold_of).collect::<std::collections::BTreeSet<_>>().len() >= 2);
-        assert!(cv_sse(&spread, lobe, MAX_RHO_S, &FitOptions::default()).is_some());
+        assert!(cv_sse(&spread, lobe, MAX_RHO_S, 0.15, &FitOptions::default()).is_some());
     }
 
     #[test]
