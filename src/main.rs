@@ -7,6 +7,7 @@ use cli::{Cli, Command};
 use gpu_reflect::gpu::AdapterChoice;
 
 fn main() -> std::process::ExitCode {
+    quiet_broken_pipe();
     // Before any thread starts: the environment is changed only here and in tests.
     gpu_reflect::gpu::context::headless_device_select();
     match run() {
@@ -22,6 +23,16 @@ fn main() -> std::process::ExitCode {
     }
 }
 
+/// A closed pipe ends the program quietly, as it ends `cat` (`gpu-reflect completions bash |
+/// head -1`): Rust ignores SIGPIPE, and printing to the closed pipe then panicked.
+fn quiet_broken_pipe() {
+    #[cfg(unix)]
+    // SAFETY: before any thread starts; SIG_DFL is a valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 /// Parses the command line. Every flag that takes a value also takes a negative number, so that
 /// `--iterations -3` is refused as a bad value of `--iterations`, naming the flag, instead of as
 /// an unexpected argument.
@@ -32,7 +43,8 @@ fn parse_cli() -> Cli {
         a.allow_negative_numbers(takes)
     };
     let command = Cli::command().mut_args(negative).mut_subcommands(move |c| c.mut_args(negative));
-    Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit())
+    let args = cli::rewrite_deprecated(std::env::args_os().collect());
+    Cli::from_arg_matches(&command.get_matches_from(args)).unwrap_or_else(|e| e.exit())
 }
 
 /// Our warnings and errors as `warning: …` and `error: …` lines, like the tool's own messages;

@@ -76,6 +76,13 @@ fn demo_method_three_beats_one_and_two_on_both_table1_figures() {
     screenshot(&out.join("report.html"));
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(r["format"], "gpu-reflect/demo-report@1");
+    assert_eq!(r["provenance"]["tool"], "gpu-reflect");
+    assert!(
+        r["provenance"]["seed"].is_u64() && r["provenance"]["command_line"].is_array(),
+        "{}",
+        r["provenance"]
+    );
     let methods = r["methods"].as_array().unwrap();
     assert_eq!(methods.len(), 3);
     let figure = |k: usize, f: &str| methods[k]["relit"][f].as_f64().unwrap();

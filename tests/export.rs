@@ -147,13 +147,13 @@ fn the_mitsuba_export_is_a_complete_scene() {
     let d = std::env::temp_dir().join(format!("gpu-reflect-export-mitsuba-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     let opts = SynthOptions { size: 16, plan_only: true, ..Default::default() };
-    synth::write_capture("fold-glossy", &d.join("cap"), &opts, |_, _| {}).unwrap();
+    synth::write_capture("fold-glossy", &d.join("cap--a"), &opts, |_, _| {}).unwrap();
     let out = d.join("mitsuba");
     let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
         .arg("export")
-        .arg(d.join("cap"))
+        .arg(d.join("cap--a"))
         .arg("--estimate")
-        .arg(d.join("cap/truth"))
+        .arg(d.join("cap--a/truth"))
         .arg("--mitsuba")
         .arg(&out)
         .arg("--json")
@@ -162,7 +162,7 @@ fn the_mitsuba_export_is_a_complete_scene() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let cap: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.join("cap/capture.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(d.join("cap--a/capture.json")).unwrap()).unwrap();
     let (cameras, lights) =
         (cap["cameras"].as_object().unwrap().len(), cap["lights"].as_array().unwrap().len());
     assert_eq!(report["mitsuba"]["sensors"], cameras);
@@ -196,10 +196,19 @@ fn the_mitsuba_export_is_a_complete_scene() {
         Ok(o) => assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr)),
         Err(_) => eprintln!("SKIPPED: no python3 to compile the plugin"),
     }
+    // The XML is well-formed to a strict parser (Python's), with a capture path that holds `--`
+    // (which an XML comment may not).
+    let strict = "import sys, xml.etree.ElementTree as E\nfor f in sys.argv[1:]: E.parse(f)";
+    let mut xml_files = vec![out.join("scene.xml")];
+    xml_files.extend((0..lights).map(|k| out.join(format!("lights/light{k}.xml"))));
+    match Command::new("python3").arg("-c").arg(strict).args(&xml_files).output() {
+        Ok(o) => assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr)),
+        Err(_) => eprintln!("SKIPPED: no python3 to parse the XML strictly"),
+    }
     // A missing map fails before the folder appears.
     let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
         .arg("export")
-        .arg(d.join("cap"))
+        .arg(d.join("cap--a"))
         .arg("--estimate")
         .arg(&d)
         .arg("--mitsuba")

@@ -213,7 +213,7 @@ fn a_colmap_model_imports_to_a_capture_that_estimates_as_the_native_one() {
             "native/mesh.obj",
             "--out",
             "imported",
-            "--texture",
+            "--size",
             "32",
         ],
     );

@@ -285,11 +285,31 @@ fn sizes_beyond_the_device_are_refused_up_front() {
     let d = capture("big");
     edit_json(&d, |v| v["texture"] = serde_json::json!({"width": 16384, "height": 16384}));
     fails_with(&args(&plan(&d)), &["capture.json", "16384×16384", "MiB", "binds at most"]);
+    // A photon count beyond any device is a bad command line (exit 2), naming the flag.
     let d = capture("photons");
     let out = d.join("out");
     let mut a = estimate_local(&d, &out);
     a.extend(["--photons".into(), "4000000000".into()]);
-    fails_with(&args(&a), &["--photons 4000000000", "GiB"]);
+    let o = run(&args(&a));
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("'4000000000' for '--photons") && e.contains("GiB"), "{e}");
+}
+
+/// A camera whose `up` is parallel to its view to rounding (a cross product of 1e-9, not 0) is
+/// refused by name, as an exactly parallel one is.
+#[test]
+fn a_camera_up_parallel_to_the_view_to_rounding_is_refused() {
+    for up in [[0.0, 0.0, 1.0], [1e-9, 0.0, 1.0]] {
+        let d = capture("parallel-up");
+        edit_json(&d, |v| {
+            let cam = v["cameras"].as_object_mut().unwrap().values_mut().next().unwrap();
+            cam["origin"] = serde_json::json!([0.0, 0.0, 2.0]);
+            cam["target"] = serde_json::json!([0.0, 0.0, 0.0]);
+            cam["up"] = serde_json::json!(up);
+        });
+        fails_with(&args(&plan(&d)), &["capture.json", "up must not be parallel to the view"]);
+    }
 }
 
 /// A closed sphere with outward faces, a camera outside and a light at `light`.
@@ -453,4 +473,89 @@ fn a_lost_device_is_an_error_naming_the_adapter() {
         Err(_) => panic!("tracing on a destroyed device panicked"),
     };
     assert!(e.contains(&gpu.info.name), "{e}");
+}
+
+/// `plan --out` that cannot be written fails before the plan's work, naming the path: nothing
+/// of the plan is printed.
+#[test]
+fn a_plan_that_cannot_be_written_fails_before_its_work() {
+    let d = capture("plan-out");
+    let o = run(&["plan", d.to_str().unwrap(), "--out", "/proc/gpu-reflect-no/plan.json"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("/proc/gpu-reflect-no/plan.json: cannot be written here"), "{e}");
+    assert!(o.stdout.is_empty(), "printed {}", String::from_utf8_lossy(&o.stdout));
+}
+
+/// Every JSON a command prints or writes says what it is and which run made it: its `format`,
+/// and the tool, version, commit and command line (and the adapter where one ran).
+#[test]
+fn every_json_output_has_its_format_and_provenance() {
+    let d = capture("provenance");
+    let (est, plan_file) = (d.join("est"), d.join("plan.json"));
+    let s = |p: &Path| p.display().to_string();
+    let runs: Vec<(Vec<String>, &str)> = vec![
+        (vec!["info".into(), "--json".into()], "gpu-reflect/info@1"),
+        (vec!["plan".into(), s(&d), "--json".into(), "--out".into(), s(&plan_file)], "gpu-reflect/plan@1"),
+        ([estimate_local(&d, &est), vec!["--json".into()]].concat(), "gpu-reflect/estimate-report@1"),
+        (
+            vec![
+                "export".into(),
+                s(&d),
+                "--estimate".into(),
+                s(&est),
+                "--gltf".into(),
+                s(&d.join("m.glb")),
+                "--json".into(),
+            ],
+            "gpu-reflect/export@1",
+        ),
+        (
+            vec![
+                "compare".into(),
+                s(&d),
+                "--estimate".into(),
+                s(&est),
+                "--photons".into(),
+                "20000".into(),
+                "--json".into(),
+            ],
+            "gpu-reflect/compare@1",
+        ),
+        (
+            vec![
+                "unwrap".into(),
+                s(&d.join("mesh.obj")),
+                "--out".into(),
+                s(&d.join("u.obj")),
+                "--size".into(),
+                "16".into(),
+                "--json".into(),
+            ],
+            "gpu-reflect/unwrap@1",
+        ),
+    ];
+    let check = |v: &serde_json::Value, format: &str, command: &str, what: &str| {
+        assert_eq!(v["format"], format, "{what}");
+        let p = &v["provenance"];
+        assert_eq!(p["tool"], "gpu-reflect", "{what}");
+        assert_eq!(p["version"], env!("CARGO_PKG_VERSION"), "{what}");
+        assert!(p["commit"].as_str().is_some_and(|c| !c.is_empty()), "{what}");
+        let line: Vec<&str> =
+            p["command_line"].as_array().unwrap().iter().map(|a| a.as_str().unwrap()).collect();
+        assert_eq!(line.get(1), Some(&command), "{what}: {line:?}");
+    };
+    for (a, format) in &runs {
+        let o = run(&args(a));
+        assert!(o.status.success(), "{a:?}: {}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{a:?}: {e}"));
+        check(&v, format, &a[0], &format!("{a:?}"));
+    }
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    check(&read(&plan_file), "gpu-reflect/plan@1", "plan", "plan --out");
+    let report = read(&est.join("report.json"));
+    check(&report, "gpu-reflect/estimate-report@1", "estimate", "report.json");
+    assert!(report["provenance"]["seed"].is_u64() && report["provenance"]["adapter"].is_string());
 }

@@ -52,6 +52,8 @@ fn an_out_of_range_value_names_its_flag_and_range() {
         ("--min-weight", "1.5", "at most 1"),
         ("--iterations", "0", "1 or more"),
         ("--parts", "0", "not in 1.."),
+        ("--photons", "0", "use 1 to"),
+        ("--lights", "1,x", "not a light index"),
     ] {
         let err = refused(flag, value);
         assert!(err.contains(range), "{flag} {value}: {err}");
@@ -104,4 +106,64 @@ fn synth_renders_only_the_lights_asked_for() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("180 is not in the fold-glossy rig (its lights are 0 to 179)"), "{err}");
     assert!(!dir.join("bad").exists(), "a refused run leaves no folder");
+}
+
+/// A bad value of a command's argument is a bad command line too: exit 2, naming it.
+#[test]
+fn an_unknown_scene_is_a_bad_command_line() {
+    for args in [&["synth", "no-such-scene", "--out", "x"][..], &["bench", "--scene", "no-such-scene"]] {
+        let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect")).args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("'no-such-scene'") && err.contains("fold-glossy"), "{args:?}: {err}");
+    }
+}
+
+/// Output into a closed pipe (`gpu-reflect completions bash | head -1`) ends quietly, as `cat`
+/// does, not with a panic.
+#[test]
+fn a_closed_pipe_ends_quietly() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+        .args(["completions", "bash"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Closed before the program writes its first line.
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked") && o.status.code() != Some(101), "{:?}: {err}", o.status);
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::ExitStatusExt;
+        assert!(o.status.success() || o.status.signal() == Some(13), "{:?}: {err}", o.status);
+    }
+}
+
+/// An output place that cannot be written fails at once, naming the user's path (not a lock or
+/// staging name beside it).
+#[test]
+fn an_unwritable_output_names_the_users_path() {
+    let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+        .args(["demo", "--quick", "--out", "/proc/gpu-reflect-no/out"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("/proc/gpu-reflect-no/out: cannot be written here"), "{err}");
+    assert!(!err.contains(".lock") && !err.contains("staging"), "{err}");
+}
+
+/// Help that reads: required arguments shown as required, one example per line.
+#[test]
+fn help_shows_what_is_required_and_one_example_per_line() {
+    let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect")).args(["export", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success());
+    let usage = help.lines().find(|l| l.starts_with("Usage:")).expect("a usage line");
+    assert!(usage.contains("<CAPTURE>") && !usage.contains("[CAPTURE]"), "{usage}");
+    assert!(usage.contains("--gltf") && usage.contains("--mitsuba"), "{usage}");
+    assert!(help.lines().all(|l| l.matches("Example").count() <= 1), "{help}");
+    assert_eq!(help.matches("Example").count(), 2, "{help}");
 }

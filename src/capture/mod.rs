@@ -445,6 +445,10 @@ fn finite(v: &[f32]) -> bool {
     v.iter().all(|c| c.is_finite())
 }
 
+/// Least sine of the angle between a camera's view and its `up` (0.01°): below it the roll is
+/// decided by rounding.
+const MIN_UP_SINE: f64 = 1.7e-4;
+
 /// Checks one camera's fields (`field` is how messages name it).
 fn check_camera(path: &Path, field: &str, c: &Camera) -> Result<()> {
     let bad = |msg: String| Err(Error::invalid(path, format!("{field}: {msg}")));
@@ -482,9 +486,19 @@ fn check_camera(path: &Path, field: &str, c: &Camera) -> Result<()> {
             if !finite(&o) || !finite(&t) || !finite(&u) {
                 return bad("origin, target and up must be finite".into());
             }
-            let f = Vec3::from(t) - Vec3::from(o);
-            if f.length_squared() == 0.0 || f.cross(Vec3::from(u)).length_squared() == 0.0 {
-                return bad("target must differ from origin and up must not be parallel to the view".into());
+            // In f64, relative to the vectors' lengths: an `up` parallel to the view to rounding
+            // (a cross product of 1e-9, not 0) leaves the camera's roll to that rounding.
+            let (f, u) = ((Vec3::from(t) - Vec3::from(o)).as_dvec3(), Vec3::from(u).as_dvec3());
+            if f.length_squared() == 0.0 || u.length_squared() == 0.0 {
+                return bad("target must differ from origin and up must not be zero".into());
+            }
+            let sin = f.cross(u).length() / (f.length() * u.length());
+            if sin < MIN_UP_SINE {
+                return bad(format!(
+                    "up must not be parallel to the view (they are {:.2e}° apart; at least {:.2}° is needed)",
+                    sin.asin().to_degrees(),
+                    MIN_UP_SINE.asin().to_degrees()
+                ));
             }
         }
     }

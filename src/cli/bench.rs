@@ -10,7 +10,7 @@ use gpu_reflect::gpu::{AdapterChoice, GpuContext};
 #[derive(clap::Args)]
 pub struct Args {
     /// Built-in scene of the workload.
-    #[arg(long, default_value = "pig")]
+    #[arg(long, default_value = "pig", value_parser = super::scene_name)]
     pub scene: String,
     /// Texels per side.
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
@@ -19,7 +19,7 @@ pub struct Args {
     #[arg(long, default_value_t = 10, value_parser = positive_count)]
     pub lights: usize,
     /// Photon paths per light and pass.
-    #[arg(long, default_value_t = 2_000_000)]
+    #[arg(long, default_value_t = 2_000_000, value_parser = super::photon_count)]
     pub photons: u32,
     /// Method III iterations.
     #[arg(long, default_value_t = 50, value_parser = positive_count)]
@@ -108,7 +108,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let kernels = gpu_reflect::studies::bench::kernels(&gpu, args.photons, args.rays)?;
     if json {
         let all = serde_json::json!({ "workload": workload, "kernels": kernels });
-        println!("{}", serde_json::to_string_pretty(&all)?);
+        super::print_json("gpu-reflect/bench@1", &all, None, Some(gpu.describe()))?;
     } else {
         println!("{kernels}");
     }

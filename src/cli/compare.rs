@@ -2,7 +2,7 @@
 //! re-rendered shots against the real images (Table 1: average and variance of differences in
 //! 8-bit units).
 
-use super::{check_photons, CaptureArg};
+use super::CaptureArg;
 use anyhow::Result;
 use gpu_reflect::capture::{Capture, ShotList};
 use gpu_reflect::gpu::photons::PhotonOptions;
@@ -22,7 +22,7 @@ pub struct Args {
     #[arg(long)]
     pub shots: Option<PathBuf>,
     /// Photon paths per light for the re-render.
-    #[arg(long, default_value_t = 1_000_000)]
+    #[arg(long, default_value_t = 1_000_000, value_parser = super::photon_count)]
     pub photons: u32,
     /// Photons expected in a gather disc of the re-render (more: less noise, more blur).
     #[arg(long, default_value_t = 64.0)]
@@ -35,15 +35,14 @@ pub struct Args {
 /// Runs it and prints its output.
 pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let Args { capture, estimate: est, shots, photons, gather, json } = args;
-    let cap = Capture::load(capture.path("compare"))?;
-    check_photons(photons)?;
+    let cap = Capture::load(capture.capture)?;
     let list = shots.as_deref().map(ShotList::load).transpose()?;
     let gpu = GpuContext::new(choice)?;
     estimate::check_texture_fits(&gpu, &cap)?;
     let popts = PhotonOptions { photons, target_count: gather, ..Default::default() };
     let r = gpu_reflect::truth::compare::compare(&gpu, &cap, &est, list, &popts)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
+        super::print_json("gpu-reflect/compare@1", &r, Some(popts.seed), Some(gpu.describe()))?;
     } else {
         let row = |name: &str, e: &gpu_reflect::truth::compare::ParamErrors| {
             println!(

@@ -1,13 +1,11 @@
 //! `gpu-reflect estimate`: Estimate ρd, ρs and α per texel (Method III by default, after Methods I
 //! and II).
 
-use super::{
-    check_photons, fraction, parse_lights, positive_count, weight, MethodArg, PathsFrom, PlanLimits,
-};
+use super::{fraction, light_choice, positive_count, weight, MethodArg, PathsFrom, PlanLimits};
 use anyhow::Result;
 use gpu_reflect::capture::Capture;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
-use gpu_reflect::inverse::estimate::{self, EstimateOptions, Method};
+use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, Method};
 use gpu_reflect::inverse::methods::materials::SpecularFill;
 use gpu_reflect::util::fsutil::ResultDir;
 use std::path::PathBuf;
@@ -26,8 +24,8 @@ pub struct Args {
     /// all (every light with a shot), plan (the planner's choice among them, as the paper
     /// estimates: fewer lights, faster, less accurate), or a comma-separated list of light
     /// indices.
-    #[arg(long, default_value = "all")]
-    pub lights: String,
+    #[arg(long, default_value = "all", value_parser = light_choice)]
+    pub lights: LightChoice,
     #[command(flatten)]
     pub plan: PlanLimits,
     /// Most Method III iterations (th): it stops earlier once converged (--stop-window).
@@ -38,7 +36,7 @@ pub struct Args {
     #[arg(long, default_value_t = 5)]
     pub stop_window: usize,
     /// Photon paths per light (the size of each light's photon map).
-    #[arg(long, default_value_t = 1_000_000)]
+    #[arg(long, default_value_t = 1_000_000, value_parser = super::photon_count)]
     pub photons: u32,
     /// Where Method III's photon paths start: on the surface, where the light falls (the same
     /// maps as from the lamp, without the rays that only find the first hit or miss the
@@ -104,7 +102,6 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         json,
     } = args;
     let cap = Capture::load(&capture)?;
-    check_photons(photons)?;
     // The result is written beside --out and replaces it whole only when complete.
     let result = ResultDir::begin(&out)?;
     let gpu = GpuContext::new(choice)?;
@@ -116,7 +113,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             MethodArg::Radiosity => Method::Radiosity,
             MethodArg::Photon => Method::Photon,
         },
-        lights: parse_lights(&lights)?,
+        lights,
         ..Default::default()
     };
     opts.plan.max_lights = max_lights;

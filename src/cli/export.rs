@@ -9,6 +9,7 @@ use std::path::PathBuf;
 
 /// Its flags.
 #[derive(clap::Args)]
+#[group(id = "output", required = true, multiple = true, args = ["gltf", "mitsuba"])]
 pub struct Args {
     #[command(flatten)]
     pub capture: CaptureArg,
@@ -16,7 +17,7 @@ pub struct Args {
     #[arg(long)]
     pub estimate: PathBuf,
     /// Output .glb file (glTF 2.0 binary).
-    #[arg(long, required_unless_present = "mitsuba")]
+    #[arg(long)]
     pub gltf: Option<PathBuf>,
     /// Output folder for a Mitsuba 3 scene: scene.xml (mesh, maps as bitmaps, cameras as perspective sensors, lights as point or directional emitters), the Ward BSDF as a Python plugin (ward.py) and its loader (render.py). An existing folder is replaced whole only once the new one is complete.
     #[arg(long)]
@@ -29,7 +30,12 @@ pub struct Args {
 /// Runs it and prints its output.
 pub fn run(args: Args) -> Result<()> {
     let Args { capture, estimate, gltf, mitsuba, json } = args;
-    let cap = Capture::load(capture.path("export"))?;
+    let cap = Capture::load(capture.capture)?;
+    // Every output place is checked (and the Mitsuba folder claimed) before any work.
+    if let Some(gltf) = &gltf {
+        gpu_reflect::util::fsutil::check_writable(gltf)?;
+    }
+    let mitsuba = mitsuba.map(|dir| ResultDir::begin(&dir).map(|r| (dir, r))).transpose()?;
     let mut reports = serde_json::Map::new();
     if let Some(gltf) = &gltf {
         let report = gpu_reflect::export::export(&cap, &estimate, gltf)?;
@@ -45,8 +51,8 @@ pub fn run(args: Args) -> Result<()> {
         }
         reports.insert("gltf".into(), serde_json::to_value(report)?);
     }
-    if let Some(dir) = &mitsuba {
-        let result = ResultDir::begin(dir)?;
+    if let Some((dir, result)) = mitsuba {
+        let dir = &dir;
         let report = gpu_reflect::export::mitsuba::write(&cap, &estimate, result.path())?;
         result.commit()?;
         if !json {
@@ -62,7 +68,7 @@ pub fn run(args: Args) -> Result<()> {
         reports.insert("mitsuba".into(), serde_json::to_value(report)?);
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&reports)?);
+        super::print_json("gpu-reflect/export@1", &reports, None, None)?;
     }
     Ok(())
 }

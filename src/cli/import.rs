@@ -26,9 +26,9 @@ pub enum From {
         /// Capture folder to write (must not exist).
         #[arg(long)]
         out: PathBuf,
-        /// Texels per side of the parameter maps.
+        /// Texels per side of the parameter maps (capture.json "texture").
         #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=16384))]
-        texture: u32,
+        size: u32,
         /// Print what was written as JSON.
         #[arg(long)]
         json: bool,
@@ -44,12 +44,18 @@ pub struct Args {
 
 /// Runs it and prints its output.
 pub fn run(args: Args) -> Result<()> {
-    let Args { from: From::Colmap { model, images, lights, mesh, out, texture, json } } = args;
-    let opts =
-        gpu_reflect::capture::import::ColmapImport { model, images, lights, mesh, out: out.clone(), texture };
+    let Args { from: From::Colmap { model, images, lights, mesh, out, size, json } } = args;
+    let opts = gpu_reflect::capture::import::ColmapImport {
+        model,
+        images,
+        lights,
+        mesh,
+        out: out.clone(),
+        texture: size,
+    };
     let r = gpu_reflect::capture::import::import_colmap(&opts)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
+        super::print_json("gpu-reflect/import@1", &r, None, None)?;
     } else {
         println!(
             "wrote capture {}: {} cameras, {} shots, {} lights ({} images linked, {} copied)",

@@ -34,7 +34,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             "max_compute_workgroups_per_dimension": l.max_compute_workgroups_per_dimension,
             "adapters": adapters,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        super::print_json("gpu-reflect/info@1", &v, None, Some(gpu.describe()))?;
         return Ok(());
     }
     println!("adapter:      {}", i.name);

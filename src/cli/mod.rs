@@ -14,7 +14,6 @@ pub mod reproduce;
 pub mod synth;
 pub mod unwrap;
 
-use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use gpu_reflect::inverse::estimate::LightChoice;
 use gpu_reflect::inverse::plan::PlanOptions;
@@ -46,33 +45,75 @@ pub struct Cli {
     pub command: Command,
 }
 
-/// The capture folder, given first as every command takes it; `--capture DIR`, as `render`,
-/// `compare` and `export` spelled it before, still works for one release, with a warning.
+/// The capture folder, given first as every command takes it.
 #[derive(clap::Args, Debug)]
 pub struct CaptureArg {
     /// Capture folder (capture.json, mesh, images).
-    #[arg(value_name = "CAPTURE", required_unless_present = "capture_flag")]
-    pub capture: Option<PathBuf>,
-    /// Deprecated spelling of CAPTURE.
-    #[arg(long = "capture", value_name = "DIR", hide = true, conflicts_with = "capture")]
-    pub capture_flag: Option<PathBuf>,
+    #[arg(value_name = "CAPTURE")]
+    pub capture: PathBuf,
 }
 
-impl CaptureArg {
-    /// The folder, warning once when it came as `--capture`.
-    pub fn path(self, command: &str) -> PathBuf {
-        match (self.capture, self.capture_flag) {
-            (Some(dir), _) => dir,
-            (None, Some(dir)) => {
-                log::warn!(
-                    "`--capture DIR` is deprecated and goes in the next release: give the capture first, as every command takes it (gpu-reflect {command} {} ...)",
-                    dir.display()
-                );
-                dir
+/// `import … --texture N` as `import … --size N` (see [`rewrite_deprecated`]).
+fn rewrite_texture_flag(args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    if !args.iter().any(|a| a == "import") {
+        return args;
+    }
+    let mut warned = false;
+    args.into_iter()
+        .map(|a| {
+            let text = a.to_string_lossy().into_owned();
+            let new = if text == "--texture" {
+                Some("--size".to_string())
+            } else {
+                text.strip_prefix("--texture=").map(|v| format!("--size={v}"))
+            };
+            match new {
+                Some(new) => {
+                    if !std::mem::replace(&mut warned, true) {
+                        eprintln!("warning: `import --texture N` is deprecated and goes in the next release: use --size N, as every command names the texture size");
+                    }
+                    new.into()
+                }
+                None => a,
             }
-            (None, None) => unreachable!("clap requires CAPTURE or --capture"),
+        })
+        .collect()
+}
+
+/// Commands that took the capture as `--capture DIR` before it came first.
+const CAPTURE_FLAG_COMMANDS: [&str; 3] = ["render", "compare", "export"];
+
+/// The command line with the spellings of earlier releases turned into today's, with a warning
+/// each; they still work for one release, and `--help` shows only today's:
+/// - `--capture DIR` (or `--capture=DIR`), as `render`, `compare` and `export` took the capture,
+///   becomes the positional CAPTURE (so `--help` shows it as the required argument it is);
+/// - `import colmap --texture N` becomes `--size N`, the texture size's name in every command.
+pub fn rewrite_deprecated(args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    let args = rewrite_texture_flag(args);
+    let command = args.iter().skip(1).position(|a| CAPTURE_FLAG_COMMANDS.iter().any(|c| a == *c));
+    let Some(at) = command.map(|i| i + 1) else { return args };
+    let mut out: Vec<std::ffi::OsString> = args[..=at].to_vec();
+    let mut dir = None;
+    let mut rest = args[at + 1..].iter();
+    while let Some(a) = rest.next() {
+        let text = a.to_string_lossy();
+        if text == "--capture" {
+            dir = rest.next().cloned();
+        } else if let Some(d) = text.strip_prefix("--capture=") {
+            dir = Some(d.into());
+        } else {
+            out.push(a.clone());
         }
     }
+    if let Some(dir) = dir {
+        eprintln!(
+            "warning: `--capture DIR` is deprecated and goes in the next release: give the capture first, as every command takes it (gpu-reflect {} {} ...)",
+            args[at].to_string_lossy(),
+            dir.to_string_lossy()
+        );
+        out.insert(at + 1, dir);
+    }
+    out
 }
 
 #[derive(Subcommand)]
@@ -134,6 +175,7 @@ pub enum Command {
     /// (baseColor = ρd, roughness fitted from α, KHR_materials_specular from ρs).
     ///
     /// Example: gpu-reflect export fold --estimate fold-est --gltf fold.glb
+    ///
     /// Example (Mitsuba 3): gpu-reflect export fold --estimate fold-est --mitsuba fold-mitsuba
     Export(export::Args),
     /// Time the paper-scale workload (Method III on a concave, non-uniform scene: 256² texels, 10
@@ -141,6 +183,7 @@ pub enum Command {
     /// stage, then the kernels (rays/s, one photon pass).
     ///
     /// Example: gpu-reflect bench --baseline --json
+    ///
     /// Example (small): gpu-reflect bench --size 64 --photons 200000 --iterations 10
     Bench(bench::Args),
 }
@@ -174,20 +217,58 @@ pub struct PlanLimits {
     pub min_gain: f64,
 }
 
-pub fn parse_lights(s: &str) -> Result<LightChoice> {
+/// Prints `value` as pretty JSON with its `format` and the run's provenance (the tool, version,
+/// commit, command line, and the seed and adapter where the command has them).
+pub fn print_json(
+    format: &str,
+    value: &impl serde::Serialize,
+    seed: Option<u32>,
+    adapter: Option<String>,
+) -> anyhow::Result<()> {
+    println!("{}", stamped_json(format, value, seed, adapter)?);
+    Ok(())
+}
+
+/// `value` as pretty JSON with its `format` and the run's provenance ([`print_json`]).
+pub fn stamped_json(
+    format: &str,
+    value: &impl serde::Serialize,
+    seed: Option<u32>,
+    adapter: Option<String>,
+) -> anyhow::Result<String> {
+    use gpu_reflect::util::provenance::{stamped, Provenance};
+    Ok(serde_json::to_string_pretty(&stamped(format, value, &Provenance::of_this_run(seed, adapter)))?)
+}
+
+/// `--lights`: `all`, `plan` or a comma-separated list of light indices.
+pub fn light_choice(s: &str) -> std::result::Result<LightChoice, String> {
     Ok(match s {
         "plan" => LightChoice::Plan,
         "all" => LightChoice::All,
         list => LightChoice::List(
             list.split(',')
                 .map(|x| {
-                    x.trim()
-                        .parse::<usize>()
-                        .with_context(|| format!("--lights: \"{x}\" is not a light index"))
+                    x.trim().parse::<usize>().map_err(|_| {
+                        format!("\"{x}\" is not a light index (use all, plan, or indices like 0,3,7)")
+                    })
                 })
-                .collect::<Result<_>>()?,
+                .collect::<std::result::Result<_, _>>()?,
         ),
     })
+}
+
+/// A built-in scene's name (`synth::SCENES`).
+pub fn scene_name(s: &str) -> std::result::Result<String, String> {
+    if gpu_reflect::truth::synth::SCENES.contains(&s) {
+        Ok(s.to_string())
+    } else {
+        Err(format!("unknown scene; built-in scenes: {}", gpu_reflect::truth::synth::SCENES.join(", ")))
+    }
+}
+
+/// A comma-separated list of built-in scenes.
+pub fn scene_list(s: &str) -> std::result::Result<Vec<String>, String> {
+    s.split(',').map(|x| scene_name(x.trim()).map_err(|e| format!("\"{}\": {e}", x.trim()))).collect()
 }
 
 /// A number in `lo..hi` (`lo` included when `with_lo`), for clap to refuse with the flag named.
@@ -234,12 +315,49 @@ pub fn weight(s: &str) -> std::result::Result<f32, String> {
 /// outgrow any device's memory (about 20 GiB at one stored photon per path).
 pub const MAX_PHOTONS: u32 = 1 << 28;
 
-pub fn check_photons(photons: u32) -> Result<()> {
-    if photons == 0 || photons > MAX_PHOTONS {
-        anyhow::bail!(
-            "--photons {photons}: use 1 to {MAX_PHOTONS} photon paths per light (a map of {photons} paths could need up to {:.0} GiB of GPU memory)",
-            photons as f64 * 68.0 / (1u64 << 30) as f64
-        );
+/// `--photons`: 1 to [`MAX_PHOTONS`] photon paths per light.
+pub fn photon_count(s: &str) -> std::result::Result<u32, String> {
+    let v: u64 = s.parse().map_err(|e| format!("{e}"))?;
+    if v == 0 {
+        return Err(format!("use 1 to {MAX_PHOTONS} photon paths per light"));
     }
-    Ok(())
+    if v > MAX_PHOTONS as u64 {
+        return Err(format!(
+            "use 1 to {MAX_PHOTONS} photon paths per light (a map of {v} paths could need up to {:.0} GiB of GPU memory)",
+            v as f64 * 68.0 / (1u64 << 30) as f64
+        ));
+    }
+    Ok(v as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rewritten(args: &[&str]) -> Vec<String> {
+        rewrite_deprecated(args.iter().map(Into::into).collect())
+            .into_iter()
+            .map(|a| a.to_string_lossy().into_owned())
+            .collect()
+    }
+
+    #[test]
+    fn earlier_spellings_become_todays() {
+        assert_eq!(
+            rewritten(&["gpu-reflect", "-q", "render", "--params", "p", "--capture", "cap", "--out", "o"]),
+            ["gpu-reflect", "-q", "render", "cap", "--params", "p", "--out", "o"]
+        );
+        assert_eq!(
+            rewritten(&["gpu-reflect", "export", "--capture=cap", "--gltf", "g"]),
+            ["gpu-reflect", "export", "cap", "--gltf", "g"]
+        );
+        assert_eq!(
+            rewritten(&["gpu-reflect", "import", "colmap", "m", "--texture", "64"]),
+            ["gpu-reflect", "import", "colmap", "m", "--size", "64"]
+        );
+        assert_eq!(rewritten(&["gpu-reflect", "import", "colmap", "m", "--texture=64"])[4], "--size=64");
+        // Today's spellings, and another command's --capture, pass as they are.
+        let today = ["gpu-reflect", "estimate", "cap", "--out", "o", "--capture", "x"];
+        assert_eq!(rewritten(&today), today);
+    }
 }

@@ -33,6 +33,9 @@ pub struct Args {
 pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let Args { capture, out, alpha, limits: PlanLimits { max_lights, min_gain }, json } = args;
     let cap = Capture::load(&capture)?;
+    if let Some(out) = &out {
+        gpu_reflect::util::fsutil::check_writable(out)?;
+    }
     let gpu = GpuContext::new(choice)?;
     estimate::check_texture_fits(&gpu, &cap)?;
     let scene = estimate::load_scene(&cap)?;
@@ -42,15 +45,16 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let geo = Geometry::build(&gpu, &tracer, &scene, &scene_gpu, &cap, &candidates)?;
     let opts = PlanOptions { alpha, max_lights, min_gain, ..Default::default() };
     let p = gpu_reflect::inverse::plan::plan(&scene, &cap, &geo, &candidates, &opts);
+    let stamped = super::stamped_json("gpu-reflect/plan@1", &p, None, Some(gpu.describe()))?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&p)?);
+        println!("{stamped}");
     } else {
         println!("{}", p.summary());
         println!("lights: {:?}", p.lights);
         p.advice_lines().iter().for_each(|l| println!("{l}"));
     }
     if let Some(out) = out {
-        gpu_reflect::util::fsutil::write_atomic(&out, serde_json::to_string_pretty(&p)?.as_bytes())?;
+        gpu_reflect::util::fsutil::write_atomic(&out, stamped.as_bytes())?;
     }
     Ok(())
 }

@@ -1,7 +1,7 @@
 //! `gpu-reflect render`: Render every shot of a capture (or of a shot list) with given parameter
 //! maps.
 
-use super::{check_photons, CaptureArg, PathsFrom};
+use super::{CaptureArg, PathsFrom};
 use anyhow::{Context, Result};
 use gpu_reflect::capture::{image_io, Capture, ShotList};
 use gpu_reflect::forward::render::{Light, Renderer};
@@ -27,7 +27,7 @@ pub struct Args {
     #[arg(long)]
     pub shots: Option<PathBuf>,
     /// Photon paths per light.
-    #[arg(long, default_value_t = 1_000_000)]
+    #[arg(long, default_value_t = 1_000_000, value_parser = super::photon_count)]
     pub photons: u32,
     /// Where the photon paths start: on the surface, where the light falls, or at the lamp
     /// (the same maps in expectation).
@@ -48,11 +48,10 @@ pub struct Args {
 /// Runs it and prints its output.
 pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let Args { capture, params, out, shots, photons, paths_from, gather, seed, direct_only } = args;
-    let cap = Capture::load(capture.path("render"))?;
+    let cap = Capture::load(capture.capture)?;
     let result = ResultDir::begin(&out)?;
     let gpu = GpuContext::new(choice)?;
     estimate::check_texture_fits(&gpu, &cap)?;
-    check_photons(photons)?;
     let scene = estimate::load_scene(&cap)?;
     let tex = cap.desc.texture;
     let maps = ParamMaps::load(&params, tex.width, tex.height)?;

@@ -14,8 +14,8 @@ pub struct Args {
     #[arg(long, default_value = "reproduce-out")]
     pub out: PathBuf,
     /// Comma-separated scenes (default: all built-in scenes).
-    #[arg(long)]
-    pub scenes: Option<String>,
+    #[arg(long, value_parser = super::scene_list)]
+    pub scenes: Option<Vec<String>>,
     /// Texels per side.
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
     pub size: u32,
@@ -30,7 +30,7 @@ pub struct Args {
     #[arg(long, default_value_t = 50, value_parser = positive_count)]
     pub iterations: usize,
     /// Photon paths per light and iteration.
-    #[arg(long, default_value_t = 1_000_000)]
+    #[arg(long, default_value_t = 1_000_000, value_parser = super::photon_count)]
     pub photons: u32,
     /// Print every scene's demo report as JSON instead of the table.
     #[arg(long)]
@@ -42,7 +42,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let Args { out, scenes, size, image, spp, iterations, photons, json } = args;
     let gpu = GpuContext::new(choice)?;
     let names: Vec<String> = match scenes {
-        Some(list) => list.split(',').map(|s| s.trim().to_string()).collect(),
+        Some(list) => list,
         None => gpu_reflect::truth::synth::SCENES.iter().map(|s| s.to_string()).collect(),
     };
     let mut reports = Vec::new();
@@ -64,7 +64,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     if json {
         let all: serde_json::Map<String, serde_json::Value> =
             reports.iter().map(|(n, r)| Ok((n.clone(), serde_json::to_value(r)?))).collect::<Result<_>>()?;
-        println!("{}", serde_json::to_string_pretty(&all)?);
+        super::print_json("gpu-reflect/reproduce@1", &all, None, Some(gpu.describe()))?;
         return Ok(());
     }
     print!("{md}");

@@ -10,6 +10,7 @@ use std::path::PathBuf;
 #[derive(clap::Args)]
 pub struct Args {
     /// fold-diffuse, fold-glossy, corner, box (15 patches), duck, pig, or the real-capture look-alikes: ball and ball-directional (Ward), plastic-ball (a coated rough plastic, which the estimator's Ward model does not fit, with clipped highlights, mixed silhouette pixels and sensor noise).
+    #[arg(value_parser = super::scene_name)]
     pub scene: String,
     /// Output folder. An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
     #[arg(long)]

@@ -26,10 +26,11 @@ pub struct Args {
 /// Runs it and prints its output.
 pub fn run(args: Args) -> Result<()> {
     let Args { mesh, out, size, padding, json } = args;
+    gpu_reflect::util::fsutil::check_writable(&out)?;
     let opts = gpu_reflect::capture::unwrap::UnwrapOptions { size, padding };
     let r = gpu_reflect::capture::unwrap::unwrap_file(&mesh, &out, &opts)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&r)?);
+        super::print_json("gpu-reflect/unwrap@1", &r, None, None)?;
     } else {
         println!(
             "wrote {}: {} triangles, {} charts packed for {}×{} texels",

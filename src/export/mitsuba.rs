@@ -132,9 +132,12 @@ pub fn write(capture: &Capture, estimate_dir: &Path, dir: &Path) -> Result<Mitsu
     let mut xml = String::from("<?xml version=\"1.0\" encoding=\"utf-8\"?>\n");
     let _ = writeln!(
         xml,
-        "<!-- Written by gpu-reflect export --mitsuba: the capture {} with the maps of {}.\n     Render a shot with `python render.py --shot N` (it registers the Ward BSDF of ward.py first);\n     the parameters light (index of lights/light<K>.xml), spp and max_depth select the rest. -->",
-        escape(&capture.root.display().to_string()),
-        escape(&estimate_dir.display().to_string())
+        "<!-- {} -->",
+        comment(&format!(
+            "Written by gpu-reflect (export, Mitsuba 3): the capture {} with the maps of {}.\n     Render a shot with render.py (python render.py -h lists its options; it registers the Ward BSDF\n     of ward.py first); the parameters light (index of lights/light<K>.xml), spp and max_depth select the rest.",
+            capture.root.display(),
+            estimate_dir.display()
+        ))
     );
     xml.push_str("<scene version=\"3.0.0\">\n  <default name=\"light\" value=\"0\"/>\n  <default name=\"spp\" value=\"64\"/>\n  <default name=\"max_depth\" value=\"8\"/>\n");
     xml.push_str(
@@ -170,6 +173,23 @@ pub fn write(capture: &Capture, estimate_dir: &Path, dir: &Path) -> Result<Mitsu
     })
 }
 
+/// `text` as an XML comment's body: a comment may not hold `--` nor end in `-` (XML 1.0 §2.5;
+/// Python's and other strict parsers refuse it), so a path or flag that has them gets a space
+/// between the dashes.
+fn comment(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        if c == '-' && out.ends_with('-') {
+            out.push(' ');
+        }
+        out.push(c);
+    }
+    if out.ends_with('-') {
+        out.push(' ');
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -197,6 +217,15 @@ mod tests {
             xml[at..].split('"').next().unwrap().split(' ').map(|v| v.parse().unwrap()).collect();
         let to_world = Mat4::from_cols_array(&m.try_into().unwrap()).transpose();
         (to_world * local).truncate().normalize()
+    }
+
+    #[test]
+    fn a_comment_holds_no_double_dash_and_ends_in_none() {
+        for text in ["export --mitsuba", "a---b", "/tmp/x--y/", "ends-", "--"] {
+            let c = comment(text);
+            assert!(!c.contains("--") && !c.ends_with('-'), "{text:?} gave {c:?}");
+            assert_eq!(c.replace(' ', ""), text.replace(' ', ""), "{text:?} gave {c:?}");
+        }
     }
 
     #[test]

@@ -22,6 +22,7 @@ use crate::report::html;
 use crate::report::plot::{self, Marker, Plot, Reference, Series, COLORS};
 use crate::scene::Scene;
 use crate::truth::compare::{self, HeldOutImages, Holdout};
+use crate::util::provenance::Provenance;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -112,6 +113,8 @@ pub struct StatusCounts {
 pub struct Report {
     /// Always `gpu-reflect/estimate-report@1`.
     pub format: &'static str,
+    /// The run that wrote it: tool, version, commit, command line, photon seed, adapter.
+    pub provenance: Provenance,
     /// Written last: a report exists only for a finished run.
     pub complete: bool,
     /// Method of the written maps.
@@ -306,16 +309,26 @@ pub fn run(
         LightChoice::Plan => {
             let p = plan::plan(scene, capture, &geo, &candidates, &opts.plan);
             progress(&p.summary());
-            if let Some(head) = p.advice_lines().first() {
-                progress(&format!(
-                    "{head}; the regions, and stations that would measure them, are listed at the end"
-                ));
-            }
             (p.lights.clone(), Some(p))
         }
-        LightChoice::All => (candidates.clone(), None),
+        LightChoice::All => {
+            let p = plan::every_light(scene, capture, &geo, &candidates, &opts.plan);
+            progress(&format!(
+                "every light with a shot: {} lights; measurability: diffuse {:.1}%, specular {:.1}% of {} visible texels",
+                p.lights.len(),
+                p.measurable_diffuse,
+                p.measurable_specular,
+                p.visible
+            ));
+            (candidates.clone(), Some(p))
+        }
         LightChoice::List(_) => (traced.clone(), None),
     };
+    if let Some(head) = plan.as_ref().and_then(|p| p.advice_lines().first().cloned()) {
+        progress(&format!(
+            "{head}; the regions, and stations that would measure them, are listed at the end"
+        ));
+    }
     lap("plan", &mut timings)?;
     progress(&format!("reading the shots of lights {lights:?}"));
     let mut obs = Observations::build(scene, capture, &geo, &lights)?;
@@ -325,7 +338,9 @@ pub fn run(
     lap("method_local", &mut timings)?;
     // The texel plan leaves a small paint few highlights; lights for the materials that
     // Method I's ρd shows (plan::materials), then Method I again with them.
-    let for_materials = opts.material_lights > 0 && opts.fit.specular_fill == SpecularFill::Materials;
+    let for_materials = opts.lights == LightChoice::Plan
+        && opts.material_lights > 0
+        && opts.fit.specular_fill == SpecularFill::Materials;
     if let Some(p) = plan.as_mut().filter(|_| for_materials) {
         let rho_d: Vec<Option<[f32; 3]>> = local
             .estimate
@@ -413,6 +428,7 @@ pub fn run(
         photon,
         report: Report {
             format: "gpu-reflect/estimate-report@1",
+            provenance: Provenance::of_this_run(Some(opts.photon.photons.seed), Some(gpu.describe())),
             complete: true,
             method: opts.method,
             adapter: gpu.describe(),

@@ -56,6 +56,10 @@ impl MethodRow {
 /// What the demo measured.
 #[derive(Debug, Serialize)]
 pub struct DemoReport {
+    /// Always `gpu-reflect/demo-report@1`.
+    pub format: &'static str,
+    /// The run that wrote it: tool, version, commit, command line, photon seed, adapter.
+    pub provenance: crate::util::provenance::Provenance,
     /// Adapter used.
     pub adapter: String,
     /// Lights chosen by the plan.
@@ -257,6 +261,11 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
         plot.save(&out.join(format!("fold_profile_{ch}.png")), 560, 360)?;
     }
     let report = DemoReport {
+        format: "gpu-reflect/demo-report@1",
+        provenance: crate::util::provenance::Provenance::of_this_run(
+            Some(eopts.photon.photons.seed),
+            Some(gpu.describe()),
+        ),
         adapter: gpu.describe(),
         lights: outcome.report.lights.clone(),
         plan: outcome.report.plan.as_ref().map(|p| p.summary()).unwrap_or_default(),

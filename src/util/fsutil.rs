@@ -13,6 +13,23 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     write_atomic_with(path, |tmp| std::fs::write(tmp, bytes).map_err(|e| Error::io(path, e)))
 }
 
+/// Fails, naming `path`, where a file cannot be written there (its folder cannot be made, or a
+/// file cannot be created in it): checked before the work whose result goes there. Folders it
+/// made stay; nothing else is left.
+pub fn check_writable(path: &Path) -> Result<()> {
+    let unwritable = |e: std::io::Error| Error::invalid(path, format!("cannot be written here: {e}"));
+    if path.is_dir() {
+        return Err(Error::invalid(path, "is a folder; give a file name"));
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(unwritable)?;
+    }
+    let probe = temp_name(path);
+    std::fs::write(&probe, b"").map_err(unwritable)?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 /// Calls `write` on a temporary path beside `path`, then renames it into place.
 pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -70,7 +87,9 @@ impl ResultDir {
             return Err(Error::invalid(&out, "exists and is not a folder"));
         }
         let parent = out.parent().map(Path::to_path_buf).unwrap_or_default();
-        std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
+        // Errors name the folder the user asked for, not our lock or staging names beside it.
+        let unwritable = |e: std::io::Error| Error::invalid(&out, format!("cannot be written here: {e}"));
+        std::fs::create_dir_all(&parent).map_err(unwritable)?;
         let lock_path = sibling(&out, ".", ".lock");
         let mut lock = std::fs::OpenOptions::new()
             .read(true)
@@ -78,7 +97,7 @@ impl ResultDir {
             .create(true)
             .truncate(false)
             .open(&lock_path)
-            .map_err(|e| Error::io(&lock_path, e))?;
+            .map_err(unwritable)?;
         match lock.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
@@ -121,7 +140,7 @@ impl ResultDir {
             }
         }
         let stage = sibling(&out, ".", &format!(".staging-{}", std::process::id()));
-        std::fs::create_dir_all(&stage).map_err(|e| Error::io(&stage, e))?;
+        std::fs::create_dir_all(&stage).map_err(unwritable)?;
         Ok(ResultDir { out, stage, _lock: lock, committed: false })
     }
 

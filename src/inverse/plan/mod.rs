@@ -227,6 +227,24 @@ pub fn plan(
     }
 }
 
+/// The measurability every one of `candidates` gives together, as a [`Plan`] that takes them all
+/// (`estimate --lights all`): its map and figures are what the estimate's lights measure, and
+/// its advice names what no candidate measures.
+pub fn every_light(
+    scene: &Scene,
+    capture: &Capture,
+    geo: &Geometry,
+    candidates: &[usize],
+    opts: &PlanOptions,
+) -> Plan {
+    // Without a cap or a least gain the greedy plan runs until no light adds anything a texel
+    // still needs: its counts, up to the needs, and its measurability are every light's.
+    let unbounded = PlanOptions { max_lights: usize::MAX, min_gain: 0.0, ..*opts };
+    let mut p = plan(scene, capture, geo, candidates, &unbounded);
+    p.lights = candidates.to_vec();
+    p
+}
+
 impl Plan {
     /// The Fig. 4(d) map as 8-bit grey per texel: 255 diffuse and specular measurable, 160
     /// diffuse only, 80 visible but not measurable, 0 not visible or uncovered.
