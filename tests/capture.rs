@@ -172,7 +172,16 @@ fn plan_and_estimate_through_the_cli() {
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(r["complete"], true);
     assert_eq!(r["method"], "photon");
-    assert_eq!(r["residuals"].as_array().unwrap().len(), 2);
+    let residuals: Vec<f64> =
+        r["residuals"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(residuals.len(), 2);
+    // The kept iteration is counted from 1, as the log ("kept iteration k of n") counts it: the
+    // one of least residual.
+    let kept = r["chosen_iteration"].as_u64().expect("chosen_iteration") as usize;
+    let least = residuals.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).unwrap().0;
+    assert_eq!(kept, least + 1, "{residuals:?}");
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains(&format!("iteration {kept} of 2")), "{said}");
     let status = image::open(out.join("status.png")).unwrap().to_luma8();
     assert_eq!(status.dimensions(), (16, 16));
     assert!(status.as_raw().iter().all(|v| [0u8, 64, 128, 255].contains(v)));

@@ -135,7 +135,10 @@ pub struct Report {
     pub residual_radiosity: Option<f64>,
     /// Method III: relative residual per iteration (Fig. 9).
     pub residuals: Vec<f64>,
-    /// Method III: the iteration kept (least residual).
+    /// Method III: the iteration kept (least residual), an index into `residuals`. In
+    /// report.json it is counted from 1, as the log and the page count iterations ("kept
+    /// iteration 13 of 13" is `"chosen_iteration": 13`, `residuals[12]`).
+    #[serde(serialize_with = "counted_from_one")]
     pub chosen_iteration: Option<usize>,
     /// Method III: why its loop ended (converged, or the iteration limit).
     pub stopped: Option<methods::Stop>,
@@ -478,6 +481,17 @@ pub fn run(
     outcome.report.status =
         StatusCounts { uncovered: c[0], unobserved: c[1], diffuse_only: c[2], full: c[3] };
     Ok(outcome)
+}
+
+/// An iteration index as people count iterations, from 1 (`chosen_iteration` in report.json).
+pub fn counted_from_one<S: serde::Serializer>(
+    i: &Option<usize>,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    match i {
+        Some(i) => s.serialize_some(&(i + 1)),
+        None => s.serialize_none(),
+    }
 }
 
 /// Uncovered texels hold 0 (capture-format.md).

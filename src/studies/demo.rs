@@ -72,7 +72,9 @@ pub struct DemoReport {
     pub methods: Vec<MethodRow>,
     /// Method III residual per iteration.
     pub residuals: Vec<f64>,
-    /// Kept iteration.
+    /// Kept iteration: an index into `residuals`; in report.json counted from 1, as the page
+    /// counts iterations.
+    #[serde(serialize_with = "crate::inverse::estimate::counted_from_one")]
     pub chosen_iteration: Option<usize>,
     /// Seconds: synthesis (CPU path tracer), estimation, relighting.
     pub seconds: [f64; 3],
