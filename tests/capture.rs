@@ -182,6 +182,11 @@ fn plan_and_estimate_through_the_cli() {
     assert_eq!(kept, least + 1, "{residuals:?}");
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(said.contains(&format!("iteration {kept} of 2")), "{said}");
+    // The page lists the materials report.json lists.
+    let materials = r["materials"].as_array().unwrap().len();
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let n = if materials == 1 { "1 material (".to_string() } else { format!("{materials} materials (") };
+    assert!(materials > 0 && page.contains(&n), "report.json lists {materials} materials; the page: {page}");
     let status = image::open(out.join("status.png")).unwrap().to_luma8();
     assert_eq!(status.dimensions(), (16, 16));
     assert!(status.as_raw().iter().all(|v| [0u8, 64, 128, 255].contains(v)));

@@ -640,6 +640,7 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
         report.status.diffuse_only,
         report.status.unobserved
     );
+    materials_table(out, &report.materials);
     out.push_str("<h2>Estimated maps</h2><div class=\"maps\">");
     for (file, caption) in [
         ("diffuse.png", "ρd per texel (diffuse.exr)"),
@@ -674,8 +675,9 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
         out.push_str("<h2>Measurability (Fig. 4d)</h2><div class=\"maps\">");
         html::figure(out, &format!("{prefix}measurability.png"), &plan.summary());
         out.push_str("</div>");
+        out.push_str("<p>Predicted from the geometry alone, under the roughness guess, before any fit; the texel counts and materials above are the estimate's own.</p>");
         if let Some(line) = plan.for_materials.summary() {
-            let _ = write!(out, "<p>{}</p>", html::escape(&line));
+            let _ = write!(out, "<p>From Method I's ρd clusters (not the final materials): {}</p>", html::escape(&line));
         }
         if let Some((head, regions)) = plan.advice_lines().split_first() {
             let _ = write!(out, "<h3>Where the rig runs out</h3><p>{}</p><ul>", html::escape(head));
@@ -685,6 +687,32 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
             out.push_str("</ul>");
         }
     }
+}
+
+/// The final estimate's materials as a table: the same list as report.json `materials`.
+fn materials_table(out: &mut String, materials: &[Material]) {
+    if materials.is_empty() {
+        return;
+    }
+    let _ = write!(
+        out,
+        "<h2>Materials</h2><p>{} material{} (report.json <code>materials</code>): texels of one ρd share a lobe, unless their own views reject it.</p><table><tr><th>#</th><th>ρd (R, G, B)</th><th>ρs</th><th>α</th><th>texels</th><th>lobe</th></tr>",
+        materials.len(),
+        if materials.len() == 1 { "" } else { "s" }
+    );
+    for (k, m) in materials.iter().enumerate() {
+        let lobe = match (m.borrowed_from, m.shares_lobe_of) {
+            (Some(b), _) => format!("of material {b} (too few highlights of its own)"),
+            (None, Some(b)) => format!("of material {b} (it predicts this one's views as well)"),
+            (None, None) => "its own".to_string(),
+        };
+        let _ = write!(
+            out,
+            "<tr><td>{k}</td><td>{:.3}, {:.3}, {:.3}</td><td>{:.4}</td><td>{:.4}</td><td>{}</td><td>{}</td></tr>",
+            m.rho_d[0], m.rho_d[1], m.rho_d[2], m.rho_s, m.alpha, m.texels, lobe
+        );
+    }
+    out.push_str("</table>");
 }
 
 /// The file of held-out shot `k`'s side-by-side picture (photo | relit | signed difference).
