@@ -3,9 +3,9 @@
 
 mod common;
 
+use gpu_reflect::forward::coverage::disc_coverage;
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::trace_rays::RayTracer;
-use gpu_reflect::inverse::coverage::disc_coverage;
 use gpu_reflect::model::layout::GatherQuery;
 use gpu_reflect::scene::Scene;
 use gpu_reflect::truth::synth;

@@ -21,27 +21,27 @@ fn replay(dir: &str, reader: fn(&[u8])) -> usize {
 
 #[test]
 fn capture_json_inputs_never_panic() {
-    assert!(replay("capture_json", gpu_reflect::util::fuzzing::capture_json) > 0);
+    assert!(replay("capture_json", gpu_reflect::studies::fuzzing::capture_json) > 0);
 }
 
 #[test]
 fn obj_inputs_never_panic() {
-    assert!(replay("obj", gpu_reflect::util::fuzzing::obj) > 0);
+    assert!(replay("obj", gpu_reflect::studies::fuzzing::obj) > 0);
 }
 
 #[test]
 fn image_inputs_never_panic() {
-    assert!(replay("image", gpu_reflect::util::fuzzing::image) > 0);
+    assert!(replay("image", gpu_reflect::studies::fuzzing::image) > 0);
 }
 
 #[test]
 fn ply_inputs_never_panic() {
-    assert!(replay("ply", gpu_reflect::util::fuzzing::ply) > 0);
+    assert!(replay("ply", gpu_reflect::studies::fuzzing::ply) > 0);
 }
 
 #[test]
 fn colmap_inputs_never_panic() {
-    assert!(replay("colmap", gpu_reflect::util::fuzzing::colmap) > 0);
+    assert!(replay("colmap", gpu_reflect::studies::fuzzing::colmap) > 0);
 }
 
 /// Each seed of every reader, mutated 300 times (bytes flipped, inserted, dropped; truncated),
@@ -50,11 +50,11 @@ fn colmap_inputs_never_panic() {
 fn mutated_seeds_never_panic() {
     type Reader = fn(&[u8]);
     let readers: [(&str, Reader); 5] = [
-        ("capture_json", gpu_reflect::util::fuzzing::capture_json),
-        ("obj", gpu_reflect::util::fuzzing::obj),
-        ("image", gpu_reflect::util::fuzzing::image),
-        ("ply", gpu_reflect::util::fuzzing::ply),
-        ("colmap", gpu_reflect::util::fuzzing::colmap),
+        ("capture_json", gpu_reflect::studies::fuzzing::capture_json),
+        ("obj", gpu_reflect::studies::fuzzing::obj),
+        ("image", gpu_reflect::studies::fuzzing::image),
+        ("ply", gpu_reflect::studies::fuzzing::ply),
+        ("colmap", gpu_reflect::studies::fuzzing::colmap),
     ];
     let mut state = 0x2545F4914F6CDD1Du64;
     let mut next = move || {

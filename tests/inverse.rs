@@ -34,7 +34,7 @@ struct Run {
 }
 
 fn truth_of(cap: &Capture) -> ParamMaps {
-    cap.truth_maps().expect("truth maps").expect("synthetic captures carry truth")
+    gpu_reflect::ParamMaps::truth_of(cap).expect("truth maps").expect("synthetic captures carry truth")
 }
 
 fn estimate_fold(lights: LightChoice, iterations: usize) -> Run {

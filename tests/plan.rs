@@ -137,7 +137,8 @@ fn lights_for_materials_add_the_views_a_small_paint_needs() {
     let gpu = common::gpu();
     let dir = plan_only("duck", "material-lights");
     let (plan, _) = plan_of(&gpu, &dir);
-    let truth = Capture::load(&dir).unwrap().truth_maps().unwrap().expect("synthetic truth");
+    let truth =
+        gpu_reflect::ParamMaps::truth_of(&Capture::load(&dir).unwrap()).unwrap().expect("synthetic truth");
     let rho_d: Vec<Option<[f32; 3]>> =
         plan.seen.iter().zip(&truth.texels).map(|(seen, t)| seen.then_some(t.rho_d)).collect();
     let chosen = for_materials(&plan, &rho_d, 8);

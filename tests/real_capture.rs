@@ -350,7 +350,8 @@ fn an_observation_is_its_pixel_at_that_pixels_geometry() {
     synth::write_capture("ball", &dir, &sopts, |_, _| {}).expect("synthesise the ball");
     let cap = Capture::load(&dir).expect("load the ball");
     let scene = estimate::load_scene(&cap).unwrap();
-    let truth = cap.truth_maps().expect("truth maps").expect("synthetic captures carry truth");
+    let truth =
+        gpu_reflect::ParamMaps::truth_of(&cap).expect("truth maps").expect("synthetic captures carry truth");
     let lights: Vec<usize> = sopts.lights.clone().unwrap();
     let tracer = RayTracer::new(&gpu).unwrap();
     let scene_gpu = SceneGpu::new(&gpu, &scene).unwrap();

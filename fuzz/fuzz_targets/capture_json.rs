@@ -3,5 +3,5 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    gpu_reflect::util::fuzzing::capture_json(data);
+    gpu_reflect::studies::fuzzing::capture_json(data);
 });

@@ -5,6 +5,9 @@ use crate::error::{Error, Result};
 use glam::{Vec2, Vec3};
 use std::path::Path;
 
+/// Most triangles a mesh may have: a BVH holds that many (26 bits of a child reference).
+pub const MAX_TRIANGLES: usize = 1 << 26;
+
 /// One triangle with its shading normals and texture coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Triangle {
@@ -74,7 +77,7 @@ impl Mesh {
             "ply" => IndexedMesh::load(path)?.into_mesh(path),
             _ => Mesh::load_obj(path),
         }?;
-        let most = crate::scene::bvh::MAX_TRIANGLES;
+        let most = MAX_TRIANGLES;
         if mesh.triangles.len() > most {
             let n = mesh.triangles.len();
             return Err(Error::invalid(

@@ -692,20 +692,6 @@ impl Capture {
         self.root.join(rel)
     }
 
-    /// The truth maps a synthetic capture carries (`None` for a real one).
-    pub fn truth_maps(&self) -> Result<Option<crate::model::maps::ParamMaps>> {
-        let Some(t) = &self.desc.truth else { return Ok(None) };
-        let tex = self.desc.texture;
-        crate::model::maps::ParamMaps::load_files(
-            &self.path(&t.diffuse),
-            &self.path(&t.specular),
-            &self.path(&t.roughness),
-            tex.width,
-            tex.height,
-        )
-        .map(Some)
-    }
-
     /// The shots of this capture as a [`ShotList`].
     pub fn shot_list(&self) -> ShotList {
         ShotList {

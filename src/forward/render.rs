@@ -4,6 +4,7 @@
 use crate::capture::image_io::RgbImage;
 use crate::capture::{Emitter, ShotList};
 use crate::error::Result;
+use crate::forward::coverage::disc_coverage;
 use crate::gpu::emit::EmissionTable;
 use crate::gpu::gather::Gatherer;
 use crate::gpu::photons::{PhotonMap, PhotonOptions, PhotonTracer};
@@ -11,7 +12,6 @@ use crate::gpu::scene::SceneGpu;
 use crate::gpu::shade::DirectShader;
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
-use crate::inverse::coverage::disc_coverage;
 use crate::model::layout::{GatherQuery, GatherResult, NONE};
 use crate::model::maps::ParamMaps;
 use crate::scene::camera::Frame;

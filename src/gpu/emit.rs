@@ -185,7 +185,7 @@ pub fn texel_visibility(
     scene_gpu: &SceneGpu,
     light: &Emitter,
 ) -> Result<Vec<bool>> {
-    crate::inverse::observe::shadow_test(gpu, rays, scene, scene_gpu, &|t| {
+    super::trace_rays::shadow_test(gpu, rays, scene, scene_gpu, &|t| {
         // The face's normal decides, as it does for the paths' weights (a shading normal that
         // turns away near the terminator would lose light the lamp delivers).
         let n = scene.mesh.triangles[t.tri as usize].face_normal();

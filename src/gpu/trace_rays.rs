@@ -4,7 +4,10 @@ use super::context::{Kernel, Slot};
 use super::scene::SceneGpu;
 use super::{shaders, GpuContext};
 use crate::error::Result;
-use crate::model::layout::{GpuHit, GpuRay, TraceParams};
+use crate::model::layout::{GpuHit, GpuRay, TraceParams, NONE};
+use crate::scene::texels::Texel;
+use crate::scene::Scene;
+use glam::Vec3;
 
 /// The ray-batch kernel.
 pub struct RayTracer {
@@ -44,4 +47,42 @@ impl RayTracer {
         }
         Ok(out)
     }
+}
+
+/// A shadow ray from just off `pos` to `target` (tmax 1: the segment).
+pub(crate) fn offset_ray(pos: Vec3, normal: Vec3, target: Vec3, off: f32) -> GpuRay {
+    let o = pos + normal * off;
+    let d = target - o;
+    GpuRay { origin: o.into(), tmax: 1.0, dir: d.into(), _pad: 0 }
+}
+
+/// Per texel: whether a ray from just off it toward a target meets nothing. `aim` gives a covered
+/// texel's offset normal and target, or `None` where it does not face the target (false, as for
+/// uncovered texels); one batch of rays on the adapter.
+pub fn shadow_test(
+    gpu: &GpuContext,
+    tracer: &RayTracer,
+    scene: &Scene,
+    scene_gpu: &SceneGpu,
+    aim: &dyn Fn(&Texel) -> Option<(Vec3, Vec3)>,
+) -> Result<Vec<bool>> {
+    let off = scene.visibility_offset();
+    let facing: Vec<(usize, GpuRay)> = scene
+        .atlas
+        .texels
+        .iter()
+        .enumerate()
+        .filter_map(|(i, t)| {
+            let t = t.as_ref()?;
+            let (n, target) = aim(t)?;
+            Some((i, offset_ray(t.pos, n, target, off)))
+        })
+        .collect();
+    let rays: Vec<GpuRay> = facing.iter().map(|(_, r)| *r).collect();
+    let hits = tracer.trace(gpu, scene_gpu, &rays)?;
+    let mut visible = vec![false; scene.atlas.texels.len()];
+    for ((i, _), hit) in facing.iter().zip(&hits) {
+        visible[*i] = hit.tri == NONE;
+    }
+    Ok(visible)
 }

@@ -677,7 +677,11 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
         out.push_str("</div>");
         out.push_str("<p>Predicted from the geometry alone, under the roughness guess, before any fit; the texel counts and materials above are the estimate's own.</p>");
         if let Some(line) = plan.for_materials.summary() {
-            let _ = write!(out, "<p>From Method I's ρd clusters (not the final materials): {}</p>", html::escape(&line));
+            let _ = write!(
+                out,
+                "<p>From Method I's ρd clusters (not the final materials): {}</p>",
+                html::escape(&line)
+            );
         }
         if let Some((head, regions)) = plan.advice_lines().split_first() {
             let _ = write!(out, "<h3>Where the rig runs out</h3><p>{}</p><ul>", html::escape(head));

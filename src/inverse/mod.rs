@@ -1,6 +1,5 @@
 //! The inverse pipeline, in the order data flows: observations and their classification, light planning and measurability, Methods I–III with Method III's photon cache, the materials, and the estimate that runs them.
 
-pub mod coverage;
 pub mod estimate;
 pub mod methods;
 pub mod observe;

@@ -22,11 +22,10 @@ use crate::capture::image_io::ShotImage;
 use crate::capture::Capture;
 use crate::error::{Error, Result};
 use crate::gpu::scene::SceneGpu;
-use crate::gpu::trace_rays::RayTracer;
+use crate::gpu::trace_rays::{shadow_test, RayTracer};
 use crate::gpu::GpuContext;
 use crate::model::layout::{GpuRay, NONE};
 use crate::scene::camera::Frame;
-use crate::scene::texels::Texel;
 use crate::scene::Scene;
 use glam::{Quat, Vec3};
 use rayon::prelude::*;
@@ -117,13 +116,6 @@ pub struct Geometry {
     pub lit: Vec<Vec<bool>>,
 }
 
-/// A shadow ray from just off `pos` to `target` (tmax 1: the segment).
-pub(crate) fn offset_ray(pos: Vec3, normal: Vec3, target: Vec3, off: f32) -> GpuRay {
-    let o = pos + normal * off;
-    let d = target - o;
-    GpuRay { origin: o.into(), tmax: 1.0, dir: d.into(), _pad: 0 }
-}
-
 /// Same surface: normals within ~25° and `q` near the tangent plane at `p`.
 fn same_surface(p: Vec3, n: Vec3, q: Vec3, m: Vec3, footprint: f32) -> bool {
     n.dot(m) >= 0.9 && n.dot(q - p).abs() <= (0.1 * (q - p).length()).max(footprint)
@@ -203,37 +195,6 @@ impl Geometry {
     pub fn camera_index(&self, name: &str) -> Option<usize> {
         self.cameras.iter().position(|c| c.name == name)
     }
-}
-
-/// Per texel: whether a ray from just off it toward a target meets nothing. `aim` gives a covered
-/// texel's offset normal and target, or `None` where it does not face the target (false, as for
-/// uncovered texels); one batch of rays on the adapter.
-pub fn shadow_test(
-    gpu: &GpuContext,
-    tracer: &RayTracer,
-    scene: &Scene,
-    scene_gpu: &SceneGpu,
-    aim: &dyn Fn(&Texel) -> Option<(Vec3, Vec3)>,
-) -> Result<Vec<bool>> {
-    let off = scene.visibility_offset();
-    let facing: Vec<(usize, GpuRay)> = scene
-        .atlas
-        .texels
-        .iter()
-        .enumerate()
-        .filter_map(|(i, t)| {
-            let t = t.as_ref()?;
-            let (n, target) = aim(t)?;
-            Some((i, offset_ray(t.pos, n, target, off)))
-        })
-        .collect();
-    let rays: Vec<GpuRay> = facing.iter().map(|(_, r)| *r).collect();
-    let hits = tracer.trace(gpu, scene_gpu, &rays)?;
-    let mut visible = vec![false; scene.atlas.texels.len()];
-    for ((i, _), hit) in facing.iter().zip(&hits) {
-        visible[*i] = hit.tri == NONE;
-    }
-    Ok(visible)
 }
 
 /// One texel seen in one shot.

@@ -21,6 +21,20 @@ pub struct ParamMaps {
 pub const MIN_ALPHA: f32 = 0.01;
 
 impl ParamMaps {
+    /// The truth maps a synthetic capture carries (`None` for a real one).
+    pub fn truth_of(capture: &crate::capture::Capture) -> Result<Option<ParamMaps>> {
+        let Some(t) = &capture.desc.truth else { return Ok(None) };
+        let tex = capture.desc.texture;
+        ParamMaps::load_files(
+            &capture.path(&t.diffuse),
+            &capture.path(&t.specular),
+            &capture.path(&t.roughness),
+            tex.width,
+            tex.height,
+        )
+        .map(Some)
+    }
+
     /// The same parameters everywhere.
     pub fn uniform(width: u32, height: u32, rho_d: [f32; 3], rho_s: f32, alpha: f32) -> ParamMaps {
         let t = TexelParams { rho_d, rho_s, alpha: alpha.max(MIN_ALPHA), _pad: [0.0; 3] };

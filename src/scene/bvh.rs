@@ -18,8 +18,8 @@ const LEAF_MAX: usize = 4;
 const MAX_DEPTH: usize = 40;
 /// Most triangles a leaf holds (5 bits of a child reference).
 const LEAF_LIMIT: usize = 31;
-/// Most triangles a BVH holds (26 bits of a child reference).
-pub const MAX_TRIANGLES: usize = 1 << 26;
+/// Most triangles a BVH holds (26 bits of a child reference; the mesh loader's limit).
+pub use crate::capture::mesh::MAX_TRIANGLES;
 /// Grid units across the scene's box: 16-bit coordinates, with room to round outward.
 const GRID_SPAN: f32 = 65534.0;
 

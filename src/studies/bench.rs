@@ -351,8 +351,7 @@ pub fn planned_capture(
     let plan = plan::plan(&geometry, &capture, &geo, &candidates, &popts);
     let mut lights = plan.lights.clone();
     if material_lights > 0 {
-        let truth = capture
-            .truth_maps()?
+        let truth = crate::model::maps::ParamMaps::truth_of(&capture)?
             .ok_or_else(|| Error::invalid(plan_dir, "the plan-only capture has no truth maps"))?;
         let rho_d: Vec<Option<[f32; 3]>> =
             plan.seen.iter().zip(&truth.texels).map(|(seen, t)| seen.then_some(t.rho_d)).collect();

@@ -108,7 +108,7 @@ pub fn compare(
     } else {
         None
     };
-    let truth = capture.truth_maps()?;
+    let truth = ParamMaps::truth_of(capture)?;
     let covered = |i: usize| scene.atlas.texels[i].is_some();
     let params_all = truth.as_ref().map(|t| param_errors(&est, t, covered));
     let mut params_by_status = Vec::new();

@@ -15,6 +15,7 @@
 use super::PhotonMethodOptions;
 use crate::capture::Capture;
 use crate::error::Result;
+use crate::forward::coverage::disc_coverage;
 use crate::gpu::emit::EmissionTable;
 use crate::gpu::gather::{Gatherer, MapLists, PreparedGather, SegmentLists};
 use crate::gpu::photons::{effective_size_of, relative_ess, PhotonMap, PhotonTracer, PreparedReweight};
@@ -22,7 +23,6 @@ use crate::gpu::scene::SceneGpu;
 use crate::gpu::store::{PhotonStore, StorePlacer};
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
-use crate::inverse::coverage::disc_coverage;
 use crate::inverse::observe::Observations;
 use crate::model::layout::{GatherQuery, GatherResult, TexelParams};
 use crate::scene::Scene;

@@ -6,7 +6,8 @@
 
 use super::{NEED_DIFFUSE, NEED_SPECULAR};
 use crate::capture::Camera;
-use crate::inverse::observe::{classify, offset_ray, Class, ClassifyOptions, Geometry, MIN_COS};
+use crate::gpu::trace_rays::offset_ray;
+use crate::inverse::observe::{classify, Class, ClassifyOptions, Geometry, MIN_COS};
 use crate::scene::camera::Frame;
 use crate::scene::Scene;
 use glam::Vec3;
