@@ -182,6 +182,24 @@ fn plan_and_estimate_through_the_cli() {
     assert_eq!(kept, least + 1, "{residuals:?}");
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(said.contains(&format!("iteration {kept} of 2")), "{said}");
+    // Every PNG says what its values are: the data maps and the status map linear (gAMA 1.0),
+    // the figures sRGB; so that Blender or Substance do not read diffuse16.png as sRGB.
+    use gpu_reflect::capture::image_io::{png_colour, PngColour};
+    let mut pngs = 0;
+    for entry in walk(&out) {
+        let name = entry.file_name().unwrap().to_string_lossy().into_owned();
+        if !name.ends_with(".png") {
+            continue;
+        }
+        pngs += 1;
+        let want = if name.ends_with("16.png") || name == "status.png" {
+            PngColour::Linear
+        } else {
+            PngColour::Srgb
+        };
+        assert_eq!(png_colour(&std::fs::read(&entry).unwrap()), Some(want), "{}", entry.display());
+    }
+    assert!(pngs >= 8, "{pngs} PNGs");
     // The page lists the materials report.json lists.
     let materials = r["materials"].as_array().unwrap().len();
     let page = std::fs::read_to_string(out.join("report.html")).unwrap();
@@ -234,4 +252,18 @@ fn synth_png_captures_match_the_exr_capture() {
             }
         }
     }
+}
+
+/// Every file under `dir`, recursively.
+fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
 }

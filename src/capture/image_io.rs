@@ -329,15 +329,75 @@ pub fn write_srgb_png(path: &Path, img: &RgbImage, scale: f32) -> Result<()> {
     for (dst, src) in buf.pixels_mut().zip(&img.pixels) {
         dst.0 = src.map(|v| (linear_to_srgb(v * scale) * 255.0 + 0.5) as u8);
     }
-    write_png(path, image::DynamicImage::ImageRgb8(buf))
+    write_png(path, image::DynamicImage::ImageRgb8(buf), PngColour::Srgb)
 }
 
-/// Writes a PNG atomically.
-pub fn write_png(path: &Path, img: image::DynamicImage) -> Result<()> {
-    crate::util::fsutil::write_atomic_with(path, |tmp| {
-        img.save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| Error::invalid(path, format!("could not write PNG: {e}")))
-    })
+/// What a PNG's values mean, as its colour chunk tells other tools.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PngColour {
+    /// sRGB-encoded colour (figures, previews, base colour): an `sRGB` chunk, and the `gAMA` of
+    /// 1/2.2 that PNG readers without sRGB support take instead.
+    Srgb,
+    /// Linear values (data maps, linear shots, the status map): `gAMA` 1.0, so that no reader
+    /// applies a transfer curve to them.
+    Linear,
+}
+
+/// Writes a PNG atomically, with the colour chunk of `colour` after its header.
+pub fn write_png(path: &Path, img: image::DynamicImage, colour: PngColour) -> Result<()> {
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| Error::invalid(path, format!("could not write PNG: {e}")))?;
+    let bytes = with_colour_chunks(&bytes, colour);
+    crate::util::fsutil::write_atomic(path, &bytes)
+}
+
+/// `png` (a whole PNG file) with the chunks of `colour` inserted after IHDR, where the PNG
+/// specification wants them (before PLTE and IDAT).
+fn with_colour_chunks(png: &[u8], colour: PngColour) -> Vec<u8> {
+    // The 8-byte signature, then IHDR: length (4), type (4), 13 bytes of data, CRC (4).
+    const AFTER_IHDR: usize = 8 + 4 + 4 + 13 + 4;
+    let chunk = |kind: &[u8; 4], data: &[u8]| -> Vec<u8> {
+        let mut c = Vec::with_capacity(12 + data.len());
+        c.extend_from_slice(&(data.len() as u32).to_be_bytes());
+        c.extend_from_slice(kind);
+        c.extend_from_slice(data);
+        let mut crc = crc32fast::Hasher::new();
+        crc.update(kind);
+        crc.update(data);
+        c.extend_from_slice(&crc.finalize().to_be_bytes());
+        c
+    };
+    let mut out = png[..AFTER_IHDR].to_vec();
+    match colour {
+        PngColour::Srgb => {
+            // Rendering intent 0 (perceptual); gAMA 45455 is sRGB's substitute (PNG §11.3.3.5).
+            out.extend(chunk(b"sRGB", &[0]));
+            out.extend(chunk(b"gAMA", &45_455u32.to_be_bytes()));
+        }
+        PngColour::Linear => out.extend(chunk(b"gAMA", &100_000u32.to_be_bytes())),
+    }
+    out.extend_from_slice(&png[AFTER_IHDR..]);
+    out
+}
+
+/// The colour chunks of a PNG file's bytes: `Some(Srgb)` with an `sRGB` chunk, `Some(Linear)`
+/// with `gAMA` 1.0 and none, `None` with neither (the reader then guesses).
+pub fn png_colour(png: &[u8]) -> Option<PngColour> {
+    let (mut at, mut gamma) = (8, None);
+    while at + 8 <= png.len() {
+        let len = u32::from_be_bytes(png[at..at + 4].try_into().ok()?) as usize;
+        let kind = &png[at + 4..at + 8];
+        let data = png.get(at + 8..at + 8 + len)?;
+        match kind {
+            b"sRGB" => return Some(PngColour::Srgb),
+            b"gAMA" if len == 4 => gamma = Some(u32::from_be_bytes(data.try_into().ok()?)),
+            b"IDAT" => break,
+            _ => {}
+        }
+        at += 12 + len;
+    }
+    (gamma == Some(100_000)).then_some(PngColour::Linear)
 }
 
 /// A preview scale that maps the 99th percentile of `img` to 0.9.
@@ -349,4 +409,25 @@ pub fn auto_exposure(img: &RgbImage) -> f32 {
     }
     lum.sort_by(f32::total_cmp);
     0.9 / lum[(lum.len() - 1) * 99 / 100]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_png_carries_its_colour_chunk_and_still_decodes() {
+        let img = image::RgbImage::from_fn(5, 3, |x, y| image::Rgb([x as u8 * 40, y as u8 * 80, 7]));
+        for colour in [PngColour::Srgb, PngColour::Linear] {
+            let mut plain = Vec::new();
+            image::DynamicImage::ImageRgb8(img.clone())
+                .write_to(&mut std::io::Cursor::new(&mut plain), image::ImageFormat::Png)
+                .unwrap();
+            assert_eq!(png_colour(&plain), None);
+            let tagged = with_colour_chunks(&plain, colour);
+            assert_eq!(png_colour(&tagged), Some(colour));
+            let back = image::load_from_memory(&tagged).unwrap().to_rgb8();
+            assert_eq!(back, img);
+        }
+    }
 }

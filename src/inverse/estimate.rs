@@ -512,12 +512,16 @@ pub fn write_maps(out: &Path, e: &Estimate) -> Result<()> {
     let (w, h) = (e.maps.width, e.maps.height);
     let bytes = e.status_bytes();
     let status = image::GrayImage::from_raw(w, h, bytes.clone()).expect("status has one byte per texel");
-    image_io::write_png(&out.join("status.png"), image::DynamicImage::ImageLuma8(status))?;
+    image_io::write_png(
+        &out.join("status.png"),
+        image::DynamicImage::ImageLuma8(status),
+        image_io::PngColour::Linear,
+    )?;
     let path = out.join("status_map.png");
     let img =
         plot::category_figure("What each texel's parameters rest on", (w, h), &bytes, &status_categories())
             .map_err(|err| Error::invalid(&path, err.to_string()))?;
-    image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))
+    image_io::write_png(&path, image::DynamicImage::ImageRgb8(img), image_io::PngColour::Srgb)
 }
 
 /// The legend of `status.png`'s values (colour-blind safe, Dark2).
@@ -602,7 +606,7 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
             &measurability_categories(),
         )
         .map_err(|err| Error::invalid(&path, err.to_string()))?;
-        image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))?;
+        image_io::write_png(&path, image::DynamicImage::ImageRgb8(img), image_io::PngColour::Srgb)?;
     }
     if let Some(h) = &outcome.report.holdout {
         write_holdout_images(out, h, &outcome.holdout_images)?;
@@ -748,12 +752,16 @@ fn write_holdout_images(out: &Path, h: &Holdout, images: &[HeldOutImages]) -> Re
                 canvas.put_pixel(2 * (w + GAP) + x, y, *diff.get_pixel(x, y));
             }
         }
-        image_io::write_png(&out.join(holdout_file(k, s)), image::DynamicImage::ImageRgb8(canvas))?;
+        image_io::write_png(
+            &out.join(holdout_file(k, s)),
+            image::DynamicImage::ImageRgb8(canvas),
+            image_io::PngColour::Srgb,
+        )?;
     }
     let path = out.join("holdout/difference_scale.png");
     let bar = plot::diverging_bar(h.difference_limit, "relit − photo, 8-bit units at the photo's exposure")
         .map_err(|err| Error::invalid(&path, err.to_string()))?;
-    image_io::write_png(&path, image::DynamicImage::ImageRgb8(bar))
+    image_io::write_png(&path, image::DynamicImage::ImageRgb8(bar), image_io::PngColour::Srgb)
 }
 
 /// The held-out validation's section of `report.html`.

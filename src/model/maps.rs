@@ -49,14 +49,22 @@ impl ParamMaps {
         let rgb: Vec<u16> = self.texels.iter().flat_map(|t| t.rho_d.map(q)).collect();
         let grey = |f: fn(&TexelParams) -> f32| -> Vec<u16> { self.texels.iter().map(|t| q(f(t))).collect() };
         let rgb = image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(w, h, rgb).expect("3 values per texel");
-        image_io::write_png(&dir.join("diffuse16.png"), image::DynamicImage::ImageRgb16(rgb))?;
+        image_io::write_png(
+            &dir.join("diffuse16.png"),
+            image::DynamicImage::ImageRgb16(rgb),
+            image_io::PngColour::Linear,
+        )?;
         for (name, f) in [
             ("specular16.png", (|t: &TexelParams| t.rho_s) as fn(&TexelParams) -> f32),
             ("roughness16.png", |t| t.alpha),
         ] {
             let g = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, grey(f))
                 .expect("1 value per texel");
-            image_io::write_png(&dir.join(name), image::DynamicImage::ImageLuma16(g))?;
+            image_io::write_png(
+                &dir.join(name),
+                image::DynamicImage::ImageLuma16(g),
+                image_io::PngColour::Linear,
+            )?;
         }
         Ok(())
     }
@@ -143,7 +151,7 @@ impl ParamMaps {
         let path = dir.join("diffuse.png");
         let img = plot::colour_figure("ρd (diffuse albedo, shown in sRGB)", size, &rgb, &note)
             .map_err(|e| Error::invalid(&path, e.to_string()))?;
-        image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))?;
+        image_io::write_png(&path, image::DynamicImage::ImageRgb8(img), image_io::PngColour::Srgb)?;
         for (file, title, symbol, get) in [
             (
                 "specular.png",
@@ -175,7 +183,7 @@ impl ParamMaps {
                 &note,
             )
             .map_err(|e| Error::invalid(&path, e.to_string()))?;
-            image_io::write_png(&path, image::DynamicImage::ImageRgb8(img))?;
+            image_io::write_png(&path, image::DynamicImage::ImageRgb8(img), image_io::PngColour::Srgb)?;
         }
         Ok(())
     }

@@ -319,7 +319,7 @@ fn write_relit(
     let scale_path = dir.join("difference_scale.png");
     let bar = plot::diverging_bar(limit, "relit − measured (8-bit units): blue darker, red brighter")
         .map_err(|e| Error::invalid(&scale_path, e.to_string()))?;
-    image_io::write_png(&scale_path, image::DynamicImage::ImageRgb8(bar))?;
+    image_io::write_png(&scale_path, image::DynamicImage::ImageRgb8(bar), image_io::PngColour::Srgb)?;
     let mut rows = Vec::new();
     for (&j, &exposure) in shown.iter().zip(&exposure) {
         let stem = Path::new(&list.shots[j].image)
@@ -333,6 +333,7 @@ fn write_relit(
             image_io::write_png(
                 &dir.join(format!("{stem}_{tag}_diff.png")),
                 image::DynamicImage::ImageRgb8(diff),
+                image_io::PngColour::Srgb,
             )?;
         }
         rows.push(RelitRow {

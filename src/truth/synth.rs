@@ -300,23 +300,23 @@ impl Default for SynthOptions {
 /// Writes `img` as a PNG of `kind` (values clipped to [0, 1]).
 fn write_png_image(path: &Path, img: &RgbImage, kind: ImageKind) -> Result<()> {
     let q = |v: f32, max: f32| (v.clamp(0.0, 1.0) * max + 0.5) as u32;
-    let dynimg = match kind {
+    let (dynimg, colour) = match kind {
         ImageKind::Png16 => {
             let mut buf = image::ImageBuffer::<image::Rgb<u16>, Vec<u16>>::new(img.width, img.height);
             for (d, p) in buf.pixels_mut().zip(&img.pixels) {
                 d.0 = p.map(|v| q(v, 65535.0) as u16);
             }
-            image::DynamicImage::ImageRgb16(buf)
+            (image::DynamicImage::ImageRgb16(buf), image_io::PngColour::Linear)
         }
         _ => {
             let mut buf = image::RgbImage::new(img.width, img.height);
             for (d, p) in buf.pixels_mut().zip(&img.pixels) {
                 d.0 = p.map(|v| q(image_io::linear_to_srgb(v), 255.0) as u8);
             }
-            image::DynamicImage::ImageRgb8(buf)
+            (image::DynamicImage::ImageRgb8(buf), image_io::PngColour::Srgb)
         }
     };
-    image_io::write_png(path, dynimg)
+    image_io::write_png(path, dynimg, colour)
 }
 
 /// A parametric surface `point(s, t)`, (s, t) ∈ [0, 1]², with unit front normals `normal(s, t)`,

@@ -264,7 +264,11 @@ impl Plot {
     /// Writes the chart as `path` (PNG) and beside it as SVG (same stem).
     pub fn save(&self, path: &Path, w: u32, h: u32) -> Result<()> {
         let img = self.render(w, h).map_err(|e| Error::invalid(path, e.to_string()))?;
-        crate::capture::image_io::write_png(path, image::DynamicImage::ImageRgb8(img))?;
+        crate::capture::image_io::write_png(
+            path,
+            image::DynamicImage::ImageRgb8(img),
+            crate::capture::image_io::PngColour::Srgb,
+        )?;
         let svg_path = path.with_extension("svg");
         let svg = self.svg(w, h).map_err(|e| Error::invalid(&svg_path, e.to_string()))?;
         crate::util::fsutil::write_atomic(&svg_path, svg.as_bytes())
