@@ -10,7 +10,9 @@
 #
 # The capture is the glossy fold of the demo (gpu-reflect's CPU path tracer; by default 96²
 # images, 180 shots; the speed-issue's capture is PEER_SYNTH="--size 90 --image 256 --spp 128
-# --noise 0.005" PEER_CAMERAS=mid,a: 256² images, 120 shots). gpu-reflect runs at its defaults (it stops by itself) and, for its curve, stopped after
+# --noise 0.005" PEER_CAMERAS=mid,a: 256² images, 120 shots). gpu-reflect runs with the planner's
+# lights (`--lights plan`, as the figures in docs/benchmarks.md were measured; its default now
+# uses every light) and otherwise its defaults (it stops by itself) and, for its curve, stopped after
 # 1, 2, 3, 5 and 8 iterations, each timed from the start of its process. The peer starts from
 # uniform maps (ρd 0.5, ρs 0.05, α 0.2) and sees every shot; both are scored over the texels
 # gpu-reflect measured ρd on (status 128 or 255). Needs python3-venv, PyPI once, and libLLVM ≥ 16
@@ -55,8 +57,8 @@ PY
 fi
 : > "$work/ours.txt"
 for k in 1 2 3 5 8 default; do
-  args=()
-  [ "$k" = default ] || args=(--iterations "$k" --stop-window 0)
+  args=(--lights plan)
+  [ "$k" = default ] || args+=(--iterations "$k" --stop-window 0)
   rm -rf "$work/ours-$k"
   t0=$(date +%s%N)
   "$bin" -q estimate "$cap" --out "$work/ours-$k" "${args[@]}" > /dev/null
