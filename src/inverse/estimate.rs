@@ -13,6 +13,7 @@ use crate::gpu::GpuContext;
 use crate::inverse::methods::indirect::photon::PhotonMethodOptions;
 use crate::inverse::methods::indirect::radiosity::{Links, RadiosityOptions};
 use crate::inverse::methods::materials::{Material, SpecularFill};
+use crate::inverse::methods::Measured;
 use crate::inverse::methods::{self, Estimate, FitOptions, IterationStats, Status};
 use crate::inverse::observe::{Geometry, Observations};
 use crate::inverse::photon::PhotonStages;
@@ -372,17 +373,8 @@ pub fn run(
     if opts.method != Method::Local {
         progress("Method II (inverse radiosity)");
         let links = Links::build(gpu, &tracer, scene, &scene_gpu, opts.radiosity.rays)?;
-        let r = methods::radiosity(
-            scene,
-            capture,
-            &geo,
-            &obs,
-            &links,
-            &lights,
-            &local,
-            &opts.fit,
-            &opts.radiosity,
-        )?;
+        let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
+        let r = methods::radiosity(measured, &links, &local, &opts.fit, &opts.radiosity)?;
         evals += r.evals;
         residual_radiosity = Some(r.residual);
         radiosity = Some(r.estimate);
@@ -405,17 +397,10 @@ pub fn run(
             rays: &tracer,
             scene_gpu: &scene_gpu,
         };
-        let r = methods::photon(
-            stages,
-            scene,
-            capture,
-            &obs,
-            &lights,
-            start,
-            &opts.photon,
-            &opts.fit,
-            |done, total, res| progress(&format!("  iteration {done}/{total}: residual {:.4}%", res * 100.0)),
-        )?;
+        let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
+        let r = methods::photon(stages, measured, start, &opts.photon, &opts.fit, |done, total, res| {
+            progress(&format!("  iteration {done}/{total}: residual {:.4}%", res * 100.0))
+        })?;
         evals += r.evals;
         residuals = r.iterations.iter().map(|i| i.residual).collect();
         chosen = Some(r.chosen);

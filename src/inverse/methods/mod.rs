@@ -501,40 +501,47 @@ pub fn local(scene: &Scene, obs: &Observations, fit: &FitOptions) -> Result<Meth
     run_loop(scene, obs, &mut NoIndirect, &start, &Schedule::local(), fit, |_, _, _| {})
 }
 
+/// What a capture measured, as Methods II and III take it: the scene, the capture, what its
+/// cameras see and its lights reach, the observations and the lights they came from.
+#[derive(Clone, Copy)]
+pub struct Measured<'a> {
+    /// The scene (mesh, BVH, texel atlas).
+    pub scene: &'a Scene,
+    /// The capture.
+    pub capture: &'a Capture,
+    /// What each camera sees and each light reaches.
+    pub geo: &'a Geometry,
+    /// The observations.
+    pub obs: &'a Observations,
+    /// The lights they were taken under.
+    pub lights: &'a [usize],
+}
+
 /// Method II — inverse radiosity, from Method I's estimate `start`.
-#[expect(clippy::too_many_arguments, reason = "the capture's parts and the two option sets")]
 pub fn radiosity(
-    scene: &Scene,
-    capture: &Capture,
-    geo: &Geometry,
-    obs: &Observations,
+    m: Measured,
     links: &Links,
-    lights: &[usize],
     start: &Estimate,
     fit: &FitOptions,
     opts: &RadiosityOptions,
 ) -> Result<MethodResult> {
-    let mut source = RadiositySource::new(scene, capture, geo, obs, links, lights, opts);
-    run_loop(scene, obs, &mut source, start, &Schedule::radiosity(opts.rounds), fit, |_, _, _| {})
+    let mut source = RadiositySource::new(m.scene, m.capture, m.geo, m.obs, links, m.lights, opts);
+    run_loop(m.scene, m.obs, &mut source, start, &Schedule::radiosity(opts.rounds), fit, |_, _, _| {})
 }
 
 /// Method III — inverse photon mapping, from Method II's estimate `start`.
-#[expect(clippy::too_many_arguments, reason = "the GPU stages, the capture's parts and the options")]
 pub fn photon(
     stages: PhotonStages,
-    scene: &Scene,
-    capture: &Capture,
-    obs: &Observations,
-    lights: &[usize],
+    m: Measured,
     start: &Estimate,
     opts: &PhotonMethodOptions,
     fit: &FitOptions,
     progress: impl FnMut(usize, usize, f64),
 ) -> Result<MethodResult> {
-    let mut source = PhotonSource::new(stages, scene, capture, obs, lights, opts)?;
+    let mut source = PhotonSource::new(stages, m.scene, m.capture, m.obs, m.lights, opts)?;
     run_loop(
-        scene,
-        obs,
+        m.scene,
+        m.obs,
         &mut source,
         start,
         &Schedule::photon(opts.iterations, opts.stop_window),
