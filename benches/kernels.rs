@@ -12,7 +12,7 @@ fn point(position: Vec3, intensity: Vec3) -> gpu_reflect::capture::Emitter {
     gpu_reflect::capture::Emitter::Point { position, intensity }
 }
 use gpu_reflect::cpu::common::{pcg, rand};
-use gpu_reflect::gpu::gather::Gatherer;
+use gpu_reflect::gpu::gather::{GatherJob, Gatherer};
 use gpu_reflect::gpu::grid::GridBuilder;
 use gpu_reflect::gpu::photons::{PhotonOptions, PhotonTracer};
 use gpu_reflect::gpu::scene::SceneGpu;
@@ -90,7 +90,8 @@ fn kernels(c: &mut Criterion) {
     });
     let lists = gatherer.build_lists(&gpu, &map, &qbuf, n, &params, None).expect("lists");
     let out = gpu.storage_zeroed("results", n as u64 * 32).expect("results");
-    let prepared = gatherer.prepare(&gpu, &[(&map, Some(&lists))], &qbuf, n, &params, &out);
+    let job = GatherJob { queries: &qbuf, count: n, params: &params, results: &out };
+    let prepared = gatherer.prepare(&gpu, &[(&map, Some(&lists))], &job);
     g.bench_function("gather_lists/16k texels", |b| {
         b.iter(|| {
             let mut enc = gpu.encoder();

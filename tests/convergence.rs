@@ -32,17 +32,10 @@ fn settles(name: &str, size: u32, max_lights: usize, material_lights: usize) {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("convergence-{name}"));
     let _ = std::fs::remove_dir_all(&dir);
     let sopts = SynthOptions { size, image: 48, spp: 32, noise: 0.005, seed: 3, ..Default::default() };
-    let lights = planned_capture(
-        &gpu,
-        name,
-        &dir.join("plan"),
-        &dir.join("capture"),
-        &sopts,
-        max_lights,
-        material_lights,
-        |_| {},
-    )
-    .expect("plan and synthesise");
+    let (plan_dir, capture_dir) = (dir.join("plan"), dir.join("capture"));
+    let lights =
+        planned_capture(&gpu, name, (&plan_dir, &capture_dir), &sopts, (max_lights, material_lights), |_| {})
+            .expect("plan and synthesise");
     assert!(
         lights.len() > max_lights || material_lights == 0,
         "{name}: no lights for the materials: {lights:?}"

@@ -11,11 +11,11 @@ fn point(position: Vec3, intensity: Vec3) -> Emitter {
 use gpu_reflect::capture::Emitter;
 use gpu_reflect::cpu;
 use gpu_reflect::gpu::emit::EmissionTable;
-use gpu_reflect::gpu::gather::{Gatherer, COS_NORMAL};
+use gpu_reflect::gpu::gather::{GatherJob, Gatherer, COS_NORMAL};
 use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::trace_rays::RayTracer;
-use gpu_reflect::gpu::GpuContext;
+use gpu_reflect::gpu::{GpuContext, GpuScene};
 use gpu_reflect::model::layout::{
     DiscEntry, GatherResult, GridParams, Photon, PhotonLink, NONE, NOT_COUNTED,
 };
@@ -79,7 +79,13 @@ fn trace_whole(
     opts: &PhotonOptions,
 ) -> gpu_reflect::gpu::photons::PhotonMap {
     s.tracer
-        .trace_paths(&s.gpu, &s.scene, &s.scene_gpu, params, (light, table), opts, 0..opts.photons)
+        .trace_paths(
+            GpuScene { gpu: &s.gpu, scene: &s.scene, scene_gpu: &s.scene_gpu },
+            params,
+            (light, table),
+            opts,
+            0..opts.photons,
+        )
         .unwrap()
 }
 
@@ -371,7 +377,8 @@ fn gpu_disc_lists_match_the_cpu_reference_and_the_grid_gather() {
     let grid = s.gatherer.gather(&s.gpu, &map, &qbuf, n, &other_params).unwrap();
     let out = s.gpu.storage_zeroed("results", n as u64 * 32).unwrap();
     let mut enc = s.gpu.encoder();
-    s.gatherer.record(&s.gpu, &mut enc, &[(&map, Some(&lists))], &qbuf, n, &other_params, &out);
+    let job = GatherJob { queries: &qbuf, count: n, params: &other_params, results: &out };
+    s.gatherer.record(&s.gpu, &mut enc, &[(&map, Some(&lists))], &job);
     s.gpu.submit_wait(enc).unwrap();
     let from_lists = s.gpu.read::<GatherResult>(&out, n as usize).unwrap();
     let photons = s.gpu.read::<Photon>(&chunk.photons, chunk.count as usize).unwrap();
@@ -572,9 +579,7 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
     let part = |k: u32| {
         s.tracer
             .trace_paths(
-                &s.gpu,
-                &s.scene,
-                &s.scene_gpu,
+                GpuScene { gpu: &s.gpu, scene: &s.scene, scene_gpu: &s.scene_gpu },
                 &s.params,
                 (&point(LIGHT, Vec3::ONE), None),
                 &opts,
@@ -627,16 +632,8 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
         let mut enc = s.gpu.encoder();
         let rw = store.prepare_reweight(&s.gpu, &s.tracer, &other_params);
         s.tracer.record_prepared(&s.gpu, &mut enc, &[&rw]);
-        let g = s.gatherer.prepare_segments(
-            &s.gpu,
-            &store.photons,
-            store.radius,
-            segments,
-            &qbuf,
-            n,
-            &other_params,
-            &out,
-        );
+        let job = GatherJob { queries: &qbuf, count: n, params: &other_params, results: &out };
+        let g = s.gatherer.prepare_segments(&s.gpu, store, segments, &job);
         s.gatherer.record_prepared(&s.gpu, &mut enc, &g);
         s.gpu.submit_wait(enc).unwrap();
         s.gpu.read::<GatherResult>(&out, n as usize).unwrap()
@@ -650,7 +647,8 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
         let out = s.gpu.storage_zeroed("results", n as u64 * 32).unwrap();
         let sources: Vec<_> = maps.iter().map(|m| (m, None)).collect();
         let mut enc = s.gpu.encoder();
-        s.gatherer.record(&s.gpu, &mut enc, &sources, &qbuf, n, &other_params, &out);
+        let job = GatherJob { queries: &qbuf, count: n, params: &other_params, results: &out };
+        s.gatherer.record(&s.gpu, &mut enc, &sources, &job);
         s.gpu.submit_wait(enc).unwrap();
         s.gpu.read::<GatherResult>(&out, n as usize).unwrap()
     };
@@ -682,9 +680,7 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
     let retraced = s
         .tracer
         .trace_paths(
-            &s.gpu,
-            &s.scene,
-            &s.scene_gpu,
+            GpuScene { gpu: &s.gpu, scene: &s.scene, scene_gpu: &s.scene_gpu },
             &s.params,
             (&point(LIGHT, Vec3::ONE), None),
             &PhotonOptions { seed: 99, ..opts.clone() },

@@ -168,7 +168,8 @@ fn gpu_direct_shading_matches_the_cpu_reference() {
     let params = gpu.storage("params", &maps.texels).unwrap();
     let shader = DirectShader::new(&gpu).unwrap();
     let mut enc = gpu.encoder();
-    let view = shader.record(&gpu, &mut enc, &scene, &scene_gpu, &params, &frame, &light).unwrap();
+    let on = gpu_reflect::gpu::GpuScene { gpu: &gpu, scene: &scene, scene_gpu: &scene_gpu };
+    let view = shader.record(on, &mut enc, &params, &frame, &light).unwrap();
     gpu.submit_wait(enc).unwrap();
     let direct: Vec<[f32; 4]> = gpu.read(&view.direct, view.count as usize).unwrap();
     let queries: Vec<GatherQuery> = gpu.read(&view.queries, view.count as usize).unwrap();

@@ -6,12 +6,13 @@ use crate::capture::{Emitter, ShotList};
 use crate::error::Result;
 use crate::forward::coverage::disc_coverage;
 use crate::gpu::emit::EmissionTable;
-use crate::gpu::gather::Gatherer;
+use crate::gpu::gather::{GatherJob, Gatherer};
 use crate::gpu::photons::{PhotonMap, PhotonOptions, PhotonTracer};
 use crate::gpu::scene::SceneGpu;
 use crate::gpu::shade::DirectShader;
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
+use crate::gpu::GpuScene;
 use crate::model::layout::{GatherQuery, GatherResult, NONE};
 use crate::model::maps::ParamMaps;
 use crate::scene::camera::Frame;
@@ -76,28 +77,30 @@ impl Renderer {
         })
     }
 
-    /// Renders one view under one light, with the indirect light from `map` when given (its
-    /// photon powers must be those of `params`). `cover` holds the view's disc coverage once it
-    /// is known: it depends on the view and the map's radius only, not on the parameters, so
-    /// several estimates rendered from one map share it.
-    #[expect(clippy::too_many_arguments, reason = "a view, a light, the scene and its maps")]
+    /// Renders one view under one light, with the indirect light from `indirect`'s photon map
+    /// when given (its photon powers must be those of `params`, the buffer of `maps`). Its
+    /// `cover` holds the view's disc coverage once it is known: it depends on the view and the
+    /// map's radius only, not on the parameters, so several estimates rendered from one map
+    /// share it.
     pub fn render_view(
         &self,
-        gpu: &GpuContext,
-        scene: &Scene,
-        scene_gpu: &SceneGpu,
-        maps: &ParamMaps,
-        params: &wgpu::Buffer,
+        on: GpuScene,
+        (maps, params): (&ParamMaps, &wgpu::Buffer),
         frame: &Frame,
         light: &Emitter,
-        map: Option<&PhotonMap>,
-        cover: &mut Option<Vec<f32>>,
+        indirect: Option<(&PhotonMap, &mut Option<Vec<f32>>)>,
     ) -> Result<RgbImage> {
+        let GpuScene { gpu, scene, scene_gpu } = on;
+        let (map, cover) = match indirect {
+            Some((map, cover)) => (Some(map), Some(cover)),
+            None => (None, None),
+        };
         let mut enc = gpu.encoder();
-        let view = self.shader.record(gpu, &mut enc, scene, scene_gpu, params, frame, light)?;
+        let view = self.shader.record(on, &mut enc, params, frame, light)?;
         let results = gpu.storage_zeroed("gather results", view.count as u64 * 32)?;
         if let Some(map) = map {
-            self.gatherer.record(gpu, &mut enc, &[(map, None)], &view.queries, view.count, params, &results);
+            let job = GatherJob { queries: &view.queries, count: view.count, params, results: &results };
+            self.gatherer.record(gpu, &mut enc, &[(map, None)], &job);
         }
         gpu.submit_wait(enc)?;
         let direct: Vec<[f32; 4]> = gpu.read(&view.direct, view.count as usize)?;
@@ -106,6 +109,7 @@ impl Renderer {
             Some(map) => {
                 let mut g: Vec<GatherResult> = gpu.read(&results, view.count as usize)?;
                 // Boundary correction, as the estimator applies it (coverage.rs).
+                let cover = cover.expect("a coverage slot with the map");
                 if cover.is_none() {
                     *cover = Some(disc_coverage(gpu, &self.rays, scene, scene_gpu, &queries, map.radius)?);
                 }
@@ -179,9 +183,7 @@ impl Renderer {
                     };
                     let source = (&light, emission.as_ref());
                     Some(self.tracer.trace_paths(
-                        gpu,
-                        scene,
-                        &scene_gpu,
+                        GpuScene { gpu, scene, scene_gpu: &scene_gpu },
                         &params[traced],
                         source,
                         opts,
@@ -202,17 +204,10 @@ impl Renderer {
                 for (&i, cover) in here.iter().zip(&mut covers) {
                     crate::util::cancel::check()?;
                     let frame = Frame::new(&shots.cameras[&shots.shots[i].camera]);
-                    images[k][i] = Some(self.render_view(
-                        gpu,
-                        scene,
-                        &scene_gpu,
-                        maps[k],
-                        &params[k],
-                        &frame,
-                        &light,
-                        map.as_ref(),
-                        cover,
-                    )?);
+                    let on = GpuScene { gpu, scene, scene_gpu: &scene_gpu };
+                    let indirect = map.as_ref().map(|m| (m, cover));
+                    images[k][i] =
+                        Some(self.render_view(on, (maps[k], &params[k]), &frame, &light, indirect)?);
                     done += 1;
                     progress(done, total);
                 }

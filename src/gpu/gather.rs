@@ -10,6 +10,21 @@ use crate::model::layout::{DiscEntry, GatherParams, GatherResult};
 /// Least cosine between a photon's surface normal and the query's for the photon to count.
 pub const COS_NORMAL: f32 = 0.5;
 
+/// The queries one gather answers: `count` of them in `queries`, the texels' parameters in
+/// `params` (α and ρs for the specular term), the results into `results` (one
+/// [`GatherResult`] per query).
+#[derive(Clone, Copy)]
+pub struct GatherJob<'a> {
+    /// The queries ([`GatherQuery`](crate::model::layout::GatherQuery)s).
+    pub queries: &'a wgpu::Buffer,
+    /// How many.
+    pub count: u32,
+    /// The texel parameters.
+    pub params: &'a wgpu::Buffer,
+    /// Where the results go.
+    pub results: &'a wgpu::Buffer,
+}
+
 /// The gather kernels: grid search, the three list passes, and the list sum.
 pub struct Gatherer {
     grid: Kernel,
@@ -121,24 +136,19 @@ impl Gatherer {
         Ok(Gatherer { grid, count, fill, finish, lists, unused })
     }
 
-    /// Estimates at `count` queries in `queries` (texel α from `params`) into `results`,
-    /// summing over the chunks of `maps` (parts of one light's map, all with the same radius),
-    /// each from its disc lists when given (recorded for these queries), else from its grid;
-    /// records into `enc`.
-    #[expect(clippy::too_many_arguments, reason = "buffers of one dispatch; a struct would only rename them")]
+    /// Estimates at the queries of `job`, summing over the chunks of `maps` (parts of one
+    /// light's map, all with the same radius), each from its disc lists when given (recorded for
+    /// these queries), else from its grid; records into `enc`.
     pub fn record(
         &self,
         gpu: &GpuContext,
         enc: &mut wgpu::CommandEncoder,
         maps: &[(&PhotonMap, Option<&MapLists>)],
-        queries: &wgpu::Buffer,
-        count: u32,
-        params: &wgpu::Buffer,
-        results: &wgpu::Buffer,
+        job: &GatherJob,
     ) {
-        let prepared = self.prepare(gpu, maps, queries, count, params, results);
+        let prepared = self.prepare(gpu, maps, job);
         if prepared.is_empty() {
-            enc.clear_buffer(results, 0, None);
+            enc.clear_buffer(job.results, 0, None);
         }
         self.record_prepared(gpu, enc, &prepared);
     }
@@ -150,11 +160,9 @@ impl Gatherer {
         &self,
         gpu: &GpuContext,
         maps: &[(&PhotonMap, Option<&MapLists>)],
-        queries: &wgpu::Buffer,
-        count: u32,
-        params: &wgpu::Buffer,
-        results: &wgpu::Buffer,
+        job: &GatherJob,
     ) -> Vec<PreparedGather> {
+        let GatherJob { queries, count, params, results } = *job;
         let mut prepared = Vec::new();
         for (map, lists) in maps {
             debug_assert_eq!(map.radius, maps[0].0.radius, "parts of a map share one radius");
@@ -176,22 +184,18 @@ impl Gatherer {
         prepared
     }
 
-    /// The dispatch that gathers at `count` queries from a store's photons (`photons`, gather
-    /// radius `radius`) by its segment lists: one, each query summing its discs of every part in
-    /// turn (measured: a dispatch per part, each adding into `results`, was about 10% slower on
-    /// lavapipe).
-    #[expect(clippy::too_many_arguments, reason = "buffers of one dispatch; a struct would only rename them")]
+    /// The dispatch that gathers at the queries of `job` from a store's photons by its segment
+    /// lists: one, each query summing its discs of every part in turn (measured: a dispatch per
+    /// part, each adding into the results, was about 10% slower on lavapipe).
     pub fn prepare_segments(
         &self,
         gpu: &GpuContext,
-        photons: &wgpu::Buffer,
-        radius: f32,
+        store: &super::store::PhotonStore,
         lists: &SegmentLists,
-        queries: &wgpu::Buffer,
-        count: u32,
-        params: &wgpu::Buffer,
-        results: &wgpu::Buffer,
+        job: &GatherJob,
     ) -> Vec<PreparedGather> {
+        let (photons, radius) = (&store.photons, store.radius);
+        let GatherJob { queries, count, params, results } = *job;
         let u = &self.unused;
         let segments = lists.segments.len() as u32;
         let uniform = gpu.uniform(
@@ -334,7 +338,7 @@ impl Gatherer {
         let results =
             gpu.storage_zeroed("gather results", count as u64 * std::mem::size_of::<GatherResult>() as u64)?;
         let mut enc = gpu.encoder();
-        self.record(gpu, &mut enc, &[(map, None)], queries, count, params, &results);
+        self.record(gpu, &mut enc, &[(map, None)], &GatherJob { queries, count, params, results: &results });
         gpu.submit_wait(enc)?;
         gpu.read(&results, count as usize)
     }

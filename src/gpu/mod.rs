@@ -14,6 +14,18 @@ pub mod trace_rays;
 
 pub use context::{AdapterChoice, GpuContext};
 
+/// A scene on an adapter: the device, the scene and its buffers there, which every stage that
+/// traces or shades the scene takes together.
+#[derive(Clone, Copy)]
+pub struct GpuScene<'a> {
+    /// The device.
+    pub gpu: &'a GpuContext,
+    /// The scene (mesh, BVH, texel atlas).
+    pub scene: &'a crate::scene::Scene,
+    /// Its buffers on the device.
+    pub scene_gpu: &'a scene::SceneGpu,
+}
+
 /// Threads per workgroup of every stage but the grid build (`@workgroup_size(64)` in WGSL;
 /// `tests/shaders.rs` checks each entry point against it).
 pub const WORKGROUP: u32 = 64;

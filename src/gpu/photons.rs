@@ -8,7 +8,7 @@ use super::context::{Kernel, Slot};
 use super::emit::EmissionTable;
 use super::grid::{Grid, GridBuilder};
 use super::scene::SceneGpu;
-use super::{shaders, GpuContext};
+use super::{shaders, GpuContext, GpuScene};
 use crate::capture::Emitter;
 use crate::error::{Error, Result};
 use crate::model::layout::{Photon, PhotonLink, PhotonParams, ReweightParams};
@@ -474,24 +474,22 @@ impl PhotonTracer {
         light: &Emitter,
         opts: &PhotonOptions,
     ) -> Result<PhotonMap> {
-        self.trace_paths(gpu, scene, scene_gpu, params, (light, None), opts, 0..opts.photons)
+        self.trace_paths(GpuScene { gpu, scene, scene_gpu }, params, (light, None), opts, 0..opts.photons)
     }
 
     /// Traces the paths `paths` of the `opts.photons`-path map of one light: a part of the map,
     /// with the power of every path as in the whole map (parts gather together to the whole).
     /// With an emission table the paths start on the surface (`super::emit`), else at the lamp;
     /// `opts.photons` and `paths` count lamp paths either way.
-    #[expect(clippy::too_many_arguments, reason = "one call per light; grouping would only rename them")]
     pub fn trace_paths(
         &self,
-        gpu: &GpuContext,
-        scene: &Scene,
-        scene_gpu: &SceneGpu,
+        on: GpuScene,
         params: &wgpu::Buffer,
         (light, table): (&Emitter, Option<&EmissionTable>),
         opts: &PhotonOptions,
         paths: std::ops::Range<u32>,
     ) -> Result<PhotonMap> {
+        let GpuScene { gpu, scene, scene_gpu } = on;
         let uploaded = table.map(|t| gpu.storage("emission table", &t.words)).transpose()?;
         let emit = uploaded.as_ref().unwrap_or(&self.no_emission);
         // From the surface: the paths that stand for these lamp paths (`EmissionTable::paths`).

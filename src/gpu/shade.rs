@@ -1,8 +1,7 @@
 //! `shade_direct.wgsl`: camera rays, exact direct light and per-pixel gather queries.
 
 use super::context::{Kernel, Slot};
-use super::scene::SceneGpu;
-use super::{shaders, GpuContext};
+use super::{shaders, GpuContext, GpuScene};
 use crate::capture::Emitter;
 use crate::error::Result;
 use crate::model::layout::{GatherQuery, ShadeParams};
@@ -59,17 +58,15 @@ impl DirectShader {
     }
 
     /// Shades one view under one light; records into `enc`.
-    #[expect(clippy::too_many_arguments, reason = "a view, a light and the scene: all needed")]
     pub fn record(
         &self,
-        gpu: &GpuContext,
+        on: GpuScene,
         enc: &mut wgpu::CommandEncoder,
-        scene: &Scene,
-        scene_gpu: &SceneGpu,
         params: &wgpu::Buffer,
         frame: &Frame,
         light: &Emitter,
     ) -> Result<ShadedView> {
+        let GpuScene { gpu, scene, scene_gpu } = on;
         let count = frame.width * frame.height;
         let uniform = gpu.uniform("shade params", &shade_params(scene, frame, light));
         let direct = gpu.storage_zeroed("direct", count as u64 * 16)?;

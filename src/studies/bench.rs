@@ -11,6 +11,7 @@ use crate::gpu::photons::{PhotonOptions, PhotonTracer};
 use crate::gpu::scene::SceneGpu;
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
+use crate::gpu::GpuScene;
 use crate::inverse::estimate::{self, EstimateOptions, LightChoice};
 use crate::inverse::methods::indirect::photon::PhotonMethodOptions;
 use crate::inverse::methods::IterationStats;
@@ -185,9 +186,7 @@ pub fn kernels(gpu: &GpuContext, photons: u32, rays: u32) -> Result<KernelReport
         .ok_or_else(|| Error::Gpu("the benchmark light reaches no surface".into()))?;
     let emission_table_s = t.elapsed().as_secs_f64();
     let surface = photon_tracer.trace_paths(
-        gpu,
-        &fold,
-        &fold_gpu,
+        GpuScene { gpu, scene: &fold, scene_gpu: &fold_gpu },
         &params,
         (&light, Some(&emission)),
         &opts,
@@ -326,15 +325,12 @@ fn retrace_label(parts: u32, retrace_ess: Option<f32>) -> String {
 /// `estimate` chooses them, from the true ρd where `estimate` has Method I's), then synthesises
 /// only their shots into `dir` with `synth`; returns the lights, the planned ones first. (A
 /// capture of every candidate would path-trace hundreds of shots the estimate never reads.)
-#[expect(clippy::too_many_arguments, reason = "the scene, its two folders and the light choice")]
 pub fn planned_capture(
     gpu: &GpuContext,
     scene: &str,
-    plan_dir: &Path,
-    dir: &Path,
+    (plan_dir, dir): (&Path, &Path),
     synth: &SynthOptions,
-    max_lights: usize,
-    material_lights: usize,
+    (max_lights, material_lights): (usize, usize),
     mut progress: impl FnMut(&str),
 ) -> Result<Vec<usize>> {
     std::fs::create_dir_all(plan_dir).map_err(|e| Error::io(plan_dir, e))?;
@@ -554,16 +550,9 @@ pub fn workload(
         perturb: opts.perturb,
         ..Default::default()
     };
-    let lights = planned_capture(
-        gpu,
-        &opts.scene,
-        &root.0.join("plan"),
-        &dir,
-        &synth_opts,
-        opts.lights,
-        0,
-        &mut progress,
-    )?;
+    let plan_dir = root.0.join("plan");
+    let lights =
+        planned_capture(gpu, &opts.scene, (&plan_dir, &dir), &synth_opts, (opts.lights, 0), &mut progress)?;
     let capture = Capture::load(&dir)?;
     let scene = estimate::load_scene(&capture)?;
     let truth = ParamMaps::load(&dir.join("truth"), opts.size, opts.size)?;

@@ -12,7 +12,6 @@ use crate::capture::Emitter;
 use crate::cpu::trace_rays::texel_of;
 use crate::model::layout::{TexelParams, NONE};
 use crate::model::maps::ParamMaps;
-use crate::scene::bvh::Bvh;
 use crate::scene::camera::Frame;
 use crate::scene::Scene;
 use glam::Vec3;
@@ -203,20 +202,25 @@ fn lookup<'a>(scene: &Scene, maps: &'a ParamMaps, uv: glam::Vec2) -> &'a TexelPa
     &maps.texels[texel_of(uv, scene.tex_w(), scene.tex_h()) as usize]
 }
 
-/// Radiance along the ray (o, d) under one light.
-#[expect(clippy::too_many_arguments, reason = "the per-path state of a small recursive estimator")]
+/// What a path is traced through: the scene, its maps and the one light.
+#[derive(Clone, Copy)]
+struct World<'a> {
+    scene: &'a Scene,
+    maps: &'a ParamMaps,
+    light: &'a Emitter,
+}
+
+/// Radiance along the ray (o, d) in `world`.
 fn radiance(
-    scene: &Scene,
-    bvh: &Bvh,
-    maps: &ParamMaps,
-    light: &Emitter,
-    o: Vec3,
-    d: Vec3,
+    world: World,
+    (o, d): (Vec3, Vec3),
     opts: &PathOptions,
     rng: &mut SplitMix,
     direct: bool,
     first: Option<[f32; 3]>,
 ) -> Vec3 {
+    let World { scene, maps, light } = world;
+    let bvh = &scene.bvh;
     let (mut o, mut d) = (o, d);
     let mut throughput = Vec3::ONE;
     let mut total = Vec3::ZERO;
@@ -301,7 +305,7 @@ pub fn render_parts(
     opts: &PathOptions,
     direct: bool,
 ) -> RgbImage {
-    let bvh = &scene.bvh;
+    let world = World { scene, maps, light };
     let pixels = (0..frame.width * frame.height)
         .into_par_iter()
         .map(|i| {
@@ -314,25 +318,14 @@ pub fn render_parts(
             let lit = if !direct {
                 Vec3::ZERO
             } else if n == 1 {
-                radiance(scene, bvh, maps, light, frame.origin, d, &once, &mut rng, true, Some([0.0; 3]))
+                radiance(world, (frame.origin, d), &once, &mut rng, true, Some([0.0; 3]))
             } else {
                 let mut sum = Vec3::ZERO;
                 for k in 0..n * n {
                     let x = px as f32 + ((k % n) as f32 + 0.5) / n as f32;
                     let y = py as f32 + ((k / n) as f32 + 0.5) / n as f32;
                     let d = frame.ray_at(x, y);
-                    sum += radiance(
-                        scene,
-                        bvh,
-                        maps,
-                        light,
-                        frame.origin,
-                        d,
-                        &once,
-                        &mut rng,
-                        true,
-                        Some([0.0; 3]),
-                    );
+                    sum += radiance(world, (frame.origin, d), &once, &mut rng, true, Some([0.0; 3]));
                 }
                 sum / (n * n) as f32
             };
@@ -342,7 +335,7 @@ pub fn render_parts(
             let mut sum = Vec3::ZERO;
             for k in 0..spp {
                 let u = stratified(k, spp, &mut rng);
-                sum += radiance(scene, bvh, maps, light, frame.origin, d, opts, &mut rng, false, Some(u));
+                sum += radiance(world, (frame.origin, d), opts, &mut rng, false, Some(u));
             }
             (lit + sum / spp as f32).into()
         })

@@ -17,12 +17,13 @@ use crate::capture::Capture;
 use crate::error::Result;
 use crate::forward::coverage::disc_coverage;
 use crate::gpu::emit::EmissionTable;
-use crate::gpu::gather::{Gatherer, MapLists, PreparedGather, SegmentLists};
+use crate::gpu::gather::{GatherJob, Gatherer, MapLists, PreparedGather, SegmentLists};
 use crate::gpu::photons::{effective_size_of, relative_ess, PhotonMap, PhotonTracer, PreparedReweight};
 use crate::gpu::scene::SceneGpu;
 use crate::gpu::store::{PhotonStore, StorePlacer};
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
+use crate::gpu::GpuScene;
 use crate::inverse::observe::Observations;
 use crate::model::layout::{GatherQuery, GatherResult, TexelParams};
 use crate::scene::Scene;
@@ -250,9 +251,7 @@ impl<'a> PhotonCache<'a> {
                 popts.radius = radius;
                 let first = p as u32 * part_paths;
                 let map = tracer.trace_paths(
-                    gpu,
-                    scene,
-                    scene_gpu,
+                    GpuScene { gpu, scene, scene_gpu },
                     params,
                     (&light, emission),
                     &popts,
@@ -353,21 +352,19 @@ impl<'a> PhotonCache<'a> {
                     .map(|(bi, ((buf, count), out))| match &q.kept {
                         Kept::Store(k) => gatherer.prepare_segments(
                             gpu,
-                            &k.store.photons,
-                            k.store.radius,
+                            &k.store,
                             &k.lists[bi],
-                            buf,
-                            *count,
-                            params,
-                            out,
+                            &GatherJob { queries: buf, count: *count, params, results: out },
                         ),
                         Kept::Parts(kept) => {
                             let sources: Vec<_> = kept.iter().map(|p| (&p.map, None)).collect();
-                            gatherer.prepare(gpu, &sources, buf, *count, params, out)
+                            let job = GatherJob { queries: buf, count: *count, params, results: out };
+                            gatherer.prepare(gpu, &sources, &job)
                         }
                         Kept::Nothing => {
                             let sources: Vec<_> = once.iter().map(|m| (m, None)).collect();
-                            gatherer.prepare(gpu, &sources, buf, *count, params, out)
+                            let job = GatherJob { queries: buf, count: *count, params, results: out };
+                            gatherer.prepare(gpu, &sources, &job)
                         }
                     })
                     .collect();

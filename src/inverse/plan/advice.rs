@@ -149,24 +149,22 @@ pub fn unmeasurable(
         .iter()
         .zip(&dirs)
         .filter(|(g, _)| g.len() as f64 >= min)
-        .map(|(g, (label, _))| region(scene, geo, all, g, label, covered, distance, alpha, opts))
+        .map(|(g, (label, _))| region((scene, geo), all, (g, label), covered, distance, (alpha, opts)))
         .collect();
     regions.sort_by_key(|r| std::cmp::Reverse(r.texels));
     regions.truncate(MAX_REGIONS);
     regions
 }
 
-#[expect(clippy::too_many_arguments, reason = "one private call site")]
+/// The region of `texels` (facing `label`), out of `covered` texels, with the station at
+/// `distance` that would measure it, classified under `alpha` by `opts`.
 fn region(
-    scene: &Scene,
-    geo: &Geometry,
+    (scene, geo): (&Scene, &Geometry),
     all: &[(u32, u32)],
-    texels: &[usize],
-    label: &str,
+    (texels, label): (&[usize], &str),
     covered: usize,
     distance: f32,
-    alpha: f32,
-    opts: &ClassifyOptions,
+    (alpha, opts): (f32, &ClassifyOptions),
 ) -> Region {
     let at = |t: usize| scene.atlas.texels[t].expect("covered texel");
     let n = texels.len() as f32;
