@@ -248,56 +248,9 @@ pub fn run(
         crate::util::cancel::check()
     };
     let json = capture.root.join("capture.json");
-    let mut candidates = shot_lights(capture);
-    if candidates.is_empty() {
-        return Err(Error::invalid(&json, "the capture has no shots"));
-    }
-    if scene.atlas.covered() == 0 {
-        return Err(Error::invalid(
-            capture.path(&capture.desc.mesh),
-            "no triangle covers any texel of the atlas",
-        ));
-    }
+    let Lights { candidates, traced, held } = split_lights(capture, scene, opts, &mut progress)?;
     let tracer = RayTracer::new(gpu)?;
     let scene_gpu = SceneGpu::new(gpu, scene)?;
-    let traced: Vec<usize> = match &opts.lights {
-        LightChoice::List(l) => {
-            for &i in l {
-                if !candidates.contains(&i) {
-                    return Err(Error::Argument(format!(
-                        "--lights: light {i} has no shot in {} (lights with shots: {})",
-                        json.display(),
-                        index_ranges(&candidates)
-                    )));
-                }
-            }
-            l.clone()
-        }
-        _ => candidates.clone(),
-    };
-    // Held-out lights leave every list the fit draws from: the planner's candidates and the
-    // traced lights.
-    let held = match opts.holdout {
-        Some(share) => {
-            let held = compare::holdout_lights(&capture.desc.lights, &traced, share, scene.center);
-            if held.is_empty() {
-                return Err(Error::Argument(format!(
-                    "--holdout: {} light(s) to estimate from leave none to hold out",
-                    traced.len()
-                )));
-            }
-            progress(&format!(
-                "holding out {} of {} lights for validation: {}",
-                held.len(),
-                traced.len(),
-                index_ranges(&held)
-            ));
-            held
-        }
-        None => Vec::new(),
-    };
-    let traced: Vec<usize> = traced.into_iter().filter(|l| !held.contains(l)).collect();
-    candidates.retain(|l| !held.contains(l));
     progress(&format!(
         "tracing visibility of {} texels for {} cameras and {} lights",
         scene.atlas.covered(),
@@ -309,25 +262,8 @@ pub fn run(
         return Err(Error::invalid(&json, "no camera sees any texel of the object"));
     }
     lap("visibility", &mut timings)?;
-    let (mut lights, mut plan) = match &opts.lights {
-        LightChoice::Plan => {
-            let p = plan::plan(scene, capture, &geo, &candidates, &opts.plan);
-            progress(&p.summary());
-            (p.lights.clone(), Some(p))
-        }
-        LightChoice::All => {
-            let p = plan::every_light(scene, capture, &geo, &candidates, &opts.plan);
-            progress(&format!(
-                "every light with a shot: {} lights; measurability: diffuse {:.1}%, specular {:.1}% of {} visible texels",
-                p.lights.len(),
-                p.measurable_diffuse,
-                p.measurable_specular,
-                p.visible
-            ));
-            (candidates.clone(), Some(p))
-        }
-        LightChoice::List(_) => (traced.clone(), None),
-    };
+    let (mut lights, mut plan) =
+        choose_lights(scene, capture, &geo, (&candidates, &traced), opts, &mut progress);
     if let Some(head) = plan.as_ref().and_then(|p| p.advice_lines().first().cloned()) {
         progress(&format!(
             "{head}; the regions, and stations that would measure them, are listed at the end"
@@ -466,6 +402,105 @@ pub fn run(
     outcome.report.status =
         StatusCounts { uncovered: c[0], unobserved: c[1], diffuse_only: c[2], full: c[3] };
     Ok(outcome)
+}
+
+/// The lights of an estimate, before any is chosen: those with a shot (`candidates`, the
+/// planner's choice), those traced for visibility (`traced`: the candidates, or `--lights`'s
+/// list), both without the held-out lights (`held`).
+struct Lights {
+    candidates: Vec<usize>,
+    traced: Vec<usize>,
+    held: Vec<usize>,
+}
+
+/// Checks the capture can be estimated at all, and splits its lights ([`Lights`]).
+fn split_lights(
+    capture: &Capture,
+    scene: &Scene,
+    opts: &EstimateOptions,
+    progress: &mut impl FnMut(&str),
+) -> Result<Lights> {
+    let json = capture.root.join("capture.json");
+    let mut candidates = shot_lights(capture);
+    if candidates.is_empty() {
+        return Err(Error::invalid(&json, "the capture has no shots"));
+    }
+    if scene.atlas.covered() == 0 {
+        return Err(Error::invalid(
+            capture.path(&capture.desc.mesh),
+            "no triangle covers any texel of the atlas",
+        ));
+    }
+    let traced: Vec<usize> = match &opts.lights {
+        LightChoice::List(l) => {
+            for &i in l {
+                if !candidates.contains(&i) {
+                    return Err(Error::Argument(format!(
+                        "--lights: light {i} has no shot in {} (lights with shots: {})",
+                        json.display(),
+                        index_ranges(&candidates)
+                    )));
+                }
+            }
+            l.clone()
+        }
+        _ => candidates.clone(),
+    };
+    // Held-out lights leave every list the fit draws from: the planner's candidates and the
+    // traced lights.
+    let held = match opts.holdout {
+        Some(share) => {
+            let held = compare::holdout_lights(&capture.desc.lights, &traced, share, scene.center);
+            if held.is_empty() {
+                return Err(Error::Argument(format!(
+                    "--holdout: {} light(s) to estimate from leave none to hold out",
+                    traced.len()
+                )));
+            }
+            progress(&format!(
+                "holding out {} of {} lights for validation: {}",
+                held.len(),
+                traced.len(),
+                index_ranges(&held)
+            ));
+            held
+        }
+        None => Vec::new(),
+    };
+    let traced: Vec<usize> = traced.into_iter().filter(|l| !held.contains(l)).collect();
+    candidates.retain(|l| !held.contains(l));
+    Ok(Lights { candidates, traced, held })
+}
+
+/// The lights the estimate fits, with the plan (or the measurability of every light) that
+/// chose them: the planner's choice among `candidates`, every candidate, or the `traced` list.
+fn choose_lights(
+    scene: &Scene,
+    capture: &Capture,
+    geo: &Geometry,
+    (candidates, traced): (&[usize], &[usize]),
+    opts: &EstimateOptions,
+    progress: &mut impl FnMut(&str),
+) -> (Vec<usize>, Option<Plan>) {
+    match &opts.lights {
+        LightChoice::Plan => {
+            let p = plan::plan(scene, capture, geo, candidates, &opts.plan);
+            progress(&p.summary());
+            (p.lights.clone(), Some(p))
+        }
+        LightChoice::All => {
+            let p = plan::every_light(scene, capture, geo, candidates, &opts.plan);
+            progress(&format!(
+                "every light with a shot: {} lights; measurability: diffuse {:.1}%, specular {:.1}% of {} visible texels",
+                p.lights.len(),
+                p.measurable_diffuse,
+                p.measurable_specular,
+                p.visible
+            ));
+            (candidates.to_vec(), Some(p))
+        }
+        LightChoice::List(_) => (traced.to_vec(), None),
+    }
 }
 
 /// An iteration index as people count iterations, from 1 (`chosen_iteration` in report.json).
