@@ -67,7 +67,11 @@ fn demo_method_three_beats_one_and_two_on_both_table1_figures() {
         "local_diff.png",
         "radiosity_diff.png",
         "photon_diff.png",
-        "difference_scale.png",
+        // A difference scale per method, so that Methods I and II are not solid red on Method
+        // III's.
+        "difference_scale_local.png",
+        "difference_scale_radiosity.png",
+        "difference_scale_photon.png",
     ] {
         assert!(html.contains(needle), "report.html lacks {needle}");
     }

@@ -13,7 +13,7 @@ table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:
 th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}\
 figure{display:inline-block;margin:6px;text-align:center;vertical-align:top}\
 figure img{image-rendering:pixelated}\
-figcaption{font-size:.9em;color:#555;max-width:560px}.relit img{width:144px;image-rendering:pixelated}\
+figcaption{font-size:.9em;color:#555;max-width:560px}.relit img{width:192px;image-rendering:pixelated}.wide{overflow-x:auto;max-width:100%}\
 .holdout img{max-width:100%;image-rendering:pixelated}";
 
 /// `s` with the characters HTML and XML reserve replaced by their entities.

@@ -286,40 +286,47 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
     Ok(report)
 }
 
+/// The methods' names in the relit images' files: Methods I, II and III.
+const RELIT_TAGS: [&str; 3] = ["local", "radiosity", "photon"];
+
 /// Every 4th held-out shot as pictures: the measured image, each method's relighting, and each
-/// method's signed difference (relit − measured, in Table 1's 8-bit units) on one diverging
-/// scale shared by all of them, set by Method III's 99th-percentile difference so that its image
-/// uses the whole scale (the others saturate where they are worse); `relit/difference_scale.png`
-/// is that scale.
+/// method's signed difference (relit − measured, in Table 1's 8-bit units) on a diverging scale
+/// of its own, set by that method's 99th-percentile difference over the shown shots so that each
+/// image uses its whole scale; `relit/difference_scale_{local,radiosity,photon}.png` are the
+/// scales.
 fn write_relit(
     dir: &Path,
     list: &ShotList,
     real: &[RgbImage],
     relit: &[Vec<RgbImage>],
 ) -> Result<Vec<RelitRow>> {
-    const TAGS: [&str; 3] = ["local", "radiosity", "photon"];
     let shown: Vec<usize> = (0..list.shots.len()).step_by(4).collect();
     // Each shown shot's preview exposure, once (it sorts the image's pixels).
     let exposure: Vec<f32> = shown.iter().map(|&j| image_io::auto_exposure(&real[j])).collect();
-    let mut iii: Vec<f32> = Vec::new();
-    for (&j, e) in shown.iter().zip(&exposure) {
-        for (r, s) in real[j].pixels.iter().zip(&relit[2][j].pixels) {
-            if r.iter().any(|&v| v > 0.0) {
-                iii.push(plot::signed_difference(*r, *s, e * 255.0).abs());
+    // One scale per method, set by its own 99th-percentile difference (one scale for all, set
+    // by Method III's, turned Methods I and II solid red).
+    let mut limits = [1.0f64; 3];
+    for (k, tag) in RELIT_TAGS.iter().enumerate() {
+        let mut d: Vec<f32> = Vec::new();
+        for (&j, e) in shown.iter().zip(&exposure) {
+            for (r, s) in real[j].pixels.iter().zip(&relit[k][j].pixels) {
+                if r.iter().any(|&v| v > 0.0) {
+                    d.push(plot::signed_difference(*r, *s, e * 255.0).abs());
+                }
             }
         }
+        d.sort_by(f32::total_cmp);
+        let p99 = d.get(d.len().saturating_sub(1) * 99 / 100).copied().unwrap_or(1.0);
+        limits[k] = plot::ticks(0.0, p99 as f64 * 1.05)
+            .into_iter()
+            .find(|&t| t >= p99 as f64)
+            .unwrap_or(p99 as f64)
+            .max(1.0);
+        let path = dir.join(format!("difference_scale_{tag}.png"));
+        let bar = plot::diverging_bar(limits[k], "relit − measured (8-bit units): blue darker, red brighter")
+            .map_err(|e| Error::invalid(&path, e.to_string()))?;
+        image_io::write_png(&path, image::DynamicImage::ImageRgb8(bar), image_io::PngColour::Srgb)?;
     }
-    iii.sort_by(f32::total_cmp);
-    let p99 = iii.get(iii.len().saturating_sub(1) * 99 / 100).copied().unwrap_or(1.0);
-    let limit = plot::ticks(0.0, p99 as f64 * 1.05)
-        .into_iter()
-        .find(|&t| t >= p99 as f64)
-        .unwrap_or(p99 as f64)
-        .max(1.0);
-    let scale_path = dir.join("difference_scale.png");
-    let bar = plot::diverging_bar(limit, "relit − measured (8-bit units): blue darker, red brighter")
-        .map_err(|e| Error::invalid(&scale_path, e.to_string()))?;
-    image_io::write_png(&scale_path, image::DynamicImage::ImageRgb8(bar), image_io::PngColour::Srgb)?;
     let mut rows = Vec::new();
     for (&j, &exposure) in shown.iter().zip(&exposure) {
         let stem = Path::new(&list.shots[j].image)
@@ -327,9 +334,9 @@ fn write_relit(
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
         image_io::write_srgb_png(&dir.join(format!("{stem}_real.png")), &real[j], exposure)?;
-        for (k, tag) in TAGS.iter().enumerate() {
+        for (k, tag) in RELIT_TAGS.iter().enumerate() {
             image_io::write_srgb_png(&dir.join(format!("{stem}_{tag}.png")), &relit[k][j], exposure)?;
-            let diff = plot::signed_image(&real[j], &relit[k][j], exposure * 255.0, limit as f32);
+            let diff = plot::signed_image(&real[j], &relit[k][j], exposure * 255.0, limits[k] as f32);
             image_io::write_png(
                 &dir.join(format!("{stem}_{tag}_diff.png")),
                 image::DynamicImage::ImageRgb8(diff),
@@ -339,8 +346,8 @@ fn write_relit(
         rows.push(RelitRow {
             shot: stem.clone(),
             real: format!("relit/{stem}_real.png"),
-            methods: TAGS.map(|t| format!("relit/{stem}_{t}.png")),
-            diffs: TAGS.map(|t| format!("relit/{stem}_{t}_diff.png")),
+            methods: RELIT_TAGS.map(|t| format!("relit/{stem}_{t}.png")),
+            diffs: RELIT_TAGS.map(|t| format!("relit/{stem}_{t}_diff.png")),
         });
     }
     Ok(rows)
@@ -424,13 +431,15 @@ fn write_html(
         }
         b.push_str("</div>");
     }
-    b.push_str("<h2>Relit vs measured (held-out lights)</h2><p>Each method's image relit under a light it was not estimated from, and below it that image minus the measured one, on one scale for all:</p>");
-    html::figure(
-        &mut b,
-        "relit/difference_scale.png",
-        "relit − measured, in Table 1's 8-bit units (saturated beyond the ends)",
-    );
-    b.push_str("<table class=\"relit\"><tr><th>shot</th><th>measured</th><th>Method I</th><th>Method II</th><th>Method III</th></tr>");
+    b.push_str("<h2>Relit vs measured (held-out lights)</h2><p>Each method's image relit under a light it was not estimated from, and below it that image minus the measured one, on a scale of its own (set by that method's 99th-percentile difference; saturated beyond its ends):</p><div class=\"maps\">");
+    for (tag, name) in RELIT_TAGS.iter().zip(["Method I", "Method II", "Method III"]) {
+        html::figure(
+            &mut b,
+            &format!("relit/difference_scale_{tag}.png"),
+            &format!("{name}: relit − measured, in Table 1's 8-bit units"),
+        );
+    }
+    b.push_str("</div><div class=\"wide\"><table class=\"relit\"><tr><th>shot</th><th>measured</th><th>Method I</th><th>Method II</th><th>Method III</th></tr>");
     let cell = |b: &mut String, src: &str| {
         let _ = write!(b, "<td><img src=\"{}\" alt=\"{}\"></td>", html::escape(src), html::escape(src));
     };
@@ -445,6 +454,6 @@ fn write_html(
         }
         b.push_str("</tr>");
     }
-    b.push_str("</table>");
+    b.push_str("</table></div>");
     crate::util::fsutil::write_atomic(&out.join("report.html"), html::page("gpu-reflect demo", &b).as_bytes())
 }
