@@ -177,14 +177,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             println!("materials (ρd → ρs, α; texels):");
             for (k, m) in r.materials.iter().enumerate() {
                 let [r0, g0, b0] = m.rho_d;
-                let from = match (m.borrowed_from, m.rejected_lobe_of, m.shares_lobe_of) {
-                    (Some(k), ..) => format!(" (lobe of material {k})"),
-                    (None, Some(k), _) => format!(" (own lobe: its observations reject material {k}'s)"),
-                    (None, None, Some(k)) => {
-                        format!(" (lobe of material {k}: it predicts this one's views as well as its own)")
-                    }
-                    (None, None, None) => String::new(),
-                };
+                let from = m.lobe_note().map_or(String::new(), |n| format!(" ({n})"));
                 println!(
                     "  {k}: ({r0:.3}, {g0:.3}, {b0:.3}) → {:.3}, {:.3}; {}{from}",
                     m.rho_s, m.alpha, m.texels

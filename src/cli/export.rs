@@ -52,7 +52,6 @@ pub fn run(args: Args) -> Result<()> {
         reports.insert("gltf".into(), serde_json::to_value(report)?);
     }
     if let Some((dir, result)) = mitsuba {
-        let dir = &dir;
         let report = gpu_reflect::export::mitsuba::write(&cap, &estimate, result.path())?;
         result.commit()?;
         if !json {

@@ -729,11 +729,7 @@ fn materials_table(out: &mut String, materials: &[Material]) {
         if materials.len() == 1 { "" } else { "s" }
     );
     for (k, m) in materials.iter().enumerate() {
-        let lobe = match (m.borrowed_from, m.shares_lobe_of) {
-            (Some(b), _) => format!("of material {b} (too few highlights of its own)"),
-            (None, Some(b)) => format!("of material {b} (it predicts this one's views as well)"),
-            (None, None) => "its own".to_string(),
-        };
+        let lobe = m.lobe_note().unwrap_or_else(|| "its own".to_string());
         let _ = write!(
             out,
             "<tr><td>{k}</td><td>{:.3}, {:.3}, {:.3}</td><td>{:.4}</td><td>{:.4}</td><td>{}</td><td>{}</td></tr>",

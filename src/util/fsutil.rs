@@ -13,11 +13,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     write_atomic_with(path, |tmp| std::fs::write(tmp, bytes).map_err(|e| Error::io(path, e)))
 }
 
+/// The error for an output place `path` that cannot be written, from the I/O error that said so.
+fn unwritable(path: &Path) -> impl Fn(std::io::Error) -> Error + Copy + '_ {
+    move |e| Error::invalid(path, format!("cannot be written here: {e}"))
+}
+
 /// Fails, naming `path`, where a file cannot be written there (its folder cannot be made, or a
 /// file cannot be created in it): checked before the work whose result goes there. Folders it
 /// made stay; nothing else is left.
 pub fn check_writable(path: &Path) -> Result<()> {
-    let unwritable = |e: std::io::Error| Error::invalid(path, format!("cannot be written here: {e}"));
+    let unwritable = unwritable(path);
     if path.is_dir() {
         return Err(Error::invalid(path, "is a folder; give a file name"));
     }
@@ -88,7 +93,7 @@ impl ResultDir {
         }
         let parent = out.parent().map(Path::to_path_buf).unwrap_or_default();
         // Errors name the folder the user asked for, not our lock or staging names beside it.
-        let unwritable = |e: std::io::Error| Error::invalid(&out, format!("cannot be written here: {e}"));
+        let unwritable = unwritable(&out);
         std::fs::create_dir_all(&parent).map_err(unwritable)?;
         let lock_path = sibling(&out, ".", ".lock");
         let mut lock = std::fs::OpenOptions::new()

@@ -132,6 +132,22 @@ pub struct Material {
     pub f_stat: f64,
 }
 
+impl Material {
+    /// Where its lobe comes from, when not from a fit of its own that stood: borrowed, its own
+    /// because its observations reject another's, or shared with a larger material's. `None`
+    /// for a lobe of its own that nothing challenged.
+    pub fn lobe_note(&self) -> Option<String> {
+        match (self.borrowed_from, self.rejected_lobe_of, self.shares_lobe_of) {
+            (Some(k), ..) => Some(format!("lobe of material {k}")),
+            (None, Some(k), _) => Some(format!("own lobe: its observations reject material {k}'s")),
+            (None, None, Some(k)) => {
+                Some(format!("lobe of material {k}: it predicts this one's views as well as its own"))
+            }
+            (None, None, None) => None,
+        }
+    }
+}
+
 /// Deterministic k-means on `points`: k-means++ seeding from a fixed xorshift, then Lloyd
 /// iterations. Returns the centres.
 pub fn kmeans(points: &[Vec3], k: usize, seed: u64) -> Vec<Vec3> {
