@@ -309,235 +309,20 @@ pub fn fill_specular(
     opts: &FitOptions,
     prior: Prior,
 ) -> Filled {
-    let own_before = |t: usize| prior.own_lobe.get(t).copied().unwrap_or(false);
-    let prior_material = prior.material;
-    let prior = prior.materials;
-    let measured_d = |t: usize| matches!(status[t], Status::DiffuseOnly | Status::Full);
-    let points = clustered_points((0..status.len()).filter(|&t| measured_d(t)).map(|t| maps.texels[t].rho_d));
+    let measured = Measured { scene, obs, indirect, status, opts };
+    let points =
+        clustered_points((0..status.len()).filter(|&t| measured.rho_d(t)).map(|t| maps.texels[t].rho_d));
     if opts.specular_fill == SpecularFill::Rows || points.is_empty() {
         fill_unmeasured(scene, maps, status, Fill::Specular);
         let own_lobe = status.iter().map(|s| *s == Status::Full).collect();
         return Filled { evals: 0, materials: Vec::new(), own_lobe, material: Vec::new() };
     }
-    let (centres, origin, into) = if prior.is_empty() {
-        let centres = cluster(&points);
-        let origin = (0..centres.len()).collect();
-        (centres, origin, Vec::new())
-    } else {
-        follow(prior, &points)
-    };
-    // Where a texel's material, and a material's lender, went (indices into `centres`).
-    let was_in = |t: usize| prior_material.get(t).copied().flatten().and_then(|k| into.get(k).copied());
-    let before = |c: usize| prior.get(origin[c]);
-    let rejected_before = |c: usize| before(c).is_some_and(|m| m.rejected_lobe_of.is_some());
-    // Each covered texel's material: the centre nearest its ρd, or last pass's within the
-    // tolerance. (Two materials of near ρd may have different lobes, and a texel's lobe moves its
-    // ρd, through the interreflected light its lobe takes off in stage (a): on the pig at 64²
-    // with the lights for its materials, texels between the ground's two clusters swapped lobes
-    // every pass.)
-    let of: Vec<Option<usize>> = (0..status.len())
-        .map(|t| {
-            scene.atlas.texels[t]?;
-            let rd = Vec3::from(maps.texels[t].rho_d);
-            let options: Vec<(usize, f32)> =
-                centres.iter().enumerate().map(|(c, x)| (c, rd.distance_squared(*x))).collect();
-            closer(&options, was_in(t), |o| o.0, |o| o.1).map(|o| o.0)
-        })
-        .collect();
-    let mut members = vec![Vec::new(); centres.len()];
-    for (t, c) in of.iter().enumerate() {
-        if let Some(c) = c {
-            members[*c].push(t);
-        }
-    }
-    // The observations of a material's texels with a measured ρd, each with its ρd taken off.
-    let pooled_of = |c: usize| -> Vec<SpecularTerm> {
-        let measured: Vec<usize> = members[c].iter().copied().filter(|&t| measured_d(t)).collect();
-        let count: usize = measured.iter().map(|&t| obs.of(t).len()).sum();
-        measured
-            .iter()
-            .flat_map(|&t| specular_terms(scene, obs, indirect, t, maps.texels[t].rho_d))
-            .step_by(count.div_ceil(MAX_POOLED).max(1))
-            .collect()
-    };
-    let fits: Vec<(Material, u32)> = centres
-        .par_iter()
-        .enumerate()
-        .map(|(c, centre)| {
-            let pooled = pooled_of(c);
-            // Near the mirror direction: T_spec under the roughness guess, or under the pooled
-            // lobe's α where that is sharper. Not under a wider α: a wide lobe would count views
-            // far from the mirror as near and so certify itself.
-            let near = |alpha: f32| {
-                let limit = (opts.classify.specular_tan * alpha.min(opts.alpha_guess)).powi(2);
-                pooled.iter().filter(|t| t.geometry.tan2 <= limit).count()
-            };
-            // Seen near the mirror too seldom even under the guess to show a lobe of its own
-            // against the one it would borrow, the material is not fitted (it borrows).
-            let fit = (near(opts.alpha_guess) >= to_stand(rejected_before(c)).1).then(|| {
-                let start = before(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
-                fit_lobe(&pooled, start, max_rho_s((*centre).into()), opts)
-            });
-            // A pooled lobe wider than MAX_LOBE_ALPHA is no highlight but a tilt of the
-            // diffuse term (it takes up grazing views and ρd's errors): not kept.
-            let kept = fit.filter(|f| f.significant() && f.alpha <= MAX_LOBE_ALPHA);
-            let material = Material {
-                rho_d: (*centre).into(),
-                texels: members[c].len(),
-                observations: pooled.len(),
-                specular_observations: near(kept.map_or(opts.alpha_guess, |f| f.alpha)),
-                borrowed_from: None,
-                rejected_lobe_of: None,
-                shares_lobe_of: None,
-                cv_own: 0.0,
-                rho_s: kept.map_or(0.0, |f| f.rho_s),
-                alpha: kept.map_or(opts.alpha_guess, |f| f.alpha),
-                f_stat: fit.map_or(0.0, |f| f.f_stat),
-            };
-            (material, fit.map_or(0, |f| f.evals))
-        })
-        .collect();
-    let (mut materials, evals): (Vec<Material>, Vec<u32>) = fits.into_iter().unzip();
-    // A material decides its own lobe, or its lack of one, only when it was seen near the mirror
-    // direction often enough: a small cluster's few observations fit a sharp lobe to noise.
-    // With hysteresis: a material that decided its own lobe last pass keeps deciding down to
-    // half the count, so that a count at the limit cannot make it borrow every other pass.
-    let decided_before =
-        |c: usize| before(c).is_some_and(|m| m.borrowed_from.is_none() && m.rejected_lobe_of.is_none());
-    let decided = |c: usize, m: &Material| {
-        let need = if decided_before(c) { MIN_MATERIAL_SPECULAR / 2 } else { MIN_MATERIAL_SPECULAR };
-        m.specular_observations >= need
-    };
-    let mut own: Vec<usize> = (0..materials.len()).filter(|&c| decided(c, &materials[c])).collect();
-    // One paint seen at different angles (a coat transmits less at grazing views, which Ward has
-    // no term for, so its ρd falls toward a ball's rim) clusters into several materials, each of
-    // which fits a lobe of its own to its share of the views. A material keeps its own lobe only
-    // where that lobe, fitted to the other folds of lights, predicts its observations better
-    // than the lobe of a larger material that keeps its own predicts them: decided in order of
-    // size, so the largest keeps its own.
-    // A material whose pooled fit found no lobe (ρs = 0) is validated the same way: ρs = 0 is
-    // fitted to nothing, so its error on the observations is already out of sample.
-    // With hysteresis, as for texels and lenders: those that kept their own lobe last pass are
-    // decided first and keep it down to half the F margin, and one that shared a lobe keeps
-    // sharing it unless another explains its views clearly better (`lender`); without it the
-    // 15-patch box's materials swapped lobes every pass (period 2).
-    let kept_before = |c: usize| {
-        before(c).is_some_and(|m| {
-            m.borrowed_from.is_none() && m.rejected_lobe_of.is_none() && m.shares_lobe_of.is_none()
-        })
-    };
-    let mut by_size: Vec<usize> = own.clone();
-    by_size.sort_by_key(|&c| (std::cmp::Reverse(kept_before(c)), std::cmp::Reverse(materials[c].texels)));
-    let mut keepers: Vec<usize> = Vec::new();
-    for c in by_size {
-        // Validated on an even subsample: four refits per material and pass.
-        let all = pooled_of(c);
-        let pooled: Vec<SpecularTerm> =
-            all.iter().step_by(all.len().div_ceil(MAX_VALIDATED).max(1)).copied().collect();
-        let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha);
-        let cv_own = if rho_s > 0.0 {
-            cv_sse(&pooled, (rho_s, alpha), max_rho_s(materials[c].rho_d), opts.alpha_guess, opts)
-        } else {
-            Some(Validated::of(&pooled, 0.0, alpha.max(MIN_ALPHA)))
-        };
-        // Its highlights from one fold of lights, a lobe of its own cannot be validated: it
-        // keeps it, as before.
-        let Some(cv_own) = cv_own else {
-            keepers.push(c);
-            continue;
-        };
-        materials[c].cv_own = cv_own.seen;
-        let lobe_of = |k: usize| (materials[k].rho_s, materials[k].alpha.max(MIN_ALPHA));
-        let centre = Vec3::from(materials[c].rho_d);
-        let sharers: Vec<(usize, f64, f32)> = keepers
-            .iter()
-            .map(|&k| {
-                let (rs, a) = lobe_of(k);
-                (
-                    k,
-                    Validated::of(&pooled, rs, a).seen,
-                    Vec3::from(materials[k].rho_d).distance_squared(centre),
-                )
-            })
-            .collect();
-        let shared_before = before(c).and_then(|m| m.shares_lobe_of).map(|k| into[k]);
-        let Some((k, _)) = lender(&sharers, shared_before, pooled.len()) else {
-            keepers.push(c);
-            continue;
-        };
-        let other = Validated::of(&pooled, lobe_of(k).0, lobe_of(k).1);
-        // Its own lobe stands by the margin a texel's needs (`validated_better`); ρs = 0, fitted
-        // to nothing, against a lobe that predicts its views better at all.
-        let seen = pooled.iter().filter(|t| !t.censored).count();
-        let stands = if rho_s > 0.0 {
-            cv_own.stands_against(&other, seen, to_stand(kept_before(c)).0)
-        } else {
-            !other.beats(&cv_own)
-        };
-        if stands {
-            keepers.push(c);
-        } else {
-            materials[c].rho_s = materials[k].rho_s;
-            materials[c].alpha = materials[k].alpha;
-            materials[c].shares_lobe_of = Some(k);
-        }
-    }
+    let groups = Groups::new(measured, prior, &points, maps);
+    let (mut materials, evals) = groups.fit_lobes(maps);
+    let mut own: Vec<usize> = (0..materials.len()).filter(|&c| groups.decided(c, &materials[c])).collect();
+    groups.share_lobes(&mut materials, &own, maps);
     own.retain(|c| materials[*c].shares_lobe_of.is_none());
-    // Too seldom seen near the mirror to lend its lobe, a material still keeps its pooled lobe
-    // where its own observations reject the lobe it would borrow: a small, sharp highlight (a
-    // pig's snout: 5 near-mirror views of 106 texels, F = 1 342 against ρs = 0) is not the
-    // body's, and borrowing it was most of the relit error. With hysteresis, as for texels.
-    // By validation, as for a texel: its pooled lobe, refitted to each fold of lights'
-    // complement, must predict the fold's views better than the borrowed lobe does.
-    let rejects = |c: usize, m: &Material, pooled: &[SpecularTerm], borrowed: (f32, f32)| {
-        let (min_f, min_highlights) = to_stand(rejected_before(c));
-        if m.rho_s <= 0.0 || m.specular_observations < min_highlights {
-            return false;
-        }
-        let own = (m.rho_s, m.alpha.max(MIN_ALPHA));
-        validated_better(pooled, own, borrowed, max_rho_s(m.rho_d), min_f, opts.alpha_guess, opts)
-            .unwrap_or_else(|| {
-                let sse = lobe_sse(pooled, borrowed.0, borrowed.1);
-                f_statistic(sse, lobe_sse(pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
-            })
-    };
-    for c in 0..materials.len() {
-        if decided(c, &materials[c]) {
-            continue;
-        }
-        let pooled = pooled_of(c);
-        let centre = Vec3::from(materials[c].rho_d);
-        // (lender, squared error of its lobe on this material's observations, distance in ρd)
-        let lenders: Vec<(usize, f64, f32)> = own
-            .iter()
-            .map(|&m| {
-                let sse = lobe_sse(&pooled, materials[m].rho_s, materials[m].alpha.max(MIN_ALPHA));
-                (m, sse, Vec3::from(materials[m].rho_d).distance_squared(centre))
-            })
-            .collect();
-        let lent_before = before(c).and_then(|m| m.borrowed_from.or(m.rejected_lobe_of)).map(|k| into[k]);
-        match lender(&lenders, lent_before, pooled.len()) {
-            Some((m, _))
-                if rejects(
-                    c,
-                    &materials[c],
-                    &pooled,
-                    (materials[m].rho_s, materials[m].alpha.max(MIN_ALPHA)),
-                ) =>
-            {
-                materials[c].rejected_lobe_of = Some(m)
-            }
-            Some((m, _)) => {
-                materials[c].rho_s = materials[m].rho_s;
-                materials[c].alpha = materials[m].alpha;
-                materials[c].borrowed_from = Some(m);
-            }
-            None => {
-                materials[c].rho_s = 0.0;
-                materials[c].alpha = opts.alpha_guess;
-            }
-        }
-    }
+    groups.lend_lobes(&mut materials, &own, maps);
     for (c, m) in materials.iter().enumerate() {
         log::debug!(
             "material {c}: ρd {:.3?}, {} texels, {} observations ({} near), ρs {:.4}, α {:.4}, F {:.1}{}",
@@ -553,74 +338,382 @@ pub fn fill_specular(
                 + &m.shares_lobe_of.map_or(String::new(), |b| format!(", shares the lobe of {b}"))
         );
     }
-    let own_lobe = maps
-        .texels
-        .par_iter_mut()
-        .enumerate()
-        .map(|(t, p)| {
-            let Some(c) = of[t] else { return false };
-            let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha.max(MIN_ALPHA));
-            if status[t] == Status::Full {
-                // A texel's own lobe stands only where its observations reject its material's: two
-                // parameters fitted to a handful of observations otherwise follow their noise.
-                let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
-                // Its views must reach the peak of the sharper of the two lobes, where they
-                // differ most: views only in the tails, where the material's sharp lobe predicts
-                // nothing and a broad one of its own explains a real coat's long tails, cannot
-                // tell whether the texel has that peak (the real ball with every light: 220
-                // texels kept broad lobes by views 5–12° from the mirror, and relit held-out
-                // lights 0.56 point worse than with the material's).
-                let reach = p.alpha.min(alpha);
-                let near = (opts.classify.specular_tan * reach).powi(2);
-                let highlights = terms.iter().filter(|x| x.geometry.tan2 <= near).count();
-                let own = lobe_sse(&terms, p.rho_s, p.alpha);
-                let shared = lobe_sse(&terms, rho_s, alpha);
-                // With hysteresis: a texel that kept its own lobe keeps it down to half the F
-                // threshold and the count, so that neither near its limit switches it every pass.
-                let (min_f, min_highlights) = to_stand(own_before(t));
-                // A lobe wider than MAX_LOBE_ALPHA is no highlight: three near-mirror views at
-                // about one angle fit one as well as the material's (a fold's texel at α 0.88,
-                // ρs 0.58 for a truth of 0.12, 0.12), and the F test of a handful has no power.
-                // And it stands only where it predicts the texel's views from the other lights
-                // better than the material's lobe does: fitted to a clipped highlight's tails, a
-                // lobe whose peak no photograph saw passes the F test on the views it was fitted
-                // to (the real ball: 38 texels, peaks up to 230× the material's). A lobe that no
-                // fold of lights can test (its highlights all from lights of one fold) is not
-                // kept: on the real ball one such texel took ρs 1.0, a peak 89× its material's.
-                if p.rho_s > 0.0
-                    && p.alpha <= MAX_LOBE_ALPHA
-                    && highlights >= min_highlights
-                    && f_statistic(shared, own, terms.len()) >= min_f
-                    && validated_better(
-                        &terms,
-                        (p.rho_s, p.alpha),
-                        (rho_s, alpha),
-                        max_rho_s(p.rho_d),
-                        min_f,
-                        reach,
-                        opts,
-                    )
-                    .unwrap_or(false)
-                {
-                    return true;
-                }
+    let own_lobe = groups.give_lobes(&materials, maps);
+    Filled { evals, materials, own_lobe, material: groups.of }
+}
+
+/// What the materials are fitted from.
+#[derive(Clone, Copy)]
+struct Measured<'a> {
+    scene: &'a Scene,
+    obs: &'a Observations,
+    indirect: &'a [Indirect],
+    status: &'a [Status],
+    opts: &'a FitOptions,
+}
+
+impl Measured<'_> {
+    /// Whether texel `t` has a measured ρd.
+    fn rho_d(&self, t: usize) -> bool {
+        matches!(self.status[t], Status::DiffuseOnly | Status::Full)
+    }
+}
+
+/// One pass's materials: their centres, which texels each holds, and what the previous pass
+/// decided of each.
+struct Groups<'a> {
+    m: Measured<'a>,
+    prior: Prior<'a>,
+    centres: Vec<Vec3>,
+    /// Per centre, the prior material it follows.
+    origin: Vec<usize>,
+    /// Per prior material, the centre it went into.
+    into: Vec<usize>,
+    /// Per texel, its centre (none where uncovered).
+    of: Vec<Option<usize>>,
+    /// Per centre, its texels.
+    members: Vec<Vec<usize>>,
+}
+
+impl<'a> Groups<'a> {
+    /// The materials of `points` (the measured ρd): clustered afresh, or the prior's followed.
+    fn new(m: Measured<'a>, prior: Prior<'a>, points: &[Vec3], maps: &ParamMaps) -> Groups<'a> {
+        let (centres, origin, into) = if prior.materials.is_empty() {
+            let centres = cluster(points);
+            let origin = (0..centres.len()).collect();
+            (centres, origin, Vec::new())
+        } else {
+            follow(prior.materials, points)
+        };
+        // Where a texel's material went (an index into `centres`).
+        let was_in = |t: usize| prior.material.get(t).copied().flatten().and_then(|k| into.get(k).copied());
+        // Each covered texel's material: the centre nearest its ρd, or last pass's within the
+        // tolerance. (Two materials of near ρd may have different lobes, and a texel's lobe
+        // moves its ρd, through the interreflected light its lobe takes off in stage (a): on the
+        // pig at 64² with the lights for its materials, texels between the ground's two clusters
+        // swapped lobes every pass.)
+        let of: Vec<Option<usize>> = (0..m.status.len())
+            .map(|t| {
+                m.scene.atlas.texels[t]?;
+                let rd = Vec3::from(maps.texels[t].rho_d);
+                let options: Vec<(usize, f32)> =
+                    centres.iter().enumerate().map(|(c, x)| (c, rd.distance_squared(*x))).collect();
+                closer(&options, was_in(t), |o| o.0, |o| o.1).map(|o| o.0)
+            })
+            .collect();
+        let mut members = vec![Vec::new(); centres.len()];
+        for (t, c) in of.iter().enumerate() {
+            if let Some(c) = c {
+                members[*c].push(t);
             }
-            // A material's lobe on a texel brighter than its centre keeps ρd + ρs ≤ 1.
-            p.rho_s = rho_s.min(max_rho_s(p.rho_d));
-            p.alpha = alpha;
-            if status[t] == Status::Unobserved {
-                if let Some((rho_d, c)) =
-                    unobserved_material(scene, obs, indirect, t, &centres, &materials, opts)
-                {
-                    p.rho_d = rho_d;
-                    p.rho_s = materials[c].rho_s.min(max_rho_s(rho_d));
-                    p.alpha = materials[c].alpha.max(MIN_ALPHA);
-                }
-            }
-            false
+        }
+        Groups { m, prior, centres, origin, into, of, members }
+    }
+
+    /// Material `c` as the previous pass left it.
+    fn before(&self, c: usize) -> Option<&'a Material> {
+        self.prior.materials.get(self.origin[c])
+    }
+
+    fn rejected_before(&self, c: usize) -> bool {
+        self.before(c).is_some_and(|m| m.rejected_lobe_of.is_some())
+    }
+
+    /// Whether material `c` decided its own lobe, or its lack of one, last pass.
+    fn decided_before(&self, c: usize) -> bool {
+        self.before(c).is_some_and(|m| m.borrowed_from.is_none() && m.rejected_lobe_of.is_none())
+    }
+
+    /// Whether material `c` kept its own lobe last pass (neither borrowed nor shared).
+    fn kept_before(&self, c: usize) -> bool {
+        self.before(c).is_some_and(|m| {
+            m.borrowed_from.is_none() && m.rejected_lobe_of.is_none() && m.shares_lobe_of.is_none()
         })
-        .collect();
-    Filled { evals: evals.iter().map(|e| *e as u64).sum(), materials, own_lobe, material: of }
+    }
+
+    /// A material decides its own lobe, or its lack of one, only when it was seen near the
+    /// mirror direction often enough: a small cluster's few observations fit a sharp lobe to
+    /// noise. With hysteresis: a material that decided its own lobe last pass keeps deciding
+    /// down to half the count, so that a count at the limit cannot make it borrow every other
+    /// pass.
+    fn decided(&self, c: usize, m: &Material) -> bool {
+        let need = if self.decided_before(c) { MIN_MATERIAL_SPECULAR / 2 } else { MIN_MATERIAL_SPECULAR };
+        m.specular_observations >= need
+    }
+
+    /// The observations of material `c`'s texels with a measured ρd, each with its ρd taken
+    /// off (an even subsample of at most [`MAX_POOLED`]).
+    fn pooled_of(&self, c: usize, maps: &ParamMaps) -> Vec<SpecularTerm> {
+        let Measured { scene, obs, indirect, .. } = self.m;
+        let measured: Vec<usize> = self.members[c].iter().copied().filter(|&t| self.m.rho_d(t)).collect();
+        let count: usize = measured.iter().map(|&t| obs.of(t).len()).sum();
+        measured
+            .iter()
+            .flat_map(|&t| specular_terms(scene, obs, indirect, t, maps.texels[t].rho_d))
+            .step_by(count.div_ceil(MAX_POOLED).max(1))
+            .collect()
+    }
+
+    /// Each material's pooled lobe, fitted to all its texels' observations (from last pass's
+    /// lobe), and the simplex evaluations spent.
+    fn fit_lobes(&self, maps: &ParamMaps) -> (Vec<Material>, u64) {
+        let opts = self.m.opts;
+        let fits: Vec<(Material, u32)> = self
+            .centres
+            .par_iter()
+            .enumerate()
+            .map(|(c, centre)| {
+                let pooled = self.pooled_of(c, maps);
+                // Near the mirror direction: T_spec under the roughness guess, or under the
+                // pooled lobe's α where that is sharper. Not under a wider α: a wide lobe would
+                // count views far from the mirror as near and so certify itself.
+                let near = |alpha: f32| {
+                    let limit = (opts.classify.specular_tan * alpha.min(opts.alpha_guess)).powi(2);
+                    pooled.iter().filter(|t| t.geometry.tan2 <= limit).count()
+                };
+                // Seen near the mirror too seldom even under the guess to show a lobe of its own
+                // against the one it would borrow, the material is not fitted (it borrows).
+                let fit = (near(opts.alpha_guess) >= to_stand(self.rejected_before(c)).1).then(|| {
+                    let start =
+                        self.before(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
+                    fit_lobe(&pooled, start, max_rho_s((*centre).into()), opts)
+                });
+                // A pooled lobe wider than MAX_LOBE_ALPHA is no highlight but a tilt of the
+                // diffuse term (it takes up grazing views and ρd's errors): not kept.
+                let kept = fit.filter(|f| f.significant() && f.alpha <= MAX_LOBE_ALPHA);
+                let material = Material {
+                    rho_d: (*centre).into(),
+                    texels: self.members[c].len(),
+                    observations: pooled.len(),
+                    specular_observations: near(kept.map_or(opts.alpha_guess, |f| f.alpha)),
+                    borrowed_from: None,
+                    rejected_lobe_of: None,
+                    shares_lobe_of: None,
+                    cv_own: 0.0,
+                    rho_s: kept.map_or(0.0, |f| f.rho_s),
+                    alpha: kept.map_or(opts.alpha_guess, |f| f.alpha),
+                    f_stat: fit.map_or(0.0, |f| f.f_stat),
+                };
+                (material, fit.map_or(0, |f| f.evals))
+            })
+            .collect();
+        let (materials, evals): (Vec<Material>, Vec<u32>) = fits.into_iter().unzip();
+        (materials, evals.iter().map(|e| *e as u64).sum())
+    }
+
+    /// Among the materials that decided their own lobe (`own`), those whose lobe the lobe of a
+    /// larger one predicts as well share that one.
+    ///
+    /// One paint seen at different angles (a coat transmits less at grazing views, which Ward
+    /// has no term for, so its ρd falls toward a ball's rim) clusters into several materials,
+    /// each of which fits a lobe of its own to its share of the views. A material keeps its own
+    /// lobe only where that lobe, fitted to the other folds of lights, predicts its observations
+    /// better than the lobe of a larger material that keeps its own predicts them: decided in
+    /// order of size, so the largest keeps its own. A material whose pooled fit found no lobe
+    /// (ρs = 0) is validated the same way: ρs = 0 is fitted to nothing, so its error on the
+    /// observations is already out of sample. With hysteresis, as for texels and lenders: those
+    /// that kept their own lobe last pass are decided first and keep it down to half the F
+    /// margin, and one that shared a lobe keeps sharing it unless another explains its views
+    /// clearly better (`lender`); without it the 15-patch box's materials swapped lobes every
+    /// pass (period 2).
+    fn share_lobes(&self, materials: &mut [Material], own: &[usize], maps: &ParamMaps) {
+        let opts = self.m.opts;
+        let mut by_size: Vec<usize> = own.to_vec();
+        by_size.sort_by_key(|&c| {
+            (std::cmp::Reverse(self.kept_before(c)), std::cmp::Reverse(materials[c].texels))
+        });
+        let mut keepers: Vec<usize> = Vec::new();
+        for c in by_size {
+            // Validated on an even subsample: four refits per material and pass.
+            let all = self.pooled_of(c, maps);
+            let pooled: Vec<SpecularTerm> =
+                all.iter().step_by(all.len().div_ceil(MAX_VALIDATED).max(1)).copied().collect();
+            let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha);
+            let cv_own = if rho_s > 0.0 {
+                cv_sse(&pooled, (rho_s, alpha), max_rho_s(materials[c].rho_d), opts.alpha_guess, opts)
+            } else {
+                Some(Validated::of(&pooled, 0.0, alpha.max(MIN_ALPHA)))
+            };
+            // Its highlights from one fold of lights, a lobe of its own cannot be validated: it
+            // keeps it, as before.
+            let Some(cv_own) = cv_own else {
+                keepers.push(c);
+                continue;
+            };
+            materials[c].cv_own = cv_own.seen;
+            let lobe_of = |k: usize| (materials[k].rho_s, materials[k].alpha.max(MIN_ALPHA));
+            let centre = Vec3::from(materials[c].rho_d);
+            let sharers: Vec<(usize, f64, f32)> = keepers
+                .iter()
+                .map(|&k| {
+                    let (rs, a) = lobe_of(k);
+                    (
+                        k,
+                        Validated::of(&pooled, rs, a).seen,
+                        Vec3::from(materials[k].rho_d).distance_squared(centre),
+                    )
+                })
+                .collect();
+            let shared_before = self.before(c).and_then(|m| m.shares_lobe_of).map(|k| self.into[k]);
+            let Some((k, _)) = lender(&sharers, shared_before, pooled.len()) else {
+                keepers.push(c);
+                continue;
+            };
+            let other = Validated::of(&pooled, lobe_of(k).0, lobe_of(k).1);
+            // Its own lobe stands by the margin a texel's needs (`validated_better`); ρs = 0,
+            // fitted to nothing, against a lobe that predicts its views better at all.
+            let seen = pooled.iter().filter(|t| !t.censored).count();
+            let stands = if rho_s > 0.0 {
+                cv_own.stands_against(&other, seen, to_stand(self.kept_before(c)).0)
+            } else {
+                !other.beats(&cv_own)
+            };
+            if stands {
+                keepers.push(c);
+            } else {
+                materials[c].rho_s = materials[k].rho_s;
+                materials[c].alpha = materials[k].alpha;
+                materials[c].shares_lobe_of = Some(k);
+            }
+        }
+    }
+
+    /// The materials that did not decide their own lobe borrow one from those that keep their
+    /// own (`own`), or reject it.
+    ///
+    /// Too seldom seen near the mirror to lend its lobe, a material still keeps its pooled lobe
+    /// where its own observations reject the lobe it would borrow: a small, sharp highlight (a
+    /// pig's snout: 5 near-mirror views of 106 texels, F = 1 342 against ρs = 0) is not the
+    /// body's, and borrowing it was most of the relit error. With hysteresis, as for texels. By
+    /// validation, as for a texel: its pooled lobe, refitted to each fold of lights' complement,
+    /// must predict the fold's views better than the borrowed lobe does.
+    fn lend_lobes(&self, materials: &mut [Material], own: &[usize], maps: &ParamMaps) {
+        let opts = self.m.opts;
+        let rejects = |c: usize, m: &Material, pooled: &[SpecularTerm], borrowed: (f32, f32)| {
+            let (min_f, min_highlights) = to_stand(self.rejected_before(c));
+            if m.rho_s <= 0.0 || m.specular_observations < min_highlights {
+                return false;
+            }
+            let own = (m.rho_s, m.alpha.max(MIN_ALPHA));
+            validated_better(pooled, own, borrowed, max_rho_s(m.rho_d), min_f, opts.alpha_guess, opts)
+                .unwrap_or_else(|| {
+                    let sse = lobe_sse(pooled, borrowed.0, borrowed.1);
+                    f_statistic(sse, lobe_sse(pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
+                })
+        };
+        for c in 0..materials.len() {
+            if self.decided(c, &materials[c]) {
+                continue;
+            }
+            let pooled = self.pooled_of(c, maps);
+            let centre = Vec3::from(materials[c].rho_d);
+            // (lender, squared error of its lobe on this material's observations, distance in ρd)
+            let lenders: Vec<(usize, f64, f32)> = own
+                .iter()
+                .map(|&m| {
+                    let sse = lobe_sse(&pooled, materials[m].rho_s, materials[m].alpha.max(MIN_ALPHA));
+                    (m, sse, Vec3::from(materials[m].rho_d).distance_squared(centre))
+                })
+                .collect();
+            let lent_before =
+                self.before(c).and_then(|m| m.borrowed_from.or(m.rejected_lobe_of)).map(|k| self.into[k]);
+            match lender(&lenders, lent_before, pooled.len()) {
+                Some((m, _))
+                    if rejects(
+                        c,
+                        &materials[c],
+                        &pooled,
+                        (materials[m].rho_s, materials[m].alpha.max(MIN_ALPHA)),
+                    ) =>
+                {
+                    materials[c].rejected_lobe_of = Some(m)
+                }
+                Some((m, _)) => {
+                    materials[c].rho_s = materials[m].rho_s;
+                    materials[c].alpha = materials[m].alpha;
+                    materials[c].borrowed_from = Some(m);
+                }
+                None => {
+                    materials[c].rho_s = 0.0;
+                    materials[c].alpha = opts.alpha_guess;
+                }
+            }
+        }
+    }
+
+    /// Gives each covered texel its material's lobe, except a fully measured one whose own lobe
+    /// stands against it; an unobserved one also its material's ρd. Returns, per texel, whether
+    /// it kept its own lobe.
+    fn give_lobes(&self, materials: &[Material], maps: &mut ParamMaps) -> Vec<bool> {
+        let Measured { scene, obs, indirect, status, opts } = self.m;
+        let own_before = |t: usize| self.prior.own_lobe.get(t).copied().unwrap_or(false);
+        maps.texels
+            .par_iter_mut()
+            .enumerate()
+            .map(|(t, p)| {
+                let Some(c) = self.of[t] else { return false };
+                let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha.max(MIN_ALPHA));
+                if status[t] == Status::Full {
+                    // A texel's own lobe stands only where its observations reject its material's: two
+                    // parameters fitted to a handful of observations otherwise follow their noise.
+                    let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
+                    // Its views must reach the peak of the sharper of the two lobes, where they
+                    // differ most: views only in the tails, where the material's sharp lobe predicts
+                    // nothing and a broad one of its own explains a real coat's long tails, cannot
+                    // tell whether the texel has that peak (the real ball with every light: 220
+                    // texels kept broad lobes by views 5–12° from the mirror, and relit held-out
+                    // lights 0.56 point worse than with the material's).
+                    let reach = p.alpha.min(alpha);
+                    let near = (opts.classify.specular_tan * reach).powi(2);
+                    let highlights = terms.iter().filter(|x| x.geometry.tan2 <= near).count();
+                    let own = lobe_sse(&terms, p.rho_s, p.alpha);
+                    let shared = lobe_sse(&terms, rho_s, alpha);
+                    // With hysteresis: a texel that kept its own lobe keeps it down to half the F
+                    // threshold and the count, so that neither near its limit switches it every pass.
+                    let (min_f, min_highlights) = to_stand(own_before(t));
+                    // A lobe wider than MAX_LOBE_ALPHA is no highlight: three near-mirror views at
+                    // about one angle fit one as well as the material's (a fold's texel at α 0.88,
+                    // ρs 0.58 for a truth of 0.12, 0.12), and the F test of a handful has no power.
+                    // And it stands only where it predicts the texel's views from the other lights
+                    // better than the material's lobe does: fitted to a clipped highlight's tails, a
+                    // lobe whose peak no photograph saw passes the F test on the views it was fitted
+                    // to (the real ball: 38 texels, peaks up to 230× the material's). A lobe that no
+                    // fold of lights can test (its highlights all from lights of one fold) is not
+                    // kept: on the real ball one such texel took ρs 1.0, a peak 89× its material's.
+                    if p.rho_s > 0.0
+                        && p.alpha <= MAX_LOBE_ALPHA
+                        && highlights >= min_highlights
+                        && f_statistic(shared, own, terms.len()) >= min_f
+                        && validated_better(
+                            &terms,
+                            (p.rho_s, p.alpha),
+                            (rho_s, alpha),
+                            max_rho_s(p.rho_d),
+                            min_f,
+                            reach,
+                            opts,
+                        )
+                        .unwrap_or(false)
+                    {
+                        return true;
+                    }
+                }
+                // A material's lobe on a texel brighter than its centre keeps ρd + ρs ≤ 1.
+                p.rho_s = rho_s.min(max_rho_s(p.rho_d));
+                p.alpha = alpha;
+                if status[t] == Status::Unobserved {
+                    if let Some((rho_d, c)) =
+                        unobserved_material(scene, obs, indirect, t, &self.centres, materials, opts)
+                    {
+                        p.rho_d = rho_d;
+                        p.rho_s = materials[c].rho_s.min(max_rho_s(rho_d));
+                        p.alpha = materials[c].alpha.max(MIN_ALPHA);
+                    }
+                }
+                false
+            })
+            .collect()
+    }
 }
 
 /// The option of least squared distance `d2`, except that `was` (last pass's choice) stays

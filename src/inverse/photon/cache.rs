@@ -65,22 +65,43 @@ pub struct PhotonStages<'a> {
 /// Every selected light's gather queries and photon map, kept between iterations as far as the
 /// memory budget allows.
 pub struct PhotonCache<'a> {
+    run: CacheRun<'a>,
+    per_light: Vec<LightQueries>,
+    state: CacheState,
+}
+
+/// What stays fixed over a run: the stages, the scene, the lights and how their maps are traced.
+struct CacheRun<'a> {
     stages: PhotonStages<'a>,
     scene: &'a Scene,
     capture: &'a Capture,
     lights: Vec<usize>,
     opts: PhotonMethodOptions,
-    per_light: Vec<LightQueries>,
     /// The texel parameters the photons are traced and re-weighted with.
     params: wgpu::Buffer,
     parts: u32,
     part_paths: u32,
     /// The paper's way (one part, re-traced every iteration) keeps nothing.
     may_keep: bool,
-    radius: Option<f32>,
     query_bytes: u64,
+}
+
+/// What the cache learns as it runs.
+struct CacheState {
+    /// The gather radius, fixed by the first trace.
+    radius: Option<f32>,
+    /// Device bytes the kept maps hold.
     kept_bytes: u64,
+    /// False once a light's disc lists did not fit, so that later lights (of like size) do not
+    /// build them in vain.
     lists_fit: bool,
+}
+
+/// One light's pass: the iteration and the seed its paths are traced with.
+#[derive(Clone, Copy)]
+struct Pass {
+    it: usize,
+    seed: u32,
 }
 
 impl<'a> PhotonCache<'a> {
@@ -94,79 +115,28 @@ impl<'a> PhotonCache<'a> {
         opts: &PhotonMethodOptions,
     ) -> Result<PhotonCache<'a>> {
         let gpu = stages.gpu;
-        // Queries are geometry: built and uploaded once.
-        let mut per_light: Vec<LightQueries> = Vec::new();
-        for &l in lights {
-            let mut idx = Vec::new();
-            let mut queries = Vec::new();
-            for t in 0..obs.texels() {
-                let Some(x) = scene.atlas.texels[t] else { continue };
-                let first = obs.start[t] as usize;
-                for (k, o) in obs.of(t).iter().enumerate() {
-                    if o.light as usize == l {
-                        idx.push(first + k);
-                        queries.push(GatherQuery {
-                            pos: x.pos.into(),
-                            texel: t as u32,
-                            normal: x.normal.into(),
-                            wo: o.wo.into(),
-                            ..Default::default()
-                        });
-                    }
-                }
-            }
-            let buffers = queries
-                .chunks(QUERIES_PER_BUFFER)
-                .map(|c| Ok((gpu.storage("gather queries", c)?, c.len() as u32)))
-                .collect::<Result<Vec<_>>>()?;
-            let results = buffers
-                .iter()
-                .map(|(_, n)| {
-                    gpu.storage_zeroed("gather results", *n as u64 * size_of::<GatherResult>() as u64)
-                })
-                .collect::<Result<Vec<_>>>()?;
-            let emission = if opts.from_surface {
-                let light = capture.desc.lights[l].emitter();
-                EmissionTable::traced(gpu, stages.rays, scene, stages.scene_gpu, &light)?
-            } else {
-                None
-            };
-            per_light.push(LightQueries {
-                light: l as u32,
-                emission,
-                owed: 0.0,
-                obs: idx,
-                queries,
-                buffers,
-                coverage: None,
-                kept: Kept::Nothing,
-                keep: true,
-                bytes: 0,
-                results,
-                gathers: Vec::new(),
-            });
-        }
-
+        let per_light = lights
+            .iter()
+            .map(|&l| LightQueries::new(&stages, scene, capture, obs, l, opts))
+            .collect::<Result<Vec<_>>>()?;
         let params =
             gpu.storage_zeroed("texel params", (scene.atlas.texels.len() * size_of::<TexelParams>()) as u64)?;
         let parts = opts.parts.clamp(1, opts.photons.photons.max(1));
         let query_bytes: u64 = per_light.iter().flat_map(|q| q.buffers.iter().map(|(b, _)| b.size())).sum();
-        Ok(PhotonCache {
+        let run = CacheRun {
             stages,
             scene,
             capture,
             lights: lights.to_vec(),
             opts: opts.clone(),
-            per_light,
             params,
             parts,
             part_paths: opts.photons.photons.div_ceil(parts),
             may_keep: parts > 1 || opts.retrace_ess.is_some(),
-            radius: opts.photons.radius,
             query_bytes,
-            kept_bytes: 0,
-            lists_fit: true,
-        })
+        };
+        let state = CacheState { radius: opts.photons.radius, kept_bytes: 0, lists_fit: true };
+        Ok(PhotonCache { run, per_light, state })
     }
 
     /// Brings every light's photon map up to the texel parameters `physical` (traced anew,
@@ -177,23 +147,30 @@ impl<'a> PhotonCache<'a> {
         physical: &[TexelParams],
         it: usize,
         st: &mut IterationStats,
-        mut each: impl FnMut(Gathered),
+        each: impl FnMut(Gathered),
     ) -> Result<()> {
-        let stages = self.stages;
-        let PhotonStages { gpu, tracer, gatherer, rays, scene_gpu, .. } = stages;
-        let (scene, capture, opts) = (self.scene, self.capture, &self.opts);
-        let (parts, part_paths, may_keep) = (self.parts, self.part_paths, self.may_keep);
-        let lights = &self.lights;
-        let per_light = &mut self.per_light;
-        let params = &self.params;
-        let mut radius = self.radius;
-        let mut kept_bytes = self.kept_bytes;
-        let mut lists_fit = self.lists_fit;
+        let run = &self.run;
         let t = Instant::now();
-        gpu.queue.write_buffer(params, 0, bytemuck::cast_slice(physical));
+        run.stages.gpu.queue.write_buffer(&run.params, 0, bytemuck::cast_slice(physical));
         st.transfer_s += t.elapsed().as_secs_f64();
-        // Re-weight every kept map to the current parameters, all lights in one submit, and
-        // measure how noisy each part became.
+        run.reweight_kept(&mut self.per_light, st)?;
+        for (li, q) in self.per_light.iter_mut().enumerate() {
+            crate::util::cancel::check()?;
+            let seed = run.opts.photons.seed.wrapping_add((it * run.lights.len() + li) as u32 * 7919);
+            run.refresh(q, Pass { it, seed }, &mut self.state, st)?;
+        }
+        run.gather_kept(&self.per_light, st)?;
+        run.hand_out(&mut self.per_light, self.state.radius, st, each)?;
+        st.device_bytes = self.state.kept_bytes + run.query_bytes;
+        Ok(())
+    }
+}
+
+impl CacheRun<'_> {
+    /// Re-weights every kept map to the current parameters, all lights in one submit, and
+    /// measures how noisy each part became.
+    fn reweight_kept(&self, per_light: &mut [LightQueries], st: &mut IterationStats) -> Result<()> {
+        let PhotonStages { gpu, tracer, .. } = self.stages;
         let t = Instant::now();
         let mut prepared: Vec<&PreparedReweight> = Vec::new();
         for q in per_light.iter() {
@@ -241,154 +218,211 @@ impl<'a> PhotonCache<'a> {
             }
         }
         st.reweight_s += t.elapsed().as_secs_f64();
-        for (li, q) in per_light.iter_mut().enumerate() {
-            crate::util::cancel::check()?;
-            let light = capture.desc.lights[q.light as usize].emitter();
-            let mut popts = opts.photons.clone();
-            popts.seed = opts.photons.seed.wrapping_add((it * lights.len() + li) as u32 * 7919);
-            let emission = q.emission.as_ref();
-            let mut trace = |p: usize, st: &mut IterationStats| -> Result<PhotonMap> {
-                popts.radius = radius;
-                let first = p as u32 * part_paths;
-                let map = tracer.trace_paths(
-                    GpuScene { gpu, scene, scene_gpu },
-                    params,
-                    (&light, emission),
-                    &popts,
-                    first..first + part_paths,
-                )?;
-                radius = Some(map.radius);
-                st.trace_s += map.trace_s;
-                st.grid_s += map.grid_s;
-                st.paths_traced += map.emitted as u64;
-                st.parts_traced += 1;
-                Ok(map)
-            };
-            // Which parts to trace: all of them at first (or when the map is not kept), then
-            // the one whose re-weighting is noisiest (or the oldest, in turn).
-            let state = q.kept.part_ess();
-            let fresh: Vec<usize> = if state.is_empty() {
-                (0..parts as usize).collect()
-            } else {
-                let worst = (0..state.len())
-                    .min_by(|&a, &b| state[a].0.total_cmp(&state[b].0).then(state[a].1.cmp(&state[b].1)));
-                let oldest = (0..state.len()).min_by_key(|&p| state[p].1);
-                match (opts.retrace_ess, worst, oldest) {
-                    (Some(limit), Some(w), _) => {
-                        // Re-trace at a rate that follows how far the noisiest part has fallen
-                        // (sigma-delta): its shortfall, (1 − ESS) / (1 − limit), accumulates,
-                        // and a part is re-traced whenever a whole one is owed. Work is then a
-                        // continuous function of the effective sample size: at the limit one
-                        // part per iteration, halfway to 1 every other iteration. (A plain
-                        // threshold made it a step: an ESS settling just above or below the
-                        // limit, as another machine's last bits decide, gave no re-tracing or
-                        // one part every iteration.)
-                        if owes_retrace(&mut q.owed, state[w].0, limit) {
-                            vec![w]
-                        } else {
-                            Vec::new()
-                        }
-                    }
-                    (None, _, Some(o)) => vec![o],
-                    _ => Vec::new(),
-                }
-            };
-            let mut traced: Vec<(usize, PhotonMap)> = Vec::new();
-            for &p in &fresh {
-                traced.push((p, trace(p, st)?));
-            }
-            // Bring the kept map up to date; `whole` is a new map of all parts to keep.
-            let t = Instant::now();
-            let traced_before = st.trace_s + st.grid_s;
-            let whole: Option<Vec<PhotonMap>> = match &mut q.kept {
-                Kept::Nothing => Some(traced.into_iter().map(|(_, m)| m).collect()),
-                Kept::Parts(kept) => {
-                    for (p, map) in traced {
-                        let reweight = tracer.prepare_reweight(gpu, &map, params);
-                        kept[p] = Part { map, reweight, traced_at: it, ess: 1.0 };
-                    }
-                    None
-                }
-                Kept::Store(k) => {
-                    if k.update(&stages, &q.buffers, &traced, params, it)? {
-                        None
-                    } else {
-                        // A part outgrew its slots (or its lists a binding): a whole new trace.
-                        log::info!("light {}: its photon store is laid out anew", q.light);
-                        Some((0..parts as usize).map(|p| trace(p, st)).collect::<Result<_>>()?)
-                    }
-                }
-            };
-            let mut once: Vec<PhotonMap> = Vec::new();
-            if let Some(maps) = whole {
-                kept_bytes -= q.bytes;
-                q.kept = Kept::Nothing;
-                once = maps;
-                if q.keep && may_keep {
-                    let budget = opts.keep_bytes.saturating_sub(kept_bytes);
-                    (q.kept, once) = keep_map(&stages, &q.buffers, once, params, it, budget, &mut lists_fit)?;
-                    if matches!(q.kept, Kept::Nothing) {
-                        q.keep = false;
-                        log::info!(
-                            "light {}: its photon map does not fit the {} MiB budget; re-traced every iteration",
-                            q.light,
-                            opts.keep_bytes >> 20
-                        );
-                    }
-                }
-                q.bytes = q.kept.device_bytes();
-                kept_bytes += q.bytes;
-            }
-            // A store laid out anew was traced in here: that time is the tracing's.
-            st.lists_s += t.elapsed().as_secs_f64() - (st.trace_s + st.grid_s - traced_before);
-            // The dispatches that gather the whole map at this light's observations.
-            let t = Instant::now();
-            if !fresh.is_empty() || q.gathers.is_empty() {
-                q.gathers = q
-                    .buffers
-                    .iter()
-                    .zip(&q.results)
-                    .enumerate()
-                    .map(|(bi, ((buf, count), out))| match &q.kept {
-                        Kept::Store(k) => gatherer.prepare_segments(
-                            gpu,
-                            &k.store,
-                            &k.lists[bi],
-                            &GatherJob { queries: buf, count: *count, params, results: out },
-                        ),
-                        Kept::Parts(kept) => {
-                            let sources: Vec<_> = kept.iter().map(|p| (&p.map, None)).collect();
-                            let job = GatherJob { queries: buf, count: *count, params, results: out };
-                            gatherer.prepare(gpu, &sources, &job)
-                        }
-                        Kept::Nothing => {
-                            let sources: Vec<_> = once.iter().map(|m| (m, None)).collect();
-                            let job = GatherJob { queries: buf, count: *count, params, results: out };
-                            gatherer.prepare(gpu, &sources, &job)
-                        }
-                    })
-                    .collect();
-            }
-            st.gather_s += t.elapsed().as_secs_f64();
-            st.photons_stored += match &q.kept {
-                Kept::Store(k) => k.store.parts.iter().map(|p| p.count as u64).sum(),
-                Kept::Parts(kept) => kept.iter().map(|p| p.map.stored).sum(),
-                Kept::Nothing => once.iter().map(|m| m.stored).sum::<u64>(),
-            };
-            if matches!(q.kept, Kept::Nothing) {
-                // A map traced for this iteration only is gathered at once and let go (lights
-                // whose maps are not kept would otherwise all be held together).
-                let t = Instant::now();
-                let mut enc = gpu.encoder();
-                record_gathers(gpu, gatherer, q, &mut enc, st);
-                gpu.submit_wait(enc)?;
-                q.gathers.clear();
-                drop(once);
-                st.gather_s += t.elapsed().as_secs_f64();
-            }
+        Ok(())
+    }
+
+    /// Brings light `q`'s map up to date for `pass` (its parts traced, re-traced or kept as
+    /// re-weighted), prepares the dispatches that gather it, and gathers a map that is not kept
+    /// at once.
+    fn refresh(
+        &self,
+        q: &mut LightQueries,
+        pass: Pass,
+        state: &mut CacheState,
+        st: &mut IterationStats,
+    ) -> Result<()> {
+        let PhotonStages { gpu, gatherer, .. } = self.stages;
+        let fresh = self.parts_to_trace(q);
+        let mut traced: Vec<(usize, PhotonMap)> = Vec::new();
+        for &p in &fresh {
+            traced.push((p, self.trace_part(q, pass, p, &mut state.radius, st)?));
         }
-        // The kept maps' gathers, every light's in one submission, and all results in one
-        // read-back.
+        let once = self.update_kept(q, traced, pass, state, st)?;
+        // The dispatches that gather the whole map at this light's observations.
+        let t = Instant::now();
+        if !fresh.is_empty() || q.gathers.is_empty() {
+            q.gathers = self.prepare_gathers(q, &once);
+        }
+        st.gather_s += t.elapsed().as_secs_f64();
+        st.photons_stored += match &q.kept {
+            Kept::Store(k) => k.store.parts.iter().map(|p| p.count as u64).sum(),
+            Kept::Parts(kept) => kept.iter().map(|p| p.map.stored).sum(),
+            Kept::Nothing => once.iter().map(|m| m.stored).sum::<u64>(),
+        };
+        if matches!(q.kept, Kept::Nothing) {
+            // A map traced for this iteration only is gathered at once and let go (lights
+            // whose maps are not kept would otherwise all be held together).
+            let t = Instant::now();
+            let mut enc = gpu.encoder();
+            record_gathers(gpu, gatherer, q, &mut enc, st);
+            gpu.submit_wait(enc)?;
+            q.gathers.clear();
+            drop(once);
+            st.gather_s += t.elapsed().as_secs_f64();
+        }
+        Ok(())
+    }
+
+    /// Which of light `q`'s parts to trace: all of them at first (or when its map is not kept),
+    /// then the one whose re-weighting is noisiest (or the oldest, in turn).
+    fn parts_to_trace(&self, q: &mut LightQueries) -> Vec<usize> {
+        let state = q.kept.part_ess();
+        if state.is_empty() {
+            return (0..self.parts as usize).collect();
+        }
+        let worst = (0..state.len())
+            .min_by(|&a, &b| state[a].0.total_cmp(&state[b].0).then(state[a].1.cmp(&state[b].1)));
+        let oldest = (0..state.len()).min_by_key(|&p| state[p].1);
+        match (self.opts.retrace_ess, worst, oldest) {
+            (Some(limit), Some(w), _) => {
+                // Re-trace at a rate that follows how far the noisiest part has fallen
+                // (sigma-delta): its shortfall, (1 − ESS) / (1 − limit), accumulates, and a part
+                // is re-traced whenever a whole one is owed. Work is then a continuous function
+                // of the effective sample size: at the limit one part per iteration, halfway to
+                // 1 every other iteration. (A plain threshold made it a step: an ESS settling
+                // just above or below the limit, as another machine's last bits decide, gave no
+                // re-tracing or one part every iteration.)
+                if owes_retrace(&mut q.owed, state[w].0, limit) {
+                    vec![w]
+                } else {
+                    Vec::new()
+                }
+            }
+            (None, _, Some(o)) => vec![o],
+            _ => Vec::new(),
+        }
+    }
+
+    /// Traces part `p` of light `q`'s paths with the current parameters; the first trace fixes
+    /// the gather radius.
+    fn trace_part(
+        &self,
+        q: &LightQueries,
+        pass: Pass,
+        p: usize,
+        radius: &mut Option<f32>,
+        st: &mut IterationStats,
+    ) -> Result<PhotonMap> {
+        let PhotonStages { gpu, tracer, scene_gpu, .. } = self.stages;
+        let light = self.capture.desc.lights[q.light as usize].emitter();
+        let mut popts = self.opts.photons.clone();
+        popts.seed = pass.seed;
+        popts.radius = *radius;
+        let first = p as u32 * self.part_paths;
+        let map = tracer.trace_paths(
+            GpuScene { gpu, scene: self.scene, scene_gpu },
+            &self.params,
+            (&light, q.emission.as_ref()),
+            &popts,
+            first..first + self.part_paths,
+        )?;
+        *radius = Some(map.radius);
+        st.trace_s += map.trace_s;
+        st.grid_s += map.grid_s;
+        st.paths_traced += map.emitted as u64;
+        st.parts_traced += 1;
+        Ok(map)
+    }
+
+    /// Brings light `q`'s kept map up to date with its freshly traced parts, or keeps a new map
+    /// within the memory budget; returns the maps not kept, to be gathered from once.
+    fn update_kept(
+        &self,
+        q: &mut LightQueries,
+        traced: Vec<(usize, PhotonMap)>,
+        pass: Pass,
+        state: &mut CacheState,
+        st: &mut IterationStats,
+    ) -> Result<Vec<PhotonMap>> {
+        let PhotonStages { gpu, tracer, .. } = self.stages;
+        let t = Instant::now();
+        let traced_before = st.trace_s + st.grid_s;
+        // `whole`: a new map of all parts, to keep if it fits.
+        let whole: Option<Vec<PhotonMap>> = match &mut q.kept {
+            Kept::Nothing => Some(traced.into_iter().map(|(_, m)| m).collect()),
+            Kept::Parts(kept) => {
+                for (p, map) in traced {
+                    let reweight = tracer.prepare_reweight(gpu, &map, &self.params);
+                    kept[p] = Part { map, reweight, traced_at: pass.it, ess: 1.0 };
+                }
+                None
+            }
+            Kept::Store(k) => {
+                if k.update(&self.stages, &q.buffers, &traced, &self.params, pass.it)? {
+                    None
+                } else {
+                    // A part outgrew its slots (or its lists a binding): a whole new trace.
+                    log::info!("light {}: its photon store is laid out anew", q.light);
+                    let mut maps = Vec::with_capacity(self.parts as usize);
+                    for p in 0..self.parts as usize {
+                        maps.push(self.trace_part(q, pass, p, &mut state.radius, st)?);
+                    }
+                    Some(maps)
+                }
+            }
+        };
+        let mut once: Vec<PhotonMap> = Vec::new();
+        if let Some(maps) = whole {
+            state.kept_bytes -= q.bytes;
+            q.kept = Kept::Nothing;
+            once = maps;
+            if q.keep && self.may_keep {
+                let budget = self.opts.keep_bytes.saturating_sub(state.kept_bytes);
+                (q.kept, once) = keep_map(
+                    &self.stages,
+                    &q.buffers,
+                    once,
+                    &self.params,
+                    pass.it,
+                    budget,
+                    &mut state.lists_fit,
+                )?;
+                if matches!(q.kept, Kept::Nothing) {
+                    q.keep = false;
+                    log::info!(
+                        "light {}: its photon map does not fit the {} MiB budget; re-traced every iteration",
+                        q.light,
+                        self.opts.keep_bytes >> 20
+                    );
+                }
+            }
+            q.bytes = q.kept.device_bytes();
+            state.kept_bytes += q.bytes;
+        }
+        // A store laid out anew was traced in here: that time is the tracing's.
+        st.lists_s += t.elapsed().as_secs_f64() - (st.trace_s + st.grid_s - traced_before);
+        Ok(once)
+    }
+
+    /// The dispatches that gather light `q`'s whole map (kept, or `once`) at its observations,
+    /// per query buffer.
+    fn prepare_gathers(&self, q: &LightQueries, once: &[PhotonMap]) -> Vec<Vec<PreparedGather>> {
+        let PhotonStages { gpu, gatherer, .. } = self.stages;
+        let params = &self.params;
+        q.buffers
+            .iter()
+            .zip(&q.results)
+            .enumerate()
+            .map(|(bi, ((buf, count), out))| {
+                let job = GatherJob { queries: buf, count: *count, params, results: out };
+                match &q.kept {
+                    Kept::Store(k) => gatherer.prepare_segments(gpu, &k.store, &k.lists[bi], &job),
+                    Kept::Parts(kept) => {
+                        let sources: Vec<_> = kept.iter().map(|p| (&p.map, None)).collect();
+                        gatherer.prepare(gpu, &sources, &job)
+                    }
+                    Kept::Nothing => {
+                        let sources: Vec<_> = once.iter().map(|m| (m, None)).collect();
+                        gatherer.prepare(gpu, &sources, &job)
+                    }
+                }
+            })
+            .collect()
+    }
+
+    /// The kept maps' gathers, every light's in one submission.
+    fn gather_kept(&self, per_light: &[LightQueries], st: &mut IterationStats) -> Result<()> {
+        let PhotonStages { gpu, gatherer, .. } = self.stages;
         let t = Instant::now();
         let mut enc = gpu.encoder();
         for q in per_light.iter().filter(|q| !matches!(q.kept, Kept::Nothing)) {
@@ -396,6 +430,19 @@ impl<'a> PhotonCache<'a> {
         }
         gpu.submit_wait(enc)?;
         st.gather_s += t.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Reads every light's gather results back in one read-back, corrects each by its disc's
+    /// coverage (measured once per light: the radius stays fixed) and hands it to `each`.
+    fn hand_out(
+        &self,
+        per_light: &mut [LightQueries],
+        radius: Option<f32>,
+        st: &mut IterationStats,
+        mut each: impl FnMut(Gathered),
+    ) -> Result<()> {
+        let PhotonStages { gpu, rays, scene_gpu, .. } = self.stages;
         let t = Instant::now();
         let pending: Vec<_> = per_light
             .iter()
@@ -406,11 +453,10 @@ impl<'a> PhotonCache<'a> {
         for q in per_light.iter_mut() {
             let results: Vec<GatherResult> = results.by_ref().take(q.results.len()).flatten().collect();
             st.queries += q.obs.len() as u64;
-            // Boundary correction: measured once per light (the radius stays fixed).
             let t = Instant::now();
             if q.coverage.is_none() {
                 let r = radius.expect("a map was traced");
-                q.coverage = Some(disc_coverage(gpu, rays, scene, scene_gpu, &q.queries, r)?);
+                q.coverage = Some(disc_coverage(gpu, rays, self.scene, scene_gpu, &q.queries, r)?);
             }
             st.coverage_s += t.elapsed().as_secs_f64();
             let coverage = q.coverage.as_ref().expect("coverage measured");
@@ -420,9 +466,6 @@ impl<'a> PhotonCache<'a> {
                 each(Gathered { obs: oi, texel: query.texel as usize, e, s });
             }
         }
-
-        (self.radius, self.kept_bytes, self.lists_fit) = (radius, kept_bytes, lists_fit);
-        st.device_bytes = kept_bytes + self.query_bytes;
         Ok(())
     }
 }
@@ -444,7 +487,7 @@ struct LightQueries {
     light: u32,
     /// Where its paths start on the surface (`None`: at the lamp).
     emission: Option<EmissionTable>,
-    /// Parts of re-tracing owed (see the re-tracing policy in `gather`).
+    /// Parts of re-tracing owed (see `CacheRun::parts_to_trace`).
     owed: f64,
     /// Observation indices, in query order.
     obs: Vec<usize>,
@@ -462,6 +505,67 @@ struct LightQueries {
     /// part is re-traced).
     results: Vec<wgpu::Buffer>,
     gathers: Vec<Vec<PreparedGather>>,
+}
+
+impl LightQueries {
+    /// Light `l`'s gather queries, one per observation under it, uploaded in buffers of at
+    /// most [`QUERIES_PER_BUFFER`].
+    fn new(
+        stages: &PhotonStages,
+        scene: &Scene,
+        capture: &Capture,
+        obs: &Observations,
+        l: usize,
+        opts: &PhotonMethodOptions,
+    ) -> Result<LightQueries> {
+        let gpu = stages.gpu;
+        let mut idx = Vec::new();
+        let mut queries = Vec::new();
+        for t in 0..obs.texels() {
+            let Some(x) = scene.atlas.texels[t] else { continue };
+            let first = obs.start[t] as usize;
+            for (k, o) in obs.of(t).iter().enumerate() {
+                if o.light as usize == l {
+                    idx.push(first + k);
+                    queries.push(GatherQuery {
+                        pos: x.pos.into(),
+                        texel: t as u32,
+                        normal: x.normal.into(),
+                        wo: o.wo.into(),
+                        ..Default::default()
+                    });
+                }
+            }
+        }
+        let buffers = queries
+            .chunks(QUERIES_PER_BUFFER)
+            .map(|c| Ok((gpu.storage("gather queries", c)?, c.len() as u32)))
+            .collect::<Result<Vec<_>>>()?;
+        let results = buffers
+            .iter()
+            .map(|(_, n)| gpu.storage_zeroed("gather results", *n as u64 * size_of::<GatherResult>() as u64))
+            .collect::<Result<Vec<_>>>()?;
+        let emission = if opts.from_surface {
+            let light = capture.desc.lights[l].emitter();
+            EmissionTable::traced(gpu, stages.rays, scene, stages.scene_gpu, &light)?
+        } else {
+            None
+        };
+        Ok(LightQueries {
+            light: l as u32,
+            emission,
+            owed: 0.0,
+            obs: idx,
+            queries,
+            buffers,
+            coverage: None,
+            kept: Kept::Nothing,
+            keep: true,
+            bytes: 0,
+            results,
+            gathers: Vec::new(),
+        })
+    }
 }
 
 /// How a light's photon map is kept between iterations.
