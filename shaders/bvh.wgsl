@@ -6,10 +6,40 @@
 // load, a triangle loads its 9 floats (its id only once a hit is final), and the traversal keeps
 // its stack in registers, falling back to an array stack for the rare ray that needs more.
 
-@group(1) @binding(0) var<storage, read> bvh_nodes: array<BvhNode>;
-@group(1) @binding(1) var<storage, read> bvh_tris: array<GpuTriangle>;
-@group(1) @binding(2) var<storage, read> tri_shading: array<TriangleShading>;
-@group(1) @binding(3) var<storage, read> bvh_grid: BvhGrid;
+// A mesh of millions of triangles outgrows one storage binding (128 MiB on lavapipe), so each
+// array is split into chunks of 2^SHIFT entries, each its own binding (those a small scene does
+// not need are bound to a one-entry buffer). The accessors bvh_node, tri_edges, tri_id and
+// tri_shading_of come from scene_one.wgsl (a scene of one chunk per array: the first chunk read
+// directly, as fast as one binding) or scene_chunked.wgsl (any scene; a compare per load made
+// the traversal about 40% slower on lavapipe, so it is compiled only for a scene that needs
+// it). Mirrored by src/gpu/scene.rs (the chunk sizes and counts).
+const NODE_SHIFT: u32 = 21u;
+const TRI_SHIFT: u32 = 21u;
+const SHADING_SHIFT: u32 = 20u;
+@group(1) @binding(0) var<storage, read> bvh_nodes0: array<BvhNode>;
+@group(1) @binding(1) var<storage, read> bvh_nodes1: array<BvhNode>;
+@group(1) @binding(2) var<storage, read> bvh_nodes2: array<BvhNode>;
+@group(1) @binding(3) var<storage, read> bvh_nodes3: array<BvhNode>;
+@group(1) @binding(4) var<storage, read> bvh_tris0: array<GpuTriangle>;
+@group(1) @binding(5) var<storage, read> bvh_tris1: array<GpuTriangle>;
+@group(1) @binding(6) var<storage, read> bvh_tris2: array<GpuTriangle>;
+@group(1) @binding(7) var<storage, read> bvh_tris3: array<GpuTriangle>;
+@group(1) @binding(8) var<storage, read> bvh_tris4: array<GpuTriangle>;
+@group(1) @binding(9) var<storage, read> tri_shading0: array<TriangleShading>;
+@group(1) @binding(10) var<storage, read> tri_shading1: array<TriangleShading>;
+@group(1) @binding(11) var<storage, read> tri_shading2: array<TriangleShading>;
+@group(1) @binding(12) var<storage, read> tri_shading3: array<TriangleShading>;
+@group(1) @binding(13) var<storage, read> tri_shading4: array<TriangleShading>;
+@group(1) @binding(14) var<storage, read> tri_shading5: array<TriangleShading>;
+@group(1) @binding(15) var<storage, read> tri_shading6: array<TriangleShading>;
+@group(1) @binding(16) var<storage, read> tri_shading7: array<TriangleShading>;
+@group(1) @binding(17) var<storage, read> tri_shading8: array<TriangleShading>;
+@group(1) @binding(18) var<storage, read> tri_shading9: array<TriangleShading>;
+@group(1) @binding(19) var<storage, read> bvh_grid: BvhGrid;
+
+// A triangle's vertex and edges, the part of GpuTriangle the traversal loads.
+struct TriEdges { v0: vec3<f32>, e1: vec3<f32>, e2: vec3<f32> }
+
 
 const MISS: f32 = 3.0e38;
 const BVH_LEAF: u32 = 0x80000000u;
@@ -41,7 +71,8 @@ fn test_leaf(ray: TraceRay, c: u32, hit: ptr<function, GpuHit>) {
     let first = c & 0x03ffffffu;
     let end = first + ((c >> 26u) & 31u);
     for (var i = first; i < end; i++) {
-        let r = intersect_triangle(ray.o, ray.d, bvh_tris[i].v0, bvh_tris[i].e1, bvh_tris[i].e2, (*hit).t);
+        let t = tri_edges(i);
+        let r = intersect_triangle(ray.o, ray.d, t.v0, t.e1, t.e2, (*hit).t);
         if (r.x > 0.0) { *hit = GpuHit(r.x, r.y, r.z, i); }
     }
 }
@@ -49,7 +80,7 @@ fn test_leaf(ray: TraceRay, c: u32, hit: ptr<function, GpuHit>) {
 // One node: both children's boxes, the triangles of a leaf child the ray enters; then (the node to
 // go to, the node to come back to), either NONE. The nearer child goes first.
 fn visit(ray: TraceRay, at: u32, hit: ptr<function, GpuHit>) -> vec2<u32> {
-    let node = bvh_nodes[at];
+    let node = bvh_node(at);
     let tl = child_entry(ray, node.l, (*hit).t);
     let tr = child_entry(ray, node.r, (*hit).t);
     let leaf_l = (node.l.w & BVH_LEAF) != 0u;
@@ -117,7 +148,7 @@ fn traverse(o: vec3<f32>, d: vec3<f32>, tmax: f32, first: bool) -> GpuHit {
         s2 = vec4<u32>(s2.yzw, 0u);
     }
     if (deep) { hit = traverse_deep(ray, tmax, first); }
-    if (hit.tri != NONE) { hit.tri = bvh_tris[hit.tri].id; }
+    if (hit.tri != NONE) { hit.tri = tri_id(hit.tri); }
     return hit;
 }
 
@@ -141,7 +172,7 @@ fn position_error(o: vec3<f32>, t: f32) -> f32 {
 }
 
 fn surface_at(o: vec3<f32>, d: vec3<f32>, hit: GpuHit) -> Surface {
-    let s = tri_shading[hit.tri];
+    let s = tri_shading_of(hit.tri);
     let w = 1.0 - hit.u - hit.v;
     var out: Surface;
     out.pos = o + d * hit.t;

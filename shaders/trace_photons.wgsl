@@ -101,16 +101,16 @@ fn start_on_surface(rng: ptr<function, u32>) -> SurfaceStart {
     let n = P.emit_triangles;
     let x = rand(rng) * f32(n);
     var i = min(u32(x), n - 1u);
-    if (x - f32(i) >= bitcast<f32>(emit[4u * i])) { i = emit[4u * i + 1u]; }
-    let r_min = bitcast<f32>(emit[4u * i + 2u]);
+    if (x - f32(i) >= bitcast<f32>(emit[3u * i])) { i = emit[3u * i + 1u]; }
+    let r_min = bitcast<f32>(emit[3u * i + 2u]);
     let a = sqrt(rand(rng));
     let b = rand(rng);
     let u = a * (1.0 - b);
     let v = a * b;
-    let tri = bvh_tris[i];
+    let tri = tri_edges(i);
     let pos = tri.v0 + tri.e1 * u + tri.e2 * v;
     var out: SurfaceStart;
-    out.s = surface_at(pos, vec3<f32>(0.0), GpuHit(0.0, u, v, tri.id));
+    out.s = surface_at(pos, vec3<f32>(0.0), GpuHit(0.0, u, v, tri_id(i)));
     out.w = 1.0;
     out.wi = P.axis.xyz;
     if (P.light_pos.w != 0.0) {
@@ -121,7 +121,7 @@ fn start_on_surface(rng: ptr<function, u32>) -> SurfaceStart {
         out.w = q * q * q;
     }
     let texel = texel_of(out.s.uv, vec2<u32>(P.tex_w, P.tex_h));
-    let lit = (emit[4u * n + texel / 32u] >> (texel % 32u)) & 1u;
+    let lit = (emit[3u * n + texel / 32u] >> (texel % 32u)) & 1u;
     if (lit == 0u || dot(out.s.geo_normal, out.wi) <= 0.0) { out.w = 0.0; }
     return out;
 }

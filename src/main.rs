@@ -101,6 +101,7 @@ fn run() -> Result<()> {
         Command::Reproduce(args) => cli::reproduce::run(args, &choice),
         Command::Import(args) => cli::import::run(args),
         Command::Unwrap(args) => cli::unwrap::run(args),
+        Command::Simplify(args) => cli::simplify::run(args),
         Command::Synth(args) => cli::synth::run(args),
         Command::Plan(args) => cli::plan::run(args, &choice),
         Command::Estimate(args) => cli::estimate::run(args, &choice),

@@ -168,6 +168,9 @@ fn host_constants_match_the_shaders() {
         ("BVH_LEAF", BVH_LEAF as f64),
         ("REGISTER_STACK", gpu_reflect::cpu::trace_rays::REGISTER_STACK as f64),
         ("STACK_SIZE", gpu_reflect::cpu::trace_rays::STACK_SIZE as f64),
+        ("NODE_SHIFT", gpu_reflect::gpu::scene::NODE_SHIFT as f64),
+        ("TRI_SHIFT", gpu_reflect::gpu::scene::TRI_SHIFT as f64),
+        ("SHADING_SHIFT", gpu_reflect::gpu::scene::SHADING_SHIFT as f64),
     ] {
         assert_eq!(wgsl_const(common, name), host, "{name}: WGSL and host differ");
     }
@@ -188,4 +191,30 @@ fn host_constants_match_the_shaders() {
             );
         }
     }
+}
+
+/// The scene bind group as `bvh.wgsl` declares it: its chunks, in binding order, as many of each
+/// as `gpu::scene` uploads, then the grid.
+#[test]
+fn the_scene_chunks_are_the_hosts() {
+    use gpu_reflect::gpu::scene::{NODE_CHUNKS, SCENE_BINDINGS, SHADING_CHUNKS, TRI_CHUNKS};
+    let module = parse("trace_rays", &shaders::all()[0].1);
+    let mut group1: Vec<(u32, String)> = module
+        .global_variables
+        .iter()
+        .filter_map(|(_, g)| {
+            g.binding.as_ref().filter(|b| b.group == 1).map(|b| (b.binding, g.name.clone().unwrap()))
+        })
+        .collect();
+    group1.sort();
+    let want: Vec<(u32, String)> = (0..NODE_CHUNKS)
+        .map(|i| format!("bvh_nodes{i}"))
+        .chain((0..TRI_CHUNKS).map(|i| format!("bvh_tris{i}")))
+        .chain((0..SHADING_CHUNKS).map(|i| format!("tri_shading{i}")))
+        .chain(["bvh_grid".to_string()])
+        .enumerate()
+        .map(|(b, n)| (b as u32, n))
+        .collect();
+    assert_eq!(want.len(), SCENE_BINDINGS);
+    assert_eq!(group1, want);
 }

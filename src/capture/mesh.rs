@@ -5,8 +5,9 @@ use crate::error::{Error, Result};
 use glam::{Vec2, Vec3};
 use std::path::Path;
 
-/// Most triangles a mesh may have: a BVH holds that many (26 bits of a child reference).
-pub const MAX_TRIANGLES: usize = 1 << 26;
+/// Most triangles a mesh may have: 10 485 760, what the GPU's scene buffers hold
+/// (`gpu::scene`: five chunks of 2^21 triangles; a BVH's child reference would hold 2^26).
+pub const MAX_TRIANGLES: usize = 5 << 21;
 
 /// One triangle with its shading normals and texture coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -82,7 +83,10 @@ impl Mesh {
             let n = mesh.triangles.len();
             return Err(Error::invalid(
                 path,
-                format!("{n} triangles, more than the {most} one BVH holds: decimate the mesh"),
+                format!(
+                    "{n} triangles, more than the {most} gpu-reflect holds: reduce it with `gpu-reflect simplify {} --triangles {most} --out SMALLER.obj`",
+                    path.display()
+                ),
             ));
         }
         Ok(mesh)

@@ -3,6 +3,7 @@
 pub mod image_io;
 pub mod import;
 pub mod mesh;
+pub mod simplify;
 pub mod unwrap;
 
 use crate::error::{Error, Result};

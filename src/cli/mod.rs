@@ -11,6 +11,7 @@ pub mod info;
 pub mod plan;
 pub mod render;
 pub mod reproduce;
+pub mod simplify;
 pub mod synth;
 pub mod unwrap;
 
@@ -153,6 +154,11 @@ pub enum Command {
     ///
     /// Example: gpu-reflect unwrap scan.ply --out scan_uv.obj --size 256
     Unwrap(unwrap::Args),
+    /// Reduce a mesh to a triangle budget (OBJ or PLY in, OBJ out), keeping its UV seams: for a
+    /// scan with more triangles than the maps need or the GPU's scene buffers hold (10 485 760).
+    ///
+    /// Example: gpu-reflect simplify scan_uv.obj --triangles 2000000 --out scan_2m.obj
+    Simplify(simplify::Args),
     /// Write a synthetic capture set of a built-in scene (images path-traced on the CPU).
     ///
     /// Example: gpu-reflect synth fold-glossy --out fold

@@ -59,10 +59,10 @@ fn start_on_surface(bvh: &Bvh, p: &PhotonParams, emit: &[u32], rng: &mut u32) ->
     let n = p.emit_triangles;
     let x = rand(rng) * n as f32;
     let mut i = (x as u32).min(n - 1);
-    if x - i as f32 >= f32::from_bits(emit[4 * i as usize]) {
-        i = emit[4 * i as usize + 1];
+    if x - i as f32 >= f32::from_bits(emit[3 * i as usize]) {
+        i = emit[3 * i as usize + 1];
     }
-    let r_min = f32::from_bits(emit[4 * i as usize + 2]);
+    let r_min = f32::from_bits(emit[3 * i as usize + 2]);
     let a = rand(rng).sqrt();
     let b = rand(rng);
     let (u, v) = (a * (1.0 - b), a * b);
@@ -78,7 +78,7 @@ fn start_on_surface(bvh: &Bvh, p: &PhotonParams, emit: &[u32], rng: &mut u32) ->
         w = q * q * q;
     }
     let texel = texel_of(s.uv, p.tex_w, p.tex_h);
-    let lit = (emit[4 * n as usize + texel as usize / 32] >> (texel % 32)) & 1;
+    let lit = (emit[3 * n as usize + texel as usize / 32] >> (texel % 32)) & 1;
     if lit == 0 || s.geo_normal.dot(wi) <= 0.0 {
         w = 0.0;
     }

@@ -1,6 +1,7 @@
 //! The one place that makes the wgpu instance, adapter and device, plus small buffer and
 //! pipeline helpers every stage uses.
 
+use super::scene::SceneGpu;
 use crate::error::{Error, Result};
 use bytemuck::Pod;
 use std::sync::{Arc, Mutex};
@@ -72,10 +73,21 @@ pub enum Slot {
 
 /// A compute pipeline with the layouts of its bind groups.
 pub struct Kernel {
-    /// The pipeline.
+    /// The pipeline (for a stage that traces the scene: for a scene of one chunk per array).
     pub pipeline: wgpu::ComputePipeline,
     /// Bind group 0's layout (the stage's own buffers).
     pub layout: wgpu::BindGroupLayout,
+    /// For a stage that traces the scene: its variant for any scene, compiled when first needed.
+    large: Option<LargeScene>,
+}
+
+/// A scene stage's variant for a scene beyond one chunk per array (`scene_chunked.wgsl`).
+struct LargeScene {
+    label: String,
+    source: String,
+    entry: String,
+    layout: wgpu::PipelineLayout,
+    pipeline: std::sync::OnceLock<wgpu::ComputePipeline>,
 }
 
 fn bind_group_layout(device: &wgpu::Device, label: &str, slots: &[Slot]) -> wgpu::BindGroupLayout {
@@ -180,8 +192,7 @@ impl GpuContext {
             log::error!("GPU device on adapter \"{lost_name}\" was lost ({reason:?}): {msg}");
             lost_sink.lock().expect("error sink").push(format!("the device was lost ({reason:?}): {msg}"));
         });
-        let scene_layout =
-            bind_group_layout(&device, "scene", &[Slot::Read, Slot::Read, Slot::Read, Slot::Read]);
+        let scene_layout = bind_group_layout(&device, "scene", &[Slot::Read; super::scene::SCENE_BINDINGS]);
         Ok(GpuContext {
             device,
             queue,
@@ -264,7 +275,83 @@ impl GpuContext {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("kernel {label} {entries:?}: {e}")));
         }
-        Ok(pipelines.into_iter().map(|pipeline| Kernel { pipeline, layout: layout.clone() }).collect())
+        Ok(pipelines
+            .into_iter()
+            .map(|pipeline| Kernel { pipeline, layout: layout.clone(), large: None })
+            .collect())
+    }
+
+    /// A stage that traces the scene: `stage` (its WGSL, after common.wgsl and bvh.wgsl), with
+    /// entry point `entry` and group-0 `slots`. Compiled for scenes of one chunk per array; the
+    /// variant for larger scenes is compiled when [`GpuContext::scene_pipeline`] first needs it.
+    pub fn scene_kernel(&self, label: &str, stage: &str, entry: &str, slots: &[Slot]) -> Result<Kernel> {
+        use super::shaders::{BVH, COMMON, SCENE_CHUNKED, SCENE_ONE};
+        let module = self.module(label, &[COMMON, BVH, SCENE_ONE, stage])?;
+        let mut kernel = self.kernel(label, &module, entry, slots, true)?;
+        let layout = self.device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(label),
+            bind_group_layouts: &[Some(&kernel.layout), Some(&self.scene_layout)],
+            immediate_size: 0,
+        });
+        kernel.large = Some(LargeScene {
+            label: format!("{label} (large scene)"),
+            source: [COMMON, BVH, SCENE_CHUNKED, stage].concat(),
+            entry: entry.to_string(),
+            layout,
+            pipeline: std::sync::OnceLock::new(),
+        });
+        Ok(kernel)
+    }
+
+    /// The pipeline of scene stage `kernel` for `scene`: the one-chunk variant, or (compiled
+    /// once) the one for any scene.
+    pub fn scene_pipeline<'k>(
+        &self,
+        kernel: &'k Kernel,
+        scene: &SceneGpu,
+    ) -> Result<&'k wgpu::ComputePipeline> {
+        let Some(large) = kernel.large.as_ref().filter(|_| scene.chunked) else {
+            return Ok(&kernel.pipeline);
+        };
+        if let Some(p) = large.pipeline.get() {
+            return Ok(p);
+        }
+        let module = self.module(&large.label, &[&large.source])?;
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let pipeline = self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(&large.label),
+            layout: Some(&large.layout),
+            module: &module,
+            entry_point: Some(&large.entry),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!("kernel {}: {e}", large.label)));
+        }
+        Ok(large.pipeline.get_or_init(|| pipeline))
+    }
+
+    /// Records one dispatch of scene stage `kernel` over `scene` (bind group 1) with its own
+    /// bind group `group`.
+    pub fn dispatch_scene(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        kernel: &Kernel,
+        group: &wgpu::BindGroup,
+        scene: &SceneGpu,
+        threads: u32,
+        wg: u32,
+    ) -> Result<()> {
+        let pipeline = self.scene_pipeline(kernel, scene)?;
+        let mut pass =
+            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: None });
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, group, &[]);
+        pass.set_bind_group(1, &scene.bind_group, &[]);
+        let (x, y) = self.grid_of(threads, wg);
+        pass.dispatch_workgroups(x, y, 1);
+        Ok(())
     }
 
     /// Compiles a WGSL module made of `parts` joined in order (common code first).

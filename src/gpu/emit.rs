@@ -29,8 +29,9 @@ use crate::scene::Scene;
 use glam::Vec3;
 
 /// The emission table of one light, as `trace_photons.wgsl` reads it: per triangle of the BVH's
-/// leaf order 4 words (alias probability as f32 bits, alias, r_min as f32 bits, 0), then one
-/// bit per texel (the light reaches its centre).
+/// leaf order 3 words (alias probability as f32 bits, alias, r_min as f32 bits), then one bit
+/// per texel (the light reaches its centre). 12 bytes a triangle: a table of 10 M triangles
+/// fits one 128 MiB binding.
 #[derive(Clone, Debug)]
 pub struct EmissionTable {
     /// The words.
@@ -151,7 +152,7 @@ impl EmissionTable {
         let mut words: Vec<u32> = alias_table(&weights)
             .iter()
             .zip(&r_min)
-            .flat_map(|(&(p, alias), r)| [p.to_bits(), alias, r.to_bits(), 0])
+            .flat_map(|(&(p, alias), r)| [p.to_bits(), alias, r.to_bits()])
             .collect();
         let mut bits = vec![0u32; lit.len().div_ceil(32)];
         for (t, _) in lit.iter().enumerate().filter(|(_, l)| **l) {

@@ -1,6 +1,7 @@
 //! The GPU side: one module per compute stage, each owning its pipeline, bind-group layout and
-//! dispatch. Shaders live in `shaders/`; `common.wgsl` (and `bvh.wgsl` for tracing stages) is
-//! prepended to each.
+//! dispatch. Shaders live in `shaders/`; `common.wgsl` (and, for the stages that trace the scene,
+//! `bvh.wgsl` with the scene's accessors: `scene_one.wgsl`, or `scene_chunked.wgsl` for a scene
+//! beyond one chunk per array) is prepended to each.
 
 pub mod context;
 pub mod emit;
@@ -36,6 +37,10 @@ pub mod shaders {
     pub const COMMON: &str = include_str!("../../shaders/common.wgsl");
     /// The scene bind group and BVH traversal.
     pub const BVH: &str = include_str!("../../shaders/bvh.wgsl");
+    /// The scene's accessors for a scene of one chunk per array.
+    pub const SCENE_ONE: &str = include_str!("../../shaders/scene_one.wgsl");
+    /// The scene's accessors for any scene.
+    pub const SCENE_CHUNKED: &str = include_str!("../../shaders/scene_chunked.wgsl");
     /// Ray batches.
     pub const TRACE_RAYS: &str = include_str!("../../shaders/trace_rays.wgsl");
     /// Photon tracing.
@@ -54,13 +59,16 @@ pub mod shaders {
     /// Every stage as (name, full source) in the order the GPU compiles it.
     pub fn all() -> Vec<(&'static str, String)> {
         vec![
-            ("trace_rays", [COMMON, BVH, TRACE_RAYS].concat()),
-            ("trace_photons", [COMMON, BVH, TRACE_PHOTONS].concat()),
+            ("trace_rays", [COMMON, BVH, SCENE_ONE, TRACE_RAYS].concat()),
+            ("trace_photons", [COMMON, BVH, SCENE_ONE, TRACE_PHOTONS].concat()),
             ("reweight", [COMMON, REWEIGHT].concat()),
             ("store", [COMMON, STORE].concat()),
             ("build_grid", [COMMON, BUILD_GRID].concat()),
             ("gather", [COMMON, GATHER].concat()),
-            ("shade_direct", [COMMON, BVH, SHADE_DIRECT].concat()),
+            ("shade_direct", [COMMON, BVH, SCENE_ONE, SHADE_DIRECT].concat()),
+            ("trace_rays_chunked", [COMMON, BVH, SCENE_CHUNKED, TRACE_RAYS].concat()),
+            ("trace_photons_chunked", [COMMON, BVH, SCENE_CHUNKED, TRACE_PHOTONS].concat()),
+            ("shade_direct_chunked", [COMMON, BVH, SCENE_CHUNKED, SHADE_DIRECT].concat()),
         ]
     }
 }

@@ -346,13 +346,11 @@ fn requeue_split(queue: &mut VecDeque<(u32, u32)>, first: u32, count: u32, parts
 impl PhotonTracer {
     /// Compiles the stage and the grid builder.
     pub fn new(gpu: &GpuContext) -> Result<PhotonTracer> {
-        let module = gpu.module("trace_photons", &[shaders::COMMON, shaders::BVH, shaders::TRACE_PHOTONS])?;
-        let kernel = gpu.kernel(
+        let kernel = gpu.scene_kernel(
             "trace_photons",
-            &module,
+            shaders::TRACE_PHOTONS,
             "main",
             &[Slot::Params, Slot::Read, Slot::ReadWrite, Slot::ReadWrite, Slot::ReadWrite, Slot::Read],
-            true,
         )?;
         let no_emission = gpu.storage("no emission table", &[0u32; 4])?;
         let module = gpu.module("reweight", &[shaders::COMMON, shaders::REWEIGHT])?;
@@ -535,7 +533,7 @@ impl PhotonTracer {
             let mut enc = gpu.encoder();
             enc.clear_buffer(counter, 0, None);
             let lanes = count.div_ceil(opts.paths_per_lane);
-            gpu.dispatch(&mut enc, &self.kernel, &[&group, &scene_gpu.bind_group], lanes, super::WORKGROUP);
+            gpu.dispatch_scene(&mut enc, &self.kernel, &group, scene_gpu, lanes, super::WORKGROUP)?;
             gpu.submit_wait(enc)?;
             let c = gpu.read::<u32>(counter, 2)?;
             map.trace_s += t0.elapsed().as_secs_f64();

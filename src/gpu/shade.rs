@@ -46,13 +46,11 @@ pub fn shade_params(scene: &Scene, frame: &Frame, light: &Emitter) -> ShadeParam
 impl DirectShader {
     /// Compiles the stage.
     pub fn new(gpu: &GpuContext) -> Result<DirectShader> {
-        let module = gpu.module("shade_direct", &[shaders::COMMON, shaders::BVH, shaders::SHADE_DIRECT])?;
-        let kernel = gpu.kernel(
+        let kernel = gpu.scene_kernel(
             "shade_direct",
-            &module,
+            shaders::SHADE_DIRECT,
             "main",
             &[Slot::Params, Slot::Read, Slot::ReadWrite, Slot::ReadWrite],
-            true,
         )?;
         Ok(DirectShader { kernel })
     }
@@ -73,7 +71,7 @@ impl DirectShader {
         let queries =
             gpu.storage_zeroed("queries", count as u64 * std::mem::size_of::<GatherQuery>() as u64)?;
         let group = gpu.bind(&self.kernel, &[&uniform, params, &direct, &queries]);
-        gpu.dispatch(enc, &self.kernel, &[&group, &scene_gpu.bind_group], count, super::WORKGROUP);
+        gpu.dispatch_scene(enc, &self.kernel, &group, scene_gpu, count, super::WORKGROUP)?;
         Ok(ShadedView { direct, queries, count })
     }
 }

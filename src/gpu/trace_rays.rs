@@ -17,9 +17,12 @@ pub struct RayTracer {
 impl RayTracer {
     /// Compiles the stage.
     pub fn new(gpu: &GpuContext) -> Result<RayTracer> {
-        let module = gpu.module("trace_rays", &[shaders::COMMON, shaders::BVH, shaders::TRACE_RAYS])?;
-        let kernel =
-            gpu.kernel("trace_rays", &module, "main", &[Slot::Params, Slot::Read, Slot::ReadWrite], true)?;
+        let kernel = gpu.scene_kernel(
+            "trace_rays",
+            shaders::TRACE_RAYS,
+            "main",
+            &[Slot::Params, Slot::Read, Slot::ReadWrite],
+        )?;
         Ok(RayTracer { kernel })
     }
 
@@ -35,13 +38,7 @@ impl RayTracer {
             let hit_buf = gpu.storage_zeroed("hits", (part.len() * std::mem::size_of::<GpuHit>()) as u64)?;
             let group = gpu.bind(&self.kernel, &[&uniform, &ray_buf, &hit_buf]);
             let mut enc = gpu.encoder();
-            gpu.dispatch(
-                &mut enc,
-                &self.kernel,
-                &[&group, &scene.bind_group],
-                part.len() as u32,
-                super::WORKGROUP,
-            );
+            gpu.dispatch_scene(&mut enc, &self.kernel, &group, scene, part.len() as u32, super::WORKGROUP)?;
             gpu.submit_wait(enc)?;
             out.extend(gpu.read::<GpuHit>(&hit_buf, part.len())?);
         }
