@@ -66,13 +66,69 @@ pub struct Args {
     /// Incoherent rays traced against the 51k-triangle mesh.
     #[arg(long, default_value_t = 1_000_000)]
     pub rays: u32,
+    /// Instead of the workload: how an estimate's time and peak memory grow with texels,
+    /// triangles, shots and pixels (a synthetic ball grown along each in turn, each point its
+    /// own process; `small` is two points per axis, `full` the benchmarks page's table).
+    #[arg(long, value_enum)]
+    pub scale: Option<ScaleSetting>,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
 }
 
+/// The sizes `--scale` runs at.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum ScaleSetting {
+    /// Two small points per axis (a minute or two).
+    Small,
+    /// 128²–2048² texels, 8 k–2 M triangles, 1–20 views of 64 shots, 192²–768² pixels.
+    Full,
+}
+
+/// `bench --scale`: the points and the fitted growth of each axis.
+fn scale(setting: ScaleSetting, choice: &AdapterChoice, json: bool) -> Result<()> {
+    use gpu_reflect::studies::scale;
+    let opts = match setting {
+        ScaleSetting::Small => scale::ScaleOptions::small(),
+        ScaleSetting::Full => scale::ScaleOptions::full(),
+    };
+    let opts = scale::ScaleOptions { adapter: choice.name.clone(), ..opts };
+    let exe = std::env::current_exe()?;
+    let work = std::env::temp_dir().join(format!("gpu-reflect-scale-{}", std::process::id()));
+    let result = scale::run(&exe, &work, &opts, |line| {
+        if !json {
+            eprintln!("{line}")
+        }
+    });
+    let _ = std::fs::remove_dir_all(&work);
+    let r = result?;
+    if json {
+        return super::print_json("gpu-reflect/bench-scale@1", &r, None, None);
+    }
+    println!("| axis | size | wall (s) | peak host (MiB) | device (MiB) |");
+    println!("| --- | --- | --- | --- | --- |");
+    for p in &r.points {
+        println!(
+            "| {} | {} | {:.1} | {:.0} | {:.0} |",
+            p.axis,
+            p.size,
+            p.wall_s,
+            p.peak_host_bytes as f64 / 1048576.0,
+            p.device_bytes as f64 / 1048576.0
+        );
+    }
+    println!();
+    for (axis, t, m) in &r.exponents {
+        println!("{axis}: time ∝ size^{t:.2}, peak host memory ∝ size^{m:.2}");
+    }
+    Ok(())
+}
+
 /// Runs it and prints its output.
 pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
+    if let Some(setting) = args.scale {
+        return scale(setting, choice, args.json);
+    }
     let gpu = GpuContext::new(choice)?;
     let json = args.json;
     let workload = if args.kernels_only {

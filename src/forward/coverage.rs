@@ -22,6 +22,10 @@ pub const SAMPLES: usize = 36;
 /// Smallest coverage divided by: below it the estimate rests on too little surface to scale up.
 pub const MIN_COVERAGE: f32 = 0.25;
 
+/// Queries whose rays are traced at a time (about 1 M rays: 48 MiB of rays and hits; all of a
+/// light's at once held 1.3 KB per query on the host, and as much again on lavapipe's device).
+const QUERIES_AT_A_TIME: usize = (1 << 20) / SAMPLES;
+
 /// Per query, the share of its gather disc covered by surface that the gather counts (facing
 /// within `COS_NORMAL` of the query's normal, within `radius` in 3-D), clamped to
 /// [`MIN_COVERAGE`, 1]; 1 for `NONE` queries.
@@ -30,6 +34,21 @@ pub fn disc_coverage(
     tracer: &RayTracer,
     scene: &Scene,
     scene_gpu: &SceneGpu,
+    queries: &[GatherQuery],
+    radius: f32,
+) -> Result<Vec<f32>> {
+    let mut out = Vec::with_capacity(queries.len());
+    for part in queries.chunks(QUERIES_AT_A_TIME) {
+        out.extend(coverage_of(gpu, tracer, (scene, scene_gpu), part, radius)?);
+    }
+    Ok(out)
+}
+
+/// [`disc_coverage`] of one batch of queries.
+fn coverage_of(
+    gpu: &GpuContext,
+    tracer: &RayTracer,
+    (scene, scene_gpu): (&Scene, &SceneGpu),
     queries: &[GatherQuery],
     radius: f32,
 ) -> Result<Vec<f32>> {

@@ -125,7 +125,8 @@ pub const SCENES: &[&str] = &[
 ];
 
 /// Radius of the real-capture look-alike's ball (m).
-const BALL_RADIUS: f32 = 0.05;
+/// Radius of the ball look-alikes, metres (the real ball's).
+pub const BALL_RADIUS: f32 = 0.05;
 
 /// An open, camera-facing hemisphere of radius `r` (+z side), as a scan of a ball's front half
 /// gives: a centre vertex and `rings × segments` more (4 097 vertices, 8 128 triangles at 64 ×

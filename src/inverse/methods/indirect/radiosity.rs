@@ -20,6 +20,9 @@ use glam::Vec3;
 use rayon::prelude::*;
 use std::f32::consts::PI;
 
+/// Hemisphere rays traced at a time when links are built (48 MiB of rays and hits on the host).
+pub const LINK_RAYS: usize = 1 << 20;
+
 /// Per texel, the texels its `k` cosine-weighted hemisphere rays hit (`NONE`: nothing or a back).
 pub struct Links {
     /// Rays per texel.
@@ -42,7 +45,9 @@ fn hemisphere_dir(n: Vec3, j: usize, k: usize, seed: u32) -> Vec3 {
 }
 
 impl Links {
-    /// Traces `k` rays per covered texel.
+    /// Traces `k` rays per covered texel, [`LINK_RAYS`] at a time (all at once held about 3 KB
+    /// per texel of rays and hits at 64 rays: 12 GB at 2048² texels; the links keep 4 bytes a
+    /// ray).
     pub fn build(
         gpu: &GpuContext,
         tracer: &RayTracer,
@@ -52,27 +57,28 @@ impl Links {
     ) -> Result<Links> {
         let off = scene.visibility_offset();
         let n = scene.atlas.texels.len();
-        let rays: Vec<GpuRay> = (0..n * k)
-            .into_par_iter()
-            .map(|i| {
-                let (t, j) = (i / k, i % k);
-                match scene.atlas.texels[t] {
-                    Some(x) => GpuRay {
-                        origin: (x.pos + x.normal * off).into(),
-                        tmax: f32::MAX,
-                        dir: hemisphere_dir(x.normal, j, k, t as u32).into(),
-                        _pad: 0,
-                    },
-                    None => GpuRay { tmax: 0.0, dir: [0.0, 0.0, 1.0], ..Default::default() },
-                }
-            })
-            .collect();
-        let hits = tracer.trace(gpu, scene_gpu, &rays)?;
         let (w, h) = (scene.tex_w(), scene.tex_h());
-        let hits = hits
-            .par_iter()
-            .zip(&rays)
-            .map(|(hit, r)| {
+        let mut hits = Vec::with_capacity(n * k);
+        let per = (LINK_RAYS / k.max(1)).max(1);
+        for first in (0..n).step_by(per) {
+            let texels = first..(first + per).min(n);
+            let rays: Vec<GpuRay> = (texels.start * k..texels.end * k)
+                .into_par_iter()
+                .map(|i| {
+                    let (t, j) = (i / k, i % k);
+                    match scene.atlas.texels[t] {
+                        Some(x) => GpuRay {
+                            origin: (x.pos + x.normal * off).into(),
+                            tmax: f32::MAX,
+                            dir: hemisphere_dir(x.normal, j, k, t as u32).into(),
+                            _pad: 0,
+                        },
+                        None => GpuRay { tmax: 0.0, dir: [0.0, 0.0, 1.0], ..Default::default() },
+                    }
+                })
+                .collect();
+            let traced = tracer.trace(gpu, scene_gpu, &rays)?;
+            hits.par_extend(traced.par_iter().zip(&rays).map(|(hit, r)| {
                 if hit.tri == NONE || r.tmax == 0.0 {
                     return NONE;
                 }
@@ -81,8 +87,8 @@ impl Links {
                     return NONE; // the back of a triangle absorbs
                 }
                 texel_of(tri.uv_at(hit.u, hit.v), w, h)
-            })
-            .collect();
+            }));
+        }
         Ok(Links { k, hits })
     }
 
