@@ -456,14 +456,16 @@ impl CacheRun<'_> {
             let t = Instant::now();
             if q.coverage.is_none() {
                 let r = radius.expect("a map was traced");
-                q.coverage = Some(disc_coverage(gpu, rays, self.scene, scene_gpu, &q.queries, r)?);
+                // The queries live in their device buffers; their points again, for the rays.
+                let queries: Vec<GatherQuery> = q.texels.iter().map(|&t| query_at(self.scene, t)).collect();
+                q.coverage = Some(disc_coverage(gpu, rays, self.scene, scene_gpu, &queries, r)?);
             }
             st.coverage_s += t.elapsed().as_secs_f64();
             let coverage = q.coverage.as_ref().expect("coverage measured");
-            for (((&oi, r), f), query) in q.obs.iter().zip(&results).zip(coverage).zip(&q.queries) {
+            for (((&oi, r), f), &texel) in q.obs.iter().zip(&results).zip(coverage).zip(&q.texels) {
                 let e = Vec3::new(r.irradiance[0], r.irradiance[1], r.irradiance[2]) / *f;
                 let s = Vec3::new(r.specular[0], r.specular[1], r.specular[2]) / *f;
-                each(Gathered { obs: oi, texel: query.texel as usize, e, s });
+                each(Gathered { obs: oi, texel: texel as usize, e, s });
             }
         }
         Ok(())
@@ -491,7 +493,8 @@ struct LightQueries {
     owed: f64,
     /// Observation indices, in query order.
     obs: Vec<usize>,
-    queries: Vec<GatherQuery>,
+    /// Each query's texel (the queries themselves are on the device: 48 bytes an observation).
+    texels: Vec<u32>,
     buffers: Vec<(wgpu::Buffer, u32)>,
     /// Disc coverage per query (the radius is fixed by the first trace).
     coverage: Option<Vec<f32>>,
@@ -556,7 +559,7 @@ impl LightQueries {
             emission,
             owed: 0.0,
             obs: idx,
-            queries,
+            texels: queries.iter().map(|q| q.texel).collect(),
             buffers,
             coverage: None,
             kept: Kept::Nothing,
@@ -715,6 +718,12 @@ fn keep_map(
 }
 
 const QUERIES_PER_BUFFER: usize = 1 << 20;
+
+/// The point of texel `t` as a gather query (its position and normal: what disc coverage reads).
+fn query_at(scene: &Scene, t: u32) -> GatherQuery {
+    let x = scene.atlas.texels[t as usize].expect("a query's texel is covered");
+    GatherQuery { pos: x.pos.into(), texel: t, normal: x.normal.into(), ..Default::default() }
+}
 
 /// Records the gathers of light `q`'s prepared dispatches into `enc`.
 fn record_gathers(
