@@ -8,7 +8,8 @@
 # `prepare` builds the release binary, strips it into .device/, downloads the Vulkan loader
 # packages (libvulkan1 and the GL/EGL libraries the device notes name) into .device/*.deb, and
 # with --lavapipe packs this machine's lavapipe driver and the libraries it needs beyond glibc
-# into .device/lavapipe.tar.xz (about 45 MB: carry it only where the transfer allows).
+# into .device/lavapipe.tar.xz (41 MB; with the 13 MB stripped binary and the tree it fits a
+# 64 MiB transfer). Checked here: the packed driver, unpacked elsewhere, opens llvmpipe.
 #
 # `run` unpacks the .debs, prints the adapter (`info`), then on the GPU and on lavapipe (when
 # packed) `bench --kernels-only` (rays/s and photon paths/s, each beside the CPU reference on the
@@ -22,7 +23,7 @@ prepare() {
     cargo build --release --locked || exit 1
     mkdir -p "$DEV"
     cp target/release/gpu-reflect "$DEV/" && strip "$DEV/gpu-reflect"
-    grep -qx '/.device/' .git/info/exclude 2>/dev/null || echo '/.device/' >> .git/info/exclude
+    mkdir -p .git/info && { grep -qx '/.device/' .git/info/exclude 2>/dev/null || echo '/.device/' >> .git/info/exclude; }
     local o='-oAPT::Architecture=amd64 -oAPT::Architectures=amd64 -oDir::State::Lists=/tmp/amd64'
     mkdir -p /tmp/amd64/partial
     # shellcheck disable=SC2086
@@ -59,10 +60,12 @@ suite() {
     local label=$1
     shift
     local bin=("$DEV/gpu-reflect" "$@")
+    # Limits that keep both suites inside 4 minutes on a 16-core machine (on a 2-core one the
+    # paper-scale bench runs out: its line says so).
     step 20 "$label: info" "${bin[@]}" info
-    step 60 "$label: bench --kernels-only" "${bin[@]}" bench --kernels-only
-    step 120 "$label: bench (the paper's workload, optimised)" "${bin[@]}" bench --spp 64
-    step 90 "$label: demo --quick" "${bin[@]}" -q demo --quick --out "/tmp/device-demo-$label"
+    step 40 "$label: bench --kernels-only" "${bin[@]}" bench --kernels-only
+    step 75 "$label: bench (the paper's workload, optimised)" "${bin[@]}" bench --spp 64
+    step 60 "$label: demo --quick" "${bin[@]}" -q demo --quick --out "/tmp/device-demo-$label"
 }
 
 run() {
