@@ -87,6 +87,7 @@ fn run() -> Result<()> {
     init_logging(level);
     gpu_reflect::util::progress::set_quiet(cli.quiet);
     gpu_reflect::util::cancel::install_handler();
+    gpu_reflect::util::memory::set_cap(cli.max_host_mib.map(|m| m << 20));
     let choice =
         AdapterChoice { name: cli.adapter.clone(), max_device_bytes: cli.max_device_mib.map(|m| m << 20) };
     match cli.command {

@@ -167,3 +167,38 @@ fn help_shows_what_is_required_and_one_example_per_line() {
     assert!(help.lines().all(|l| l.matches("Example").count() <= 1), "{help}");
     assert_eq!(help.matches("Example").count(), 2, "{help}");
 }
+
+/// `--max-host-mib` below what a run holds stops it between its stages with the figures and the
+/// flag named (exit 1), and leaves no result folder looking complete.
+#[test]
+fn a_run_over_the_host_memory_cap_stops_with_the_figures() {
+    let dir = std::env::temp_dir().join(format!("gpu-reflect-host-cap-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let capture = dir.join("capture");
+    gpu_reflect::truth::synth::write_capture(
+        "fold-glossy",
+        &capture,
+        &gpu_reflect::truth::synth::SynthOptions {
+            size: 16,
+            image: 24,
+            spp: 4,
+            lights: Some(vec![0, 7, 60]),
+            ..Default::default()
+        },
+        |_, _| {},
+    )
+    .unwrap();
+    let out = dir.join("estimate");
+    let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+        .args(["--max-host-mib", "1", "estimate"])
+        .arg(&capture)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("--max-host-mib 1") && err.contains("MiB in use at"), "{err}");
+    assert!(!out.join("report.json").exists(), "a stopped run left a report");
+    let _ = std::fs::remove_dir_all(&dir);
+}

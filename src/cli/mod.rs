@@ -36,6 +36,10 @@ pub struct Cli {
     /// the figures.
     #[arg(long, global = true, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_device_mib: Option<u64>,
+    /// Most host memory to hold, in MiB: a run whose resident memory outgrows it stops between
+    /// its stages with the figures (and the changes that need less) instead of being killed.
+    #[arg(long, global = true, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_host_mib: Option<u64>,
     /// Print only results and errors: no progress, no warnings.
     #[arg(short, long, global = true)]
     pub quiet: bool,

@@ -243,9 +243,12 @@ pub fn run(
     let mut timings = BTreeMap::new();
     let mut clock = Instant::now();
     let mut lap = |name: &str, timings: &mut BTreeMap<String, f64>| -> Result<()> {
-        timings.insert(name.to_string(), clock.elapsed().as_secs_f64());
+        let seconds = clock.elapsed().as_secs_f64();
+        log::info!("{name}: {seconds:.1} s, {}", crate::util::memory::describe());
+        timings.insert(name.to_string(), seconds);
         clock = Instant::now();
-        crate::util::cancel::check()
+        crate::util::cancel::check()?;
+        crate::util::memory::check(name)
     };
     let json = capture.root.join("capture.json");
     let Lights { candidates, traced, held } = split_lights(capture, scene, opts, &mut progress)?;

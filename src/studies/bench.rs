@@ -513,14 +513,6 @@ impl std::fmt::Display for WorkloadReport {
     }
 }
 
-/// Peak resident set of this process, from `/proc/self/status` (Linux).
-pub fn host_peak_bytes() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
-}
-
 /// A scratch folder removed when dropped.
 struct Scratch(PathBuf);
 
@@ -658,6 +650,6 @@ pub fn workload(
         observations,
         setup_s,
         runs,
-        host_peak_bytes: host_peak_bytes(),
+        host_peak_bytes: crate::util::memory::peak_bytes(),
     })
 }

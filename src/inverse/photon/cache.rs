@@ -156,6 +156,7 @@ impl<'a> PhotonCache<'a> {
         run.reweight_kept(&mut self.per_light, st)?;
         for (li, q) in self.per_light.iter_mut().enumerate() {
             crate::util::cancel::check()?;
+            crate::util::memory::check("Method III")?;
             let seed = run.opts.photons.seed.wrapping_add((it * run.lights.len() + li) as u32 * 7919);
             run.refresh(q, Pass { it, seed }, &mut self.state, st)?;
         }
