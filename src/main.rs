@@ -8,6 +8,7 @@ use gpu_reflect::gpu::AdapterChoice;
 
 fn main() -> std::process::ExitCode {
     quiet_broken_pipe();
+    large_allocations_returned();
     // Before any thread starts: the environment is changed only here and in tests.
     gpu_reflect::gpu::context::headless_device_select();
     match run() {
@@ -30,6 +31,18 @@ fn quiet_broken_pipe() {
     // SAFETY: before any thread starts; SIG_DFL is a valid disposition for SIGPIPE.
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+/// Allocations of 1 MiB and more are mapped on their own and given back to the system when
+/// freed. glibc's default threshold grows with every large block freed (up to 32 MiB), after
+/// which blocks of that size come from the heap and stay resident when freed: a stage's
+/// temporaries (per-shot samples, ray batches) then still counted in the next stage's peak.
+fn large_allocations_returned() {
+    #[cfg(all(unix, target_env = "gnu"))]
+    // SAFETY: before any thread starts; M_MMAP_THRESHOLD takes a byte count.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
     }
 }
 

@@ -160,8 +160,13 @@ fn plan_and_estimate_through_the_cli() {
         "roughness.exr",
         "status.png",
         "diffuse.png",
-        "residuals.png",
-        "measurability.png",
+        "specular.png",
+        "roughness.png",
+        "maps.exr",
+        "figures/diffuse.png",
+        "figures/status.png",
+        "figures/residuals.png",
+        "figures/measurability.png",
         "report.json",
         "methods/local/diffuse.exr",
         "methods/radiosity/diffuse.exr",
@@ -182,8 +187,9 @@ fn plan_and_estimate_through_the_cli() {
     assert_eq!(kept, least + 1, "{residuals:?}");
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(said.contains(&format!("iteration {kept} of 2")), "{said}");
-    // Every PNG says what its values are: the data maps and the status map linear (gAMA 1.0),
-    // the figures sRGB; so that Blender or Substance do not read diffuse16.png as sRGB.
+    // Every PNG says what its values are: the data textures and the status map linear (gAMA
+    // 1.0), the base colour, figures and previews sRGB; so that Blender or Substance read each
+    // as meant.
     use gpu_reflect::capture::image_io::{png_colour, PngColour};
     let mut pngs = 0;
     for entry in walk(&out) {
@@ -192,14 +198,50 @@ fn plan_and_estimate_through_the_cli() {
             continue;
         }
         pngs += 1;
-        let want = if name.ends_with("16.png") || name == "status.png" {
-            PngColour::Linear
-        } else {
-            PngColour::Srgb
-        };
+        let in_figures = entry.parent().is_some_and(|p| p.ends_with("figures"));
+        let data = ["specular.png", "roughness.png", "status.png"].contains(&name.as_str());
+        let want = if data && !in_figures { PngColour::Linear } else { PngColour::Srgb };
         assert_eq!(png_colour(&std::fs::read(&entry).unwrap()), Some(want), "{}", entry.display());
     }
     assert!(pngs >= 8, "{pngs} PNGs");
+    // The textures hold the maps: ρd sRGB-encoded, ρs and α linear, 16 bits each.
+    let maps = gpu_reflect::model::maps::ParamMaps::load(&out, 16, 16).unwrap();
+    let base = image::open(out.join("diffuse.png")).unwrap().to_rgb16();
+    let spec = image::open(out.join("specular.png")).unwrap().to_luma16();
+    let rough = image::open(out.join("roughness.png")).unwrap().to_luma16();
+    for (i, t) in maps.texels.iter().enumerate() {
+        let (x, y) = (i as u32 % 16, i as u32 / 16);
+        let srgb = gpu_reflect::capture::image_io::linear_to_srgb(t.rho_d[0].clamp(0.0, 1.0));
+        assert!((base.get_pixel(x, y)[0] as f32 / 65535.0 - srgb).abs() < 1e-4, "texel {i}: base colour");
+        assert!((spec.get_pixel(x, y)[0] as f32 / 65535.0 - t.rho_s.clamp(0.0, 1.0)).abs() < 1e-4);
+        assert!((rough.get_pixel(x, y)[0] as f32 / 65535.0 - t.alpha.clamp(0.0, 1.0)).abs() < 1e-4);
+    }
+    // maps.exr: every map as a named layer, and what they are in its header.
+    let layered = exr::prelude::read_all_flat_layers_from_file(out.join("maps.exr")).unwrap();
+    let layer = &layered.layer_data[0];
+    let names: Vec<String> = layer.channel_data.list.iter().map(|c| c.name.to_string()).collect();
+    for want in ["rho_d.R", "rho_d.G", "rho_d.B", "rho_s", "alpha", "status"] {
+        assert!(names.iter().any(|n| n == want), "maps.exr channels {names:?}");
+    }
+    let channel = |name: &str| -> Vec<f32> {
+        let c = layer.channel_data.list.iter().find(|c| c.name.to_string() == name).unwrap();
+        c.sample_data.values_as_f32().collect()
+    };
+    let alpha: Vec<f32> = maps.texels.iter().map(|t| t.alpha).collect();
+    assert_eq!(channel("alpha"), alpha, "maps.exr alpha = roughness.exr");
+    let status_values: Vec<f32> = status_of(&out).iter().map(|&v| v as f32).collect();
+    assert_eq!(channel("status"), status_values);
+    let header = |name: &str| -> String {
+        let name = exr::prelude::Text::from(name);
+        match layered.attributes.other.get(&name).or(layer.attributes.other.get(&name)) {
+            Some(exr::prelude::AttributeValue::Text(t)) => t.to_string(),
+            other => panic!("maps.exr attribute {name}: {other:?}"),
+        }
+    };
+    assert!(header("model").contains("Ward"), "{}", header("model"));
+    assert!(header("units").contains("alpha"));
+    let software = layer.attributes.software_name.as_ref().map(|t| t.to_string()).unwrap_or_default();
+    assert!(software.starts_with("gpu-reflect "), "{software}");
     // The page lists the materials report.json lists.
     let materials = r["materials"].as_array().unwrap().len();
     let page = std::fs::read_to_string(out.join("report.html")).unwrap();
@@ -208,8 +250,6 @@ fn plan_and_estimate_through_the_cli() {
     let status = image::open(out.join("status.png")).unwrap().to_luma8();
     assert_eq!(status.dimensions(), (16, 16));
     assert!(status.as_raw().iter().all(|v| [0u8, 64, 128, 255].contains(v)));
-    // The maps read back through the capture-format reader.
-    gpu_reflect::model::maps::ParamMaps::load(&out, 16, 16).unwrap();
     // A light without a shot is refused by name.
     let o = run(&["estimate", cap_dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--lights", "999"]);
     assert!(!o.status.success());
@@ -266,4 +306,9 @@ fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
         }
     }
     out
+}
+
+/// The values of an estimate's `status.png`.
+fn status_of(out: &std::path::Path) -> Vec<u8> {
+    image::open(out.join("status.png")).unwrap().to_luma8().into_raw()
 }

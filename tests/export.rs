@@ -219,3 +219,79 @@ fn the_mitsuba_export_is_a_complete_scene() {
     assert!(!d.join("bad").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn the_pbr_texture_set_holds_each_map_in_its_slots_convention() {
+    let d = std::env::temp_dir().join(format!("gpu-reflect-export-pbr-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let opts = SynthOptions { size: 32, plan_only: true, ..Default::default() };
+    synth::write_capture("pig", &d.join("cap"), &opts, |_, _| {}).unwrap();
+    let truth = ParamMaps::load(&d.join("cap/truth"), 32, 32).unwrap();
+    let out = d.join("pbr");
+    let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+        .arg("export")
+        .arg(d.join("cap"))
+        .arg("--estimate")
+        .arg(d.join("cap/truth"))
+        .arg("--pbr")
+        .arg(&out)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(report["format"], "gpu-reflect/export@1");
+    use gpu_reflect::capture::image_io::{png_colour, PngColour};
+    let readme = std::fs::read_to_string(out.join("README.md")).unwrap();
+    for (file, colour) in [
+        ("basecolor.png", Some(PngColour::Srgb)),
+        ("roughness.png", Some(PngColour::Linear)),
+        ("specular_f0.png", Some(PngColour::Linear)),
+        ("specular_level.png", Some(PngColour::Linear)),
+        ("metallic.png", Some(PngColour::Linear)),
+        ("roughness_fit_error.exr", None),
+    ] {
+        assert!(readme.contains(&format!("`{file}`")), "the README does not say what {file} is");
+        let bytes = std::fs::read(out.join(file)).unwrap();
+        if let Some(c) = colour {
+            assert_eq!(png_colour(&bytes), Some(c), "{file}");
+        }
+    }
+    let base = image::open(out.join("basecolor.png")).unwrap().to_rgb16();
+    let rough = image::open(out.join("roughness.png")).unwrap().to_luma16();
+    let f0 = image::open(out.join("specular_f0.png")).unwrap().to_luma16();
+    let level = image::open(out.join("specular_level.png")).unwrap().to_luma16();
+    let error = gpu_reflect::capture::image_io::read_grey(&out.join("roughness_fit_error.exr")).unwrap();
+    let scene = gpu_reflect::scene::load_scene(&Capture::load(d.join("cap")).unwrap()).unwrap();
+    let mut checked = 0;
+    for (i, t) in truth.texels.iter().enumerate() {
+        if scene.atlas.texels[i].is_none() {
+            continue;
+        }
+        let (x, y) = (i as u32 % 32, i as u32 / 32);
+        let v = |p: u16| p as f32 / 65535.0;
+        assert!(
+            (v(base.get_pixel(x, y)[1]) - linear_to_srgb(t.rho_d[1])).abs() < 1e-4,
+            "texel {i}: base colour"
+        );
+        // The perceptual roughness of the GGX lobe fitted to this texel's Ward lobe.
+        let g = ggx_alpha_for_ward(t.alpha);
+        assert!(
+            (v(rough.get_pixel(x, y)[0]) - g.sqrt()).abs() < 0.01,
+            "texel {i}: α {} → √α_GGX {}",
+            t.alpha,
+            g.sqrt()
+        );
+        let e = lobe_fit_error(t.alpha, g) as f32;
+        assert!(
+            (error.values[i] - e).abs() < 0.01 + 0.05 * e,
+            "texel {i}: fit error {} vs {e}",
+            error.values[i]
+        );
+        assert!((v(f0.get_pixel(x, y)[0]) - t.rho_s).abs() < 1e-4, "texel {i}: F0 = ρs");
+        let want = (t.rho_s / gpu_reflect::export::pbr::F0_PER_LEVEL).min(1.0);
+        assert!((v(level.get_pixel(x, y)[0]) - want).abs() < 1e-4, "texel {i}: specular level");
+        checked += 1;
+    }
+    assert!(checked > 100, "{checked} texels checked");
+}

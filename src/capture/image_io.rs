@@ -312,6 +312,44 @@ fn write_exr_channels(path: &Path, width: u32, height: u32, channels: Vec<(&str,
     })
 }
 
+/// Writes a float32 EXR of named `channels` (a layer's channels as `layer.channel`), with
+/// `comments`, `software` and the text `attributes` in its header.
+pub fn write_exr_layers(
+    path: &Path,
+    (width, height): (u32, u32),
+    channels: Vec<(&str, Vec<f32>)>,
+    (comments, software): (&str, &str),
+    attributes: &[(&str, &str)],
+) -> Result<()> {
+    use exr::prelude::*;
+    let list: smallvec::SmallVec<[AnyChannel<FlatSamples>; 4]> =
+        channels.into_iter().map(|(name, v)| AnyChannel::new(name, FlatSamples::F32(v))).collect();
+    let mut layer_attributes = LayerAttributes::named("maps");
+    // EXR text is Latin-1; anything else (a path's letters) is written as '?'.
+    let text = |v: &str| {
+        let ascii: String = v.chars().map(|c| if c.is_ascii() { c } else { '?' }).collect();
+        Text::new_or_none(ascii).unwrap_or_default()
+    };
+    layer_attributes.comments = Some(text(comments));
+    layer_attributes.software_name = Some(text(software));
+    let layer = Layer::new(
+        (width as usize, height as usize),
+        layer_attributes,
+        Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS },
+        AnyChannels::sort(list),
+    );
+    let mut image = Image::from_layer(layer);
+    for (name, value) in attributes {
+        image.attributes.other.insert(text(name), AttributeValue::Text(text(value)));
+    }
+    crate::util::fsutil::write_atomic_with(path, |tmp| {
+        image
+            .write()
+            .to_file(tmp)
+            .map_err(|e| crate::error::Error::invalid(path, format!("could not write EXR: {e}")))
+    })
+}
+
 /// Writes a float32 RGB EXR.
 pub fn write_rgb_exr(path: &Path, img: &RgbImage) -> Result<()> {
     let ch = |k: usize| img.pixels.iter().map(|p| p[k]).collect::<Vec<f32>>();

@@ -15,7 +15,7 @@ use std::path::PathBuf;
 pub struct Args {
     /// Capture folder.
     pub capture: PathBuf,
-    /// Output folder (maps, status.png, previews, residuals.png, report.json). An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
+    /// Output folder (maps, status.png, textures, maps.exr, figures/, report.json). An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
     #[arg(long)]
     pub out: PathBuf,
     /// local (Method I), radiosity (Method II) or photon (Method III).

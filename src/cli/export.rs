@@ -1,5 +1,6 @@
 //! `gpu-reflect export`: Export the mesh and an estimate's maps as a glTF 2.0 binary with a PBR
-//! material (baseColor = ρd, roughness fitted from α, KHR_materials_specular from ρs).
+//! material (baseColor = ρd, roughness fitted from α, KHR_materials_specular from ρs), a Mitsuba 3
+//! scene, or a PBR texture set.
 
 use super::CaptureArg;
 use anyhow::Result;
@@ -9,7 +10,7 @@ use std::path::PathBuf;
 
 /// Its flags.
 #[derive(clap::Args)]
-#[group(id = "output", required = true, multiple = true, args = ["gltf", "mitsuba"])]
+#[group(id = "output", required = true, multiple = true, args = ["gltf", "mitsuba", "pbr"])]
 pub struct Args {
     #[command(flatten)]
     pub capture: CaptureArg,
@@ -22,6 +23,9 @@ pub struct Args {
     /// Output folder for a Mitsuba 3 scene: scene.xml (mesh, maps as bitmaps, cameras as perspective sensors, lights as point or directional emitters), the Ward BSDF as a Python plugin (ward.py) and its loader (render.py). An existing folder is replaced whole only once the new one is complete.
     #[arg(long)]
     pub mitsuba: Option<PathBuf>,
+    /// Output folder for a PBR texture set (glTF, Blender's Principled BSDF, Substance): basecolor.png (sRGB), roughness.png (perceptual GGX roughness fitted to the Ward lobe) with roughness_fit_error.exr, specular_f0.png, specular_level.png, metallic.png and a README.md of what each is. An existing folder is replaced whole only once the new one is complete.
+    #[arg(long)]
+    pub pbr: Option<PathBuf>,
     /// Print what was written as JSON.
     #[arg(long)]
     pub json: bool,
@@ -29,13 +33,14 @@ pub struct Args {
 
 /// Runs it and prints its output.
 pub fn run(args: Args) -> Result<()> {
-    let Args { capture, estimate, gltf, mitsuba, json } = args;
+    let Args { capture, estimate, gltf, mitsuba, pbr, json } = args;
     let cap = Capture::load(capture.capture)?;
     // Every output place is checked (and the Mitsuba folder claimed) before any work.
     if let Some(gltf) = &gltf {
         gpu_reflect::util::fsutil::check_writable(gltf)?;
     }
     let mitsuba = mitsuba.map(|dir| ResultDir::begin(&dir).map(|r| (dir, r))).transpose()?;
+    let pbr = pbr.map(|dir| ResultDir::begin(&dir).map(|r| (dir, r))).transpose()?;
     let mut reports = serde_json::Map::new();
     if let Some(gltf) = &gltf {
         let report = gpu_reflect::export::export(&cap, &estimate, gltf)?;
@@ -65,6 +70,22 @@ pub fn run(args: Args) -> Result<()> {
             );
         }
         reports.insert("mitsuba".into(), serde_json::to_value(report)?);
+    }
+    if let Some((dir, result)) = pbr {
+        let report = gpu_reflect::export::pbr::write(&cap, &estimate, result.path())?;
+        result.commit()?;
+        if !json {
+            println!(
+                "wrote {} (PBR textures {}×{}; the GGX roughness fit's lobe error: mean {:.1}%, at most {:.1}%; what each file is: {})",
+                dir.display(),
+                report.texture[0],
+                report.texture[1],
+                100.0 * report.roughness_fit_error[0],
+                100.0 * report.roughness_fit_error[1],
+                dir.join("README.md").display()
+            );
+        }
+        reports.insert("pbr".into(), serde_json::to_value(report)?);
     }
     if json {
         super::print_json("gpu-reflect/export@1", &reports, None, None)?;

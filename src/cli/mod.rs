@@ -182,11 +182,14 @@ pub enum Command {
     /// Example: gpu-reflect compare fold --estimate fold-est --json
     Compare(compare::Args),
     /// Export the mesh and an estimate's maps as a glTF 2.0 binary with a PBR material
-    /// (baseColor = ρd, roughness fitted from α, KHR_materials_specular from ρs).
+    /// (baseColor = ρd, roughness fitted from α, KHR_materials_specular from ρs), a Mitsuba 3
+    /// scene, or a PBR texture set.
     ///
     /// Example: gpu-reflect export fold --estimate fold-est --gltf fold.glb
     ///
     /// Example (Mitsuba 3): gpu-reflect export fold --estimate fold-est --mitsuba fold-mitsuba
+    ///
+    /// Example (textures for Blender, Substance): gpu-reflect export fold --estimate fold-est --pbr fold-pbr
     Export(export::Args),
     /// Time the paper-scale workload (Method III on a concave, non-uniform scene: 256² texels, 10
     /// planned lights, 2 M photon paths per light and pass, 50 iterations) with a breakdown per

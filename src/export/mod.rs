@@ -24,6 +24,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 pub mod mitsuba;
+pub mod pbr;
 
 /// Beckmann normal distribution (the Ward lobe's shape) with width `a` at θh (per steradian).
 fn beckmann(a: f64, cos: f64) -> f64 {
@@ -80,26 +81,39 @@ pub fn lobe_fit_error(alpha: f32, ggx_alpha: f32) -> f64 {
 }
 
 /// Roughness values where the fit is tabulated (log-spaced), and the table.
-struct RoughnessTable {
+pub(crate) struct RoughnessTable {
     alphas: Vec<f32>,
     ggx: Vec<f32>,
+    error: Vec<f64>,
 }
 
 impl RoughnessTable {
-    fn new() -> RoughnessTable {
+    pub(crate) fn new() -> RoughnessTable {
         let alphas: Vec<f32> = (0..48).map(|i| 0.01 * 100f32.powf(i as f32 / 47.0)).collect();
-        let ggx = alphas.iter().map(|&a| ggx_alpha_for_ward(a)).collect();
-        RoughnessTable { alphas, ggx }
+        let ggx: Vec<f32> = alphas.iter().map(|&a| ggx_alpha_for_ward(a)).collect();
+        let error = alphas.iter().zip(&ggx).map(|(&a, &g)| lobe_fit_error(a, g)).collect();
+        RoughnessTable { alphas, ggx, error }
     }
 
-    /// glTF roughness (√α_GGX) for a Ward α, interpolated in the table.
-    fn roughness(&self, alpha: f32) -> f32 {
+    /// The table's interval around a Ward α and the share of the way across it.
+    fn at(&self, alpha: f32) -> (usize, f32) {
         let a = alpha.clamp(self.alphas[0], *self.alphas.last().expect("table"));
         let i = self.alphas.partition_point(|&x| x < a).clamp(1, self.alphas.len() - 1);
         let (a0, a1) = (self.alphas[i - 1], self.alphas[i]);
-        let t = ((a - a0) / (a1 - a0)).clamp(0.0, 1.0);
+        (i, ((a - a0) / (a1 - a0)).clamp(0.0, 1.0))
+    }
+
+    /// glTF roughness (√α_GGX) for a Ward α, interpolated in the table.
+    pub(crate) fn roughness(&self, alpha: f32) -> f32 {
+        let (i, t) = self.at(alpha);
         let g = self.ggx[i - 1] + (self.ggx[i] - self.ggx[i - 1]) * t;
         g.clamp(0.0, 1.0).sqrt()
+    }
+
+    /// The fit's relative lobe error at a Ward α ([`lobe_fit_error`]), interpolated.
+    pub(crate) fn fit_error(&self, alpha: f32) -> f64 {
+        let (i, t) = self.at(alpha);
+        self.error[i - 1] + (self.error[i] - self.error[i - 1]) * t as f64
     }
 }
 
@@ -117,7 +131,7 @@ pub struct ExportReport {
 }
 
 /// Copies covered texels' values into uncovered neighbours, `rounds` times (8-neighbourhood).
-fn dilate<T: Copy>(values: &mut [T], known: &mut [bool], w: usize, h: usize, rounds: usize) {
+pub(crate) fn dilate<T: Copy>(values: &mut [T], known: &mut [bool], w: usize, h: usize, rounds: usize) {
     for _ in 0..rounds {
         let snapshot = known.to_vec();
         let src = values.to_vec();

@@ -298,11 +298,18 @@ pub fn run(
         }
         if !p.for_materials.lights.is_empty() {
             lights.extend(&p.for_materials.lights);
+            // The first observations let go before the second are made: both held at once
+            // would double the largest thing the estimate holds.
+            drop(obs);
             obs = Observations::build(scene, capture, &geo, &lights)?;
             progress(&format!("{} observations; Method I again, with the added lights", obs.obs.len()));
             local = methods::local(scene, &obs, &opts.fit)?;
         }
         lap("plan_materials", &mut timings)?;
+    }
+    if let Some(p) = plan.as_mut() {
+        // Per candidate light, 2 bytes a texel: the planning is done with them.
+        p.candidate_counts = Vec::new();
     }
     let (mut evals, residual_local, local) = (local.evals, local.residual, local.estimate);
     let mut radiosity = None;
@@ -526,21 +533,24 @@ fn clear_uncovered(e: &mut Estimate) {
     }
 }
 
-/// Writes the maps, `status.png`, the maps' figures and the status figure of `e` into `out` (no
-/// report).
+/// Writes the maps of `e` into `out` (no report): the contract's EXRs and `status.png`, the
+/// same as textures (`diffuse.png`, `specular.png`, `roughness.png`) and as one layered
+/// `maps.exr`, and the figures in `figures/`.
 pub fn write_maps(out: &Path, e: &Estimate) -> Result<()> {
     let covered: Vec<bool> = e.status.iter().map(|s| *s != Status::Uncovered).collect();
     e.maps.save(out, &covered)?;
-    e.maps.save_png16(out)?;
+    e.maps.save_textures(out)?;
     let (w, h) = (e.maps.width, e.maps.height);
     let bytes = e.status_bytes();
+    let software = format!("gpu-reflect {} ({})", env!("CARGO_PKG_VERSION"), crate::util::provenance::COMMIT);
+    e.maps.save_layers(&out.join("maps.exr"), Some(&bytes), &software)?;
     let status = image::GrayImage::from_raw(w, h, bytes.clone()).expect("status has one byte per texel");
     image_io::write_png(
         &out.join("status.png"),
         image::DynamicImage::ImageLuma8(status),
         image_io::PngColour::Linear,
     )?;
-    let path = out.join("status_map.png");
+    let path = out.join("figures/status.png");
     let img =
         plot::category_figure("What each texel's parameters rest on", (w, h), &bytes, &status_categories())
             .map_err(|err| Error::invalid(&path, err.to_string()))?;
@@ -617,11 +627,11 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
         write_maps(&out.join("methods/radiosity"), r)?;
     }
     if !outcome.report.residuals.is_empty() {
-        residual_plot(&outcome.report).save(&out.join("residuals.png"), 720, 420)?;
+        residual_plot(&outcome.report).save(&out.join("figures/residuals.png"), 720, 420)?;
     }
     if let Some(p) = &outcome.report.plan {
         let (w, h) = (outcome.local.maps.width, outcome.local.maps.height);
-        let path = out.join("measurability.png");
+        let path = out.join("figures/measurability.png");
         let img = plot::category_figure(
             "Measurability under the chosen lights (Fig. 4d)",
             (w, h),
@@ -670,10 +680,10 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
     materials_table(out, &report.materials);
     out.push_str("<h2>Estimated maps</h2><div class=\"maps\">");
     for (file, caption) in [
-        ("diffuse.png", "ρd per texel (diffuse.exr)"),
-        ("specular.png", "ρs per texel (specular.exr)"),
-        ("roughness.png", "α per texel (roughness.exr)"),
-        ("status_map.png", "what each texel rests on (status.png holds the values 0, 64, 128, 255)"),
+        ("figures/diffuse.png", "ρd per texel (diffuse.exr)"),
+        ("figures/specular.png", "ρs per texel (specular.exr)"),
+        ("figures/roughness.png", "α per texel (roughness.exr)"),
+        ("figures/status.png", "what each texel rests on (status.png holds the values 0, 64, 128, 255)"),
     ] {
         html::figure(out, &format!("{prefix}{file}"), caption);
     }
@@ -682,7 +692,7 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
         out.push_str("<h2>Residual per iteration (Fig. 9)</h2><div class=\"plot\">");
         html::figure(
             out,
-            &format!("{prefix}residuals.svg"),
+            &format!("{prefix}figures/residuals.svg"),
             &match &report.stopped {
                 Some(s) => format!(
                     "{}; {}",
@@ -700,7 +710,7 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
     }
     if let Some(plan) = &report.plan {
         out.push_str("<h2>Measurability (Fig. 4d)</h2><div class=\"maps\">");
-        html::figure(out, &format!("{prefix}measurability.png"), &plan.summary());
+        html::figure(out, &format!("{prefix}figures/measurability.png"), &plan.summary());
         out.push_str("</div>");
         out.push_str("<p>Predicted from the geometry alone, under the roughness guess, before any fit; the texel counts and materials above are the estimate's own.</p>");
         if let Some(line) = plan.for_materials.summary() {

@@ -260,9 +260,9 @@ impl Observations {
         let n_texels = scene.atlas.texels.len();
         let shots: Vec<(usize, &crate::capture::Shot)> =
             capture.desc.shots.iter().enumerate().filter(|(_, s)| lights.contains(&s.light)).collect();
-        let per_shot: Vec<(Vec<Sampled>, usize)> = shots
+        let mut per_shot: Vec<(Vec<Vec<Sampled>>, usize)> = shots
             .par_iter()
-            .map(|&(si, shot)| -> Result<(Vec<Sampled>, usize)> {
+            .map(|&(si, shot)| -> Result<(Vec<Vec<Sampled>>, usize)> {
                 crate::util::cancel::check()?;
                 let path = capture.path(&shot.image);
                 let ci = geo.camera_index(&shot.camera).ok_or_else(|| {
@@ -290,7 +290,7 @@ impl Observations {
                 }
                 let light = capture.desc.lights[shot.light].emitter();
                 let lit = &geo.lit[shot.light];
-                let mut out = Vec::new();
+                let mut out: Vec<Vec<Sampled>> = vec![Vec::new(); n_texels.div_ceil(GROUP_TEXELS)];
                 for (t, texel) in scene.atlas.texels.iter().enumerate() {
                     let Some(texel) = texel else { continue };
                     // Border texels that a chart only touches stand for a point on its edge (a
@@ -316,7 +316,7 @@ impl Observations {
                     };
                     let radiance = pixel.radiance;
                     let e_direct = e * cos_i;
-                    out.push((
+                    out[t / GROUP_TEXELS].push((
                         t as u32,
                         clipped,
                         Observation {
@@ -333,40 +333,8 @@ impl Observations {
                 Ok((out, bad))
             })
             .collect::<Result<_>>()?;
-        // Per texel, in shot order: the observations (class false) and the censored (true).
-        let group = |censored: bool| -> (Vec<u32>, Vec<Observation>) {
-            let mut counts = vec![0u32; n_texels + 1];
-            for (list, _) in &per_shot {
-                for (t, c, _) in list {
-                    counts[*t as usize + 1] += (*c == censored) as u32;
-                }
-            }
-            for i in 0..n_texels {
-                counts[i + 1] += counts[i];
-            }
-            let start = counts.clone();
-            let mut fill = counts;
-            let empty = Observation {
-                shot: 0,
-                light: 0,
-                camera: 0,
-                radiance: Vec3::ZERO,
-                wi: Vec3::Z,
-                wo: Vec3::Z,
-                e_direct: Vec3::ZERO,
-            };
-            let mut obs = vec![empty; start[n_texels] as usize];
-            for (list, _) in &per_shot {
-                for (t, _, o) in list.iter().filter(|(_, c, _)| *c == censored) {
-                    obs[fill[*t as usize] as usize] = *o;
-                    fill[*t as usize] += 1;
-                }
-            }
-            (start, obs)
-        };
-        let (start, obs) = group(false);
-        let (censored_start, censored) = group(true);
         let bad_pixels = per_shot.iter().map(|(_, bad)| bad).sum();
+        let (start, obs, censored_start, censored) = group_by_texel(&mut per_shot, n_texels);
         Ok(Observations { start, obs, censored, censored_start, bad_pixels })
     }
 }
@@ -374,6 +342,61 @@ impl Observations {
 /// One shot's observation of a texel: the texel, whether it is censored (a clipped pixel), the
 /// observation.
 type Sampled = (u32, bool, Observation);
+
+/// Texels per block of a shot's samples: the samples are grouped by texel a block at a time, each
+/// block's let go as it is copied, so that they and the grouped observations are not all held
+/// at once (twice the observations' memory).
+const GROUP_TEXELS: usize = 1 << 16;
+
+/// Every shot's samples (per shot, per block of [`GROUP_TEXELS`] texels, in texel order) grouped
+/// by texel in shot order: the observations' offsets and list, then the censored ones'. Empties
+/// the blocks as it goes.
+fn group_by_texel(
+    per_shot: &mut [(Vec<Vec<Sampled>>, usize)],
+    n_texels: usize,
+) -> (Vec<u32>, Vec<Observation>, Vec<u32>, Vec<Observation>) {
+    let mut starts = [vec![0u32; n_texels + 1], vec![0u32; n_texels + 1]];
+    for (blocks, _) in per_shot.iter() {
+        for (t, c, _) in blocks.iter().flatten() {
+            starts[*c as usize][*t as usize + 1] += 1;
+        }
+    }
+    for start in &mut starts {
+        for i in 0..n_texels {
+            start[i + 1] += start[i];
+        }
+    }
+    let mut lists: [Vec<Observation>; 2] =
+        [Vec::with_capacity(starts[0][n_texels] as usize), Vec::with_capacity(starts[1][n_texels] as usize)];
+    let blocks = per_shot.first().map_or(0, |(b, _)| b.len());
+    for b in 0..blocks {
+        let first = b * GROUP_TEXELS;
+        let texels = first..(first + GROUP_TEXELS).min(n_texels);
+        for (class, list) in lists.iter_mut().enumerate() {
+            let base = starts[class][texels.start] as usize;
+            let mut fill: Vec<usize> =
+                starts[class][texels.clone()].iter().map(|&s| s as usize - base).collect();
+            let len = starts[class][texels.end] as usize - base;
+            let mut block: Vec<Option<Observation>> = vec![None; len];
+            for (shot_blocks, _) in per_shot.iter() {
+                for (t, c, o) in &shot_blocks[b] {
+                    if *c as usize == class {
+                        let slot = &mut fill[*t as usize - first];
+                        block[*slot] = Some(*o);
+                        *slot += 1;
+                    }
+                }
+            }
+            list.extend(block.into_iter().map(|o| o.expect("every slot filled")));
+        }
+        for (shot_blocks, _) in per_shot.iter_mut() {
+            shot_blocks[b] = Vec::new();
+        }
+    }
+    let [start, censored_start] = starts;
+    let [obs, censored] = lists;
+    (start, obs, censored_start, censored)
+}
 
 /// What an observation saw: its radiance and the point and shading normal it was seen at.
 struct PixelSample {

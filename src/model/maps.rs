@@ -17,6 +17,19 @@ pub struct ParamMaps {
     pub texels: Vec<TexelParams>,
 }
 
+/// The reflectance model the maps parameterise (`maps.exr`'s `model` attribute).
+pub const MODEL: &str = "isotropic Ward (1992) with the sqrt(cos_i cos_o) normalisation: \
+f = rho_d/pi + rho_s exp(-tan^2(h)/alpha^2) / (4 pi alpha^2 sqrt(cos_i cos_o))";
+
+/// What the layers' values are (`maps.exr`'s `units` attribute).
+pub const UNITS: &str = "rho_d, rho_s: albedo (unitless, linear, 0-1); alpha: Ward roughness \
+(RMS slope, unitless); status: 0 uncovered, 64 unobserved, 128 rho_d measured with rho_s and \
+alpha interpolated, 255 fully estimated";
+
+/// `maps.exr`'s `comments`.
+const LAYERS_NOTE: &str = "gpu-reflect parameter maps in the texel layout of the capture's \
+mesh UVs (row 0 at the top, v = 1); texels no triangle covers hold 0";
+
 /// Smallest roughness accepted: below it the Ward lobe is a spike no texel can resolve.
 pub const MIN_ALPHA: f32 = 0.01;
 
@@ -41,22 +54,25 @@ impl ParamMaps {
         ParamMaps { width, height, texels: vec![t; (width * height) as usize] }
     }
 
-    /// Writes `diffuse16.png` (RGB), `specular16.png` and `roughness16.png` (grey): 16-bit
-    /// linear PNGs holding value × 65535, clamped to [0, 1] (for tools without EXR).
-    pub fn save_png16(&self, dir: &Path) -> Result<()> {
+    /// Writes the maps as textures for other tools: `diffuse.png`, the base colour, 16-bit
+    /// sRGB-encoded with its `sRGB` chunk; `specular.png` (ρs) and `roughness.png` (Ward's α)
+    /// 16-bit linear (value × 65535, clamped to [0, 1]) with `gAMA` 1.0, so that no reader applies
+    /// a transfer curve to them.
+    pub fn save_textures(&self, dir: &Path) -> Result<()> {
         let q = |v: f32| (v.clamp(0.0, 1.0) * 65535.0 + 0.5) as u16;
         let (w, h) = (self.width, self.height);
-        let rgb: Vec<u16> = self.texels.iter().flat_map(|t| t.rho_d.map(q)).collect();
+        let rgb: Vec<u16> =
+            self.texels.iter().flat_map(|t| t.rho_d.map(|v| q(image_io::linear_to_srgb(v)))).collect();
         let grey = |f: fn(&TexelParams) -> f32| -> Vec<u16> { self.texels.iter().map(|t| q(f(t))).collect() };
         let rgb = image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(w, h, rgb).expect("3 values per texel");
         image_io::write_png(
-            &dir.join("diffuse16.png"),
+            &dir.join("diffuse.png"),
             image::DynamicImage::ImageRgb16(rgb),
-            image_io::PngColour::Linear,
+            image_io::PngColour::Srgb,
         )?;
         for (name, f) in [
-            ("specular16.png", (|t: &TexelParams| t.rho_s) as fn(&TexelParams) -> f32),
-            ("roughness16.png", |t| t.alpha),
+            ("specular.png", (|t: &TexelParams| t.rho_s) as fn(&TexelParams) -> f32),
+            ("roughness.png", |t| t.alpha),
         ] {
             let g = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, grey(f))
                 .expect("1 value per texel");
@@ -67,6 +83,32 @@ impl ParamMaps {
             )?;
         }
         Ok(())
+    }
+
+    /// Writes `maps.exr`: one float32 EXR with every map as a named layer (`rho_d.R`, `rho_d.G`,
+    /// `rho_d.B`, `rho_s`, `alpha`, and `status` where given: 0, 64, 128 or 255, as
+    /// `status.png`), and what they mean in its header (`comments`, and the attributes `model`,
+    /// `units`, `software`).
+    pub fn save_layers(&self, path: &Path, status: Option<&[u8]>, software: &str) -> Result<()> {
+        let ch = |f: &dyn Fn(&TexelParams) -> f32| self.texels.iter().map(f).collect::<Vec<f32>>();
+        let mut channels = vec![
+            ("rho_d.R", ch(&|t| t.rho_d[0])),
+            ("rho_d.G", ch(&|t| t.rho_d[1])),
+            ("rho_d.B", ch(&|t| t.rho_d[2])),
+            ("rho_s", ch(&|t| t.rho_s)),
+            ("alpha", ch(&|t| t.alpha)),
+        ];
+        if let Some(s) = status {
+            channels.push(("status", s.iter().map(|&v| v as f32).collect()));
+        }
+        let attributes = [("model", MODEL), ("units", UNITS)];
+        image_io::write_exr_layers(
+            path,
+            (self.width, self.height),
+            channels,
+            (LAYERS_NOTE, software),
+            &attributes,
+        )
     }
 
     /// Reads `diffuse.exr`, `specular.exr` and `roughness.exr` from `dir`, checking their size.
@@ -121,9 +163,9 @@ impl ParamMaps {
         Ok(ParamMaps { width, height, texels })
     }
 
-    /// Writes the three maps into `dir` (float32 EXR) with their figures (`diffuse.png` in colour,
-    /// `specular.png` and `roughness.png` through viridis with a colour bar and their range);
-    /// `covered` marks the texels with surface.
+    /// Writes the three maps into `dir` (float32 EXR) with their figures in `dir/figures`
+    /// (`diffuse.png` in colour, `specular.png` and `roughness.png` through viridis with a colour
+    /// bar and their range); `covered` marks the texels with surface.
     pub fn save(&self, dir: &Path, covered: &[bool]) -> Result<()> {
         let (w, h) = (self.width, self.height);
         let diffuse = RgbImage { width: w, height: h, pixels: self.texels.iter().map(|t| t.rho_d).collect() };
@@ -132,10 +174,12 @@ impl ParamMaps {
         image_io::write_rgb_exr(&dir.join("diffuse.exr"), &diffuse)?;
         image_io::write_grey_exr(&dir.join("specular.exr"), &spec)?;
         image_io::write_grey_exr(&dir.join("roughness.exr"), &rough)?;
-        self.save_figures(dir, covered)
+        let figures = dir.join("figures");
+        std::fs::create_dir_all(&figures).map_err(|e| Error::io(&figures, e))?;
+        self.save_figures(&figures, covered)
     }
 
-    /// The maps' figures (see `save`).
+    /// The maps' figures (see `save`), into `dir`.
     pub fn save_figures(&self, dir: &Path, covered: &[bool]) -> Result<()> {
         let size = (self.width, self.height);
         let n = covered.iter().filter(|&&c| c).count();

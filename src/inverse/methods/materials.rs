@@ -32,7 +32,7 @@
 //!    observations in a lobe's tail takes the material, and the ρd under it, that explains those
 //!    best, rather than its neighbours' ρd.
 
-use super::model::{geometry, lobe_sse, specular, specular_terms, Indirect, SpecularTerm};
+use super::model::{geometry, indirect_of, lobe_sse, specular, specular_terms, Indirect, SpecularTerm};
 use super::refit::{cv_sse, f_statistic, fit_lobe, Validated};
 use super::{fill_unmeasured, max_rho_s, Fill, FitOptions, Status, MIN_SPECULAR_F};
 use crate::inverse::observe::{classify, Class, Observation, Observations};
@@ -842,7 +842,9 @@ fn unobserved_material(
         .of(t)
         .iter()
         .enumerate()
-        .map(|(k, o)| (o, &indirect[first + k], classify(n, o.wi, o.wo, opts.alpha_guess, &opts.classify)))
+        .map(|(k, o)| {
+            (o, indirect_of(indirect, first + k), classify(n, o.wi, o.wo, opts.alpha_guess, &opts.classify))
+        })
         .collect();
     if all.is_empty() || materials.is_empty() {
         return None;

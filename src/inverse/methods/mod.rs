@@ -371,7 +371,9 @@ pub fn run_loop(
     fit: &FitOptions,
     mut progress: impl FnMut(usize, usize, f64),
 ) -> Result<MethodResult> {
-    let mut indirect = vec![Indirect::default(); obs.obs.len()];
+    // One per observation where a source gives indirect light; none for Method I.
+    let sourced = schedule.step.source || schedule.finish.is_some_and(|f| f.source);
+    let mut indirect = if sourced { vec![Indirect::default(); obs.obs.len()] } else { Vec::new() };
     let mut current = start.clone();
     // The α a fully estimated texel's classes are taken under: its lobe's; but where the loop
     // follows its materials, for a texel that takes its material's lobe, the one it started with.
@@ -393,7 +395,9 @@ pub fn run_loop(
             .collect()
     };
     let mut classes: Vec<Class> = Vec::new();
-    let mut kept: Option<(f64, Estimate, usize)> = None;
+    // The kept pass: its residual, its estimate (`None`: the current one, as `Keep::Last` keeps
+    // without a copy) and its index.
+    let mut kept: Option<(f64, Option<Estimate>, usize)> = None;
     let mut iterations = Vec::new();
     let mut evals = 0;
     let total = schedule.passes();
@@ -466,7 +470,8 @@ pub fn run_loop(
             Keep::LeastResidual => kept.as_ref().is_none_or(|k| rel < k.0),
         };
         if better {
-            kept = Some((rel, current.clone(), it));
+            let copy = matches!(schedule.keep, Keep::LeastResidual).then(|| current.clone());
+            kept = Some((rel, copy, it));
         }
         st.fit_s = t.elapsed().as_secs_f64();
         st.residual = rel;
@@ -484,7 +489,10 @@ pub fn run_loop(
     if let Stop::Schedule { passes } = &mut stop {
         *passes = iterations.len();
     }
-    let (residual, estimate, chosen) = kept.unwrap_or((f64::NAN, start.clone(), 0));
+    let (residual, estimate, chosen) = match kept {
+        Some((residual, copy, chosen)) => (residual, copy.unwrap_or(current), chosen),
+        None => (f64::NAN, start.clone(), 0),
+    };
     Ok(MethodResult { estimate, residual, iterations, chosen, evals, stop })
 }
 

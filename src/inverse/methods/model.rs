@@ -26,6 +26,15 @@ pub struct Indirect {
     pub s: Vec3,
 }
 
+/// No indirect light.
+static NO_INDIRECT: Indirect = Indirect { e: Vec3::ZERO, s: Vec3::ZERO };
+
+/// Observation `i`'s indirect light in `indirect`: one per observation, or none at all where no
+/// source gives any (Method I holds no list of zeros: 24 bytes an observation).
+pub(crate) fn indirect_of(indirect: &[Indirect], i: usize) -> &Indirect {
+    indirect.get(i).unwrap_or(&NO_INDIRECT)
+}
+
 /// `p` limited to what a passive surface can do, for the forward simulations (radiosity solve,
 /// photon tracing); the maps themselves keep the fitted values.
 pub fn physical(p: &TexelParams) -> TexelParams {
@@ -115,7 +124,8 @@ pub(crate) fn specular_terms<'a>(
         light: o.light,
         censored,
     };
-    let seen = obs.of(t).iter().enumerate().map(move |(k, o)| term(o, &indirect[first + k], false));
+    let seen =
+        obs.of(t).iter().enumerate().map(move |(k, o)| term(o, indirect_of(indirect, first + k), false));
     // A clipped view's indirect light is not gathered: it is the highlight's, and the bound
     // counts only where the lobe falls short of it.
     seen.chain(obs.censored_of(t).iter().map(move |o| term(o, &Indirect::default(), true)))

@@ -3,7 +3,8 @@
 //! test against ρs = 0) and the residual of Eq. (5).
 
 use super::model::{
-    geometry, irradiance, lobe_sse, model, normal_of, specular, specular_terms, Indirect, SpecularTerm,
+    geometry, indirect_of, irradiance, lobe_sse, model, normal_of, specular, specular_terms, Indirect,
+    SpecularTerm,
 };
 use super::{max_rho_s, FitOptions, Status, MAX_ALPHA, MIN_SPECULAR_F};
 use crate::inverse::observe::{classify, Class, Observation, Observations};
@@ -89,7 +90,7 @@ pub fn fit_diffuse(
             if classes[first + k] != Class::Diffuse {
                 continue;
             }
-            let ind = &indirect[first + k];
+            let ind = indirect_of(indirect, first + k);
             let spec = p.rho_s * specular(&geometry(n, o), p.alpha, o, ind);
             let x = irradiance(o, ind) / PI;
             num += x * (o.radiance - spec);
@@ -375,7 +376,7 @@ fn relative(
             let n = normal_of(scene, t);
             let first = obs.start[t] as usize;
             obs.of(t).iter().enumerate().fold((0.0, 0.0), |acc, (k, o)| {
-                let d = diff(&maps.texels[t], n, o, &indirect[first + k]);
+                let d = diff(&maps.texels[t], n, o, indirect_of(indirect, first + k));
                 (acc.0 + d.length_squared() as f64, acc.1 + o.radiance.length_squared() as f64)
             })
         })

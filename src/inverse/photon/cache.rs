@@ -29,6 +29,7 @@ use crate::model::layout::{GatherQuery, GatherResult, TexelParams};
 use crate::scene::Scene;
 use crate::util::stats::IterationStats;
 use glam::Vec3;
+use rayon::prelude::*;
 use std::mem::size_of;
 use std::time::Instant;
 
@@ -64,10 +65,20 @@ pub struct PhotonStages<'a> {
 
 /// Every selected light's gather queries and photon map, kept between iterations as far as the
 /// memory budget allows.
+///
+/// The lights' queries take turns in one set of device buffers (sized for the light with the
+/// most observations), uploaded from the observations as each light is gathered, and its results
+/// are read back before the next light's: every light's held at once took 80 bytes an
+/// observation on the device (lavapipe's device memory is the host's).
 pub struct PhotonCache<'a> {
     run: CacheRun<'a>,
     per_light: Vec<LightQueries>,
     state: CacheState,
+    /// Which light's queries the shared buffers hold.
+    uploaded: Option<usize>,
+    /// Per texel, its gather disc's coverage (1 where no query is; measured once, when the
+    /// first trace has fixed the radius: it depends on the texel's point alone).
+    coverage: Option<Vec<f32>>,
 }
 
 /// What stays fixed over a run: the stages, the scene, the lights and how their maps are traced.
@@ -75,6 +86,7 @@ struct CacheRun<'a> {
     stages: PhotonStages<'a>,
     scene: &'a Scene,
     capture: &'a Capture,
+    obs: &'a Observations,
     lights: Vec<usize>,
     opts: PhotonMethodOptions,
     /// The texel parameters the photons are traced and re-weighted with.
@@ -110,23 +122,39 @@ impl<'a> PhotonCache<'a> {
         stages: PhotonStages<'a>,
         scene: &'a Scene,
         capture: &'a Capture,
-        obs: &Observations,
+        obs: &'a Observations,
         lights: &[usize],
         opts: &PhotonMethodOptions,
     ) -> Result<PhotonCache<'a>> {
         let gpu = stages.gpu;
-        let per_light = lights
+        let mut per_light = lights
             .iter()
             .map(|&l| LightQueries::new(&stages, scene, capture, obs, l, opts))
             .collect::<Result<Vec<_>>>()?;
+        // One set of query and result buffers, which the lights take in turn.
+        let most = per_light.iter().map(|q| q.obs.len()).max().unwrap_or(0);
+        let mut shared = Vec::new();
+        for first in (0..most).step_by(QUERIES_PER_BUFFER) {
+            let n = (most - first).min(QUERIES_PER_BUFFER) as u64;
+            shared.push((
+                gpu.storage_zeroed("gather queries", n * size_of::<GatherQuery>() as u64)?,
+                gpu.storage_zeroed("gather results", n * size_of::<GatherResult>() as u64)?,
+            ));
+        }
+        for q in &mut per_light {
+            let counts = q.obs.chunks(QUERIES_PER_BUFFER).map(|c| c.len() as u32);
+            q.buffers = shared.iter().zip(counts.clone()).map(|((b, _), n)| (b.clone(), n)).collect();
+            q.results = shared.iter().zip(counts).map(|((_, r), _)| r.clone()).collect();
+        }
         let params =
             gpu.storage_zeroed("texel params", (scene.atlas.texels.len() * size_of::<TexelParams>()) as u64)?;
         let parts = opts.parts.clamp(1, opts.photons.photons.max(1));
-        let query_bytes: u64 = per_light.iter().flat_map(|q| q.buffers.iter().map(|(b, _)| b.size())).sum();
+        let query_bytes: u64 = shared.iter().map(|(b, r)| b.size() + r.size()).sum();
         let run = CacheRun {
             stages,
             scene,
             capture,
+            obs,
             lights: lights.to_vec(),
             opts: opts.clone(),
             params,
@@ -136,32 +164,44 @@ impl<'a> PhotonCache<'a> {
             query_bytes,
         };
         let state = CacheState { radius: opts.photons.radius, kept_bytes: 0, lists_fit: true };
-        Ok(PhotonCache { run, per_light, state })
+        Ok(PhotonCache { run, per_light, state, uploaded: None, coverage: None })
     }
 
     /// Brings every light's photon map up to the texel parameters `physical` (traced anew,
     /// re-weighted or in part re-traced), gathers it at the light's observations and hands each
-    /// observation's coverage-corrected indirect light to `each`.
+    /// observation's coverage-corrected indirect light to `each`, a light at a time.
     pub fn gather(
         &mut self,
         physical: &[TexelParams],
         it: usize,
         st: &mut IterationStats,
-        each: impl FnMut(Gathered),
+        mut each: impl FnMut(Gathered),
     ) -> Result<()> {
         let run = &self.run;
         let t = Instant::now();
         run.stages.gpu.queue.write_buffer(&run.params, 0, bytemuck::cast_slice(physical));
         st.transfer_s += t.elapsed().as_secs_f64();
         run.reweight_kept(&mut self.per_light, st)?;
-        for (li, q) in self.per_light.iter_mut().enumerate() {
+        for li in 0..self.per_light.len() {
             crate::util::cancel::check()?;
             crate::util::memory::check("Method III")?;
+            if self.uploaded != Some(li) {
+                run.upload(&self.per_light[li], st);
+                self.uploaded = Some(li);
+            }
+            let q = &mut self.per_light[li];
             let seed = run.opts.photons.seed.wrapping_add((it * run.lights.len() + li) as u32 * 7919);
             run.refresh(q, Pass { it, seed }, &mut self.state, st)?;
+            if !matches!(q.kept, Kept::Nothing) {
+                run.gather_kept(q, st)?;
+            }
+            if self.coverage.is_none() {
+                let r = self.state.radius.expect("a map was traced");
+                self.coverage = Some(run.coverage(&self.per_light, r, st)?);
+            }
+            let coverage = self.coverage.as_deref().expect("coverage measured");
+            run.hand_out(&self.per_light[li], coverage, st, &mut each)?;
         }
-        run.gather_kept(&self.per_light, st)?;
-        run.hand_out(&mut self.per_light, self.state.radius, st, each)?;
         st.device_bytes = self.state.kept_bytes + run.query_bytes;
         Ok(())
     }
@@ -421,53 +461,82 @@ impl CacheRun<'_> {
             .collect()
     }
 
-    /// The kept maps' gathers, every light's in one submission.
-    fn gather_kept(&self, per_light: &[LightQueries], st: &mut IterationStats) -> Result<()> {
+    /// Writes light `q`'s gather queries into the shared query buffers, from the observations.
+    fn upload(&self, q: &LightQueries, st: &mut IterationStats) {
+        let t = Instant::now();
+        for ((buf, _), (obs, texels)) in
+            q.buffers.iter().zip(q.obs.chunks(QUERIES_PER_BUFFER).zip(q.texels.chunks(QUERIES_PER_BUFFER)))
+        {
+            let queries: Vec<GatherQuery> = obs
+                .par_iter()
+                .zip(texels)
+                .map(|(&oi, &t)| GatherQuery {
+                    wo: self.obs.obs[oi as usize].wo.into(),
+                    ..query_at(self.scene, t)
+                })
+                .collect();
+            self.stages.gpu.queue.write_buffer(buf, 0, bytemuck::cast_slice(&queries));
+        }
+        st.transfer_s += t.elapsed().as_secs_f64();
+    }
+
+    /// Light `q`'s kept map gathered at its observations.
+    fn gather_kept(&self, q: &LightQueries, st: &mut IterationStats) -> Result<()> {
         let PhotonStages { gpu, gatherer, .. } = self.stages;
         let t = Instant::now();
         let mut enc = gpu.encoder();
-        for q in per_light.iter().filter(|q| !matches!(q.kept, Kept::Nothing)) {
-            record_gathers(gpu, gatherer, q, &mut enc, st);
-        }
+        record_gathers(gpu, gatherer, q, &mut enc, st);
         gpu.submit_wait(enc)?;
         st.gather_s += t.elapsed().as_secs_f64();
         Ok(())
     }
 
-    /// Reads every light's gather results back in one read-back, corrects each by its disc's
-    /// coverage (measured once per light: the radius stays fixed) and hands it to `each`.
-    fn hand_out(
-        &self,
-        per_light: &mut [LightQueries],
-        radius: Option<f32>,
-        st: &mut IterationStats,
-        mut each: impl FnMut(Gathered),
-    ) -> Result<()> {
+    /// Per texel, the coverage of its gather disc of `radius`, for every texel that some light's
+    /// queries name (1 elsewhere).
+    fn coverage(&self, per_light: &[LightQueries], radius: f32, st: &mut IterationStats) -> Result<Vec<f32>> {
         let PhotonStages { gpu, rays, scene_gpu, .. } = self.stages;
         let t = Instant::now();
-        let pending: Vec<_> = per_light
-            .iter()
-            .flat_map(|q| q.results.iter().zip(&q.buffers).map(|(out, (_, n))| (out, *n as usize)))
-            .collect();
-        let mut results = gpu.read_many::<GatherResult>(&pending)?.into_iter();
+        let n = self.scene.atlas.texels.len();
+        let mut queried = vec![false; n];
+        for q in per_light {
+            for &t in &q.texels {
+                queried[t as usize] = true;
+            }
+        }
+        let texels: Vec<u32> = (0..n as u32).filter(|&t| queried[t as usize]).collect();
+        drop(queried);
+        // The queries live in their device buffers; their points again, for the rays.
+        let queries: Vec<GatherQuery> = texels.iter().map(|&t| query_at(self.scene, t)).collect();
+        let measured = disc_coverage(gpu, rays, self.scene, scene_gpu, &queries, radius)?;
+        let mut coverage = vec![1.0; n];
+        for (&t, f) in texels.iter().zip(measured) {
+            coverage[t as usize] = f;
+        }
+        st.coverage_s += t.elapsed().as_secs_f64();
+        Ok(coverage)
+    }
+
+    /// Reads light `q`'s gather results back, corrects each by its disc's `coverage` and hands it
+    /// to `each`.
+    fn hand_out(
+        &self,
+        q: &LightQueries,
+        coverage: &[f32],
+        st: &mut IterationStats,
+        each: &mut impl FnMut(Gathered),
+    ) -> Result<()> {
+        let gpu = self.stages.gpu;
+        let t = Instant::now();
+        let pending: Vec<_> =
+            q.results.iter().zip(&q.buffers).map(|(out, (_, n))| (out, *n as usize)).collect();
+        let results = gpu.read_many::<GatherResult>(&pending)?;
         st.transfer_s += t.elapsed().as_secs_f64();
-        for q in per_light.iter_mut() {
-            let results: Vec<GatherResult> = results.by_ref().take(q.results.len()).flatten().collect();
-            st.queries += q.obs.len() as u64;
-            let t = Instant::now();
-            if q.coverage.is_none() {
-                let r = radius.expect("a map was traced");
-                // The queries live in their device buffers; their points again, for the rays.
-                let queries: Vec<GatherQuery> = q.texels.iter().map(|&t| query_at(self.scene, t)).collect();
-                q.coverage = Some(disc_coverage(gpu, rays, self.scene, scene_gpu, &queries, r)?);
-            }
-            st.coverage_s += t.elapsed().as_secs_f64();
-            let coverage = q.coverage.as_ref().expect("coverage measured");
-            for (((&oi, r), f), &texel) in q.obs.iter().zip(&results).zip(coverage).zip(&q.texels) {
-                let e = Vec3::new(r.irradiance[0], r.irradiance[1], r.irradiance[2]) / *f;
-                let s = Vec3::new(r.specular[0], r.specular[1], r.specular[2]) / *f;
-                each(Gathered { obs: oi, texel: texel as usize, e, s });
-            }
+        st.queries += q.obs.len() as u64;
+        for ((&oi, r), &texel) in q.obs.iter().zip(results.iter().flatten()).zip(&q.texels) {
+            let f = coverage[texel as usize];
+            let e = Vec3::new(r.irradiance[0], r.irradiance[1], r.irradiance[2]) / f;
+            let s = Vec3::new(r.specular[0], r.specular[1], r.specular[2]) / f;
+            each(Gathered { obs: oi as usize, texel: texel as usize, e, s });
         }
         Ok(())
     }
@@ -493,27 +562,27 @@ struct LightQueries {
     /// Parts of re-tracing owed (see `CacheRun::parts_to_trace`).
     owed: f64,
     /// Observation indices, in query order.
-    obs: Vec<usize>,
-    /// Each query's texel (the queries themselves are on the device: 48 bytes an observation).
+    obs: Vec<u32>,
+    /// Each query's texel (the queries themselves are uploaded from the observations when the
+    /// light's turn comes: 48 bytes an observation).
     texels: Vec<u32>,
+    /// The shared query buffers, with how many of this light's queries each holds.
     buffers: Vec<(wgpu::Buffer, u32)>,
-    /// Disc coverage per query (the radius is fixed by the first trace).
-    coverage: Option<Vec<f32>>,
     /// The photon map as kept between iterations.
     kept: Kept,
     /// Whether the map may be kept (false once it did not fit the memory budget).
     keep: bool,
     /// Device bytes its kept map holds.
     bytes: u64,
-    /// Per query buffer: the gather results, and the gather's dispatches (bound again when a
-    /// part is re-traced).
+    /// Per query buffer: the shared gather results, and the gather's dispatches (bound again
+    /// when a part is re-traced).
     results: Vec<wgpu::Buffer>,
     gathers: Vec<Vec<PreparedGather>>,
 }
 
 impl LightQueries {
-    /// Light `l`'s gather queries, one per observation under it, uploaded in buffers of at
-    /// most [`QUERIES_PER_BUFFER`].
+    /// Light `l`'s gather queries, one per observation under it, in buffers of at most
+    /// [`QUERIES_PER_BUFFER`] (given by the cache).
     fn new(
         stages: &PhotonStages,
         scene: &Scene,
@@ -522,36 +591,22 @@ impl LightQueries {
         l: usize,
         opts: &PhotonMethodOptions,
     ) -> Result<LightQueries> {
-        let gpu = stages.gpu;
-        let mut idx = Vec::new();
-        let mut queries = Vec::new();
+        let (mut idx, mut texels) = (Vec::new(), Vec::new());
         for t in 0..obs.texels() {
-            let Some(x) = scene.atlas.texels[t] else { continue };
+            if scene.atlas.texels[t].is_none() {
+                continue;
+            }
             let first = obs.start[t] as usize;
             for (k, o) in obs.of(t).iter().enumerate() {
                 if o.light as usize == l {
-                    idx.push(first + k);
-                    queries.push(GatherQuery {
-                        pos: x.pos.into(),
-                        texel: t as u32,
-                        normal: x.normal.into(),
-                        wo: o.wo.into(),
-                        ..Default::default()
-                    });
+                    idx.push((first + k) as u32);
+                    texels.push(t as u32);
                 }
             }
         }
-        let buffers = queries
-            .chunks(QUERIES_PER_BUFFER)
-            .map(|c| Ok((gpu.storage("gather queries", c)?, c.len() as u32)))
-            .collect::<Result<Vec<_>>>()?;
-        let results = buffers
-            .iter()
-            .map(|(_, n)| gpu.storage_zeroed("gather results", *n as u64 * size_of::<GatherResult>() as u64))
-            .collect::<Result<Vec<_>>>()?;
         let emission = if opts.from_surface {
             let light = capture.desc.lights[l].emitter();
-            EmissionTable::traced(gpu, stages.rays, scene, stages.scene_gpu, &light)?
+            EmissionTable::traced(stages.gpu, stages.rays, scene, stages.scene_gpu, &light)?
         } else {
             None
         };
@@ -560,13 +615,12 @@ impl LightQueries {
             emission,
             owed: 0.0,
             obs: idx,
-            texels: queries.iter().map(|q| q.texel).collect(),
-            buffers,
-            coverage: None,
+            texels,
+            buffers: Vec::new(),
             kept: Kept::Nothing,
             keep: true,
             bytes: 0,
-            results,
+            results: Vec::new(),
             gathers: Vec::new(),
         })
     }

@@ -59,7 +59,8 @@ pub struct Plan {
     /// Lights `estimate` added for the materials the texel plan leaves short of near-mirror
     /// views, once Method I has measured ρd ([`materials::for_materials`]; not in `lights`).
     pub for_materials: materials::MaterialLights,
-    /// Per candidate light (its index), per texel: the (T_diff, T_spec) counts it gives.
+    /// Per candidate light (its index), per texel: the (T_diff, T_spec) counts it gives (the
+    /// estimate empties it once the materials' lights are planned: 2 bytes a texel a light).
     #[serde(skip)]
     pub candidate_counts: Vec<(usize, Vec<(u8, u8)>)>,
     /// Per texel: (T_diff, T_spec) counts under the selected lights (saturating).

@@ -26,7 +26,7 @@ impl<'a> PhotonSource<'a> {
         stages: PhotonStages<'a>,
         scene: &'a Scene,
         capture: &'a Capture,
-        obs: &Observations,
+        obs: &'a Observations,
         lights: &[usize],
         opts: &PhotonMethodOptions,
     ) -> Result<PhotonSource<'a>> {

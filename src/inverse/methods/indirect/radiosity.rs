@@ -23,11 +23,14 @@ use std::f32::consts::PI;
 /// Hemisphere rays traced at a time when links are built (48 MiB of rays and hits on the host).
 pub const LINK_RAYS: usize = 1 << 20;
 
-/// Per texel, the texels its `k` cosine-weighted hemisphere rays hit (`NONE`: nothing or a back).
+/// Per texel, the texels its `k` cosine-weighted hemisphere rays hit, in ray order; rays that hit
+/// nothing or a back are not kept (a convex object has no links at all).
 pub struct Links {
     /// Rays per texel.
     pub k: usize,
-    /// `hits[t * k + j]`.
+    /// `hits[start[t]..start[t + 1]]` are texel t's.
+    pub start: Vec<u32>,
+    /// The texels hit.
     pub hits: Vec<u32>,
 }
 
@@ -46,8 +49,8 @@ fn hemisphere_dir(n: Vec3, j: usize, k: usize, seed: u32) -> Vec3 {
 
 impl Links {
     /// Traces `k` rays per covered texel, [`LINK_RAYS`] at a time (all at once held about 3 KB
-    /// per texel of rays and hits at 64 rays: 12 GB at 2048² texels; the links keep 4 bytes a
-    /// ray).
+    /// per texel of rays and hits at 64 rays: 12 GB at 2048² texels), and keeps the hits (4 bytes
+    /// each, and 4 a texel).
     pub fn build(
         gpu: &GpuContext,
         tracer: &RayTracer,
@@ -58,7 +61,9 @@ impl Links {
         let off = scene.visibility_offset();
         let n = scene.atlas.texels.len();
         let (w, h) = (scene.tex_w(), scene.tex_h());
-        let mut hits = Vec::with_capacity(n * k);
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0u32);
+        let mut hits = Vec::new();
         let per = (LINK_RAYS / k.max(1)).max(1);
         for first in (0..n).step_by(per) {
             let texels = first..(first + per).min(n);
@@ -78,18 +83,27 @@ impl Links {
                 })
                 .collect();
             let traced = tracer.trace(gpu, scene_gpu, &rays)?;
-            hits.par_extend(traced.par_iter().zip(&rays).map(|(hit, r)| {
-                if hit.tri == NONE || r.tmax == 0.0 {
-                    return NONE;
-                }
-                let tri = &scene.mesh.triangles[hit.tri as usize];
-                if tri.face_normal().dot(Vec3::from(r.dir)) >= 0.0 {
-                    return NONE; // the back of a triangle absorbs
-                }
-                texel_of(tri.uv_at(hit.u, hit.v), w, h)
-            }));
+            let linked: Vec<u32> = traced
+                .par_iter()
+                .zip(&rays)
+                .map(|(hit, r)| {
+                    if hit.tri == NONE || r.tmax == 0.0 {
+                        return NONE;
+                    }
+                    let tri = &scene.mesh.triangles[hit.tri as usize];
+                    if tri.face_normal().dot(Vec3::from(r.dir)) >= 0.0 {
+                        return NONE; // the back of a triangle absorbs
+                    }
+                    texel_of(tri.uv_at(hit.u, hit.v), w, h)
+                })
+                .collect();
+            for texel in linked.chunks(k.max(1)) {
+                hits.extend(texel.iter().copied().filter(|&h| h != NONE));
+                start.push(hits.len() as u32);
+            }
         }
-        Ok(Links { k, hits })
+        hits.shrink_to_fit();
+        Ok(Links { k, start, hits })
     }
 
     /// Indirect irradiance per texel for direct irradiance `e_direct` and diffuse albedo `rho_d`,
@@ -102,9 +116,8 @@ impl Links {
             e_ind = (0..n)
                 .into_par_iter()
                 .map(|t| {
-                    let sum: Vec3 = self.hits[t * self.k..(t + 1) * self.k]
+                    let sum: Vec3 = self.hits[self.start[t] as usize..self.start[t + 1] as usize]
                         .iter()
-                        .filter(|&&h| h != NONE)
                         .map(|&h| radiance[h as usize])
                         .sum();
                     sum * (PI / self.k as f32)
@@ -153,26 +166,28 @@ impl Default for RadiosityOptions {
 
 /// The radiosity solve as the driver loop's source of indirect light.
 pub struct RadiositySource<'a> {
+    scene: &'a Scene,
+    capture: &'a Capture,
+    geo: &'a Geometry,
     obs: &'a Observations,
     links: &'a Links,
-    /// Per selected light, its direct irradiance per texel.
-    direct: Vec<(usize, Vec<Vec3>)>,
+    lights: Vec<usize>,
     bounces: usize,
 }
 
 impl<'a> RadiositySource<'a> {
-    /// The direct irradiance of `lights`, to be bounced over `links`.
+    /// The direct irradiance of `lights`, to be bounced over `links` (computed per light as it
+    /// is solved: every light's held at once took 12 bytes a texel a light).
     pub fn new(
-        scene: &Scene,
-        capture: &Capture,
-        geo: &Geometry,
+        scene: &'a Scene,
+        capture: &'a Capture,
+        geo: &'a Geometry,
         obs: &'a Observations,
         links: &'a Links,
         lights: &[usize],
         opts: &RadiosityOptions,
     ) -> RadiositySource<'a> {
-        let direct = lights.iter().map(|&l| (l, direct_irradiance(scene, capture, geo, l))).collect();
-        RadiositySource { obs, links, direct, bounces: opts.bounces }
+        RadiositySource { scene, capture, geo, obs, links, lights: lights.to_vec(), bounces: opts.bounces }
     }
 }
 
@@ -186,14 +201,23 @@ impl IndirectSource for RadiositySource<'_> {
     ) -> Result<()> {
         let obs = self.obs;
         let rho_d: Vec<Vec3> = current.maps.texels.iter().map(|p| physical(p).rho_d.into()).collect();
-        let e_ind: Vec<(usize, Vec<Vec3>)> =
-            self.direct.iter().map(|(l, e)| (*l, self.links.indirect(&rho_d, e, self.bounces))).collect();
-        for t in 0..obs.texels() {
-            let first = obs.start[t] as usize;
-            for (k, o) in obs.of(t).iter().enumerate() {
-                let e =
-                    e_ind.iter().find(|(l, _)| *l == o.light as usize).map(|(_, e)| e[t]).unwrap_or_default();
-                indirect[first + k] = Indirect { e, s: Vec3::ZERO };
+        indirect.fill(Indirect::default());
+        // The first of a repeated light is the one solved (as a lookup by light finds it).
+        for (i, &l) in self.lights.iter().enumerate() {
+            if self.lights[..i].contains(&l) {
+                continue;
+            }
+            crate::util::cancel::check()?;
+            let direct = direct_irradiance(self.scene, self.capture, self.geo, l);
+            let e_ind = self.links.indirect(&rho_d, &direct, self.bounces);
+            drop(direct);
+            for t in 0..obs.texels() {
+                let first = obs.start[t] as usize;
+                for (k, o) in obs.of(t).iter().enumerate() {
+                    if o.light as usize == l {
+                        indirect[first + k] = Indirect { e: e_ind[t], s: Vec3::ZERO };
+                    }
+                }
             }
         }
         Ok(())
