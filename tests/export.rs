@@ -68,6 +68,32 @@ fn the_export_passes_the_khronos_validator() {
     }
 }
 
+/// The material's F0_max = F0(ior) (KHR_materials_ior; 1.5 without it).
+fn f0_max(json: &serde_json::Value) -> f32 {
+    let ior = json["materials"][0]["extensions"]["KHR_materials_ior"]["ior"].as_f64().unwrap_or(1.5) as f32;
+    ((ior - 1.0) / (ior + 1.0)).powi(2)
+}
+
+/// F0 as the glTF specification (and three.js, which follows it) computes a dielectric's:
+/// min(F0(ior) · specularColorFactor, 1) · specularFactor · specularTexture.A.
+fn three_js_f0(json: &serde_json::Value, a: f32) -> f32 {
+    let m = &json["materials"][0]["extensions"]["KHR_materials_specular"];
+    let factor = m["specularFactor"].as_f64().unwrap_or(1.0) as f32;
+    let color = m["specularColorFactor"][0].as_f64().unwrap_or(1.0) as f32;
+    (f0_max(json) * color).min(1.0) * factor * a
+}
+
+/// F0 as Blender's glTF importer builds it (io_import gltf2_blender_pbrMetallicRoughness,
+/// `specular`, Blender 4): IOR ← ior, Specular IOR Level ← specularFactor / 2 · A, Specular Tint
+/// ← specularColorFactor; the Principled BSDF's F0 = F0(IOR) · 2 · level · tint (level 0.5 is
+/// the IOR's own reflectance).
+fn blender_f0(json: &serde_json::Value, a: f32) -> f32 {
+    let m = &json["materials"][0]["extensions"]["KHR_materials_specular"];
+    let level = m["specularFactor"].as_f64().unwrap_or(1.0) as f32 / 2.0 * a;
+    let tint = m["specularColorFactor"][0].as_f64().unwrap_or(1.0) as f32;
+    f0_max(json) * 2.0 * level * tint
+}
+
 fn glb_parts(bytes: &[u8]) -> (serde_json::Value, &[u8]) {
     let u32_at = |i: usize| u32::from_le_bytes(bytes[i..i + 4].try_into().unwrap()) as usize;
     assert_eq!(&bytes[0..4], b"glTF");
@@ -105,13 +131,46 @@ fn textures_hold_the_converted_maps() {
         let r = ggx_alpha_for_ward(t.alpha).sqrt();
         assert!((mr.get_pixel(x, y)[1] as i32 - q(r)).abs() <= 2, "roughness at {i}");
         assert_eq!(mr.get_pixel(x, y)[2], 0, "metallic at {i}");
-        assert!((spec.get_pixel(x, y)[3] as i32 - q(t.rho_s)).abs() <= 1, "specular at {i}");
+        // ρs as F0, read as each importer documents it, within the 8-bit texture's step.
+        let a = spec.get_pixel(x, y)[3] as f32 / 255.0;
+        let (three, blender) = (three_js_f0(&json, a), blender_f0(&json, a));
+        let step = 0.6 / 255.0 * f0_max(&json);
+        assert!((three - t.rho_s).abs() <= step, "texel {i}: three.js reads F0 {three}, ρs {}", t.rho_s);
+        assert!((blender - t.rho_s).abs() <= step, "texel {i}: Blender reads F0 {blender}, ρs {}", t.rho_s);
         checked += 1;
     }
     assert!(checked > 100);
+    // No factor outside what each reader takes: Blender's Specular Tint and Specular IOR Level
+    // stay in [0, 1] (a specularColorFactor of 25 became a tint of 25).
     let m = &json["materials"][0]["extensions"]["KHR_materials_specular"];
-    // F0 = min(0.04 · specularColor, 1) · specular = ρs.
-    assert_eq!(m["specularColorFactor"][0].as_f64().unwrap() * 0.04, 1.0);
+    let tint = m["specularColorFactor"].as_array().unwrap();
+    assert!(tint.iter().all(|c| (0.0..=1.0).contains(&c.as_f64().unwrap())), "{m}");
+    assert!((0.0..=1.0).contains(&m["specularFactor"].as_f64().unwrap()));
+    // The capture's cameras and lights travel with the mesh.
+    let cameras = cap.desc.cameras.len();
+    assert_eq!(json["cameras"].as_array().map_or(0, Vec::len), cameras);
+    let lights = json["extensions"]["KHR_lights_punctual"]["lights"].as_array().unwrap();
+    assert_eq!(lights.len(), cap.desc.lights.len());
+    for (k, l) in cap.desc.lights.iter().enumerate() {
+        let node =
+            json["nodes"].as_array().unwrap().iter().find(|n| n["name"] == format!("light {k}")).unwrap();
+        let m: Vec<f32> =
+            node["matrix"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap() as f32).collect();
+        if let Some(p) = l.position {
+            assert_eq!([m[12], m[13], m[14]], p, "light {k}'s node sits at its position");
+        }
+    }
+    // A camera node looks along −z (glTF's convention) at what the capture's camera looks at.
+    for (name, c) in &cap.desc.cameras {
+        let f = gpu_reflect::scene::camera::Frame::new(c);
+        let node = json["nodes"].as_array().unwrap().iter().find(|n| n["name"] == name.as_str()).unwrap();
+        let m: Vec<f32> =
+            node["matrix"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap() as f32).collect();
+        let look = -glam::Vec3::new(m[8], m[9], m[10]);
+        assert!(look.dot(f.forward) > 0.9999, "camera {name}: looks {look}, the capture {}", f.forward);
+        let up = glam::Vec3::new(m[4], m[5], m[6]);
+        assert!(up.dot(f.up()) > 0.9999, "camera {name}: up {up}");
+    }
     assert_eq!(json["accessors"][0]["count"].as_u64().unwrap() as usize, scene.mesh.triangles.len() * 3);
 }
 
@@ -133,7 +192,7 @@ fn the_roughness_mapping_matches_ward_lobes() {
     // The conversion is also exact for a uniform surface: export of uniform maps.
     let scene = gpu_reflect::scene::Scene::new(synth::fold(0.2, 2, 8), 8, 8);
     let maps = ParamMaps::uniform(8, 8, [0.5, 0.25, 0.125], 0.3, 0.2);
-    let (bytes, report) = glb(&scene, &maps, "fold").unwrap();
+    let (bytes, report) = glb(&scene, &maps, "fold", None).unwrap();
     assert_eq!(report.bytes, bytes.len());
     assert!(report.roughness_fit.iter().all(|(_, _, e)| *e < 0.27));
 }

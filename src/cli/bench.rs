@@ -15,9 +15,9 @@ pub struct Args {
     /// Texels per side.
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..))]
     pub size: u32,
-    /// Lights the planner selects.
+    /// Most lights the planner selects.
     #[arg(long, default_value_t = 10, value_parser = positive_count)]
-    pub lights: usize,
+    pub max_lights: usize,
     /// Photon paths per light and pass.
     #[arg(long, default_value_t = 2_000_000, value_parser = super::photon_count)]
     pub photons: u32,
@@ -137,7 +137,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         let opts = gpu_reflect::studies::bench::WorkloadOptions {
             scene: args.scene,
             size: args.size,
-            lights: args.lights,
+            lights: args.max_lights,
             photons: args.photons,
             iterations: args.iterations,
             parts: args.parts,

@@ -10,16 +10,16 @@ pub enum From {
     /// (capture-format.md, "Importing from COLMAP"). The images are hard-linked (copied across
     /// file systems) and everything written is read back before the folder appears.
     ///
-    /// Example: gpu-reflect import colmap sparse/0 --images photos --lights lights.json --mesh scan_uv.obj --out ball
+    /// Example: gpu-reflect import colmap sparse/0 --images photos --lights-file lights.json --mesh scan_uv.obj --out ball
     Colmap {
         /// Folder with cameras.txt and images.txt.
         model: PathBuf,
         /// Folder that the images' NAMEs are relative to.
         #[arg(long)]
         images: PathBuf,
-        /// The lights file (JSON).
+        /// The lights file (JSON): which light lit each image.
         #[arg(long)]
-        lights: PathBuf,
+        lights_file: PathBuf,
         /// Mesh with texture coordinates (OBJ or PLY; `gpu-reflect unwrap` builds them).
         #[arg(long)]
         mesh: PathBuf,
@@ -44,11 +44,11 @@ pub struct Args {
 
 /// Runs it and prints its output.
 pub fn run(args: Args) -> Result<()> {
-    let Args { from: From::Colmap { model, images, lights, mesh, out, size, json } } = args;
+    let Args { from: From::Colmap { model, images, lights_file, mesh, out, size, json } } = args;
     let opts = gpu_reflect::capture::import::ColmapImport {
         model,
         images,
-        lights,
+        lights: lights_file,
         mesh,
         out: out.clone(),
         texture: size,

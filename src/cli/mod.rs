@@ -58,29 +58,50 @@ pub struct CaptureArg {
     pub capture: PathBuf,
 }
 
-/// `import … --texture N` as `import … --size N` (see [`rewrite_deprecated`]).
-fn rewrite_texture_flag(args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
-    if !args.iter().any(|a| a == "import") {
-        return args;
-    }
-    let mut warned = false;
+/// Flags renamed so that one name means one thing in every command: (command, old, new, why).
+/// `--lights` is a choice of lights (estimate, synth); `--size` the texture's side.
+const RENAMED_FLAGS: [(&str, &str, &str, &str); 3] = [
+    ("import", "--texture", "--size", "as every command names the texture size"),
+    ("import", "--lights", "--lights-file", "--lights names a choice of lights in every command"),
+    (
+        "bench",
+        "--lights",
+        "--max-lights",
+        "as plan names the planner's cap; --lights names a choice of lights",
+    ),
+];
+
+/// The flags of [`RENAMED_FLAGS`] under their new names, with a warning each (see
+/// [`rewrite_deprecated`]).
+fn rewrite_renamed_flags(args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    let mut warned: Vec<&str> = Vec::new();
+    // The command: the first argument that names one (a global flag's value comes before it).
+    let names: Vec<String> = {
+        use clap::CommandFactory;
+        Cli::command().get_subcommands().map(|c| c.get_name().to_string()).collect()
+    };
+    let command = args.iter().skip(1).find(|a| names.iter().any(|n| *a == n.as_str())).cloned();
     args.into_iter()
         .map(|a| {
             let text = a.to_string_lossy().into_owned();
-            let new = if text == "--texture" {
-                Some("--size".to_string())
-            } else {
-                text.strip_prefix("--texture=").map(|v| format!("--size={v}"))
-            };
-            match new {
-                Some(new) => {
-                    if !std::mem::replace(&mut warned, true) {
-                        eprintln!("warning: `import --texture N` is deprecated and goes in the next release: use --size N, as every command names the texture size");
-                    }
-                    new.into()
+            for (cmd, old, new, why) in RENAMED_FLAGS {
+                if command.as_deref() != Some(std::ffi::OsStr::new(cmd)) {
+                    continue;
                 }
-                None => a,
+                let renamed = if text == old {
+                    Some(new.to_string())
+                } else {
+                    text.strip_prefix(&format!("{old}=")).map(|v| format!("{new}={v}"))
+                };
+                if let Some(renamed) = renamed {
+                    if !warned.contains(&old) {
+                        warned.push(old);
+                        eprintln!("warning: `{cmd} {old}` is deprecated and goes in the next release: use {new}, {why}");
+                    }
+                    return renamed.into();
+                }
             }
+            a
         })
         .collect()
 }
@@ -92,9 +113,10 @@ const CAPTURE_FLAG_COMMANDS: [&str; 3] = ["render", "compare", "export"];
 /// each; they still work for one release, and `--help` shows only today's:
 /// - `--capture DIR` (or `--capture=DIR`), as `render`, `compare` and `export` took the capture,
 ///   becomes the positional CAPTURE (so `--help` shows it as the required argument it is);
-/// - `import colmap --texture N` becomes `--size N`, the texture size's name in every command.
+/// - the flags of [`RENAMED_FLAGS`] (`import colmap --texture N` becomes `--size N`, its
+///   `--lights FILE` `--lights-file FILE`, `bench --lights N` `--max-lights N`).
 pub fn rewrite_deprecated(args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
-    let args = rewrite_texture_flag(args);
+    let args = rewrite_renamed_flags(args);
     let command = args.iter().skip(1).position(|a| CAPTURE_FLAG_COMMANDS.iter().any(|c| a == *c));
     let Some(at) = command.map(|i| i + 1) else { return args };
     let mut out: Vec<std::ffi::OsString> = args[..=at].to_vec();
@@ -369,6 +391,17 @@ mod tests {
             ["gpu-reflect", "import", "colmap", "m", "--size", "64"]
         );
         assert_eq!(rewritten(&["gpu-reflect", "import", "colmap", "m", "--texture=64"])[4], "--size=64");
+        assert_eq!(
+            rewritten(&["gpu-reflect", "import", "colmap", "m", "--lights", "l.json"]),
+            ["gpu-reflect", "import", "colmap", "m", "--lights-file", "l.json"]
+        );
+        assert_eq!(
+            rewritten(&["gpu-reflect", "--adapter", "llvmpipe", "bench", "--lights=4"]),
+            ["gpu-reflect", "--adapter", "llvmpipe", "bench", "--max-lights=4"]
+        );
+        // estimate's --lights is today's name.
+        let estimate = ["gpu-reflect", "estimate", "cap", "--out", "o", "--lights", "plan"];
+        assert_eq!(rewritten(&estimate), estimate);
         // Today's spellings, and another command's --capture, pass as they are.
         let today = ["gpu-reflect", "estimate", "cap", "--out", "o", "--capture", "x"];
         assert_eq!(rewritten(&today), today);

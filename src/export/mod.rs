@@ -7,9 +7,17 @@
 //! - roughness = √α_GGX, where α_GGX is the GGX width whose normal distribution is closest (least
 //!   squares over the hemisphere, projected solid angle) to the Beckmann-shaped distribution of
 //!   the Ward lobe with α ([`ggx_alpha_for_ward`]); [`lobe_fit_error`] is the relative error left.
-//! - KHR_materials_specular: specular = ρs (texture alpha) with specularColor = 25, so that the
-//!   dielectric F0 = min(0.04 · 25, 1) · ρs = ρs: the lobe's reflectance at normal incidence.
-//!   glTF adds Fresnel toward grazing angles, which the Ward model has not.
+//! - ρs is the lobe's reflectance at normal incidence, F0. `KHR_materials_ior` sets the IOR whose
+//!   F0 is the largest ρs, F0_max, and `KHR_materials_specular`'s texture alpha the share
+//!   ρs / F0_max, with specularFactor 1 and specularColorFactor 1. Both readings then give ρs:
+//!   the glTF specification (three.js) F0 = min(F0(ior) · specularColor, 1) · specular · A, and
+//!   Blender's importer (IOR ← ior, Specular IOR Level ← specularFactor/2 · A, Specular Tint ←
+//!   specularColorFactor, F0 = F0(IOR) · 2 · level · tint) alike, with no factor above 1 (a
+//!   specularColorFactor of 25 became a Specular Tint of 25 in Blender). glTF adds Fresnel toward
+//!   grazing angles, which the Ward model has not.
+//! - With a capture, its cameras as glTF cameras and its lights as `KHR_lights_punctual` point or
+//!   directional lights (intensity: the capture's radiometric value, its largest channel, with
+//!   the channels' ratios as the colour).
 //!
 //! Texels no triangle covers are filled from their neighbours (a few texels) so that filtering
 //! at chart borders does not bleed black in.
@@ -166,7 +174,7 @@ fn png(img: image::DynamicImage) -> Result<Vec<u8>> {
 }
 
 /// The three textures as PNG files: base colour (sRGB), metallic-roughness, specular (alpha).
-fn textures(scene: &Scene, maps: &ParamMaps, table: &RoughnessTable) -> Result<[Vec<u8>; 3]> {
+fn textures(scene: &Scene, maps: &ParamMaps, table: &RoughnessTable, f0_max: f32) -> Result<[Vec<u8>; 3]> {
     let (w, h) = (maps.width as usize, maps.height as usize);
     let mut texels = maps.texels.clone();
     let mut known: Vec<bool> = scene.atlas.texels.iter().map(Option::is_some).collect();
@@ -175,7 +183,8 @@ fn textures(scene: &Scene, maps: &ParamMaps, table: &RoughnessTable) -> Result<[
     let lin = |v: f32| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
     let base: Vec<u8> = texels.iter().flat_map(|t| t.rho_d.map(srgb)).collect();
     let mr: Vec<u8> = texels.iter().flat_map(|t| [255, lin(table.roughness(t.alpha)), 0]).collect();
-    let spec: Vec<u8> = texels.iter().flat_map(|t| [255, 255, 255, lin(t.rho_s)]).collect();
+    let share = |t: &crate::model::layout::TexelParams| if f0_max > 0.0 { t.rho_s / f0_max } else { 0.0 };
+    let spec: Vec<u8> = texels.iter().flat_map(|t| [255, 255, 255, lin(share(t))]).collect();
     let rgb = |v: Vec<u8>| image::RgbImage::from_raw(w as u32, h as u32, v).expect("3 bytes per texel");
     let rgba = image::RgbaImage::from_raw(w as u32, h as u32, spec).expect("4 bytes per texel");
     Ok([
@@ -195,8 +204,73 @@ fn push(bin: &mut Vec<u8>, bytes: &[u8]) -> (usize, usize) {
     (at, bytes.len())
 }
 
-/// The `.glb` bytes of `scene` with `maps`.
-pub fn glb(scene: &Scene, maps: &ParamMaps, name: &str) -> Result<(Vec<u8>, ExportReport)> {
+/// The IOR whose normal-incidence reflectance is `f0` (0 < f0 < 1).
+pub fn ior_for_f0(f0: f32) -> f32 {
+    let r = f0.clamp(1e-6, 0.99).sqrt();
+    (1.0 + r) / (1.0 - r)
+}
+
+/// Normal-incidence reflectance of a dielectric of index `ior` in air.
+pub fn f0_of_ior(ior: f32) -> f32 {
+    ((ior - 1.0) / (ior + 1.0)).powi(2)
+}
+
+/// A glTF node's column-major matrix with columns `x`, `y`, `z` (orthonormal, right-handed) and
+/// translation `t`.
+fn node_matrix(x: glam::Vec3, y: glam::Vec3, z: glam::Vec3, t: glam::Vec3) -> Vec<f32> {
+    [x.extend(0.0), y.extend(0.0), z.extend(0.0), t.extend(1.0)].iter().flat_map(|c| c.to_array()).collect()
+}
+
+/// The capture's cameras as glTF camera nodes (glTF cameras look along −z with +y up) and its
+/// lights as `KHR_lights_punctual` nodes (directional ones shine along −z): the nodes, cameras
+/// and lights.
+fn rig(
+    capture: &Capture,
+    scene: &Scene,
+) -> (Vec<serde_json::Value>, Vec<serde_json::Value>, Vec<serde_json::Value>) {
+    let (mut nodes, mut cameras, mut lights) = (Vec::new(), Vec::new(), Vec::new());
+    for (name, cam) in &capture.desc.cameras {
+        let f = crate::scene::camera::Frame::new(cam);
+        let (x, y) = (f.x_axis.normalize(), -f.y_axis.normalize());
+        let z = x.cross(y).normalize();
+        let distance = (scene.center - f.origin).length().max(1e-6);
+        cameras.push(json!({"name": name, "type": "perspective", "perspective": {
+            "yfov": 2.0 * (0.5 * f.height as f32 / f.fy).atan(),
+            "aspectRatio": f.width as f32 / f.height as f32,
+            "znear": (0.01 * distance).max(1e-4),
+        }}));
+        nodes.push(
+            json!({"name": name, "camera": cameras.len() - 1, "matrix": node_matrix(x, y, z, f.origin)}),
+        );
+    }
+    for (k, light) in capture.desc.lights.iter().enumerate() {
+        let (kind, power, matrix) = match light.emitter() {
+            crate::capture::Emitter::Point { position, intensity } => {
+                ("point", intensity, node_matrix(glam::Vec3::X, glam::Vec3::Y, glam::Vec3::Z, position))
+            }
+            crate::capture::Emitter::Directional { direction, irradiance } => {
+                let z = direction.normalize();
+                let x = z.any_orthonormal_vector();
+                let at = scene.center + z * 2.0 * scene.radius;
+                ("directional", irradiance, node_matrix(x, z.cross(x), z, at))
+            }
+        };
+        let peak = power.max_element().max(0.0);
+        let color = if peak > 0.0 { (power / peak).to_array() } else { [1.0; 3] };
+        lights.push(json!({"name": format!("light {k}"), "type": kind, "color": color, "intensity": peak}));
+        nodes.push(json!({"name": format!("light {k}"), "matrix": matrix,
+            "extensions": {"KHR_lights_punctual": {"light": lights.len() - 1}}}));
+    }
+    (nodes, cameras, lights)
+}
+
+/// The `.glb` bytes of `scene` with `maps`, with the cameras and lights of `capture` where given.
+pub fn glb(
+    scene: &Scene,
+    maps: &ParamMaps,
+    name: &str,
+    capture: Option<&Capture>,
+) -> Result<(Vec<u8>, ExportReport)> {
     let table = RoughnessTable::new();
     let tris = &scene.mesh.triangles;
     let (mut pos, mut nrm, mut uv) = (Vec::new(), Vec::new(), Vec::new());
@@ -221,7 +295,9 @@ pub fn glb(scene: &Scene, maps: &ParamMaps, name: &str) -> Result<(Vec<u8>, Expo
         push(&mut bin, bytemuck::cast_slice(&nrm)),
         push(&mut bin, bytemuck::cast_slice(&uv)),
     ];
-    let pngs = textures(scene, maps, &table)?;
+    // ρs = F0 = F0(ior) · A with F0(ior) the largest ρs (see the module's note).
+    let f0_max = maps.texels.iter().map(|t| t.rho_s).fold(0.0f32, f32::max).min(0.99);
+    let pngs = textures(scene, maps, &table, f0_max)?;
     let image_views: Vec<(usize, usize)> = pngs.iter().map(|p| push(&mut bin, p)).collect();
     while !bin.len().is_multiple_of(4) {
         bin.push(0);
@@ -232,12 +308,23 @@ pub fn glb(scene: &Scene, maps: &ParamMaps, name: &str) -> Result<(Vec<u8>, Expo
         .collect();
     buffer_views
         .extend(image_views.iter().map(|&(o, l)| json!({"buffer": 0, "byteOffset": o, "byteLength": l})));
-    let doc = json!({
+    let (rig_nodes, cameras, lights) = capture.map(|c| rig(c, scene)).unwrap_or_default();
+    let mut nodes = vec![json!({"mesh": 0, "name": name})];
+    nodes.extend(rig_nodes);
+    let mut used = vec!["KHR_materials_specular", "KHR_materials_ior"];
+    let material_extensions = json!({
+        "KHR_materials_specular": {
+            "specularFactor": if f0_max > 0.0 { 1.0 } else { 0.0 },
+            "specularTexture": {"index": 2},
+            "specularColorFactor": [1.0, 1.0, 1.0]
+        },
+        "KHR_materials_ior": {"ior": if f0_max > 0.0 { ior_for_f0(f0_max) } else { 1.5 }}
+    });
+    let mut doc = json!({
         "asset": {"version": "2.0", "generator": concat!("gpu-reflect ", env!("CARGO_PKG_VERSION"))},
-        "extensionsUsed": ["KHR_materials_specular"],
         "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0, "name": name}],
+        "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
+        "nodes": nodes,
         "meshes": [{"name": name, "primitives": [{
             "attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2},
             "material": 0,
@@ -254,7 +341,7 @@ pub fn glb(scene: &Scene, maps: &ParamMaps, name: &str) -> Result<(Vec<u8>, Expo
         "images": [
             {"bufferView": 3, "mimeType": "image/png", "name": "baseColor (rho_d, sRGB)"},
             {"bufferView": 4, "mimeType": "image/png", "name": "metallicRoughness (G: sqrt(alpha_GGX))"},
-            {"bufferView": 5, "mimeType": "image/png", "name": "specular (A: rho_s)"}
+            {"bufferView": 5, "mimeType": "image/png", "name": "specular (A: rho_s / F0(ior))"}
         ],
         "textures": [{"sampler": 0, "source": 0}, {"sampler": 0, "source": 1}, {"sampler": 0, "source": 2}],
         "materials": [{
@@ -265,13 +352,17 @@ pub fn glb(scene: &Scene, maps: &ParamMaps, name: &str) -> Result<(Vec<u8>, Expo
                 "roughnessFactor": 1.0,
                 "metallicRoughnessTexture": {"index": 1}
             },
-            "extensions": {"KHR_materials_specular": {
-                "specularFactor": 1.0,
-                "specularTexture": {"index": 2},
-                "specularColorFactor": [25.0, 25.0, 25.0]
-            }}
+            "extensions": material_extensions
         }]
     });
+    if !cameras.is_empty() {
+        doc["cameras"] = cameras.into();
+    }
+    if !lights.is_empty() {
+        used.push("KHR_lights_punctual");
+        doc["extensions"] = json!({"KHR_lights_punctual": {"lights": lights}});
+    }
+    doc["extensionsUsed"] = used.into();
     let mut text = serde_json::to_vec(&doc).expect("glTF JSON serialises");
     while !text.len().is_multiple_of(4) {
         text.push(b' ');
@@ -309,7 +400,7 @@ pub fn export(capture: &Capture, estimate_dir: &Path, out: &Path) -> Result<Expo
     let tex = capture.desc.texture;
     let maps = ParamMaps::load(estimate_dir, tex.width, tex.height)?;
     let name = capture.root.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or("object".into());
-    let (bytes, report) = glb(&scene, &maps, &name)?;
+    let (bytes, report) = glb(&scene, &maps, &name, Some(capture))?;
     crate::util::fsutil::write_atomic(out, &bytes)?;
     Ok(report)
 }

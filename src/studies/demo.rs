@@ -278,7 +278,7 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
         seconds: [synth_s, estimate_s, relight_s],
     };
     // The result as a glTF model, as `export` writes it.
-    let (glb, _) = crate::export::glb(&scene, &photon.maps, &opts.scene)?;
+    let (glb, _) = crate::export::glb(&scene, &photon.maps, &opts.scene, Some(&cap))?;
     crate::util::fsutil::write_atomic(&out.join("model.glb"), &glb)?;
     write_html(out, &report, &outcome.report, &relit_rows, is_fold)?;
     let json = serde_json::to_string_pretty(&report).expect("report serialises");

@@ -1,8 +1,9 @@
 //! `bench --scale`: how an estimate's time and memory grow with the capture. One synthetic
 //! ball (the real capture's look-alike: one view, 64 lights) is grown along one axis at a time —
 //! texels, triangles, views (the same photographs under more camera names) and image pixels —
-//! and each point runs `gpu-reflect estimate` as its own process, for a fixed work (one Method
-//! III iteration of a fixed photon count: the ball is convex, so the run stops after it), timed
+//! and each point runs `gpu-reflect estimate` as its own process, for a fixed work (the planner's
+//! lights, one Method III iteration of a fixed photon count: the ball is convex, so the run stops
+//! after it; the other axes at [`ScaleOptions::base_texels`]), timed
 //! by the wall clock and measured by the child's peak resident memory (`wait4`). Each axis gets
 //! the fitted growth exponents of time and memory (least squares of the logarithms). The images
 //! are path-traced at 1 sample per pixel: the figures are for timing, not accuracy.
@@ -25,6 +26,8 @@ pub struct ScaleOptions {
     pub views: Vec<u32>,
     /// Image side in pixels.
     pub pixels: Vec<u32>,
+    /// Texels per side where the texels are not the axis.
+    pub base_texels: u32,
     /// Photon paths per light of the one iteration.
     pub photons: u32,
     /// The adapter the estimates run on (`--adapter`; `None`: the default choice).
@@ -39,6 +42,7 @@ impl ScaleOptions {
             rings: vec![32, 64],
             views: vec![1, 2],
             pixels: vec![32, 64],
+            base_texels: 64,
             photons: 50_000,
             adapter: None,
         }
@@ -51,6 +55,7 @@ impl ScaleOptions {
             rings: vec![64, 128, 256, 512, 1024],
             views: vec![1, 5, 20],
             pixels: vec![192, 384, 768],
+            base_texels: 256,
             photons: 1_000_000,
             adapter: None,
         }
@@ -135,7 +140,7 @@ pub fn run(
             let px = if axis == "pixels" { v } else { base_px };
             let source = capture_at(px, &mut progress)?;
             let dir = work.join(format!("{axis}-{v}"));
-            let size = derive(&source, &dir, axis, v)?;
+            let size = derive(&source, &dir, axis, v, opts.base_texels)?;
             progress(&format!("{axis} {size}: estimating"));
             let out = work.join(format!("{axis}-{v}-estimate"));
             let point = estimate_point(exe, (&dir, &out), opts, axis, size)?;
@@ -156,7 +161,7 @@ pub fn run(
 }
 
 /// A capture in `dir` from `source` grown to `v` along `axis`; returns the size it counts.
-fn derive(source: &Path, dir: &Path, axis: &str, v: u32) -> Result<u64> {
+fn derive(source: &Path, dir: &Path, axis: &str, v: u32, base_texels: u32) -> Result<u64> {
     let json_path = source.join("capture.json");
     let text = std::fs::read_to_string(&json_path).map_err(|e| Error::io(&json_path, e))?;
     let mut desc: serde_json::Value =
@@ -171,7 +176,7 @@ fn derive(source: &Path, dir: &Path, axis: &str, v: u32) -> Result<u64> {
     link("images")?;
     let shots = desc["shots"].as_array().map_or(0, Vec::len) as u64;
     let mut size = shots;
-    let texels = if axis == "texels" { v } else { 64 };
+    let texels = if axis == "texels" { v } else { base_texels };
     desc["texture"] = serde_json::json!({ "width": texels, "height": texels });
     match axis {
         "triangles" => {
@@ -252,7 +257,7 @@ fn estimate_point(
         .arg(capture)
         .arg("--out")
         .arg(out)
-        .args(["--iterations", "1", "--stop-window", "0", "--material-lights", "0"])
+        .args(["--lights", "plan", "--iterations", "1", "--stop-window", "0", "--material-lights", "0"])
         .args(["--photons", &opts.photons.to_string()])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())

@@ -132,7 +132,7 @@ impl<'a> PhotonCache<'a> {
             .map(|&l| LightQueries::new(&stages, scene, capture, obs, l, opts))
             .collect::<Result<Vec<_>>>()?;
         // One set of query and result buffers, which the lights take in turn.
-        let most = per_light.iter().map(|q| q.obs.len()).max().unwrap_or(0);
+        let most = per_light.iter().map(|q| q.count).max().unwrap_or(0);
         let mut shared = Vec::new();
         for first in (0..most).step_by(QUERIES_PER_BUFFER) {
             let n = (most - first).min(QUERIES_PER_BUFFER) as u64;
@@ -142,7 +142,9 @@ impl<'a> PhotonCache<'a> {
             ));
         }
         for q in &mut per_light {
-            let counts = q.obs.chunks(QUERIES_PER_BUFFER).map(|c| c.len() as u32);
+            let counts = (0..q.count)
+                .step_by(QUERIES_PER_BUFFER)
+                .map(|first| (q.count - first).min(QUERIES_PER_BUFFER) as u32);
             q.buffers = shared.iter().zip(counts.clone()).map(|((b, _), n)| (b.clone(), n)).collect();
             q.results = shared.iter().zip(counts).map(|((_, r), _)| r.clone()).collect();
         }
@@ -185,8 +187,10 @@ impl<'a> PhotonCache<'a> {
         for li in 0..self.per_light.len() {
             crate::util::cancel::check()?;
             crate::util::memory::check("Method III")?;
+            // This light's observations in query order, for its turn only.
+            let turn = run.turn(self.per_light[li].light);
             if self.uploaded != Some(li) {
-                run.upload(&self.per_light[li], st);
+                run.upload(&self.per_light[li], &turn, st);
                 self.uploaded = Some(li);
             }
             let q = &mut self.per_light[li];
@@ -197,10 +201,10 @@ impl<'a> PhotonCache<'a> {
             }
             if self.coverage.is_none() {
                 let r = self.state.radius.expect("a map was traced");
-                self.coverage = Some(run.coverage(&self.per_light, r, st)?);
+                self.coverage = Some(run.coverage(r, st)?);
             }
             let coverage = self.coverage.as_deref().expect("coverage measured");
-            run.hand_out(&self.per_light[li], coverage, st, &mut each)?;
+            run.hand_out(&self.per_light[li], &turn, coverage, st, &mut each)?;
         }
         st.device_bytes = self.state.kept_bytes + run.query_bytes;
         Ok(())
@@ -461,16 +465,20 @@ impl CacheRun<'_> {
             .collect()
     }
 
-    /// Writes light `q`'s gather queries into the shared query buffers, from the observations.
-    fn upload(&self, q: &LightQueries, st: &mut IterationStats) {
+    /// Light `light`'s observations in query order: (observation, texel), over the covered
+    /// texels in texel order (kept for the light's turn only: 8 bytes an observation).
+    fn turn(&self, light: u32) -> Vec<(u32, u32)> {
+        observations_of(self.scene, self.obs, light).collect()
+    }
+
+    /// Writes light `q`'s gather queries into the shared query buffers, from its observations
+    /// `turn`.
+    fn upload(&self, q: &LightQueries, turn: &[(u32, u32)], st: &mut IterationStats) {
         let t = Instant::now();
-        for ((buf, _), (obs, texels)) in
-            q.buffers.iter().zip(q.obs.chunks(QUERIES_PER_BUFFER).zip(q.texels.chunks(QUERIES_PER_BUFFER)))
-        {
-            let queries: Vec<GatherQuery> = obs
+        for ((buf, _), part) in q.buffers.iter().zip(turn.chunks(QUERIES_PER_BUFFER)) {
+            let queries: Vec<GatherQuery> = part
                 .par_iter()
-                .zip(texels)
-                .map(|(&oi, &t)| GatherQuery {
+                .map(|&(oi, t)| GatherQuery {
                     wo: self.obs.obs[oi as usize].wo.into(),
                     ..query_at(self.scene, t)
                 })
@@ -491,26 +499,27 @@ impl CacheRun<'_> {
         Ok(())
     }
 
-    /// Per texel, the coverage of its gather disc of `radius`, for every texel that some light's
-    /// queries name (1 elsewhere).
-    fn coverage(&self, per_light: &[LightQueries], radius: f32, st: &mut IterationStats) -> Result<Vec<f32>> {
+    /// Per texel, the coverage of its gather disc of `radius`, for every covered texel that an
+    /// observation under one of the lights names (1 elsewhere), a batch of texels at a time.
+    fn coverage(&self, radius: f32, st: &mut IterationStats) -> Result<Vec<f32>> {
         let PhotonStages { gpu, rays, scene_gpu, .. } = self.stages;
         let t = Instant::now();
         let n = self.scene.atlas.texels.len();
-        let mut queried = vec![false; n];
-        for q in per_light {
-            for &t in &q.texels {
-                queried[t as usize] = true;
-            }
-        }
-        let texels: Vec<u32> = (0..n as u32).filter(|&t| queried[t as usize]).collect();
-        drop(queried);
-        // The queries live in their device buffers; their points again, for the rays.
-        let queries: Vec<GatherQuery> = texels.iter().map(|&t| query_at(self.scene, t)).collect();
-        let measured = disc_coverage(gpu, rays, self.scene, scene_gpu, &queries, radius)?;
+        let lights: Vec<u32> = self.lights.iter().map(|&l| l as u32).collect();
+        let texels: Vec<u32> = (0..n as u32)
+            .filter(|&t| {
+                self.scene.atlas.texels[t as usize].is_some()
+                    && self.obs.of(t as usize).iter().any(|o| lights.contains(&o.light))
+            })
+            .collect();
         let mut coverage = vec![1.0; n];
-        for (&t, f) in texels.iter().zip(measured) {
-            coverage[t as usize] = f;
+        for batch in texels.chunks(QUERIES_PER_BUFFER) {
+            // The queries live in their device buffers; their points again, for the rays.
+            let queries: Vec<GatherQuery> = batch.iter().map(|&t| query_at(self.scene, t)).collect();
+            let measured = disc_coverage(gpu, rays, self.scene, scene_gpu, &queries, radius)?;
+            for (&t, f) in batch.iter().zip(measured) {
+                coverage[t as usize] = f;
+            }
         }
         st.coverage_s += t.elapsed().as_secs_f64();
         Ok(coverage)
@@ -521,6 +530,7 @@ impl CacheRun<'_> {
     fn hand_out(
         &self,
         q: &LightQueries,
+        turn: &[(u32, u32)],
         coverage: &[f32],
         st: &mut IterationStats,
         each: &mut impl FnMut(Gathered),
@@ -531,8 +541,8 @@ impl CacheRun<'_> {
             q.results.iter().zip(&q.buffers).map(|(out, (_, n))| (out, *n as usize)).collect();
         let results = gpu.read_many::<GatherResult>(&pending)?;
         st.transfer_s += t.elapsed().as_secs_f64();
-        st.queries += q.obs.len() as u64;
-        for ((&oi, r), &texel) in q.obs.iter().zip(results.iter().flatten()).zip(&q.texels) {
+        st.queries += turn.len() as u64;
+        for (&(oi, texel), r) in turn.iter().zip(results.iter().flatten()) {
             let f = coverage[texel as usize];
             let e = Vec3::new(r.irradiance[0], r.irradiance[1], r.irradiance[2]) / f;
             let s = Vec3::new(r.specular[0], r.specular[1], r.specular[2]) / f;
@@ -561,11 +571,9 @@ struct LightQueries {
     emission: Option<EmissionTable>,
     /// Parts of re-tracing owed (see `CacheRun::parts_to_trace`).
     owed: f64,
-    /// Observation indices, in query order.
-    obs: Vec<u32>,
-    /// Each query's texel (the queries themselves are uploaded from the observations when the
-    /// light's turn comes: 48 bytes an observation).
-    texels: Vec<u32>,
+    /// Its observations: one query each (uploaded from the observations when the light's turn
+    /// comes: 48 bytes an observation).
+    count: usize,
     /// The shared query buffers, with how many of this light's queries each holds.
     buffers: Vec<(wgpu::Buffer, u32)>,
     /// The photon map as kept between iterations.
@@ -591,19 +599,7 @@ impl LightQueries {
         l: usize,
         opts: &PhotonMethodOptions,
     ) -> Result<LightQueries> {
-        let (mut idx, mut texels) = (Vec::new(), Vec::new());
-        for t in 0..obs.texels() {
-            if scene.atlas.texels[t].is_none() {
-                continue;
-            }
-            let first = obs.start[t] as usize;
-            for (k, o) in obs.of(t).iter().enumerate() {
-                if o.light as usize == l {
-                    idx.push((first + k) as u32);
-                    texels.push(t as u32);
-                }
-            }
-        }
+        let count = observations_of(scene, obs, l as u32).count();
         let emission = if opts.from_surface {
             let light = capture.desc.lights[l].emitter();
             EmissionTable::traced(stages.gpu, stages.rays, scene, stages.scene_gpu, &light)?
@@ -614,8 +610,7 @@ impl LightQueries {
             light: l as u32,
             emission,
             owed: 0.0,
-            obs: idx,
-            texels,
+            count,
             buffers: Vec::new(),
             kept: Kept::Nothing,
             keep: true,
@@ -773,6 +768,23 @@ fn keep_map(
 }
 
 const QUERIES_PER_BUFFER: usize = 1 << 20;
+
+/// The observations under `light` as (observation, texel), over the covered texels in texel
+/// order: the order of a light's gather queries.
+fn observations_of<'a>(
+    scene: &'a Scene,
+    obs: &'a Observations,
+    light: u32,
+) -> impl Iterator<Item = (u32, u32)> + 'a {
+    (0..obs.texels()).filter(|&t| scene.atlas.texels[t].is_some()).flat_map(move |t| {
+        let first = obs.start[t] as usize;
+        obs.of(t)
+            .iter()
+            .enumerate()
+            .filter(move |(_, o)| o.light == light)
+            .map(move |(k, _)| ((first + k) as u32, t as u32))
+    })
+}
 
 /// The point of texel `t` as a gather query (its position and normal: what disc coverage reads).
 fn query_at(scene: &Scene, t: u32) -> GatherQuery {
