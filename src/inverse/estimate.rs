@@ -19,6 +19,7 @@ use crate::inverse::observe::{Geometry, Observations};
 use crate::inverse::photon::PhotonStages;
 use crate::inverse::plan::{self, Plan, PlanOptions};
 use crate::model::layout::TexelParams;
+use crate::model::maps::ParamMaps;
 use crate::report::html;
 use crate::report::plot::{self, Marker, Plot, Reference, Series, COLORS};
 use crate::scene::Scene;
@@ -171,6 +172,9 @@ pub struct Outcome {
     pub report: Report,
     /// With `--holdout`: each held-out shot's pictures.
     pub holdout_images: Vec<HeldOutImages>,
+    /// The capture's truth maps, where it declares them (a synthetic capture): marked on the
+    /// figures' colour bars, never used by the estimate.
+    pub truth: Option<ParamMaps>,
 }
 
 impl Outcome {
@@ -360,6 +364,7 @@ pub fn run(
         local,
         radiosity,
         photon,
+        truth: ParamMaps::truth_of(capture).ok().flatten(),
         report: Report {
             format: "gpu-reflect/estimate-report@1",
             provenance: Provenance::of_this_run(Some(opts.photon.photons.seed), Some(gpu.describe())),
@@ -536,9 +541,9 @@ fn clear_uncovered(e: &mut Estimate) {
 /// Writes the maps of `e` into `out` (no report): the contract's EXRs and `status.png`, the
 /// same as textures (`diffuse.png`, `specular.png`, `roughness.png`) and as one layered
 /// `maps.exr`, and the figures in `figures/`.
-pub fn write_maps(out: &Path, e: &Estimate) -> Result<()> {
+pub fn write_maps(out: &Path, e: &Estimate, truth: Option<&ParamMaps>) -> Result<()> {
     let covered: Vec<bool> = e.status.iter().map(|s| *s != Status::Uncovered).collect();
-    e.maps.save(out, &covered)?;
+    e.maps.save(out, &covered, truth)?;
     e.maps.save_textures(out)?;
     let (w, h) = (e.maps.width, e.maps.height);
     let bytes = e.status_bytes();
@@ -617,14 +622,15 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
     if report_path.exists() {
         std::fs::remove_file(&report_path).map_err(|e| Error::io(&report_path, e))?;
     }
-    write_maps(out, outcome.final_estimate())?;
+    let truth = outcome.truth.as_ref();
+    write_maps(out, outcome.final_estimate(), truth)?;
     // The earlier methods' maps, for comparison.
     let fin = outcome.report.method;
     if fin != Method::Local {
-        write_maps(&out.join("methods/local"), &outcome.local)?;
+        write_maps(&out.join("methods/local"), &outcome.local, truth)?;
     }
     if let (Some(r), Method::Photon) = (&outcome.radiosity, fin) {
-        write_maps(&out.join("methods/radiosity"), r)?;
+        write_maps(&out.join("methods/radiosity"), r, truth)?;
     }
     if !outcome.report.residuals.is_empty() {
         residual_plot(&outcome.report).save(&out.join("figures/residuals.png"), 720, 420)?;

@@ -165,8 +165,9 @@ impl ParamMaps {
 
     /// Writes the three maps into `dir` (float32 EXR) with their figures in `dir/figures`
     /// (`diffuse.png` in colour, `specular.png` and `roughness.png` through viridis with a colour
-    /// bar and their range); `covered` marks the texels with surface.
-    pub fn save(&self, dir: &Path, covered: &[bool]) -> Result<()> {
+    /// bar and their range; the truth's mean marked where `truth` is given); `covered` marks the
+    /// texels with surface.
+    pub fn save(&self, dir: &Path, covered: &[bool], truth: Option<&ParamMaps>) -> Result<()> {
         let (w, h) = (self.width, self.height);
         let diffuse = RgbImage { width: w, height: h, pixels: self.texels.iter().map(|t| t.rho_d).collect() };
         let spec = GreyImage { width: w, height: h, values: self.texels.iter().map(|t| t.rho_s).collect() };
@@ -176,11 +177,11 @@ impl ParamMaps {
         image_io::write_grey_exr(&dir.join("roughness.exr"), &rough)?;
         let figures = dir.join("figures");
         std::fs::create_dir_all(&figures).map_err(|e| Error::io(&figures, e))?;
-        self.save_figures(&figures, covered)
+        self.save_figures(&figures, covered, truth)
     }
 
     /// The maps' figures (see `save`), into `dir`.
-    pub fn save_figures(&self, dir: &Path, covered: &[bool]) -> Result<()> {
+    pub fn save_figures(&self, dir: &Path, covered: &[bool], truth: Option<&ParamMaps>) -> Result<()> {
         let size = (self.width, self.height);
         let n = covered.iter().filter(|&&c| c).count();
         let on = |i: usize| covered.get(i).copied().unwrap_or(false);
@@ -210,25 +211,65 @@ impl ParamMaps {
             let (lo, hi) =
                 values.iter().flatten().fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
             let (lo, hi) = if lo > hi { (0.0, 1.0) } else { (lo as f64, hi as f64) };
-            // A uniform map still gets a readable bar around its one value.
-            let pad = if hi - lo < 1e-3 { 0.01 } else { 0.0 };
-            let note = format!(
+            // The truth's mean over the covered texels, where known.
+            let truth_mean = truth.filter(|t| t.texels.len() == self.texels.len()).map(|t| {
+                let on_truth: Vec<f64> =
+                    t.texels.iter().enumerate().filter(|(i, _)| on(*i)).map(|(_, p)| get(p) as f64).collect();
+                on_truth.iter().sum::<f64>() / on_truth.len().max(1) as f64
+            });
+            let mut note = format!(
                 "{symbol} {} – {} over {n} texels; grey: no surface",
                 plot::label(lo),
                 plot::label(hi)
             );
+            if let Some(m) = truth_mean {
+                note.push_str(&format!("; ▶ truth mean {}", plot::label(m)));
+            }
             let path = dir.join(file);
             let img = plot::scalar_figure(
                 title,
                 size,
                 &values,
-                (lo - pad, hi + pad),
+                bar_range(lo, hi, truth_mean),
                 plot::Gradient::Viridis,
                 &note,
+                truth_mean,
             )
             .map_err(|e| Error::invalid(&path, e.to_string()))?;
             image_io::write_png(&path, image::DynamicImage::ImageRgb8(img), image_io::PngColour::Srgb)?;
         }
         Ok(())
+    }
+}
+
+/// The colour bar's range for values from `lo` to `hi` (and the truth's mean, where known): at
+/// least half their midpoint wide, and 0.02, so that a map whose values differ only by noise
+/// (α 0.113–0.128) is not spread over the whole gradient as if it varied; never below 0.
+pub fn bar_range(lo: f64, hi: f64, truth: Option<f64>) -> (f64, f64) {
+    let (lo, hi) = truth.map_or((lo, hi), |t| (lo.min(t), hi.max(t)));
+    let mid = 0.5 * (lo + hi);
+    let span = (hi - lo).max(0.5 * mid.abs()).max(0.02);
+    let lo = (mid - 0.5 * span).max(0.0);
+    (lo, lo + span.max(hi - lo))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bar_range;
+
+    #[test]
+    fn the_colour_bar_is_not_narrower_than_the_noise_and_holds_the_truth() {
+        // α 0.113–0.128: noise around 0.12 spans at least half of it, not the whole gradient.
+        let (lo, hi) = bar_range(0.1128, 0.128, None);
+        assert!(hi - lo >= 0.06 - 1e-9 && lo <= 0.1128 && hi >= 0.128, "{lo}–{hi}");
+        // A uniform map gets a readable bar around its value, never below 0.
+        let (lo, hi) = bar_range(0.014, 0.014, None);
+        assert!(lo >= 0.0 && lo < 0.014 && hi > 0.014 && hi - lo >= 0.02 - 1e-9, "{lo}–{hi}");
+        // The truth, where known, lies on the bar.
+        let (lo, hi) = bar_range(0.10, 0.12, Some(0.2));
+        assert!(lo <= 0.10 + 1e-9 && hi >= 0.2 - 1e-9, "{lo}–{hi}");
+        // A map that does vary keeps its own range.
+        let (lo, hi) = bar_range(0.1, 0.9, None);
+        assert!((lo - 0.1).abs() < 1e-9 && (hi - 0.9).abs() < 1e-9, "{lo}–{hi}");
     }
 }

@@ -112,6 +112,7 @@ pub fn scalar_figure(
     range: (f64, f64),
     gradient: Gradient,
     note: &str,
+    mark: Option<f64>,
 ) -> Result<image::RgbImage> {
     let k = zoom(w, h);
     let (mw, mh) = (w * k, h * k);
@@ -136,6 +137,13 @@ pub fn scalar_figure(
             let x = bar_x as i32 + 20;
             root.draw(&PathElement::new(vec![(x, y), (x + 4, y)], INK))?;
             root.draw(&Text::new(label(v), (x + 7, y), tick_style.clone()))?;
+        }
+        if let Some(v) = mark {
+            // A marker left of the bar at the value (the truth's), pointing at it.
+            let y = TOP as i32 + ((1.0 - (v - range.0) / (range.1 - range.0).max(1e-12)) * mh as f64) as i32;
+            let x = bar_x as i32;
+            root.draw(&Polygon::new(vec![(x - 9, y - 5), (x - 9, y + 5), (x - 1, y)], RED.filled()))?;
+            root.draw(&PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)))?;
         }
         root.draw(&Text::new(note.to_string(), (LEFT as i32, (TOP + mh + 10) as i32), text_style(12.0, INK)))
     })
@@ -266,7 +274,8 @@ mod tests {
     fn a_scalar_map_keeps_its_values_order_in_colour() {
         let values: Vec<Option<f32>> =
             (0..16).map(|i| if i == 0 { None } else { Some(i as f32 / 15.0) }).collect();
-        let img = scalar_figure("ρs", (4, 4), &values, (0.0, 1.0), Gradient::Viridis, "range").unwrap();
+        let img =
+            scalar_figure("ρs", (4, 4), &values, (0.0, 1.0), Gradient::Viridis, "range", Some(0.5)).unwrap();
         let k = zoom(4, 4);
         let at = |i: u32| img.get_pixel(LEFT + (i % 4) * k + k / 2, TOP + (i / 4) * k + k / 2).0;
         assert_eq!(at(0), NO_SURFACE);
