@@ -71,7 +71,7 @@ pub fn write(capture: &Capture, estimate_dir: &Path, out: &Path) -> Result<PbrRe
     write_maps(&maps, &covered, out)
 }
 
-/// [`write`] from the maps and which texels have surface.
+/// [`write()`] from the maps and which texels have surface.
 pub fn write_maps(maps: &ParamMaps, covered: &[bool], out: &Path) -> Result<PbrReport> {
     let (w, h) = (maps.width, maps.height);
     let table = RoughnessTable::new();

@@ -346,7 +346,10 @@ type Sampled = (u32, bool, Observation);
 /// Texels per block of a shot's samples: the samples are grouped by texel a block at a time, each
 /// block's let go as it is copied, so that they and the grouped observations are not all held
 /// at once (twice the observations' memory).
-const GROUP_TEXELS: usize = 1 << 16;
+const GROUP_TEXELS: usize = 1 << 12;
+
+/// Bytes of samples let go between two hand-backs of freed memory to the system.
+const GIVE_BACK_BYTES: usize = 64 << 20;
 
 /// Every shot's samples (per shot, per block of [`GROUP_TEXELS`] texels, in texel order) grouped
 /// by texel in shot order: the observations' offsets and list, then the censored ones'. Empties
@@ -369,6 +372,7 @@ fn group_by_texel(
     let mut lists: [Vec<Observation>; 2] =
         [Vec::with_capacity(starts[0][n_texels] as usize), Vec::with_capacity(starts[1][n_texels] as usize)];
     let blocks = per_shot.first().map_or(0, |(b, _)| b.len());
+    let mut freed = 0;
     for b in 0..blocks {
         let first = b * GROUP_TEXELS;
         let texels = first..(first + GROUP_TEXELS).min(n_texels);
@@ -390,7 +394,12 @@ fn group_by_texel(
             list.extend(block.into_iter().map(|o| o.expect("every slot filled")));
         }
         for (shot_blocks, _) in per_shot.iter_mut() {
+            freed += shot_blocks[b].capacity() * std::mem::size_of::<Sampled>();
             shot_blocks[b] = Vec::new();
+        }
+        if freed >= GIVE_BACK_BYTES {
+            crate::util::memory::give_back_freed();
+            freed = 0;
         }
     }
     let [start, censored_start] = starts;

@@ -264,7 +264,7 @@ mod tests {
         assert!(hi - lo >= 0.06 - 1e-9 && lo <= 0.1128 && hi >= 0.128, "{lo}–{hi}");
         // A uniform map gets a readable bar around its value, never below 0.
         let (lo, hi) = bar_range(0.014, 0.014, None);
-        assert!(lo >= 0.0 && lo < 0.014 && hi > 0.014 && hi - lo >= 0.02 - 1e-9, "{lo}–{hi}");
+        assert!((0.0..0.014).contains(&lo) && hi > 0.014 && hi - lo >= 0.02 - 1e-9, "{lo}–{hi}");
         // The truth, where known, lies on the bar.
         let (lo, hi) = bar_range(0.10, 0.12, Some(0.2));
         assert!(lo <= 0.10 + 1e-9 && hi >= 0.2 - 1e-9, "{lo}–{hi}");

@@ -50,3 +50,14 @@ pub fn describe() -> String {
     let mib = |b: Option<u64>| b.map_or("?".to_string(), |b| format!("{}", b >> 20));
     format!("host {} MiB (peak {} MiB)", mib(resident_bytes()), mib(peak_bytes()))
 }
+
+/// Hands freed heap memory back to the system (glibc's `malloc_trim`): blocks under the mmap
+/// threshold stay resident when freed, so a stage that frees many of them as it fills another
+/// list would otherwise hold both.
+pub fn give_back_freed() {
+    #[cfg(all(unix, target_env = "gnu"))]
+    // SAFETY: malloc_trim only returns free pages of the allocator's own heaps.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}
