@@ -64,6 +64,7 @@ fn demo_method_three_beats_one_and_two_on_both_table1_figures() {
         "figures/diffuse.png",
         "figures/status.png",
         "figures/residuals.svg",
+        "href=\"model.glb\"",
         "local_diff.png",
         "radiosity_diff.png",
         "photon_diff.png",

@@ -28,6 +28,23 @@ fn exported(name: &str) -> (PathBuf, PathBuf, ParamMaps) {
     (d, glb_path, truth)
 }
 
+/// `export CAP --estimate CAP/truth FLAG OUT --json`: the capture's truth exported as `FLAG`
+/// (`--mitsuba`, `--pbr`) into `out`; its JSON report.
+fn export_truth(cap: &Path, flag: &str, out: &Path) -> serde_json::Value {
+    let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+        .arg("export")
+        .arg(cap)
+        .arg("--estimate")
+        .arg(cap.join("truth"))
+        .arg(flag)
+        .arg(out)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
 /// Runs the Khronos validator (npm gltf-validator), installing it under target/npm when missing.
 fn validate(glb: &Path) -> Option<serde_json::Value> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -208,18 +225,7 @@ fn the_mitsuba_export_is_a_complete_scene() {
     let opts = SynthOptions { size: 16, plan_only: true, ..Default::default() };
     synth::write_capture("fold-glossy", &d.join("cap--a"), &opts, |_, _| {}).unwrap();
     let out = d.join("mitsuba");
-    let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
-        .arg("export")
-        .arg(d.join("cap--a"))
-        .arg("--estimate")
-        .arg(d.join("cap--a/truth"))
-        .arg("--mitsuba")
-        .arg(&out)
-        .arg("--json")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let report = export_truth(&d.join("cap--a"), "--mitsuba", &out);
     let cap: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("cap--a/capture.json")).unwrap()).unwrap();
     let (cameras, lights) =
@@ -287,18 +293,7 @@ fn the_pbr_texture_set_holds_each_map_in_its_slots_convention() {
     synth::write_capture("pig", &d.join("cap"), &opts, |_, _| {}).unwrap();
     let truth = ParamMaps::load(&d.join("cap/truth"), 32, 32).unwrap();
     let out = d.join("pbr");
-    let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
-        .arg("export")
-        .arg(d.join("cap"))
-        .arg("--estimate")
-        .arg(d.join("cap/truth"))
-        .arg("--pbr")
-        .arg(&out)
-        .arg("--json")
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let report = export_truth(&d.join("cap"), "--pbr", &out);
     assert_eq!(report["format"], "gpu-reflect/export@1");
     use gpu_reflect::capture::image_io::{png_colour, PngColour};
     let readme = std::fs::read_to_string(out.join("README.md")).unwrap();

@@ -180,7 +180,7 @@ fn estimate(dir: &Path, capture: &str, out: &str) -> ParamMaps {
                 capture,
                 "--out",
                 out,
-                "--lights-file",
+                "--lights",
                 "all",
                 "--iterations",
                 "2",

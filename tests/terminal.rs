@@ -163,9 +163,9 @@ fn help_shows_what_is_required_and_one_example_per_line() {
     assert!(o.status.success());
     let usage = help.lines().find(|l| l.starts_with("Usage:")).expect("a usage line");
     assert!(usage.contains("<CAPTURE>") && !usage.contains("[CAPTURE]"), "{usage}");
-    assert!(usage.contains("--gltf") && usage.contains("--mitsuba"), "{usage}");
+    assert!(usage.contains("--gltf") && usage.contains("--mitsuba") && usage.contains("--pbr"), "{usage}");
     assert!(help.lines().all(|l| l.matches("Example").count() <= 1), "{help}");
-    assert_eq!(help.matches("Example").count(), 2, "{help}");
+    assert_eq!(help.matches("Example").count(), 3, "{help}");
 }
 
 /// `--max-host-mib` below what a run holds stops it between its stages with the figures and the

@@ -248,7 +248,11 @@ pub fn run(
     let mut clock = Instant::now();
     let mut lap = |name: &str, timings: &mut BTreeMap<String, f64>| -> Result<()> {
         let seconds = clock.elapsed().as_secs_f64();
-        log::info!("{name}: {seconds:.1} s, {}", crate::util::memory::describe());
+        let device = gpu.device_bytes().map_or("?".to_string(), |b| format!("{}", b >> 20));
+        log::info!(
+            "{name}: {seconds:.1} s, {}, device {device} MiB allocated",
+            crate::util::memory::describe()
+        );
         timings.insert(name.to_string(), seconds);
         clock = Instant::now();
         crate::util::cancel::check()?;

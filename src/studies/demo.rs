@@ -390,7 +390,7 @@ fn write_html(
     let mut b = String::new();
     let _ = write!(
         b,
-        "<p>{}</p><h2>Table 1: relit vs measured under {} held-out shots</h2>",
+        "<p>The result: <a href=\"model.glb\">model.glb</a> (the mesh with Method III's maps, glTF 2.0, with the capture's cameras and lights: Blender, three.js) and <a href=\"estimate/maps.exr\">estimate/maps.exr</a> (every map as a named layer); the maps as textures (<code>diffuse.png</code>, <code>specular.png</code>, <code>roughness.png</code>) in <code>estimate/</code>.</p><p>{}</p><h2>Table 1: relit vs measured under {} held-out shots</h2>",
         html::escape(&demo.plan),
         demo.held_out_shots
     );

@@ -273,7 +273,7 @@ impl Plan {
         let gain = self.measurable_all[1] - self.measurable_specular;
         let hint = if more > 0 && gain >= 0.1 {
             format!(
-                "; {} lights give that: --max-lights {} --min-gain 0",
+                "; {} lights give that, which the planner takes when asked for them: plan --max-lights {} --min-gain 0",
                 self.lights_for_all, self.lights_for_all
             )
         } else {
