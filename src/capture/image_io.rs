@@ -293,19 +293,37 @@ pub fn read_grey(path: &Path) -> Result<GreyImage> {
 }
 
 fn write_exr_channels(path: &Path, width: u32, height: u32, channels: Vec<(&str, Vec<f32>)>) -> Result<()> {
+    let layer = exr_layer((width, height), channels, exr::prelude::LayerAttributes::named("main"));
+    write_exr_image(path, exr::prelude::Image::from_layer(layer))
+}
+
+/// One float32 layer of named `channels` with `attributes`.
+type ExrLayer = exr::prelude::Layer<exr::prelude::AnyChannels<exr::prelude::FlatSamples>>;
+
+/// [`ExrLayer`] of `channels`, written in a fixed block order.
+fn exr_layer(
+    (width, height): (u32, u32),
+    channels: Vec<(&str, Vec<f32>)>,
+    attributes: exr::prelude::LayerAttributes,
+) -> ExrLayer {
     use exr::prelude::*;
     let list: smallvec::SmallVec<[AnyChannel<FlatSamples>; 4]> =
         channels.into_iter().map(|(name, v)| AnyChannel::new(name, FlatSamples::F32(v))).collect();
-    let layer = Layer::new(
+    Layer::new(
         (width as usize, height as usize),
-        LayerAttributes::named("main"),
+        attributes,
         // Blocks in increasing order, so that the same image is the same file on every run
         // (in any order, the parallel compressor writes them as they finish).
         Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS },
         AnyChannels::sort(list),
-    );
+    )
+}
+
+/// Writes an EXR image atomically.
+fn write_exr_image(path: &Path, image: exr::prelude::Image<ExrLayer>) -> Result<()> {
+    use exr::prelude::*;
     crate::util::fsutil::write_atomic_with(path, |tmp| {
-        Image::from_layer(layer)
+        image
             .write()
             .to_file(tmp)
             .map_err(|e| crate::error::Error::invalid(path, format!("could not write EXR: {e}")))
@@ -322,8 +340,6 @@ pub fn write_exr_layers(
     attributes: &[(&str, &str)],
 ) -> Result<()> {
     use exr::prelude::*;
-    let list: smallvec::SmallVec<[AnyChannel<FlatSamples>; 4]> =
-        channels.into_iter().map(|(name, v)| AnyChannel::new(name, FlatSamples::F32(v))).collect();
     let mut layer_attributes = LayerAttributes::named("maps");
     // EXR text is Latin-1; anything else (a path's letters) is written as '?'.
     let text = |v: &str| {
@@ -332,22 +348,31 @@ pub fn write_exr_layers(
     };
     layer_attributes.comments = Some(text(comments));
     layer_attributes.software_name = Some(text(software));
-    let layer = Layer::new(
-        (width as usize, height as usize),
-        layer_attributes,
-        Encoding { line_order: LineOrder::Increasing, ..Encoding::FAST_LOSSLESS },
-        AnyChannels::sort(list),
-    );
-    let mut image = Image::from_layer(layer);
+    let mut image = Image::from_layer(exr_layer((width, height), channels, layer_attributes));
     for (name, value) in attributes {
         image.attributes.other.insert(text(name), AttributeValue::Text(text(value)));
     }
-    crate::util::fsutil::write_atomic_with(path, |tmp| {
-        image
-            .write()
-            .to_file(tmp)
-            .map_err(|e| crate::error::Error::invalid(path, format!("could not write EXR: {e}")))
-    })
+    write_exr_image(path, image)
+}
+
+/// 16-bit quantisation of a value in [0, 1] (clamped).
+fn unit16(v: f32) -> u16 {
+    (v.clamp(0.0, 1.0) * 65535.0 + 0.5) as u16
+}
+
+/// Writes linear colours as a 16-bit sRGB-encoded RGB PNG with its `sRGB` chunk (a base-colour
+/// texture).
+pub fn write_srgb_png16(path: &Path, (w, h): (u32, u32), rgb: impl Iterator<Item = [f32; 3]>) -> Result<()> {
+    let values: Vec<u16> = rgb.flat_map(|c| c.map(|v| unit16(linear_to_srgb(v)))).collect();
+    let img = image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(w, h, values).expect("3 values a pixel");
+    write_png(path, image::DynamicImage::ImageRgb16(img), PngColour::Srgb)
+}
+
+/// Writes values in [0, 1] (clamped) as a 16-bit linear grey PNG, `gAMA` 1.0 (a data texture).
+pub fn write_linear_png16(path: &Path, (w, h): (u32, u32), values: impl Iterator<Item = f32>) -> Result<()> {
+    let values: Vec<u16> = values.map(unit16).collect();
+    let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, values).expect("1 value a pixel");
+    write_png(path, image::DynamicImage::ImageLuma16(img), PngColour::Linear)
 }
 
 /// Writes a float32 RGB EXR.

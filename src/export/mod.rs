@@ -210,11 +210,6 @@ pub fn ior_for_f0(f0: f32) -> f32 {
     (1.0 + r) / (1.0 - r)
 }
 
-/// Normal-incidence reflectance of a dielectric of index `ior` in air.
-pub fn f0_of_ior(ior: f32) -> f32 {
-    ((ior - 1.0) / (ior + 1.0)).powi(2)
-}
-
 /// A glTF node's column-major matrix with columns `x`, `y`, `z` (orthonormal, right-handed) and
 /// translation `t`.
 fn node_matrix(x: glam::Vec3, y: glam::Vec3, z: glam::Vec3, t: glam::Vec3) -> Vec<f32> {

@@ -77,23 +77,19 @@ pub fn write_maps(maps: &ParamMaps, covered: &[bool], out: &Path) -> Result<PbrR
     let table = RoughnessTable::new();
     let (mut texels, mut known) = (maps.texels.clone(), covered.to_vec());
     dilate(&mut texels, &mut known, w as usize, h as usize, 4);
-    let q = |v: f32| (v.clamp(0.0, 1.0) * 65535.0 + 0.5) as u16;
-    let grey16 = |path: &Path, values: Vec<u16>| -> Result<()> {
-        let img =
-            image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, values).expect("one value per texel");
-        image_io::write_png(path, image::DynamicImage::ImageLuma16(img), PngColour::Linear)
-    };
-    let base: Vec<u16> =
-        texels.iter().flat_map(|t| t.rho_d.map(|v| q(image_io::linear_to_srgb(v)))).collect();
-    let base =
-        image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(w, h, base).expect("three values per texel");
-    image_io::write_png(&out.join("basecolor.png"), image::DynamicImage::ImageRgb16(base), PngColour::Srgb)?;
-    grey16(&out.join("roughness.png"), texels.iter().map(|t| q(table.roughness(t.alpha))).collect())?;
+    let size = (w, h);
+    image_io::write_srgb_png16(&out.join("basecolor.png"), size, texels.iter().map(|t| t.rho_d))?;
+    image_io::write_linear_png16(
+        &out.join("roughness.png"),
+        size,
+        texels.iter().map(|t| table.roughness(t.alpha)),
+    )?;
     let errors: Vec<f32> = texels.iter().map(|t| table.fit_error(t.alpha) as f32).collect();
     let error_img = image_io::GreyImage { width: w, height: h, values: errors.clone() };
     image_io::write_grey_exr(&out.join("roughness_fit_error.exr"), &error_img)?;
-    grey16(&out.join("specular_f0.png"), texels.iter().map(|t| q(t.rho_s)).collect())?;
-    grey16(&out.join("specular_level.png"), texels.iter().map(|t| q(t.rho_s / F0_PER_LEVEL)).collect())?;
+    image_io::write_linear_png16(&out.join("specular_f0.png"), size, texels.iter().map(|t| t.rho_s))?;
+    let level = texels.iter().map(|t| t.rho_s / F0_PER_LEVEL);
+    image_io::write_linear_png16(&out.join("specular_level.png"), size, level)?;
     let metallic = image::GrayImage::from_raw(w, h, vec![0; (w * h) as usize]).expect("one byte per texel");
     image_io::write_png(
         &out.join("metallic.png"),

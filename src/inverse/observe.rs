@@ -254,6 +254,18 @@ impl Observations {
         self.start.len() - 1
     }
 
+    /// The observations under light `light`, as (observation index, texel), in texel order.
+    pub fn of_light(&self, light: u32) -> impl Iterator<Item = (usize, usize)> + '_ {
+        (0..self.texels()).flat_map(move |t| {
+            let first = self.start[t] as usize;
+            self.of(t)
+                .iter()
+                .enumerate()
+                .filter(move |(_, o)| o.light == light)
+                .map(move |(k, _)| (first + k, t))
+        })
+    }
+
     /// Samples every shot of `capture` whose light is in `lights` (indices into the capture's
     /// lights, each traced in `geo`).
     pub fn build(scene: &Scene, capture: &Capture, geo: &Geometry, lights: &[usize]) -> Result<Observations> {

@@ -59,30 +59,10 @@ impl ParamMaps {
     /// 16-bit linear (value × 65535, clamped to [0, 1]) with `gAMA` 1.0, so that no reader applies
     /// a transfer curve to them.
     pub fn save_textures(&self, dir: &Path) -> Result<()> {
-        let q = |v: f32| (v.clamp(0.0, 1.0) * 65535.0 + 0.5) as u16;
-        let (w, h) = (self.width, self.height);
-        let rgb: Vec<u16> =
-            self.texels.iter().flat_map(|t| t.rho_d.map(|v| q(image_io::linear_to_srgb(v)))).collect();
-        let grey = |f: fn(&TexelParams) -> f32| -> Vec<u16> { self.texels.iter().map(|t| q(f(t))).collect() };
-        let rgb = image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(w, h, rgb).expect("3 values per texel");
-        image_io::write_png(
-            &dir.join("diffuse.png"),
-            image::DynamicImage::ImageRgb16(rgb),
-            image_io::PngColour::Srgb,
-        )?;
-        for (name, f) in [
-            ("specular.png", (|t: &TexelParams| t.rho_s) as fn(&TexelParams) -> f32),
-            ("roughness.png", |t| t.alpha),
-        ] {
-            let g = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, grey(f))
-                .expect("1 value per texel");
-            image_io::write_png(
-                &dir.join(name),
-                image::DynamicImage::ImageLuma16(g),
-                image_io::PngColour::Linear,
-            )?;
-        }
-        Ok(())
+        let size = (self.width, self.height);
+        image_io::write_srgb_png16(&dir.join("diffuse.png"), size, self.texels.iter().map(|t| t.rho_d))?;
+        image_io::write_linear_png16(&dir.join("specular.png"), size, self.texels.iter().map(|t| t.rho_s))?;
+        image_io::write_linear_png16(&dir.join("roughness.png"), size, self.texels.iter().map(|t| t.alpha))
     }
 
     /// Writes `maps.exr`: one float32 EXR with every map as a named layer (`rho_d.R`, `rho_d.G`,

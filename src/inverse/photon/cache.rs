@@ -468,7 +468,7 @@ impl CacheRun<'_> {
     /// Light `light`'s observations in query order: (observation, texel), over the covered
     /// texels in texel order (kept for the light's turn only: 8 bytes an observation).
     fn turn(&self, light: u32) -> Vec<(u32, u32)> {
-        observations_of(self.scene, self.obs, light).collect()
+        self.obs.of_light(light).map(|(oi, t)| (oi as u32, t as u32)).collect()
     }
 
     /// Writes light `q`'s gather queries into the shared query buffers, from its observations
@@ -514,7 +514,7 @@ impl CacheRun<'_> {
             .collect();
         let mut coverage = vec![1.0; n];
         for batch in texels.chunks(QUERIES_PER_BUFFER) {
-            // The queries live in their device buffers; their points again, for the rays.
+            // The texels' points as queries (only their position and normal matter to the rays).
             let queries: Vec<GatherQuery> = batch.iter().map(|&t| query_at(self.scene, t)).collect();
             let measured = disc_coverage(gpu, rays, self.scene, scene_gpu, &queries, radius)?;
             for (&t, f) in batch.iter().zip(measured) {
@@ -599,7 +599,7 @@ impl LightQueries {
         l: usize,
         opts: &PhotonMethodOptions,
     ) -> Result<LightQueries> {
-        let count = observations_of(scene, obs, l as u32).count();
+        let count = obs.of_light(l as u32).count();
         let emission = if opts.from_surface {
             let light = capture.desc.lights[l].emitter();
             EmissionTable::traced(stages.gpu, stages.rays, scene, stages.scene_gpu, &light)?
@@ -768,23 +768,6 @@ fn keep_map(
 }
 
 const QUERIES_PER_BUFFER: usize = 1 << 20;
-
-/// The observations under `light` as (observation, texel), over the covered texels in texel
-/// order: the order of a light's gather queries.
-fn observations_of<'a>(
-    scene: &'a Scene,
-    obs: &'a Observations,
-    light: u32,
-) -> impl Iterator<Item = (u32, u32)> + 'a {
-    (0..obs.texels()).filter(|&t| scene.atlas.texels[t].is_some()).flat_map(move |t| {
-        let first = obs.start[t] as usize;
-        obs.of(t)
-            .iter()
-            .enumerate()
-            .filter(move |(_, o)| o.light == light)
-            .map(move |(k, _)| ((first + k) as u32, t as u32))
-    })
-}
 
 /// The point of texel `t` as a gather query (its position and normal: what disc coverage reads).
 fn query_at(scene: &Scene, t: u32) -> GatherQuery {

@@ -211,13 +211,8 @@ impl IndirectSource for RadiositySource<'_> {
             let direct = direct_irradiance(self.scene, self.capture, self.geo, l);
             let e_ind = self.links.indirect(&rho_d, &direct, self.bounces);
             drop(direct);
-            for (t, &e) in e_ind.iter().enumerate().take(obs.texels()) {
-                let first = obs.start[t] as usize;
-                for (k, o) in obs.of(t).iter().enumerate() {
-                    if o.light as usize == l {
-                        indirect[first + k] = Indirect { e, s: Vec3::ZERO };
-                    }
-                }
+            for (oi, t) in obs.of_light(l as u32) {
+                indirect[oi] = Indirect { e: e_ind[t], s: Vec3::ZERO };
             }
         }
         Ok(())
