@@ -1,7 +1,7 @@
 //! Estimate a capture with the library and write the maps and report, as `gpu-reflect estimate`
 //! does: `cargo run --release --example estimate_capture -- CAPTURE_DIR OUT_DIR`.
 
-use gpu_reflect::inverse::estimate::{self, EstimateOptions};
+use gpu_reflect::inverse::estimate::EstimateOptions;
 use gpu_reflect::Capture;
 
 fn main() -> gpu_reflect::Result<()> {
@@ -14,7 +14,7 @@ fn main() -> gpu_reflect::Result<()> {
     let mut opts = EstimateOptions::default();
     opts.photon.iterations = 20;
     let outcome = gpu_reflect::estimate(&capture, &opts)?;
-    estimate::write(out.as_ref(), &outcome)?;
+    gpu_reflect::write_estimate(out.as_ref(), &capture, &outcome)?;
     let r = &outcome.report;
     println!(
         "lights {:?}; residual per iteration {:?}; kept iteration {:?}; {} texels fully estimated",

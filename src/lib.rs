@@ -63,6 +63,14 @@ pub fn estimate(capture: &Capture, opts: &EstimateOptions) -> Result<Outcome> {
     inverse::estimate::run(&gpu, capture, &scene, opts, |line| log::info!("{line}"))
 }
 
+/// Writes what `gpu-reflect estimate` writes for `outcome` into `out`: the maps of the data
+/// contract, the textures, `maps.exr`, the figures, the relighting viewer and its page, and
+/// `report.json` last.
+pub fn write_estimate(out: &std::path::Path, capture: &Capture, outcome: &Outcome) -> Result<()> {
+    let scene = inverse::estimate::load_scene(capture)?;
+    inverse::estimate::write(out, outcome, capture, &scene)
+}
+
 /// Renders `shots` (cameras, lights, shots in the capture format) of the capture's mesh with the
 /// parameter maps `maps`: direct light exact, indirect light from a photon map of `photons`
 /// paths per light. Returns linear RGB images in shot order.

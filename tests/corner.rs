@@ -31,7 +31,7 @@ fn photon_mapping_relights_the_painted_corner_under_held_out_lights() {
     opts.photon.photons.photons = 200_000;
     let outcome = estimate::run(&gpu, &cap, &scene, &opts, |l| eprintln!("{l}")).expect("estimate");
     let est_dir = dir.join("estimate");
-    estimate::write(&est_dir, &outcome).expect("write the estimate");
+    estimate::write(&est_dir, &outcome, &cap, &scene).expect("write the estimate");
 
     // The five painted materials come back as materials with their own lobes.
     let truth = [

@@ -3,6 +3,8 @@
 //! images under held-out lights); the report, its figures and the model are written; `-q`
 //! leaves only the results on the terminal.
 
+mod common;
+
 use std::process::Command;
 
 #[test]
@@ -29,6 +31,8 @@ fn demo_method_three_beats_one_and_two_on_both_table1_figures() {
         "report.html",
         "estimate/report.html",
         "model.glb",
+        "estimate/viewer/data.js",
+        "estimate/viewer/viewer.js",
     ] {
         assert!(out.join(f).is_file(), "demo did not write {f}");
     }
@@ -65,6 +69,8 @@ fn demo_method_three_beats_one_and_two_on_both_table1_figures() {
         "figures/status.png",
         "figures/residuals.svg",
         "href=\"model.glb\"",
+        // The relighting viewer (tests/viewer.rs checks what it draws).
+        "id=\"gr-viewer\"",
         "local_diff.png",
         "radiosity_diff.png",
         "photon_diff.png",
@@ -112,39 +118,9 @@ fn demo_method_three_beats_one_and_two_on_both_table1_figures() {
 /// Renders `page` in headless Chromium and checks the screenshot (CI installs Debian's
 /// `chromium`; elsewhere the check is skipped, loudly, unless GPU_REFLECT_REQUIRE_CHROMIUM is set).
 fn screenshot(page: &std::path::Path) {
-    let Some(chromium) = ["chromium", "chromium-browser", "google-chrome"]
-        .into_iter()
-        .find(|c| std::process::Command::new(c).arg("--version").output().is_ok_and(|o| o.status.success()))
-    else {
-        assert!(
-            std::env::var_os("GPU_REFLECT_REQUIRE_CHROMIUM").is_none(),
-            "chromium is required but missing"
-        );
-        eprintln!("SKIPPED: no chromium to render the HTML report");
-        return;
-    };
+    let Some(chromium) = common::chromium() else { return };
     let shot = page.with_file_name("report-screenshot.png");
-    let profile = page.with_file_name("chromium-profile");
-    let status = std::process::Command::new(chromium)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
-            "--no-first-run",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--hide-scrollbars",
-            "--window-size=1200,2400",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .arg(format!("--screenshot={}", shot.display()))
-        .arg(format!("file://{}", page.display()))
-        .output()
-        .unwrap();
-    assert!(status.status.success(), "chromium failed: {}", String::from_utf8_lossy(&status.stderr));
-    let img = image::open(&shot).expect("a screenshot").to_rgb8();
+    let img = common::screenshot(chromium, &format!("file://{}", page.display()), (1200, 2400), &shot);
     assert_eq!(img.dimensions(), (1200, 2400));
     // Not a blank page: many distinct colours (images, table lines, text).
     let distinct: std::collections::HashSet<[u8; 3]> = img.pixels().map(|p| p.0).collect();

@@ -83,7 +83,7 @@ fn the_real_capture_lookalike_runs_method_iii_and_relights_without_holes() {
         .zip(&method_ii.texels)
         .all(|(a, b)| a.rho_d == b.rho_d && a.rho_s == b.rho_s && a.alpha == b.alpha));
     let est_dir = dir.join("estimate");
-    estimate::write(&est_dir, &outcome).unwrap();
+    estimate::write(&est_dir, &outcome, &cap, &scene).unwrap();
     let est = ParamMaps::load(&est_dir, 64, 64).unwrap();
 
     // No holes: every pixel that sees the lit surface in the independent render of the truth is
@@ -155,7 +155,7 @@ fn directional_lights_estimate_like_their_far_point_twins() {
     let outcome =
         estimate::run(&gpu, &cap, &scene, &opts, |_| {}).expect("estimate under directional lights");
     let est_dir = dir.join("estimate");
-    estimate::write(&est_dir, &outcome).unwrap();
+    estimate::write(&est_dir, &outcome, &cap, &scene).unwrap();
     let popts = PhotonOptions { photons: 100_000, seed: 5, ..Default::default() };
     let relit = compare::compare(&gpu, &cap, &est_dir, Some(held.clone()), &popts).unwrap();
     let own = compare::compare(&gpu, &cap, &dir.join("capture/truth"), Some(held), &popts).unwrap();

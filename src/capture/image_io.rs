@@ -90,7 +90,8 @@ fn take_channel(path: &Path, channels: &mut Channels, name: &str) -> Result<Vec<
     Ok(channels.swap_remove(at).1)
 }
 
-fn srgb_to_linear(v: f32) -> f32 {
+/// The sRGB curve undone: an encoded value in [0, 1] to linear.
+pub fn srgb_to_linear(v: f32) -> f32 {
     if v <= 0.04045 {
         v / 12.92
     } else {

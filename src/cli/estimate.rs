@@ -142,7 +142,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     opts.holdout = holdout;
     let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::util::progress::line)?;
     log::info!("writing the results");
-    estimate::write(result.path(), &outcome)?;
+    estimate::write(result.path(), &outcome, &cap, &scene)?;
     result.commit()?;
     if json {
         println!("{}", serde_json::to_string_pretty(&outcome.report)?);

@@ -22,6 +22,7 @@ use crate::model::layout::TexelParams;
 use crate::model::maps::ParamMaps;
 use crate::report::html;
 use crate::report::plot::{self, Marker, Plot, Reference, Series, COLORS};
+use crate::report::viewer::{self, ViewerInput};
 use crate::scene::Scene;
 use crate::truth::compare::{self, HeldOutImages, Holdout};
 use crate::util::provenance::Provenance;
@@ -618,9 +619,9 @@ pub fn residual_plot(report: &Report) -> Plot {
     }
 }
 
-/// Writes everything `estimate` promises into `out`; `report.json` goes last, so a folder with
-/// a report is complete.
-pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
+/// Writes everything `estimate` promises into `out` for the estimate of `capture` on `scene`;
+/// `report.json` goes last, so a folder with a report is complete.
+pub fn write(out: &Path, outcome: &Outcome, capture: &Capture, scene: &Scene) -> Result<()> {
     let report_path = out.join("report.json");
     // A re-run must never leave the previous report beside half-written maps.
     if report_path.exists() {
@@ -654,6 +655,29 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
     if let Some(h) = &outcome.report.holdout {
         write_holdout_images(out, h, &outcome.holdout_images)?;
     }
+    let holdout: Vec<_> = outcome
+        .report
+        .holdout
+        .iter()
+        .flat_map(|h| {
+            h.shots
+                .iter()
+                .enumerate()
+                .map(|(k, s)| ((s.image.clone(), s.camera.clone(), s.light), holdout_file(k, s)))
+        })
+        .collect();
+    let last = outcome.final_estimate();
+    viewer::write(
+        out,
+        &ViewerInput {
+            capture,
+            scene,
+            maps: &last.maps,
+            status: &last.status_bytes(),
+            categories: &status_categories(),
+            holdout: &holdout,
+        },
+    )?;
     write_html(out, &outcome.report)?;
     // The maps' checksums, so that a reader (or a test) can tell the report and its maps belong
     // together.
@@ -672,21 +696,29 @@ pub fn write(out: &Path, outcome: &Outcome) -> Result<()> {
 /// The files of an estimate whose checksums `report.json` lists under `files`.
 pub const MAP_FILES: [&str; 4] = ["diffuse.exr", "specular.exr", "roughness.exr", "status.png"];
 
+fn sorted(v: &[usize]) -> Vec<usize> {
+    let mut v = v.to_vec();
+    v.sort_unstable();
+    v
+}
+
 /// The maps, status, residual curve and measurability of an estimate folder; `prefix` is the
 /// folder's path relative to the page.
 pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
     let _ = write!(
         out,
-        "<p>Method {:?} on adapter {}; lights {:?}; {} observations ({} bad pixels masked). Texels: {} fully estimated, {} with ρs, α interpolated, {} unobserved.</p>",
+        "<p>Method {:?} on adapter {}; lights {} ({} of them); {} observations ({} bad pixels masked). Texels: {} fully estimated, {} with ρs, α interpolated, {} unobserved.</p>",
         report.method,
         html::escape(&report.adapter),
-        report.lights,
+        html::escape(&index_ranges(&sorted(&report.lights))),
+        report.lights.len(),
         report.observations,
         report.bad_pixels,
         report.status.full,
         report.status.diffuse_only,
         report.status.unobserved
     );
+    out.push_str(&viewer::section(prefix));
     materials_table(out, &report.materials);
     out.push_str("<h2>Estimated maps</h2><div class=\"maps\">");
     for (file, caption) in [

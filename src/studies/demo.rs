@@ -169,7 +169,7 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
     eopts.photon.iterations = opts.iterations;
     eopts.photon.photons.photons = opts.photons;
     let outcome = estimate::run(gpu, &cap, &scene, &eopts, crate::util::progress::line)?;
-    estimate::write(&out.join("estimate"), &outcome)?;
+    estimate::write(&out.join("estimate"), &outcome, &cap, &scene)?;
     let estimate_s = t1.elapsed().as_secs_f64();
 
     // Relight under held-out lights: every n-th light of each station that the plan did not use.

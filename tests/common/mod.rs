@@ -66,3 +66,59 @@ pub fn small_fold_options() -> gpu_reflect::truth::synth::SynthOptions {
 pub fn write_small_fold(dir: &std::path::Path) {
     gpu_reflect::truth::synth::write_capture("fold-glossy", dir, &small_fold_options(), |_, _| {}).unwrap();
 }
+
+/// The headless Chromium to render pages with: Debian's `chromium` in CI. `None` elsewhere (the
+/// caller skips, loudly), unless GPU_REFLECT_REQUIRE_CHROMIUM is set, when it fails.
+pub fn chromium() -> Option<&'static str> {
+    let found = ["chromium", "chromium-browser", "google-chrome"]
+        .into_iter()
+        .find(|c| std::process::Command::new(c).arg("--version").output().is_ok_and(|o| o.status.success()));
+    if found.is_none() {
+        assert!(
+            std::env::var_os("GPU_REFLECT_REQUIRE_CHROMIUM").is_none(),
+            "chromium is required but missing"
+        );
+        eprintln!("SKIPPED: no chromium to render the page");
+    }
+    found
+}
+
+/// A headless Chromium command with its flags for tests: no sandbox, no network chatter, WebGL
+/// on Chromium's software rasteriser, one device pixel per CSS pixel, a profile of its own.
+pub fn headless(chromium: &str, profile: &std::path::Path) -> std::process::Command {
+    let mut c = std::process::Command::new(chromium);
+    c.args([
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--enable-unsafe-swiftshader",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--hide-scrollbars",
+        "--force-device-scale-factor=1",
+    ])
+    .arg(format!("--user-data-dir={}", profile.display()));
+    c
+}
+
+/// A screenshot of `url` in a `width × height` headless window, written to `shot`.
+pub fn screenshot(
+    chromium: &str,
+    url: &str,
+    (width, height): (u32, u32),
+    shot: &std::path::Path,
+) -> image::RgbImage {
+    let profile = shot.with_extension("profile");
+    let out = headless(chromium, &profile)
+        .arg(format!("--window-size={width},{height}"))
+        .arg(format!("--screenshot={}", shot.display()))
+        .arg(url)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "chromium failed: {}", String::from_utf8_lossy(&out.stderr));
+    let _ = std::fs::remove_dir_all(&profile);
+    image::open(shot).expect("a screenshot").to_rgb8()
+}
