@@ -392,7 +392,7 @@ void main() { o_color = vec4(1.0); }`;
 
   const draw = (target) => {
     const v = state.view;
-    const shadow = state.mode === 0 ? shadowSetup() : null;
+    const shadow = state.mode === 0 && !target ? shadowSetup() : null;
     gl.bindVertexArray(vao);
     gl.disable(gl.CULL_FACE);
     gl.enable(gl.DEPTH_TEST);
