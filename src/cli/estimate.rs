@@ -167,6 +167,11 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             "texels: {} fully estimated, {} specular interpolated, {} unobserved, {} uncovered",
             s.full, s.diffuse_only, s.unobserved, s.uncovered
         );
+        if let Some(f) = &r.texel_footprint {
+            if let Some(hint) = f.hint() {
+                println!("hint: {}, so {hint}", f.describe());
+            }
+        }
         if let Some(p) = &r.plan {
             if let Some(line) = p.for_materials.summary() {
                 println!("{line}");

@@ -151,6 +151,8 @@ pub struct Report {
     pub timings: BTreeMap<String, f64>,
     /// Texels per status.
     pub status: StatusCounts,
+    /// How large a texel looks in the photographs, and the texture that would resolve them.
+    pub texel_footprint: Option<crate::scene::TexelFootprint>,
     /// Simplex objective evaluations.
     pub simplex_evals: u64,
     /// How texels without a specular measurement of their own got ρs and α.
@@ -388,6 +390,9 @@ pub fn run(
             iterations,
             timings,
             status: StatusCounts { uncovered: 0, unobserved: 0, diffuse_only: 0, full: 0 },
+            texel_footprint: scene.texel_footprint(
+                &capture.desc.cameras.values().map(crate::scene::camera::Frame::new).collect::<Vec<_>>(),
+            ),
             simplex_evals: evals,
             specular_fill: opts.fit.specular_fill,
             materials: Vec::new(),
@@ -718,6 +723,14 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
         report.status.diffuse_only,
         report.status.unobserved
     );
+    if let Some(f) = &report.texel_footprint {
+        let _ =
+            write!(out, "<p>Resolution: {} (each texel in the view that shows it largest).", f.describe());
+        if let Some(hint) = f.hint() {
+            let _ = write!(out, " <b>Hint:</b> {}.", html::escape(&hint));
+        }
+        out.push_str("</p>");
+    }
     out.push_str(&viewer::section(prefix));
     materials_table(out, &report.materials);
     out.push_str("<h2>Estimated maps</h2><div class=\"maps\">");
