@@ -220,6 +220,12 @@ fn a_colmap_model_imports_to_a_capture_that_estimates_as_the_native_one() {
     let said = ok(&o, "import");
     assert!(said.contains("1 cameras") && said.contains("16 shots"), "{said}");
     let imported = Capture::load(dir.join("imported")).unwrap();
+    // It says how large a texel looks in the photographs, as the scene measures it, and hints
+    // at a finer texture when a texel spans more than a pixel.
+    let frames: Vec<_> = imported.desc.cameras.values().map(gpu_reflect::scene::camera::Frame::new).collect();
+    let f = gpu_reflect::inverse::estimate::load_scene(&imported).unwrap().texel_footprint(&frames).unwrap();
+    assert!(said.contains(&format!("texture 32×32: a texel spans {:.2} px", f.median_px)), "{said}");
+    assert_eq!(said.contains("hint: "), f.median_px > 1.0, "{said}");
     assert_eq!(imported.desc.format, "gpu-reflect/capture@2");
     let (a, b) = (&cap.desc.cameras["tele"], &imported.desc.cameras["cam1_pose0"]);
     let (pa, pb) = (a.pinhole(), b.pinhole());

@@ -66,6 +66,16 @@ pub fn run(args: Args) -> Result<()> {
             r.linked,
             r.shots - r.linked.min(r.shots)
         );
+        // Whether the texture resolves the photographs, before anything is estimated at it.
+        let cap = gpu_reflect::Capture::load(&out)?;
+        let scene = gpu_reflect::inverse::estimate::load_scene(&cap)?;
+        let frames: Vec<_> = cap.desc.cameras.values().map(gpu_reflect::scene::camera::Frame::new).collect();
+        if let Some(f) = scene.texel_footprint(&frames) {
+            println!("texture {size}×{size}: {}", f.describe());
+            if let Some(hint) = f.hint() {
+                println!("hint: {hint}");
+            }
+        }
     }
     Ok(())
 }
