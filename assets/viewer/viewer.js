@@ -74,10 +74,17 @@
 
   // A view: centre `origin`, OpenCV axes (x right, y down the image, z forward) in world
   // coordinates, pinhole intrinsics in pixels (COLMAP's convention) and the image size.
-  const copyView = (c) => ({
-    origin: c.origin.slice(), x: c.x_axis.slice(), y: c.y_axis.slice(), z: c.forward.slice(),
-    fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy, width: c.width, height: c.height,
-  });
+  // On the page a view is drawn at most MAX_SIDE pixels across (the camera's intrinsics scaled
+  // with it); `solo` draws it at the camera's own size.
+  const MAX_SIDE = 1024;
+  const copyView = (c) => {
+    const k = solo ? 1 : Math.min(1, MAX_SIDE / Math.max(c.width, c.height));
+    return {
+      origin: c.origin.slice(), x: c.x_axis.slice(), y: c.y_axis.slice(), z: c.forward.slice(),
+      fx: c.fx * k, fy: c.fy * k, cx: c.cx * k, cy: c.cy * k,
+      width: Math.max(1, Math.round(c.width * k)), height: Math.max(1, Math.round(c.height * k)),
+    };
+  };
   // Column-major world → clip matrix of a pinhole view: window x = fx·x/z + cx, the image's
   // row py at window y = H − (py + 0.5), depth near..far onto −1..1.
   const perspective = (v, near, far) => {
