@@ -727,7 +727,7 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
         let _ =
             write!(out, "<p>Resolution: {} (each texel in the view that shows it largest).", f.describe());
         if let Some(hint) = f.hint() {
-            let _ = write!(out, " <b>Hint:</b> {}.", html::escape(&hint));
+            let _ = write!(out, " <b>Hint:</b> {}.", html::with_code(&hint));
         }
         out.push_str("</p>");
     }

@@ -21,6 +21,16 @@ pub fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
+/// `s` escaped, with its `backticked` spans (as messages write commands and fields) set as
+/// code.
+pub fn with_code(s: &str) -> String {
+    escape(s)
+        .split('`')
+        .enumerate()
+        .map(|(k, part)| if k % 2 == 1 { format!("<code>{part}</code>") } else { part.to_string() })
+        .collect()
+}
+
 /// Appends an image with its caption.
 pub fn figure(html: &mut String, src: &str, caption: &str) {
     let _ = write!(
@@ -48,4 +58,13 @@ pub fn linked_images(html: &str) -> Vec<String> {
         .filter_map(|s| s.split('"').next())
         .map(|s| s.replace("&amp;", "&"))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn backticked_spans_become_code() {
+        assert_eq!(super::with_code("set `texture` <here>"), "set <code>texture</code> &lt;here&gt;");
+        assert_eq!(super::with_code("no code"), "no code");
+    }
 }
