@@ -18,13 +18,7 @@ use gpu_reflect::scene::Scene;
 use gpu_reflect::truth::compare;
 use gpu_reflect::truth::pathtrace::{self, PathOptions};
 use gpu_reflect::truth::synth::{self, ImageKind, SynthOptions};
-use std::path::{Path, PathBuf};
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
+use std::path::Path;
 
 /// The ball look-alike at test size: 64² texels, 128² images, with 2% sensor noise per pixel as
 /// photographs have. The truth maps' own re-render error is then that noise: the floor that an
@@ -55,7 +49,7 @@ fn split(cap: &Capture) -> (Vec<usize>, ShotList) {
 #[test]
 fn the_real_capture_lookalike_runs_method_iii_and_relights_without_holes() {
     let gpu = common::gpu();
-    let dir = tmp("real-ball");
+    let dir = common::fresh_dir("real-ball");
     let cap = ball_capture("ball", &dir.join("capture"));
     // The look-alike is what the real capture was: clipped highlights in its shots.
     let clipped: usize = (0..cap.desc.shots.len()).map(|i| cap.shot_image(i).unwrap().clipped).sum();
@@ -144,7 +138,7 @@ fn the_real_capture_lookalike_runs_method_iii_and_relights_without_holes() {
 #[test]
 fn directional_lights_estimate_like_their_far_point_twins() {
     let gpu = common::gpu();
-    let dir = tmp("real-ball-directional");
+    let dir = common::fresh_dir("real-ball-directional");
     let cap = ball_capture("ball-directional", &dir.join("capture"));
     let scene = estimate::load_scene(&cap).unwrap();
     let (used, held) = split(&cap);
@@ -276,7 +270,7 @@ fn lobe_of(cap: &Capture, lights: &[usize]) -> (f32, f32) {
 fn clipped_highlights_are_left_out_of_the_fit() {
     use gpu_reflect::capture::image_io;
     use gpu_reflect::capture::Saturation;
-    let dir = tmp("real-ball-saturation");
+    let dir = common::fresh_dir("real-ball-saturation");
     let sopts = SynthOptions { size: 64, image: 128, spp: 8, seed: 4, ..Default::default() };
     synth::write_capture("ball", &dir.join("float"), &sopts, |_, _| {}).unwrap();
     let float = Capture::load(dir.join("float")).unwrap();
@@ -339,7 +333,7 @@ fn an_observation_is_its_pixel_at_that_pixels_geometry() {
     use gpu_reflect::inverse::methods::model::{self, Indirect};
     use gpu_reflect::inverse::observe::{Geometry, Observations};
     let gpu = common::gpu();
-    let dir = tmp("ball-pixel-geometry");
+    let dir = common::fresh_dir("ball-pixel-geometry");
     let sopts = SynthOptions {
         size: 32,
         image: 48,
@@ -406,7 +400,7 @@ fn an_observation_is_its_pixel_at_that_pixels_geometry() {
 #[test]
 fn the_plastic_lookalike_is_photograph_like_and_estimates_within_its_limits() {
     let gpu = common::gpu();
-    let dir = tmp("plastic-ball");
+    let dir = common::fresh_dir("plastic-ball");
     let sopts = SynthOptions { size: 64, image: 128, spp: 2, seed: 5, ..Default::default() };
     synth::write_capture("plastic-ball", &dir, &sopts, |_, _| {}).expect("synthesise the plastic ball");
     let cap = Capture::load(&dir).expect("load it");

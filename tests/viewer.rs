@@ -15,16 +15,10 @@ use gpu_reflect::scene::camera::Frame;
 use gpu_reflect::truth::synth::{self, SynthOptions};
 use std::path::{Path, PathBuf};
 
-fn tmp(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
 /// Synthesises `scene`, estimates it with Method I and writes the estimate folder (with its
 /// viewer); returns the capture and the folder.
 fn estimate_of(scene: &str, name: &str, opts: &SynthOptions) -> (Capture, PathBuf) {
-    let dir = tmp(name);
+    let dir = common::fresh_dir(name);
     synth::write_capture(scene, &dir.join("capture"), opts, |_, _| {}).expect("synthesise");
     let cap = Capture::load(dir.join("capture")).expect("load");
     let gpu = common::gpu();

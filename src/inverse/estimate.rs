@@ -220,8 +220,10 @@ pub fn shot_lights(capture: &Capture) -> Vec<usize> {
     l
 }
 
-/// Sorted indices as ranges: "0–3, 7, 9–12".
-pub fn index_ranges(sorted: &[usize]) -> String {
+/// Indices, in any order, as ranges: "0–3, 7, 9–12".
+pub fn index_ranges(indices: &[usize]) -> String {
+    let mut sorted = indices.to_vec();
+    sorted.sort_unstable();
     let mut parts: Vec<String> = Vec::new();
     let mut k = 0;
     while k < sorted.len() {
@@ -701,12 +703,6 @@ pub fn write(out: &Path, outcome: &Outcome, capture: &Capture, scene: &Scene) ->
 /// The files of an estimate whose checksums `report.json` lists under `files`.
 pub const MAP_FILES: [&str; 4] = ["diffuse.exr", "specular.exr", "roughness.exr", "status.png"];
 
-fn sorted(v: &[usize]) -> Vec<usize> {
-    let mut v = v.to_vec();
-    v.sort_unstable();
-    v
-}
-
 /// The maps, status, residual curve and measurability of an estimate folder; `prefix` is the
 /// folder's path relative to the page.
 pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
@@ -715,7 +711,7 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
         "<p>Method {:?} on adapter {}; lights {} ({} of them); {} observations ({} bad pixels masked). Texels: {} fully estimated, {} with ρs, α interpolated, {} unobserved.</p>",
         report.method,
         html::escape(&report.adapter),
-        html::escape(&index_ranges(&sorted(&report.lights))),
+        html::escape(&index_ranges(&report.lights)),
         report.lights.len(),
         report.observations,
         report.bad_pixels,
@@ -910,6 +906,7 @@ mod tests {
     fn indices_read_as_ranges() {
         assert_eq!(super::index_ranges(&[0, 1, 2, 3, 7, 9, 10, 11, 12]), "0–3, 7, 9–12");
         assert_eq!(super::index_ranges(&[5]), "5");
+        assert_eq!(super::index_ranges(&[9, 1, 0, 2]), "0–2, 9");
         assert_eq!(super::index_ranges(&[]), "");
     }
 }

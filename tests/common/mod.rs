@@ -11,6 +11,13 @@ pub fn gpu() -> GpuContext {
     }
 }
 
+/// An empty folder `name` under the test's target tmp dir (what an earlier run left is removed).
+pub fn fresh_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
 /// Relative RMSE of `a` against `b` over the pixels where `mask` holds.
 pub fn rel_rmse(a: &[[f32; 3]], b: &[[f32; 3]], mask: impl Fn(usize) -> bool) -> f64 {
     let (mut num, mut den) = (0.0f64, 0.0f64);
