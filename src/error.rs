@@ -30,6 +30,11 @@ pub enum Error {
     /// A bad argument from the caller.
     #[error("{0}")]
     Argument(String),
+    /// An output the command must not write: it is, holds or lies inside one of the command's
+    /// inputs, or it would replace a folder or file that gpu-reflect did not make. A bad
+    /// command line found once the paths are known: exit 2, before any work.
+    #[error("{0}")]
+    Refused(String),
     /// The run was interrupted (Ctrl-C); nothing was written as complete.
     #[error("interrupted")]
     Interrupted,

@@ -7,7 +7,6 @@ use cli::{Cli, Command};
 use gpu_reflect::gpu::AdapterChoice;
 
 fn main() -> std::process::ExitCode {
-    quiet_broken_pipe();
     large_allocations_returned();
     // Before any thread starts: the environment is changed only here and in tests.
     gpu_reflect::gpu::context::headless_device_select();
@@ -17,20 +16,14 @@ fn main() -> std::process::ExitCode {
             eprintln!("error: interrupted; nothing was written as complete");
             std::process::ExitCode::from(130)
         }
+        Err(e) if matches!(e.downcast_ref(), Some(gpu_reflect::Error::Refused(_))) => {
+            eprintln!("error: {}", error_line(&e));
+            std::process::ExitCode::from(2)
+        }
         Err(e) => {
             eprintln!("error: {}", error_line(&e));
             std::process::ExitCode::FAILURE
         }
-    }
-}
-
-/// A closed pipe ends the program quietly, as it ends `cat` (`gpu-reflect completions bash |
-/// head -1`): Rust ignores SIGPIPE, and printing to the closed pipe then panicked.
-fn quiet_broken_pipe() {
-    #[cfg(unix)]
-    // SAFETY: before any thread starts; SIG_DFL is a valid disposition for SIGPIPE.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 
@@ -107,8 +100,9 @@ fn run() -> Result<()> {
         Command::Info(args) => cli::info::run(args, &choice),
         Command::Completions { shell } => {
             use clap::CommandFactory;
-            clap_complete::generate(shell, &mut Cli::command(), "gpu-reflect", &mut std::io::stdout());
-            Ok(())
+            let mut script = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "gpu-reflect", &mut script);
+            cli::write_stdout_bytes(&script, false)
         }
         Command::Render(args) => cli::render::run(args, &choice),
         Command::Demo(args) => cli::demo::run(args, &choice),

@@ -1,5 +1,7 @@
 //! A good run says nothing that reads like an error.
 
+mod common;
+
 use std::process::Command;
 
 /// On a headless machine Mesa's device-select layer used to make libwayland print
@@ -119,10 +121,11 @@ fn an_unknown_scene_is_a_bad_command_line() {
     }
 }
 
-/// Output into a closed pipe (`gpu-reflect completions bash | head -1`) ends quietly, as `cat`
-/// does, not with a panic.
+/// Output into a closed pipe (`gpu-reflect completions bash | head -1`) is an error message
+/// naming standard output and exit 1 (or success, where the script fit in the pipe before it
+/// closed), never a panic.
 #[test]
-fn a_closed_pipe_ends_quietly() {
+fn a_closed_pipe_is_an_error_not_a_panic() {
     let mut child = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
         .args(["completions", "bash"])
         .stdout(std::process::Stdio::piped())
@@ -134,10 +137,49 @@ fn a_closed_pipe_ends_quietly() {
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!err.contains("panicked") && o.status.code() != Some(101), "{:?}: {err}", o.status);
-    #[cfg(unix)]
+    match o.status.code() {
+        Some(0) => {}
+        Some(1) => assert!(err.contains("error: standard output: "), "{err}"),
+        other => panic!("{other:?}: {err}"),
+    }
+}
+
+/// Standard output on a full device (`> /dev/full`) is an error message and exit 1, never a
+/// panic, for every command that prints.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_device_is_an_error_not_a_panic() {
+    let dir = common::fresh_dir("terminal-full");
+    for args in [&["completions", "bash"][..], &["--version"], &["info"], &["synth", "fold-glossy", "--out"]]
     {
-        use std::os::unix::process::ExitStatusExt;
-        assert!(o.status.success() || o.status.signal() == Some(13), "{:?}: {err}", o.status);
+        let mut args: Vec<String> = args.iter().map(|a| a.to_string()).collect();
+        if args.last().map(String::as_str) == Some("--out") {
+            args.extend([
+                "x".into(),
+                "--size".into(),
+                "8".into(),
+                "--image".into(),
+                "8".into(),
+                "--spp".into(),
+                "1".into(),
+            ]);
+            args.extend(["--lights".into(), "0".into()]);
+        }
+        let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
+            .current_dir(std::fs::create_dir_all(&dir).map(|()| &dir).unwrap())
+            .args(&args)
+            .stdout(std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        if args[0] == "--version" {
+            // clap prints the version itself and ends the process: no panic is all it promises.
+            assert!(!err.contains("panicked"), "{args:?}: {err}");
+            continue;
+        }
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("error: standard output: No space left on device"), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }
 

@@ -217,6 +217,14 @@ fn link_or_copy(from: &Path, to: &Path) -> Result<bool> {
 
 /// Imports a COLMAP model into a capture folder; the folder appears complete or not at all.
 pub fn import_colmap(opts: &ColmapImport) -> Result<ImportReport> {
+    // The output is checked against what is read before anything is read.
+    let inputs = crate::util::guard::Inputs::new()
+        .with(&opts.model, "the COLMAP model")
+        .with(&opts.images, "the photographs (--images)")
+        .with(&opts.lights, "the lights file (--lights-file)")
+        .with(&opts.mesh, "the mesh (--mesh)");
+    inputs.check("--out", &opts.out)?;
+    crate::util::guard::check_replaceable("--out", &opts.out)?;
     let cam_path = opts.model.join("cameras.txt");
     let img_path = opts.model.join("images.txt");
     let cams = parse_cameras(&cam_path, &read_text(&cam_path)?)?;
@@ -302,7 +310,7 @@ pub fn import_colmap(opts: &ColmapImport) -> Result<ImportReport> {
         truth: None,
     };
     // Stage beside the output, validate everything, then move it into place.
-    let staged = crate::util::fsutil::ResultDir::begin(&opts.out)?;
+    let staged = crate::util::fsutil::ResultDir::begin("--out", &opts.out, &inputs)?;
     let stage = staged.path().to_path_buf();
     let result = (|| -> Result<ImportReport> {
         if !opts.mesh.is_file() {

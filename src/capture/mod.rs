@@ -688,6 +688,33 @@ impl Capture {
         Ok(desc)
     }
 
+    /// What reading this capture reads, for outputs to keep clear of ([`Inputs`]): its folder
+    /// and every file it names (mesh, photographs, masks, truth maps), which may lie outside it.
+    ///
+    /// [`Inputs`]: crate::util::guard::Inputs
+    pub fn inputs(&self) -> crate::util::guard::Inputs {
+        let root = if self.root.as_os_str().is_empty() { Path::new(".") } else { &self.root };
+        let mut inputs = crate::util::guard::Inputs::new();
+        inputs.add(root, "the capture");
+        // Every named file, inside the folder or not: a symlink in it may point elsewhere.
+        let mut named = |rel: &str, what: String| {
+            inputs.add(self.path(rel), what);
+        };
+        named(&self.desc.mesh, "the capture's mesh".into());
+        for (i, shot) in self.desc.shots.iter().enumerate() {
+            named(&shot.image, format!("the photograph of shots[{i}]"));
+            if let Some(m) = &shot.mask {
+                named(m, format!("the mask of shots[{i}]"));
+            }
+        }
+        if let Some(t) = &self.desc.truth {
+            for (rel, what) in [(&t.diffuse, "ρd"), (&t.specular, "ρs"), (&t.roughness, "α")] {
+                named(rel, format!("the capture's truth {what} map"));
+            }
+        }
+        inputs
+    }
+
     /// Path of a file named relative to the capture folder.
     pub fn path(&self, rel: &str) -> PathBuf {
         self.root.join(rel)

@@ -105,10 +105,10 @@ fn scale(setting: ScaleSetting, choice: &AdapterChoice, json: bool) -> Result<()
     if json {
         return super::print_json("gpu-reflect/bench-scale@1", &r, None, None);
     }
-    println!("| axis | size | wall (s) | peak host (MiB) | device (MiB) |");
-    println!("| --- | --- | --- | --- | --- |");
+    say!("| axis | size | wall (s) | peak host (MiB) | device (MiB) |");
+    say!("| --- | --- | --- | --- | --- |");
     for p in &r.points {
-        println!(
+        say!(
             "| {} | {} | {:.1} | {:.0} | {:.0} |",
             p.axis,
             p.size,
@@ -117,9 +117,9 @@ fn scale(setting: ScaleSetting, choice: &AdapterChoice, json: bool) -> Result<()
             p.device_bytes as f64 / 1048576.0
         );
     }
-    println!();
+    say!("");
     for (axis, t, m) in &r.exponents {
-        println!("{axis}: time ∝ size^{t:.2}, peak host memory ∝ size^{m:.2}");
+        say!("{axis}: time ∝ size^{t:.2}, peak host memory ∝ size^{m:.2}");
     }
     Ok(())
 }
@@ -157,7 +157,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             }
         })?;
         if !json {
-            println!("{w}");
+            say!("{w}");
         }
         Some(w)
     };
@@ -166,7 +166,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         let all = serde_json::json!({ "workload": workload, "kernels": kernels });
         super::print_json("gpu-reflect/bench@1", &all, None, Some(gpu.describe()))?;
     } else {
-        println!("{kernels}");
+        say!("{kernels}");
     }
     Ok(())
 }

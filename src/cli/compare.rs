@@ -44,24 +44,25 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     if json {
         super::print_json("gpu-reflect/compare@1", &r, Some(popts.seed), Some(gpu.describe()))?;
     } else {
-        let row = |name: &str, e: &gpu_reflect::truth::compare::ParamErrors| {
-            println!(
+        let row = |name: &str, e: &gpu_reflect::truth::compare::ParamErrors| -> Result<()> {
+            say!(
                     "{:<14} {:>7} | ρd RMSE {:.4} MAE {:.4} med {:>5.1}% | ρs RMSE {:.4} med {:>5.1}% | α RMSE {:.4} med {:>5.1}%",
                     name, e.texels, e.diffuse.rmse, e.diffuse.mae, e.diffuse.median_rel * 100.0,
                     e.specular.rmse, e.specular.median_rel * 100.0, e.roughness.rmse, e.roughness.median_rel * 100.0
-                )
+                );
+            Ok(())
         };
         match &r.params_all {
             Some(all) => {
-                row("all covered", all);
+                row("all covered", all)?;
                 for (name, e) in &r.params_by_status {
-                    row(name, e);
+                    row(name, e)?;
                 }
             }
-            None => println!("no truth maps in the capture: parameter errors skipped"),
+            None => say!("no truth maps in the capture: parameter errors skipped"),
         }
         let d = &r.images;
-        println!(
+        say!(
             "{} shots re-rendered: average {:.3}, variance {:.3} (8-bit units), relative RMSE {:.2}%",
             r.shots,
             d.average,

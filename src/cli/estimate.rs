@@ -15,7 +15,7 @@ use std::path::PathBuf;
 pub struct Args {
     /// Capture folder.
     pub capture: PathBuf,
-    /// Output folder (maps, status.png, textures, maps.exr, figures/, report.json). An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
+    /// Output folder (maps, status.png, textures, maps.exr, figures/, report.json). It must not be, hold or lie inside an input. An existing folder is replaced only if gpu-reflect made it (or it is empty), and only once the new result is complete (a failed or killed run leaves it untouched); a second run into the same folder is refused.
     #[arg(long)]
     pub out: PathBuf,
     /// local (Method I), radiosity (Method II) or photon (Method III).
@@ -103,7 +103,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     } = args;
     let cap = Capture::load(&capture)?;
     // The result is written beside --out and replaces it whole only when complete.
-    let result = ResultDir::begin(&out)?;
+    let result = ResultDir::begin("--out", &out, &cap.inputs())?;
     let gpu = GpuContext::new(choice)?;
     estimate::check_texture_fits(&gpu, &cap)?;
     let scene = estimate::load_scene(&cap)?;
@@ -145,17 +145,17 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     estimate::write(result.path(), &outcome, &cap, &scene)?;
     result.commit()?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&outcome.report)?);
+        say!("{}", serde_json::to_string_pretty(&outcome.report)?);
     } else {
         let r = &outcome.report;
-        println!("lights used: {:?}", r.lights);
-        println!(
+        say!("lights used: {:?}", r.lights);
+        say!(
             "residual: Method I {:.3}%{}",
             r.residual_local * 100.0,
             r.residual_radiosity.map(|v| format!(", Method II {:.3}%", v * 100.0)).unwrap_or_default()
         );
         if let (Some(c), Some(stop)) = (r.chosen_iteration, &r.stopped) {
-            println!(
+            say!(
                 "Method III: {} (residual {:.3}%); {}",
                 stop.kept(c, r.residuals.len()),
                 r.residuals[c] * 100.0,
@@ -163,34 +163,41 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             );
         }
         let s = &r.status;
-        println!(
+        say!(
             "texels: {} fully estimated, {} specular interpolated, {} unobserved, {} uncovered",
-            s.full, s.diffuse_only, s.unobserved, s.uncovered
+            s.full,
+            s.diffuse_only,
+            s.unobserved,
+            s.uncovered
         );
         if let Some(f) = &r.texel_footprint {
             if let Some(hint) = f.hint() {
-                println!("hint: {}, so {hint}", f.describe());
+                say!("hint: {}, so {hint}", f.describe());
             }
         }
         if let Some(p) = &r.plan {
             if let Some(line) = p.for_materials.summary() {
-                println!("{line}");
+                say!("{line}");
             }
-            p.advice_lines().iter().for_each(|l| println!("{l}"));
+            for l in p.advice_lines() {
+                say!("{l}");
+            }
         }
         if !r.materials.is_empty() {
-            println!("materials (ρd → ρs, α; texels):");
+            say!("materials (ρd → ρs, α; texels):");
             for (k, m) in r.materials.iter().enumerate() {
                 let [r0, g0, b0] = m.rho_d;
                 let from = m.lobe_note().map_or(String::new(), |n| format!(" ({n})"));
-                println!(
+                say!(
                     "  {k}: ({r0:.3}, {g0:.3}, {b0:.3}) → {:.3}, {:.3}; {}{from}",
-                    m.rho_s, m.alpha, m.texels
+                    m.rho_s,
+                    m.alpha,
+                    m.texels
                 );
             }
         }
         if let Some(h) = &r.holdout {
-            println!(
+            say!(
                 "held-out lights {}: relit rel. RMSE {:.2}% pooled over {} shots ({:.2}% clipped at the sensor); 8-bit |diff| mean {:.2}, variance {:.1}",
                 estimate::index_ranges(&h.lights),
                 h.pooled.rel_rmse * 100.0,
@@ -200,7 +207,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
                 h.pooled.abs8_var
             );
         }
-        println!("wrote {}", out.display());
+        say!("wrote {}", out.display());
     }
     Ok(())
 }

@@ -57,7 +57,7 @@ pub fn run(args: Args) -> Result<()> {
     if json {
         super::print_json("gpu-reflect/import@1", &r, None, None)?;
     } else {
-        println!(
+        say!(
             "wrote capture {}: {} cameras, {} shots, {} lights ({} images linked, {} copied)",
             out.display(),
             r.cameras,
@@ -71,9 +71,9 @@ pub fn run(args: Args) -> Result<()> {
         let scene = gpu_reflect::inverse::estimate::load_scene(&cap)?;
         let frames: Vec<_> = cap.desc.cameras.values().map(gpu_reflect::scene::camera::Frame::new).collect();
         if let Some(f) = scene.texel_footprint(&frames) {
-            println!("texture {size}×{size}: {}", f.describe());
+            say!("texture {size}×{size}: {}", f.describe());
             if let Some(hint) = f.hint() {
-                println!("hint: {hint}");
+                say!("hint: {hint}");
             }
         }
     }

@@ -37,17 +37,17 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         super::print_json("gpu-reflect/info@1", &v, None, Some(gpu.describe()))?;
         return Ok(());
     }
-    println!("adapter:      {}", i.name);
-    println!("backend:      {:?}", i.backend);
-    println!("device type:  {:?}", i.device_type);
-    println!("driver:       {} ({})", i.driver, i.driver_info);
-    println!("max storage buffer binding: {} MiB", l.max_storage_buffer_binding_size >> 20);
-    println!("max buffer size:            {} MiB", l.max_buffer_size >> 20);
-    println!("max storage buffers/stage:  {}", l.max_storage_buffers_per_shader_stage);
-    println!("max workgroup storage:      {} KiB", l.max_compute_workgroup_storage_size >> 10);
-    println!("max invocations/workgroup:  {}", l.max_compute_invocations_per_workgroup);
-    println!("max workgroups/dimension:   {}", l.max_compute_workgroups_per_dimension);
+    say!("adapter:      {}", i.name);
+    say!("backend:      {:?}", i.backend);
+    say!("device type:  {:?}", i.device_type);
+    say!("driver:       {} ({})", i.driver, i.driver_info);
+    say!("max storage buffer binding: {} MiB", l.max_storage_buffer_binding_size >> 20);
+    say!("max buffer size:            {} MiB", l.max_buffer_size >> 20);
+    say!("max storage buffers/stage:  {}", l.max_storage_buffers_per_shader_stage);
+    say!("max workgroup storage:      {} KiB", l.max_compute_workgroup_storage_size >> 10);
+    say!("max invocations/workgroup:  {}", l.max_compute_invocations_per_workgroup);
+    say!("max workgroups/dimension:   {}", l.max_compute_workgroups_per_dimension);
     let others: Vec<String> = GpuContext::adapters().iter().map(|a| a.get_info().name).collect();
-    println!("adapters:     {others:?}");
+    say!("adapters:     {others:?}");
     Ok(())
 }

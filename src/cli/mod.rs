@@ -1,6 +1,22 @@
 //! The command line: the global flags, one module per command (its flags as `Args`, its work
 //! and its output in `run`), and the value parsers the flags share.
 
+/// `println!` that returns an error instead of panicking when standard output cannot take the
+/// line (a full device, a closed pipe): `say!("…", …)` in a function returning
+/// `anyhow::Result`.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!($($arg)*), true)?
+    };
+}
+
+/// `print!` as [`say!`] is `println!`.
+macro_rules! say_raw {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!($($arg)*), false)?
+    };
+}
+
 pub mod bench;
 pub mod compare;
 pub mod demo;
@@ -252,6 +268,22 @@ pub struct PlanLimits {
     pub min_gain: f64,
 }
 
+/// Writes `text` (and a newline, with `newline`) to standard output and flushes it: a full
+/// device or a closed pipe is an error naming standard output (exit 1), never a panic.
+pub fn write_stdout(text: std::fmt::Arguments, newline: bool) -> anyhow::Result<()> {
+    write_stdout_bytes(text.to_string().as_bytes(), newline)
+}
+
+/// [`write_stdout`] for bytes.
+pub fn write_stdout_bytes(bytes: &[u8], newline: bool) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(bytes)
+        .and_then(|()| if newline { out.write_all(b"\n") } else { Ok(()) })
+        .and_then(|()| out.flush())
+        .map_err(|e| gpu_reflect::Error::io("standard output", e).into())
+}
+
 /// Prints `value` as pretty JSON with its `format` and the run's provenance (the tool, version,
 /// commit, command line, and the seed and adapter where the command has them).
 pub fn print_json(
@@ -260,7 +292,7 @@ pub fn print_json(
     seed: Option<u32>,
     adapter: Option<String>,
 ) -> anyhow::Result<()> {
-    println!("{}", stamped_json(format, value, seed, adapter)?);
+    say!("{}", stamped_json(format, value, seed, adapter)?);
     Ok(())
 }
 
@@ -299,11 +331,6 @@ pub fn scene_name(s: &str) -> std::result::Result<String, String> {
     } else {
         Err(format!("unknown scene; built-in scenes: {}", gpu_reflect::truth::synth::SCENES.join(", ")))
     }
-}
-
-/// A comma-separated list of built-in scenes.
-pub fn scene_list(s: &str) -> std::result::Result<Vec<String>, String> {
-    s.split(',').map(|x| scene_name(x.trim()).map_err(|e| format!("\"{}\": {e}", x.trim()))).collect()
 }
 
 /// A number in `lo..hi` (`lo` included when `with_lo`), for clap to refuse with the flag named.

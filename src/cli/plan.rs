@@ -34,6 +34,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let Args { capture, out, alpha, limits: PlanLimits { max_lights, min_gain }, json } = args;
     let cap = Capture::load(&capture)?;
     if let Some(out) = &out {
+        gpu_reflect::util::guard::check_file_output("--out", out, &cap.inputs())?;
         gpu_reflect::util::fsutil::check_writable(out)?;
     }
     let gpu = GpuContext::new(choice)?;
@@ -47,11 +48,13 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let p = gpu_reflect::inverse::plan::plan(&scene, &cap, &geo, &candidates, &opts);
     let stamped = super::stamped_json("gpu-reflect/plan@1", &p, None, Some(gpu.describe()))?;
     if json {
-        println!("{stamped}");
+        say!("{stamped}");
     } else {
-        println!("{}", p.summary());
-        println!("lights: {:?}", p.lights);
-        p.advice_lines().iter().for_each(|l| println!("{l}"));
+        say!("{}", p.summary());
+        say!("lights: {:?}", p.lights);
+        for l in p.advice_lines() {
+            say!("{l}");
+        }
     }
     if let Some(out) = out {
         gpu_reflect::util::fsutil::write_atomic(&out, stamped.as_bytes())?;

@@ -20,7 +20,7 @@ pub struct Args {
     /// Folder with diffuse.exr, specular.exr, roughness.exr.
     #[arg(long)]
     pub params: PathBuf,
-    /// Output folder. An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
+    /// Output folder. It must not be, hold or lie inside an input. An existing folder is replaced only if gpu-reflect made it (or it is empty), and only once the new result is complete (a failed or killed run leaves it untouched); a second run into the same folder is refused.
     #[arg(long)]
     pub out: PathBuf,
     /// JSON with `cameras`, `lights`, `shots` to render instead of the capture's shots.
@@ -49,7 +49,11 @@ pub struct Args {
 pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let Args { capture, params, out, shots, photons, paths_from, gather, seed, direct_only } = args;
     let cap = Capture::load(capture.capture)?;
-    let result = ResultDir::begin(&out)?;
+    let mut inputs = cap.inputs().with(&params, "the parameter maps (--params)");
+    if let Some(f) = &shots {
+        inputs.add(f, "the shot list (--shots)");
+    }
+    let result = ResultDir::begin("--out", &out, &inputs)?;
     let gpu = GpuContext::new(choice)?;
     estimate::check_texture_fits(&gpu, &cap)?;
     let scene = estimate::load_scene(&cap)?;
@@ -82,6 +86,6 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         image_io::write_srgb_png(&exr.with_extension("png"), img, image_io::auto_exposure(img))?;
     }
     result.commit()?;
-    println!("wrote {} images to {}", images.len(), out.display());
+    say!("wrote {} images to {}", images.len(), out.display());
     Ok(())
 }

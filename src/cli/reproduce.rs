@@ -5,6 +5,8 @@
 use super::positive_count;
 use anyhow::Result;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
+use gpu_reflect::util::fsutil::ResultDir;
+use gpu_reflect::util::guard::Inputs;
 use std::path::PathBuf;
 
 /// Its flags.
@@ -14,7 +16,7 @@ pub struct Args {
     #[arg(long, default_value = "reproduce-out")]
     pub out: PathBuf,
     /// Comma-separated scenes (default: all built-in scenes).
-    #[arg(long, value_parser = super::scene_list)]
+    #[arg(long, value_delimiter = ',', value_parser = super::scene_name)]
     pub scenes: Option<Vec<String>>,
     /// Texels per side.
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
@@ -40,6 +42,8 @@ pub struct Args {
 /// Runs it and prints its output.
 pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let Args { out, scenes, size, image, spp, iterations, photons, json } = args;
+    // Written beside --out and swapped in whole once every scene is done.
+    let result = ResultDir::begin("--out", &out, &Inputs::new())?;
     let gpu = GpuContext::new(choice)?;
     let names: Vec<String> = match scenes {
         Some(list) => list,
@@ -56,18 +60,19 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         opts.photons = photons;
         opts.held_out_stride = 12;
         gpu_reflect::util::progress::line(&format!("== {name}"));
-        let r = gpu_reflect::studies::demo::run(&gpu, &out.join(&name), &opts)?;
+        let r = gpu_reflect::studies::demo::run(&gpu, &result.path().join(&name), &opts)?;
         reports.push((name, r));
     }
     let md = gpu_reflect::studies::demo::table_markdown(&reports);
-    gpu_reflect::util::fsutil::write_atomic(&out.join("table1.md"), md.as_bytes())?;
+    gpu_reflect::util::fsutil::write_atomic(&result.path().join("table1.md"), md.as_bytes())?;
+    result.commit()?;
     if json {
         let all: serde_json::Map<String, serde_json::Value> =
             reports.iter().map(|(n, r)| Ok((n.clone(), serde_json::to_value(r)?))).collect::<Result<_>>()?;
         super::print_json("gpu-reflect/reproduce@1", &all, None, Some(gpu.describe()))?;
         return Ok(());
     }
-    print!("{md}");
-    println!("wrote {}", out.join("table1.md").display());
+    say_raw!("{md}");
+    say!("wrote {}", out.join("table1.md").display());
     Ok(())
 }

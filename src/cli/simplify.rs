@@ -23,12 +23,14 @@ pub struct Args {
 /// Runs it and prints its output.
 pub fn run(args: Args) -> Result<()> {
     let Args { mesh, triangles, out, json } = args;
+    let inputs = gpu_reflect::util::guard::Inputs::new().with(&mesh, "the mesh");
+    gpu_reflect::util::guard::check_file_output("--out", &out, &inputs)?;
     gpu_reflect::util::fsutil::check_writable(&out)?;
     let r = gpu_reflect::capture::simplify::simplify_file(&mesh, &out, triangles as usize)?;
     if json {
         super::print_json("gpu-reflect/simplify@1", &r, None, None)?;
     } else {
-        println!(
+        say!(
             "wrote {}: {} of {} triangles, {} vertices, geometric error {:.2e} of the mesh's extent{}",
             out.display(),
             r.triangles,

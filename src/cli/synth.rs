@@ -12,7 +12,7 @@ pub struct Args {
     /// fold-diffuse, fold-glossy, corner, box (15 patches), duck, pig, or the real-capture look-alikes: ball and ball-directional (Ward), plastic-ball (a coated rough plastic, which the estimator's Ward model does not fit, with clipped highlights, mixed silhouette pixels and sensor noise).
     #[arg(value_parser = super::scene_name)]
     pub scene: String,
-    /// Output folder. An existing folder is replaced whole only once the new result is complete (until then it stays as it was; a failed or killed run leaves it untouched), and a second run into the same folder is refused.
+    /// Output folder. It must not be, hold or lie inside an input. An existing folder is replaced only if gpu-reflect made it (or it is empty), and only once the new result is complete (a failed or killed run leaves it untouched); a second run into the same folder is refused.
     #[arg(long)]
     pub out: PathBuf,
     /// Texels per side.
@@ -52,6 +52,10 @@ pub fn run(args: Args) -> Result<()> {
         Some(16) => gpu_reflect::truth::synth::ImageKind::Png16,
         Some(b) => anyhow::bail!("--png {b}: use 8 (sRGB) or 16 (linear)"),
     };
+    let inputs = match &rig {
+        Some(r) => gpu_reflect::Capture::load(r)?.inputs(),
+        None => gpu_reflect::util::guard::Inputs::new(),
+    };
     let opts = gpu_reflect::truth::synth::SynthOptions {
         size,
         image,
@@ -63,7 +67,7 @@ pub fn run(args: Args) -> Result<()> {
         rig,
         ..Default::default()
     };
-    let result = ResultDir::begin(&out)?;
+    let result = ResultDir::begin("--out", &out, &inputs)?;
     gpu_reflect::truth::synth::write_capture(
         &scene,
         result.path(),
@@ -71,6 +75,6 @@ pub fn run(args: Args) -> Result<()> {
         gpu_reflect::util::progress::counter("shot"),
     )?;
     result.commit()?;
-    println!("wrote capture set {}", out.display());
+    say!("wrote capture set {}", out.display());
     Ok(())
 }

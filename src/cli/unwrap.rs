@@ -26,13 +26,15 @@ pub struct Args {
 /// Runs it and prints its output.
 pub fn run(args: Args) -> Result<()> {
     let Args { mesh, out, size, padding, json } = args;
+    let inputs = gpu_reflect::util::guard::Inputs::new().with(&mesh, "the mesh");
+    gpu_reflect::util::guard::check_file_output("--out", &out, &inputs)?;
     gpu_reflect::util::fsutil::check_writable(&out)?;
     let opts = gpu_reflect::capture::unwrap::UnwrapOptions { size, padding };
     let r = gpu_reflect::capture::unwrap::unwrap_file(&mesh, &out, &opts)?;
     if json {
         super::print_json("gpu-reflect/unwrap@1", &r, None, None)?;
     } else {
-        println!(
+        say!(
             "wrote {}: {} triangles, {} charts packed for {}×{} texels",
             out.display(),
             r.triangles,

@@ -1,6 +1,7 @@
 //! Atomic file output: write to a temporary name, then rename.
 
 use crate::error::{Error, Result};
+use crate::util::guard::{self, Inputs};
 use std::path::{Path, PathBuf};
 
 fn temp_name(path: &Path) -> PathBuf {
@@ -53,12 +54,15 @@ pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -
 /// A result folder being written: a staging folder beside `OUT` that replaces it whole when
 /// everything is written, under a lock that keeps a second writer out.
 ///
-/// - [`ResultDir::begin`] takes the lock `.OUT.lock` beside the folder (a second run refuses at
+/// - [`ResultDir::begin`] first refuses an output that is, holds or lies inside one of the
+///   command's inputs, or an existing folder that gpu-reflect did not make ([`guard`]); then it
+///   takes the lock `.OUT.lock` beside the folder (a second run refuses at
 ///   once, naming the process that holds it; the lock dies with its process, so a killed run's
 ///   lock is simply taken over), restores a folder a killed swap left as `OUT.previous`, and
 ///   makes the staging folder `.OUT.staging-PID` — so an output place that cannot be written
 ///   fails here, before any work.
-/// - [`ResultDir::commit`] moves the old `OUT` to `OUT.previous`, the staging folder to `OUT`,
+/// - [`ResultDir::commit`] lists what was written in the staging folder ([`guard::MANIFEST`],
+///   what lets a later run replace it), moves the old `OUT` to `OUT.previous`, the staging folder to `OUT`,
 ///   then removes `OUT.previous`. A failure, Ctrl-C or kill at any moment leaves the old complete
 ///   folder (as `OUT`, or as `OUT.previous` for the next run to restore) or the new one.
 /// - Dropped without a commit, the staging folder is removed and `OUT` is untouched.
@@ -81,8 +85,11 @@ pub fn previous_of(out: &Path) -> PathBuf {
 }
 
 impl ResultDir {
-    /// Claims `out` for writing (see the type's documentation).
-    pub fn begin(out: &Path) -> Result<ResultDir> {
+    /// Claims `out`, given as the value of `flag`, for writing a result made from `inputs` (see
+    /// the type's documentation).
+    pub fn begin(flag: &str, out: &Path, inputs: &Inputs) -> Result<ResultDir> {
+        inputs.check(flag, out)?;
+        guard::check_replaceable(flag, out)?;
         let out = if out.file_name().is_none() { out.join(".") } else { out.to_path_buf() };
         let out = std::path::absolute(&out).map_err(|e| Error::io(&out, e))?;
         if out.file_name().is_none() {
@@ -161,6 +168,7 @@ impl ResultDir {
 
     /// Swaps the staging folder in for `OUT`.
     pub fn commit(mut self) -> Result<()> {
+        guard::write_manifest(&self.stage)?;
         let previous = previous_of(&self.out);
         if self.out.exists() {
             if previous.exists() {
