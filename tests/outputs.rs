@@ -16,19 +16,6 @@ fn run(cwd: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_gpu-reflect")).current_dir(cwd).args(args).output().unwrap()
 }
 
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let target = to.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &target);
-        } else {
-            std::fs::copy(e.path(), &target).unwrap();
-        }
-    }
-}
-
 /// Every file, folder and link under `dir` with its bytes (a link: its target; a folder: empty).
 fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     fn walk(dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
@@ -62,11 +49,17 @@ fn changed(before: &BTreeMap<PathBuf, Vec<u8>>, after: &BTreeMap<PathBuf, Vec<u8
 /// folder with two files).
 fn work(name: &str) -> PathBuf {
     let dir = common::fresh_dir(name);
-    copy_dir(Path::new(BALL), &dir.join("ball"));
+    common::copy_dir(Path::new(BALL), &dir.join("ball"));
     std::fs::create_dir_all(dir.join("docs")).unwrap();
     std::fs::write(dir.join("docs/thesis.tex"), "my thesis").unwrap();
     std::fs::write(dir.join("docs/notes.txt"), "my notes").unwrap();
     dir
+}
+
+/// Writes `est/`, a Method I estimate of `dir/ball`.
+fn estimate_local(dir: &Path) {
+    let o = run(dir, &["-q", "estimate", "ball", "--out", "est", "--method", "local"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 /// Asserts that `args` (run in `cwd`) is refused with exit 2, its message holding every one of
@@ -134,8 +127,7 @@ fn an_estimate_never_writes_over_around_or_inside_its_capture() {
 #[test]
 fn every_command_with_an_output_refuses_its_inputs_and_folders_it_did_not_make() {
     let dir = work("outputs-commands");
-    let est = run(&dir, &["-q", "estimate", "ball", "--out", "est", "--method", "local"]);
-    assert!(est.status.success(), "{}", String::from_utf8_lossy(&est.stderr));
+    estimate_local(&dir);
     std::fs::write(dir.join("shots.json"), std::fs::read(dir.join("ball/capture.json")).unwrap()).unwrap();
     std::fs::create_dir_all(dir.join("sparse")).unwrap();
     let refused: &[(&[&str], &[&str])] = &[
@@ -272,8 +264,7 @@ fn every_command_with_an_output_refuses_its_inputs_and_folders_it_did_not_make()
 #[test]
 fn output_paths_drawn_from_the_inputs_tree_never_change_an_input() {
     let dir = work("outputs-drawn");
-    let est = run(&dir, &["-q", "estimate", "ball", "--out", "est", "--method", "local"]);
-    assert!(est.status.success(), "{}", String::from_utf8_lossy(&est.stderr));
+    estimate_local(&dir);
     #[cfg(unix)]
     for (link, to) in
         [("to-ball", "ball"), ("to-est", "est"), ("to-mesh", "ball/mesh.obj"), ("to-images", "ball/images")]

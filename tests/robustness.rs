@@ -18,19 +18,6 @@ fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let target = to.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &target);
-        } else {
-            std::fs::copy(e.path(), target).unwrap();
-        }
-    }
-}
-
 /// A small valid capture (five shots of the glossy fold), made once.
 fn base() -> &'static Path {
     static BASE: OnceLock<PathBuf> = OnceLock::new();
@@ -44,7 +31,7 @@ fn base() -> &'static Path {
 /// A fresh copy of the base capture.
 fn capture(name: &str) -> PathBuf {
     let d = temp_dir(name);
-    copy_dir(base(), &d);
+    common::copy_dir(base(), &d);
     d
 }
 
