@@ -115,12 +115,14 @@ fn synth_then_render_end_to_end() {
     }
     // A bad parameter folder is refused with the file named (here with the capture given the way
     // earlier releases spelled it, which still works and says it is deprecated).
+    let no_maps = dir.join("no-maps");
+    std::fs::create_dir_all(&no_maps).unwrap();
     let o = run(&[
         "render",
         "--capture",
         cap_dir.to_str().unwrap(),
         "--params",
-        dir.to_str().unwrap(),
+        no_maps.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
     ]);

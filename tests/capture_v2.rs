@@ -198,7 +198,7 @@ fn refused(name: &str, f: impl FnOnce(&Path, &mut serde_json::Value), needles: &
         serde_json::from_str(&std::fs::read_to_string(d.join("capture.json")).unwrap()).unwrap();
     f(&d, &mut v);
     std::fs::write(d.join("capture.json"), serde_json::to_string_pretty(&v).unwrap()).unwrap();
-    let out = d.join("out");
+    let out = d.with_extension("out"); // beside the capture: an output is never inside an input
     let o = run(&[
         "estimate",
         d.to_str().unwrap(),
@@ -347,7 +347,7 @@ fn a_version_2_capture_estimates_as_its_version_1_original() {
     let text = std::fs::read_to_string(v1.join("capture.json")).unwrap();
     assert!(text.contains("capture@1") && text.contains("fov_y_deg"));
     let maps = |d: &Path| {
-        let out = d.join("out");
+        let out = d.with_extension("out"); // beside the capture: an output is never inside an input
         let o = run(&[
             "estimate",
             d.to_str().unwrap(),

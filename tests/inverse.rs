@@ -129,6 +129,9 @@ fn the_kept_iteration_has_the_least_residual_and_residuals_fall() {
         Some(gpu_reflect::inverse::methods::Stop::Converged { passes, .. }) => {
             assert!(passes == res.len() && (5..=10).contains(&passes), "{res:?}")
         }
+        Some(gpu_reflect::inverse::methods::Stop::SmallGain { passes, gain, pass_gain }) => {
+            assert!(passes == res.len() && passes >= 2 && gain < pass_gain, "{res:?}")
+        }
         // The fold is concave: its interreflected light is most of what Method III takes out.
         Some(ref s @ gpu_reflect::inverse::methods::Stop::NoIndirect { .. }) => {
             panic!("the fold {}", s.describe())

@@ -14,6 +14,8 @@ use std::sync::OnceLock;
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("gpu-reflect-robust-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
+    // Its outputs go beside it (an output is never inside an input).
+    let _ = std::fs::remove_dir_all(d.with_extension("out"));
     std::fs::create_dir_all(&d).unwrap();
     d
 }
@@ -101,7 +103,7 @@ fn missing_files_are_named() {
     let d = capture("noimage");
     let img = first_image(&d);
     std::fs::remove_file(&img).unwrap();
-    let out = d.join("out");
+    let out = d.with_extension("out");
     fails_with(
         &args(&estimate_local(&d, &out)),
         &[img.file_name().unwrap().to_str().unwrap(), "No such file"],
@@ -219,7 +221,7 @@ fn bad_pixels_are_masked_and_counted() {
         p[i % 3] = [f32::NAN, f32::INFINITY, -1.0][i % 3];
     }
     image_io::write_rgb_exr(&img, &rgb).unwrap();
-    let out = d.join("out");
+    let out = d.with_extension("out");
     let o = run(&args(&estimate_local(&d, &out)));
     let e = stderr(&o);
     assert!(o.status.success(), "{e}");
@@ -238,30 +240,30 @@ fn images_that_do_not_fit_their_camera_or_format() {
     let img = first_image(&d);
     image_io::write_rgb_exr(&img, &RgbImage::new(10, 7)).unwrap();
     fails_with(
-        &args(&estimate_local(&d, &d.join("out"))),
+        &args(&estimate_local(&d, &d.with_extension("out"))),
         &[img.file_name().unwrap().to_str().unwrap(), "10×7"],
     );
     let d = capture("channels");
     let img = first_image(&d);
     image_io::write_grey_exr(&img, &GreyImage { width: 24, height: 24, values: vec![0.5; 576] }).unwrap();
-    fails_with(&args(&estimate_local(&d, &d.join("out"))), &["EXR channel \"R\" is missing"]);
+    fails_with(&args(&estimate_local(&d, &d.with_extension("out"))), &["EXR channel \"R\" is missing"]);
     let d = capture("png");
     let img = first_image(&d);
     let png = img.with_extension("png");
     std::fs::write(&png, b"this is not a PNG file").unwrap();
     edit_json(&d, |v| v["shots"][0]["image"] = png.strip_prefix(&d).unwrap().to_str().unwrap().into());
     fails_with(
-        &args(&estimate_local(&d, &d.join("out"))),
+        &args(&estimate_local(&d, &d.with_extension("out"))),
         &[png.file_name().unwrap().to_str().unwrap(), "PNG"],
     );
     let d = capture("jpg");
     edit_json(&d, |v| v["shots"][0]["image"] = "images/shot.jpg".into());
     std::fs::write(d.join("images/shot.jpg"), b"\xff\xd8\xff").unwrap();
-    fails_with(&args(&estimate_local(&d, &d.join("out"))), &["shot.jpg", "not a readable JPEG"]);
+    fails_with(&args(&estimate_local(&d, &d.with_extension("out"))), &["shot.jpg", "not a readable JPEG"]);
     let d = capture("bmp");
     edit_json(&d, |v| v["shots"][0]["image"] = "images/shot.bmp".into());
     std::fs::write(d.join("images/shot.bmp"), b"BM").unwrap();
-    fails_with(&args(&estimate_local(&d, &d.join("out"))), &["shot.bmp", "unsupported image type", ".tiff"]);
+    fails_with(&args(&estimate_local(&d, &d.with_extension("out"))), &["shot.bmp", "unsupported image type", ".tiff"]);
 }
 
 #[test]
@@ -274,7 +276,7 @@ fn sizes_beyond_the_device_are_refused_up_front() {
     fails_with(&args(&plan(&d)), &["capture.json", "16384×16384", "MiB", "binds at most"]);
     // A photon count beyond any device is a bad command line (exit 2), naming the flag.
     let d = capture("photons");
-    let out = d.join("out");
+    let out = d.with_extension("out");
     let mut a = estimate_local(&d, &out);
     a.extend(["--photons".into(), "4000000000".into()]);
     let o = run(&args(&a));
@@ -372,7 +374,7 @@ fn staging_dirs(out: &Path) -> Vec<PathBuf> {
 #[test]
 fn a_killed_or_interrupted_estimate_keeps_the_earlier_result() {
     let d = capture("kill");
-    let out = d.join("out");
+    let out = d.with_extension("out");
     // A finished earlier run, then a new run into the same folder that is killed.
     let o = run(&args(&estimate_local(&d, &out)));
     assert!(o.status.success(), "{}", stderr(&o));
@@ -414,7 +416,7 @@ fn a_killed_or_interrupted_estimate_keeps_the_earlier_result() {
 #[test]
 fn one_writer_per_folder() {
     let d = capture("lock");
-    let out = d.join("out");
+    let out = d.with_extension("out");
     let mut child = start_long_estimate(&d, &out);
     let t = std::time::Instant::now();
     let e = fails_with(

@@ -7,6 +7,7 @@ use gpu_reflect::capture::Capture;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
 use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, Method};
 use gpu_reflect::inverse::methods::materials::SpecularFill;
+use gpu_reflect::inverse::photon::PhotonMethodOptions;
 use gpu_reflect::util::fsutil::ResultDir;
 use std::path::PathBuf;
 
@@ -28,16 +29,25 @@ pub struct Args {
     pub lights: LightChoice,
     #[command(flatten)]
     pub plan: PlanLimits,
-    /// Most Method III iterations (th): it stops earlier once converged (--stop-window).
+    /// Most Method III iterations (th): it stops earlier once a pass gains too little
+    /// (--pass-gain) or the residual has settled (--stop-window).
     #[arg(long, default_value_t = 50, value_parser = positive_count)]
     pub iterations: usize,
     /// Stop Method III once this many iterations in a row have not lowered its least
-    /// residual by more than the residual's noise scale; 0 runs all --iterations.
+    /// residual by more than the residual's noise scale; 0 runs all --iterations (no early
+    /// stop of any kind).
     #[arg(long, default_value_t = 5)]
     pub stop_window: usize,
-    /// Photon paths per light (the size of each light's photon map).
-    #[arg(long, default_value_t = 1_000_000, value_parser = super::photon_count)]
-    pub photons: u32,
+    /// From the second Method III iteration on, stop at the first that lowers the least
+    /// residual by less than this share of it (0.002: 0.2%); 0 leaves the stop to
+    /// --stop-window.
+    #[arg(long, default_value_t = PhotonMethodOptions::default().pass_gain, value_parser = super::share_or_zero)]
+    pub pass_gain: f64,
+    /// Photon paths per light (the size of each light's photon map). By default 1 000 000,
+    /// or with more than 16 lights their share of 16 M paths a pass (at least 125 000 each),
+    /// the gather's blur kept as at a million.
+    #[arg(long, value_parser = super::photon_count)]
+    pub photons: Option<u32>,
     /// Where Method III's photon paths start: on the surface, where the light falls (the same
     /// maps as from the lamp, without the rays that only find the first hit or miss the
     /// object), or at the lamp.
@@ -90,6 +100,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         plan: PlanLimits { max_lights, min_gain },
         iterations,
         stop_window,
+        pass_gain,
         photons,
         paths_from,
         parts,
@@ -120,7 +131,11 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     opts.plan.min_gain = min_gain;
     opts.photon.iterations = iterations;
     opts.photon.stop_window = stop_window;
-    opts.photon.photons.photons = photons;
+    opts.photon.pass_gain = pass_gain;
+    if let Some(photons) = photons {
+        opts.photon.photons.photons = photons;
+        opts.photon.budget = None;
+    }
     opts.photon.parts = parts;
     opts.photon.from_surface = paths_from == PathsFrom::Surface;
     opts.photon.retrace_ess = retrace_ess;

@@ -368,6 +368,16 @@ pub fn fraction_or_zero(s: &str) -> std::result::Result<f32, String> {
     number_in(s, 0.0, 1.0, true, "use 0, or a fraction between 0 and 1 (e.g. 0.9)")
 }
 
+/// A share below 1, or 0, in double precision.
+pub fn share_or_zero(s: &str) -> std::result::Result<f64, String> {
+    let v: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    if (0.0..1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err("use 0, or a share between 0 and 1 (e.g. 0.002)".into())
+    }
+}
+
 /// A running-average weight in (0, 1].
 pub fn weight(s: &str) -> std::result::Result<f32, String> {
     number_in(s, 0.0, 1.0 + f32::EPSILON, false, "use a weight above 0 and at most 1")

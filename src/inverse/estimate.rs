@@ -340,9 +340,19 @@ pub fn run(
         lap("method_radiosity", &mut timings)?;
     }
     if opts.method == Method::Photon {
+        let popts = opts.photon.for_lights(lights.len());
         progress(&format!(
-            "Method III (inverse photon mapping): at most {} iterations, {} photon paths per light",
-            opts.photon.iterations, opts.photon.photons.photons
+            "Method III (inverse photon mapping): at most {} iterations, {} photon paths per light{}",
+            popts.iterations,
+            popts.photons.photons,
+            match popts.budget {
+                Some(b) if popts.photons.photons < opts.photon.photons.photons => format!(
+                    " ({} lights share {:.0} M paths a pass: --photons N sets the paths per light)",
+                    lights.len(),
+                    b as f64 / 1e6
+                ),
+                _ => String::new(),
+            }
         ));
         let photons = PhotonTracer::new(gpu)?;
         let gatherer = Gatherer::new(gpu)?;
@@ -357,7 +367,7 @@ pub fn run(
             scene_gpu: &scene_gpu,
         };
         let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
-        let r = methods::photon(stages, measured, start, &opts.photon, &opts.fit, |done, total, res| {
+        let r = methods::photon(stages, measured, start, &popts, &opts.fit, |done, total, res| {
             progress(&format!("  iteration {done}/{total}: residual {:.4}%", res * 100.0))
         })?;
         evals += r.evals;

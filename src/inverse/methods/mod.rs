@@ -181,6 +181,16 @@ pub enum Stop {
         /// The residual's noise scale from pass to pass (see [`noise_scale`]).
         noise: f64,
     },
+    /// The last pass lowered the least residual by less than the share `pass_gain` of it:
+    /// another would buy less than that ([`converged`]).
+    SmallGain {
+        /// Passes run.
+        passes: usize,
+        /// How much the last pass lowered the least residual, as a share of it (≤ 0: not at all).
+        gain: f64,
+        /// The share below which a pass does not pay for itself.
+        pass_gain: f64,
+    },
     /// The interreflected light the first pass gathered changes the modelled radiance by less
     /// than [`NO_INDIRECT_SHARE`] of the start's residual (a convex object): iterating would fit
     /// noise, so the start's maps (Method II's) are kept.
@@ -217,6 +227,11 @@ impl Stop {
                 improvement.max(0.0) * 100.0,
                 noise * 100.0
             ),
+            Stop::SmallGain { passes, gain, pass_gain } => format!(
+                "stopped after {passes} iterations: the last lowered the least residual by {:.2}% of it, under the {:.2}% a pass must gain (--pass-gain)",
+                gain.max(0.0) * 100.0,
+                pass_gain * 100.0
+            ),
             Stop::NoIndirect { share, residual } => format!(
                 "stopped after one iteration: the interreflected light it gathers changes the modelled radiance by {:.4}%, under a tenth of the residual ({:.3}%), so there is none to take out (a convex object); Method II's maps are kept",
                 share * 100.0,
@@ -241,16 +256,30 @@ pub fn noise_scale(residuals: &[f64], window: usize) -> Option<f64> {
     Some(1.4826 * median / 6f64.sqrt())
 }
 
-/// The stopping rule of a loop that keeps its least residual: stop once the last `window`
-/// passes have not lowered the least residual by more than [`noise_scale`], after at least
-/// `window + 3` passes. `None` while the loop should go on.
-pub fn converged(residuals: &[f64], window: usize) -> Option<Stop> {
+/// The stopping rules of a loop that keeps its least residual (none with `window` 0):
+/// - from the second pass on, stop at the first that lowers the least residual by less than the
+///   share `pass_gain` of it ([`Stop::SmallGain`]; 0 turns this rule off);
+/// - stop once the last `window` passes have not lowered the least residual by more than
+///   [`noise_scale`], after at least `window + 3` passes ([`Stop::Converged`]).
+///
+/// `None` while the loop should go on.
+pub fn converged(residuals: &[f64], window: usize, pass_gain: f64) -> Option<Stop> {
     let n = residuals.len();
-    if window == 0 || n < window + 3 {
+    if window == 0 {
+        return None;
+    }
+    let least = |r: &[f64]| r.iter().copied().fold(f64::INFINITY, f64::min);
+    if pass_gain > 0.0 && n >= 2 {
+        let before = least(&residuals[..n - 1]);
+        let gain = (before - least(residuals)) / before;
+        if gain < pass_gain {
+            return Some(Stop::SmallGain { passes: n, gain, pass_gain });
+        }
+    }
+    if n < window + 3 {
         return None;
     }
     let noise = noise_scale(residuals, window)?;
-    let least = |r: &[f64]| r.iter().copied().fold(f64::INFINITY, f64::min);
     let improvement = least(&residuals[..n - window]) - least(&residuals[n - window..]);
     (improvement <= noise).then_some(Stop::Converged { passes: n, window, improvement, noise })
 }
@@ -268,6 +297,8 @@ pub struct Schedule {
     pub keep: Keep,
     /// The window of the stopping rule ([`converged`]); 0 runs every pass.
     pub stop_window: usize,
+    /// The least share of the residual a pass must gain ([`converged`]; 0: no such rule).
+    pub pass_gain: f64,
     /// Stop after the first pass, keeping the start's maps, where the light that pass's source
     /// gathered is negligible ([`Stop::NoIndirect`]).
     pub stop_without_indirect: bool,
@@ -288,6 +319,7 @@ impl Schedule {
             finish: None,
             keep: Keep::Last,
             stop_window: 0,
+            pass_gain: 0.0,
             stop_without_indirect: false,
         }
     }
@@ -312,6 +344,7 @@ impl Schedule {
             }),
             keep: Keep::Last,
             stop_window: 0,
+            pass_gain: 0.0,
             stop_without_indirect: false,
         }
     }
@@ -320,7 +353,7 @@ impl Schedule {
     /// residual kept, stopped by [`converged`] over `stop_window` passes, and (with a stopping
     /// rule, `stop_window` > 0) after the first where it gathers no interreflected light worth
     /// iterating on ([`Stop::NoIndirect`]).
-    pub fn photon(iterations: usize, stop_window: usize) -> Schedule {
+    pub fn photon(iterations: usize, stop_window: usize, pass_gain: f64) -> Schedule {
         Schedule {
             rounds: iterations,
             step: Step {
@@ -333,6 +366,7 @@ impl Schedule {
             finish: None,
             keep: Keep::LeastResidual,
             stop_window,
+            pass_gain,
             stop_without_indirect: stop_window > 0,
         }
     }
@@ -480,7 +514,7 @@ pub fn run_loop(
         progress(it + 1, total, rel);
         if it < schedule.rounds {
             let residuals: Vec<f64> = iterations.iter().map(|i| i.residual).collect();
-            if let Some(s) = converged(&residuals, schedule.stop_window) {
+            if let Some(s) = converged(&residuals, schedule.stop_window, schedule.pass_gain) {
                 stop = s;
                 break;
             }
@@ -552,7 +586,7 @@ pub fn photon(
         m.obs,
         &mut source,
         start,
-        &Schedule::photon(opts.iterations, opts.stop_window),
+        &Schedule::photon(opts.iterations, opts.stop_window, opts.pass_gain),
         fit,
         progress,
     )
@@ -567,7 +601,7 @@ mod tests {
         // 1% lower every pass: each window improves the least residual by ~5 noise-free steps.
         let r: Vec<f64> = (0..40).map(|i| 0.05 * 0.99f64.powi(i)).collect();
         for n in 1..=r.len() {
-            assert_eq!(converged(&r[..n], 5), None, "stopped at {n} during a steady descent");
+            assert_eq!(converged(&r[..n], 5, 0.0), None, "stopped at {n} during a steady descent");
         }
     }
 
@@ -580,7 +614,7 @@ mod tests {
             (s as f64 / u32::MAX as f64 - 0.5) * 2.0 * 1.7e-4
         };
         let r: Vec<f64> = (0..50).map(|i| 0.02 + 0.01 * (-(i as f64) / 2.0).exp() + noise()).collect();
-        let stop = (1..=r.len()).find_map(|n| converged(&r[..n], 5)).expect("the plateau stops");
+        let stop = (1..=r.len()).find_map(|n| converged(&r[..n], 5, 0.0)).expect("the plateau stops");
         let Stop::Converged { passes, noise, .. } = stop else { unreachable!() };
         assert!((8..=25).contains(&passes), "stopped after {passes}");
         assert!(noise > 2e-5 && noise < 5e-4, "noise scale {noise}");

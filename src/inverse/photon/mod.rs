@@ -8,6 +8,29 @@ pub use cache::{Gathered, PhotonCache, PhotonStages};
 
 use crate::gpu::photons::PhotonOptions;
 
+/// Photon paths per pass over all lights, by default ([`PhotonMethodOptions::budget`]): 16
+/// lights at a million paths each, as the planner's choice of lights traced; more lights share
+/// it.
+pub const PHOTON_BUDGET: u64 = 16_000_000;
+
+/// Fewest photon paths a light traces under a budget.
+pub const MIN_PHOTONS_PER_LIGHT: u32 = 125_000;
+
+impl PhotonMethodOptions {
+    /// These settings for `lights` lights: under a [`budget`](Self::budget), each light's
+    /// share of it, with the gather's expected disc count scaled to keep the radius.
+    pub fn for_lights(&self, lights: usize) -> PhotonMethodOptions {
+        let mut o = self.clone();
+        if let Some(budget) = self.budget {
+            let full = self.photons.photons;
+            let share = (budget / lights.max(1) as u64).clamp(MIN_PHOTONS_PER_LIGHT.min(full) as u64, full as u64);
+            o.photons.photons = share as u32;
+            o.photons.target_count = self.photons.target_count * share as f32 / full as f32;
+        }
+        o
+    }
+}
+
 /// Settings of Method III.
 #[derive(Clone, Debug)]
 pub struct PhotonMethodOptions {
@@ -18,6 +41,19 @@ pub struct PhotonMethodOptions {
     /// is the memory of the running average of indirect light (1 / `min_weight`): a shorter
     /// window can stop while the average is still taking noise out (docs/benchmarks.md).
     pub stop_window: usize,
+    /// Stop, after the second iteration, at the first whose least residual is lower than the
+    /// least before it by less than this share of it (0.002: a fifth of a percent of the
+    /// residual); 0 leaves the stop to `stop_window`. Applies only with a stopping rule
+    /// (`stop_window` > 0). On the real bear the first three passes lower the residual by 0.42%
+    /// and 0.11% of it, the next ten by 0.1% in all (docs/benchmarks.md).
+    pub pass_gain: f64,
+    /// Photon paths per pass over all lights: where set, each light traces `budget / lights`
+    /// paths (no more than `photons.photons`, no fewer than [`MIN_PHOTONS_PER_LIGHT`]) and its
+    /// gather disc holds proportionally fewer photons, so that the radius — the blur of the
+    /// indirect light — stays that of `photons.photons` paths. A texel's photon noise falls with
+    /// the photons gathered over all of its lights, so with many lights each can take fewer;
+    /// `None` traces `photons.photons` per light, whatever their number.
+    pub budget: Option<u64>,
     /// Photon tracing per light and iteration (its seed is varied per light and iteration).
     pub photons: PhotonOptions,
     /// Least weight of a new iteration's gathered indirect light in the running estimate: the
@@ -46,6 +82,8 @@ impl Default for PhotonMethodOptions {
         PhotonMethodOptions {
             iterations: 50,
             stop_window: 5,
+            pass_gain: 0.002,
+            budget: Some(PHOTON_BUDGET),
             photons: PhotonOptions { photons: 1_000_000, ..Default::default() },
             min_weight: 0.2,
             parts: 1,
