@@ -16,7 +16,8 @@ fn exported(name: &str) -> (PathBuf, PathBuf, ParamMaps) {
     let opts = SynthOptions { size: 32, plan_only: true, ..Default::default() };
     synth::write_capture("pig", &d, &opts, |_, _| {}).unwrap();
     let truth = ParamMaps::load(&d.join("truth"), 32, 32).unwrap();
-    let glb_path = d.join("pig.glb");
+    // Beside the capture: an output is never inside an input.
+    let glb_path = d.with_extension("glb");
     let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
         .args(["export", d.to_str().unwrap(), "--estimate"])
         .arg(d.join("truth"))
@@ -271,11 +272,12 @@ fn the_mitsuba_export_is_a_complete_scene() {
         Err(_) => eprintln!("SKIPPED: no python3 to parse the XML strictly"),
     }
     // A missing map fails before the folder appears.
+    std::fs::create_dir_all(d.join("no-maps")).unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
         .arg("export")
         .arg(d.join("cap--a"))
         .arg("--estimate")
-        .arg(&d)
+        .arg(d.join("no-maps"))
         .arg("--mitsuba")
         .arg(d.join("bad"))
         .output()

@@ -263,7 +263,10 @@ fn images_that_do_not_fit_their_camera_or_format() {
     let d = capture("bmp");
     edit_json(&d, |v| v["shots"][0]["image"] = "images/shot.bmp".into());
     std::fs::write(d.join("images/shot.bmp"), b"BM").unwrap();
-    fails_with(&args(&estimate_local(&d, &d.with_extension("out"))), &["shot.bmp", "unsupported image type", ".tiff"]);
+    fails_with(
+        &args(&estimate_local(&d, &d.with_extension("out"))),
+        &["shot.bmp", "unsupported image type", ".tiff"],
+    );
 }
 
 #[test]
@@ -481,7 +484,9 @@ fn a_plan_that_cannot_be_written_fails_before_its_work() {
 #[test]
 fn every_json_output_has_its_format_and_provenance() {
     let d = capture("provenance");
-    let (est, plan_file) = (d.join("est"), d.join("plan.json"));
+    // Outputs beside the capture, never inside it.
+    let o = d.with_extension("out");
+    let (est, plan_file) = (o.join("est"), o.join("plan.json"));
     let s = |p: &Path| p.display().to_string();
     let runs: Vec<(Vec<String>, &str)> = vec![
         (vec!["info".into(), "--json".into()], "gpu-reflect/info@1"),
@@ -494,7 +499,7 @@ fn every_json_output_has_its_format_and_provenance() {
                 "--estimate".into(),
                 s(&est),
                 "--gltf".into(),
-                s(&d.join("m.glb")),
+                s(&o.join("m.glb")),
                 "--json".into(),
             ],
             "gpu-reflect/export@1",
@@ -516,7 +521,7 @@ fn every_json_output_has_its_format_and_provenance() {
                 "unwrap".into(),
                 s(&d.join("mesh.obj")),
                 "--out".into(),
-                s(&d.join("u.obj")),
+                s(&o.join("u.obj")),
                 "--size".into(),
                 "16".into(),
                 "--json".into(),

@@ -222,7 +222,46 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
                 h.pooled.abs8_var
             );
         }
+        say!("{}", time_line(r));
         say!("wrote {}", out.display());
     }
     Ok(())
+}
+
+/// Where the time went, largest stage first, and the flags that trade Method III's share.
+fn time_line(r: &estimate::Report) -> String {
+    let total: f64 = r.timings.values().sum();
+    let mut stages: Vec<(&String, &f64)> = r.timings.iter().collect();
+    stages.sort_by(|a, b| b.1.total_cmp(a.1));
+    let name = |k: &str| match k {
+        "method_photon" => "Method III".to_string(),
+        "method_radiosity" => "Method II".to_string(),
+        "method_local" => "Method I".to_string(),
+        other => other.replace('_', " "),
+    };
+    let parts: Vec<String> = stages
+        .iter()
+        .take(4)
+        .map(|(k, s)| {
+            let mut part = format!("{} {:.0} s", name(k), s);
+            if k.as_str() == "method_photon" && !r.iterations.is_empty() {
+                let sum = |f: fn(&gpu_reflect::inverse::methods::IterationStats) -> f64| -> f64 {
+                    r.iterations.iter().map(f).sum()
+                };
+                part += &format!(
+                    " ({} iterations: photons {:.0} s, gathering {:.0} s, fitting {:.0} s)",
+                    r.iterations.len(),
+                    sum(|i| i.trace_s + i.grid_s + i.reweight_s + i.lists_s),
+                    sum(|i| i.gather_s + i.coverage_s + i.transfer_s),
+                    sum(|i| i.fit_s)
+                );
+            }
+            part
+        })
+        .collect();
+    let mut line = format!("time: {:.0} s: {}", total, parts.join(", "));
+    if r.timings.get("method_photon").is_some_and(|s| *s > 0.5 * total) {
+        line += "; Method III's share follows its iterations and photons: --pass-gain 0.01 stops it sooner, --photons N sets the paths per light, --method radiosity leaves it out";
+    }
+    line
 }

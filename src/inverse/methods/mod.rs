@@ -621,6 +621,24 @@ mod tests {
     }
 
     #[test]
+    fn a_pass_that_gains_too_little_stops_the_loop() {
+        // The real bear's first three passes: −0.42% and −0.11% of the residual.
+        let r = [0.047096, 0.046896, 0.046844, 0.046830];
+        assert_eq!(converged(&r[..1], 5, 0.002), None, "one pass says nothing");
+        assert_eq!(converged(&r[..2], 5, 0.002), None, "0.42% pays for the pass");
+        let Some(Stop::SmallGain { passes, gain, .. }) = converged(&r[..3], 5, 0.002) else {
+            panic!("0.11% does not pay for a pass")
+        };
+        assert_eq!(passes, 3);
+        assert!((gain - 0.00111).abs() < 1e-4, "{gain}");
+        // A pass that is worse than the best gains nothing.
+        assert!(matches!(converged(&[0.05, 0.04, 0.041], 5, 0.002), Some(Stop::SmallGain { .. })));
+        // Without the rule (0), or without any stopping rule (window 0), the loop goes on.
+        assert_eq!(converged(&r, 5, 0.0), None);
+        assert_eq!(converged(&r, 0, 0.002), None);
+    }
+
+    #[test]
     fn the_noise_scale_ignores_a_linear_trend() {
         let r: Vec<f64> = (0..20).map(|i| 1.0 - 0.01 * i as f64).collect();
         assert!(noise_scale(&r, 5).unwrap() < 1e-12);

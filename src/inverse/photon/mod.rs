@@ -23,11 +23,36 @@ impl PhotonMethodOptions {
         let mut o = self.clone();
         if let Some(budget) = self.budget {
             let full = self.photons.photons;
-            let share = (budget / lights.max(1) as u64).clamp(MIN_PHOTONS_PER_LIGHT.min(full) as u64, full as u64);
+            let share =
+                (budget / lights.max(1) as u64).clamp(MIN_PHOTONS_PER_LIGHT.min(full) as u64, full as u64);
             o.photons.photons = share as u32;
             o.photons.target_count = self.photons.target_count * share as f32 / full as f32;
         }
         o
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn many_lights_share_the_budget_and_keep_the_gather_radius() {
+        let o = PhotonMethodOptions::default();
+        let few = o.for_lights(10);
+        assert_eq!((few.photons.photons, few.photons.target_count), (1_000_000, 64.0));
+        let many = o.for_lights(64);
+        assert_eq!(many.photons.photons, 250_000);
+        assert_eq!(many.photons.target_count, 16.0);
+        // The radius a map picks is the same: its disc holds the same share of its photons.
+        let r = |p: &PhotonMethodOptions| {
+            crate::gpu::photons::auto_radius(1.0, p.photons.photons as f64 * 0.3, p.photons.target_count)
+        };
+        assert!((r(&few) - r(&many)).abs() < 1e-6 * r(&few));
+        assert_eq!(o.for_lights(1000).photons.photons, MIN_PHOTONS_PER_LIGHT);
+        // --photons N: N per light, whatever the number of lights.
+        let fixed = PhotonMethodOptions { budget: None, ..o.clone() };
+        assert_eq!(fixed.for_lights(64).photons.photons, 1_000_000);
     }
 }
 
