@@ -133,7 +133,10 @@ fn the_kept_iteration_has_the_least_residual_and_residuals_fall() {
             assert!(passes == res.len() && passes >= 2 && gain < pass_gain, "{res:?}")
         }
         // The fold is concave: its interreflected light is most of what Method III takes out.
-        Some(ref s @ gpu_reflect::inverse::methods::Stop::NoIndirect { .. }) => {
+        Some(
+            ref s @ (gpu_reflect::inverse::methods::Stop::NoIndirect { .. }
+            | gpu_reflect::inverse::methods::Stop::Convex { .. }),
+        ) => {
             panic!("the fold {}", s.describe())
         }
         None => panic!("Method III did not say why it stopped"),

@@ -329,9 +329,20 @@ pub fn run(
     let mut residual_radiosity = None;
     let mut photon = None;
     let (mut residuals, mut chosen, mut iterations, mut stopped) = (Vec::new(), None, Vec::new(), None);
+    // Whether any light the object reflects can come back to it (false: a convex object).
+    let mut interreflects = true;
     if opts.method != Method::Local {
         progress("Method II (inverse radiosity)");
         let links = Links::build(gpu, &tracer, scene, &scene_gpu, opts.radiosity.rays)?;
+        let covered = scene.atlas.texels.iter().filter(|t| t.is_some()).count();
+        let hit_share = links.hit_share(covered);
+        log::info!("{:.3}% of the hemisphere rays from the texels hit the object again", hit_share * 100.0);
+        // With a stopping rule, a convex object skips Method III: it has no light of its own
+        // to take out (with --stop-window 0 every iteration runs, as asked).
+        if hit_share <= methods::CONVEX_HITS && opts.photon.stop_window > 0 {
+            interreflects = false;
+            stopped = Some(methods::Stop::Convex { hit_share });
+        }
         let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
         let r = methods::radiosity(measured, &links, &local, &opts.fit, &opts.radiosity)?;
         evals += r.evals;
@@ -339,7 +350,14 @@ pub fn run(
         radiosity = Some(r.estimate);
         lap("method_radiosity", &mut timings)?;
     }
-    if opts.method == Method::Photon {
+    if let (Method::Photon, false, Some(start)) = (opts.method, interreflects, radiosity.as_ref()) {
+        progress(&format!("Method III {}", stopped.as_ref().map(|s| s.describe()).unwrap_or_default()));
+        let r = residual_radiosity.unwrap_or(f64::NAN);
+        residuals = vec![r];
+        chosen = Some(0);
+        iterations = vec![IterationStats { residual: r, ..Default::default() }];
+        photon = Some(start.clone());
+    } else if opts.method == Method::Photon {
         let popts = opts.photon.for_lights(lights.len());
         progress(&format!(
             "Method III (inverse photon mapping): at most {} iterations, {} photon paths per light{}",
@@ -422,8 +440,10 @@ pub fn run(
         let clock = Instant::now();
         progress(&format!("relighting the shots of the {} held-out lights with the final maps", held.len()));
         let popts = PhotonOptions { seed: opts.photon.photons.seed ^ 0x5C0E, ..opts.photon.photons.clone() };
-        let (h, images) =
-            compare::validate(gpu, capture, scene, &outcome.final_estimate().maps, &held, share, &popts)?;
+        // A convex object sends none of its light back: its held-out shots are direct light.
+        let light = interreflects.then_some(&popts);
+        let maps = &outcome.final_estimate().maps;
+        let (h, images) = compare::validate(gpu, capture, scene, maps, &held, share, light)?;
         progress(&format!(
             "held-out lights: relit rel. RMSE {:.2}% pooled over {} shots (8-bit |diff| mean {:.2}, variance {:.1})",
             h.pooled.rel_rmse * 100.0,

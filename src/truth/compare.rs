@@ -350,8 +350,9 @@ pub struct HeldOutImages {
     pub exposure: f32,
 }
 
-/// Relights the shots of `held` lights with `maps` (direct light and photon-mapped
-/// interreflection, as `render` does) and scores them against their photographs. Returns the
+/// Relights the shots of `held` lights with `maps` (direct light and, with `photons`,
+/// photon-mapped interreflection, as `render` does; `None`: direct light only, for an object
+/// that sends none of its light back) and scores them against their photographs. Returns the
 /// figures and each shot's pictures.
 pub fn validate(
     gpu: &crate::gpu::GpuContext,
@@ -360,8 +361,14 @@ pub fn validate(
     maps: &ParamMaps,
     held: &[usize],
     share: f32,
-    photons: &crate::gpu::photons::PhotonOptions,
+    photons: Option<&crate::gpu::photons::PhotonOptions>,
 ) -> crate::Result<(Holdout, Vec<HeldOutImages>)> {
+    use crate::forward::render::Light;
+    let direct = crate::gpu::photons::PhotonOptions::default();
+    let (mode, photons) = match photons {
+        Some(p) => (Light::Global, p),
+        None => (Light::Direct, &direct),
+    };
     let mut list = capture.shot_list();
     list.shots.retain(|s| held.contains(&s.light));
     let photos: Vec<crate::capture::image_io::ShotImage> = list
@@ -376,7 +383,7 @@ pub fn validate(
         scene,
         maps,
         &list,
-        crate::forward::render::Light::Global,
+        mode,
         photons,
         crate::util::progress::counter("relighting held-out shot"),
     )?;

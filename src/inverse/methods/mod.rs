@@ -191,6 +191,13 @@ pub enum Stop {
         /// The share below which a pass does not pay for itself.
         pass_gain: f64,
     },
+    /// No hemisphere ray from the object's texels comes back to it (at most [`CONVEX_HITS`] of
+    /// them): the object is convex and sends none of its light back to itself, so Method III
+    /// was not run and Method II's maps are kept.
+    Convex {
+        /// The share of hemisphere rays that hit the object again.
+        hit_share: f64,
+    },
     /// The interreflected light the first pass gathered changes the modelled radiance by less
     /// than [`NO_INDIRECT_SHARE`] of the start's residual (a convex object): iterating would fit
     /// noise, so the start's maps (Method II's) are kept.
@@ -201,6 +208,10 @@ pub enum Stop {
         residual: f64,
     },
 }
+
+/// At most this share of the hemisphere rays coming back to the object counts as none
+/// ([`Stop::Convex`]): on the real ball 0, on the bear and the fold several percent.
+pub const CONVEX_HITS: f64 = 1e-4;
 
 /// Below this share of the start's residual, the interreflected light Method III gathers is not
 /// worth iterating on ([`Stop::NoIndirect`]). On the concave scenes it is many times the residual
@@ -213,7 +224,7 @@ impl Stop {
     /// counts from 0) of `passes`, or the start's maps.
     pub fn kept(&self, chosen: usize, passes: usize) -> String {
         match self {
-            Stop::NoIndirect { .. } => "kept Method II's maps".to_string(),
+            Stop::NoIndirect { .. } | Stop::Convex { .. } => "kept Method II's maps".to_string(),
             _ => format!("kept iteration {} of {passes}", chosen + 1),
         }
     }
@@ -231,6 +242,10 @@ impl Stop {
                 "stopped after {passes} iterations: the last lowered the least residual by {:.2}% of it, under the {:.2}% a pass must gain (--pass-gain)",
                 gain.max(0.0) * 100.0,
                 pass_gain * 100.0
+            ),
+            Stop::Convex { hit_share } => format!(
+                "not run: {:.3}% of the hemisphere rays from the object's texels come back to it (a convex object sends none of its light back to itself), so Method II's maps are kept",
+                hit_share * 100.0
             ),
             Stop::NoIndirect { share, residual } => format!(
                 "stopped after one iteration: the interreflected light it gathers changes the modelled radiance by {:.4}%, under a tenth of the residual ({:.3}%), so there is none to take out (a convex object); Method II's maps are kept",

@@ -34,6 +34,14 @@ pub struct Links {
     pub hits: Vec<u32>,
 }
 
+impl Links {
+    /// The share of the hemisphere rays (from every covered texel) that hit the object again:
+    /// the most of its own light a surface can send back to itself; 0 on a convex object.
+    pub fn hit_share(&self, covered: usize) -> f64 {
+        self.hits.len() as f64 / (self.k * covered).max(1) as f64
+    }
+}
+
 /// Direction `j` of `k` (stratified on a √k × √k grid, jittered by `seed`) in the cosine-weighted
 /// hemisphere around `n`.
 fn hemisphere_dir(n: Vec3, j: usize, k: usize, seed: u32) -> Vec3 {
