@@ -60,13 +60,24 @@ fn the_real_capture_lookalike_runs_method_iii_and_relights_without_holes() {
         EstimateOptions { method: Method::Photon, lights: LightChoice::List(used), ..Default::default() };
     opts.photon.iterations = 3;
     opts.photon.photons.photons = 100_000;
-    // Method III's first photon pass used to fail here: a convex object stores no photon.
-    let outcome = estimate::run(&gpu, &cap, &scene, &opts, |l| eprintln!("{l}")).expect("Method III runs");
-    // A convex ball sends no light back onto itself: Method III says so after its first pass and
-    // keeps Method II's maps instead of iterating on photon noise.
+    // Method III's photon pass used to fail here: a convex object stores no photon. Made to run
+    // (no stopping rule), its one pass gathers nothing.
+    let forced = EstimateOptions {
+        photon: gpu_reflect::inverse::photon::PhotonMethodOptions {
+            iterations: 1,
+            stop_window: 0,
+            ..opts.photon.clone()
+        },
+        ..opts.clone()
+    };
+    let one = estimate::run(&gpu, &cap, &scene, &forced, |l| eprintln!("{l}")).expect("Method III runs");
+    assert_eq!(one.report.residuals.len(), 1);
+    // At the defaults a convex ball, which sends no light back onto itself, does not run Method
+    // III at all (no hemisphere ray of Method II's links comes back) and keeps Method II's maps.
+    let outcome = estimate::run(&gpu, &cap, &scene, &opts, |l| eprintln!("{l}")).expect("the estimate runs");
     let stopped = outcome.report.stopped.clone();
     assert!(
-        matches!(stopped, Some(gpu_reflect::inverse::methods::Stop::NoIndirect { share, .. }) if share == 0.0),
+        matches!(stopped, Some(gpu_reflect::inverse::methods::Stop::Convex { hit_share }) if hit_share == 0.0),
         "{stopped:?}"
     );
     assert_eq!(outcome.report.residuals.len(), 1);

@@ -44,10 +44,14 @@ pub struct Args {
     #[arg(long, default_value_t = PhotonMethodOptions::default().pass_gain, value_parser = super::share_or_zero)]
     pub pass_gain: f64,
     /// Photon paths per light (the size of each light's photon map). By default 1 000 000,
-    /// or with more than 16 lights their share of 16 M paths a pass (at least 125 000 each),
-    /// the gather's blur kept as at a million.
+    /// or with more than 8 lights their share of --photon-budget (at least 125 000 each), the
+    /// gather's blur kept as at a million.
     #[arg(long, value_parser = super::photon_count)]
     pub photons: Option<u32>,
+    /// Photon paths a Method III pass traces over all its lights, shared by more lights than
+    /// it holds a million for (each light at most --photons, at least 125 000).
+    #[arg(long, default_value_t = gpu_reflect::inverse::photon::PHOTON_BUDGET, value_parser = clap::value_parser!(u64).range(1..))]
+    pub photon_budget: u64,
     /// Where Method III's photon paths start: on the surface, where the light falls (the same
     /// maps as from the lamp, without the rays that only find the first hit or miss the
     /// object), or at the lamp.
@@ -102,6 +106,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         stop_window,
         pass_gain,
         photons,
+        photon_budget,
         paths_from,
         parts,
         retrace_ess,
@@ -132,6 +137,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     opts.photon.iterations = iterations;
     opts.photon.stop_window = stop_window;
     opts.photon.pass_gain = pass_gain;
+    opts.photon.budget = Some(photon_budget);
     if let Some(photons) = photons {
         opts.photon.photons.photons = photons;
         opts.photon.budget = None;

@@ -567,6 +567,8 @@ pub fn workload(
         eopts.photon.iterations = opts.iterations;
         eopts.photon.stop_window = opts.stop_window;
         eopts.photon.photons.photons = opts.photons;
+        // The workload is defined by its paths per light, whatever the budget.
+        eopts.photon.budget = None;
         eopts.photon.parts = parts;
         eopts.photon.retrace_ess = retrace_ess;
         eopts.photon.min_weight = min_weight;

@@ -8,10 +8,11 @@ pub use cache::{Gathered, PhotonCache, PhotonStages};
 
 use crate::gpu::photons::PhotonOptions;
 
-/// Photon paths per pass over all lights, by default ([`PhotonMethodOptions::budget`]): 16
-/// lights at a million paths each, as the planner's choice of lights traced; more lights share
-/// it.
-pub const PHOTON_BUDGET: u64 = 16_000_000;
+/// Photon paths per pass over all lights, by default ([`PhotonMethodOptions::budget`]): 8 lights
+/// at a million paths each; more lights share it. On the real bear (38 lights) and a glossy
+/// fold of 45 lights, 8 M paths a pass relight held-out lights as 1 M paths per light do (5.46%
+/// and 5.90%) in 0.46 and 0.22 of Method III's time (docs/benchmarks.md).
+pub const PHOTON_BUDGET: u64 = 8_000_000;
 
 /// Fewest photon paths a light traces under a budget.
 pub const MIN_PHOTONS_PER_LIGHT: u32 = 125_000;
@@ -39,11 +40,11 @@ mod tests {
     #[test]
     fn many_lights_share_the_budget_and_keep_the_gather_radius() {
         let o = PhotonMethodOptions::default();
-        let few = o.for_lights(10);
+        let few = o.for_lights(8);
         assert_eq!((few.photons.photons, few.photons.target_count), (1_000_000, 64.0));
         let many = o.for_lights(64);
-        assert_eq!(many.photons.photons, 250_000);
-        assert_eq!(many.photons.target_count, 16.0);
+        assert_eq!(many.photons.photons, 125_000);
+        assert_eq!(many.photons.target_count, 8.0);
         // The radius a map picks is the same: its disc holds the same share of its photons.
         let r = |p: &PhotonMethodOptions| {
             crate::gpu::photons::auto_radius(1.0, p.photons.photons as f64 * 0.3, p.photons.target_count)
@@ -69,8 +70,9 @@ pub struct PhotonMethodOptions {
     /// Stop, after the second iteration, at the first whose least residual is lower than the
     /// least before it by less than this share of it (0.002: a fifth of a percent of the
     /// residual); 0 leaves the stop to `stop_window`. Applies only with a stopping rule
-    /// (`stop_window` > 0). On the real bear the first three passes lower the residual by 0.42%
-    /// and 0.11% of it, the next ten by 0.1% in all (docs/benchmarks.md).
+    /// (`stop_window` > 0). On the real bear the second and third passes lower the residual by
+    /// 0.42% and 0.11% of it, and the held-out relighting is the same after 3 passes as after 8
+    /// (docs/benchmarks.md).
     pub pass_gain: f64,
     /// Photon paths per pass over all lights: where set, each light traces `budget / lights`
     /// paths (no more than `photons.photons`, no fewer than [`MIN_PHOTONS_PER_LIGHT`]) and its
