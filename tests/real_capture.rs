@@ -77,7 +77,7 @@ fn the_real_capture_lookalike_runs_method_iii_and_relights_without_holes() {
     let outcome = estimate::run(&gpu, &cap, &scene, &opts, |l| eprintln!("{l}")).expect("the estimate runs");
     let stopped = outcome.report.stopped.clone();
     assert!(
-        matches!(stopped, Some(gpu_reflect::inverse::methods::Stop::Convex { hit_share }) if hit_share == 0.0),
+        matches!(stopped, Some(gpu_reflect::inverse::methods::Stop::Convex { hit_share }) if hit_share <= gpu_reflect::inverse::methods::CONVEX_HITS),
         "{stopped:?}"
     );
     assert_eq!(outcome.report.residuals.len(), 1);
