@@ -48,7 +48,7 @@ fn kernels(c: &mut Criterion) {
     let tracer = RayTracer::new(&gpu).expect("kernel");
     g.throughput(Throughput::Elements(rays.len() as u64));
     g.bench_function("trace_rays/200k incoherent, 51k triangles", |b| {
-        b.iter(|| tracer.trace(&gpu, &sphere_gpu, &rays).expect("trace"))
+        b.iter(|| tracer.trace_on_adapter(&gpu, &sphere_gpu, &rays).expect("trace"))
     });
     // The machine's own yardstick: the same rays through the same BVH on the CPU, every core.
     g.bench_function("trace_rays/CPU reference (rayon), the same rays", |b| {

@@ -71,7 +71,7 @@ fn gpu_traversal_matches_cpu_on_100k_rays_per_mesh() {
         let scene = Scene::new(mesh, 64, 64);
         let scene_gpu = SceneGpu::new(&gpu, &scene).unwrap();
         let rays = random_rays(&scene, 100_000, 5);
-        let gpu_hits = tracer.trace(&gpu, &scene_gpu, &rays).unwrap();
+        let gpu_hits = tracer.trace_on_adapter(&gpu, &scene_gpu, &rays).unwrap();
         let cpu_hits = scene.bvh.trace_rays(&rays);
         let mut hits = 0;
         for (i, (g, c)) in gpu_hits.iter().zip(&cpu_hits).enumerate() {

@@ -458,7 +458,9 @@ fn a_lost_device_is_an_error_naming_the_adapter() {
             gpu_reflect::model::layout::GpuRay { dir: [0.0, 0.0, -1.0], tmax: 1e9, ..Default::default() };
             8
         ];
-    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| tracer.trace(&gpu, &scene_gpu, &rays)));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        tracer.trace_on_adapter(&gpu, &scene_gpu, &rays)
+    }));
     let e = match r {
         Ok(Err(e)) => e.to_string(),
         Ok(Ok(_)) => panic!("tracing on a destroyed device succeeded"),

@@ -7,7 +7,7 @@ use gpu_reflect::capture::Capture;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
 use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, Method};
 use gpu_reflect::inverse::methods::materials::SpecularFill;
-use gpu_reflect::inverse::photon::PhotonMethodOptions;
+use gpu_reflect::inverse::photon::{Engine, PhotonMethodOptions};
 use gpu_reflect::util::fsutil::ResultDir;
 use std::path::PathBuf;
 
@@ -57,6 +57,12 @@ pub struct Args {
     /// object), or at the lamp.
     #[arg(long, value_enum, default_value_t = PathsFrom::Surface)]
     pub paths_from: PathsFrom,
+    /// Where Method III traces and gathers its photon maps: auto (the host's cores where the
+    /// adapter is itself a CPU, such as llvmpipe, on which the same paths in Rust run faster
+    /// than in WGSL; the adapter otherwise), gpu (the adapter) or cpu (the host). Kept maps
+    /// (--parts above 1, --retrace-ess) are re-weighted on the adapter only.
+    #[arg(long, value_enum, default_value_t = Engine::Auto)]
+    pub backend: Engine,
     /// Parts per photon map: kept between iterations and re-weighted to the new estimate;
     /// one part is re-traced per iteration (or, with --retrace-ess, only when re-weighting
     /// gets noisy). 1 (the default) without --retrace-ess re-traces every path every
@@ -108,6 +114,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         photons,
         photon_budget,
         paths_from,
+        backend,
         parts,
         retrace_ess,
         min_weight,
@@ -143,6 +150,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         opts.photon.budget = None;
     }
     opts.photon.parts = parts;
+    opts.photon.engine = backend;
     opts.photon.from_surface = paths_from == PathsFrom::Surface;
     opts.photon.retrace_ess = retrace_ess;
     opts.photon.min_weight = min_weight;

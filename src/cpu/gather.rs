@@ -1,8 +1,12 @@
-//! Reference of `shaders/gather.wgsl`: the same estimate by an O(N) scan over all photons, and
-//! the disc lists (which photons a query's disc holds) with the estimate summed from them.
+//! Reference of `shaders/gather.wgsl`: its grid walk (`main`), the same estimate by an O(N)
+//! scan over all photons, and the disc lists (which photons a query's disc holds) with the
+//! estimate summed from them.
 
+use super::build_grid::{cell_hash, cell_of, CpuGrid};
 use super::common::{lobe_at, lobe_geometry, oct_decode, ward_lobe};
-use crate::model::layout::{DiscEntry, GatherQuery, GatherResult, Photon, TexelParams, NONE, NOT_COUNTED};
+use crate::model::layout::{
+    DiscEntry, GatherQuery, GatherResult, GridParams, Photon, TexelParams, NONE, NOT_COUNTED,
+};
 use glam::Vec3;
 
 /// Whether photon `p` lies within `radius` of `q` (as `in_reach` in common.wgsl).
@@ -58,6 +62,44 @@ pub fn gather_list(
         let power = Vec3::from(photons[d.photon as usize].power);
         e += power;
         s += power * lobe_at([d.tan2, d.k], alpha);
+    }
+    let inv_area = 1.0 / (std::f32::consts::PI * radius * radius);
+    GatherResult {
+        irradiance: (e * inv_area).extend(0.0).into(),
+        specular: (s * inv_area).extend(0.0).into(),
+    }
+}
+
+/// E and S at `q` from the photons of `grid` (built with `g`, cells of 2 `radius`) in the eight
+/// cells around it, walked as `walk` in gather.wgsl does: the same candidates in the same order.
+pub fn gather_grid(
+    photons: &[Photon],
+    grid: &CpuGrid,
+    g: &GridParams,
+    q: &GatherQuery,
+    params: &[TexelParams],
+    radius: f32,
+    cos_normal: f32,
+) -> GatherResult {
+    if q.texel == NONE {
+        return GatherResult::default();
+    }
+    let (qn, wo) = (Vec3::from(q.normal), Vec3::from(q.wo));
+    let alpha = params[q.texel as usize].alpha;
+    let (mut e, mut s) = (Vec3::ZERO, Vec3::ZERO);
+    let base = (Vec3::from(q.pos) * g.inv_cell - 0.5).floor().as_ivec3();
+    for c in 0..8 {
+        let cell = base + glam::IVec3::new(c & 1, (c >> 1) & 1, c >> 2);
+        let b = cell_hash(cell, g.mask) as usize;
+        let start = grid.cell_start[b] as usize;
+        for &j in &grid.sorted[start..start + grid.cell_count[b] as usize] {
+            let p = &photons[j as usize];
+            if cell_of(Vec3::from(p.pos), g.inv_cell) != cell || !in_disc(p, q, radius, cos_normal) {
+                continue;
+            }
+            e += Vec3::from(p.power);
+            s += Vec3::from(p.power) * ward_lobe(qn, Vec3::from(p.dir), wo, alpha);
+        }
     }
     let inv_area = 1.0 / (std::f32::consts::PI * radius * radius);
     GatherResult {

@@ -192,3 +192,36 @@ pub fn trace_photons(
     }
     (out, links)
 }
+
+/// Paths per block of [`trace_photons_parallel`].
+pub const BLOCK_PATHS: u32 = 4096;
+
+/// The photons of [`trace_photons`] over the chunk `p`, traced in blocks of [`BLOCK_PATHS`] paths
+/// on every core (rayon) and joined in path order (links left out). A path's random numbers
+/// depend only on its index, so these are the photons of one call over the whole chunk, keys
+/// included, whatever the number of threads.
+pub fn trace_photons_parallel(
+    bvh: &Bvh,
+    params: &[TexelParams],
+    p: &PhotonParams,
+    emit: &[u32],
+) -> Vec<Photon> {
+    use rayon::prelude::*;
+    let blocks: Vec<Vec<Photon>> = (0..p.count.div_ceil(BLOCK_PATHS))
+        .into_par_iter()
+        .map(|b| {
+            let first = b * BLOCK_PATHS;
+            let block = PhotonParams {
+                first_path: p.first_path + first,
+                count: BLOCK_PATHS.min(p.count - first),
+                ..*p
+            };
+            let mut photons = trace_photons(bvh, params, &block, emit).0;
+            for ph in &mut photons {
+                ph.key += first * 32;
+            }
+            photons
+        })
+        .collect();
+    blocks.concat()
+}

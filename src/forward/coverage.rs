@@ -69,7 +69,7 @@ fn coverage_of(
             })
         })
         .collect();
-    let hits = tracer.trace(gpu, scene_gpu, &rays)?;
+    let hits = tracer.trace(crate::gpu::GpuScene { gpu, scene, scene_gpu }, &rays)?;
     Ok(queries
         .par_iter()
         .enumerate()

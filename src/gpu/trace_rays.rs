@@ -1,8 +1,9 @@
-//! `trace_rays.wgsl`: closest hits of a ray batch (BVH tests and benchmarks).
+//! `trace_rays.wgsl`: closest hits of a ray batch, on the adapter or (its CPU twin,
+//! `Bvh::trace_rays`) on the host.
 
 use super::context::{Kernel, Slot};
 use super::scene::SceneGpu;
-use super::{shaders, GpuContext};
+use super::{shaders, GpuContext, GpuScene};
 use crate::error::Result;
 use crate::model::layout::{GpuHit, GpuRay, TraceParams, NONE};
 use crate::scene::texels::Texel;
@@ -12,10 +13,12 @@ use glam::Vec3;
 /// The ray-batch kernel.
 pub struct RayTracer {
     kernel: Kernel,
+    /// Trace on the host's cores instead (the same BVH walk in Rust).
+    host: bool,
 }
 
 impl RayTracer {
-    /// Compiles the stage.
+    /// Compiles the stage, which traces on the adapter.
     pub fn new(gpu: &GpuContext) -> Result<RayTracer> {
         let kernel = gpu.scene_kernel(
             "trace_rays",
@@ -23,11 +26,36 @@ impl RayTracer {
             "main",
             &[Slot::Params, Slot::Read, Slot::ReadWrite],
         )?;
-        Ok(RayTracer { kernel })
+        Ok(RayTracer { kernel, host: false })
     }
 
-    /// Traces `rays` and reads the hits back, in chunks that fit one binding.
-    pub fn trace(&self, gpu: &GpuContext, scene: &SceneGpu, rays: &[GpuRay]) -> Result<Vec<GpuHit>> {
+    /// The stage on `engine` (`Cpu`: the host's cores; otherwise the adapter).
+    pub fn on(gpu: &GpuContext, engine: crate::inverse::photon::Engine) -> Result<RayTracer> {
+        Ok(RayTracer { host: engine == crate::inverse::photon::Engine::Cpu, ..RayTracer::new(gpu)? })
+    }
+
+    /// Whether it traces on the host.
+    pub fn on_host(&self) -> bool {
+        self.host
+    }
+
+    /// The closest hits of `rays` in `on`'s scene: on the host, or on the adapter (see
+    /// [`Self::trace_on_adapter`]).
+    pub fn trace(&self, on: GpuScene, rays: &[GpuRay]) -> Result<Vec<GpuHit>> {
+        if self.host {
+            crate::util::cancel::check()?;
+            return Ok(on.scene.bvh.trace_rays(rays));
+        }
+        self.trace_on_adapter(on.gpu, on.scene_gpu, rays)
+    }
+
+    /// Traces `rays` on the adapter and reads the hits back, in chunks that fit one binding.
+    pub fn trace_on_adapter(
+        &self,
+        gpu: &GpuContext,
+        scene: &SceneGpu,
+        rays: &[GpuRay],
+    ) -> Result<Vec<GpuHit>> {
         let max_binding = gpu.limits.max_storage_buffer_binding_size as usize;
         let chunk = (max_binding / std::mem::size_of::<GpuRay>()).clamp(1, 1 << 22);
         let mut out = Vec::with_capacity(rays.len());
@@ -76,7 +104,7 @@ pub fn shadow_test(
         })
         .collect();
     let rays: Vec<GpuRay> = facing.iter().map(|(_, r)| *r).collect();
-    let hits = tracer.trace(gpu, scene_gpu, &rays)?;
+    let hits = tracer.trace(GpuScene { gpu, scene, scene_gpu }, &rays)?;
     let mut visible = vec![false; scene.atlas.texels.len()];
     for ((i, _), hit) in facing.iter().zip(&hits) {
         visible[*i] = hit.tri == NONE;

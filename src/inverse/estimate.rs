@@ -16,7 +16,7 @@ use crate::inverse::methods::materials::{Material, SpecularFill};
 use crate::inverse::methods::Measured;
 use crate::inverse::methods::{self, Estimate, FitOptions, IterationStats, Status};
 use crate::inverse::observe::{Geometry, Observations};
-use crate::inverse::photon::PhotonStages;
+use crate::inverse::photon::{Engine, PhotonStages};
 use crate::inverse::plan::{self, Plan, PlanOptions};
 use crate::model::layout::TexelParams;
 use crate::model::maps::ParamMaps;
@@ -147,6 +147,9 @@ pub struct Report {
     pub stopped: Option<methods::Stop>,
     /// Method III: per-iteration details.
     pub iterations: Vec<IterationStats>,
+    /// Method III: where its photon maps were traced and gathered (`gpu`: the adapter; `cpu`:
+    /// the host, which `--backend auto` picks where the adapter is itself a CPU).
+    pub photon_engine: Option<crate::inverse::photon::Engine>,
     /// Seconds per stage.
     pub timings: BTreeMap<String, f64>,
     /// Texels per status.
@@ -265,7 +268,8 @@ pub fn run(
     };
     let json = capture.root.join("capture.json");
     let Lights { candidates, traced, held } = split_lights(capture, scene, opts, &mut progress)?;
-    let tracer = RayTracer::new(gpu)?;
+    // Rays on the host where the adapter is a CPU (the kept-map restriction is the photons').
+    let tracer = RayTracer::on(gpu, opts.photon.engine.resolve(gpu, false)?)?;
     let scene_gpu = SceneGpu::new(gpu, scene)?;
     progress(&format!(
         "tracing visibility of {} texels for {} cameras and {} lights",
@@ -328,6 +332,7 @@ pub fn run(
     let mut radiosity = None;
     let mut residual_radiosity = None;
     let mut photon = None;
+    let mut photon_engine = None;
     let (mut residuals, mut chosen, mut iterations, mut stopped) = (Vec::new(), None, Vec::new(), None);
     // Whether any light the object reflects can come back to it (false: a convex object).
     let mut interreflects = true;
@@ -359,8 +364,9 @@ pub fn run(
         photon = Some(start.clone());
     } else if opts.method == Method::Photon {
         let popts = opts.photon.for_lights(lights.len());
+        let engine = popts.engine_on(gpu)?;
         progress(&format!(
-            "Method III (inverse photon mapping): at most {} iterations, {} photon paths per light{}",
+            "Method III (inverse photon mapping): at most {} iterations, {} photon paths per light{}, traced {}",
             popts.iterations,
             popts.photons.photons,
             match popts.budget {
@@ -370,8 +376,17 @@ pub fn run(
                     b as f64 / 1e6
                 ),
                 _ => String::new(),
+            },
+            match (engine, popts.engine) {
+                (Engine::Cpu, Engine::Auto) => format!(
+                    "on the host's {} threads: the adapter is a CPU, where Rust outruns WGSL (--backend gpu uses it)",
+                    rayon::current_num_threads()
+                ),
+                (Engine::Cpu, _) => format!("on the host's {} threads", rayon::current_num_threads()),
+                _ => "on the adapter".to_string(),
             }
         ));
+        photon_engine = Some(engine);
         let photons = PhotonTracer::new(gpu)?;
         let gatherer = Gatherer::new(gpu)?;
         let placer = StorePlacer::new(gpu)?;
@@ -418,6 +433,7 @@ pub fn run(
             chosen_iteration: chosen,
             stopped,
             iterations,
+            photon_engine,
             timings,
             status: StatusCounts { uncovered: 0, unobserved: 0, diffuse_only: 0, full: 0 },
             texel_footprint: scene.texel_footprint(

@@ -72,7 +72,7 @@ fn check_lights_outside(
             .iter()
             .map(|d| GpuRay { origin: p.into(), tmax: f32::MAX, dir: (*d).into(), _pad: 0 })
             .collect();
-        let hits = tracer.trace(gpu, scene_gpu, &rays)?;
+        let hits = tracer.trace(crate::gpu::GpuScene { gpu, scene, scene_gpu }, &rays)?;
         let backs = hits
             .iter()
             .zip(&dirs)
@@ -152,7 +152,7 @@ impl Geometry {
                     _pad: 0,
                 })
                 .collect();
-            let hits_raw = tracer.trace(gpu, scene_gpu, &rays)?;
+            let hits_raw = tracer.trace(crate::gpu::GpuScene { gpu, scene, scene_gpu }, &rays)?;
             let hits: Vec<Option<(Vec3, Vec3)>> = hits_raw
                 .iter()
                 .map(|hit| {
@@ -252,6 +252,24 @@ impl Observations {
     /// Number of texels.
     pub fn texels(&self) -> usize {
         self.start.len() - 1
+    }
+
+    /// Per light of `lights`, the observations under it as (observation index, texel), in texel
+    /// order: [`Self::of_light`] for every light in one pass.
+    pub fn by_light(&self, lights: &[u32]) -> Vec<Vec<(u32, u32)>> {
+        let mut slot = vec![usize::MAX; lights.iter().max().map_or(0, |&l| l as usize + 1)];
+        for (i, &l) in lights.iter().enumerate() {
+            slot[l as usize] = i;
+        }
+        let mut out = vec![Vec::new(); lights.len()];
+        for t in 0..self.texels() {
+            for (k, o) in self.of(t).iter().enumerate() {
+                if let Some(&i) = slot.get(o.light as usize).filter(|&&i| i != usize::MAX) {
+                    out[i].push((self.start[t] + k as u32, t as u32));
+                }
+            }
+        }
+        out
     }
 
     /// The observations under light `light`, as (observation index, texel), in texel order.

@@ -153,9 +153,9 @@ pub fn kernels(gpu: &GpuContext, photons: u32, rays: u32) -> Result<KernelReport
         })
         .collect();
     let tracer = RayTracer::new(gpu)?;
-    tracer.trace(gpu, &sphere_gpu, &batch[..batch.len().min(1000)])?; // warm-up
+    tracer.trace_on_adapter(gpu, &sphere_gpu, &batch[..batch.len().min(1000)])?; // warm-up
     let t = Instant::now();
-    let hits = tracer.trace(gpu, &sphere_gpu, &batch)?;
+    let hits = tracer.trace_on_adapter(gpu, &sphere_gpu, &batch)?;
     let rays_per_s = rays as f64 / t.elapsed().as_secs_f64();
     let t = Instant::now();
     let cpu_hits = sphere.bvh.trace_rays(&batch);

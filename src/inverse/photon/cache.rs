@@ -12,6 +12,7 @@
 //! (`gpu/store.rs`), re-weighted in one dispatch; where the store or its lists do not fit the
 //! memory budget, the parts are kept as maps gathered from their grids, or not kept at all.
 
+use super::host::{Engine, HostMap};
 use super::PhotonMethodOptions;
 use crate::capture::Capture;
 use crate::error::Result;
@@ -96,6 +97,8 @@ struct CacheRun<'a> {
     /// The paper's way (one part, re-traced every iteration) keeps nothing.
     may_keep: bool,
     query_bytes: u64,
+    /// Where the maps are traced and gathered: `Gpu` or `Cpu` (the host, `super::host`).
+    engine: Engine,
 }
 
 /// What the cache learns as it runs.
@@ -127,12 +130,19 @@ impl<'a> PhotonCache<'a> {
         opts: &PhotonMethodOptions,
     ) -> Result<PhotonCache<'a>> {
         let gpu = stages.gpu;
+        let parts = opts.parts.clamp(1, opts.photons.photons.max(1));
+        let may_keep = parts > 1 || opts.retrace_ess.is_some();
+        let engine = opts.engine_on(gpu)?;
         let mut per_light = lights
             .iter()
             .map(|&l| LightQueries::new(&stages, scene, capture, obs, l, opts))
             .collect::<Result<Vec<_>>>()?;
-        // One set of query and result buffers, which the lights take in turn.
-        let most = per_light.iter().map(|q| q.count).max().unwrap_or(0);
+        // One set of query and result buffers, which the lights take in turn (none on the
+        // host).
+        let most = match engine {
+            Engine::Cpu => 0,
+            _ => per_light.iter().map(|q| q.count).max().unwrap_or(0),
+        };
         let mut shared = Vec::new();
         for first in (0..most).step_by(QUERIES_PER_BUFFER) {
             let n = (most - first).min(QUERIES_PER_BUFFER) as u64;
@@ -150,7 +160,6 @@ impl<'a> PhotonCache<'a> {
         }
         let params =
             gpu.storage_zeroed("texel params", (scene.atlas.texels.len() * size_of::<TexelParams>()) as u64)?;
-        let parts = opts.parts.clamp(1, opts.photons.photons.max(1));
         let query_bytes: u64 = shared.iter().map(|(b, r)| b.size() + r.size()).sum();
         let run = CacheRun {
             stages,
@@ -162,8 +171,9 @@ impl<'a> PhotonCache<'a> {
             params,
             parts,
             part_paths: opts.photons.photons.div_ceil(parts),
-            may_keep: parts > 1 || opts.retrace_ess.is_some(),
+            may_keep,
             query_bytes,
+            engine,
         };
         let state = CacheState { radius: opts.photons.radius, kept_bytes: 0, lists_fit: true };
         Ok(PhotonCache { run, per_light, state, uploaded: None, coverage: None })
@@ -179,16 +189,19 @@ impl<'a> PhotonCache<'a> {
         st: &mut IterationStats,
         mut each: impl FnMut(Gathered),
     ) -> Result<()> {
+        if self.run.engine == Engine::Cpu {
+            return self.gather_on_host(physical, it, st, each);
+        }
         let run = &self.run;
         let t = Instant::now();
         run.stages.gpu.queue.write_buffer(&run.params, 0, bytemuck::cast_slice(physical));
         st.transfer_s += t.elapsed().as_secs_f64();
         run.reweight_kept(&mut self.per_light, st)?;
-        for li in 0..self.per_light.len() {
+        // Each light's observations in query order.
+        let turns = run.obs.by_light(&self.per_light.iter().map(|q| q.light).collect::<Vec<_>>());
+        for (li, turn) in turns.into_iter().enumerate() {
             crate::util::cancel::check()?;
             crate::util::memory::check("Method III")?;
-            // This light's observations in query order, for its turn only.
-            let turn = run.turn(self.per_light[li].light);
             if self.uploaded != Some(li) {
                 run.upload(&self.per_light[li], &turn, st);
                 self.uploaded = Some(li);
@@ -204,10 +217,79 @@ impl<'a> PhotonCache<'a> {
                 self.coverage = Some(run.coverage(r, st)?);
             }
             let coverage = self.coverage.as_deref().expect("coverage measured");
-            run.hand_out(&self.per_light[li], &turn, coverage, st, &mut each)?;
+            let results = run.read_results(&self.per_light[li], st)?;
+            hand_out(&turn, results.iter().flatten(), coverage, st, &mut each);
         }
         st.device_bytes = self.state.kept_bytes + run.query_bytes;
         Ok(())
+    }
+
+    /// The engine the maps are traced and gathered on (`Gpu` or `Cpu`).
+    pub fn engine(&self) -> Engine {
+        self.run.engine
+    }
+
+    /// [`Self::gather`] on the host: each light's map traced anew with `physical`, gathered at its
+    /// observations and let go, a light at a time.
+    fn gather_on_host(
+        &mut self,
+        physical: &[TexelParams],
+        it: usize,
+        st: &mut IterationStats,
+        mut each: impl FnMut(Gathered),
+    ) -> Result<()> {
+        let run = &self.run;
+        let turns = run.obs.by_light(&self.per_light.iter().map(|q| q.light).collect::<Vec<_>>());
+        for ((li, q), turn) in self.per_light.iter().enumerate().zip(turns) {
+            crate::util::cancel::check()?;
+            crate::util::memory::check("Method III")?;
+            let light = run.capture.desc.lights[q.light as usize].emitter();
+            let mut popts = run.opts.photons.clone();
+            popts.seed = run.opts.photons.seed.wrapping_add((it * run.lights.len() + li) as u32 * 7919);
+            popts.radius = self.state.radius;
+            let map = HostMap::trace(run.scene, &light, q.emission.as_ref(), physical, &popts);
+            self.state.radius = Some(map.radius);
+            st.trace_s += map.trace_s;
+            st.grid_s += map.grid_s;
+            st.paths_traced += map.emitted as u64;
+            st.parts_traced += 1;
+            st.photons_stored += map.stored();
+            let t = Instant::now();
+            let queries: Vec<GatherQuery> = turn
+                .par_iter()
+                .map(|&(oi, t)| GatherQuery {
+                    wo: run.obs.obs[oi as usize].wo.into(),
+                    ..query_at(run.scene, t)
+                })
+                .collect();
+            let results = map.gather(&queries, physical);
+            st.gather_s += t.elapsed().as_secs_f64();
+            if self.coverage.is_none() {
+                self.coverage = Some(run.coverage(map.radius, st)?);
+            }
+            let coverage = self.coverage.as_deref().expect("coverage measured");
+            hand_out(&turn, results.iter(), coverage, st, &mut each);
+        }
+        st.device_bytes = 0;
+        Ok(())
+    }
+}
+
+/// Corrects each of one light's gather `results` (in the order of its observations `turn`) by
+/// its disc's `coverage` and hands it to `each`.
+fn hand_out<'r>(
+    turn: &[(u32, u32)],
+    results: impl Iterator<Item = &'r GatherResult>,
+    coverage: &[f32],
+    st: &mut IterationStats,
+    each: &mut impl FnMut(Gathered),
+) {
+    st.queries += turn.len() as u64;
+    for (&(oi, texel), r) in turn.iter().zip(results) {
+        let f = coverage[texel as usize];
+        let e = Vec3::new(r.irradiance[0], r.irradiance[1], r.irradiance[2]) / f;
+        let s = Vec3::new(r.specular[0], r.specular[1], r.specular[2]) / f;
+        each(Gathered { obs: oi as usize, texel: texel as usize, e, s });
     }
 }
 
@@ -465,12 +547,6 @@ impl CacheRun<'_> {
             .collect()
     }
 
-    /// Light `light`'s observations in query order: (observation, texel), over the covered
-    /// texels in texel order (kept for the light's turn only: 8 bytes an observation).
-    fn turn(&self, light: u32) -> Vec<(u32, u32)> {
-        self.obs.of_light(light).map(|(oi, t)| (oi as u32, t as u32)).collect()
-    }
-
     /// Writes light `q`'s gather queries into the shared query buffers, from its observations
     /// `turn`.
     fn upload(&self, q: &LightQueries, turn: &[(u32, u32)], st: &mut IterationStats) {
@@ -525,30 +601,14 @@ impl CacheRun<'_> {
         Ok(coverage)
     }
 
-    /// Reads light `q`'s gather results back, corrects each by its disc's `coverage` and hands it
-    /// to `each`.
-    fn hand_out(
-        &self,
-        q: &LightQueries,
-        turn: &[(u32, u32)],
-        coverage: &[f32],
-        st: &mut IterationStats,
-        each: &mut impl FnMut(Gathered),
-    ) -> Result<()> {
-        let gpu = self.stages.gpu;
+    /// Reads light `q`'s gather results back, per query buffer.
+    fn read_results(&self, q: &LightQueries, st: &mut IterationStats) -> Result<Vec<Vec<GatherResult>>> {
         let t = Instant::now();
         let pending: Vec<_> =
             q.results.iter().zip(&q.buffers).map(|(out, (_, n))| (out, *n as usize)).collect();
-        let results = gpu.read_many::<GatherResult>(&pending)?;
+        let results = self.stages.gpu.read_many::<GatherResult>(&pending)?;
         st.transfer_s += t.elapsed().as_secs_f64();
-        st.queries += turn.len() as u64;
-        for (&(oi, texel), r) in turn.iter().zip(results.iter().flatten()) {
-            let f = coverage[texel as usize];
-            let e = Vec3::new(r.irradiance[0], r.irradiance[1], r.irradiance[2]) / f;
-            let s = Vec3::new(r.specular[0], r.specular[1], r.specular[2]) / f;
-            each(Gathered { obs: oi as usize, texel: texel as usize, e, s });
-        }
-        Ok(())
+        Ok(results)
     }
 }
 

@@ -3,8 +3,10 @@
 //! are in `gpu/`).
 
 pub mod cache;
+pub mod host;
 
 pub use cache::{Gathered, PhotonCache, PhotonStages};
+pub use host::Engine;
 
 use crate::gpu::photons::PhotonOptions;
 
@@ -18,6 +20,12 @@ pub const PHOTON_BUDGET: u64 = 8_000_000;
 pub const MIN_PHOTONS_PER_LIGHT: u32 = 125_000;
 
 impl PhotonMethodOptions {
+    /// The engine these settings trace and gather on with `gpu` (`Gpu` or `Cpu`): the maps
+    /// are kept between passes only with more than one part or `retrace_ess`.
+    pub fn engine_on(&self, gpu: &crate::gpu::GpuContext) -> crate::error::Result<Engine> {
+        self.engine.resolve(gpu, self.parts > 1 || self.retrace_ess.is_some())
+    }
+
     /// These settings for `lights` lights: under a [`budget`](Self::budget), each light's
     /// share of it, with the gather's expected disc count scaled to keep the radius.
     pub fn for_lights(&self, lights: usize) -> PhotonMethodOptions {
@@ -102,6 +110,9 @@ pub struct PhotonMethodOptions {
     /// Start photon paths on the surface, where the light falls (`gpu::emit`), instead of at
     /// the lamp: the same maps for about half the rays.
     pub from_surface: bool,
+    /// Where the maps are traced and gathered ([`Engine`]: by default the host where the
+    /// adapter is a CPU).
+    pub engine: Engine,
 }
 
 impl Default for PhotonMethodOptions {
@@ -117,6 +128,7 @@ impl Default for PhotonMethodOptions {
             retrace_ess: None,
             keep_bytes: 1 << 30,
             from_surface: true,
+            engine: Engine::Auto,
         }
     }
 }

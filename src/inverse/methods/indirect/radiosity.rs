@@ -90,7 +90,7 @@ impl Links {
                     }
                 })
                 .collect();
-            let traced = tracer.trace(gpu, scene_gpu, &rays)?;
+            let traced = tracer.trace(crate::gpu::GpuScene { gpu, scene, scene_gpu }, &rays)?;
             let linked: Vec<u32> = traced
                 .par_iter()
                 .zip(&rays)
