@@ -154,8 +154,10 @@ fn rays_whose_stack_outgrows_the_registers_match_the_cpu() {
         .count();
     assert!(deep > 1000, "only {deep} of 2000 rays outgrow the register stack; the test would prove little");
     let gpu = common::gpu();
-    let hits =
-        RayTracer::new(&gpu).unwrap().trace(&gpu, &SceneGpu::new(&gpu, &scene).unwrap(), &rays).unwrap();
+    let hits = RayTracer::new(&gpu)
+        .unwrap()
+        .trace_on_adapter(&gpu, &SceneGpu::new(&gpu, &scene).unwrap(), &rays)
+        .unwrap();
     for (i, (g, r)) in hits.iter().zip(&rays).enumerate() {
         let (o, d) = (Vec3::from(r.origin), Vec3::from(r.dir));
         let c = scene.bvh.trace_closest(o, d, r.tmax);

@@ -32,7 +32,7 @@ fn check(quads: u32, least: usize, far_from: u32) {
             GpuRay { origin: o.into(), tmax: 1e30, dir: d.into(), _pad: 0 }
         })
         .collect();
-    let gpu_hits = RayTracer::new(&gpu).unwrap().trace(&gpu, &scene_gpu, &rays).unwrap();
+    let gpu_hits = RayTracer::new(&gpu).unwrap().trace_on_adapter(&gpu, &scene_gpu, &rays).unwrap();
     let cpu_hits = scene.bvh.trace_rays(&rays);
     let (mut hits, mut far) = (0, 0);
     for (i, (g, c)) in gpu_hits.iter().zip(&cpu_hits).enumerate() {
