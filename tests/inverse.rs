@@ -223,3 +223,42 @@ fn compare_truth_as_estimate_has_zero_map_errors_and_noise_floor_images() {
     assert_eq!(r.shots, 12);
     assert!(r.images.rel_rmse < 0.05 && r.images.average.abs() < 1.0, "{:?}", r.images);
 }
+
+#[test]
+fn the_adapter_and_the_host_give_the_same_estimate() {
+    // `--backend gpu` and `--backend cpu`: the same paths, rays and gathers in WGSL and in Rust,
+    // so the same loop but for the last bits of floating point.
+    use gpu_reflect::inverse::photon::Engine;
+    let gpu = common::gpu();
+    let cap = Capture::load(fold_capture()).expect("capture");
+    let scene = estimate::load_scene(&cap).expect("scene");
+    let run = |engine: Engine| {
+        let mut opts =
+            EstimateOptions { method: Method::Photon, lights: LightChoice::Plan, ..Default::default() };
+        opts.photon.iterations = 3;
+        opts.photon.stop_window = 0;
+        opts.photon.photons.photons = 200_000;
+        opts.photon.engine = engine;
+        estimate::run(&gpu, &cap, &scene, &opts, |_| {}).expect("estimate")
+    };
+    let (device, host) = (run(Engine::Gpu), run(Engine::Cpu));
+    assert_eq!(device.report.photon_engine, Some(Engine::Gpu));
+    assert_eq!(host.report.photon_engine, Some(Engine::Cpu));
+    let (a, b) = (device.report.residual_radiosity.unwrap(), host.report.residual_radiosity.unwrap());
+    assert!((a / b - 1.0).abs() < 1e-3, "Method II residuals: adapter {a} vs host {b}");
+    assert_eq!(device.report.residuals.len(), 3);
+    for (a, b) in device.report.residuals.iter().zip(&host.report.residuals) {
+        assert!((a / b - 1.0).abs() < 2e-3, "Method III residuals: adapter {a} vs host {b}");
+    }
+    let (a, b) = (&device.final_estimate().maps, &host.final_estimate().maps);
+    let covered: Vec<usize> = (0..a.texels.len()).filter(|&i| scene.atlas.texels[i].is_some()).collect();
+    let rms = (covered
+        .iter()
+        .map(|&i| {
+            (0..3).map(|c| (a.texels[i].rho_d[c] - b.texels[i].rho_d[c]).powi(2) as f64).sum::<f64>() / 3.0
+        })
+        .sum::<f64>()
+        / covered.len() as f64)
+        .sqrt();
+    assert!(rms < 2e-3, "ρd differs by {rms} RMS between the engines");
+}

@@ -16,6 +16,8 @@ use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::trace_rays::RayTracer;
 use gpu_reflect::gpu::{GpuContext, GpuScene};
+use gpu_reflect::inverse::photon::host::HostMap;
+use gpu_reflect::inverse::photon::Engine;
 use gpu_reflect::model::layout::{
     DiscEntry, GatherResult, GridParams, Photon, PhotonLink, NONE, NOT_COUNTED,
 };
@@ -546,7 +548,10 @@ fn closed_sphere_indirect_irradiance_is_uniform() {
         .unwrap();
     let queries = s.scene.texel_queries();
     let qbuf = s.gpu.storage("queries", &queries).unwrap();
-    let got = s.gatherer.gather(&s.gpu, &map, &qbuf, queries.len() as u32, &s.params).unwrap();
+    let device = s.gatherer.gather(&s.gpu, &map, &qbuf, queries.len() as u32, &s.params).unwrap();
+    // The host engine's map of the same light, held to the same bounds.
+    let host = HostMap::trace(&s.scene, &point(light, Vec3::splat(intensity)), None, &s.maps.texels, &opts)
+        .gather(&queries, &s.maps.texels);
     let expected = rho / (1.0 - rho) * intensity / (r * r);
     // Noise bound: RR at ρ keeps every stored photon at Φ0 = 4πI/N, so the count in a disc of
     // radius ρ_g is Poisson with mean λ = E π ρ_g² / Φ0 (the sphere's area within a ball of
@@ -555,19 +560,25 @@ fn closed_sphere_indirect_irradiance_is_uniform() {
     let lambda = expected * std::f32::consts::PI * radius * radius
         / (4.0 * std::f32::consts::PI * intensity / n as f32);
     let bound = 5.0 / lambda.sqrt() + 0.015;
-    let values: Vec<f32> =
-        queries.iter().zip(&got).filter(|(q, _)| q.texel != NONE).map(|(_, g)| g.irradiance[1]).collect();
-    assert!(values.len() > 1500);
-    let mean = values.iter().map(|&v| v as f64).sum::<f64>() / values.len() as f64;
-    let rel = (mean / expected as f64 - 1.0).abs();
-    assert!(rel < 0.02, "mean indirect irradiance {mean} vs {expected} (off by {:.2}%)", rel * 100.0);
-    let worst = values.iter().map(|&v| (v / expected - 1.0).abs()).fold(0.0, f32::max);
-    assert!(
-        worst <= bound,
-        "worst texel off by {:.2}% > bound {:.2}% (λ = {lambda:.0})",
-        worst * 100.0,
-        bound * 100.0
-    );
+    for (engine, got) in [("adapter", &device), ("host", &host)] {
+        let values: Vec<f32> =
+            queries.iter().zip(got).filter(|(q, _)| q.texel != NONE).map(|(_, g)| g.irradiance[1]).collect();
+        assert!(values.len() > 1500);
+        let mean = values.iter().map(|&v| v as f64).sum::<f64>() / values.len() as f64;
+        let rel = (mean / expected as f64 - 1.0).abs();
+        assert!(
+            rel < 0.02,
+            "{engine}: mean indirect irradiance {mean} vs {expected} (off by {:.2}%)",
+            rel * 100.0
+        );
+        let worst = values.iter().map(|&v| (v / expected - 1.0).abs()).fold(0.0, f32::max);
+        assert!(
+            worst <= bound,
+            "{engine}: worst texel off by {:.2}% > bound {:.2}% (λ = {lambda:.0})",
+            worst * 100.0,
+            bound * 100.0
+        );
+    }
 }
 
 #[test]
@@ -694,4 +705,115 @@ fn a_photon_store_gathers_and_reweights_as_its_parts_do() {
     let mut maps = maps;
     maps[1] = retraced;
     agree(&from_store(&store, &segments), &from_parts(&maps), "after a re-trace");
+}
+
+#[test]
+fn the_parallel_trace_is_one_trace() {
+    // Blocks on every core, joined in path order: the photons of one call, keys included.
+    let s = fold_setup();
+    let light = point(LIGHT, Vec3::ONE);
+    let n = 3 * cpu::trace_photons::BLOCK_PATHS + 123;
+    let opts = PhotonOptions { photons: n, seed: 8, ..Default::default() };
+    let p = photon_params(&s.scene, &light, None, &opts, 0, n, u32::MAX);
+    let whole = cpu::trace_photons::trace_photons(&s.scene.bvh, &s.maps.texels, &p, &[]).0;
+    let parallel = cpu::trace_photons::trace_photons_parallel(&s.scene.bvh, &s.maps.texels, &p, &[]);
+    assert!(whole.len() > 1000, "{} photons", whole.len());
+    assert_eq!(parallel, whole);
+}
+
+#[test]
+fn the_cpu_grid_gather_matches_brute_force() {
+    // The host engine's gather: `walk` of gather.wgsl over the CPU grid, against an O(N) scan.
+    let s = fold_setup();
+    let light = point(LIGHT, Vec3::ONE);
+    let opts = PhotonOptions { photons: 40_000, seed: 5, radius: Some(0.012), ..Default::default() };
+    let map = HostMap::trace(&s.scene, &light, None, &s.maps.texels, &opts);
+    let p = photon_params(&s.scene, &light, None, &opts, 0, opts.photons, u32::MAX);
+    let photons = cpu::trace_photons::trace_photons_parallel(&s.scene.bvh, &s.maps.texels, &p, &[]);
+    assert_eq!(map.stored(), photons.len() as u64);
+    let queries = viewed_queries(&s);
+    let got = map.gather(&queries, &s.maps.texels);
+    let mut checked = 0;
+    for (i, q) in queries.iter().enumerate() {
+        let want = cpu::gather::gather_brute_force(&photons, q, &s.maps.texels, map.radius, COS_NORMAL);
+        for c in 0..3 {
+            for (a, b) in [(got[i].irradiance[c], want.irradiance[c]), (got[i].specular[c], want.specular[c])]
+            {
+                assert!(
+                    (a - b).abs() <= 1e-5 * b.abs() + 1e-9,
+                    "texel {i} channel {c}: grid {a} vs brute force {b}"
+                );
+            }
+        }
+        checked += (want.irradiance[0] > 0.0) as usize;
+    }
+    assert!(checked > 300, "only {checked} texels received photons");
+}
+
+#[test]
+fn host_maps_match_the_adapters() {
+    host_maps_match_the_adapters_from(false);
+}
+
+#[test]
+fn host_maps_from_the_surface_match_the_adapters() {
+    host_maps_match_the_adapters_from(true);
+}
+
+/// The same map traced and gathered by the two engines: the same radius, and the same gathered
+/// light but where float rounding flips a path's branch (FMA contraction on the adapter).
+fn host_maps_match_the_adapters_from(from_surface: bool) {
+    let s = fold_setup();
+    let light = point(LIGHT, Vec3::ONE);
+    let emission = from_surface.then(|| surface_emission(&s, &light));
+    let opts = PhotonOptions { photons: 200_000, seed: 13, ..Default::default() };
+    let device = trace_whole(&s, &s.params, &light, emission.as_ref(), &opts);
+    let host = HostMap::trace(&s.scene, &light, emission.as_ref(), &s.maps.texels, &opts);
+    assert!(
+        (host.radius / device.radius - 1.0).abs() < 0.01,
+        "radius: host {} vs adapter {}",
+        host.radius,
+        device.radius
+    );
+    let stored = (host.stored() as f64, device.stored as f64);
+    assert!((stored.0 / stored.1 - 1.0).abs() < 0.01, "stored: host {} vs adapter {}", stored.0, stored.1);
+    // Both gathered with the same radius, so only the photons can differ.
+    let opts = PhotonOptions { radius: Some(device.radius), ..opts };
+    let host = HostMap::trace(&s.scene, &light, emission.as_ref(), &s.maps.texels, &opts);
+    let queries = viewed_queries(&s);
+    let qbuf = s.gpu.storage("queries", &queries).unwrap();
+    let want = s.gatherer.gather(&s.gpu, &device, &qbuf, queries.len() as u32, &s.params).unwrap();
+    let got = host.gather(&queries, &s.maps.texels);
+    let lit: Vec<usize> = (0..queries.len()).filter(|&i| want[i].irradiance[1] > 0.0).collect();
+    assert!(lit.len() > 300, "only {} texels received photons", lit.len());
+    let close = lit
+        .iter()
+        .filter(|&&i| {
+            (0..3).all(|c| {
+                let (a, b) = (got[i].irradiance[c], want[i].irradiance[c]);
+                let (x, y) = (got[i].specular[c], want[i].specular[c]);
+                (a - b).abs() <= 1e-3 * b.abs() && (x - y).abs() <= 1e-3 * y.abs() + 1e-9
+            })
+        })
+        .count();
+    assert!(close as f64 >= 0.9 * lit.len() as f64, "only {close} of {} texels agree to 0.1%", lit.len());
+    let total = |r: &[GatherResult]| lit.iter().map(|&i| r[i].irradiance[1] as f64).sum::<f64>();
+    let (h, d) = (total(&got), total(&want));
+    assert!((h / d - 1.0).abs() < 0.005, "gathered irradiance: host {h} vs adapter {d}");
+}
+
+#[test]
+fn the_engine_follows_the_adapter_and_kept_maps_stay_on_it() {
+    let gpu = common::gpu();
+    let on_cpu = gpu.info.device_type == wgpu::DeviceType::Cpu;
+    let auto = Engine::Auto.resolve(&gpu, false).unwrap();
+    assert_eq!(auto, if on_cpu { Engine::Cpu } else { Engine::Gpu });
+    assert_eq!(
+        Engine::Auto.resolve(&gpu, true).unwrap(),
+        Engine::Gpu,
+        "kept maps are re-weighted on the adapter"
+    );
+    assert_eq!(Engine::Gpu.resolve(&gpu, false).unwrap(), Engine::Gpu);
+    let err = Engine::Cpu.resolve(&gpu, true).unwrap_err().to_string();
+    assert!(err.contains("--backend gpu") && err.contains("--parts"), "{err}");
 }
