@@ -262,8 +262,12 @@ fn time_line(r: &estimate::Report) -> String {
                 let sum = |f: fn(&gpu_reflect::inverse::methods::IterationStats) -> f64| -> f64 {
                     r.iterations.iter().map(f).sum()
                 };
+                let on = match r.photon_engine {
+                    Some(Engine::Cpu) => " on the host",
+                    _ => " on the adapter",
+                };
                 part += &format!(
-                    " ({} iterations: photons {:.0} s, gathering {:.0} s, fitting {:.0} s)",
+                    " ({} iterations: photons {:.0} s{on}, gathering {:.0} s, fitting {:.0} s)",
                     r.iterations.len(),
                     sum(|i| i.trace_s + i.grid_s + i.reweight_s + i.lists_s),
                     sum(|i| i.gather_s + i.coverage_s + i.transfer_s),

@@ -1,5 +1,6 @@
 //! Forward rendering of shots: exact direct light plus the photon-map estimate of the indirect
-//! light (boundary-corrected, `coverage.rs`), per camera pixel (GPU); the host adds the two.
+//! light (boundary-corrected, `coverage.rs`), per camera pixel (GPU; a single map's photons on
+//! the host where the adapter is a CPU, `inverse::photon::host`); the host adds the two.
 
 use crate::capture::image_io::RgbImage;
 use crate::capture::{Emitter, ShotList};
@@ -13,6 +14,7 @@ use crate::gpu::shade::DirectShader;
 use crate::gpu::trace_rays::RayTracer;
 use crate::gpu::GpuContext;
 use crate::gpu::GpuScene;
+use crate::inverse::photon::host::{Engine, HostMap};
 use crate::model::layout::{GatherQuery, GatherResult, NONE};
 use crate::model::maps::ParamMaps;
 use crate::scene::camera::Frame;
@@ -33,6 +35,24 @@ pub struct Renderer {
     /// Start photon paths on the surface where the light falls (`gpu::emit`) instead of at
     /// the lamp.
     pub from_surface: bool,
+    /// Trace and gather one estimate's photon maps on the host (several estimates share a
+    /// map re-weighted on the adapter).
+    host: bool,
+}
+
+/// One light's photon map: on the adapter, or on the host.
+enum LightMap {
+    Device(PhotonMap),
+    Host(HostMap),
+}
+
+impl LightMap {
+    fn radius(&self) -> f32 {
+        match self {
+            LightMap::Device(m) => m.radius,
+            LightMap::Host(m) => m.radius,
+        }
+    }
 }
 
 /// What to include in a rendered image.
@@ -66,14 +86,22 @@ pub fn compose(
 }
 
 impl Renderer {
-    /// Compiles the stages.
+    /// Compiles the stages; rays and photons run where [`Engine::Auto`] puts them.
     pub fn new(gpu: &GpuContext) -> Result<Renderer> {
+        Renderer::on(gpu, Engine::Auto)
+    }
+
+    /// Compiles the stages, with rays and photons on `engine` (`Auto`: the host where the
+    /// adapter is a CPU).
+    pub fn on(gpu: &GpuContext, engine: Engine) -> Result<Renderer> {
+        let engine = engine.resolve(gpu, false)?;
         Ok(Renderer {
             shader: DirectShader::new(gpu)?,
             tracer: PhotonTracer::new(gpu)?,
             gatherer: Gatherer::new(gpu)?,
-            rays: RayTracer::new(gpu)?,
+            rays: RayTracer::on(gpu, engine)?,
             from_surface: true,
+            host: engine == Engine::Cpu,
         })
     }
 
@@ -82,13 +110,13 @@ impl Renderer {
     /// `cover` holds the view's disc coverage once it is known: it depends on the view and the
     /// map's radius only, not on the parameters, so several estimates rendered from one map
     /// share it.
-    pub fn render_view(
+    fn render_view(
         &self,
         on: GpuScene,
         (maps, params): (&ParamMaps, &wgpu::Buffer),
         frame: &Frame,
         light: &Emitter,
-        indirect: Option<(&PhotonMap, &mut Option<Vec<f32>>)>,
+        indirect: Option<(&LightMap, &mut Option<Vec<f32>>)>,
     ) -> Result<RgbImage> {
         let GpuScene { gpu, scene, scene_gpu } = on;
         let (map, cover) = match indirect {
@@ -98,7 +126,7 @@ impl Renderer {
         let mut enc = gpu.encoder();
         let view = self.shader.record(on, &mut enc, params, frame, light)?;
         let results = gpu.storage_zeroed("gather results", view.count as u64 * 32)?;
-        if let Some(map) = map {
+        if let Some(LightMap::Device(map)) = map {
             let job = GatherJob { queries: &view.queries, count: view.count, params, results: &results };
             self.gatherer.record(gpu, &mut enc, &[(map, None)], &job);
         }
@@ -107,11 +135,14 @@ impl Renderer {
         let queries: Vec<GatherQuery> = gpu.read(&view.queries, view.count as usize)?;
         let gathered: Option<Vec<GatherResult>> = match map {
             Some(map) => {
-                let mut g: Vec<GatherResult> = gpu.read(&results, view.count as usize)?;
+                let mut g: Vec<GatherResult> = match map {
+                    LightMap::Device(_) => gpu.read(&results, view.count as usize)?,
+                    LightMap::Host(m) => m.gather(&queries, &maps.texels),
+                };
                 // Boundary correction, as the estimator applies it (coverage.rs).
                 let cover = cover.expect("a coverage slot with the map");
                 if cover.is_none() {
-                    *cover = Some(disc_coverage(gpu, &self.rays, scene, scene_gpu, &queries, map.radius)?);
+                    *cover = Some(disc_coverage(gpu, &self.rays, scene, scene_gpu, &queries, map.radius())?);
                 }
                 for (r, f) in g.iter_mut().zip(cover.iter().flatten()) {
                     r.irradiance = r.irradiance.map(|v| v / f);
@@ -181,14 +212,20 @@ impl Renderer {
                         true => EmissionTable::traced(gpu, &self.rays, scene, &scene_gpu, &light)?,
                         false => None,
                     };
-                    let source = (&light, emission.as_ref());
-                    Some(self.tracer.trace_paths(
-                        GpuScene { gpu, scene, scene_gpu: &scene_gpu },
-                        &params[traced],
-                        source,
-                        opts,
-                        0..opts.photons,
-                    )?)
+                    if self.host && maps.len() == 1 {
+                        crate::util::cancel::check()?;
+                        let map = HostMap::trace(scene, &light, emission.as_ref(), &maps[0].texels, opts);
+                        Some(LightMap::Host(map))
+                    } else {
+                        let source = (&light, emission.as_ref());
+                        Some(LightMap::Device(self.tracer.trace_paths(
+                            GpuScene { gpu, scene, scene_gpu: &scene_gpu },
+                            &params[traced],
+                            source,
+                            opts,
+                            0..opts.photons,
+                        )?))
+                    }
                 }
                 Light::Direct => None,
             };
@@ -196,7 +233,7 @@ impl Renderer {
             let mut covers: Vec<Option<Vec<f32>>> = vec![None; here.len()];
             // The traced parameters first, then each other's re-weighting.
             for k in std::iter::once(traced).chain(0..traced) {
-                if let (Some(map), true) = (&map, k != traced) {
+                if let (Some(LightMap::Device(map)), true) = (&map, k != traced) {
                     let mut enc = gpu.encoder();
                     self.tracer.record_reweight(gpu, &mut enc, map, &params[k]);
                     gpu.submit_wait(enc)?;

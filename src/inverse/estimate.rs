@@ -459,7 +459,8 @@ pub fn run(
         // A convex object sends none of its light back: its held-out shots are direct light.
         let light = interreflects.then_some(&popts);
         let maps = &outcome.final_estimate().maps;
-        let (h, images) = compare::validate(gpu, capture, scene, maps, &held, share, light)?;
+        let (h, images) =
+            compare::validate(gpu, capture, scene, maps, &held, share, light, opts.photon.engine)?;
         progress(&format!(
             "held-out lights: relit rel. RMSE {:.2}% pooled over {} shots (8-bit |diff| mean {:.2}, variance {:.1})",
             h.pooled.rel_rmse * 100.0,
@@ -754,9 +755,13 @@ pub const MAP_FILES: [&str; 4] = ["diffuse.exr", "specular.exr", "roughness.exr"
 pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
     let _ = write!(
         out,
-        "<p>Method {:?} on adapter {}; lights {} ({} of them); {} observations ({} bad pixels masked). Texels: {} fully estimated, {} with ρs, α interpolated, {} unobserved.</p>",
+        "<p>Method {:?} on adapter {}{}; lights {} ({} of them); {} observations ({} bad pixels masked). Texels: {} fully estimated, {} with ρs, α interpolated, {} unobserved.</p>",
         report.method,
         html::escape(&report.adapter),
+        match report.photon_engine {
+            Some(Engine::Cpu) => ", its rays and photon maps on the host's cores (--backend)",
+            _ => "",
+        },
         html::escape(&index_ranges(&report.lights)),
         report.lights.len(),
         report.observations,

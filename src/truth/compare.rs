@@ -352,8 +352,12 @@ pub struct HeldOutImages {
 
 /// Relights the shots of `held` lights with `maps` (direct light and, with `photons`,
 /// photon-mapped interreflection, as `render` does; `None`: direct light only, for an object
-/// that sends none of its light back) and scores them against their photographs. Returns the
-/// figures and each shot's pictures.
+/// that sends none of its light back) and scores them against their photographs, with rays and
+/// photons on `engine`. Returns the figures and each shot's pictures.
+#[expect(
+    clippy::too_many_arguments,
+    reason = "the capture, its maps, the held-out lights and how to relight"
+)]
 pub fn validate(
     gpu: &crate::gpu::GpuContext,
     capture: &crate::capture::Capture,
@@ -362,6 +366,7 @@ pub fn validate(
     held: &[usize],
     share: f32,
     photons: Option<&crate::gpu::photons::PhotonOptions>,
+    engine: crate::inverse::photon::Engine,
 ) -> crate::Result<(Holdout, Vec<HeldOutImages>)> {
     use crate::forward::render::Light;
     let direct = crate::gpu::photons::PhotonOptions::default();
@@ -377,7 +382,7 @@ pub fn validate(
         .enumerate()
         .map(|(i, s)| capture.read_shot(s, &format!("held-out shot {i}")))
         .collect::<crate::Result<_>>()?;
-    let renderer = crate::forward::render::Renderer::new(gpu)?;
+    let renderer = crate::forward::render::Renderer::on(gpu, engine)?;
     let relit = renderer.render_shots(
         gpu,
         scene,
