@@ -228,7 +228,7 @@ fn compare_truth_as_estimate_has_zero_map_errors_and_noise_floor_images() {
 fn the_adapter_and_the_host_give_the_same_estimate() {
     // `--backend gpu` and `--backend cpu`: the same paths, rays and gathers in WGSL and in Rust,
     // so the same loop but for the last bits of floating point.
-    use gpu_reflect::inverse::photon::Engine;
+    use gpu_reflect::gpu::Engine;
     let gpu = common::gpu();
     let cap = Capture::load(fold_capture()).expect("capture");
     let scene = estimate::load_scene(&cap).expect("scene");

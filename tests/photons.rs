@@ -12,12 +12,12 @@ use gpu_reflect::capture::Emitter;
 use gpu_reflect::cpu;
 use gpu_reflect::gpu::emit::EmissionTable;
 use gpu_reflect::gpu::gather::{GatherJob, Gatherer, COS_NORMAL};
+use gpu_reflect::gpu::host::HostMap;
 use gpu_reflect::gpu::photons::{photon_params, PhotonOptions, PhotonTracer};
 use gpu_reflect::gpu::scene::SceneGpu;
 use gpu_reflect::gpu::trace_rays::RayTracer;
+use gpu_reflect::gpu::Engine;
 use gpu_reflect::gpu::{GpuContext, GpuScene};
-use gpu_reflect::inverse::photon::host::HostMap;
-use gpu_reflect::inverse::photon::Engine;
 use gpu_reflect::model::layout::{
     DiscEntry, GatherResult, GridParams, Photon, PhotonLink, NONE, NOT_COUNTED,
 };

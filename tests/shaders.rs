@@ -160,9 +160,9 @@ fn host_constants_match_the_shaders() {
     for (name, host) in [
         ("MIN_PD", gpu_reflect::cpu::trace_photons::MIN_PD as f64),
         ("MIN_PS", gpu_reflect::cpu::trace_photons::MIN_PS as f64),
-        ("EMIT_CONE", photons::EMIT_CONE as f64),
-        ("EMIT_DISC", photons::EMIT_DISC as f64),
-        ("EMIT_SURFACE", photons::EMIT_SURFACE as f64),
+        ("EMIT_CONE", gpu_reflect::model::layout::EMIT_CONE as f64),
+        ("EMIT_DISC", gpu_reflect::model::layout::EMIT_DISC as f64),
+        ("EMIT_SURFACE", gpu_reflect::model::layout::EMIT_SURFACE as f64),
         ("LINK_SPECULAR", LINK_SPECULAR as f64),
         ("NONE", NONE as f64),
         ("BVH_LEAF", BVH_LEAF as f64),

@@ -4,10 +4,11 @@
 use super::{fraction, light_choice, positive_count, weight, MethodArg, PathsFrom, PlanLimits};
 use anyhow::Result;
 use gpu_reflect::capture::Capture;
+use gpu_reflect::gpu::Engine;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
 use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, Method};
 use gpu_reflect::inverse::methods::materials::SpecularFill;
-use gpu_reflect::inverse::photon::{Engine, PhotonMethodOptions};
+use gpu_reflect::inverse::photon::PhotonMethodOptions;
 use gpu_reflect::util::fsutil::ResultDir;
 use std::path::PathBuf;
 

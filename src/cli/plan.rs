@@ -40,7 +40,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     let gpu = GpuContext::new(choice)?;
     estimate::check_texture_fits(&gpu, &cap)?;
     let scene = estimate::load_scene(&cap)?;
-    let engine = gpu_reflect::inverse::photon::Engine::Auto.resolve(&gpu, false)?;
+    let engine = gpu_reflect::gpu::Engine::Auto.resolve(&gpu, false)?;
     let tracer = gpu_reflect::gpu::trace_rays::RayTracer::on(&gpu, engine)?;
     let scene_gpu = gpu_reflect::gpu::scene::SceneGpu::new(&gpu, &scene)?;
     let candidates = estimate::shot_lights(&cap);

@@ -42,5 +42,14 @@ pub fn effective_size(powers: &[Vec3]) -> f64 {
         sy += y;
         syy += y * y;
     }
-    crate::gpu::photons::effective_size(powers.len() as f64, sy, syy)
+    effective_size_of_sums(powers.len() as f64, sy, syy)
+}
+
+/// (Σy)² / (n Σy²) of `n` values with sum `sy` and sum of squares `syy`: 1 when all are
+/// equal, 1/n when one carries everything (1 when there are none).
+pub fn effective_size_of_sums(n: f64, sy: f64, syy: f64) -> f64 {
+    if n <= 0.0 || syy <= 0.0 {
+        return 1.0;
+    }
+    (sy * sy / (n * syy)).clamp(0.0, 1.0)
 }

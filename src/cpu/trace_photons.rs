@@ -3,8 +3,9 @@
 
 use super::common::{basis, oct_encode, pcg, rand};
 use super::trace_rays::{texel_of, Surface};
-use crate::gpu::photons::{EMIT_DISC, EMIT_SURFACE};
-use crate::model::layout::{GpuHit, Photon, PhotonLink, PhotonParams, TexelParams, LINK_SPECULAR, NONE};
+use crate::model::layout::{
+    GpuHit, Photon, PhotonLink, PhotonParams, TexelParams, EMIT_DISC, EMIT_SURFACE, LINK_SPECULAR, NONE,
+};
 use crate::scene::bvh::Bvh;
 use glam::Vec3;
 use std::f32::consts::PI;

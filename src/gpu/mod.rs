@@ -1,12 +1,14 @@
 //! The GPU side: one module per compute stage, each owning its pipeline, bind-group layout and
 //! dispatch. Shaders live in `shaders/`; `common.wgsl` (and, for the stages that trace the scene,
 //! `bvh.wgsl` with the scene's accessors: `scene_one.wgsl`, or `scene_chunked.wgsl` for a scene
-//! beyond one chunk per array) is prepended to each.
+//! beyond one chunk per array) is prepended to each. Where the adapter is a CPU, the ray and
+//! photon stages run on the host instead (`host.rs`: the twins of `crate::cpu` on every core).
 
 pub mod context;
 pub mod emit;
 pub mod gather;
 pub mod grid;
+pub mod host;
 pub mod photons;
 pub mod scene;
 pub mod shade;
@@ -14,6 +16,7 @@ pub mod store;
 pub mod trace_rays;
 
 pub use context::{AdapterChoice, GpuContext};
+pub use host::Engine;
 
 /// A scene on an adapter: the device, the scene and its buffers there, which every stage that
 /// traces or shades the scene takes together.

@@ -11,7 +11,9 @@ use super::scene::SceneGpu;
 use super::{shaders, GpuContext, GpuScene};
 use crate::capture::Emitter;
 use crate::error::{Error, Result};
-use crate::model::layout::{Photon, PhotonLink, PhotonParams, ReweightParams};
+use crate::model::layout::{
+    Photon, PhotonLink, PhotonParams, ReweightParams, EMIT_CONE, EMIT_DISC, EMIT_SURFACE,
+};
 use crate::scene::Scene;
 use glam::Vec3;
 use std::collections::VecDeque;
@@ -87,14 +89,6 @@ pub struct Emission {
     /// Cone axis, from the light to the bounds' centre.
     pub axis: Vec3,
 }
-
-/// `PhotonParams::axis.w` of a point light: photons leave it in the cone that holds the bounds.
-pub const EMIT_CONE: f32 = 0.0;
-/// `PhotonParams::axis.w` of a directional light: photons start on the bounds' disc facing it.
-pub const EMIT_DISC: f32 = 1.0;
-/// `PhotonParams::axis.w` of paths that start on the surface, from an emission table
-/// (`super::emit`).
-pub const EMIT_SURFACE: f32 = 2.0;
 
 impl Emission {
     /// The cone from `light` that just contains the sphere (`center`, `radius`).
@@ -287,19 +281,12 @@ pub fn auto_radius(area: f32, stored: f64, target: f32) -> f32 {
     ((target as f64 * area as f64) / (std::f64::consts::PI * stored.max(1.0))).sqrt() as f32
 }
 
-/// (Σy)² / (n Σy²) of `n` values with sum `sy` and sum of squares `syy`: 1 when all are
-/// equal, 1/n when one carries everything (1 when there are none).
-pub fn effective_size(n: f64, sy: f64, syy: f64) -> f64 {
-    if n <= 0.0 || syy <= 0.0 {
-        return 1.0;
-    }
-    (sy * sy / (n * syy)).clamp(0.0, 1.0)
-}
+use crate::cpu::reweight::effective_size_of_sums;
 
 /// Photons per re-weighting sum (`PHOTONS_PER_SUM` in `reweight.wgsl`).
 pub const PHOTONS_PER_SUM: u32 = 16;
 
-/// [`effective_size`] of the re-weighting sums (n, ΣY, ΣY², 0).
+/// [`effective_size_of_sums`] of the re-weighting sums (n, ΣY, ΣY², 0).
 pub fn effective_size_of<'a>(sums: impl IntoIterator<Item = &'a [f32; 4]>) -> f64 {
     let (mut n, mut sy, mut syy) = (0f64, 0f64, 0f64);
     for s in sums {
@@ -307,7 +294,7 @@ pub fn effective_size_of<'a>(sums: impl IntoIterator<Item = &'a [f32; 4]>) -> f6
         sy += s[1] as f64;
         syy += s[2] as f64;
     }
-    effective_size(n, sy, syy)
+    effective_size_of_sums(n, sy, syy)
 }
 
 /// An effective sample size relative to `traced`, the map's as traced: photon powers differ by

@@ -30,8 +30,8 @@ impl RayTracer {
     }
 
     /// The stage on `engine` (`Cpu`: the host's cores; otherwise the adapter).
-    pub fn on(gpu: &GpuContext, engine: crate::inverse::photon::Engine) -> Result<RayTracer> {
-        Ok(RayTracer { host: engine == crate::inverse::photon::Engine::Cpu, ..RayTracer::new(gpu)? })
+    pub fn on(gpu: &GpuContext, engine: super::Engine) -> Result<RayTracer> {
+        Ok(RayTracer { host: engine == super::Engine::Cpu, ..RayTracer::new(gpu)? })
     }
 
     /// Whether it traces on the host.

@@ -9,6 +9,7 @@ use crate::gpu::photons::{PhotonOptions, PhotonTracer};
 use crate::gpu::scene::SceneGpu;
 use crate::gpu::store::StorePlacer;
 use crate::gpu::trace_rays::RayTracer;
+use crate::gpu::Engine;
 use crate::gpu::GpuContext;
 use crate::inverse::methods::indirect::photon::PhotonMethodOptions;
 use crate::inverse::methods::indirect::radiosity::{Links, RadiosityOptions};
@@ -16,7 +17,7 @@ use crate::inverse::methods::materials::{Material, SpecularFill};
 use crate::inverse::methods::Measured;
 use crate::inverse::methods::{self, Estimate, FitOptions, IterationStats, Status};
 use crate::inverse::observe::{Geometry, Observations};
-use crate::inverse::photon::{Engine, PhotonStages};
+use crate::inverse::photon::PhotonStages;
 use crate::inverse::plan::{self, Plan, PlanOptions};
 use crate::model::layout::TexelParams;
 use crate::model::maps::ParamMaps;
@@ -149,7 +150,7 @@ pub struct Report {
     pub iterations: Vec<IterationStats>,
     /// Method III: where its photon maps were traced and gathered (`gpu`: the adapter; `cpu`:
     /// the host, which `--backend auto` picks where the adapter is itself a CPU).
-    pub photon_engine: Option<crate::inverse::photon::Engine>,
+    pub photon_engine: Option<Engine>,
     /// Seconds per stage.
     pub timings: BTreeMap<String, f64>,
     /// Texels per status.

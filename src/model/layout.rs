@@ -376,3 +376,11 @@ pub struct ShadeParams {
     /// Padding.
     pub _pad2: f32,
 }
+
+/// `PhotonParams::axis.w` of a point light: photons leave it in the cone that holds the bounds.
+pub const EMIT_CONE: f32 = 0.0;
+/// `PhotonParams::axis.w` of a directional light: photons start on the bounds' disc facing it.
+pub const EMIT_DISC: f32 = 1.0;
+/// `PhotonParams::axis.w` of paths that start on the surface, from an emission table
+/// (`gpu::emit`).
+pub const EMIT_SURFACE: f32 = 2.0;

@@ -366,7 +366,7 @@ pub fn validate(
     held: &[usize],
     share: f32,
     photons: Option<&crate::gpu::photons::PhotonOptions>,
-    engine: crate::inverse::photon::Engine,
+    engine: crate::gpu::Engine,
 ) -> crate::Result<(Holdout, Vec<HeldOutImages>)> {
     use crate::forward::render::Light;
     let direct = crate::gpu::photons::PhotonOptions::default();

@@ -12,13 +12,13 @@
 //! (`gpu/store.rs`), re-weighted in one dispatch; where the store or its lists do not fit the
 //! memory budget, the parts are kept as maps gathered from their grids, or not kept at all.
 
-use super::host::{Engine, HostMap};
 use super::PhotonMethodOptions;
 use crate::capture::Capture;
 use crate::error::Result;
 use crate::forward::coverage::disc_coverage;
 use crate::gpu::emit::EmissionTable;
 use crate::gpu::gather::{GatherJob, Gatherer, MapLists, PreparedGather, SegmentLists};
+use crate::gpu::host::{Engine, HostMap};
 use crate::gpu::photons::{effective_size_of, relative_ess, PhotonMap, PhotonTracer, PreparedReweight};
 use crate::gpu::scene::SceneGpu;
 use crate::gpu::store::{PhotonStore, StorePlacer};

@@ -3,10 +3,10 @@
 //! are in `gpu/`).
 
 pub mod cache;
-pub mod host;
 
 pub use cache::{Gathered, PhotonCache, PhotonStages};
-pub use host::Engine;
+
+use crate::gpu::Engine;
 
 use crate::gpu::photons::PhotonOptions;
 

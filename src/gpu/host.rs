@@ -1,28 +1,29 @@
-//! Method III's photon maps traced and gathered on the host: the CPU twins of
-//! `trace_photons.wgsl`, `build_grid.wgsl` and `gather.wgsl` (`crate::cpu`), on every core.
+//! Where the ray and photon stages run: the [`Engine`] choice, and a photon map traced, gridded
+//! and gathered on the host by the CPU twins of `trace_photons.wgsl`, `build_grid.wgsl` and
+//! `gather.wgsl` (`crate::cpu`), on every core.
 //!
 //! Where the adapter is itself a CPU (llvmpipe), the same arithmetic compiled by rustc runs
 //! faster than as WGSL under lavapipe (`gpu-reflect bench --kernels-only` measures both), so
-//! [`Engine::Auto`] traces there; on a GPU the device does. The paths are the device's (a
-//! path's random numbers depend only on its index), so either engine gives the same map but
-//! for the last bits of floating point.
+//! [`Engine::Auto`] runs the stages there; on a GPU the device does. The paths are the
+//! device's (a path's random numbers depend only on its index), so either engine gives the
+//! same map but for the last bits of floating point.
 
+use super::emit::EmissionTable;
+use super::gather::COS_NORMAL;
+use super::grid::GridBuilder;
+use super::photons::{auto_radius, photon_params, PhotonOptions};
+use super::GpuContext;
 use crate::capture::Emitter;
 use crate::cpu::build_grid::{build_grid, CpuGrid};
 use crate::cpu::gather::gather_grid;
 use crate::cpu::trace_photons::trace_photons_parallel;
 use crate::error::{Error, Result};
-use crate::gpu::emit::EmissionTable;
-use crate::gpu::gather::COS_NORMAL;
-use crate::gpu::grid::GridBuilder;
-use crate::gpu::photons::{auto_radius, photon_params, PhotonOptions};
-use crate::gpu::GpuContext;
 use crate::model::layout::{GatherQuery, GatherResult, GridParams, Photon, TexelParams};
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// Which engine traces and gathers Method III's photon maps (`--backend`).
+/// Where the ray batches and the photon maps of an estimate run (`--backend`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Engine {
