@@ -202,7 +202,8 @@ fn estimates_rendered_together_match_each_rendered_alone() {
     let glossy = ParamMaps::uniform(32, 32, [0.6, 0.5, 0.4], 0.25, 0.12);
     let (cam, light) = fold_view(40);
     let list = shot_list(cam.clone(), light.clone());
-    let renderer = Renderer::new(&gpu).unwrap();
+    // Re-weighting is the adapter's: this renderer keeps every map there.
+    let renderer = Renderer::on(&gpu, gpu_reflect::gpu::Engine::Gpu).unwrap();
     let opts = PhotonOptions { photons: 1_000_000, seed: 5, target_count: 128.0, ..Default::default() };
     let together = renderer
         .render_shots_each(&gpu, &scene, &[&dull, &glossy], &list, Light::Global, &opts, |_, _| {})
@@ -225,4 +226,13 @@ fn estimates_rendered_together_match_each_rendered_alone() {
     eprintln!("re-weighted vs traced alone {reweighted:.4}, vs path tracer {against_truth:.4}");
     assert!(reweighted < 0.03, "re-weighted render differs from its own trace by {reweighted}");
     assert!(against_truth < 0.06, "re-weighted render differs from the path tracer by {against_truth}");
+    // One estimate on the host (its photons traced and gathered by the CPU twins): the same
+    // image but where float rounding flips a photon path's branch.
+    let host = Renderer::on(&gpu, gpu_reflect::gpu::Engine::Cpu).unwrap();
+    let on_host =
+        host.render_shots(&gpu, &scene, &glossy, &list, Light::Global, &opts, |_, _| {}).unwrap().remove(0);
+    let lit = |i: usize| together[1][0].pixels[i].iter().any(|&v| v > 0.0);
+    let engines = common::rel_rmse(&on_host.pixels, &together[1][0].pixels, lit);
+    eprintln!("host vs adapter {engines:.5}");
+    assert!(engines < 0.005, "the host's render differs from the adapter's by {engines}");
 }

@@ -180,7 +180,9 @@ impl Renderer {
     /// parameters and re-weighted to each of the others (the same paths, their powers
     /// recomputed: common random numbers, so the images differ by the parameters, not by photon
     /// noise), and each view's disc coverage is found once. The last maps' images are those
-    /// `render_shots` gives for them alone. `progress` counts shots × maps.
+    /// `render_shots` gives for them alone on the adapter (a renderer on the host traces one
+    /// estimate's maps there; several stay on the adapter, which re-weights). `progress` counts
+    /// shots × maps.
     #[expect(
         clippy::too_many_arguments,
         reason = "scene, maps, shots, mode, options and a progress callback"

@@ -550,6 +550,13 @@ impl GpuContext {
         self.check()
     }
 
+    /// Lets the device free what was dropped and flush what was written since the last submit
+    /// (wgpu does both at a submit): stages that ran on the host leave their device buffers
+    /// held until then.
+    pub fn settle(&self) -> Result<()> {
+        self.submit_wait(self.encoder())
+    }
+
     /// Copies the first `count` elements of `buffer` back to the host.
     pub fn read<T: Pod>(&self, buffer: &wgpu::Buffer, count: usize) -> Result<Vec<T>> {
         Ok(self.read_many(&[(buffer, count)])?.pop().unwrap_or_default())

@@ -251,6 +251,19 @@ pub fn run(
     capture: &Capture,
     scene: &Scene,
     opts: &EstimateOptions,
+    progress: impl FnMut(&str),
+) -> Result<Outcome> {
+    let outcome = run_stages(gpu, capture, scene, opts, progress);
+    // What the stages left on the device is freed at a submit; a run on the host may make none.
+    gpu.settle()?;
+    outcome
+}
+
+fn run_stages(
+    gpu: &GpuContext,
+    capture: &Capture,
+    scene: &Scene,
+    opts: &EstimateOptions,
     mut progress: impl FnMut(&str),
 ) -> Result<Outcome> {
     let mut timings = BTreeMap::new();
