@@ -249,6 +249,15 @@ fn plan_and_estimate_through_the_cli() {
     let page = std::fs::read_to_string(out.join("report.html")).unwrap();
     let n = if materials == 1 { "1 material (".to_string() } else { format!("{materials} materials (") };
     assert!(materials > 0 && page.contains(&n), "report.json lists {materials} materials; the page: {page}");
+    // Which capture, when and by which version; where the time went, in seconds, stage by stage.
+    let finished = r["finished"].as_str().unwrap();
+    assert!(finished.len() == 20 && finished.ends_with('Z') && finished.as_bytes()[10] == b'T', "{finished}");
+    assert!(page.contains(&format!("finished {finished}")) && page.contains("Capture <code>"), "{page}");
+    assert!(page.contains("Where the time went") && page.contains("<th>time (s)</th>"), "{page}");
+    for stage in r["timings"].as_object().unwrap().keys() {
+        let name = gpu_reflect::inverse::estimate::stage_name(stage);
+        assert!(page.contains(&format!("<td>{name}</td>")), "the page's timings lack {name}");
+    }
     let status = image::open(out.join("status.png")).unwrap().to_luma8();
     assert_eq!(status.dimensions(), (16, 16));
     assert!(status.as_raw().iter().all(|v| [0u8, 64, 128, 255].contains(v)));

@@ -233,6 +233,6 @@ fn estimates_rendered_together_match_each_rendered_alone() {
         host.render_shots(&gpu, &scene, &glossy, &list, Light::Global, &opts, |_, _| {}).unwrap().remove(0);
     let lit = |i: usize| together[1][0].pixels[i].iter().any(|&v| v > 0.0);
     let engines = common::rel_rmse(&on_host.pixels, &together[1][0].pixels, lit);
-    eprintln!("host vs adapter {engines:.5}");
+    eprintln!("host vs adapter {engines:e}");
     assert!(engines < 0.005, "the host's render differs from the adapter's by {engines}");
 }

@@ -248,12 +248,7 @@ fn time_line(r: &estimate::Report) -> String {
     let total: f64 = r.timings.values().sum();
     let mut stages: Vec<(&String, &f64)> = r.timings.iter().collect();
     stages.sort_by(|a, b| b.1.total_cmp(a.1));
-    let name = |k: &str| match k {
-        "method_photon" => "Method III".to_string(),
-        "method_radiosity" => "Method II".to_string(),
-        "method_local" => "Method I".to_string(),
-        other => other.replace('_', " "),
-    };
+    let name = estimate::stage_name;
     let parts: Vec<String> = stages
         .iter()
         .take(4)

@@ -22,7 +22,7 @@ use crate::inverse::plan::{self, Plan, PlanOptions};
 use crate::model::layout::TexelParams;
 use crate::model::maps::ParamMaps;
 use crate::report::html;
-use crate::report::plot::{self, Marker, Plot, Reference, Series, COLORS};
+use crate::report::plot::{self, Band, Marker, Plot, Reference, Series, COLORS};
 use crate::report::viewer::{self, ViewerInput};
 use crate::scene::Scene;
 use crate::truth::compare::{self, HeldOutImages, Holdout};
@@ -121,6 +121,10 @@ pub struct Report {
     pub provenance: Provenance,
     /// Written last: a report exists only for a finished run.
     pub complete: bool,
+    /// The capture folder, as the command was given it.
+    pub capture: String,
+    /// When the run finished (UTC, RFC 3339, to the second).
+    pub finished: String,
     /// Method of the written maps.
     pub method: Method,
     /// Adapter.
@@ -435,6 +439,8 @@ fn run_stages(
             format: "gpu-reflect/estimate-report@1",
             provenance: Provenance::of_this_run(Some(opts.photon.photons.seed), Some(gpu.describe())),
             complete: true,
+            capture: capture.root.display().to_string(),
+            finished: String::new(),
             method: opts.method,
             adapter: gpu.describe(),
             lights,
@@ -489,6 +495,7 @@ fn run_stages(
     let c = outcome.final_estimate().status_counts();
     outcome.report.status =
         StatusCounts { uncovered: c[0], unobserved: c[1], diffuse_only: c[2], full: c[3] };
+    outcome.report.finished = format!("{:.0}", jiff::Timestamp::now());
     Ok(outcome)
 }
 
@@ -663,20 +670,38 @@ pub fn measurability_categories() -> [plot::Category; 4] {
 pub fn residual_plot(report: &Report) -> Plot {
     let points: Vec<(f64, f64)> =
         report.residuals.iter().enumerate().map(|(i, r)| ((i + 1) as f64, r * 100.0)).collect();
-    let series =
-        vec![Series { label: "Method III (photon mapping)".into(), color: COLORS[2], points, dashed: false }];
+    let took = |stage: &str| report.timings.get(stage).map_or(String::new(), |s| format!(" in {s:.0} s"));
+    let series = vec![Series {
+        label: format!("Method III (photon mapping){}", took("method_photon")),
+        color: COLORS[2],
+        points,
+        dashed: false,
+    }];
     let references = [
-        ("Method I (local)", Some(report.residual_local), COLORS[0]),
-        ("Method II (radiosity)", report.residual_radiosity, COLORS[1]),
+        ("Method I (local)", Some(report.residual_local), COLORS[0], "method_local"),
+        ("Method II (radiosity)", report.residual_radiosity, COLORS[1], "method_radiosity"),
     ]
     .into_iter()
-    .filter_map(|(name, v, color)| {
-        v.map(|v| Reference { label: format!("{name}: {:.2}%", v * 100.0), value: v * 100.0, color })
+    .filter_map(|(name, v, color, stage)| {
+        v.map(|v| Reference {
+            label: format!("{name}: {:.2}%{}", v * 100.0, took(stage)),
+            value: v * 100.0,
+            color,
+        })
     })
     .collect();
+    // The passes' own noise around the kept one: what a difference smaller than it means.
+    let band = report.chosen_iteration.zip(methods::noise_scale(&report.residuals, 5)).map(|(c, sigma)| {
+        let r = report.residuals[c] * 100.0;
+        Band {
+            label: format!("kept ± pass-to-pass noise ({:.3} points)", sigma * 100.0),
+            range: (r - sigma * 100.0, r + sigma * 100.0),
+            color: COLORS[2],
+        }
+    });
     Plot {
-        title: "Residual per iteration (Fig. 9)".into(),
-        x_label: "iteration".into(),
+        title: "Residual on the fitted photographs, per iteration (Fig. 9)".into(),
+        x_label: "Method III iteration".into(),
         y_label: "relative residual (%)".into(),
         marker: report.chosen_iteration.map(|c| Marker {
             label: format!("kept: iteration {} ({:.3}%)", c + 1, report.residuals[c] * 100.0),
@@ -684,6 +709,8 @@ pub fn residual_plot(report: &Report) -> Plot {
         }),
         series,
         references,
+        all_references: true,
+        band,
     }
 }
 
@@ -805,7 +832,7 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
     }
     out.push_str("</div>");
     if !report.residuals.is_empty() {
-        out.push_str("<h2>Residual per iteration (Fig. 9)</h2><div class=\"plot\">");
+        out.push_str("<h2>Residual on the fitted photographs, per iteration (the paper's Fig. 9)</h2><p>How far the maps, rendered under the lights they were fitted to, are from those photographs: √(Σ(model − photo)² / Σ photo²) over every observation, in percent. Methods I and II are the dashed lines, each method's time is in the legend, and the band is the pass-to-pass noise around the kept iteration: a difference inside it is noise. This is not a prediction for new lights (the validation on held-out lights is).</p><div class=\"plot\">");
         html::figure(
             out,
             &format!("{prefix}figures/residuals.svg"),
@@ -844,6 +871,64 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
             out.push_str("</ul>");
         }
     }
+}
+
+/// A stage's name as people read it (`method_photon`: "Method III").
+pub fn stage_name(key: &str) -> String {
+    match key {
+        "method_photon" => "Method III".to_string(),
+        "method_radiosity" => "Method II".to_string(),
+        "method_local" => "Method I".to_string(),
+        other => other.replace('_', " "),
+    }
+}
+
+/// The stages in the order they run (any other after them).
+const STAGE_ORDER: [&str; 7] =
+    ["plan", "visibility", "observations", "method_local", "method_radiosity", "method_photon", "holdout"];
+
+/// Where the time went: each stage's seconds and share in the order they ran, then Method III
+/// pass by pass.
+fn timings_html(out: &mut String, report: &Report) {
+    let total: f64 = report.timings.values().sum();
+    let mut stages: Vec<(&String, &f64)> = report.timings.iter().collect();
+    stages.sort_by_key(|(k, _)| STAGE_ORDER.iter().position(|s| s == k).unwrap_or(STAGE_ORDER.len()));
+    out.push_str("<h2>Where the time went</h2><table><tr><th>stage</th><th>time (s)</th><th>share of the run</th></tr>");
+    for (k, s) in stages {
+        let _ = write!(
+            out,
+            "<tr><td>{}</td><td>{s:.1}</td><td>{:.0}%</td></tr>",
+            html::escape(&stage_name(k)),
+            100.0 * s / total.max(1e-9)
+        );
+    }
+    let _ = write!(out, "<tr><td><b>total</b></td><td><b>{total:.1}</b></td><td>100%</td></tr></table>");
+    if report.iterations.is_empty() {
+        return;
+    }
+    let on = match report.photon_engine {
+        Some(Engine::Cpu) => "on the host's cores",
+        _ => "on the adapter",
+    };
+    let _ = write!(
+        out,
+        "<p>Method III pass by pass (photon maps traced and gathered {on}; <code>--pass-gain</code> stops it sooner, <code>--photons N</code> sets the paths per light):</p><table><tr><th>pass</th><th>residual (%)</th><th>photon paths (M)</th><th>photons stored (M)</th><th>tracing (s)</th><th>gathering (s)</th><th>fitting (s)</th></tr>"
+    );
+    for (i, it) in report.iterations.iter().enumerate() {
+        let kept = if report.chosen_iteration == Some(i) { " (kept)" } else { "" };
+        let _ = write!(
+            out,
+            "<tr><td>{}{kept}</td><td>{:.3}</td><td>{:.2}</td><td>{:.2}</td><td>{:.1}</td><td>{:.1}</td><td>{:.1}</td></tr>",
+            i + 1,
+            it.residual * 100.0,
+            it.paths_traced as f64 / 1e6,
+            it.photons_stored as f64 / 1e6,
+            it.trace_s + it.grid_s + it.reweight_s + it.lists_s,
+            it.gather_s + it.coverage_s + it.transfer_s,
+            it.fit_s
+        );
+    }
+    out.push_str("</table>");
 }
 
 /// The final estimate's materials as a table: the same list as report.json `materials`.
@@ -955,10 +1040,20 @@ fn holdout_html(out: &mut String, h: &Holdout, prefix: &str) {
 /// Writes `OUT/report.html` for an estimate folder.
 fn write_html(out: &Path, report: &Report) -> Result<()> {
     let mut body = String::new();
-    html_body(&mut body, report, "");
+    let _ = write!(
+        body,
+        "<p class=\"context\">Capture <code>{}</code>; finished {}; gpu-reflect {} ({}).</p>",
+        html::escape(&report.capture),
+        html::escape(&report.finished),
+        html::escape(&report.provenance.version),
+        html::escape(&report.provenance.commit)
+    );
+    // How well the maps predict light they were not fitted to comes first.
     if let Some(h) = &report.holdout {
         holdout_html(&mut body, h, "");
     }
+    html_body(&mut body, report, "");
+    timings_html(&mut body, report);
     crate::util::fsutil::write_atomic(
         &out.join("report.html"),
         html::page("gpu-reflect estimate", &body).as_bytes(),

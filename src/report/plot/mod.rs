@@ -84,6 +84,22 @@ pub struct Plot {
     pub references: Vec<Reference>,
     /// A ringed point.
     pub marker: Option<Marker>,
+    /// Every reference on the axis, however far from the curves (by default a reference joins
+    /// the axis only while the curves keep a third of it).
+    pub all_references: bool,
+    /// A shaded horizontal band (e.g. a curve's noise), with its legend entry.
+    pub band: Option<Band>,
+}
+
+/// A shaded horizontal band across the chart.
+#[derive(Clone, Debug)]
+pub struct Band {
+    /// Legend text.
+    pub label: String,
+    /// Its lower and upper edge.
+    pub range: (f64, f64),
+    /// Colour.
+    pub color: [u8; 3],
 }
 
 /// Distinct line colours (Methods I, II, III, then others; black for the truth).
@@ -157,9 +173,12 @@ impl Plot {
         for k in order {
             let v = self.references[k].value;
             let (n0, n1) = (y0.min(v), y1.max(v));
-            if v.is_finite() && curves * 3.0 >= n1 - n0 {
+            if v.is_finite() && (self.all_references || curves * 3.0 >= n1 - n0) {
                 (y0, y1, shown[k]) = (n0, n1, true);
             }
+        }
+        if let Some(b) = &self.band {
+            (y0, y1) = (y0.min(b.range.0), y1.max(b.range.1));
         }
         let pad = ((y1 - y0) * 0.08).max(y1.abs() * 1e-3).max(1e-12);
         ((x0, x1), (y0 - pad, y1 + pad), shown)
@@ -191,6 +210,13 @@ impl Plot {
             .y_label_formatter(&|v| label(*v))
             .draw()?;
         let dash = |points: Vec<(f64, f64)>, style: ShapeStyle| DashedLineSeries::new(points, 8, 5, style);
+        if let Some(b) = &self.band {
+            let fill = rgb(b.color).mix(0.18).filled();
+            chart
+                .draw_series(std::iter::once(Rectangle::new([(x0, b.range.0), (x1, b.range.1)], fill)))?
+                .label(&b.label)
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 24, y + 5)], fill));
+        }
         for (r, shown) in self.references.iter().zip(&shown) {
             let style = rgb(r.color).stroke_width(2);
             let anno = if *shown {
@@ -299,6 +325,22 @@ mod tests {
         let (_, (y0, y1), shown) = plot.ranges();
         assert_eq!(shown, [false, true]);
         assert!(y0 < 1.65 && y1 > 2.4 && y1 < 3.0, "{y0}..{y1}");
+    }
+
+    #[test]
+    fn every_reference_and_the_band_can_be_on_the_axis() {
+        let reference = |value| Reference { label: "Method I".into(), value, color: COLORS[0] };
+        let plot = Plot {
+            series: vec![curve(&[2.3, 1.9, 1.7, 1.65])],
+            references: vec![reference(10.0), reference(2.4)],
+            all_references: true,
+            band: Some(Band { label: "noise".into(), range: (1.0, 1.7), color: COLORS[2] }),
+            ..Default::default()
+        };
+        let (_, (y0, y1), shown) = plot.ranges();
+        assert_eq!(shown, [true, true]);
+        assert!(y0 < 1.0 && y1 > 10.0, "{y0}..{y1}");
+        assert!(plot.render(320, 200).is_ok());
     }
 
     #[test]
