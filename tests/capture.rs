@@ -169,6 +169,8 @@ fn plan_and_estimate_through_the_cli() {
         "figures/status.png",
         "figures/residuals.png",
         "figures/measurability.png",
+        "figures/validation.png",
+        "figures/validation.svg",
         "report.json",
         "methods/local/diffuse.exr",
         "methods/radiosity/diffuse.exr",
@@ -254,10 +256,43 @@ fn plan_and_estimate_through_the_cli() {
     assert!(finished.len() == 20 && finished.ends_with('Z') && finished.as_bytes()[10] == b'T', "{finished}");
     assert!(page.contains(&format!("finished {finished}")) && page.contains("Capture <code>"), "{page}");
     assert!(page.contains("Where the time went") && page.contains("<th>time (s)</th>"), "{page}");
+    // The default validation: a quarter of the lights out of a one-pass refit, each held-out
+    // shot scored, first on the page, and said in the summary.
+    let v = &r["validation"];
+    let lights = r["lights"].as_array().unwrap().len();
+    let held = v["lights"].as_array().expect("report.json validation").len();
+    assert_eq!(held, (0.25 * lights as f64).round().max(1.0) as usize, "{v}");
+    let shots = v["shots"].as_array().unwrap();
+    assert!(!shots.is_empty() && shots.iter().all(|s| s["observations"].as_u64().unwrap() > 0), "{v}");
+    let per_shot: u64 = shots.iter().map(|s| s["observations"].as_u64().unwrap()).sum();
+    assert_eq!(v["observations"].as_u64(), Some(per_shot));
+    let (predicted, fitted) = (v["rel_rmse"].as_f64().unwrap(), v["fitted_rel_rmse"].as_f64().unwrap());
+    assert!(predicted > 0.0 && predicted < 0.5 && fitted > 0.0 && fitted < 0.5, "{v}");
+    let first =
+        page.find("How well the maps predict light they were not fitted to").expect("the validation section");
+    assert!(first < page.find("Residual on the fitted photographs").unwrap(), "the validation comes first");
+    assert!(page.contains(&format!("relative RMSE {:.2}%", predicted * 100.0)), "{page}");
+    assert!(said.contains("validation: refitted without lights"), "{said}");
     for stage in r["timings"].as_object().unwrap().keys() {
         let name = gpu_reflect::inverse::estimate::stage_name(stage);
         assert!(page.contains(&format!("<td>{name}</td>")), "the page's timings lack {name}");
     }
+    // --validate 0 leaves it out.
+    let off = dir.join("est-off");
+    let o = run(&[
+        "estimate",
+        cap_dir.to_str().unwrap(),
+        "--out",
+        off.to_str().unwrap(),
+        "--method",
+        "local",
+        "--validate",
+        "0",
+    ]);
+    assert!(o.status.success(), "estimate failed: {}", String::from_utf8_lossy(&o.stderr));
+    let r_off: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(off.join("report.json")).unwrap()).unwrap();
+    assert!(r_off["validation"].is_null() && !off.join("figures/validation.png").exists());
     let status = image::open(out.join("status.png")).unwrap().to_luma8();
     assert_eq!(status.dimensions(), (16, 16));
     assert!(status.as_raw().iter().all(|v| [0u8, 64, 128, 255].contains(v)));
@@ -322,4 +357,51 @@ fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
 /// The values of an estimate's `status.png`.
 fn status_of(out: &std::path::Path) -> Vec<u8> {
     image::open(out.join("status.png")).unwrap().to_luma8().into_raw()
+}
+
+#[test]
+fn the_default_validation_predicts_lights_its_refit_did_not_see() {
+    // The held-out lights really are out of the refit: brighten every held-out light's
+    // photographs by half and the refit, which never saw them, predicts them a third off
+    // (0.5 / 1.5), while the final maps, fitted to them as well, bend toward them.
+    let dir = temp_dir("validation");
+    let cap_dir = dir.join("cap");
+    let opts = SynthOptions { size: 16, image: 24, spp: 8, noise: 0.0, seed: 3, ..Default::default() };
+    synth::write_capture("fold-diffuse", &cap_dir, &opts, |_, _| {}).unwrap();
+    let estimate = |out: &Path| -> serde_json::Value {
+        let args =
+            ["estimate", cap_dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--method", "radiosity"];
+        let o = run(&args);
+        assert!(o.status.success(), "estimate failed: {}", String::from_utf8_lossy(&o.stderr));
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+        r["validation"].clone()
+    };
+    let before = estimate(&dir.join("before"));
+    let pooled =
+        |v: &serde_json::Value| (v["rel_rmse"].as_f64().unwrap(), v["fitted_rel_rmse"].as_f64().unwrap());
+    let (was, was_fitted) = pooled(&before);
+    // 8 samples a pixel: the photographs' own noise, some 6%.
+    assert!(was < 0.12 && (was - was_fitted).abs() < 0.01, "the clean capture: {before}");
+    let held: Vec<u64> = before["lights"].as_array().unwrap().iter().map(|l| l.as_u64().unwrap()).collect();
+    let desc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cap_dir.join("capture.json")).unwrap()).unwrap();
+    for shot in
+        desc["shots"].as_array().unwrap().iter().filter(|s| held.contains(&s["light"].as_u64().unwrap()))
+    {
+        let path = cap_dir.join(shot["image"].as_str().unwrap());
+        let mut img = image_io::read_rgb(&path, Default::default()).unwrap();
+        for p in &mut img.pixels {
+            *p = p.map(|v| v * 1.5);
+        }
+        image_io::write_rgb_exr(&path, &img).unwrap();
+    }
+    let after = estimate(&dir.join("after"));
+    assert_eq!(after["lights"], before["lights"], "the same lights are held out");
+    let (predicted, fitted) = pooled(&after);
+    assert!(predicted > 0.3, "the brightened shots predicted at {predicted} (clean: {was})");
+    assert!(
+        fitted < predicted - 0.03,
+        "the fit that saw them: {fitted}, the refit that did not: {predicted}"
+    );
 }

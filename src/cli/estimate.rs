@@ -1,7 +1,9 @@
 //! `gpu-reflect estimate`: Estimate ρd, ρs and α per texel (Method III by default, after Methods I
 //! and II).
 
-use super::{fraction, light_choice, positive_count, weight, MethodArg, PathsFrom, PlanLimits};
+use super::{
+    fraction, fraction_or_zero, light_choice, positive_count, weight, MethodArg, PathsFrom, PlanLimits,
+};
 use anyhow::Result;
 use gpu_reflect::capture::Capture;
 use gpu_reflect::gpu::Engine;
@@ -93,6 +95,12 @@ pub struct Args {
     /// (report.json `holdout`, report.html, holdout/*.png): the error to expect under new lights.
     #[arg(long, value_parser = fraction)]
     pub holdout: Option<f32>,
+    /// Check the final maps on this share of their lights at little cost: the texels are
+    /// refitted once without those lights, against the interreflected light already gathered,
+    /// and the refit predicts their observations (report.json `validation`, report.html first);
+    /// the written maps still use every light. 0 turns it off; --holdout replaces it.
+    #[arg(long, value_parser = fraction_or_zero, default_value_t = gpu_reflect::inverse::methods::validate::SHARE)]
+    pub validate: f32,
     /// Seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u32,
@@ -122,6 +130,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         specular_fill,
         material_lights,
         holdout,
+        validate,
         seed,
         json,
     } = args;
@@ -170,6 +179,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     opts.fit.specular_fill = specular_fill;
     opts.material_lights = material_lights;
     opts.holdout = holdout;
+    opts.validate = validate;
     let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::util::progress::line)?;
     log::info!("writing the results");
     estimate::write(result.path(), &outcome, &cap, &scene)?;
@@ -235,6 +245,16 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
                 h.pooled.rel_rmse_clipped * 100.0,
                 h.pooled.abs8_mean,
                 h.pooled.abs8_var
+            );
+        }
+        if let Some(v) = &r.validation {
+            say!(
+                "validation: refitted without lights {}, the maps predict them at rel. RMSE {:.2}% over {} observations ({:.2}% fitted to them); {:.1} s",
+                estimate::index_ranges(&v.lights),
+                v.rel_rmse * 100.0,
+                v.observations,
+                v.fitted_rel_rmse * 100.0,
+                v.seconds
             );
         }
         say!("{}", time_line(r));

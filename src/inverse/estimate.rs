@@ -14,6 +14,7 @@ use crate::gpu::GpuContext;
 use crate::inverse::methods::indirect::photon::PhotonMethodOptions;
 use crate::inverse::methods::indirect::radiosity::{Links, RadiosityOptions};
 use crate::inverse::methods::materials::{Material, SpecularFill};
+use crate::inverse::methods::validate::Validation;
 use crate::inverse::methods::Measured;
 use crate::inverse::methods::{self, Estimate, FitOptions, IterationStats, Status};
 use crate::inverse::observe::{Geometry, Observations};
@@ -79,6 +80,10 @@ pub struct EstimateOptions {
     /// `--holdout`: the share of the lights kept out of every fit and relit with the final maps
     /// to score them ([`crate::truth::compare::holdout_lights`]); `None` fits every light.
     pub holdout: Option<f32>,
+    /// `--validate`: the share of the fitted lights held out of a one-pass refit whose
+    /// prediction of them is scored ([`methods::validate`]); 0 turns it off, and `--holdout`
+    /// replaces it.
+    pub validate: f32,
 }
 
 impl Default for EstimateOptions {
@@ -92,6 +97,7 @@ impl Default for EstimateOptions {
             photon: PhotonMethodOptions::default(),
             material_lights: MATERIAL_LIGHTS,
             holdout: None,
+            validate: methods::validate::SHARE,
         }
     }
 }
@@ -169,6 +175,9 @@ pub struct Report {
     pub materials: Vec<Material>,
     /// With `--holdout`: the held-out lights and how the final maps relight their shots.
     pub holdout: Option<Holdout>,
+    /// The default validation (a one-pass refit without a share of the lights, predicting
+    /// them); `None` with `--holdout` or `--validate 0`.
+    pub validation: Option<Validation>,
 }
 
 /// All methods' results of one run.
@@ -354,6 +363,8 @@ fn run_stages(
     let (mut residuals, mut chosen, mut iterations, mut stopped) = (Vec::new(), None, Vec::new(), None);
     // Whether any light the object reflects can come back to it (false: a convex object).
     let mut interreflects = true;
+    // Every observation's indirect light behind the final estimate.
+    let mut indirect = Vec::new();
     if opts.method != Method::Local {
         progress("Method II (inverse radiosity)");
         let links = Links::build(gpu, &tracer, scene, &scene_gpu, opts.radiosity.rays)?;
@@ -369,6 +380,7 @@ fn run_stages(
         let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
         let r = methods::radiosity(measured, &links, &local, &opts.fit, &opts.radiosity)?;
         evals += r.evals;
+        indirect = r.indirect;
         residual_radiosity = Some(r.residual);
         radiosity = Some(r.estimate);
         lap("method_radiosity", &mut timings)?;
@@ -422,6 +434,7 @@ fn run_stages(
             progress(&format!("  iteration {done}/{total}: residual {:.4}%", res * 100.0))
         })?;
         evals += r.evals;
+        indirect = r.indirect;
         residuals = r.iterations.iter().map(|i| i.residual).collect();
         chosen = Some(r.chosen);
         iterations = r.iterations;
@@ -463,6 +476,7 @@ fn run_stages(
             specular_fill: opts.fit.specular_fill,
             materials: Vec::new(),
             holdout: None,
+            validation: None,
         },
         holdout_images: Vec::new(),
     };
@@ -472,6 +486,22 @@ fn run_stages(
         clear_uncovered(e);
     }
     outcome.report.materials = outcome.final_estimate().materials.clone();
+    if opts.holdout.is_none() && opts.validate > 0.0 {
+        let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &outcome.report.lights };
+        let v = validation(
+            measured,
+            &indirect,
+            outcome.final_estimate(),
+            opts.validate,
+            &opts.fit,
+            &mut progress,
+        );
+        outcome.report.validation = v;
+        if let Some(v) = &outcome.report.validation {
+            outcome.report.timings.insert("validation".to_string(), v.seconds);
+        }
+    }
+    drop(indirect);
     if let Some(share) = opts.holdout {
         let clock = Instant::now();
         progress(&format!("relighting the shots of the {} held-out lights with the final maps", held.len()));
@@ -506,6 +536,24 @@ struct Lights {
     candidates: Vec<usize>,
     traced: Vec<usize>,
     held: Vec<usize>,
+}
+
+/// The default validation of the final estimate ([`methods::validate`]): a share of its lights
+/// out of a one-pass refit, and the refit's prediction of them (the summary prints it).
+fn validation(
+    m: Measured,
+    indirect: &[methods::Indirect],
+    estimate: &Estimate,
+    share: f32,
+    fit: &FitOptions,
+    progress: &mut impl FnMut(&str),
+) -> Option<Validation> {
+    progress(&format!(
+        "validation: refitting without {:.0}% of the {} lights to predict them",
+        share * 100.0,
+        m.lights.len()
+    ));
+    methods::validate::validate(m, indirect, estimate, share, fit)
 }
 
 /// Checks the capture can be estimated at all, and splits its lights ([`Lights`]).
@@ -711,6 +759,7 @@ pub fn residual_plot(report: &Report) -> Plot {
         references,
         all_references: true,
         band,
+        y_from_zero: false,
     }
 }
 
@@ -734,6 +783,9 @@ pub fn write(out: &Path, outcome: &Outcome, capture: &Capture, scene: &Scene) ->
     }
     if !outcome.report.residuals.is_empty() {
         residual_plot(&outcome.report).save(&out.join("figures/residuals.png"), 720, 420)?;
+    }
+    if let Some(v) = &outcome.report.validation {
+        validation_plot(v).save(&out.join("figures/validation.png"), 720, 360)?;
     }
     if let Some(p) = &outcome.report.plan {
         let (w, h) = (outcome.local.maps.width, outcome.local.maps.height);
@@ -884,8 +936,16 @@ pub fn stage_name(key: &str) -> String {
 }
 
 /// The stages in the order they run (any other after them).
-const STAGE_ORDER: [&str; 7] =
-    ["plan", "visibility", "observations", "method_local", "method_radiosity", "method_photon", "holdout"];
+const STAGE_ORDER: [&str; 8] = [
+    "plan",
+    "visibility",
+    "observations",
+    "method_local",
+    "method_radiosity",
+    "method_photon",
+    "validation",
+    "holdout",
+];
 
 /// Where the time went: each stage's seconds and share in the order they ran, then Method III
 /// pass by pass.
@@ -1037,6 +1097,76 @@ fn holdout_html(out: &mut String, h: &Holdout, prefix: &str) {
     out.push_str("</div>");
 }
 
+/// The default validation per held-out shot: the refit's prediction and the final maps' fit.
+pub fn validation_plot(v: &Validation) -> Plot {
+    let at = |f: fn(&methods::validate::ShotCheck) -> f64| -> Vec<(f64, f64)> {
+        v.shots.iter().enumerate().map(|(k, s)| ((k + 1) as f64, f(s) * 100.0)).collect()
+    };
+    Plot {
+        title: "Held-out lights: predicted by maps refitted without them".into(),
+        x_label: "held-out shot (in the capture's order)".into(),
+        y_label: "relative RMSE (%)".into(),
+        series: vec![
+            Series {
+                label: "refitted without the shot's light (predicted)".into(),
+                color: COLORS[2],
+                points: at(|s| s.rel_rmse),
+                dashed: false,
+            },
+            Series {
+                label: "the final maps (fitted to it)".into(),
+                color: COLORS[1],
+                points: at(|s| s.fitted_rel_rmse),
+                dashed: true,
+            },
+        ],
+        references: vec![Reference {
+            label: format!("pooled prediction: {:.2}%", v.rel_rmse * 100.0),
+            value: v.rel_rmse * 100.0,
+            color: COLORS[0],
+        }],
+        all_references: true,
+        y_from_zero: true,
+        ..Default::default()
+    }
+}
+
+/// The default validation's section: what was held out, the pooled prediction, its figure and
+/// the per-shot table.
+fn validation_html(out: &mut String, v: &Validation, lights: usize, run_s: f64, prefix: &str) {
+    let _ = write!(
+        out,
+        "<h2>How well the maps predict light they were not fitted to</h2><p>{} of the {} lights ({}) were held out of a refit of every texel (one pass of the fits, against the interreflected light the last pass gathered); the refitted maps predict those lights' {} observations at <b>relative RMSE {:.2}%</b> (√(Σ(model − photo)² / Σ photo²) in linear radiance, over the texels the maps measured, at each texel's nearest pixel). The final maps, which were fitted to these photographs as well, explain them at {:.2}%: the gap is how much a fit flatters itself. The written maps rest on every light. The check took {:.1} s, {:.1}% of the run (<code>--validate 0</code> turns it off; <code>--holdout 0.25</code> keeps lights out of every step and relights whole images instead).</p><div class=\"plot\">",
+        v.lights.len(),
+        lights,
+        html::escape(&index_ranges(&v.lights)),
+        v.observations,
+        v.rel_rmse * 100.0,
+        v.fitted_rel_rmse * 100.0,
+        v.seconds,
+        100.0 * v.seconds / run_s.max(1e-9)
+    );
+    html::figure(
+        out,
+        &format!("{prefix}figures/validation.svg"),
+        &format!("per held-out shot, relative RMSE in %: pooled prediction {:.2}%", v.rel_rmse * 100.0),
+    );
+    out.push_str("</div><details><summary>Per held-out shot</summary><table><tr><th>shot</th><th>camera</th><th>light</th><th>observations</th><th>predicted (%)</th><th>fitted (%)</th></tr>");
+    for s in &v.shots {
+        let _ = write!(
+            out,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.2}</td><td>{:.2}</td></tr>",
+            html::escape(&s.image),
+            html::escape(&s.camera),
+            s.light,
+            s.observations,
+            s.rel_rmse * 100.0,
+            s.fitted_rel_rmse * 100.0
+        );
+    }
+    out.push_str("</table></details>");
+}
+
 /// Writes `OUT/report.html` for an estimate folder.
 fn write_html(out: &Path, report: &Report) -> Result<()> {
     let mut body = String::new();
@@ -1051,6 +1181,9 @@ fn write_html(out: &Path, report: &Report) -> Result<()> {
     // How well the maps predict light they were not fitted to comes first.
     if let Some(h) = &report.holdout {
         holdout_html(&mut body, h, "");
+    }
+    if let Some(v) = &report.validation {
+        validation_html(&mut body, v, report.lights.len(), report.timings.values().sum(), "");
     }
     html_body(&mut body, report, "");
     timings_html(&mut body, report);

@@ -284,6 +284,26 @@ impl Observations {
         })
     }
 
+    /// These observations less those `drop` picks (censored ones alike), with the index in
+    /// `obs` of each one kept, for lists that run beside it (the indirect light).
+    pub fn without(&self, drop: impl Fn(&Observation) -> bool) -> (Observations, Vec<u32>) {
+        let (mut start, mut obs, mut index) = (vec![0u32], Vec::new(), Vec::new());
+        let (mut censored_start, mut censored) = (vec![0u32], Vec::new());
+        for t in 0..self.texels() {
+            for (k, o) in self.of(t).iter().enumerate().filter(|(_, o)| !drop(o)) {
+                obs.push(*o);
+                index.push(self.start[t] + k as u32);
+            }
+            start.push(obs.len() as u32);
+            censored.extend(self.censored_of(t).iter().filter(|o| !drop(o)));
+            censored_start.push(censored.len() as u32);
+        }
+        if self.censored_start.is_empty() {
+            censored_start.clear();
+        }
+        (Observations { start, obs, censored, censored_start, bad_pixels: self.bad_pixels }, index)
+    }
+
     /// Samples every shot of `capture` whose light is in `lights` (indices into the capture's
     /// lights, each traced in `geo`).
     pub fn build(scene: &Scene, capture: &Capture, geo: &Geometry, lights: &[usize]) -> Result<Observations> {
@@ -552,5 +572,46 @@ pub fn classify(n: Vec3, wi: Vec3, wo: Vec3, alpha: f32, opts: &ClassifyOptions)
         Class::Specular
     } else {
         Class::None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seen(light: u32, v: f32) -> Observation {
+        Observation {
+            shot: light,
+            light,
+            camera: 0,
+            radiance: Vec3::splat(v),
+            wi: Vec3::Z,
+            wo: Vec3::Z,
+            e_direct: Vec3::ONE,
+        }
+    }
+
+    #[test]
+    fn observations_without_some_lights_keep_the_rest_and_their_places() {
+        // Three texels: lights (0, 1, 2), none, (1); texel 0 has a clipped view under light 1.
+        let obs = Observations {
+            start: vec![0, 3, 3, 4],
+            obs: vec![seen(0, 0.1), seen(1, 0.2), seen(2, 0.3), seen(1, 0.4)],
+            censored: vec![seen(1, 0.9)],
+            censored_start: vec![0, 1, 1, 1],
+            bad_pixels: 2,
+        };
+        let (kept, index) = obs.without(|o| o.light == 1);
+        assert_eq!(kept.start, vec![0, 2, 2, 2]);
+        assert_eq!(index, vec![0, 2], "each kept one's place in the whole list");
+        assert_eq!(kept.of(0).iter().map(|o| o.light).collect::<Vec<_>>(), vec![0, 2]);
+        assert!(kept.of(2).is_empty() && kept.censored.is_empty());
+        assert_eq!(kept.censored_start, vec![0, 0, 0, 0]);
+        assert_eq!(kept.bad_pixels, 2);
+        let (all, index) = obs.without(|_| false);
+        assert_eq!(
+            (all.start, all.censored_start, index),
+            (obs.start.clone(), obs.censored_start.clone(), vec![0, 1, 2, 3])
+        );
     }
 }

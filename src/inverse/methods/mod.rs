@@ -20,6 +20,7 @@ pub mod indirect;
 pub mod materials;
 pub mod model;
 pub mod refit;
+pub mod validate;
 
 pub use fill::{fill, fill_unmeasured, Fill};
 pub use model::{model, physical, Indirect};
@@ -397,6 +398,8 @@ impl Schedule {
 pub struct MethodResult {
     /// The kept estimate.
     pub estimate: Estimate,
+    /// Every observation's indirect light in the kept pass (empty for Method I).
+    pub indirect: Vec<Indirect>,
     /// Its relative residual.
     pub residual: f64,
     /// Per pass.
@@ -407,6 +410,59 @@ pub struct MethodResult {
     pub evals: u64,
     /// Why the loop ended.
     pub stop: Stop,
+}
+
+/// The pass a loop keeps: its residual, its estimate and indirect light (`None`: the current
+/// ones) and its index.
+type Kept = (f64, Option<(Estimate, Vec<Indirect>)>, usize);
+
+/// One pass's fits against `indirect`, from `current`: the observations classed under
+/// `class_alpha` (with `step.classify`; else `classes` and the statuses stay), stage (a) and the
+/// fill of ρd, stage (b), then the lobes of the texels without their own. Returns the new
+/// estimate and the simplex evaluations spent.
+#[expect(clippy::too_many_arguments, reason = "a pass's inputs, its step and the classes it carries")]
+pub(crate) fn fit_pass(
+    scene: &Scene,
+    obs: &Observations,
+    indirect: &[Indirect],
+    current: &Estimate,
+    class_alpha: &[f32],
+    step: Step,
+    fit: &FitOptions,
+    classes: &mut Vec<Class>,
+) -> (Estimate, u64) {
+    let mut next = Estimate {
+        maps: current.maps.clone(),
+        status: current.status.clone(),
+        materials: Vec::new(),
+        own_lobe: Vec::new(),
+        material: Vec::new(),
+    };
+    let mut evals = 0;
+    if step.classify {
+        (*classes, next.status) = classify_texels(scene, obs, Some((class_alpha, &current.status)), fit);
+    }
+    if step.diffuse {
+        fit_diffuse(scene, obs, classes, indirect, &next.status, &mut next.maps);
+        fill_unmeasured(scene, &mut next.maps, &next.status, Fill::Diffuse);
+    }
+    if step.specular {
+        evals += fit_specular(scene, obs, indirect, &next.status, &mut next.maps, fit);
+    }
+    let prior = if step.follow_materials {
+        materials::Prior {
+            materials: &current.materials,
+            own_lobe: &current.own_lobe,
+            material: &current.material,
+        }
+    } else {
+        materials::Prior::default()
+    };
+    let filled = materials::fill_specular(scene, obs, indirect, &next.status, &mut next.maps, fit, prior);
+    next.own_lobe = filled.own_lobe;
+    next.material = filled.material;
+    next.materials = filled.materials;
+    (next, evals + filled.evals)
 }
 
 /// The driver loop: `schedule`'s passes from `start`, each getting its indirect light from
@@ -444,9 +500,9 @@ pub fn run_loop(
             .collect()
     };
     let mut classes: Vec<Class> = Vec::new();
-    // The kept pass: its residual, its estimate (`None`: the current one, as `Keep::Last` keeps
-    // without a copy) and its index.
-    let mut kept: Option<(f64, Option<Estimate>, usize)> = None;
+    // The kept pass: its residual, its estimate and indirect light (`None`: the current ones, as
+    // `Keep::Last` keeps without a copy) and its index.
+    let mut kept: Option<Kept> = None;
     let mut iterations = Vec::new();
     let mut evals = 0;
     let total = schedule.passes();
@@ -466,6 +522,7 @@ pub fn run_loop(
                     let stop = Stop::NoIndirect { share, residual };
                     return Ok(MethodResult {
                         estimate: start.clone(),
+                        indirect,
                         residual,
                         iterations,
                         chosen: 0,
@@ -476,42 +533,14 @@ pub fn run_loop(
             }
         }
         let t = Instant::now();
-        let mut next = Estimate {
-            maps: current.maps.clone(),
-            status: current.status.clone(),
-            materials: Vec::new(),
-            own_lobe: Vec::new(),
-            material: Vec::new(),
-        };
-        if step.classify {
-            (classes, next.status) =
-                classify_texels(scene, obs, Some((&class_alpha(&current), &current.status)), fit);
-        }
-        if step.diffuse {
-            fit_diffuse(scene, obs, &classes, &indirect, &next.status, &mut next.maps);
-            fill_unmeasured(scene, &mut next.maps, &next.status, Fill::Diffuse);
-        }
+        let (next, e) =
+            fit_pass(scene, obs, &indirect, &current, &class_alpha(&current), step, fit, &mut classes);
+        evals += e;
         if step.specular {
-            evals += fit_specular(scene, obs, &indirect, &next.status, &mut next.maps, fit);
             st.simplex_fits = next.status.iter().filter(|s| **s == Status::Full).count() as u64;
         }
-        let prior = if step.follow_materials {
-            materials::Prior {
-                materials: &current.materials,
-                own_lobe: &current.own_lobe,
-                material: &current.material,
-            }
-        } else {
-            materials::Prior::default()
-        };
-        let filled =
-            materials::fill_specular(scene, obs, &indirect, &next.status, &mut next.maps, fit, prior);
-        next.own_lobe = filled.own_lobe;
-        next.material = filled.material;
-        evals += filled.evals;
         st.own_lobes = next.own_lobe.iter().filter(|o| **o).count() as u64;
-        st.borrowing_materials = filled.materials.iter().filter(|m| m.borrowed_from.is_some()).count() as u64;
-        next.materials = filled.materials;
+        st.borrowing_materials = next.materials.iter().filter(|m| m.borrowed_from.is_some()).count() as u64;
         let rel = residual(scene, obs, &indirect, &next.status, &next.maps);
         current = next;
         let better = match schedule.keep {
@@ -519,7 +548,8 @@ pub fn run_loop(
             Keep::LeastResidual => kept.as_ref().is_none_or(|k| rel < k.0),
         };
         if better {
-            let copy = matches!(schedule.keep, Keep::LeastResidual).then(|| current.clone());
+            let copy =
+                matches!(schedule.keep, Keep::LeastResidual).then(|| (current.clone(), indirect.clone()));
             kept = Some((rel, copy, it));
         }
         st.fit_s = t.elapsed().as_secs_f64();
@@ -538,11 +568,11 @@ pub fn run_loop(
     if let Stop::Schedule { passes } = &mut stop {
         *passes = iterations.len();
     }
-    let (residual, estimate, chosen) = match kept {
-        Some((residual, copy, chosen)) => (residual, copy.unwrap_or(current), chosen),
-        None => (f64::NAN, start.clone(), 0),
+    let (residual, (estimate, indirect), chosen) = match kept {
+        Some((residual, copy, chosen)) => (residual, copy.unwrap_or((current, indirect)), chosen),
+        None => (f64::NAN, (start.clone(), indirect), 0),
     };
-    Ok(MethodResult { estimate, residual, iterations, chosen, evals, stop })
+    Ok(MethodResult { estimate, indirect, residual, iterations, chosen, evals, stop })
 }
 
 /// Method I — inverse local rendering, from uniform maps.

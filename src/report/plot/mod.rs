@@ -89,6 +89,8 @@ pub struct Plot {
     pub all_references: bool,
     /// A shaded horizontal band (e.g. a curve's noise), with its legend entry.
     pub band: Option<Band>,
+    /// The y axis starts at 0 (for errors, whose size is read against nothing).
+    pub y_from_zero: bool,
 }
 
 /// A shaded horizontal band across the chart.
@@ -180,8 +182,12 @@ impl Plot {
         if let Some(b) = &self.band {
             (y0, y1) = (y0.min(b.range.0), y1.max(b.range.1));
         }
+        if self.y_from_zero {
+            y0 = y0.min(0.0);
+        }
         let pad = ((y1 - y0) * 0.08).max(y1.abs() * 1e-3).max(1e-12);
-        ((x0, x1), (y0 - pad, y1 + pad), shown)
+        let low = if self.y_from_zero && y0 == 0.0 { 0.0 } else { y0 - pad };
+        ((x0, x1), (low, y1 + pad), shown)
     }
 
     fn draw<DB: DrawingBackend>(
