@@ -231,8 +231,14 @@ void main() {
   vec4 p = texelFetch(u_params, t, 0);
   vec2 q = texelFetch(u_extra, t, 0).xy;
   if (u_mode == 1) { o_color = vec4(srgb(p.rgb), 1.0); return; }
-  if (u_mode == 2) { o_color = vec4(ramp(p.a / u_range.x), 1.0); return; }
-  if (u_mode == 3) { o_color = vec4(ramp(q.x / u_range.y), 1.0); return; }
+  // On the ρs and α maps, texels whose lobe was not measured there (status below 255: their
+  // material's or interpolated) are crossed by pale stripes, fixed on the screen.
+  bool guessed = q.y < 191.0 && mod(gl_FragCoord.x + gl_FragCoord.y, 6.0) < 2.0;
+  if (u_mode == 2 || u_mode == 3) {
+    vec3 c = ramp(u_mode == 2 ? p.a / u_range.x : q.x / u_range.y);
+    o_color = vec4(guessed ? mix(c, vec3(1.0), 0.6) : c, 1.0);
+    return;
+  }
   if (u_mode == 4) {
     int k = q.y > 191.0 ? 0 : q.y > 95.0 ? 1 : q.y > 31.0 ? 2 : 3;
     o_color = vec4(u_status[k], 1.0);
@@ -552,12 +558,14 @@ void main() { o_color = vec4(1.0); }`;
         el('span', { style: 'background:rgb(' + c.color.join(',') + ')' }), c.label]));
     } else if (m === 2 || m === 3) {
       const max = m === 2 ? D.maps.rho_s_max : D.maps.alpha_max;
-      legend.replaceChildren((m === 2 ? 'ρs' : 'α') + ': 0', el('i', { className: 'gr-bar' }), max.toPrecision(3));
+      legend.replaceChildren((m === 2 ? 'ρs' : 'α') + ': 0', el('i', { className: 'gr-bar' }), max.toPrecision(3),
+        '; striped: not measured at the texel (its material\'s lobe, or interpolated)');
     } else if (m === 1) {
       legend.replaceChildren('ρd as an sRGB colour (1 = white)');
     } else {
       legend.replaceChildren('radiance × exposure, sRGB; ' + (state.light[3] === 0 ? 'directional light' : 'point light') +
-        (shadowSetup() ? ', with cast shadows' : ' inside the object\'s bounds: no cast shadows'));
+        (shadowSetup() ? ', with cast shadows' : ' inside the object\'s bounds: no cast shadows') +
+        '; direct light only; dark red: the back of a surface');
     }
   };
 

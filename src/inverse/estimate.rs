@@ -671,7 +671,14 @@ fn clear_uncovered(e: &mut Estimate) {
 /// `maps.exr`, and the figures in `figures/`.
 pub fn write_maps(out: &Path, e: &Estimate, truth: Option<&ParamMaps>) -> Result<()> {
     let covered: Vec<bool> = e.status.iter().map(|s| *s != Status::Uncovered).collect();
-    e.maps.save(out, &covered, truth)?;
+    // A texel's lobe is its own where its own views decided it; else its material's or
+    // interpolated.
+    let measured: Vec<bool> = if e.own_lobe.len() == e.status.len() {
+        e.own_lobe.clone()
+    } else {
+        e.status.iter().map(|s| *s == Status::Full).collect()
+    };
+    e.maps.save(out, &covered, Some(&measured), truth)?;
     e.maps.save_textures(out)?;
     let (w, h) = (e.maps.width, e.maps.height);
     let bytes = e.status_bytes();
@@ -873,11 +880,19 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
     }
     out.push_str(&viewer::section(prefix));
     materials_table(out, &report.materials);
-    out.push_str("<h2>Estimated maps</h2><div class=\"maps\">");
+    let st = &report.status;
+    let _ = write!(
+        out,
+        "<h2>Estimated maps</h2><p>ρd and ρs are albedos (0–1, unitless), α the Ward lobe's width (the RMS slope of the microfacets, unitless). Of the {} texels on the surface, {} have ρd, ρs and α measured from their own views, {} have ρd measured but ρs and α from their material or interpolated, and {} were seen in no diffuse-only view, so everything there is interpolated. On the ρs and α maps the hatched texels are the ones whose lobe is not their own fit.</p><div class=\"maps\">",
+        st.full + st.diffuse_only + st.unobserved,
+        st.full,
+        st.diffuse_only,
+        st.unobserved
+    );
     for (file, caption) in [
         ("figures/diffuse.png", "ρd per texel (diffuse.exr)"),
-        ("figures/specular.png", "ρs per texel (specular.exr)"),
-        ("figures/roughness.png", "α per texel (roughness.exr)"),
+        ("figures/specular.png", "ρs per texel (specular.exr); hatched: not its own fit"),
+        ("figures/roughness.png", "α per texel (roughness.exr); hatched: not its own fit"),
         ("figures/status.png", "what each texel rests on (status.png holds the values 0, 64, 128, 255)"),
     ] {
         html::figure(out, &format!("{prefix}{file}"), caption);

@@ -146,8 +146,15 @@ impl ParamMaps {
     /// Writes the three maps into `dir` (float32 EXR) with their figures in `dir/figures`
     /// (`diffuse.png` in colour, `specular.png` and `roughness.png` through viridis with a colour
     /// bar and their range; the truth's mean marked where `truth` is given); `covered` marks the
-    /// texels with surface.
-    pub fn save(&self, dir: &Path, covered: &[bool], truth: Option<&ParamMaps>) -> Result<()> {
+    /// texels with surface, `measured` (where given) those whose ρs and α are their own fit, the
+    /// others (a material's lobe, or interpolated) hatched on those two figures.
+    pub fn save(
+        &self,
+        dir: &Path,
+        covered: &[bool],
+        measured: Option<&[bool]>,
+        truth: Option<&ParamMaps>,
+    ) -> Result<()> {
         let (w, h) = (self.width, self.height);
         let diffuse = RgbImage { width: w, height: h, pixels: self.texels.iter().map(|t| t.rho_d).collect() };
         let spec = GreyImage { width: w, height: h, values: self.texels.iter().map(|t| t.rho_s).collect() };
@@ -157,11 +164,17 @@ impl ParamMaps {
         image_io::write_grey_exr(&dir.join("roughness.exr"), &rough)?;
         let figures = dir.join("figures");
         std::fs::create_dir_all(&figures).map_err(|e| Error::io(&figures, e))?;
-        self.save_figures(&figures, covered, truth)
+        self.save_figures(&figures, covered, measured, truth)
     }
 
     /// The maps' figures (see `save`), into `dir`.
-    pub fn save_figures(&self, dir: &Path, covered: &[bool], truth: Option<&ParamMaps>) -> Result<()> {
+    pub fn save_figures(
+        &self,
+        dir: &Path,
+        covered: &[bool],
+        measured: Option<&[bool]>,
+        truth: Option<&ParamMaps>,
+    ) -> Result<()> {
         let size = (self.width, self.height);
         let n = covered.iter().filter(|&&c| c).count();
         let on = |i: usize| covered.get(i).copied().unwrap_or(false);
@@ -205,6 +218,14 @@ impl ParamMaps {
             if let Some(m) = truth_mean {
                 note.push_str(&format!("; ▶ truth mean {}", plot::label(m)));
             }
+            // Which texels' lobes were measured and which were filled in.
+            let guessed: Option<Vec<bool>> = measured.map(|m| {
+                (0..self.texels.len()).map(|i| on(i) && !m.get(i).copied().unwrap_or(false)).collect()
+            });
+            if let Some(g) = &guessed {
+                let count = g.iter().filter(|&&x| x).count();
+                note.push_str(&format!("\nhatched: {count} whose lobe is not their own fit"));
+            }
             let path = dir.join(file);
             let img = plot::scalar_figure(
                 title,
@@ -214,6 +235,7 @@ impl ParamMaps {
                 plot::Gradient::Viridis,
                 &note,
                 truth_mean,
+                guessed.as_deref(),
             )
             .map_err(|e| Error::invalid(&path, e.to_string()))?;
             image_io::write_png(&path, image::DynamicImage::ImageRgb8(img), image_io::PngColour::Srgb)?;

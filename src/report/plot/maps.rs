@@ -70,6 +70,21 @@ impl Canvas {
         }
     }
 
+    /// Pale diagonal stripes over the texels `on` picks, of a map blitted at `at`, zoomed `k`.
+    fn hatch(&mut self, at: (u32, u32), w: u32, h: u32, k: u32, on: impl Fn(usize) -> bool) {
+        for y in 0..h * k {
+            for x in 0..w * k {
+                if (x + y) % HATCH_PERIOD >= HATCH_WIDTH || !on(((y / k) * w + x / k) as usize) {
+                    continue;
+                }
+                let o = (((at.1 + y) * self.size.0 + at.0 + x) * 3) as usize;
+                for c in &mut self.buf[o..o + 3] {
+                    *c = ((*c as u32 + 255) / 2) as u8;
+                }
+            }
+        }
+    }
+
     /// Draws on top with plotters (text, frames, bars), then gives the image back.
     fn finish(
         mut self,
@@ -100,11 +115,17 @@ fn frame(
     ))
 }
 
+/// Hatching: a stripe `HATCH_WIDTH` pixels wide every `HATCH_PERIOD` along each diagonal.
+const HATCH_PERIOD: u32 = 4;
+const HATCH_WIDTH: u32 = 1;
+
 const TOP: u32 = 34;
 const LEFT: u32 = 12;
 
 /// A scalar map (`None`: no surface) through `gradient` over `range`, with a colour bar, its
-/// ticks and a note under the map (e.g. the values' range).
+/// ticks and a note under the map (e.g. the values' range); texels where `hatched` is true
+/// (e.g. interpolated, not measured) are crossed by pale diagonal stripes.
+#[expect(clippy::too_many_arguments, reason = "a figure's title, data, scale, marks and note")]
 pub fn scalar_figure(
     title: &str,
     (w, h): (u32, u32),
@@ -113,13 +134,19 @@ pub fn scalar_figure(
     gradient: Gradient,
     note: &str,
     mark: Option<f64>,
+    hatched: Option<&[bool]>,
 ) -> Result<image::RgbImage> {
     let k = zoom(w, h);
     let (mw, mh) = (w * k, h * k);
     let bar_x = LEFT + mw + 18;
-    let mut canvas = Canvas::new(bar_x + 20 + 64, TOP + mh + 40);
+    let lines: Vec<&str> = note.lines().collect();
+    let mut canvas = Canvas::new(bar_x + 20 + 64, TOP + mh + 40 + 15 * lines.len().saturating_sub(1) as u32);
     let t = |v: f32| (v as f64 - range.0) / (range.1 - range.0).max(1e-12);
     canvas.blit((LEFT, TOP), w, h, k, |i| values[i].map_or(NO_SURFACE, |v| gradient.at(t(v))));
+    if let Some(hatched) = hatched {
+        canvas
+            .hatch((LEFT, TOP), w, h, k, |i| hatched.get(i).copied().unwrap_or(false) && values[i].is_some());
+    }
     for y in 0..mh {
         let c = gradient.at(1.0 - (y as f64 + 0.5) / mh as f64);
         for x in 0..20 {
@@ -145,7 +172,11 @@ pub fn scalar_figure(
             root.draw(&Polygon::new(vec![(x - 9, y - 5), (x - 9, y + 5), (x - 1, y)], RED.filled()))?;
             root.draw(&PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)))?;
         }
-        root.draw(&Text::new(note.to_string(), (LEFT as i32, (TOP + mh + 10) as i32), text_style(12.0, INK)))
+        for (k, line) in lines.iter().enumerate() {
+            let y = (TOP + mh + 10) as i32 + 15 * k as i32;
+            root.draw(&Text::new(line.to_string(), (LEFT as i32, y), text_style(12.0, INK)))?;
+        }
+        Ok(())
     })
 }
 
@@ -275,12 +306,46 @@ mod tests {
         let values: Vec<Option<f32>> =
             (0..16).map(|i| if i == 0 { None } else { Some(i as f32 / 15.0) }).collect();
         let img =
-            scalar_figure("ρs", (4, 4), &values, (0.0, 1.0), Gradient::Viridis, "range", Some(0.5)).unwrap();
+            scalar_figure("ρs", (4, 4), &values, (0.0, 1.0), Gradient::Viridis, "range", Some(0.5), None)
+                .unwrap();
         let k = zoom(4, 4);
         let at = |i: u32| img.get_pixel(LEFT + (i % 4) * k + k / 2, TOP + (i / 4) * k + k / 2).0;
         assert_eq!(at(0), NO_SURFACE);
         assert_eq!(at(1), Gradient::Viridis.at(1.0 / 15.0));
         assert_eq!(at(15), Gradient::Viridis.at(1.0));
+    }
+
+    #[test]
+    fn hatched_texels_are_striped_and_the_others_untouched() {
+        let values: Vec<Option<f32>> = (0..16).map(|_| Some(0.3)).collect();
+        let hatched: Vec<bool> = (0..16).map(|i| i % 2 == 1).collect();
+        let figure = |h: Option<&[bool]>| {
+            scalar_figure("α", (4, 4), &values, (0.0, 1.0), Gradient::Viridis, "a\nb", None, h).unwrap()
+        };
+        let (plain, striped) = (figure(None), figure(Some(&hatched)));
+        assert_eq!(striped.height(), plain.height(), "the same lines");
+        let k = zoom(4, 4);
+        for i in 0..16u32 {
+            let (x0, y0) = (LEFT + (i % 4) * k, TOP + (i / 4) * k);
+            let changed = (0..k * k)
+                .filter(|p| {
+                    striped.get_pixel(x0 + p % k, y0 + p / k) != plain.get_pixel(x0 + p % k, y0 + p / k)
+                })
+                .count() as u32;
+            if hatched[i as usize] {
+                // One diagonal in HATCH_PERIOD, paler than the colour.
+                assert!(
+                    changed * HATCH_PERIOD >= k * k * 3 / 4 && changed * HATCH_PERIOD <= k * k * 5 / 4,
+                    "{i}: {changed}"
+                );
+            } else {
+                assert_eq!(changed, 0, "texel {i} is not hatched");
+            }
+        }
+        // A note of two lines takes one line more than a note of one.
+        let one =
+            scalar_figure("α", (4, 4), &values, (0.0, 1.0), Gradient::Viridis, "a", None, None).unwrap();
+        assert_eq!(plain.height(), one.height() + 15);
     }
 
     #[test]
