@@ -185,10 +185,17 @@ fn plan_and_estimate_through_the_cli() {
         r["residuals"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     assert_eq!(residuals.len(), 2);
     // The kept iteration is counted from 1, as the log ("kept iteration k of n") counts it: the
-    // one of least residual.
+    // one that predicts the lights held out of its check best.
     let kept = r["chosen_iteration"].as_u64().expect("chosen_iteration") as usize;
-    let least = residuals.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).unwrap().0;
-    assert_eq!(kept, least + 1, "{residuals:?}");
+    let held: Vec<f64> =
+        r["iterations"].as_array().unwrap().iter().map(|i| i["held_out"].as_f64().unwrap()).collect();
+    let least = held.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).unwrap().0;
+    assert_eq!(kept, least + 1, "{held:?}");
+    assert_eq!(
+        r["validation"]["rel_rmse"].as_f64(),
+        Some(held[least]),
+        "the report gives the kept pass's check"
+    );
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(said.contains(&format!("iteration {kept} of 2")), "{said}");
     // Every PNG says what its values are: the data textures and the status map linear (gAMA
@@ -251,6 +258,12 @@ fn plan_and_estimate_through_the_cli() {
     let page = std::fs::read_to_string(out.join("report.html")).unwrap();
     let n = if materials == 1 { "1 material (".to_string() } else { format!("{materials} materials (") };
     assert!(materials > 0 && page.contains(&n), "report.json lists {materials} materials; the page: {page}");
+    // Each material's swatch, and the map of where each lies, on the page.
+    for k in 0..materials {
+        let swatch = format!("figures/materials/{k:02}.png");
+        assert!(out.join(&swatch).is_file() && page.contains(&swatch), "{swatch}");
+    }
+    assert!(out.join("figures/materials.png").is_file() && page.contains("figures/materials.png"));
     // Which capture, when and by which version; where the time went, in seconds, stage by stage.
     let finished = r["finished"].as_str().unwrap();
     assert!(finished.len() == 20 && finished.ends_with('Z') && finished.as_bytes()[10] == b'T', "{finished}");

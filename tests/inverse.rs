@@ -129,7 +129,10 @@ fn the_kept_iteration_has_the_least_residual_and_residuals_fall() {
         Some(gpu_reflect::inverse::methods::Stop::Converged { passes, .. }) => {
             assert!(passes == res.len() && (5..=10).contains(&passes), "{res:?}")
         }
-        Some(gpu_reflect::inverse::methods::Stop::SmallGain { passes, gain, pass_gain }) => {
+        Some(
+            gpu_reflect::inverse::methods::Stop::SmallGain { passes, gain, pass_gain }
+            | gpu_reflect::inverse::methods::Stop::HeldOutGain { passes, gain, pass_gain },
+        ) => {
             assert!(passes == res.len() && passes >= 2 && gain < pass_gain, "{res:?}")
         }
         // The fold is concave: its interreflected light is most of what Method III takes out.
@@ -143,7 +146,20 @@ fn the_kept_iteration_has_the_least_residual_and_residuals_fall() {
     }
     let chosen = r.chosen_iteration.expect("Method III chose an iteration");
     let min = res.iter().cloned().fold(f64::INFINITY, f64::min);
-    assert_eq!(res[chosen], min, "kept iteration {chosen} of {res:?}");
+    // With the check on held-out lights (the default rule) the kept pass is the one that
+    // predicts them best; without it, the one of least residual.
+    let held: Vec<f64> = r.iterations.iter().filter_map(|i| i.held_out).collect();
+    if held.len() == res.len() {
+        let best = held.iter().cloned().fold(f64::INFINITY, f64::min);
+        assert_eq!(held[chosen], best, "kept iteration {chosen} of {held:?} held out");
+        assert!(
+            r.validation.as_ref().is_some_and(|v| v.rel_rmse == best),
+            "the report gives the kept pass's check"
+        );
+    } else {
+        assert!(held.is_empty(), "a check on some passes only: {held:?}");
+        assert_eq!(res[chosen], min, "kept iteration {chosen} of {res:?}");
+    }
     let radiosity = r.residual_radiosity.expect("Method II residual");
     assert!(radiosity < r.residual_local, "Method II {radiosity} ≥ Method I {}", r.residual_local);
     // Below Method II's by a margin; not by more than the images' noise allows: the residual is

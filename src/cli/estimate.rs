@@ -42,8 +42,9 @@ pub struct Args {
     #[arg(long, default_value_t = 5)]
     pub stop_window: usize,
     /// From the second Method III iteration on, stop at the first that lowers the least
-    /// residual by less than this share of it (0.002: 0.2%); 0 leaves the stop to
-    /// --stop-window.
+    /// error by less than this share of it (0.01: 1%): the error on the lights held out of the
+    /// check (--validate), or with --validate 0 the residual on the fitted photographs; 0
+    /// leaves the stop to --stop-window.
     #[arg(long, default_value_t = PhotonMethodOptions::default().pass_gain, value_parser = super::share_or_zero)]
     pub pass_gain: f64,
     /// Photon paths per light (the size of each light's photon map). By default 1 000 000,
@@ -95,10 +96,11 @@ pub struct Args {
     /// (report.json `holdout`, report.html, holdout/*.png): the error to expect under new lights.
     #[arg(long, value_parser = fraction)]
     pub holdout: Option<f32>,
-    /// Check the final maps on this share of their lights at little cost: the texels are
-    /// refitted once without those lights, against the interreflected light already gathered,
-    /// and the refit predicts their observations (report.json `validation`, report.html first);
-    /// the written maps still use every light. 0 turns it off; --holdout replaces it.
+    /// Check the maps on this share of their lights at little cost: the texels are refitted
+    /// once without those lights, against the interreflected light already gathered, and the
+    /// refit predicts their observations (report.json `validation`, report.html first); Method
+    /// III checks every pass so and keeps and stops by it. The written maps still use every
+    /// light. 0 turns it off (Method III then keeps and stops by its residual).
     #[arg(long, value_parser = fraction_or_zero, default_value_t = gpu_reflect::inverse::methods::validate::SHARE)]
     pub validate: f32,
     /// Seed.
@@ -282,8 +284,11 @@ fn time_line(r: &estimate::Report) -> String {
                     Some(Engine::Cpu) => " on the host",
                     _ => " on the adapter",
                 };
+                let checks = sum(|i| i.check_s);
+                let checks =
+                    if checks > 0.0 { format!(", held-out checks {checks:.0} s") } else { String::new() };
                 part += &format!(
-                    " ({} iterations: photons {:.0} s{on}, gathering {:.0} s, fitting {:.0} s)",
+                    " ({} iterations: photons {:.0} s{on}, gathering {:.0} s, fitting {:.0} s{checks})",
                     r.iterations.len(),
                     sum(|i| i.trace_s + i.grid_s + i.reweight_s + i.lists_s),
                     sum(|i| i.gather_s + i.coverage_s + i.transfer_s),
@@ -295,7 +300,7 @@ fn time_line(r: &estimate::Report) -> String {
         .collect();
     let mut line = format!("time: {:.0} s: {}", total, parts.join(", "));
     if r.timings.get("method_photon").is_some_and(|s| *s > 0.5 * total) {
-        line += "; Method III's share follows its iterations and photons: --pass-gain 0.01 stops it sooner, --photons N sets the paths per light, --method radiosity leaves it out";
+        line += "; Method III's share follows its iterations and photons: --pass-gain 0.05 stops it sooner, --photons N sets the paths per light, --method radiosity leaves it out";
     }
     line
 }

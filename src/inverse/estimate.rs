@@ -81,8 +81,9 @@ pub struct EstimateOptions {
     /// to score them ([`crate::truth::compare::holdout_lights`]); `None` fits every light.
     pub holdout: Option<f32>,
     /// `--validate`: the share of the fitted lights held out of a one-pass refit whose
-    /// prediction of them is scored ([`methods::validate`]); 0 turns it off, and `--holdout`
-    /// replaces it.
+    /// prediction of them is scored ([`methods::validate`]): every Method III pass under the
+    /// pass-gain rule (which keeps and stops by it), else the final estimate once; 0 turns it
+    /// off. With `--holdout` it holds out a share of the lights that are left.
     pub validate: f32,
 }
 
@@ -176,7 +177,7 @@ pub struct Report {
     /// With `--holdout`: the held-out lights and how the final maps relight their shots.
     pub holdout: Option<Holdout>,
     /// The default validation (a one-pass refit without a share of the lights, predicting
-    /// them); `None` with `--holdout` or `--validate 0`.
+    /// them; Method III's kept pass's); `None` with `--validate 0`.
     pub validation: Option<Validation>,
 }
 
@@ -363,8 +364,9 @@ fn run_stages(
     let (mut residuals, mut chosen, mut iterations, mut stopped) = (Vec::new(), None, Vec::new(), None);
     // Whether any light the object reflects can come back to it (false: a convex object).
     let mut interreflects = true;
-    // Every observation's indirect light behind the final estimate.
+    // Every observation's indirect light behind the final estimate, and Method III's check of it.
     let mut indirect = Vec::new();
+    let mut validation = None;
     if opts.method != Method::Local {
         progress("Method II (inverse radiosity)");
         let links = Links::build(gpu, &tracer, scene, &scene_gpu, opts.radiosity.rays)?;
@@ -430,11 +432,28 @@ fn run_stages(
             scene_gpu: &scene_gpu,
         };
         let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
-        let r = methods::photon(stages, measured, start, &popts, &opts.fit, |done, total, res| {
-            progress(&format!("  iteration {done}/{total}: residual {:.4}%", res * 100.0))
-        })?;
+        // With the pass-gain rule, each pass is scored on lights held out of a refit, and the
+        // loop keeps and stops by that (the windowed rule alone, the paper's, keeps the residual).
+        let checked = opts.validate > 0.0 && popts.pass_gain > 0.0 && popts.stop_window > 0;
+        let check = checked.then(|| methods::validate::Check::new(measured, opts.validate)).flatten();
+        let r = methods::photon(
+            stages,
+            measured,
+            start,
+            &popts,
+            &opts.fit,
+            check.as_ref(),
+            |done, total, st| {
+                let held = st
+                    .held_out
+                    .map_or(String::new(), |h| format!(", held-out lights predicted at {:.3}%", h * 100.0));
+                progress(&format!("  iteration {done}/{total}: residual {:.4}%{held}", st.residual * 100.0))
+            },
+        )?;
+        drop(check);
         evals += r.evals;
         indirect = r.indirect;
+        validation = r.validation;
         residuals = r.iterations.iter().map(|i| i.residual).collect();
         chosen = Some(r.chosen);
         iterations = r.iterations;
@@ -486,9 +505,11 @@ fn run_stages(
         clear_uncovered(e);
     }
     outcome.report.materials = outcome.final_estimate().materials.clone();
-    if opts.holdout.is_none() && opts.validate > 0.0 {
+    if validation.is_some() {
+        outcome.report.validation = validation;
+    } else if opts.validate > 0.0 {
         let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &outcome.report.lights };
-        let v = validation(
+        let v = check_final(
             measured,
             &indirect,
             outcome.final_estimate(),
@@ -496,10 +517,10 @@ fn run_stages(
             &opts.fit,
             &mut progress,
         );
-        outcome.report.validation = v;
-        if let Some(v) = &outcome.report.validation {
+        if let Some(v) = &v {
             outcome.report.timings.insert("validation".to_string(), v.seconds);
         }
+        outcome.report.validation = v;
     }
     drop(indirect);
     if let Some(share) = opts.holdout {
@@ -540,7 +561,7 @@ struct Lights {
 
 /// The default validation of the final estimate ([`methods::validate`]): a share of its lights
 /// out of a one-pass refit, and the refit's prediction of them (the summary prints it).
-fn validation(
+fn check_final(
     m: Measured,
     indirect: &[methods::Indirect],
     estimate: &Estimate,
@@ -726,12 +747,28 @@ pub fn residual_plot(report: &Report) -> Plot {
     let points: Vec<(f64, f64)> =
         report.residuals.iter().enumerate().map(|(i, r)| ((i + 1) as f64, r * 100.0)).collect();
     let took = |stage: &str| report.timings.get(stage).map_or(String::new(), |s| format!(" in {s:.0} s"));
-    let series = vec![Series {
+    let mut series = vec![Series {
         label: format!("Method III (photon mapping){}", took("method_photon")),
         color: COLORS[2],
         points,
         dashed: false,
     }];
+    // Each pass's prediction of the lights held out of its check: what the loop kept and
+    // stopped by.
+    let held: Vec<(f64, f64)> = report
+        .iterations
+        .iter()
+        .enumerate()
+        .filter_map(|(i, it)| it.held_out.map(|h| ((i + 1) as f64, h * 100.0)))
+        .collect();
+    if !held.is_empty() {
+        series.push(Series {
+            label: "Method III on the lights held out of its check (kept and stopped by)".into(),
+            color: COLORS[3],
+            points: held,
+            dashed: false,
+        });
+    }
     let references = [
         ("Method I (local)", Some(report.residual_local), COLORS[0], "method_local"),
         ("Method II (radiosity)", report.residual_radiosity, COLORS[1], "method_radiosity"),
@@ -809,6 +846,8 @@ pub fn write(out: &Path, outcome: &Outcome, capture: &Capture, scene: &Scene) ->
     if let Some(h) = &outcome.report.holdout {
         write_holdout_images(out, h, &outcome.holdout_images)?;
     }
+    let last = outcome.final_estimate();
+    crate::inverse::swatch::write(out, &last.materials, &last.material, (last.maps.width, last.maps.height))?;
     let holdout: Vec<_> = outcome
         .report
         .holdout
@@ -820,7 +859,6 @@ pub fn write(out: &Path, outcome: &Outcome, capture: &Capture, scene: &Scene) ->
                 .map(|(k, s)| ((s.image.clone(), s.camera.clone(), s.light), holdout_file(k, s)))
         })
         .collect();
-    let last = outcome.final_estimate();
     viewer::write(
         out,
         &ViewerInput {
@@ -879,7 +917,7 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
         out.push_str("</p>");
     }
     out.push_str(&viewer::section(prefix));
-    materials_table(out, &report.materials);
+    materials_table(out, &report.materials, prefix);
     let st = &report.status;
     let _ = write!(
         out,
@@ -987,45 +1025,52 @@ fn timings_html(out: &mut String, report: &Report) {
     };
     let _ = write!(
         out,
-        "<p>Method III pass by pass (photon maps traced and gathered {on}; <code>--pass-gain</code> stops it sooner, <code>--photons N</code> sets the paths per light):</p><table><tr><th>pass</th><th>residual (%)</th><th>photon paths (M)</th><th>photons stored (M)</th><th>tracing (s)</th><th>gathering (s)</th><th>fitting (s)</th></tr>"
+        "<p>Method III pass by pass (photon maps traced and gathered {on}; <code>--pass-gain</code> stops it sooner, <code>--photons N</code> sets the paths per light):</p><table><tr><th>pass</th><th>residual (%)</th><th>photon paths (M)</th><th>photons stored (M)</th><th>tracing (s)</th><th>gathering (s)</th><th>fitting (s)</th><th>held-out check (%, s)</th></tr>"
     );
     for (i, it) in report.iterations.iter().enumerate() {
         let kept = if report.chosen_iteration == Some(i) { " (kept)" } else { "" };
         let _ = write!(
             out,
-            "<tr><td>{}{kept}</td><td>{:.3}</td><td>{:.2}</td><td>{:.2}</td><td>{:.1}</td><td>{:.1}</td><td>{:.1}</td></tr>",
+            "<tr><td>{}{kept}</td><td>{:.3}</td><td>{:.2}</td><td>{:.2}</td><td>{:.1}</td><td>{:.1}</td><td>{:.1}</td><td>{}</td></tr>",
             i + 1,
             it.residual * 100.0,
             it.paths_traced as f64 / 1e6,
             it.photons_stored as f64 / 1e6,
             it.trace_s + it.grid_s + it.reweight_s + it.lists_s,
             it.gather_s + it.coverage_s + it.transfer_s,
-            it.fit_s
+            it.fit_s,
+            it.held_out.map_or("—".to_string(), |h| format!("{:.3}, {:.1}", h * 100.0, it.check_s))
         );
     }
     out.push_str("</table>");
 }
 
 /// The final estimate's materials as a table: the same list as report.json `materials`.
-fn materials_table(out: &mut String, materials: &[Material]) {
+fn materials_table(out: &mut String, materials: &[Material], prefix: &str) {
     if materials.is_empty() {
         return;
     }
     let _ = write!(
         out,
-        "<h2>Materials</h2><p>{} material{} (report.json <code>materials</code>): texels of one ρd share a lobe, unless their own views reject it.</p><table><tr><th>#</th><th>ρd (R, G, B)</th><th>ρs</th><th>α</th><th>texels</th><th>lobe</th></tr>",
+        "<h2>Materials</h2><p>{} material{} (report.json <code>materials</code>): the texels are grouped by their ρd, and the texels of one material share its lobe (ρs, α) unless their own highlights call for another. Each swatch is a sphere of the material under one light from the upper left, by the same model as the fit; the map below shows where each material lies.</p><table><tr><th>#</th><th>swatch</th><th>ρd (R, G, B)</th><th>ρs</th><th>α</th><th>texels</th><th>where its lobe comes from</th></tr>",
         materials.len(),
         if materials.len() == 1 { "" } else { "s" }
     );
     for (k, m) in materials.iter().enumerate() {
-        let lobe = m.lobe_note().unwrap_or_else(|| "its own".to_string());
+        let lobe = m.lobe_note().unwrap_or_else(|| "its own highlights".to_string());
         let _ = write!(
             out,
-            "<tr><td>{k}</td><td>{:.3}, {:.3}, {:.3}</td><td>{:.4}</td><td>{:.4}</td><td>{}</td><td>{}</td></tr>",
-            m.rho_d[0], m.rho_d[1], m.rho_d[2], m.rho_s, m.alpha, m.texels, lobe
+            "<tr><td>{k}</td><td><img class=\"swatch\" src=\"{}\" alt=\"material {k}\" width=\"48\" height=\"48\"></td><td>{:.3}, {:.3}, {:.3}</td><td>{:.4}</td><td>{:.4}</td><td>{}</td><td>{}</td></tr>",
+            html::escape(&format!("{prefix}{}", crate::inverse::swatch::swatch_file(k))),
+            m.rho_d[0], m.rho_d[1], m.rho_d[2], m.rho_s, m.alpha, m.texels, html::escape(&lobe)
         );
     }
     out.push_str("</table>");
+    html::figure(
+        out,
+        &format!("{prefix}figures/materials.png"),
+        "which material each texel took (the colours tell materials apart; the swatches show them)",
+    );
 }
 
 /// The file of held-out shot `k`'s side-by-side picture (photo | relit | signed difference).
@@ -1151,7 +1196,7 @@ pub fn validation_plot(v: &Validation) -> Plot {
 fn validation_html(out: &mut String, v: &Validation, lights: usize, run_s: f64, prefix: &str) {
     let _ = write!(
         out,
-        "<h2>How well the maps predict light they were not fitted to</h2><p>{} of the {} lights ({}) were held out of a refit of every texel (one pass of the fits, against the interreflected light the last pass gathered); the refitted maps predict those lights' {} observations at <b>relative RMSE {:.2}%</b> (√(Σ(model − photo)² / Σ photo²) in linear radiance, over the texels the maps measured, at each texel's nearest pixel). The final maps, which were fitted to these photographs as well, explain them at {:.2}%: the gap is how much a fit flatters itself. The written maps rest on every light. The check took {:.1} s, {:.1}% of the run (<code>--validate 0</code> turns it off; <code>--holdout 0.25</code> keeps lights out of every step and relights whole images instead).</p><div class=\"plot\">",
+        "<h2>How well the maps predict light they were not fitted to</h2><p>{} of the {} lights ({}) were held out of a refit of every texel (one pass of the fits, against the interreflected light the kept pass gathered); the refitted maps predict those lights' {} observations at <b>relative RMSE {:.2}%</b> (√(Σ(model − photo)² / Σ photo²) in linear radiance, over the texels the maps measured, at each texel's nearest pixel). The final maps, which were fitted to these photographs as well, explain them at {:.2}%: the gap is how much a fit flatters itself. The written maps rest on every light. The check took {:.1} s, {:.1}% of the run (<code>--validate 0</code> turns it off; <code>--holdout 0.25</code> keeps lights out of every step and relights whole images).</p><div class=\"plot\">",
         v.lights.len(),
         lights,
         html::escape(&index_ranges(&v.lights)),

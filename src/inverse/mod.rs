@@ -5,3 +5,4 @@ pub mod methods;
 pub mod observe;
 pub mod photon;
 pub mod plan;
+pub mod swatch;

@@ -26,6 +26,11 @@ pub struct IterationStats {
     pub coverage_s: f64,
     /// Seconds fitting on the host.
     pub fit_s: f64,
+    /// With a check on held-out lights: the pass's prediction error on them (relative RMSE of a
+    /// refit without them; what the loop keeps and stops by).
+    pub held_out: Option<f64>,
+    /// Seconds of that check (a refit and its score).
+    pub check_s: f64,
     /// Photon paths traced over all lights.
     pub paths_traced: u64,
     /// Photons in the maps gathered from, over all lights.

@@ -138,11 +138,11 @@ impl Material {
     /// for a lobe of its own that nothing challenged.
     pub fn lobe_note(&self) -> Option<String> {
         match (self.borrowed_from, self.rejected_lobe_of, self.shares_lobe_of) {
-            (Some(k), ..) => Some(format!("lobe of material {k}")),
-            (None, Some(k), _) => Some(format!("own lobe: its observations reject material {k}'s")),
-            (None, None, Some(k)) => {
-                Some(format!("lobe of material {k}: it predicts this one's views as well as its own"))
-            }
+            (Some(k), ..) => Some(format!("borrowed from material {k}: too few highlights of its own")),
+            (None, Some(k), _) => Some(format!("its own highlights, which rule out material {k}'s lobe")),
+            (None, None, Some(k)) => Some(format!(
+                "shared with material {k}: that lobe predicts these highlights as well as their own"
+            )),
             (None, None, None) => None,
         }
     }

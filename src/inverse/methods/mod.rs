@@ -192,6 +192,16 @@ pub enum Stop {
         /// The share below which a pass does not pay for itself.
         pass_gain: f64,
     },
+    /// The last pass lowered the least error on lights held out of a refit
+    /// ([`validate::Check`]) by less than the share `pass_gain` of it.
+    HeldOutGain {
+        /// Passes run.
+        passes: usize,
+        /// How much the last pass lowered the least held-out error, as a share of it.
+        gain: f64,
+        /// The share below which a pass does not pay for itself.
+        pass_gain: f64,
+    },
     /// No hemisphere ray from the object's texels comes back to it (at most [`CONVEX_HITS`] of
     /// them): the object is convex and sends none of its light back to itself, so Method III
     /// was not run and Method II's maps are kept.
@@ -241,6 +251,11 @@ impl Stop {
             ),
             Stop::SmallGain { passes, gain, pass_gain } => format!(
                 "stopped after {passes} iterations: the last lowered the least residual by {:.2}% of it, under the {:.2}% a pass must gain (--pass-gain)",
+                gain.max(0.0) * 100.0,
+                pass_gain * 100.0
+            ),
+            Stop::HeldOutGain { passes, gain, pass_gain } => format!(
+                "stopped after {passes} iterations: the last lowered the least error on the lights held out of the check by {:.2}% of it, under the {:.2}% a pass must gain (--pass-gain)",
                 gain.max(0.0) * 100.0,
                 pass_gain * 100.0
             ),
@@ -400,6 +415,8 @@ pub struct MethodResult {
     pub estimate: Estimate,
     /// Every observation's indirect light in the kept pass (empty for Method I).
     pub indirect: Vec<Indirect>,
+    /// With a check ([`run_loop`]): the kept pass's prediction of the held-out lights.
+    pub validation: Option<validate::Validation>,
     /// Its relative residual.
     pub residual: f64,
     /// Per pass.
@@ -412,7 +429,7 @@ pub struct MethodResult {
     pub stop: Stop,
 }
 
-/// The pass a loop keeps: its residual, its estimate and indirect light (`None`: the current
+/// The pass a loop keeps: its score (the residual, or the held-out error with a check), its estimate and indirect light (`None`: the current
 /// ones) and its index.
 type Kept = (f64, Option<(Estimate, Vec<Indirect>)>, usize);
 
@@ -466,7 +483,13 @@ pub(crate) fn fit_pass(
 }
 
 /// The driver loop: `schedule`'s passes from `start`, each getting its indirect light from
-/// `source`, then refitting. `progress(done, total, residual)` after every pass.
+/// `source`, then refitting. `progress(done, total, pass)` after every pass.
+///
+/// With a `check`, every pass is also scored on lights held out of a refit
+/// ([`validate::Check`]), and the kept pass and the stopping rules follow that prediction error
+/// instead of the residual on the fitted photographs: a pass pays for itself only by predicting
+/// light it was not fitted to better.
+#[expect(clippy::too_many_arguments, reason = "the loop's data, its source, schedule and check")]
 pub fn run_loop(
     scene: &Scene,
     obs: &Observations,
@@ -474,7 +497,8 @@ pub fn run_loop(
     start: &Estimate,
     schedule: &Schedule,
     fit: &FitOptions,
-    mut progress: impl FnMut(usize, usize, f64),
+    check: Option<&validate::Check>,
+    mut progress: impl FnMut(usize, usize, &IterationStats),
 ) -> Result<MethodResult> {
     // One per observation where a source gives indirect light; none for Method I.
     let sourced = schedule.step.source || schedule.finish.is_some_and(|f| f.source);
@@ -503,6 +527,8 @@ pub fn run_loop(
     // The kept pass: its residual, its estimate and indirect light (`None`: the current ones, as
     // `Keep::Last` keeps without a copy) and its index.
     let mut kept: Option<Kept> = None;
+    // The kept pass's validation, with a check.
+    let mut kept_check = None;
     let mut iterations = Vec::new();
     let mut evals = 0;
     let total = schedule.passes();
@@ -517,12 +543,13 @@ pub fn run_loop(
                 let residual = residual(scene, obs, &indirect, &start.status, &start.maps);
                 if share < NO_INDIRECT_SHARE * residual {
                     st.residual = residual;
+                    progress(1, total, &st);
                     iterations.push(st);
-                    progress(1, total, residual);
                     let stop = Stop::NoIndirect { share, residual };
                     return Ok(MethodResult {
                         estimate: start.clone(),
                         indirect,
+                        validation: None,
                         residual,
                         iterations,
                         chosen: 0,
@@ -542,25 +569,37 @@ pub fn run_loop(
         st.own_lobes = next.own_lobe.iter().filter(|o| **o).count() as u64;
         st.borrowing_materials = next.materials.iter().filter(|m| m.borrowed_from.is_some()).count() as u64;
         let rel = residual(scene, obs, &indirect, &next.status, &next.maps);
+        st.fit_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let checked = check.and_then(|c| c.score(scene, obs, &indirect, &next, fit));
+        st.held_out = checked.as_ref().map(|v| v.rel_rmse);
+        st.check_s = t.elapsed().as_secs_f64();
         current = next;
+        // What the kept pass and the stopping rules look at.
+        let score = st.held_out.unwrap_or(rel);
         let better = match schedule.keep {
             Keep::Last => true,
-            Keep::LeastResidual => kept.as_ref().is_none_or(|k| rel < k.0),
+            Keep::LeastResidual => kept.as_ref().is_none_or(|k| score < k.0),
         };
         if better {
             let copy =
                 matches!(schedule.keep, Keep::LeastResidual).then(|| (current.clone(), indirect.clone()));
-            kept = Some((rel, copy, it));
+            kept = Some((score, copy, it));
+            kept_check = checked;
         }
-        st.fit_s = t.elapsed().as_secs_f64();
         st.residual = rel;
-        log::info!("pass {}: residual {:.4}%", it + 1, rel * 100.0);
+        log::info!("pass {}: residual {:.4}%, held out {:?}", it + 1, rel * 100.0, st.held_out);
+        progress(it + 1, total, &st);
         iterations.push(st);
-        progress(it + 1, total, rel);
         if it < schedule.rounds {
-            let residuals: Vec<f64> = iterations.iter().map(|i| i.residual).collect();
-            if let Some(s) = converged(&residuals, schedule.stop_window, schedule.pass_gain) {
-                stop = s;
+            let scores: Vec<f64> = iterations.iter().map(|i| i.held_out.unwrap_or(i.residual)).collect();
+            if let Some(s) = converged(&scores, schedule.stop_window, schedule.pass_gain) {
+                stop = match s {
+                    Stop::SmallGain { passes, gain, pass_gain } if check.is_some() => {
+                        Stop::HeldOutGain { passes, gain, pass_gain }
+                    }
+                    s => s,
+                };
                 break;
             }
         }
@@ -568,11 +607,12 @@ pub fn run_loop(
     if let Stop::Schedule { passes } = &mut stop {
         *passes = iterations.len();
     }
-    let (residual, (estimate, indirect), chosen) = match kept {
-        Some((residual, copy, chosen)) => (residual, copy.unwrap_or((current, indirect)), chosen),
-        None => (f64::NAN, (start.clone(), indirect), 0),
+    let ((estimate, indirect), chosen) = match kept {
+        Some((_, copy, chosen)) => (copy.unwrap_or((current, indirect)), chosen),
+        None => ((start.clone(), indirect), 0),
     };
-    Ok(MethodResult { estimate, indirect, residual, iterations, chosen, evals, stop })
+    let residual = iterations.get(chosen).map_or(f64::NAN, |i| i.residual);
+    Ok(MethodResult { estimate, indirect, residual, iterations, chosen, evals, stop, validation: kept_check })
 }
 
 /// Method I — inverse local rendering, from uniform maps.
@@ -585,7 +625,7 @@ pub fn local(scene: &Scene, obs: &Observations, fit: &FitOptions) -> Result<Meth
         own_lobe: Vec::new(),
         material: Vec::new(),
     };
-    run_loop(scene, obs, &mut NoIndirect, &start, &Schedule::local(), fit, |_, _, _| {})
+    run_loop(scene, obs, &mut NoIndirect, &start, &Schedule::local(), fit, None, |_, _, _| {})
 }
 
 /// What a capture measured, as Methods II and III take it: the scene, the capture, what its
@@ -613,17 +653,21 @@ pub fn radiosity(
     opts: &RadiosityOptions,
 ) -> Result<MethodResult> {
     let mut source = RadiositySource::new(m.scene, m.capture, m.geo, m.obs, links, m.lights, opts);
-    run_loop(m.scene, m.obs, &mut source, start, &Schedule::radiosity(opts.rounds), fit, |_, _, _| {})
+    run_loop(m.scene, m.obs, &mut source, start, &Schedule::radiosity(opts.rounds), fit, None, |_, _, _| {})
 }
 
 /// Method III — inverse photon mapping, from Method II's estimate `start`.
+///
+/// With `check` ([`validate::Check`], made from `m`), every pass is scored on the lights it
+/// holds out and the loop keeps and stops by that score ([`run_loop`]).
 pub fn photon(
     stages: PhotonStages,
     m: Measured,
     start: &Estimate,
     opts: &PhotonMethodOptions,
     fit: &FitOptions,
-    progress: impl FnMut(usize, usize, f64),
+    check: Option<&validate::Check>,
+    progress: impl FnMut(usize, usize, &IterationStats),
 ) -> Result<MethodResult> {
     let mut source = PhotonSource::new(stages, m.scene, m.capture, m.obs, m.lights, opts)?;
     run_loop(
@@ -633,6 +677,7 @@ pub fn photon(
         start,
         &Schedule::photon(opts.iterations, opts.stop_window, opts.pass_gain),
         fit,
+        check,
         progress,
     )
 }

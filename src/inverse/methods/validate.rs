@@ -12,6 +12,8 @@
 
 use super::model::{indirect_of, normal_of};
 use super::{fit_pass, model, Estimate, FitOptions, Indirect, Measured, Status, Step};
+use crate::inverse::observe::Observations;
+use crate::scene::Scene;
 use crate::truth::compare;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -61,10 +63,124 @@ pub struct Validation {
     pub seconds: f64,
 }
 
-/// Refits `estimate` (found from `m`'s observations with their indirect light `indirect`)
-/// without the observations under `share` of `m.lights` (spread over the rig as `--holdout`
-/// picks them), and scores its prediction of them over the texels `estimate` measured (status
-/// diffuse-only or full). `None` where nothing is held out.
+/// A split of the observations for validation, made once: the lights held out, the
+/// observations under the others (what a refit sees) and where each of those sits in the whole
+/// list, and the shots' names for the figures.
+pub struct Check {
+    share: f32,
+    held: Vec<usize>,
+    kept: Observations,
+    index: Vec<u32>,
+    shots: Vec<(String, String, usize)>,
+}
+
+impl Check {
+    /// Holds `share` of `m.lights` out (spread over the rig as `--holdout` picks them); `None`
+    /// where that leaves nothing out.
+    pub fn new(m: Measured, share: f32) -> Option<Check> {
+        let Measured { scene, capture, obs, lights, .. } = m;
+        let held = compare::holdout_lights(&capture.desc.lights, lights, share, scene.center);
+        if held.is_empty() {
+            return None;
+        }
+        let (kept, index) = obs.without(|o| held.contains(&(o.light as usize)));
+        if kept.obs.len() == obs.obs.len() {
+            return None;
+        }
+        let shots = capture.desc.shots.iter().map(|s| (s.image.clone(), s.camera.clone(), s.light)).collect();
+        Some(Check { share, held, kept, index, shots })
+    }
+
+    /// Refits `estimate` (found from every observation `obs` with their indirect light
+    /// `indirect`) on the kept observations alone, and scores its prediction of the held-out
+    /// ones over the texels `estimate` measured (status diffuse-only or full); `None` where none
+    /// of them was scored.
+    pub fn score(
+        &self,
+        scene: &Scene,
+        obs: &Observations,
+        indirect: &[Indirect],
+        estimate: &Estimate,
+        fit: &FitOptions,
+    ) -> Option<Validation> {
+        let clock = Instant::now();
+        let is_held = |light: u32| self.held.contains(&(light as usize));
+        let kept_indirect: Vec<Indirect> = if indirect.is_empty() {
+            Vec::new()
+        } else {
+            self.index.iter().map(|&i| indirect[i as usize]).collect()
+        };
+        let alpha: Vec<f32> = estimate.maps.texels.iter().map(|p| p.alpha).collect();
+        let mut classes = Vec::new();
+        let (refit, _) =
+            fit_pass(scene, &self.kept, &kept_indirect, estimate, &alpha, STEP, fit, &mut classes);
+        drop(kept_indirect);
+        // Per shot: observations, Σ‖refit − L‖², Σ‖final − L‖², Σ‖L‖².
+        let shots = self.shots.len();
+        let sums = (0..obs.texels())
+            .into_par_iter()
+            .filter(|&t| matches!(estimate.status[t], Status::DiffuseOnly | Status::Full))
+            .fold(
+                || vec![[0.0f64; 4]; shots],
+                |mut acc, t| {
+                    let n = normal_of(scene, t);
+                    let first = obs.start[t] as usize;
+                    for (k, o) in obs.of(t).iter().enumerate().filter(|(_, o)| is_held(o.light)) {
+                        let ind = indirect_of(indirect, first + k);
+                        let a = &mut acc[o.shot as usize];
+                        a[0] += 1.0;
+                        a[1] +=
+                            (model(&refit.maps.texels[t], n, o, ind) - o.radiance).length_squared() as f64;
+                        a[2] +=
+                            (model(&estimate.maps.texels[t], n, o, ind) - o.radiance).length_squared() as f64;
+                        a[3] += o.radiance.length_squared() as f64;
+                    }
+                    acc
+                },
+            )
+            .reduce(
+                || vec![[0.0f64; 4]; shots],
+                |mut a, b| {
+                    for (x, y) in a.iter_mut().zip(&b) {
+                        for c in 0..4 {
+                            x[c] += y[c];
+                        }
+                    }
+                    a
+                },
+            );
+        let rel = |num: f64, den: f64| (num / den.max(1e-30)).sqrt();
+        let mut pooled = [0.0f64; 4];
+        let mut checks = Vec::new();
+        for (s, a) in sums.iter().enumerate().filter(|(_, a)| a[0] > 0.0) {
+            let (image, camera, light) = &self.shots[s];
+            for c in 0..4 {
+                pooled[c] += a[c];
+            }
+            checks.push(ShotCheck {
+                image: image.clone(),
+                camera: camera.clone(),
+                light: *light,
+                observations: a[0] as usize,
+                rel_rmse: rel(a[1], a[3]),
+                fitted_rel_rmse: rel(a[2], a[3]),
+            });
+        }
+        (pooled[0] > 0.0).then(|| Validation {
+            share: self.share,
+            lights: self.held.clone(),
+            observations: pooled[0] as usize,
+            rel_rmse: rel(pooled[1], pooled[3]),
+            fitted_rel_rmse: rel(pooled[2], pooled[3]),
+            shots: checks,
+            seconds: clock.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+/// [`Check::new`] then [`Check::score`]: `share` of `m.lights` out of a refit of `estimate`
+/// (found from `m`'s observations with their indirect light `indirect`), and its prediction of
+/// them. `None` where nothing is held out.
 pub fn validate(
     m: Measured,
     indirect: &[Indirect],
@@ -73,78 +189,8 @@ pub fn validate(
     fit: &FitOptions,
 ) -> Option<Validation> {
     let clock = Instant::now();
-    let Measured { scene, capture, obs, lights, .. } = m;
-    let held = compare::holdout_lights(&capture.desc.lights, lights, share, scene.center);
-    if held.is_empty() {
-        return None;
-    }
-    let is_held = |light: u32| held.contains(&(light as usize));
-    let (kept, index) = obs.without(|o| is_held(o.light));
-    if kept.obs.len() == obs.obs.len() {
-        return None;
-    }
-    let kept_indirect: Vec<Indirect> =
-        if indirect.is_empty() { Vec::new() } else { index.iter().map(|&i| indirect[i as usize]).collect() };
-    let alpha: Vec<f32> = estimate.maps.texels.iter().map(|p| p.alpha).collect();
-    let mut classes = Vec::new();
-    let (refit, _) = fit_pass(scene, &kept, &kept_indirect, estimate, &alpha, STEP, fit, &mut classes);
-    drop((kept, kept_indirect));
-    // Per shot: observations, Σ‖refit − L‖², Σ‖final − L‖², Σ‖L‖².
-    let shots = capture.desc.shots.len();
-    let sums = (0..obs.texels())
-        .into_par_iter()
-        .filter(|&t| matches!(estimate.status[t], Status::DiffuseOnly | Status::Full))
-        .fold(
-            || vec![[0.0f64; 4]; shots],
-            |mut acc, t| {
-                let n = normal_of(scene, t);
-                let first = obs.start[t] as usize;
-                for (k, o) in obs.of(t).iter().enumerate().filter(|(_, o)| is_held(o.light)) {
-                    let ind = indirect_of(indirect, first + k);
-                    let a = &mut acc[o.shot as usize];
-                    a[0] += 1.0;
-                    a[1] += (model(&refit.maps.texels[t], n, o, ind) - o.radiance).length_squared() as f64;
-                    a[2] += (model(&estimate.maps.texels[t], n, o, ind) - o.radiance).length_squared() as f64;
-                    a[3] += o.radiance.length_squared() as f64;
-                }
-                acc
-            },
-        )
-        .reduce(
-            || vec![[0.0f64; 4]; shots],
-            |mut a, b| {
-                for (x, y) in a.iter_mut().zip(&b) {
-                    for c in 0..4 {
-                        x[c] += y[c];
-                    }
-                }
-                a
-            },
-        );
-    let rel = |num: f64, den: f64| (num / den.max(1e-30)).sqrt();
-    let mut pooled = [0.0f64; 4];
-    let mut checks = Vec::new();
-    for (s, a) in sums.iter().enumerate().filter(|(_, a)| a[0] > 0.0) {
-        let shot = &capture.desc.shots[s];
-        for c in 0..4 {
-            pooled[c] += a[c];
-        }
-        checks.push(ShotCheck {
-            image: shot.image.clone(),
-            camera: shot.camera.clone(),
-            light: shot.light,
-            observations: a[0] as usize,
-            rel_rmse: rel(a[1], a[3]),
-            fitted_rel_rmse: rel(a[2], a[3]),
-        });
-    }
-    (pooled[0] > 0.0).then(|| Validation {
-        share,
-        lights: held,
-        observations: pooled[0] as usize,
-        rel_rmse: rel(pooled[1], pooled[3]),
-        fitted_rel_rmse: rel(pooled[2], pooled[3]),
-        shots: checks,
-        seconds: clock.elapsed().as_secs_f64(),
-    })
+    let check = Check::new(m, share)?;
+    let mut v = check.score(m.scene, m.obs, indirect, estimate, fit)?;
+    v.seconds = clock.elapsed().as_secs_f64();
+    Some(v)
 }

@@ -75,12 +75,13 @@ pub struct PhotonMethodOptions {
     /// is the memory of the running average of indirect light (1 / `min_weight`): a shorter
     /// window can stop while the average is still taking noise out (docs/benchmarks.md).
     pub stop_window: usize,
-    /// Stop, after the second iteration, at the first whose least residual is lower than the
-    /// least before it by less than this share of it (0.002: a fifth of a percent of the
-    /// residual); 0 leaves the stop to `stop_window`. Applies only with a stopping rule
-    /// (`stop_window` > 0). On the real bear the second and third passes lower the residual by
-    /// 0.42% and 0.11% of it, and the held-out relighting is the same after 3 passes as after 8
-    /// (docs/benchmarks.md).
+    /// Stop, after the second iteration, at the first whose least error is lower than the
+    /// least before it by less than this share of it (0.01: 1%); the error is the prediction of
+    /// the lights held out of the check where there is one (`estimate --validate`), else the
+    /// residual. 0 leaves the stop to `stop_window`. Applies only with a stopping rule
+    /// (`stop_window` > 0). On the real bear and the one-station glossy fold, relit on lights
+    /// held out of everything, 1% stops after 2 and 7 passes where 0.2% took 7 and 10, at the
+    /// same relit error (5.47% and 5.90%; docs/benchmarks.md).
     pub pass_gain: f64,
     /// Photon paths per pass over all lights: where set, each light traces `budget / lights`
     /// paths (no more than `photons.photons`, no fewer than [`MIN_PHOTONS_PER_LIGHT`]) and its
@@ -120,7 +121,7 @@ impl Default for PhotonMethodOptions {
         PhotonMethodOptions {
             iterations: 50,
             stop_window: 5,
-            pass_gain: 0.002,
+            pass_gain: 0.01,
             budget: Some(PHOTON_BUDGET),
             photons: PhotonOptions { photons: 1_000_000, ..Default::default() },
             min_weight: 0.2,
