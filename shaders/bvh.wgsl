@@ -1,5 +1,5 @@
 // The scene bind group (group 1) and BVH traversal, prepended after common.wgsl to every stage
-// that traces rays. Mirrored by src/cpu/trace_rays.rs; the node layout is BvhNode's (src/layout.rs).
+// that traces rays. Mirrored by src/cpu/trace_rays.rs; the node layout is BvhNode's (src/model/layout.rs).
 //
 // On lavapipe a load from a storage buffer costs a few cycles per word and lane, and an array
 // indexed per lane (a stack) costs as much: a packed node tests both children in one 32-byte

@@ -1,5 +1,5 @@
 // Shared structs and functions, prepended to every stage (mirrored in src/cpu/common.rs and
-// src/cpu/trace_rays.rs; the host structs live in src/layout.rs and are checked by tests/layout.rs).
+// src/cpu/trace_rays.rs; the host structs live in src/model/layout.rs and are checked by tests/shaders.rs).
 
 const PI: f32 = 3.14159265358979;
 const NONE: u32 = 0xffffffffu;

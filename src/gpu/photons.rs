@@ -5,6 +5,7 @@
 //! can follow the estimate without re-tracing its paths.
 
 use super::context::{Kernel, Slot};
+pub use super::emit::Emission;
 use super::emit::EmissionTable;
 use super::grid::{Grid, GridBuilder};
 use super::scene::SceneGpu;
@@ -78,35 +79,6 @@ impl PhotonOptions {
             }
         }
         self
-    }
-}
-
-/// The emission of one point light toward the object's bounding sphere.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Emission {
-    /// 1 − cos θmax of the cone (2 when the light is inside the bounds: the whole sphere).
-    pub one_minus_cos: f32,
-    /// Cone axis, from the light to the bounds' centre.
-    pub axis: Vec3,
-}
-
-impl Emission {
-    /// The cone from `light` that just contains the sphere (`center`, `radius`).
-    pub fn toward(light: Vec3, center: Vec3, radius: f32) -> Emission {
-        let to = center - light;
-        let d = to.length();
-        if d <= radius * 1.0001 {
-            return Emission { one_minus_cos: 2.0, axis: Vec3::Z };
-        }
-        let sin = (radius / d) as f64;
-        let cos = (1.0 - sin * sin).sqrt();
-        // 1 − cos θ = sin²θ / (1 + cos θ): exact for the tiny cones of far lights.
-        Emission { one_minus_cos: (sin * sin / (1.0 + cos)) as f32, axis: to / d }
-    }
-
-    /// Solid angle of the cone.
-    pub fn solid_angle(&self) -> f32 {
-        2.0 * std::f32::consts::PI * self.one_minus_cos
     }
 }
 

@@ -699,7 +699,8 @@ pub fn write_maps(out: &Path, e: &Estimate, truth: Option<&ParamMaps>) -> Result
     } else {
         e.status.iter().map(|s| *s == Status::Full).collect()
     };
-    e.maps.save(out, &covered, Some(&measured), truth)?;
+    e.maps.save(out)?;
+    crate::report::map_figures::save(&e.maps, &out.join("figures"), &covered, Some(&measured), truth)?;
     e.maps.save_textures(out)?;
     let (w, h) = (e.maps.width, e.maps.height);
     let bytes = e.status_bytes();

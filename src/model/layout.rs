@@ -1,5 +1,5 @@
 //! Structs shared bit-for-bit between the host and the WGSL shaders (`shaders/common.wgsl`).
-//! `tests/layout.rs` checks every size and field offset against naga's reflection of the WGSL.
+//! `tests/shaders.rs` checks every size and field offset against naga's reflection of the WGSL.
 
 use bytemuck::{Pod, Zeroable};
 

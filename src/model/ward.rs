@@ -7,7 +7,7 @@
 //!
 //! The shaders carry their own copy (`shaders/common.wgsl`, `shaders/trace_photons.wgsl`); the
 //! CPU mirrors in `src/cpu/` call this module, and tests tie all of them to each other and to the
-//! formula. The independent path tracer of the synthetic captures (`src/pathtrace.rs`) keeps its
+//! formula. The independent path tracer of the synthetic captures (`src/truth/pathtrace.rs`) keeps its
 //! own, on purpose: ground truth must not come from the estimator's code.
 
 use glam::{Mat3, Vec3};

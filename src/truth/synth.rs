@@ -941,7 +941,8 @@ pub fn write_capture(
     }
     scene.mesh.save_obj(&out.join("mesh.obj"))?;
     let covered: Vec<bool> = scene.atlas.texels.iter().map(Option::is_some).collect();
-    truth.save(&out.join("truth"), &covered, None, None)?;
+    truth.save(&out.join("truth"))?;
+    crate::report::map_figures::save(&truth, &out.join("truth/figures"), &covered, None, None)?;
     if let Surface::Coated { ior } = surface {
         let note = format!(
             "# Truth of a coated surface\n\nThese maps are the truth of the model that rendered the \

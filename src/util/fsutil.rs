@@ -1,18 +1,10 @@
-//! Atomic file output: write to a temporary name, then rename.
+//! Result folders swapped in whole, and single files written beside their place first.
 
 use crate::error::{Error, Result};
+use crate::util::atomic::temp_name;
+pub use crate::util::atomic::{write_atomic, write_atomic_with};
 use crate::util::guard::{self, Inputs};
 use std::path::{Path, PathBuf};
-
-fn temp_name(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
-}
-
-/// Writes `bytes` to `path` so that readers never see a partial file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    write_atomic_with(path, |tmp| std::fs::write(tmp, bytes).map_err(|e| Error::io(path, e)))
-}
 
 /// The error for an output place `path` that cannot be written, from the I/O error that said so.
 fn unwritable(path: &Path) -> impl Fn(std::io::Error) -> Error + Copy + '_ {
@@ -34,21 +26,6 @@ pub fn check_writable(path: &Path) -> Result<()> {
     std::fs::write(&probe, b"").map_err(unwritable)?;
     let _ = std::fs::remove_file(&probe);
     Ok(())
-}
-
-/// Calls `write` on a temporary path beside `path`, then renames it into place.
-pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    }
-    let tmp = temp_name(path);
-    match write(&tmp) {
-        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e)),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(e)
-        }
-    }
 }
 
 /// A result folder being written: a staging folder beside `OUT` that replaces it whole when

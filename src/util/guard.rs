@@ -232,7 +232,7 @@ pub fn write_manifest(dir: &Path) -> Result<()> {
     };
     let text = serde_json::to_string_pretty(&manifest)
         .map_err(|e| Error::invalid(dir.join(MANIFEST), e.to_string()))?;
-    crate::util::fsutil::write_atomic(&dir.join(MANIFEST), text.as_bytes())
+    crate::util::atomic::write_atomic(&dir.join(MANIFEST), text.as_bytes())
 }
 
 /// Refuses to let a result replace the existing folder `out` (given as `flag`'s value) unless it
