@@ -894,9 +894,18 @@ pub const MAP_FILES: [&str; 4] = ["diffuse.exr", "specular.exr", "roughness.exr"
 pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
     let _ = write!(
         out,
-        "<p>Method {:?} on adapter {}{}; lights {} ({} of them); {} observations ({} bad pixels masked). Texels: {} fully estimated, {} with ρs, α interpolated, {} unobserved.</p>",
-        report.method,
+        "<p>{} on adapter {}{}{}; lights {} ({} of them); {} observations ({} bad pixels masked). Texels: {} fully estimated, {} with ρs, α interpolated, {} unobserved.</p>",
+        match report.method {
+            Method::Local => "Method I (inverse local rendering)",
+            Method::Radiosity => "Method II (inverse radiosity)",
+            Method::Photon => "Method III (inverse photon mapping)",
+        },
         html::escape(&report.adapter),
+        if report.adapter.contains(", Cpu,") {
+            " (a software driver on the CPU standing in for a GPU: no GPU was found or chosen, so the GPU stages ran on the processor)"
+        } else {
+            ""
+        },
         match report.photon_engine {
             Some(Engine::Cpu) => ", its rays and photon maps on the host's cores (--backend)",
             _ => "",
