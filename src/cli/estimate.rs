@@ -42,7 +42,8 @@ pub struct Args {
     #[arg(long, default_value_t = 5)]
     pub stop_window: usize,
     /// From the second Method III iteration on, stop at the first that lowers the least
-    /// error by less than this share of it (0.01: 1%): the error on the lights held out of the
+    /// error by less than this share of it (0.01: 1%; Method II's rounds follow the same rule
+    /// on their residual): the error on the lights held out of the
     /// check (--validate), or with --validate 0 the residual on the fitted photographs; 0
     /// leaves the stop to --stop-window.
     #[arg(long, default_value_t = PhotonMethodOptions::default().pass_gain, value_parser = super::share_or_zero)]
@@ -156,6 +157,8 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     opts.photon.iterations = iterations;
     opts.photon.stop_window = stop_window;
     opts.photon.pass_gain = pass_gain;
+    // One rule for both loops; --stop-window 0 runs every pass of both.
+    opts.radiosity.pass_gain = if stop_window > 0 { pass_gain } else { 0.0 };
     opts.photon.budget = Some(photon_budget);
     if let Some(photons) = photons {
         opts.photon.photons.photons = photons;

@@ -172,6 +172,7 @@ pub fn run(gpu: &GpuContext, out: &Path, opts: &DemoOptions) -> Result<DemoRepor
     // until a pass gains less than `pass_gain`, which on this fold stops at iteration 7 with ρd
     // within 2 cm of the fold at 0.0185 RMSE instead of 0.0158 (relit 2.43% against 2.40%).
     eopts.photon.pass_gain = 0.0;
+    eopts.radiosity.pass_gain = 0.0;
     let outcome = estimate::run(gpu, &cap, &scene, &eopts, crate::util::progress::line)?;
     estimate::write(&out.join("estimate"), &outcome, &cap, &scene)?;
     let estimate_s = t1.elapsed().as_secs_f64();

@@ -300,12 +300,8 @@ pub fn converged(residuals: &[f64], window: usize, pass_gain: f64) -> Option<Sto
         return None;
     }
     let least = |r: &[f64]| r.iter().copied().fold(f64::INFINITY, f64::min);
-    if pass_gain > 0.0 && n >= 2 {
-        let before = least(&residuals[..n - 1]);
-        let gain = (before - least(residuals)) / before;
-        if gain < pass_gain {
-            return Some(Stop::SmallGain { passes: n, gain, pass_gain });
-        }
+    if let Some(stop) = small_gain(residuals, pass_gain) {
+        return Some(stop);
     }
     if n < window + 3 {
         return None;
@@ -313,6 +309,19 @@ pub fn converged(residuals: &[f64], window: usize, pass_gain: f64) -> Option<Sto
     let noise = noise_scale(residuals, window)?;
     let improvement = least(&residuals[..n - window]) - least(&residuals[n - window..]);
     (improvement <= noise).then_some(Stop::Converged { passes: n, window, improvement, noise })
+}
+
+/// The pass-gain rule alone ([`converged`]'s first): from the second pass on, [`Stop::SmallGain`]
+/// at the first that lowers the least residual by less than the share `pass_gain` of it (0: never).
+pub fn small_gain(residuals: &[f64], pass_gain: f64) -> Option<Stop> {
+    let n = residuals.len();
+    if pass_gain <= 0.0 || n < 2 {
+        return None;
+    }
+    let least = |r: &[f64]| r.iter().copied().fold(f64::INFINITY, f64::min);
+    let before = least(&residuals[..n - 1]);
+    let gain = (before - least(residuals)) / before;
+    (gain < pass_gain).then_some(Stop::SmallGain { passes: n, gain, pass_gain })
 }
 
 /// A method's passes: `rounds` of `step`, then `finish` once.
@@ -356,7 +365,10 @@ impl Schedule {
     }
 
     /// Method II: `rounds` of stage (a) against the solved indirect irradiance, then stage (b).
-    pub fn radiosity(rounds: usize) -> Schedule {
+    ///
+    /// The rounds stop early, before the finish, at the first from the second on that lowers
+    /// the residual by less than the share `pass_gain` of it (0: all `rounds`).
+    pub fn radiosity(rounds: usize, pass_gain: f64) -> Schedule {
         Schedule {
             rounds,
             step: Step {
@@ -375,7 +387,7 @@ impl Schedule {
             }),
             keep: Keep::Last,
             stop_window: 0,
-            pass_gain: 0.0,
+            pass_gain,
             stop_without_indirect: false,
         }
     }
@@ -397,7 +409,8 @@ impl Schedule {
             finish: None,
             keep: Keep::LeastResidual,
             stop_window,
-            pass_gain,
+            // `stop_window` 0 runs every iteration: no rule of any kind.
+            pass_gain: if stop_window > 0 { pass_gain } else { 0.0 },
             stop_without_indirect: stop_window > 0,
         }
     }
@@ -533,8 +546,17 @@ pub fn run_loop(
     let mut evals = 0;
     let total = schedule.passes();
     let mut stop = Stop::Schedule { passes: 0 };
-    let steps = std::iter::repeat_n(schedule.step, schedule.rounds).chain(schedule.finish);
-    for (it, step) in steps.enumerate() {
+    // The rounds, cut short where a stopping rule says so, then the finish once.
+    let (mut finish, mut rounds_over) = (schedule.finish, false);
+    for it in 0.. {
+        let step = if !rounds_over && it < schedule.rounds {
+            schedule.step
+        } else if let Some(f) = finish.take() {
+            rounds_over = true;
+            f
+        } else {
+            break;
+        };
         let mut st = IterationStats::default();
         if step.source {
             source.update(&current, it, &mut indirect, &mut st)?;
@@ -591,16 +613,22 @@ pub fn run_loop(
         log::info!("pass {}: residual {:.4}%, held out {:?}", it + 1, rel * 100.0, st.held_out);
         progress(it + 1, total, &st);
         iterations.push(st);
-        if it < schedule.rounds {
+        if !rounds_over && it < schedule.rounds {
             let scores: Vec<f64> = iterations.iter().map(|i| i.held_out.unwrap_or(i.residual)).collect();
-            if let Some(s) = converged(&scores, schedule.stop_window, schedule.pass_gain) {
+            let rule = if schedule.stop_window > 0 {
+                converged(&scores, schedule.stop_window, schedule.pass_gain)
+            } else {
+                small_gain(&scores, schedule.pass_gain)
+            };
+            if let Some(s) = rule {
                 stop = match s {
                     Stop::SmallGain { passes, gain, pass_gain } if check.is_some() => {
                         Stop::HeldOutGain { passes, gain, pass_gain }
                     }
                     s => s,
                 };
-                break;
+                // The finish (Method II's stage (b)) still runs.
+                rounds_over = true;
             }
         }
     }
@@ -653,7 +681,16 @@ pub fn radiosity(
     opts: &RadiosityOptions,
 ) -> Result<MethodResult> {
     let mut source = RadiositySource::new(m.scene, m.capture, m.geo, m.obs, links, m.lights, opts);
-    run_loop(m.scene, m.obs, &mut source, start, &Schedule::radiosity(opts.rounds), fit, None, |_, _, _| {})
+    run_loop(
+        m.scene,
+        m.obs,
+        &mut source,
+        start,
+        &Schedule::radiosity(opts.rounds, opts.pass_gain),
+        fit,
+        None,
+        |_, _, _| {},
+    )
 }
 
 /// Method III — inverse photon mapping, from Method II's estimate `start`.

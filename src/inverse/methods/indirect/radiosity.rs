@@ -162,13 +162,17 @@ pub struct RadiosityOptions {
     pub rays: usize,
     /// Diffuse bounces per solve.
     pub bounces: usize,
-    /// Alternations between solving and refitting ρd.
+    /// Alternations between solving and refitting ρd, at most.
     pub rounds: usize,
+    /// Stop the alternations, from the second on, at the first that lowers the residual by less
+    /// than this share of it (0: all `rounds`). On the real bear the second to fourth change it
+    /// by under 0.02% of it.
+    pub pass_gain: f64,
 }
 
 impl Default for RadiosityOptions {
     fn default() -> Self {
-        RadiosityOptions { rays: 64, bounces: 6, rounds: 4 }
+        RadiosityOptions { rays: 64, bounces: 6, rounds: 4, pass_gain: 0.01 }
     }
 }
 
