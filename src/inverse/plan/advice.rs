@@ -78,7 +78,8 @@ pub struct Region {
 impl Region {
     /// One line for the terminal.
     pub fn describe(&self) -> String {
-        let v = |a: [f32; 3]| format!("({:.3}, {:.3}, {:.3})", a[0], a[1], a[2]);
+        // The capture's world frame is in metres (capture-format.md).
+        let v = |a: [f32; 3]| format!("({:.3}, {:.3}, {:.3}) m", a[0], a[1], a[2]);
         let mut missing = Vec::new();
         if self.unseen > 0 {
             missing.push(format!("{} seen by no camera", self.unseen));
