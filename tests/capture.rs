@@ -76,6 +76,11 @@ fn run(args: &[&str]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_gpu-reflect")).args(args).output().unwrap()
 }
 
+/// An estimate folder's report.json.
+fn report_of(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap()
+}
+
 #[test]
 fn synth_then_render_end_to_end() {
     let dir = temp_dir("e2e");
@@ -177,8 +182,7 @@ fn plan_and_estimate_through_the_cli() {
     ] {
         assert!(out.join(f).is_file(), "estimate did not write {f}");
     }
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let r = report_of(&out);
     assert_eq!(r["complete"], true);
     assert_eq!(r["method"], "photon");
     let residuals: Vec<f64> =
@@ -303,8 +307,7 @@ fn plan_and_estimate_through_the_cli() {
         "0",
     ]);
     assert!(o.status.success(), "estimate failed: {}", String::from_utf8_lossy(&o.stderr));
-    let r_off: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(off.join("report.json")).unwrap()).unwrap();
+    let r_off = report_of(&off);
     assert!(r_off["validation"].is_null() && !off.join("figures/validation.png").exists());
     let status = image::open(out.join("status.png")).unwrap().to_luma8();
     assert_eq!(status.dimensions(), (16, 16));
@@ -386,9 +389,7 @@ fn the_default_validation_predicts_lights_its_refit_did_not_see() {
             ["estimate", cap_dir.to_str().unwrap(), "--out", out.to_str().unwrap(), "--method", "radiosity"];
         let o = run(&args);
         assert!(o.status.success(), "estimate failed: {}", String::from_utf8_lossy(&o.stderr));
-        let r: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-        r["validation"].clone()
+        report_of(out)["validation"].clone()
     };
     let before = estimate(&dir.join("before"));
     let pooled =

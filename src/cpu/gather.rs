@@ -45,6 +45,16 @@ pub fn disc_list(photons: &[Photon], q: &GatherQuery, radius: f32, cos_normal: f
         .collect()
 }
 
+/// The density estimate over a disc of `radius`: the summed powers `e` (and `s`, through the
+/// ρs = 1 lobe) over its area.
+fn disc_estimate(e: Vec3, s: Vec3, radius: f32) -> GatherResult {
+    let inv_area = 1.0 / (std::f32::consts::PI * radius * radius);
+    GatherResult {
+        irradiance: (e * inv_area).extend(0.0).into(),
+        specular: (s * inv_area).extend(0.0).into(),
+    }
+}
+
 /// E and S at `q` summed over the photons `list` names.
 pub fn gather_list(
     photons: &[Photon],
@@ -63,11 +73,7 @@ pub fn gather_list(
         e += power;
         s += power * lobe_at([d.tan2, d.k], alpha);
     }
-    let inv_area = 1.0 / (std::f32::consts::PI * radius * radius);
-    GatherResult {
-        irradiance: (e * inv_area).extend(0.0).into(),
-        specular: (s * inv_area).extend(0.0).into(),
-    }
+    disc_estimate(e, s, radius)
 }
 
 /// E and S at `q` from the photons of `grid` (built with `g`, cells of 2 `radius`) in the eight
@@ -101,11 +107,7 @@ pub fn gather_grid(
             s += Vec3::from(p.power) * ward_lobe(qn, Vec3::from(p.dir), wo, alpha);
         }
     }
-    let inv_area = 1.0 / (std::f32::consts::PI * radius * radius);
-    GatherResult {
-        irradiance: (e * inv_area).extend(0.0).into(),
-        specular: (s * inv_area).extend(0.0).into(),
-    }
+    disc_estimate(e, s, radius)
 }
 
 /// Estimates E and S at `q` from every photon within `radius` (brute force).
@@ -126,9 +128,5 @@ pub fn gather_brute_force(
         e += Vec3::from(p.power);
         s += Vec3::from(p.power) * ward_lobe(qn, Vec3::from(p.dir), wo, alpha);
     }
-    let inv_area = 1.0 / (std::f32::consts::PI * radius * radius);
-    GatherResult {
-        irradiance: (e * inv_area).extend(0.0).into(),
-        specular: (s * inv_area).extend(0.0).into(),
-    }
+    disc_estimate(e, s, radius)
 }

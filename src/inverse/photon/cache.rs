@@ -255,13 +255,7 @@ impl<'a> PhotonCache<'a> {
             st.parts_traced += 1;
             st.photons_stored += map.stored();
             let t = Instant::now();
-            let queries: Vec<GatherQuery> = turn
-                .par_iter()
-                .map(|&(oi, t)| GatherQuery {
-                    wo: run.obs.obs[oi as usize].wo.into(),
-                    ..query_at(run.scene, t)
-                })
-                .collect();
+            let queries = viewed_queries(run.scene, run.obs, &turn);
             let results = map.gather(&queries, physical);
             st.gather_s += t.elapsed().as_secs_f64();
             if self.coverage.is_none() {
@@ -552,13 +546,7 @@ impl CacheRun<'_> {
     fn upload(&self, q: &LightQueries, turn: &[(u32, u32)], st: &mut IterationStats) {
         let t = Instant::now();
         for ((buf, _), part) in q.buffers.iter().zip(turn.chunks(QUERIES_PER_BUFFER)) {
-            let queries: Vec<GatherQuery> = part
-                .par_iter()
-                .map(|&(oi, t)| GatherQuery {
-                    wo: self.obs.obs[oi as usize].wo.into(),
-                    ..query_at(self.scene, t)
-                })
-                .collect();
+            let queries = viewed_queries(self.scene, self.obs, part);
             self.stages.gpu.queue.write_buffer(buf, 0, bytemuck::cast_slice(&queries));
         }
         st.transfer_s += t.elapsed().as_secs_f64();
@@ -833,6 +821,14 @@ const QUERIES_PER_BUFFER: usize = 1 << 20;
 fn query_at(scene: &Scene, t: u32) -> GatherQuery {
     let x = scene.atlas.texels[t as usize].expect("a query's texel is covered");
     GatherQuery { pos: x.pos.into(), texel: t, normal: x.normal.into(), ..Default::default() }
+}
+
+/// The gather queries of observations `turn` (observation index, texel): each texel's point
+/// seen from its observation's camera.
+fn viewed_queries(scene: &Scene, obs: &Observations, turn: &[(u32, u32)]) -> Vec<GatherQuery> {
+    turn.par_iter()
+        .map(|&(oi, t)| GatherQuery { wo: obs.obs[oi as usize].wo.into(), ..query_at(scene, t) })
+        .collect()
 }
 
 /// Records the gathers of light `q`'s prepared dispatches into `enc`.
