@@ -9,7 +9,7 @@ struct BvhNode { l: vec4<u32>, r: vec4<u32> }
 struct BvhGrid { origin: vec3<f32>, _pad0: u32, scale: vec3<f32>, _pad1: u32 }
 struct GpuTriangle { v0: vec3<f32>, id: u32, e1: vec3<f32>, _pad0: u32, e2: vec3<f32>, _pad1: u32 }
 struct TriangleShading { n0: vec4<f32>, n1: vec4<f32>, n2: vec4<f32>, uv01: vec4<f32>, uv2: vec4<f32> }
-struct TexelParams { rho_d: vec3<f32>, rho_s: f32, alpha: f32, _pad: array<f32, 3> }
+struct TexelParams { rho_d: vec3<f32>, rho_s: f32, alpha: f32, lobe: u32, ior: f32, _pad: f32 }
 struct Photon { pos: vec3<f32>, texel: u32, dir: vec3<f32>, normal_oct: u32, power: vec3<f32>, key: u32 }
 struct PhotonLink { prev: u32, texel: u32, wi_oct: u32, normal_oct: u32, g: f32 }
 const LINK_SPECULAR: u32 = 0x80000000u;
@@ -60,9 +60,11 @@ fn oct_decode(e: u32) -> vec3<f32> {
     return normalize(n);
 }
 
-// ---- isotropic Ward (capture-format.md) ----
-// The specular lobe with ρs = 1, in two factors: what depends on the directions only,
-// (tan²θh, 1 / (4π √(cos θi cos θo))) with (0, 0) where the lobe vanishes, and α's part.
+// ---- the lobes: isotropic Ward (capture-format.md) and the coated GGX lobe (model/ggx.rs),
+// chosen per texel by TexelParams.lobe ----
+const LOBE_GGX: u32 = 1u;
+// Ward's ρs = 1 lobe in two factors: what depends on the directions only, (tan²θh,
+// 1 / (4π √(cos θi cos θo))) with (0, 0) where the lobe vanishes, and α's part.
 fn lobe_geometry(n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec2<f32> {
     let ci = dot(n, wi);
     let co = dot(n, wo);
@@ -81,9 +83,61 @@ fn lobe_at(g: vec2<f32>, alpha: f32) -> f32 {
 fn ward_lobe(n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>, alpha: f32) -> f32 {
     return lobe_at(lobe_geometry(n, wi, wo), alpha);
 }
-fn ward(p: TexelParams, n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
-    if (dot(n, wi) <= 0.0 || dot(n, wo) <= 0.0) { return vec3<f32>(0.0); }
-    return p.rho_d / PI + vec3<f32>(p.rho_s * ward_lobe(n, wi, wo, p.alpha));
+// Unpolarised Fresnel reflectance of a dielectric of index `ior` from air at cos θ = c.
+fn fresnel(ior: f32, c_in: f32) -> f32 {
+    let c = clamp(c_in, 0.0, 1.0);
+    let ct = sqrt(max(0.0, 1.0 - (1.0 - c * c) / (ior * ior)));
+    let rs = (c - ior * ct) / (c + ior * ct);
+    let rp = (ior * c - ct) / (ior * c + ct);
+    return 0.5 * (rs * rs + rp * rp);
+}
+// The coat's transmission at cos θ = c relative to head-on.
+fn transmission(ior: f32, c: f32) -> f32 {
+    return (1.0 - fresnel(ior, c)) / (1.0 - fresnel(ior, 1.0));
+}
+// GGX's D at tan²θh, and Smith's G1 at tan²θ.
+fn ggx_d(tan2: f32, alpha: f32) -> f32 {
+    let a2 = alpha * alpha;
+    let c2 = 1.0 / (1.0 + tan2);
+    let t = a2 + tan2;
+    return a2 / (PI * c2 * c2 * t * t);
+}
+fn ggx_g1(tan2: f32, alpha: f32) -> f32 {
+    return 2.0 / (1.0 + sqrt(1.0 + alpha * alpha * tan2));
+}
+fn tan2_of(c: f32) -> f32 {
+    return max(0.0, 1.0 - c * c) / (c * c);
+}
+// Texel m's ρs = 1 lobe in two factors (what disc entries keep): Ward's lobe_geometry, or the
+// coated lobe's (tan²θh, cos θi); (0, 0) where the lobe vanishes.
+fn list_factors(m: TexelParams, n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec2<f32> {
+    let g = lobe_geometry(n, wi, wo);
+    if (m.lobe == LOBE_GGX && g.y > 0.0) { return vec2<f32>(g.x, dot(n, wi)); }
+    return g;
+}
+// The lobe from its factors f, cos θo = co and α; the coated lobe recovers ωi·h as
+// (cos θi + cos θo) / (2 cos θh).
+fn list_lobe(m: TexelParams, f: vec2<f32>, co: f32, alpha: f32) -> f32 {
+    if (m.lobe != LOBE_GGX) { return lobe_at(f, alpha); }
+    let ci = f.y;
+    if (ci <= 0.0 || co <= 0.0) { return 0.0; }
+    let ih = min(1.0, (ci + co) * 0.5 * sqrt(1.0 + f.x));
+    return fresnel(m.ior, ih) / (4.0 * ci * co) * ggx_d(f.x, alpha) * ggx_g1(tan2_of(ci), alpha) * ggx_g1(tan2_of(co), alpha);
+}
+fn spec_lobe(m: TexelParams, n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> f32 {
+    return list_lobe(m, list_factors(m, n, wi, wo), dot(n, wo), m.alpha);
+}
+// What the base passes of light in at cos θi and out at cos θo: 1 for Ward, the coat's
+// transmission in and out.
+fn base_weight(m: TexelParams, ci: f32, co: f32) -> f32 {
+    if (m.lobe != LOBE_GGX) { return 1.0; }
+    return transmission(m.ior, ci) * transmission(m.ior, co);
+}
+fn brdf(p: TexelParams, n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
+    let ci = dot(n, wi);
+    let co = dot(n, wo);
+    if (ci <= 0.0 || co <= 0.0) { return vec3<f32>(0.0); }
+    return p.rho_d / PI * base_weight(p, ci, co) + vec3<f32>(p.rho_s * spec_lobe(p, n, wi, wo));
 }
 
 // ---- lights (capture-format.md): (position, 1) of a point light or (direction, 0) of a

@@ -1,5 +1,5 @@
-// Photon-map radiance estimate at query points: irradiance E = Σ Φ / (π r²) and the ρs = 1 Ward
-// lobe radiance S = Σ Φ f_lobe / (π r²) toward the query's viewer, from photons within r that
+// Photon-map radiance estimate at query points: irradiance E = Σ Φ / (π r²) and the ρs = 1
+// lobe radiance (the query texel's lobe, Ward's or the coated one) S = Σ Φ f_lobe / (π r²) toward the query's viewer, from photons within r that
 // arrive at the front and lie on a surface facing the same way. Sums over chunks when
 // `accumulate` is set. CPU mirror: src/cpu/gather.rs.
 //
@@ -57,7 +57,7 @@ fn walk(i: u32, mode: u32) {
     var at = 0u;
     if (mode == FILL) { at = offsets[i]; }
     if (q.texel != NONE) {
-        let alpha = params[q.texel].alpha;
+        let m = params[q.texel];
         let r2 = Q.radius * Q.radius;
         let base = vec3<i32>(floor(q.pos * Q.inv_cell - 0.5));
         for (var c = 0u; c < 8u; c++) {
@@ -73,7 +73,7 @@ fn walk(i: u32, mode: u32) {
                     let p = photons[j];
                     if (faces(p, q, Q.cos_normal)) {
                         e += p.power;
-                        s += p.power * ward_lobe(q.normal, p.dir, q.wo, alpha);
+                        s += p.power * spec_lobe(m, q.normal, p.dir, q.wo);
                     }
                 } else if (mode == FILL) {
                     entries[at + n].photon = k;
@@ -125,12 +125,14 @@ fn finish_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     let i = flat_id(gid, nwg, 64u);
     if (i >= Q.count) { return; }
     let q = queries[i];
+    if (offsets[i] == offsets[i + 1u]) { return; }
+    let m = params[q.texel];
     for (var at = offsets[i]; at < offsets[i + 1u]; at++) {
         let k = entries[at].photon;
         let j = sorted[k];
         let p = photons[j];
         let counted = faces(p, q, Q.cos_normal);
-        let g = select(vec2<f32>(0.0), lobe_geometry(q.normal, p.dir, q.wo), counted);
+        let g = select(vec2<f32>(0.0), list_factors(m, q.normal, p.dir, q.wo), counted);
         let photon = (Q.base + select(j, k, Q.ranked != 0u)) | select(NOT_COUNTED, 0u, counted);
         entries[at] = DiscEntry(photon, g.x, g.y);
     }
@@ -147,7 +149,8 @@ fn gather_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     var e = vec3<f32>(0.0);
     var s = vec3<f32>(0.0);
     if (q.texel != NONE) {
-        let alpha = params[q.texel].alpha;
+        let m = params[q.texel];
+        let co = dot(q.normal, q.wo);
         for (var seg = Q.first_segment; seg < Q.first_segment + Q.segments; seg++) {
             let at = seg * (Q.count + 1u) + i;
             for (var k = offsets[at]; k < offsets[at + 1u]; k++) {
@@ -155,7 +158,7 @@ fn gather_lists(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
                 // A photon not counted adds exactly 0 (its lobe factors are 0 too).
                 let power = photons[d.photon & ~NOT_COUNTED].power * select(1.0, 0.0, (d.photon & NOT_COUNTED) != 0u);
                 e += power;
-                s += power * lobe_at(vec2<f32>(d.tan2, d.k), alpha);
+                s += power * list_lobe(m, vec2<f32>(d.tan2, d.k), co, m.alpha);
             }
         }
     }

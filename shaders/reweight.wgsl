@@ -1,6 +1,6 @@
 // Re-weighting of traced photons to new texel parameters: a photon's power is the emitted power
 // times Π f_c(wi, wo) · g over the scatterings of its path, where f_c is the BRDF component that
-// was sampled there (ρd/π, or ρs times the Ward lobe) and g the sampling weight stored in its
+// was sampled there (ρd/π times what the coat passes, or ρs times the lobe) and g the sampling weight stored in its
 // link. The paths (and so the photon positions and the grid) stay; only the powers change.
 //
 // How noisy the re-weighted map is: each invocation writes (n, ΣY, ΣY²) of its photons' powers
@@ -24,11 +24,15 @@ fn path_power(i: u32) -> vec3<f32> {
     for (var k = 0u; k < 32u; k++) {
         let l = links[j];
         let m = params[l.texel & ~LINK_SPECULAR];
+        let wo = -photons[j].dir;
         if ((l.texel & LINK_SPECULAR) != 0u) {
-            let wo = -photons[j].dir;
-            power *= m.rho_s * ward_lobe(oct_decode(l.normal_oct), oct_decode(l.wi_oct), wo, m.alpha) * l.g;
+            power *= m.rho_s * spec_lobe(m, oct_decode(l.normal_oct), oct_decode(l.wi_oct), wo) * l.g;
         } else {
             power *= m.rho_d * (l.g / PI);
+            if (m.lobe == LOBE_GGX) {
+                let n = oct_decode(l.normal_oct);
+                power *= base_weight(m, dot(n, oct_decode(l.wi_oct)), dot(n, wo));
+            }
         }
         if (l.prev == NONE) { break; }
         j = l.prev;

@@ -47,7 +47,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let start = s.pos + s.geo_normal * eps;
                 if (!trace_any(start, wl, li.dist * (1.0 - 1e-5) - eps)) {
                     let e = li.e * dot(s.normal, wl);
-                    l = ward(params[texel], s.normal, wl, wo) * e;
+                    l = brdf(params[texel], s.normal, wl, wo) * e;
                 }
             }
         }

@@ -64,6 +64,15 @@ fn sample_ward_h(n: vec3<f32>, alpha: f32, u1: f32, u2: f32) -> vec3<f32> {
     return basis(n) * vec3<f32>(sin_h * cos(phi), sin_h * sin(phi), cos_h);
 }
 
+// GGX half-vector sample: pdf_h = D cos θh (model/ggx.rs, sample_half).
+fn sample_ggx_h(n: vec3<f32>, alpha: f32, u1: f32, u2: f32) -> vec3<f32> {
+    let tan2 = alpha * alpha * u1 / max(1.0 - u1, 1e-7);
+    let cos_h = 1.0 / sqrt(1.0 + tan2);
+    let sin_h = sqrt(tan2) * cos_h;
+    let phi = 2.0 * PI * u2;
+    return basis(n) * vec3<f32>(sin_h * cos(phi), sin_h * sin(phi), cos_h);
+}
+
 // The first ray of a path that starts at the lamp: a point light's in the cone that holds the
 // bounds, from where it enters the bounding sphere (so far lights keep full precision near the
 // object); a directional light's uniform over the bounding sphere's disc facing it, from just
@@ -126,13 +135,16 @@ fn start_on_surface(rng: ptr<function, u32>) -> SurfaceStart {
     return out;
 }
 
-// Scattering at a hit by the texel's Ward BRDF, one component chosen with probability pd or
+// Scattering at a hit by the texel's BRDF (Ward's, or the coated lobe's: its coat chosen with
+// probability ρs F(θi)), one component chosen with probability pd or
 // ps (each at least MIN_PD, MIN_PS); what is not reflected ends the path (Russian roulette).
 // Updates the path's power and its link; returns the new direction, w = 0 where the path ends.
 fn scatter(s: Surface, n: vec3<f32>, texel: u32, wi: vec3<f32>, rng: ptr<function, u32>, power: ptr<function, vec3<f32>>, link: ptr<function, PhotonLink>) -> vec4<f32> {
     let m = params[texel];
+    let ci = dot(n, wi);
+    let coated = m.lobe == LOBE_GGX;
     var pd = max((m.rho_d.x + m.rho_d.y + m.rho_d.z) / 3.0, MIN_PD);
-    var ps = max(m.rho_s, MIN_PS);
+    var ps = max(select(m.rho_s, m.rho_s * fresnel(m.ior, ci), coated), MIN_PS);
     let total = pd + ps;
     if (total > 1.0) { pd /= total; ps /= total; }
     let xi = rand(rng);
@@ -144,8 +156,21 @@ fn scatter(s: Surface, n: vec3<f32>, texel: u32, wi: vec3<f32>, rng: ptr<functio
     if (xi < pd) {
         wo = sample_cosine(n, v1, v2);
         *power *= m.rho_d / pd;
+        if (coated) { *power *= base_weight(m, ci, dot(n, wo)); }
         (*link).texel = texel;
         (*link).g = PI / pd;
+    } else if (xi < pd + ps && coated) {
+        let h = sample_ggx_h(n, m.alpha, v1, v2);
+        let ih = dot(wi, h);
+        if (ih <= 0.0) { return vec4<f32>(0.0); }
+        wo = 2.0 * ih * h - wi;
+        let co = dot(n, wo);
+        if (co <= 0.0) { return vec4<f32>(0.0); }
+        // cos θo / (ps · pdf(wo)), pdf(wo) = D cos θh / (4 wi·h).
+        let ch = dot(n, h);
+        (*link).texel = texel | LINK_SPECULAR;
+        (*link).g = co * 4.0 * ih / (ps * ggx_d(tan2_of(ch), m.alpha) * ch);
+        *power *= m.rho_s * spec_lobe(m, n, wi, wo) * (*link).g;
     } else if (xi < pd + ps) {
         let h = sample_ward_h(n, m.alpha, v1, v2);
         let ih = dot(wi, h);

@@ -352,7 +352,7 @@ fn gpu_disc_lists_match_the_cpu_reference_and_the_grid_gather() {
     for (i, q) in queries.iter().enumerate() {
         let mut got = entries[offsets[i] as usize..offsets[i + 1] as usize].to_vec();
         got.sort_by_key(|e| e.photon & !NOT_COUNTED);
-        let want = cpu::gather::disc_list(&photons, q, map.radius, COS_NORMAL);
+        let want = cpu::gather::disc_list(&photons, q, &params, map.radius, COS_NORMAL);
         not_counted += want.iter().filter(|e| e.photon & NOT_COUNTED != 0).count();
         assert_eq!(
             got.iter().map(|e| e.photon).collect::<Vec<_>>(),

@@ -8,7 +8,7 @@ use anyhow::Result;
 use gpu_reflect::capture::Capture;
 use gpu_reflect::gpu::Engine;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
-use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, Method};
+use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, LobeChoice, Method};
 use gpu_reflect::inverse::methods::materials::SpecularFill;
 use gpu_reflect::inverse::photon::PhotonMethodOptions;
 use gpu_reflect::util::fsutil::ResultDir;
@@ -104,6 +104,16 @@ pub struct Args {
     /// light. 0 turns it off (Method III then keeps and stops by its residual).
     #[arg(long, value_parser = fraction_or_zero, default_value_t = gpu_reflect::inverse::methods::validate::SHARE)]
     pub validate: f32,
+    /// The specular lobe the maps hold: ward (the paper's), ggx (a dielectric coat over a
+    /// diffuse base: GGX with Smith shadowing and Fresnel, as paints, plastics and varnishes are,
+    /// and as glTF and Blender speak), or auto: Method I fits both and the one that better
+    /// predicts lights held out of its fit goes on (report.json `lobe` gives both scores).
+    #[arg(long, value_enum, default_value_t = LobeArg::Auto)]
+    pub lobe: LobeArg,
+    /// The coat's refractive index for --lobe ggx or auto (F0 = ((η − 1)/(η + 1))²: 1.5 gives
+    /// 0.04); ρs up to 2 takes a coat with up to twice that F0.
+    #[arg(long, default_value_t = gpu_reflect::model::ggx::DEFAULT_IOR, value_parser = ior)]
+    pub ior: f32,
     /// Seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u32,
@@ -134,6 +144,8 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         material_lights,
         holdout,
         validate,
+        lobe,
+        ior,
         seed,
         json,
     } = args;
@@ -185,6 +197,12 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     opts.material_lights = material_lights;
     opts.holdout = holdout;
     opts.validate = validate;
+    opts.lobe = match lobe {
+        LobeArg::Ward => LobeChoice::Ward,
+        LobeArg::Ggx => LobeChoice::Ggx,
+        LobeArg::Auto => LobeChoice::Auto,
+    };
+    opts.ior = ior;
     let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::util::progress::line)?;
     log::info!("writing the results");
     estimate::write(result.path(), &outcome, &cap, &scene)?;
@@ -194,6 +212,21 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
     } else {
         let r = &outcome.report;
         say!("lights used: {:?}", r.lights);
+        let l = &r.lobe;
+        say!(
+            "lobe: {}{}{}",
+            if l.model == "ggx" { "coated GGX" } else { "Ward" },
+            l.ior.map(|i| format!(" (coat index {i})")).unwrap_or_default(),
+            l.scores
+                .map(|s| format!(
+                    "; chosen on {} held-out lights: Ward {:.2}%, coated {:.2}% ({:.1} s)",
+                    s.held_out_lights,
+                    s.ward * 100.0,
+                    s.ggx * 100.0,
+                    s.seconds
+                ))
+                .unwrap_or_default()
+        );
         say!(
             "residual: Method I {:.3}%{}",
             r.residual_local * 100.0,
@@ -306,4 +339,25 @@ fn time_line(r: &estimate::Report) -> String {
         line += "; Method III's share follows its iterations and photons: --pass-gain 0.05 stops it sooner, --photons N sets the paths per light, --method radiosity leaves it out";
     }
     line
+}
+
+/// `--lobe`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum LobeArg {
+    /// Isotropic Ward.
+    Ward,
+    /// The coated GGX lobe.
+    Ggx,
+    /// The better of both on held-out lights.
+    Auto,
+}
+
+/// A dielectric's refractive index.
+fn ior(s: &str) -> std::result::Result<f32, String> {
+    let v: f32 = s.parse().map_err(|_| format!("\"{s}\" is not a number"))?;
+    if v.is_finite() && v > 1.0 && v < 4.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} is not a dielectric's refractive index (1 < ior < 4)"))
+    }
 }

@@ -3,7 +3,7 @@
 //! estimate summed from them.
 
 use super::build_grid::{cell_hash, cell_of, CpuGrid};
-use super::common::{lobe_at, lobe_geometry, oct_decode, ward_lobe};
+use super::common::{list_factors, list_lobe, oct_decode, spec_lobe};
 use crate::model::layout::{
     DiscEntry, GatherQuery, GatherResult, GridParams, Photon, TexelParams, NONE, NOT_COUNTED,
 };
@@ -27,19 +27,27 @@ fn in_disc(p: &Photon, q: &GatherQuery, radius: f32, cos_normal: f32) -> bool {
 }
 
 /// The photons within `radius` of `q`, in index order, with their lobes' α-free factors toward
-/// its viewer; those that fail the facing tests marked [`NOT_COUNTED`] with zero factors.
-pub fn disc_list(photons: &[Photon], q: &GatherQuery, radius: f32, cos_normal: f32) -> Vec<DiscEntry> {
+/// its viewer ([`list_factors`] of the query's texel in `params`); those that fail the facing
+/// tests marked [`NOT_COUNTED`] with zero factors.
+pub fn disc_list(
+    photons: &[Photon],
+    q: &GatherQuery,
+    params: &[TexelParams],
+    radius: f32,
+    cos_normal: f32,
+) -> Vec<DiscEntry> {
     if q.texel == NONE {
         return Vec::new();
     }
     let (qn, wo) = (Vec3::from(q.normal), Vec3::from(q.wo));
+    let m = &params[q.texel as usize];
     (0..photons.len())
         .filter(|&i| in_reach(&photons[i], q, radius))
         .map(|i| {
             if !faces(&photons[i], q, cos_normal) {
                 return DiscEntry { photon: i as u32 | NOT_COUNTED, tan2: 0.0, k: 0.0 };
             }
-            let [tan2, k] = lobe_geometry(qn, Vec3::from(photons[i].dir), wo);
+            let [tan2, k] = list_factors(m, qn, Vec3::from(photons[i].dir), wo);
             DiscEntry { photon: i as u32, tan2, k }
         })
         .collect()
@@ -66,12 +74,13 @@ pub fn gather_list(
     if q.texel == NONE {
         return GatherResult::default();
     }
-    let alpha = params[q.texel as usize].alpha;
+    let m = &params[q.texel as usize];
+    let co = Vec3::from(q.normal).dot(Vec3::from(q.wo));
     let (mut e, mut s) = (Vec3::ZERO, Vec3::ZERO);
     for d in list.iter().filter(|d| d.photon & NOT_COUNTED == 0) {
         let power = Vec3::from(photons[d.photon as usize].power);
         e += power;
-        s += power * lobe_at([d.tan2, d.k], alpha);
+        s += power * list_lobe(m, [d.tan2, d.k], co, m.alpha);
     }
     disc_estimate(e, s, radius)
 }
@@ -91,7 +100,7 @@ pub fn gather_grid(
         return GatherResult::default();
     }
     let (qn, wo) = (Vec3::from(q.normal), Vec3::from(q.wo));
-    let alpha = params[q.texel as usize].alpha;
+    let m = &params[q.texel as usize];
     let (mut e, mut s) = (Vec3::ZERO, Vec3::ZERO);
     let base = (Vec3::from(q.pos) * g.inv_cell - 0.5).floor().as_ivec3();
     for c in 0..8 {
@@ -104,7 +113,7 @@ pub fn gather_grid(
                 continue;
             }
             e += Vec3::from(p.power);
-            s += Vec3::from(p.power) * ward_lobe(qn, Vec3::from(p.dir), wo, alpha);
+            s += Vec3::from(p.power) * spec_lobe(m, qn, Vec3::from(p.dir), wo);
         }
     }
     disc_estimate(e, s, radius)
@@ -122,11 +131,11 @@ pub fn gather_brute_force(
         return GatherResult::default();
     }
     let (qn, wo) = (Vec3::from(q.normal), Vec3::from(q.wo));
-    let alpha = params[q.texel as usize].alpha;
+    let m = &params[q.texel as usize];
     let (mut e, mut s) = (Vec3::ZERO, Vec3::ZERO);
     for p in photons.iter().filter(|p| in_disc(p, q, radius, cos_normal)) {
         e += Vec3::from(p.power);
-        s += Vec3::from(p.power) * ward_lobe(qn, Vec3::from(p.dir), wo, alpha);
+        s += Vec3::from(p.power) * spec_lobe(m, qn, Vec3::from(p.dir), wo);
     }
     disc_estimate(e, s, radius)
 }

@@ -2,8 +2,9 @@
 //! the links of its path, for the texel parameters `params`, and the effective sample size of
 //! the powers.
 
-use super::common::{oct_decode, ward_lobe};
+use super::common::{base_weight, oct_decode, spec_lobe};
 use crate::model::layout::{Photon, PhotonLink, TexelParams, LINK_SPECULAR, NONE};
+use crate::model::lobe::LOBE_WARD;
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -16,13 +17,14 @@ pub fn reweight(params: &[TexelParams], photons: &[Photon], links: &[PhotonLink]
             for _ in 0..32 {
                 let l = &links[j];
                 let m = &params[(l.texel & !LINK_SPECULAR) as usize];
+                let (n, wi, wo) = (oct_decode(l.normal_oct), oct_decode(l.wi_oct), -Vec3::from(photons[j].dir));
                 if l.texel & LINK_SPECULAR != 0 {
-                    let wo = -Vec3::from(photons[j].dir);
-                    w *= m.rho_s
-                        * ward_lobe(oct_decode(l.normal_oct), oct_decode(l.wi_oct), wo, m.alpha)
-                        * l.g;
+                    w *= m.rho_s * spec_lobe(m, n, wi, wo) * l.g;
                 } else {
                     w *= Vec3::from(m.rho_d) * (l.g / PI);
+                    if m.lobe != LOBE_WARD {
+                        w *= base_weight(m, n.dot(wi), n.dot(wo));
+                    }
                 }
                 if l.prev == NONE {
                     break;

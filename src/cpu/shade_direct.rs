@@ -1,6 +1,6 @@
 //! Mirror of `shaders/shade_direct.wgsl`: camera rays with exact direct light.
 
-use super::common::{light_at, ward};
+use super::common::{brdf, light_at};
 use super::trace_rays::texel_of;
 use crate::model::layout::{GatherQuery, ShadeParams, TexelParams, NONE};
 use crate::scene::bvh::Bvh;
@@ -40,7 +40,7 @@ pub fn shade_direct(bvh: &Bvh, params: &[TexelParams], c: &ShadeParams) -> (Vec<
             && !bvh.trace_any(s.pos + s.geo_normal * eps, wl, dist * (1.0 - 1e-5) - eps)
         {
             let e = e * s.normal.dot(wl);
-            direct[i] = (ward(&params[texel as usize], s.normal, wl, wo) * e).extend(0.0).into();
+            direct[i] = (brdf(&params[texel as usize], s.normal, wl, wo) * e).extend(0.0).into();
         }
     }
     (direct, queries)

@@ -1,11 +1,13 @@
 //! Mirror of `shaders/trace_photons.wgsl`: the same paths, the same RNG, traced one after the
 //! other; photons come out in path order, each with its link (`prev` indexes this order).
 
-use super::common::{basis, oct_encode, pcg, rand};
+use super::common::{base_weight, basis, oct_encode, pcg, rand, spec_lobe};
 use super::trace_rays::{texel_of, Surface};
 use crate::model::layout::{
     GpuHit, Photon, PhotonLink, PhotonParams, TexelParams, EMIT_DISC, EMIT_SURFACE, LINK_SPECULAR, NONE,
 };
+use crate::model::ggx;
+use crate::model::lobe::LOBE_GGX;
 use crate::scene::bvh::Bvh;
 use glam::Vec3;
 use std::f32::consts::PI;
@@ -146,8 +148,11 @@ pub fn trace_photons(
                 link.prev = out.len() as u32 - 1;
             }
             let m = &params[texel as usize];
+            let ci = n.dot(wi);
+            let coated = m.lobe == LOBE_GGX;
             let mut pd = ((m.rho_d[0] + m.rho_d[1] + m.rho_d[2]) / 3.0).max(MIN_PD);
-            let mut ps = m.rho_s.max(MIN_PS);
+            // The coat reflects about F(θi) of what arrives: choose it that often.
+            let mut ps = if coated { (m.rho_s * ggx::fresnel(m.ior, ci)).max(MIN_PS) } else { m.rho_s.max(MIN_PS) };
             let total = pd + ps;
             if total > 1.0 {
                 pd /= total;
@@ -162,8 +167,26 @@ pub fn trace_photons(
             if xi < pd {
                 wo = sample_cosine(n, v1, v2);
                 power *= Vec3::from(m.rho_d) / pd;
+                if coated {
+                    power *= base_weight(m, ci, n.dot(wo));
+                }
                 link.texel = texel;
                 link.g = PI / pd;
+            } else if xi < pd + ps && coated {
+                let h = ggx::sample_half(n, m.alpha, v1, v2);
+                let ih = wi.dot(h);
+                if ih <= 0.0 {
+                    break;
+                }
+                wo = 2.0 * ih * h - wi;
+                let co = n.dot(wo);
+                if co <= 0.0 {
+                    break;
+                }
+                // cos θo / (ps · pdf(wo)), pdf(wo) = D cos θh / (4 ωi·h).
+                link.texel = texel | LINK_SPECULAR;
+                link.g = co * 4.0 * ih / (ps * ggx::half_pdf(n.dot(h), m.alpha));
+                power *= m.rho_s * spec_lobe(m, n, wi, wo) * link.g;
             } else if xi < pd + ps {
                 let h = crate::model::ward::sample_half(n, m.alpha, v1, v2);
                 let ih = wi.dot(h);

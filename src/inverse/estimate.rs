@@ -21,6 +21,7 @@ use crate::inverse::observe::{Geometry, Observations};
 use crate::inverse::photon::PhotonStages;
 use crate::inverse::plan::{self, Plan, PlanOptions};
 use crate::model::layout::TexelParams;
+use crate::model::lobe::Lobe;
 use crate::model::maps::ParamMaps;
 use crate::report::html;
 use crate::report::plot::{self, Band, Marker, Plot, Reference, Series, COLORS};
@@ -44,6 +45,46 @@ pub enum Method {
     Radiosity,
     /// Method III: inverse photon mapping.
     Photon,
+}
+
+/// Which lobe the maps are fitted in (`--lobe`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LobeChoice {
+    /// Ward's (the paper's).
+    Ward,
+    /// The coated GGX lobe ([`crate::model::ggx`]).
+    Ggx,
+    /// Both fitted by Method I and scored on lights held out of the fit; the better goes on.
+    Auto,
+}
+
+/// `report.json` `lobe`: the lobe the maps hold, how it was chosen, and with `auto` both
+/// lobes' held-out scores.
+#[derive(Clone, Debug, Serialize)]
+pub struct LobeReport {
+    /// `ward` or `ggx` (as `maps.json`).
+    pub model: &'static str,
+    /// The coat's index (`ggx` only).
+    pub ior: Option<f32>,
+    /// What was asked.
+    pub choice: LobeChoice,
+    /// With `auto`: Method I's prediction of the lights held out of its fit, relative RMSE, in
+    /// Ward and in the coated lobe, and the seconds the choice took.
+    pub scores: Option<LobeScores>,
+}
+
+/// The held-out scores `auto` chose by.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct LobeScores {
+    /// Ward's.
+    pub ward: f64,
+    /// The coated lobe's.
+    pub ggx: f64,
+    /// The lights held out of both fits.
+    pub held_out_lights: usize,
+    /// Seconds the second fit and both checks took.
+    pub seconds: f64,
 }
 
 /// Which lights' shots to estimate from.
@@ -85,6 +126,10 @@ pub struct EstimateOptions {
     /// pass-gain rule (which keeps and stops by it), else the final estimate once; 0 turns it
     /// off. With `--holdout` it holds out a share of the lights that are left.
     pub validate: f32,
+    /// The lobe (`--lobe`); the library's default is Ward, the command line's `auto`.
+    pub lobe: LobeChoice,
+    /// The coat's refractive index for the coated lobe (`--ior`).
+    pub ior: f32,
 }
 
 impl Default for EstimateOptions {
@@ -99,6 +144,8 @@ impl Default for EstimateOptions {
             material_lights: MATERIAL_LIGHTS,
             holdout: None,
             validate: methods::validate::SHARE,
+            lobe: LobeChoice::Ward,
+            ior: crate::model::ggx::DEFAULT_IOR,
         }
     }
 }
@@ -179,6 +226,8 @@ pub struct Report {
     /// The default validation (a one-pass refit without a share of the lights, predicting
     /// them; Method III's kept pass's); `None` with `--validate 0`.
     pub validation: Option<Validation>,
+    /// The lobe the maps hold and how it was chosen.
+    pub lobe: LobeReport,
 }
 
 /// All methods' results of one run.
@@ -322,7 +371,14 @@ fn run_stages(
     let mut obs = Observations::build(scene, capture, &geo, &lights)?;
     lap("observations", &mut timings)?;
     progress(&format!("{} observations; Method I (inverse local rendering)", obs.obs.len()));
-    let mut local = methods::local(scene, &obs, &opts.fit)?;
+    let mut fit = FitOptions {
+        lobe: match opts.lobe {
+            LobeChoice::Ggx => Lobe::Ggx { ior: opts.ior },
+            LobeChoice::Ward | LobeChoice::Auto => Lobe::Ward,
+        },
+        ..opts.fit
+    };
+    let mut local = methods::local(scene, &obs, &fit)?;
     lap("method_local", &mut timings)?;
     // The texel plan leaves a small paint few highlights; lights for the materials that
     // Method I's ρd shows (plan::materials), then Method I again with them.
@@ -348,7 +404,7 @@ fn run_stages(
             drop(obs);
             obs = Observations::build(scene, capture, &geo, &lights)?;
             progress(&format!("{} observations; Method I again, with the added lights", obs.obs.len()));
-            local = methods::local(scene, &obs, &opts.fit)?;
+            local = methods::local(scene, &obs, &fit)?;
         }
         lap("plan_materials", &mut timings)?;
     }
@@ -356,6 +412,22 @@ fn run_stages(
         // Per candidate light, 2 bytes a texel: the planning is done with them.
         p.candidate_counts = Vec::new();
     }
+    let mut scores = None;
+    if opts.lobe == LobeChoice::Auto {
+        let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
+        let (chosen, s) = choose_lobe(measured, local, &fit, opts, &mut progress)?;
+        (local, fit, scores) = (chosen.0, chosen.1, s);
+        lap("lobe_choice", &mut timings)?;
+    }
+    let lobe_report = LobeReport {
+        model: fit.lobe.name(),
+        ior: match fit.lobe {
+            Lobe::Ggx { ior } => Some(ior),
+            Lobe::Ward => None,
+        },
+        choice: opts.lobe,
+        scores,
+    };
     let (mut evals, residual_local, local) = (local.evals, local.residual, local.estimate);
     let mut radiosity = None;
     let mut residual_radiosity = None;
@@ -380,7 +452,7 @@ fn run_stages(
             stopped = Some(methods::Stop::Convex { hit_share });
         }
         let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
-        let r = methods::radiosity(measured, &links, &local, &opts.fit, &opts.radiosity)?;
+        let r = methods::radiosity(measured, &links, &local, &fit, &opts.radiosity)?;
         evals += r.evals;
         indirect = r.indirect;
         residual_radiosity = Some(r.residual);
@@ -441,7 +513,7 @@ fn run_stages(
             measured,
             start,
             &popts,
-            &opts.fit,
+            &fit,
             check.as_ref(),
             |done, total, st| {
                 let held = st
@@ -492,7 +564,8 @@ fn run_stages(
                 &capture.desc.cameras.values().map(crate::scene::camera::Frame::new).collect::<Vec<_>>(),
             ),
             simplex_evals: evals,
-            specular_fill: opts.fit.specular_fill,
+            specular_fill: fit.specular_fill,
+            lobe: lobe_report,
             materials: Vec::new(),
             holdout: None,
             validation: None,
@@ -514,7 +587,7 @@ fn run_stages(
             &indirect,
             outcome.final_estimate(),
             opts.validate,
-            &opts.fit,
+            &fit,
             &mut progress,
         );
         if let Some(v) = &v {
@@ -557,6 +630,38 @@ struct Lights {
     candidates: Vec<usize>,
     traced: Vec<usize>,
     held: Vec<usize>,
+}
+
+/// `--lobe auto`: Method I again in the coated lobe beside Ward's `ward`, both checked on the
+/// same lights held out of a refit ([`methods::validate`]), and the better with its fit
+/// options; with both scores. Where nothing can be held out, Ward's.
+fn choose_lobe(
+    m: Measured,
+    ward: methods::MethodResult,
+    fit: &FitOptions,
+    opts: &EstimateOptions,
+    progress: &mut impl FnMut(&str),
+) -> Result<((methods::MethodResult, FitOptions), Option<LobeScores>)> {
+    let clock = Instant::now();
+    let share = if opts.validate > 0.0 { opts.validate } else { methods::validate::SHARE };
+    let Some(check) = methods::validate::Check::new(m, share) else { return Ok(((ward, *fit), None)) };
+    progress("choosing the lobe: Method I in the coated (GGX) lobe, both checked on held-out lights");
+    let coat_fit = FitOptions { lobe: Lobe::Ggx { ior: opts.ior }, ..*fit };
+    let coat = methods::local(m.scene, m.obs, &coat_fit)?;
+    let score = |r: &methods::MethodResult, f: &FitOptions| {
+        check.score(m.scene, m.obs, &[], &r.estimate, f).map(|v| (v.rel_rmse, v.lights.len()))
+    };
+    let (Some((w, held)), Some((g, _))) = (score(&ward, fit), score(&coat, &coat_fit)) else {
+        return Ok(((ward, *fit), None));
+    };
+    let scores = LobeScores { ward: w, ggx: g, held_out_lights: held, seconds: clock.elapsed().as_secs_f64() };
+    progress(&format!(
+        "lobe: Ward predicts the held-out lights at {:.2}%, the coated lobe at {:.2}%: {}",
+        w * 100.0,
+        g * 100.0,
+        if g < w { "the coated lobe goes on" } else { "Ward goes on" }
+    ));
+    Ok((if g < w { (coat, coat_fit) } else { (ward, *fit) }, Some(scores)))
 }
 
 /// The default validation of the final estimate ([`methods::validate`]): a share of its lights

@@ -88,7 +88,7 @@ pub fn write(
     let dir = out.join("figures/materials");
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     for (k, m) in materials.iter().enumerate() {
-        let p = TexelParams { rho_d: m.rho_d, rho_s: m.rho_s, alpha: m.alpha, _pad: [0.0; 3] };
+        let p = TexelParams { rho_d: m.rho_d, rho_s: m.rho_s, alpha: m.alpha, ..Default::default() };
         let path = out.join(swatch_file(k));
         image_io::write_png(&path, image::DynamicImage::ImageRgb8(sphere(&p)), image_io::PngColour::Srgb)?;
     }
@@ -117,7 +117,7 @@ mod tests {
 
     #[test]
     fn a_glossy_sphere_has_its_highlight_at_the_mirror_point_and_a_matte_one_none() {
-        let matte = TexelParams { rho_d: [0.5; 3], rho_s: 0.0, alpha: 0.2, _pad: [0.0; 3] };
+        let matte = TexelParams { rho_d: [0.5; 3], rho_s: 0.0, alpha: 0.2, ..Default::default() };
         let glossy = TexelParams { rho_s: 0.3, alpha: 0.05, ..matte };
         let (a, b) = (sphere(&matte), sphere(&glossy));
         // The half vector between the light and the eye: where the mirror reflection is.

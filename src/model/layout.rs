@@ -76,10 +76,14 @@ pub struct TexelParams {
     pub rho_d: [f32; 3],
     /// ρs.
     pub rho_s: f32,
-    /// α.
+    /// α (Ward's RMS slope, or GGX's α).
     pub alpha: f32,
+    /// Which lobe ρs and α belong to: `lobe::LOBE_WARD` (0) or `lobe::LOBE_GGX` (1).
+    pub lobe: u32,
+    /// The coat's refractive index (the GGX lobe only).
+    pub ior: f32,
     /// Padding.
-    pub _pad: [f32; 3],
+    pub _pad: f32,
 }
 
 /// A photon stored on a surface after at least one bounce.

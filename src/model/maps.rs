@@ -3,9 +3,11 @@
 use crate::capture::image_io::{self, GreyImage, RgbImage};
 use crate::error::{Error, Result};
 use crate::model::layout::TexelParams;
+use crate::model::lobe::Lobe;
 use std::path::Path;
 
-/// Ward parameters for every texel of the atlas.
+/// Reflectance parameters for every texel of the atlas, in one lobe model (each texel carries
+/// it: [`ParamMaps::lobe`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParamMaps {
     /// Columns.
@@ -16,7 +18,10 @@ pub struct ParamMaps {
     pub texels: Vec<TexelParams>,
 }
 
-/// The reflectance model the maps parameterise (`maps.exr`'s `model` attribute).
+/// `maps.json`'s format tag (capture-format.md, Parameter maps).
+pub const MAPS_FORMAT: &str = "gpu-reflect/maps@2";
+
+/// The reflectance model Ward maps parameterise (`maps.exr`'s `model` attribute).
 pub const MODEL: &str = "isotropic Ward (1992) with the sqrt(cos_i cos_o) normalisation: \
 f = rho_d/pi + rho_s exp(-tan^2(h)/alpha^2) / (4 pi alpha^2 sqrt(cos_i cos_o))";
 
@@ -47,9 +52,20 @@ impl ParamMaps {
         .map(Some)
     }
 
+    /// The lobe the maps hold (Ward for none).
+    pub fn lobe(&self) -> Lobe {
+        self.texels.first().map_or(Lobe::Ward, Lobe::of)
+    }
+
+    /// The same maps in `lobe` (every texel's parameters unchanged).
+    pub fn with_lobe(mut self, lobe: Lobe) -> ParamMaps {
+        self.texels.iter_mut().for_each(|t| lobe.stamp(t));
+        self
+    }
+
     /// The same parameters everywhere.
     pub fn uniform(width: u32, height: u32, rho_d: [f32; 3], rho_s: f32, alpha: f32) -> ParamMaps {
-        let t = TexelParams { rho_d, rho_s, alpha: alpha.max(MIN_ALPHA), _pad: [0.0; 3] };
+        let t = TexelParams { rho_d, rho_s, alpha: alpha.max(MIN_ALPHA), ..Default::default() };
         ParamMaps { width, height, texels: vec![t; (width * height) as usize] }
     }
 
@@ -80,7 +96,18 @@ impl ParamMaps {
         if let Some(s) = status {
             channels.push(("status", s.iter().map(|&v| v as f32).collect()));
         }
-        let attributes = [("model", MODEL), ("units", UNITS)];
+        let (model, units) = match self.lobe() {
+            Lobe::Ward => (MODEL.to_string(), UNITS.to_string()),
+            Lobe::Ggx { ior } => (
+                format!(
+                    "a dielectric coat of index {ior} over a diffuse base: f = rho_d/pi T(i) T(o) + rho_s \
+                     F(i.h) D(h) G1(i) G1(o) / (4 cos_i cos_o), GGX D, separable Smith G1, exact Fresnel F, \
+                     T = (1 - F) / (1 - F(0))"
+                ),
+                UNITS.replace("alpha: Ward roughness (RMS slope, unitless)", "alpha: GGX alpha (glTF roughness squared)"),
+            ),
+        };
+        let attributes = [("model", model.as_str()), ("units", units.as_str())];
         image_io::write_exr_layers(
             path,
             (self.width, self.height),
@@ -90,7 +117,8 @@ impl ParamMaps {
         )
     }
 
-    /// Reads `diffuse.exr`, `specular.exr` and `roughness.exr` from `dir`, checking their size.
+    /// Reads `diffuse.exr`, `specular.exr` and `roughness.exr` from `dir`, checking their size,
+    /// in the lobe `maps.json` beside them names (Ward without one).
     pub fn load(dir: &Path, width: u32, height: u32) -> Result<ParamMaps> {
         Self::load_files(
             &dir.join("diffuse.exr"),
@@ -101,7 +129,7 @@ impl ParamMaps {
         )
     }
 
-    /// Reads three named map files.
+    /// Reads three named map files, in the lobe that `maps.json` beside the diffuse map names.
     pub fn load_files(
         diffuse: &Path,
         specular: &Path,
@@ -137,9 +165,10 @@ impl ParamMaps {
             if !a.is_finite() || a < 0.0 {
                 return Err(bad(roughness, "roughness"));
             }
-            texels.push(TexelParams { rho_d: rd, rho_s: rs, alpha: a.max(MIN_ALPHA), _pad: [0.0; 3] });
+            texels.push(TexelParams { rho_d: rd, rho_s: rs, alpha: a.max(MIN_ALPHA), ..Default::default() });
         }
-        Ok(ParamMaps { width, height, texels })
+        let lobe = read_lobe(&diffuse.parent().unwrap_or(Path::new(".")).join("maps.json"))?;
+        Ok(ParamMaps { width, height, texels }.with_lobe(lobe))
     }
 
     /// Writes the three maps into `dir` as float32 EXR (`diffuse.exr`, `specular.exr`,
@@ -151,6 +180,45 @@ impl ParamMaps {
         let rough = GreyImage { width: w, height: h, values: self.texels.iter().map(|t| t.alpha).collect() };
         image_io::write_rgb_exr(&dir.join("diffuse.exr"), &diffuse)?;
         image_io::write_grey_exr(&dir.join("specular.exr"), &spec)?;
-        image_io::write_grey_exr(&dir.join("roughness.exr"), &rough)
+        image_io::write_grey_exr(&dir.join("roughness.exr"), &rough)?;
+        write_lobe(&dir.join("maps.json"), self.lobe())
+    }
+}
+
+/// Writes `maps.json`: which lobe the maps hold.
+fn write_lobe(path: &Path, lobe: Lobe) -> Result<()> {
+    let mut v = serde_json::json!({ "format": MAPS_FORMAT, "lobe": lobe.name() });
+    if let Lobe::Ggx { ior } = lobe {
+        v["ior"] = serde_json::json!(ior);
+    }
+    let text = serde_json::to_string_pretty(&v).expect("a JSON value serialises") + "\n";
+    crate::util::atomic::write_atomic(path, text.as_bytes())
+}
+
+/// The lobe `maps.json` at `path` names: Ward where there is no such file; an error naming the
+/// file for an unknown lobe or a bad index (never Ward by default).
+pub fn read_lobe(path: &Path) -> Result<Lobe> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Lobe::Ward),
+        Err(e) => return Err(Error::io(path, e)),
+    };
+    let bad = |what: String| Error::invalid(path, what);
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
+    match v.get("format").and_then(|f| f.as_str()) {
+        Some(MAPS_FORMAT) => {}
+        other => return Err(bad(format!("format is {other:?}, expected \"{MAPS_FORMAT}\""))),
+    }
+    match v.get("lobe").and_then(|l| l.as_str()) {
+        Some("ward") => Ok(Lobe::Ward),
+        Some("ggx") => {
+            let ior = v.get("ior").and_then(|i| i.as_f64()).ok_or_else(|| bad("lobe \"ggx\" needs \"ior\", a number".into()))?
+                as f32;
+            if !(ior.is_finite() && ior > 1.0 && ior < 4.0) {
+                return Err(bad(format!("ior {ior} is not a dielectric's index (1 < ior < 4)")));
+            }
+            Ok(Lobe::Ggx { ior })
+        }
+        other => Err(bad(format!("lobe {other:?} is not one this version reads (\"ward\", \"ggx\")"))),
     }
 }

@@ -13,14 +13,7 @@
 use glam::{Mat3, Vec3};
 use std::f32::consts::PI;
 
-/// The factors of the ρs = 1 lobe that depend on the directions only.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LobeGeometry {
-    /// tan²θh (θh between the normal and the half vector).
-    pub tan2: f32,
-    /// 1 / (4π √(cos θi cos θo)); 0 where either cosine is not positive (no lobe).
-    pub k: f32,
-}
+pub use super::lobe::LobeGeometry;
 
 /// An orthonormal basis with `n` as the third column (Duff et al. 2017): the tangent frame of
 /// the lobe's sampling and of every other sampler (`basis` in common.wgsl).
@@ -42,7 +35,7 @@ pub fn geometry(n: Vec3, wi: Vec3, wo: Vec3) -> LobeGeometry {
     let c = n.dot(h).max(1e-6);
     let (ci, co) = (n.dot(wi), n.dot(wo));
     let k = if ci > 0.0 && co > 0.0 { 1.0 / (4.0 * PI * (ci * co).sqrt()) } else { 0.0 };
-    LobeGeometry { tan2: (1.0 - c * c).max(0.0) / (c * c), k }
+    LobeGeometry { tan2: (1.0 - c * c).max(0.0) / (c * c), k, ..Default::default() }
 }
 
 /// The ρs = 1 lobe from its geometry and α.

@@ -367,7 +367,7 @@ mod tests {
                     rho_d: [(k % 2) as f32, 0.5, 0.25],
                     rho_s: 0.1,
                     alpha: 0.2,
-                    _pad: [0.0; 3],
+                    ..Default::default()
                 })
                 .collect(),
         };

@@ -348,7 +348,7 @@ mod tests {
     use super::*;
 
     fn params(rho_d: f32, alpha: f32) -> TexelParams {
-        TexelParams { rho_d: [rho_d; 3], rho_s: 0.0, alpha, _pad: [0.0; 3] }
+        TexelParams { rho_d: [rho_d; 3], rho_s: 0.0, alpha, ..Default::default() }
     }
 
     /// Directional albedo ∫ f cos θi dωi of `surface` toward `wo`, by midpoint quadrature over
@@ -421,7 +421,7 @@ mod tests {
     /// matches the quadrature, for both surfaces, a sharp and a broad lobe, head-on and grazing.
     #[test]
     fn the_samplers_estimate_the_albedo_without_bias() {
-        let ward = TexelParams { rho_d: [0.3; 3], rho_s: 0.2, alpha: 0.1, _pad: [0.0; 3] };
+        let ward = TexelParams { rho_d: [0.3; 3], rho_s: 0.2, alpha: 0.1, ..Default::default() };
         for (surface, p) in [
             (Surface::Coated { ior: 1.5 }, params(0.3, 0.05)),
             (Surface::Coated { ior: 1.5 }, params(0.3, 0.4)),

@@ -420,7 +420,7 @@ struct Region {
 }
 
 fn mat(rho_d: [f32; 3], rho_s: f32, alpha: f32) -> TexelParams {
-    TexelParams { rho_d, rho_s, alpha, _pad: [0.0; 3] }
+    TexelParams { rho_d, rho_s, alpha, ..Default::default() }
 }
 
 fn paint(size: u32, regions: &[Region]) -> ParamMaps {

@@ -32,10 +32,11 @@
 //!    observations in a lobe's tail takes the material, and the ρd under it, that explains those
 //!    best, rather than its neighbours' ρd.
 
-use super::model::{geometry, indirect_of, lobe_sse, specular, specular_terms, Indirect, SpecularTerm};
+use super::model::{geometry, indirect_of, irradiance, lobe_sse, specular, specular_terms, Indirect, SpecularTerm};
 use super::refit::{cv_sse, f_statistic, fit_lobe, Validated};
 use super::{fill_unmeasured, max_rho_s, Fill, FitOptions, Status, MIN_SPECULAR_F};
 use crate::inverse::observe::{classify, Class, Observation, Observations};
+use crate::model::lobe::Lobe;
 use crate::model::maps::{ParamMaps, MIN_ALPHA};
 use crate::scene::Scene;
 use glam::Vec3;
@@ -449,7 +450,7 @@ impl<'a> Groups<'a> {
         let count: usize = measured.iter().map(|&t| obs.of(t).len()).sum();
         measured
             .iter()
-            .flat_map(|&t| specular_terms(scene, obs, indirect, t, maps.texels[t].rho_d))
+            .flat_map(|&t| specular_terms(scene, obs, indirect, t, &maps.texels[t]))
             .step_by(count.div_ceil(MAX_POOLED).max(1))
             .collect()
     }
@@ -476,7 +477,7 @@ impl<'a> Groups<'a> {
                 let fit = (near(opts.alpha_guess) >= to_stand(self.rejected_before(c)).1).then(|| {
                     let start =
                         self.before(c).map_or((0.05, opts.alpha_guess), |m| (m.rho_s.max(0.01), m.alpha));
-                    fit_lobe(&pooled, start, max_rho_s((*centre).into()), opts)
+                    fit_lobe(&pooled, start, max_rho_s((*centre).into(), opts.lobe), opts)
                 });
                 // A pooled lobe wider than MAX_LOBE_ALPHA is no highlight but a tilt of the
                 // diffuse term (it takes up grazing views and ρd's errors): not kept.
@@ -530,7 +531,7 @@ impl<'a> Groups<'a> {
                 all.iter().step_by(all.len().div_ceil(MAX_VALIDATED).max(1)).copied().collect();
             let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha);
             let cv_own = if rho_s > 0.0 {
-                cv_sse(&pooled, (rho_s, alpha), max_rho_s(materials[c].rho_d), opts.alpha_guess, opts)
+                cv_sse(&pooled, (rho_s, alpha), max_rho_s(materials[c].rho_d, opts.lobe), opts.alpha_guess, opts)
             } else {
                 Some(Validated::of(&pooled, 0.0, alpha.max(MIN_ALPHA)))
             };
@@ -595,7 +596,7 @@ impl<'a> Groups<'a> {
                 return false;
             }
             let own = (m.rho_s, m.alpha.max(MIN_ALPHA));
-            validated_better(pooled, own, borrowed, max_rho_s(m.rho_d), min_f, opts.alpha_guess, opts)
+            validated_better(pooled, own, borrowed, max_rho_s(m.rho_d, opts.lobe), min_f, opts.alpha_guess, opts)
                 .unwrap_or_else(|| {
                     let sse = lobe_sse(pooled, borrowed.0, borrowed.1);
                     f_statistic(sse, lobe_sse(pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
@@ -656,7 +657,7 @@ impl<'a> Groups<'a> {
                 if status[t] == Status::Full {
                     // A texel's own lobe stands only where its observations reject its material's: two
                     // parameters fitted to a handful of observations otherwise follow their noise.
-                    let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
+                    let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p).collect();
                     // Its views must reach the peak of the sharper of the two lobes, where they
                     // differ most: views only in the tails, where the material's sharp lobe predicts
                     // nothing and a broad one of its own explains a real coat's long tails, cannot
@@ -688,7 +689,7 @@ impl<'a> Groups<'a> {
                             &terms,
                             (p.rho_s, p.alpha),
                             (rho_s, alpha),
-                            max_rho_s(p.rho_d),
+                            max_rho_s(p.rho_d, opts.lobe),
                             min_f,
                             reach,
                             opts,
@@ -699,14 +700,14 @@ impl<'a> Groups<'a> {
                     }
                 }
                 // A material's lobe on a texel brighter than its centre keeps ρd + ρs ≤ 1.
-                p.rho_s = rho_s.min(max_rho_s(p.rho_d));
+                p.rho_s = rho_s.min(max_rho_s(p.rho_d, opts.lobe));
                 p.alpha = alpha;
                 if status[t] == Status::Unobserved {
                     if let Some((rho_d, c)) =
                         unobserved_material(scene, obs, indirect, t, &self.centres, materials, opts)
                     {
                         p.rho_d = rho_d;
-                        p.rho_s = materials[c].rho_s.min(max_rho_s(rho_d));
+                        p.rho_s = materials[c].rho_s.min(max_rho_s(rho_d, opts.lobe));
                         p.alpha = materials[c].alpha.max(MIN_ALPHA);
                     }
                 }
@@ -798,23 +799,24 @@ pub struct Prior<'a> {
 /// ρd by least squares over `observations` with the lobe of `m` (none: no lobe) taken off, and
 /// the squared error left.
 fn rho_d_under<'a>(
+    lobe: Lobe,
     n: Vec3,
     observations: impl Iterator<Item = (&'a Observation, &'a Indirect)> + Clone,
     m: Option<&Material>,
 ) -> (Vec3, f64) {
     let spec = |o: &Observation, ind: &Indirect| {
-        m.map_or(Vec3::ZERO, |m| m.rho_s * specular(&geometry(n, o), m.alpha.max(MIN_ALPHA), o, ind))
+        m.map_or(Vec3::ZERO, |m| m.rho_s * specular(lobe, &geometry(lobe, n, o), m.alpha.max(MIN_ALPHA), o, ind))
     };
     let (mut num, mut den) = (Vec3::ZERO, Vec3::ZERO);
     for (o, ind) in observations.clone() {
-        let x = (o.e_direct + ind.e) / PI;
+        let x = irradiance(lobe, n, o, ind) / PI;
         num += x * (o.radiance - spec(o, ind));
         den += x * x;
     }
     let rd =
         Vec3::select(den.cmpgt(Vec3::ZERO), num / den.max(Vec3::splat(1e-30)), Vec3::ZERO).max(Vec3::ZERO);
     let sse = observations
-        .map(|(o, ind)| (o.radiance - rd * (o.e_direct + ind.e) / PI - spec(o, ind)).length_squared() as f64)
+        .map(|(o, ind)| (o.radiance - rd * irradiance(lobe, n, o, ind) / PI - spec(o, ind)).length_squared() as f64)
         .sum();
     (rd, sse)
 }
@@ -852,7 +854,7 @@ fn unobserved_material(
     // ρd under material `m` (none: no lobe) by least squares on the observations `use_it` keeps,
     // and their squared error.
     let fit = |m: Option<&Material>, use_it: &dyn Fn(Class) -> bool| {
-        rho_d_under(n, all.iter().filter(|x| use_it(x.2)).map(|x| (x.0, x.1)), m)
+        rho_d_under(opts.lobe, n, all.iter().filter(|x| use_it(x.2)).map(|x| (x.0, x.1)), m)
     };
     // Grazing or dim observations can ask for more light than a passive surface returns.
     let plausible = |rd: Vec3| rd.max_element() <= super::MAX_ALBEDO;

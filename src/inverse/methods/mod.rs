@@ -30,6 +30,7 @@ use crate::capture::Capture;
 use crate::error::Result;
 use crate::inverse::observe::{Class, ClassifyOptions, Geometry, Observations};
 use crate::inverse::photon::PhotonStages;
+use crate::model::lobe::Lobe;
 use crate::model::maps::ParamMaps;
 use crate::scene::Scene;
 use crate::util::simplex::SimplexOptions;
@@ -63,11 +64,21 @@ pub const MIN_SPECULAR_F: f64 = 20.0;
 /// Largest ρs the fit accepts (a passive surface reflects at most what it receives).
 pub const MAX_RHO_S: f32 = 1.0;
 
-/// Largest ρs a texel or material of diffuse albedo `rho_d` may take: a passive surface reflects
-/// at most what it receives, ρd + ρs ≤ 1 in every channel, and ρs is one grey value.
-pub fn max_rho_s(rho_d: [f32; 3]) -> f32 {
-    (1.0 - rho_d[0].max(rho_d[1]).max(rho_d[2])).clamp(0.0, MAX_RHO_S)
+/// Largest ρs a texel or material of diffuse albedo `rho_d` may take in `lobe`. Ward: a passive
+/// surface reflects at most what it receives, ρd + ρs ≤ 1 in every channel, and ρs is one grey
+/// value. The coated lobe: the base gets only what the coat lets through, so any ρd ≤ 1 goes
+/// with any ρs up to [`MAX_COAT_RHO_S`].
+pub fn max_rho_s(rho_d: [f32; 3], lobe: Lobe) -> f32 {
+    match lobe {
+        Lobe::Ward => (1.0 - rho_d[0].max(rho_d[1]).max(rho_d[2])).clamp(0.0, MAX_RHO_S),
+        Lobe::Ggx { .. } => MAX_COAT_RHO_S,
+    }
 }
+
+/// Largest ρs of the coated lobe: 1 is a clear coat of the maps' index; up to 2 lets a coat of a
+/// higher index (F0 up to twice that of the assumed one: η 1.5 → 1.8, lacquers and glazes) be
+/// said without fitting the index per texel.
+pub const MAX_COAT_RHO_S: f32 = 2.0;
 
 /// Settings shared by the methods.
 #[derive(Clone, Copy, Debug)]
@@ -80,6 +91,8 @@ pub struct FitOptions {
     pub simplex: SimplexOptions,
     /// How texels without a specular measurement of their own get ρs and α.
     pub specular_fill: materials::SpecularFill,
+    /// The lobe the maps are fitted in (the first estimate's texels carry it on).
+    pub lobe: Lobe,
 }
 
 impl Default for FitOptions {
@@ -89,6 +102,7 @@ impl Default for FitOptions {
             alpha_guess: 0.15,
             simplex: SimplexOptions { max_evals: 300, f_tol: 1e-7, f_abs: 1e-14, x_tol: 1e-5 },
             specular_fill: materials::SpecularFill::default(),
+            lobe: Lobe::Ward,
         }
     }
 }
@@ -647,7 +661,7 @@ pub fn run_loop(
 pub fn local(scene: &Scene, obs: &Observations, fit: &FitOptions) -> Result<MethodResult> {
     let (w, h) = (scene.tex_w(), scene.tex_h());
     let start = Estimate {
-        maps: ParamMaps::uniform(w, h, [0.0; 3], 0.0, fit.alpha_guess),
+        maps: ParamMaps::uniform(w, h, [0.0; 3], 0.0, fit.alpha_guess).with_lobe(fit.lobe),
         status: vec![Status::Uncovered; scene.atlas.texels.len()],
         materials: Vec::new(),
         own_lobe: Vec::new(),

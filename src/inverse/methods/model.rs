@@ -1,17 +1,19 @@
 //! The per-observation forward model, written once:
 //!
 //! ```text
-//! L = ρd/π · (E_direct + E_ind) + ρs · (lobe(ωi, ωo; α) · E_direct + S_ind)
+//! L = ρd/π · (w · E_direct + w_ind · E_ind) + ρs · (lobe(ωi, ωo; α) · E_direct + S_ind)
 //! ```
 //!
-//! with `lobe` the Ward specular term for ρs = 1 ([`crate::model::ward`]), `E_ind` the indirect
-//! irradiance and `S_ind` the indirect radiance through the ρs = 1 lobe toward the camera.
+//! with `lobe` the texel's specular term for ρs = 1 (Ward's or the coated GGX lobe,
+//! [`crate::model::lobe`]), `w` and `w_ind` what the base's light passes (1 for Ward, the
+//! coat's transmission for the coated lobe), `E_ind` the indirect irradiance and `S_ind` the
+//! indirect radiance through the ρs = 1 lobe toward the camera.
 
 use super::{MAX_ALBEDO, MAX_ALPHA};
 use crate::inverse::observe::{Observation, Observations};
 use crate::model::layout::TexelParams;
 use crate::model::maps::MIN_ALPHA;
-use crate::model::ward::{self, LobeGeometry};
+use crate::model::lobe::{Lobe, LobeGeometry};
 use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -42,30 +44,35 @@ pub fn physical(p: &TexelParams) -> TexelParams {
         rho_d: p.rho_d.map(|v| v.clamp(0.0, MAX_ALBEDO)),
         rho_s: p.rho_s.clamp(0.0, MAX_ALBEDO),
         alpha: p.alpha.clamp(MIN_ALPHA, MAX_ALPHA),
-        _pad: p._pad,
+        ..*p
     }
 }
 
-/// The lobe's geometry of one observation at a texel with normal `n`.
-pub(crate) fn geometry(n: Vec3, o: &Observation) -> LobeGeometry {
-    ward::geometry(n, o.wi, o.wo)
+/// The geometry of `lobe` for one observation at a texel with normal `n`.
+pub(crate) fn geometry(lobe: Lobe, n: Vec3, o: &Observation) -> LobeGeometry {
+    lobe.geometry(n, o.wi, o.wo)
 }
 
-/// The specular term of one observation for ρs = 1 (the model's specular part is ρs times it).
-pub(crate) fn specular(g: &LobeGeometry, alpha: f32, o: &Observation, ind: &Indirect) -> Vec3 {
-    ward::specular_basis(g, alpha, o.e_direct, ind.s)
+/// The specular term of one observation for ρs = 1 (the model's specular part is ρs times it):
+/// the lobe times the direct irradiance plus the indirect radiance already through the lobe.
+pub(crate) fn specular(lobe: Lobe, g: &LobeGeometry, alpha: f32, o: &Observation, ind: &Indirect) -> Vec3 {
+    lobe.eval(g, alpha) * o.e_direct + ind.s
 }
 
-/// The diffuse term of one observation for ρd = π (the model's diffuse part is ρd/π times it:
-/// the total irradiance).
-pub(crate) fn irradiance(o: &Observation, ind: &Indirect) -> Vec3 {
-    o.e_direct + ind.e
+/// The diffuse term of one observation for ρd = π (the model's diffuse part is ρd/π times it):
+/// the irradiance that reaches the base and leaves it toward the camera.
+pub(crate) fn irradiance(lobe: Lobe, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 {
+    match lobe {
+        Lobe::Ward => o.e_direct + ind.e,
+        _ => lobe.base_weight(n, o.wi, o.wo) * o.e_direct + lobe.indirect_weight(n, o.wo) * ind.e,
+    }
 }
 
 /// Modelled radiance of an observation.
 pub fn model(p: &TexelParams, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 {
-    let g = geometry(n, o);
-    Vec3::from(p.rho_d) / PI * irradiance(o, ind) + p.rho_s * specular(&g, p.alpha, o, ind)
+    let lobe = Lobe::of(p);
+    let g = geometry(lobe, n, o);
+    Vec3::from(p.rho_d) / PI * irradiance(lobe, n, o, ind) + p.rho_s * specular(lobe, &g, p.alpha, o, ind)
 }
 
 /// The normal of texel `t` (+z where no triangle covers it).
@@ -79,6 +86,7 @@ pub(crate) fn normal_of(scene: &Scene, t: usize) -> Vec3 {
 /// that the lobe must reach, and only a shortfall counts as error).
 #[derive(Clone, Copy)]
 pub(crate) struct SpecularTerm {
+    pub lobe: Lobe,
     pub rest: Vec3,
     pub geometry: LobeGeometry,
     pub e_direct: Vec3,
@@ -90,7 +98,7 @@ pub(crate) struct SpecularTerm {
 impl SpecularTerm {
     /// Its specular term for ρs = 1 under roughness `alpha`.
     pub fn basis(&self, alpha: f32) -> Vec3 {
-        ward::specular_basis(&self.geometry, alpha, self.e_direct, self.s_ind)
+        self.lobe.eval(&self.geometry, alpha) * self.e_direct + self.s_ind
     }
 
     /// Its squared error under the lobe (ρs, α): of the difference, or for a censored term of
@@ -105,20 +113,22 @@ impl SpecularTerm {
     }
 }
 
-/// Texel `t`'s observations as stage (b) terms, with its current ρd.
+/// Texel `t`'s observations as stage (b) terms, with its current ρd and lobe (`p`).
 pub(crate) fn specular_terms<'a>(
     scene: &'a Scene,
     obs: &'a Observations,
     indirect: &'a [Indirect],
     t: usize,
-    rho_d: [f32; 3],
+    p: &TexelParams,
 ) -> impl Iterator<Item = SpecularTerm> + 'a {
     let n = normal_of(scene, t);
     let first = obs.start[t] as usize;
-    let rd = Vec3::from(rho_d) / PI;
+    let rd = Vec3::from(p.rho_d) / PI;
+    let lobe = Lobe::of(p);
     let term = move |o: &Observation, ind: &Indirect, censored: bool| SpecularTerm {
-        rest: o.radiance - rd * irradiance(o, ind),
-        geometry: geometry(n, o),
+        lobe,
+        rest: o.radiance - rd * irradiance(lobe, n, o, ind),
+        geometry: geometry(lobe, n, o),
         e_direct: o.e_direct,
         s_ind: ind.s,
         light: o.light,

@@ -10,6 +10,7 @@ use super::{max_rho_s, FitOptions, Status, MAX_ALPHA, MIN_SPECULAR_F};
 use crate::inverse::observe::{classify, Class, Observation, Observations};
 use crate::inverse::plan::{NEED_DIFFUSE, NEED_SPECULAR};
 use crate::model::layout::TexelParams;
+use crate::model::lobe::Lobe;
 use crate::model::maps::{ParamMaps, MIN_ALPHA};
 use crate::scene::Scene;
 use crate::util::simplex;
@@ -91,8 +92,9 @@ pub fn fit_diffuse(
                 continue;
             }
             let ind = indirect_of(indirect, first + k);
-            let spec = p.rho_s * specular(&geometry(n, o), p.alpha, o, ind);
-            let x = irradiance(o, ind) / PI;
+            let lobe = Lobe::of(p);
+            let spec = p.rho_s * specular(lobe, &geometry(lobe, n, o), p.alpha, o, ind);
+            let x = irradiance(lobe, n, o, ind) / PI;
             num += x * (o.radiance - spec);
             den += x * x;
         }
@@ -317,8 +319,8 @@ pub fn fit_specular(
             if status[t] != Status::Full {
                 return 0;
             }
-            let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p.rho_d).collect();
-            let fit = fit_lobe(&terms, (p.rho_s, p.alpha), max_rho_s(p.rho_d), opts);
+            let terms: Vec<SpecularTerm> = specular_terms(scene, obs, indirect, t, p).collect();
+            let fit = fit_lobe(&terms, (p.rho_s, p.alpha), max_rho_s(p.rho_d, opts.lobe), opts);
             if fit.significant() {
                 p.rho_s = fit.rho_s;
                 p.alpha = fit.alpha;
@@ -388,15 +390,22 @@ fn relative(
 mod tests {
     use super::*;
     use crate::inverse::methods::MAX_RHO_S;
-    use crate::model::ward::LobeGeometry;
+    use crate::model::lobe::LobeGeometry;
 
     /// A view for the lobe fits: tan²θh `tan2`, under light `light`, with the radiance the lobe
     /// (ρs, α) gives it, or for a censored view the level it clipped at.
     fn view(tan2: f32, light: u32, lobe: (f32, f32), clip: Option<f32>) -> SpecularTerm {
-        let geometry = LobeGeometry { tan2, k: 1.0 / (4.0 * std::f32::consts::PI) };
+        let geometry = LobeGeometry { tan2, k: 1.0 / (4.0 * std::f32::consts::PI), ..Default::default() };
         let e_direct = Vec3::ONE;
-        let mut t =
-            SpecularTerm { rest: Vec3::ZERO, geometry, e_direct, s_ind: Vec3::ZERO, light, censored: false };
+        let mut t = SpecularTerm {
+            lobe: Lobe::Ward,
+            rest: Vec3::ZERO,
+            geometry,
+            e_direct,
+            s_ind: Vec3::ZERO,
+            light,
+            censored: false,
+        };
         t.rest = lobe.0 * t.basis(lobe.1);
         if let Some(level) = clip {
             t.rest = t.rest.min(Vec3::splat(level));
@@ -407,8 +416,8 @@ mod tests {
 
     #[test]
     fn a_lobe_keeps_rho_d_plus_rho_s_within_one() {
-        assert_eq!(max_rho_s([0.8, 0.95, 0.5]), 1.0 - 0.95);
-        assert_eq!(max_rho_s([1.2, 0.5, 0.5]), 0.0);
+        assert_eq!(max_rho_s([0.8, 0.95, 0.5], Lobe::Ward), 1.0 - 0.95);
+        assert_eq!(max_rho_s([1.2, 0.5, 0.5], Lobe::Ward), 0.0);
         // Views that a lobe of ρs 0.3 explains, on a texel whose ρd leaves room for 0.1.
         let views: Vec<SpecularTerm> =
             (0..12).map(|l| view(0.0008 * l as f32, l, (0.3, 0.06), None)).collect();

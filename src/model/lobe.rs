@@ -1,0 +1,151 @@
+//! Which specular lobe a texel's parameters hold, and the one door every host caller goes
+//! through: Ward's ([`super::ward`], the paper's and the demo's) or the coated GGX lobe
+//! ([`super::ggx`], real paints and plastics). A texel carries its lobe in [`TexelParams`]'s
+//! `lobe` and `ior` fields, so the shaders and their CPU twins pick the model per texel; a map
+//! set holds one (`maps.json`).
+
+use super::layout::TexelParams;
+use super::{ggx, ward};
+use glam::Vec3;
+
+/// `TexelParams::lobe` of a Ward texel.
+pub const LOBE_WARD: u32 = 0;
+/// `TexelParams::lobe` of a coated (GGX) texel.
+pub const LOBE_GGX: u32 = 1;
+
+/// A specular lobe model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Lobe {
+    /// Isotropic Ward (capture-format.md, Reflectance model).
+    Ward,
+    /// A dielectric coat of index `ior` over a diffuse base: GGX, Smith, Fresnel.
+    Ggx {
+        /// The coat's refractive index.
+        ior: f32,
+    },
+}
+
+/// The factors of the ρs = 1 lobe that depend on the directions only. Ward uses `tan2` and `k`
+/// (1 / (4π √(cos θi cos θo))); the coated lobe all four (`k` = F(ωi·h) / (4 cos θi cos θo)).
+/// `k = 0` where either cosine is not positive (no lobe).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LobeGeometry {
+    /// tan²θh (θh between the normal and the half vector).
+    pub tan2: f32,
+    /// The lobe's direction-only scale.
+    pub k: f32,
+    /// tan²θi (the coated lobe's shadowing).
+    pub ti2: f32,
+    /// tan²θo.
+    pub to2: f32,
+}
+
+impl Lobe {
+    /// The lobe texel `p` holds.
+    pub fn of(p: &TexelParams) -> Lobe {
+        if p.lobe == LOBE_GGX {
+            Lobe::Ggx { ior: p.ior }
+        } else {
+            Lobe::Ward
+        }
+    }
+
+    /// `p` holding this lobe (its parameters unchanged).
+    pub fn stamp(self, p: &mut TexelParams) {
+        (p.lobe, p.ior) = match self {
+            Lobe::Ward => (LOBE_WARD, 0.0),
+            Lobe::Ggx { ior } => (LOBE_GGX, ior),
+        };
+    }
+
+    /// Its name in `maps.json` and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Lobe::Ward => "ward",
+            Lobe::Ggx { .. } => "ggx",
+        }
+    }
+
+    /// The geometry of the ρs = 1 lobe for normal `n`, incident `wi`, outgoing `wo`.
+    pub fn geometry(self, n: Vec3, wi: Vec3, wo: Vec3) -> LobeGeometry {
+        match self {
+            Lobe::Ward => ward::geometry(n, wi, wo),
+            Lobe::Ggx { ior } => ggx::geometry(ior, n, wi, wo),
+        }
+    }
+
+    /// The ρs = 1 lobe from its geometry and α.
+    pub fn eval(self, g: &LobeGeometry, alpha: f32) -> f32 {
+        match self {
+            Lobe::Ward => ward::lobe(g, alpha),
+            Lobe::Ggx { .. } => ggx::lobe(g, alpha),
+        }
+    }
+
+    /// The ρs = 1 lobe at these directions.
+    pub fn at(self, n: Vec3, wi: Vec3, wo: Vec3, alpha: f32) -> f32 {
+        self.eval(&self.geometry(n, wi, wo), alpha)
+    }
+
+    /// What the diffuse base's ρd/π is multiplied by for light from `wi` leaving toward `wo`:
+    /// 1 for Ward, the coat's transmission in and out for the coated lobe.
+    pub fn base_weight(self, n: Vec3, wi: Vec3, wo: Vec3) -> f32 {
+        match self {
+            Lobe::Ward => 1.0,
+            Lobe::Ggx { ior } => ggx::transmission(ior, n.dot(wi)) * ggx::transmission(ior, n.dot(wo)),
+        }
+    }
+
+    /// The same for indirect irradiance (gathered without its directions) leaving toward `wo`:
+    /// the coat's mean transmission in ([`ggx::mean_transmission`]).
+    pub fn indirect_weight(self, n: Vec3, wo: Vec3) -> f32 {
+        match self {
+            Lobe::Ward => 1.0,
+            Lobe::Ggx { ior } => ggx::mean_transmission(ior) * ggx::transmission(ior, n.dot(wo)),
+        }
+    }
+
+    /// The full BRDF per RGB channel of texel `p` (which holds this lobe).
+    pub fn brdf(self, p: &TexelParams, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
+        if n.dot(wi) <= 0.0 || n.dot(wo) <= 0.0 {
+            return Vec3::ZERO;
+        }
+        Vec3::from(p.rho_d) / std::f32::consts::PI * self.base_weight(n, wi, wo)
+            + Vec3::splat(p.rho_s * self.at(n, wi, wo, p.alpha))
+    }
+
+    /// A half vector distributed as the lobe's sampling density ([`Lobe::half_pdf`]).
+    pub fn sample_half(self, n: Vec3, alpha: f32, u1: f32, u2: f32) -> Vec3 {
+        match self {
+            Lobe::Ward => ward::sample_half(n, alpha, u1, u2),
+            Lobe::Ggx { .. } => ggx::sample_half(n, alpha, u1, u2),
+        }
+    }
+
+    /// Density of [`Lobe::sample_half`] per steradian of half vectors at cos θh = `cos_h`.
+    pub fn half_pdf(self, cos_h: f32, alpha: f32) -> f32 {
+        match self {
+            Lobe::Ward => ward::half_pdf(cos_h, alpha),
+            Lobe::Ggx { .. } => ggx::half_pdf(cos_h, alpha),
+        }
+    }
+
+    /// Density per steradian of `wi` reflected about a [`Lobe::sample_half`] half vector from
+    /// `wo`: the half-vector density over the Jacobian 4 |ωo·h|.
+    pub fn reflected_pdf(self, n: Vec3, wo: Vec3, wi: Vec3, alpha: f32) -> f32 {
+        let mut h = (wi + wo).normalize_or_zero();
+        if n.dot(h) < 0.0 {
+            h = -h;
+        }
+        let oh = wo.dot(h).abs();
+        if oh <= 0.0 {
+            return 0.0;
+        }
+        self.half_pdf(n.dot(h), alpha) / (4.0 * oh)
+    }
+}
+
+/// The full BRDF of texel `p` under the lobe it holds.
+pub fn brdf(p: &TexelParams, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
+    Lobe::of(p).brdf(p, n, wi, wo)
+}
