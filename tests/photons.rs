@@ -21,6 +21,7 @@ use gpu_reflect::gpu::{GpuContext, GpuScene};
 use gpu_reflect::model::layout::{
     DiscEntry, GatherResult, GridParams, Photon, PhotonLink, NONE, NOT_COUNTED,
 };
+use gpu_reflect::model::lobe::Lobe;
 use gpu_reflect::model::maps::ParamMaps;
 use gpu_reflect::scene::Scene;
 use gpu_reflect::truth::synth;
@@ -45,8 +46,17 @@ fn setup(scene: Scene, maps: ParamMaps) -> Setup {
 }
 
 fn fold_setup() -> Setup {
+    fold_setup_in(Lobe::Ward)
+}
+
+/// The coated lobe's index in these tests.
+const COAT: Lobe = Lobe::Ggx { ior: 1.5 };
+
+/// The fold in `lobe` (a coat with ρs = 1: a clear coat of index 1.5).
+fn fold_setup_in(lobe: Lobe) -> Setup {
     let scene = Scene::new(synth::fold(0.2, 8, 32), 32, 32);
-    setup(scene, ParamMaps::uniform(32, 32, [0.7, 0.5, 0.3], 0.2, 0.15))
+    let rho_s = if lobe == Lobe::Ward { 0.2 } else { 1.0 };
+    setup(scene, ParamMaps::uniform(32, 32, [0.7, 0.5, 0.3], rho_s, 0.15).with_lobe(lobe))
 }
 
 const LIGHT: Vec3 = Vec3::new(0.12, 0.08, 0.35);
@@ -101,8 +111,18 @@ fn surface_started_photons_match_the_cpu_reference() {
     photons_match_the_cpu_reference(true);
 }
 
+#[test]
+fn coated_photons_match_the_cpu_reference() {
+    photons_match_the_cpu_reference_in(false, COAT);
+    photons_match_the_cpu_reference_in(true, COAT);
+}
+
 fn photons_match_the_cpu_reference(from_surface: bool) {
-    let s = fold_setup();
+    photons_match_the_cpu_reference_in(from_surface, Lobe::Ward);
+}
+
+fn photons_match_the_cpu_reference_in(from_surface: bool, lobe: Lobe) {
+    let s = fold_setup_in(lobe);
     let opts = PhotonOptions { photons: 120_000, seed: 3, ..Default::default() };
     let light = point(LIGHT, Vec3::ONE);
     let emission = from_surface.then(|| surface_emission(&s, &light));
@@ -165,7 +185,13 @@ fn photons_match_the_cpu_reference(from_surface: bool) {
 
 /// Parameters unlike `fold_setup`'s: other albedo per channel, a stronger and wider lobe.
 fn other_maps() -> ParamMaps {
-    let mut m = ParamMaps::uniform(32, 32, [0.3, 0.6, 0.8], 0.35, 0.22);
+    other_maps_in(Lobe::Ward)
+}
+
+/// [`other_maps`] in `lobe` (the coat's ρs 0.8).
+fn other_maps_in(lobe: Lobe) -> ParamMaps {
+    let rho_s = if lobe == Lobe::Ward { 0.35 } else { 0.8 };
+    let mut m = ParamMaps::uniform(32, 32, [0.3, 0.6, 0.8], rho_s, 0.22).with_lobe(lobe);
     for (i, t) in m.texels.iter_mut().enumerate() {
         t.rho_d[0] += 0.3 * ((i % 32) as f32 / 31.0);
     }
@@ -174,7 +200,18 @@ fn other_maps() -> ParamMaps {
 
 #[test]
 fn gpu_reweighting_matches_the_cpu_reference() {
-    let s = fold_setup();
+    reweighting_matches_the_cpu_reference(Lobe::Ward, Lobe::Ward);
+}
+
+/// Traced in Ward, re-weighted to the coat; traced in the coat, re-weighted to Ward.
+#[test]
+fn gpu_reweighting_across_lobes_matches_the_cpu_reference() {
+    reweighting_matches_the_cpu_reference(Lobe::Ward, COAT);
+    reweighting_matches_the_cpu_reference(COAT, Lobe::Ward);
+}
+
+fn reweighting_matches_the_cpu_reference(traced_in: Lobe, to: Lobe) {
+    let s = fold_setup_in(traced_in);
     let opts = PhotonOptions { photons: 60_000, seed: 8, ..Default::default() };
     let map =
         s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), &opts).unwrap();
@@ -192,7 +229,7 @@ fn gpu_reweighting_matches_the_cpu_reference() {
     }
     assert!(worst < 2e-3, "re-weighting to the tracing parameters is off by {worst}");
     // To other parameters: GPU against CPU.
-    let other = other_maps();
+    let other = other_maps_in(to);
     let params = s.gpu.storage("other params", &other.texels).unwrap();
     let mut enc = s.gpu.encoder();
     s.tracer.record_reweight(&s.gpu, &mut enc, &map, &params);
@@ -221,16 +258,28 @@ fn a_reweighted_surface_map_estimates_the_new_parameters() {
     a_reweighted_map_estimates_the_new_parameters_from(true);
 }
 
+/// Traced in Ward and re-weighted to the coat, against the coat traced: the coat's sampling
+/// weights (trace_photons.wgsl) and its re-weighting (reweight.wgsl) agree.
+#[test]
+fn a_map_reweighted_to_the_coat_estimates_the_coat() {
+    a_reweighted_map_estimates(false, Lobe::Ward, COAT);
+    a_reweighted_map_estimates(true, COAT, Lobe::Ward);
+}
+
 fn a_reweighted_map_estimates_the_new_parameters_from(from_surface: bool) {
+    a_reweighted_map_estimates(from_surface, Lobe::Ward, Lobe::Ward);
+}
+
+fn a_reweighted_map_estimates(from_surface: bool, traced_in: Lobe, to: Lobe) {
     // Trace with one set of parameters, re-weight to another, and compare with a map traced
     // with the other set directly: the same expected indirect light, within photon noise.
-    let s = fold_setup();
+    let s = fold_setup_in(traced_in);
     let light = point(LIGHT, Vec3::ONE);
     let emission = from_surface.then(|| surface_emission(&s, &light));
     let trace = |params: &wgpu::Buffer, opts: &PhotonOptions| {
         trace_whole(&s, params, &light, emission.as_ref(), opts)
     };
-    let other = other_maps();
+    let other = other_maps_in(to);
     let other_params = s.gpu.storage("other params", &other.texels).unwrap();
     let radius = Some(0.015);
     let queries = s.scene.texel_queries();
@@ -332,7 +381,17 @@ fn viewed_queries(s: &Setup) -> Vec<gpu_reflect::model::layout::GatherQuery> {
 
 #[test]
 fn gpu_disc_lists_match_the_cpu_reference_and_the_grid_gather() {
-    let s = fold_setup();
+    disc_lists_match(Lobe::Ward);
+}
+
+/// The coat's list factors (tan²θh, cos θi) and its lobe from them.
+#[test]
+fn coated_disc_lists_match_the_cpu_reference_and_the_grid_gather() {
+    disc_lists_match(COAT);
+}
+
+fn disc_lists_match(lobe: Lobe) {
+    let s = fold_setup_in(lobe);
     let opts = PhotonOptions { photons: 40_000, seed: 6, radius: Some(0.012), ..Default::default() };
     let map =
         s.tracer.trace(&s.gpu, &s.scene, &s.scene_gpu, &s.params, &point(LIGHT, Vec3::ONE), &opts).unwrap();
@@ -352,7 +411,7 @@ fn gpu_disc_lists_match_the_cpu_reference_and_the_grid_gather() {
     for (i, q) in queries.iter().enumerate() {
         let mut got = entries[offsets[i] as usize..offsets[i + 1] as usize].to_vec();
         got.sort_by_key(|e| e.photon & !NOT_COUNTED);
-        let want = cpu::gather::disc_list(&photons, q, &params, map.radius, COS_NORMAL);
+        let want = cpu::gather::disc_list(&photons, q, &s.maps.texels, map.radius, COS_NORMAL);
         not_counted += want.iter().filter(|e| e.photon & NOT_COUNTED != 0).count();
         assert_eq!(
             got.iter().map(|e| e.photon).collect::<Vec<_>>(),
@@ -371,7 +430,7 @@ fn gpu_disc_lists_match_the_cpu_reference_and_the_grid_gather() {
     // Where the plates meet, photons within reach on the other plate fail the normal test.
     assert!(not_counted > 0, "no photon within reach failed the facing tests");
     // Re-weighted to other parameters, the lists give the grid's estimate, and the CPU's.
-    let other = other_maps();
+    let other = other_maps_in(lobe);
     let other_params = s.gpu.storage("other params", &other.texels).unwrap();
     let mut enc = s.gpu.encoder();
     s.tracer.record_reweight(&s.gpu, &mut enc, &map, &other_params);

@@ -1,4 +1,4 @@
-// gpu-reflect's relighting viewer: the estimated maps on the mesh under the isotropic Ward model,
+// gpu-reflect's relighting viewer: the estimated maps on the mesh under their lobe (Ward's or the coated GGX one),
 // direct light with cast shadows, in WebGL2, with no library and no network.
 //
 // `gpu-reflect estimate` copies this file to OUT/viewer/viewer.js and writes OUT/viewer/data.js
@@ -171,6 +171,7 @@ uniform float u_offset;
 uniform float u_exposure;
 uniform int u_mode;
 uniform vec2 u_range;
+uniform float u_ior;
 uniform vec3 u_status[4];
 in vec3 v_pos;
 in vec3 v_nrm;
@@ -191,12 +192,31 @@ vec3 ramp(float t) {
   const vec3 c6 = vec3(-5.4355, 4.6459, 26.3124);
   return c0 + t * (c1 + t * (c2 + t * (c3 + t * (c4 + t * (c5 + t * c6)))));
 }
-// The Ward BRDF (src/model/ward.rs): ρd/π + ρs·exp(−tan²θh/α²) / (4π α² √(cosθi cosθo)).
-vec3 ward(vec3 rd, float rs, float a, vec3 n, vec3 wi, vec3 wo) {
+// The Ward BRDF (src/model/ward.rs): ρd/π + ρs·exp(−tan²θh/α²) / (4π α² √(cosθi cosθo)); with
+// u_ior > 0 the coated lobe (src/model/ggx.rs): ρd/π T(θi) T(θo) + ρs F(ωi·h) D G1 G1 / (4 cosθi cosθo).
+float fresnel(float c) {
+  c = clamp(c, 0.0, 1.0);
+  float ct = sqrt(max(0.0, 1.0 - (1.0 - c * c) / (u_ior * u_ior)));
+  float rs = (c - u_ior * ct) / (c + u_ior * ct), rp = (u_ior * c - ct) / (u_ior * c + ct);
+  return 0.5 * (rs * rs + rp * rp);
+}
+float tan2(float c) { return max(0.0, 1.0 - c * c) / (c * c); }
+float g1(float t2, float a) { return 2.0 / (1.0 + sqrt(1.0 + a * a * t2)); }
+vec3 brdf(vec3 rd, float rs, float a, vec3 n, vec3 wi, vec3 wo) {
   float ci = dot(n, wi), co = dot(n, wo);
   if (ci <= 0.0 || co <= 0.0) return vec3(0.0);
-  float ch = dot(n, normalize(wi + wo));
+  vec3 h = normalize(wi + wo);
+  float ch = dot(n, h);
   float lobe = 0.0;
+  if (u_ior > 0.0) {
+    if (ch > 0.0 && a > 0.0) {
+      float t = tan2(ch), a2 = a * a, c2 = ch * ch, s = a2 + t;
+      float d = a2 / (PI * c2 * c2 * s * s);
+      lobe = fresnel(dot(wi, h)) * d * g1(tan2(ci), a) * g1(tan2(co), a) / (4.0 * ci * co);
+    }
+    float t0 = 1.0 - fresnel(1.0);
+    return rd / PI * ((1.0 - fresnel(ci)) * (1.0 - fresnel(co)) / (t0 * t0)) + vec3(rs * lobe);
+  }
   if (ch > 0.0 && a > 0.0) {
     float c2 = ch * ch, ia2 = 1.0 / (a * a);
     lobe = exp(-(1.0 - c2) / c2 * ia2) * ia2 / (4.0 * PI * sqrt(ci * co));
@@ -260,7 +280,7 @@ void main() {
   }
   vec3 radiance = vec3(0.0);
   float nl = dot(n, wl);
-  if (dot(gn, wl) > 0.0 && nl > 0.0 && lit(v_pos + gn * u_offset)) radiance = ward(p.rgb, p.a, q.x, n, wl, wo) * e * nl;
+  if (dot(gn, wl) > 0.0 && nl > 0.0 && lit(v_pos + gn * u_offset)) radiance = brdf(p.rgb, p.a, q.x, n, wl, wo) * e * nl;
   o_color = vec4(srgb(radiance * u_exposure), 1.0);
 }`;
   const SHADOW_VS = `#version 300 es
@@ -432,6 +452,7 @@ void main() { o_color = vec4(1.0); }`;
     gl.uniform1f(u.u_exposure, state.exposure * Math.pow(2, state.stops));
     gl.uniform2i(u.u_size, maps.width, maps.height);
     gl.uniform2f(u.u_range, D.maps.rho_s_max || 1, D.maps.alpha_max || 1);
+    gl.uniform1f(u.u_ior, D.maps.ior || 0);
     gl.uniform3fv(u.u_status, D.status.flatMap((c) => c.color.map((x) => x / 255)));
     [[paramsTex, 'u_params'], [extraTex, 'u_extra'], [shadowTex, 'u_shadow']].forEach(([t, name], unit) => {
       gl.activeTexture(gl.TEXTURE0 + unit);

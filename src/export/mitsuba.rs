@@ -118,7 +118,15 @@ pub fn write(capture: &Capture, estimate_dir: &Path, dir: &Path) -> Result<Mitsu
     let scene = crate::scene::load_scene(capture)?;
     let tex = capture.desc.texture;
     // Read first: a bad or missing map fails before anything is written.
-    crate::model::maps::ParamMaps::load(estimate_dir, tex.width, tex.height)?;
+    let maps = crate::model::maps::ParamMaps::load(estimate_dir, tex.width, tex.height)?;
+    if maps.lobe() != crate::model::lobe::Lobe::Ward {
+        return Err(Error::invalid(
+            estimate_dir.join("maps.json"),
+            "these maps hold the coated GGX lobe; the Mitsuba scene's BSDF plugin (ward.py) renders \
+             Ward maps only: estimate with --lobe ward for a Mitsuba scene, or use the glTF or --pbr \
+             export, which hold the GGX lobe as it is",
+        ));
+    }
     std::fs::create_dir_all(dir.join("textures")).map_err(|e| Error::io(dir.join("textures"), e))?;
     std::fs::create_dir_all(dir.join("lights")).map_err(|e| Error::io(dir.join("lights"), e))?;
     for map in ["diffuse.exr", "specular.exr", "roughness.exr"] {

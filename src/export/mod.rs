@@ -7,6 +7,8 @@
 //! - roughness = √α_GGX, where α_GGX is the GGX width whose normal distribution is closest (least
 //!   squares over the hemisphere, projected solid angle) to the Beckmann-shaped distribution of
 //!   the Ward lobe with α ([`ggx_alpha_for_ward`]); [`lobe_fit_error`] is the relative error left.
+//!   Maps in the coated GGX lobe (`maps.json` `ggx`) need no fit: roughness = √α, and F0 = ρs ·
+//!   F(0°) of the coat's index.
 //! - ρs is the lobe's reflectance at normal incidence, F0. `KHR_materials_ior` sets the IOR whose
 //!   F0 is the largest ρs, F0_max, and `KHR_materials_specular`'s texture alpha the share
 //!   ρs / F0_max, with specularFactor 1 and specularColorFactor 1. Both readings then give ρs:
@@ -22,6 +24,8 @@
 //! Texels no triangle covers are filled from their neighbours (a few texels) so that filtering
 //! at chart borders does not bleed black in.
 
+use crate::model::layout::TexelParams;
+use crate::model::lobe::Lobe;
 use crate::capture::Capture;
 use crate::error::{Error, Result};
 use crate::model::maps::ParamMaps;
@@ -123,6 +127,31 @@ impl RoughnessTable {
         let (i, t) = self.at(alpha);
         self.error[i - 1] + (self.error[i] - self.error[i - 1]) * t as f64
     }
+
+    /// glTF roughness of texel `p`: fitted to a Ward lobe, or √α of a coated (GGX) one as is.
+    pub(crate) fn roughness_of(&self, p: &TexelParams) -> f32 {
+        match Lobe::of(p) {
+            Lobe::Ward => self.roughness(p.alpha),
+            Lobe::Ggx { .. } => p.alpha.clamp(0.0, 1.0).sqrt(),
+        }
+    }
+
+    /// The relative lobe error of [`RoughnessTable::roughness_of`]: 0 for a GGX lobe.
+    pub(crate) fn fit_error_of(&self, p: &TexelParams) -> f64 {
+        match Lobe::of(p) {
+            Lobe::Ward => self.fit_error(p.alpha),
+            Lobe::Ggx { .. } => 0.0,
+        }
+    }
+}
+
+/// Texel `p`'s specular reflectance at normal incidence (F0): a Ward ρs, or the coat's
+/// ρs · F(0°).
+pub(crate) fn f0_of(p: &TexelParams) -> f32 {
+    match Lobe::of(p) {
+        Lobe::Ward => p.rho_s,
+        Lobe::Ggx { ior } => p.rho_s * crate::model::ggx::fresnel(ior, 1.0),
+    }
 }
 
 /// What `export` wrote.
@@ -182,8 +211,8 @@ fn textures(scene: &Scene, maps: &ParamMaps, table: &RoughnessTable, f0_max: f32
     let srgb = |v: f32| (crate::capture::image_io::linear_to_srgb(v) * 255.0 + 0.5) as u8;
     let lin = |v: f32| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
     let base: Vec<u8> = texels.iter().flat_map(|t| t.rho_d.map(srgb)).collect();
-    let mr: Vec<u8> = texels.iter().flat_map(|t| [255, lin(table.roughness(t.alpha)), 0]).collect();
-    let share = |t: &crate::model::layout::TexelParams| if f0_max > 0.0 { t.rho_s / f0_max } else { 0.0 };
+    let mr: Vec<u8> = texels.iter().flat_map(|t| [255, lin(table.roughness_of(t)), 0]).collect();
+    let share = |t: &TexelParams| if f0_max > 0.0 { f0_of(t) / f0_max } else { 0.0 };
     let spec: Vec<u8> = texels.iter().flat_map(|t| [255, 255, 255, lin(share(t))]).collect();
     let rgb = |v: Vec<u8>| image::RgbImage::from_raw(w as u32, h as u32, v).expect("3 bytes per texel");
     let rgba = image::RgbaImage::from_raw(w as u32, h as u32, spec).expect("4 bytes per texel");
@@ -291,7 +320,7 @@ pub fn glb(
         push(&mut bin, bytemuck::cast_slice(&uv)),
     ];
     // ρs = F0 = F0(ior) · A with F0(ior) the largest ρs (see the module's note).
-    let f0_max = maps.texels.iter().map(|t| t.rho_s).fold(0.0f32, f32::max).min(0.99);
+    let f0_max = maps.texels.iter().map(f0_of).fold(0.0f32, f32::max).min(0.99);
     let pngs = textures(scene, maps, &table, f0_max)?;
     let image_views: Vec<(usize, usize)> = pngs.iter().map(|p| push(&mut bin, p)).collect();
     while !bin.len().is_multiple_of(4) {

@@ -82,13 +82,13 @@ pub fn write_maps(maps: &ParamMaps, covered: &[bool], out: &Path) -> Result<PbrR
     image_io::write_linear_png16(
         &out.join("roughness.png"),
         size,
-        texels.iter().map(|t| table.roughness(t.alpha)),
+        texels.iter().map(|t| table.roughness_of(t)),
     )?;
-    let errors: Vec<f32> = texels.iter().map(|t| table.fit_error(t.alpha) as f32).collect();
+    let errors: Vec<f32> = texels.iter().map(|t| table.fit_error_of(t) as f32).collect();
     let error_img = image_io::GreyImage { width: w, height: h, values: errors.clone() };
     image_io::write_grey_exr(&out.join("roughness_fit_error.exr"), &error_img)?;
-    image_io::write_linear_png16(&out.join("specular_f0.png"), size, texels.iter().map(|t| t.rho_s))?;
-    let level = texels.iter().map(|t| t.rho_s / F0_PER_LEVEL);
+    image_io::write_linear_png16(&out.join("specular_f0.png"), size, texels.iter().map(super::f0_of))?;
+    let level = texels.iter().map(|t| super::f0_of(t) / F0_PER_LEVEL);
     image_io::write_linear_png16(&out.join("specular_level.png"), size, level)?;
     let metallic = image::GrayImage::from_raw(w, h, vec![0; (w * h) as usize]).expect("one byte per texel");
     image_io::write_png(
@@ -99,7 +99,7 @@ pub fn write_maps(maps: &ParamMaps, covered: &[bool], out: &Path) -> Result<PbrR
     let on: Vec<usize> = (0..texels.len()).filter(|&i| covered.get(i).copied().unwrap_or(false)).collect();
     let mean = on.iter().map(|&i| errors[i] as f64).sum::<f64>() / on.len().max(1) as f64;
     let most = on.iter().map(|&i| errors[i] as f64).fold(0.0, f64::max);
-    let level_clamped = on.iter().filter(|&&i| texels[i].rho_s / F0_PER_LEVEL > 1.0).count();
+    let level_clamped = on.iter().filter(|&&i| super::f0_of(&texels[i]) / F0_PER_LEVEL > 1.0).count();
     let report = PbrReport {
         files: FILES.iter().map(|(f, _)| *f).chain(["README.md"]).collect(),
         texture: [w, h],
@@ -118,7 +118,9 @@ fn readme(r: &PbrReport) -> String {
          Blender's Principled BSDF and Substance. The Ward lobe has no Fresnel term and a\n\
          Beckmann-shaped distribution; these textures give the GGX lobe nearest to it (a\n\
          least-squares fit of the normal distributions) and its reflectance at normal incidence.\n\
-         A renderer adds Fresnel toward grazing angles, which the Ward fit has not.\n\n\
+         A renderer adds Fresnel toward grazing angles, which the Ward fit has not. Maps in the\n\
+         coated GGX lobe (`maps.json` says `ggx`) are that lobe already: roughness is √α with no\n\
+         fit (its error 0), F0 is ρs · F(0°) of the coat's index.\n\n\
          | file | what it is |\n| --- | --- |\n",
     );
     for (file, what) in FILES {

@@ -632,6 +632,28 @@ struct Lights {
     held: Vec<usize>,
 }
 
+/// What lobe the maps hold, in words, and with `auto` what it was chosen by.
+fn lobe_paragraph(out: &mut String, l: &LobeReport) {
+    let model = match l.ior {
+        Some(ior) => format!(
+            "a <b>coated GGX lobe</b>: a dielectric coat of index {ior} (GGX microfacets, Smith shadowing, Fresnel) over a diffuse base whose light passes the coat in and out; α is GGX's α (glTF's roughness squared)"
+        ),
+        None => "the <b>isotropic Ward lobe</b> (the paper's): ρd/π plus a Gaussian-like highlight of width α".to_string(),
+    };
+    let _ = write!(out, "<p>Reflectance model: {model}.");
+    if let Some(s) = l.scores {
+        let _ = write!(
+            out,
+            " Chosen by <code>--lobe auto</code>: Method I was fitted in both lobes and each predicted the {} lights held out of its fit at relative RMSE <b>Ward {:.2}%</b> and <b>coated {:.2}%</b> ({:.1} s); the better went on. <code>--lobe ward</code> or <code>--lobe ggx</code> skips the choice.",
+            s.held_out_lights,
+            s.ward * 100.0,
+            s.ggx * 100.0,
+            s.seconds
+        );
+    }
+    out.push_str("</p>");
+}
+
 /// `--lobe auto`: Method I again in the coated lobe beside Ward's `ward`, both checked on the
 /// same lights held out of a refit ([`methods::validate`]), and the better with its fit
 /// options; with both scores. Where nothing can be held out, Ward's.
@@ -787,7 +809,8 @@ pub fn counted_from_one<S: serde::Serializer>(
 fn clear_uncovered(e: &mut Estimate) {
     for (p, s) in e.maps.texels.iter_mut().zip(&e.status) {
         if *s == Status::Uncovered {
-            *p = TexelParams::default();
+            // The lobe stays: the maps hold one (maps.json).
+            *p = TexelParams { lobe: p.lobe, ior: p.ior, ..Default::default() };
         }
     }
 }
@@ -953,7 +976,13 @@ pub fn write(out: &Path, outcome: &Outcome, capture: &Capture, scene: &Scene) ->
         write_holdout_images(out, h, &outcome.holdout_images)?;
     }
     let last = outcome.final_estimate();
-    crate::inverse::swatch::write(out, &last.materials, &last.material, (last.maps.width, last.maps.height))?;
+    crate::inverse::swatch::write(
+        out,
+        &last.materials,
+        &last.material,
+        (last.maps.width, last.maps.height),
+        last.maps.lobe(),
+    )?;
     let holdout: Vec<_> = outcome
         .report
         .holdout
@@ -1031,7 +1060,12 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
         }
         out.push_str("</p>");
     }
-    out.push_str(&viewer::section(prefix));
+    let lobe = match report.lobe.ior {
+        Some(ior) if report.lobe.model == "ggx" => Lobe::Ggx { ior },
+        _ => Lobe::Ward,
+    };
+    lobe_paragraph(out, &report.lobe);
+    out.push_str(&viewer::section(prefix, lobe));
     materials_table(out, &report.materials, prefix);
     let st = &report.status;
     let _ = write!(

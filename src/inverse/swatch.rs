@@ -81,6 +81,7 @@ pub fn write(
     materials: &[Material],
     material: &[Option<usize>],
     (w, h): (u32, u32),
+    lobe: crate::model::lobe::Lobe,
 ) -> Result<()> {
     if materials.is_empty() || material.len() != (w * h) as usize {
         return Ok(());
@@ -88,7 +89,8 @@ pub fn write(
     let dir = out.join("figures/materials");
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     for (k, m) in materials.iter().enumerate() {
-        let p = TexelParams { rho_d: m.rho_d, rho_s: m.rho_s, alpha: m.alpha, ..Default::default() };
+        let mut p = TexelParams { rho_d: m.rho_d, rho_s: m.rho_s, alpha: m.alpha, ..Default::default() };
+        lobe.stamp(&mut p);
         let path = out.join(swatch_file(k));
         image_io::write_png(&path, image::DynamicImage::ImageRgb8(sphere(&p)), image_io::PngColour::Srgb)?;
     }

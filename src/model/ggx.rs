@@ -49,6 +49,20 @@ pub fn transmission(ior: f32, c: f32) -> f32 {
 /// The cosine-weighted mean of [`transmission`] over the hemisphere, ∫ T(θ) 2 cos θ sin θ dθ:
 /// the share of diffusely arriving light the base receives (0.95 at η = 1.5).
 pub fn mean_transmission(ior: f32) -> f32 {
+    // The fits ask once per observation, nearly always for one index: the last answer is
+    // kept, its index and value in one atomic word.
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static LAST: AtomicU64 = AtomicU64::new(0);
+    let last = LAST.load(Ordering::Relaxed);
+    if last >> 32 == ior.to_bits() as u64 && last != 0 {
+        return f32::from_bits(last as u32);
+    }
+    let t = integrate_transmission(ior);
+    LAST.store(((ior.to_bits() as u64) << 32) | t.to_bits() as u64, Ordering::Relaxed);
+    t
+}
+
+fn integrate_transmission(ior: f32) -> f32 {
     // ∫₀¹ T(c) 2c dc by the midpoint rule: T is smooth, 64 steps hold it to 1e-4.
     const STEPS: usize = 64;
     (0..STEPS)
@@ -161,6 +175,11 @@ mod tests {
         assert!((transmission(1.5, 1.0) - 1.0).abs() < 1e-6);
         let t = mean_transmission(1.5);
         assert!(t > 0.9 && t < 1.0, "mean transmission {t}");
+        // The kept answer follows the index asked for.
+        for ior in [1.7f32, 1.5, 1.7, 1.33] {
+            assert_eq!(mean_transmission(ior), integrate_transmission(ior));
+        }
+        assert!(mean_transmission(1.7) < t);
     }
 
     #[test]

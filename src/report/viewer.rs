@@ -83,6 +83,8 @@ struct MapData {
     extra: String,
     rho_s_max: f32,
     alpha_max: f32,
+    /// The coat's index of the coated lobe; 0 for Ward.
+    ior: f32,
 }
 
 #[derive(Serialize)]
@@ -291,6 +293,10 @@ pub fn write(out: &Path, input: &ViewerInput) -> Result<()> {
             extra: halves(texels.iter().flat_map(|t| [t[4], t[5]])),
             rho_s_max: max_of(texels.iter().filter(|t| t[5] > 0.0).map(|t| t[3])),
             alpha_max: max_of(texels.iter().filter(|t| t[5] > 0.0).map(|t| t[4])),
+            ior: match input.maps.lobe() {
+                crate::model::lobe::Lobe::Ggx { ior } => ior,
+                crate::model::lobe::Lobe::Ward => 0.0,
+            },
         },
         bounds: Bounds { center: input.scene.center.into(), radius: input.scene.radius },
         cameras,
@@ -340,11 +346,16 @@ fn preview(img: &image_io::RgbImage) -> image_io::RgbImage {
     image_io::RgbImage { width: w, height: h, pixels }
 }
 
-/// The page section that holds the viewer; `prefix` is the estimate folder's path from the page.
-pub fn section(prefix: &str) -> String {
+/// The page section that holds the viewer; `prefix` is the estimate folder's path from the page,
+/// `lobe` the one the maps hold.
+pub fn section(prefix: &str, lobe: crate::model::lobe::Lobe) -> String {
     let p = crate::report::html::escape(prefix);
+    let model = match lobe {
+        crate::model::lobe::Lobe::Ward => "the isotropic Ward model".to_string(),
+        crate::model::lobe::Lobe::Ggx { ior } => format!("the coated GGX lobe, coat index {ior}"),
+    };
     format!(
-        "<h2>Relight</h2><p>The mesh under the estimated maps, lit by one light (direct light with cast shadows, the isotropic Ward model; interreflections are left out here). Drag to orbit, scroll to zoom; shift-drag, a right-drag or <i>drag turns the light</i> moves the light. Pick a shot to see its photograph beside the same camera and light; switch to ρd, ρs, α or status to see the maps on the surface, and point at it to read a texel. The viewer runs in the browser from <code>{p}viewer/</code>, with no network.</p>\
+        "<h2>Relight</h2><p>The mesh under the estimated maps, lit by one light (direct light with cast shadows, {model}; interreflections are left out here). Drag to orbit, scroll to zoom; shift-drag, a right-drag or <i>drag turns the light</i> moves the light. Pick a shot to see its photograph beside the same camera and light; switch to ρd, ρs, α or status to see the maps on the surface, and point at it to read a texel. The viewer runs in the browser from <code>{p}viewer/</code>, with no network.</p>\
 <div id=\"gr-viewer\" data-prefix=\"{p}\"><noscript>The relighting viewer needs JavaScript and WebGL2.</noscript></div>\
 <script src=\"{p}viewer/data.js\"></script><script src=\"{p}viewer/viewer.js\"></script>"
     )
