@@ -1,6 +1,7 @@
 //! The lobe a map set holds: `maps.json` written and read back, refused when it names what this
 //! version does not know, and `estimate --lobe auto` choosing by held-out lights: the coated
-//! lobe on a rough plastic rendered by the independent path tracer, Ward on a Ward paint.
+//! lobe on rough plastics rendered by the independent path tracer (a ball, and a fold whose
+//! interreflections must be taken out first), Ward on a Ward paint.
 
 mod common;
 
@@ -36,14 +37,15 @@ fn maps_json_says_which_lobe_the_maps_hold() {
     }
 }
 
-/// Method I in both lobes on `scene`, chosen by `--lobe auto`: report.json's lobe and scores.
-fn auto_choice(scene: &str) -> (String, f64, f64) {
-    let dir = common::fresh_dir(&format!("lobes-{scene}"));
-    let opts = SynthOptions { size: 32, image: 64, spp: 16, ..Default::default() };
+/// `--lobe auto` on `scene` (`image` pixels a side) with the estimate's last `method`:
+/// report.json's lobe and scores.
+fn auto_choice(scene: &str, image: u32, method: &str) -> (String, f64, f64) {
+    let dir = common::fresh_dir(&format!("lobes-{scene}-{method}"));
+    let opts = SynthOptions { size: 32, image, spp: 16, ..Default::default() };
     synth::write_capture(scene, &dir.join("capture"), &opts, |_, _| {}).unwrap();
     let out = dir.join("estimate");
     let run = Command::new(env!("CARGO_BIN_EXE_gpu-reflect"))
-        .args(["estimate", "--method", "local", "--lobe", "auto", "--json", "--out"])
+        .args(["estimate", "--method", method, "--lobe", "auto", "--json", "--out"])
         .arg(&out)
         .arg(dir.join("capture"))
         .output()
@@ -64,7 +66,7 @@ fn auto_choice(scene: &str) -> (String, f64, f64) {
 
 #[test]
 fn auto_keeps_the_coat_on_a_rough_plastic() {
-    let (model, ward, ggx) = auto_choice("plastic-ball");
+    let (model, ward, ggx) = auto_choice("plastic-ball", 64, "local");
     assert_eq!(model, "ggx", "Ward {ward}, coated {ggx}");
     // The coat predicts the held-out lights clearly better (the look-alike: 3.6% against 2.0%).
     assert!(ggx < 0.8 * ward, "Ward {ward}, coated {ggx}");
@@ -72,7 +74,16 @@ fn auto_keeps_the_coat_on_a_rough_plastic() {
 
 #[test]
 fn auto_keeps_ward_on_a_ward_paint() {
-    let (model, ward, ggx) = auto_choice("ball");
+    let (model, ward, ggx) = auto_choice("ball", 64, "local");
     assert_eq!(model, "ward", "Ward {ward}, coated {ggx}");
     assert!(ward < ggx, "Ward {ward}, coated {ggx}");
+}
+
+/// On a concave plastic the choice waits for Method II's interreflected light: by Method I alone
+/// (where the light that neither lobe explains decides) Ward would win, 11.2% against 13.3%.
+#[test]
+fn auto_keeps_the_coat_on_a_concave_plastic() {
+    let (model, ward, ggx) = auto_choice("fold-plastic", 48, "radiosity");
+    assert_eq!(model, "ggx", "Ward {ward}, coated {ggx}");
+    assert!(ggx < ward, "Ward {ward}, coated {ggx}");
 }

@@ -5,9 +5,9 @@ mod common;
 
 use glam::Vec3;
 use gpu_reflect::capture::{Camera, Light as CaptureLight, Shot, ShotList};
-use gpu_reflect::cpu::common::ward;
 use gpu_reflect::forward::render::{Light, Renderer};
 use gpu_reflect::gpu::photons::PhotonOptions;
+use gpu_reflect::model::lobe::Lobe;
 use gpu_reflect::model::maps::ParamMaps;
 use gpu_reflect::scene::camera::Frame;
 use gpu_reflect::scene::Scene;
@@ -38,9 +38,19 @@ fn fold_view(side: u32) -> (Camera, CaptureLight) {
 
 #[test]
 fn plane_direct_light_equals_the_analytic_ward_value() {
+    plane_direct_light_equals_the_analytic_value(Lobe::Ward, 0.25);
+}
+
+/// The same for the coated lobe (shade_direct.wgsl's `brdf` against `model::lobe`).
+#[test]
+fn plane_direct_light_equals_the_analytic_coated_value() {
+    plane_direct_light_equals_the_analytic_value(Lobe::Ggx { ior: 1.5 }, 1.0);
+}
+
+fn plane_direct_light_equals_the_analytic_value(lobe: Lobe, rho_s: f32) {
     let gpu = common::gpu();
     let scene = Scene::new(synth::plane(1.0, 4), 16, 16);
-    let maps = ParamMaps::uniform(16, 16, [0.5, 0.4, 0.3], 0.25, 0.12);
+    let maps = ParamMaps::uniform(16, 16, [0.5, 0.4, 0.3], rho_s, 0.12).with_lobe(lobe);
     let cam = Camera::look_at(
         glam::Vec3::from([0.2, 0.3, 1.5]),
         glam::Vec3::from([0.0, 0.0, 0.0]),
@@ -77,7 +87,7 @@ fn plane_direct_light_equals_the_analytic_ward_value() {
             let to = lp - p;
             let wl = to.normalize();
             let e = li * n.dot(wl) / to.length_squared();
-            let want = ward(&maps.texels[0], n, wl, -d) * e;
+            let want = lobe.brdf(&maps.texels[0], n, wl, -d) * e;
             for c in 0..3 {
                 assert!(
                     (got[c] - want[c]).abs() <= 1e-3 * want[c],
@@ -86,8 +96,7 @@ fn plane_direct_light_equals_the_analytic_ward_value() {
                     want[c]
                 );
             }
-            specular_seen = specular_seen
-                .max(maps.texels[0].rho_s * gpu_reflect::cpu::common::ward_lobe(n, wl, -d, 0.12) * e.x);
+            specular_seen = specular_seen.max(maps.texels[0].rho_s * lobe.at(n, wl, -d, 0.12) * e.x);
             checked += 1;
         }
     }

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 /// Its flags.
 #[derive(clap::Args)]
 pub struct Args {
-    /// fold-diffuse, fold-glossy, corner, box (15 patches), duck, pig, or the real-capture look-alikes: ball and ball-directional (Ward), plastic-ball (a coated rough plastic, which the estimator's Ward model does not fit, with clipped highlights, mixed silhouette pixels and sensor noise).
+    /// fold-diffuse, fold-glossy, corner, box (15 patches), duck, pig, or the real-capture look-alikes: ball and ball-directional (Ward), plastic-ball (a coated rough plastic, which Ward does not fit and `--lobe ggx` does, with clipped highlights, mixed silhouette pixels and sensor noise); fold-plastic (the glossy fold in one coated rough plastic: interreflections of a GGX lobe with Fresnel).
     #[arg(value_parser = super::scene_name)]
     pub scene: String,
     /// Output folder. It must not be, hold or lie inside an input. An existing folder is replaced only if gpu-reflect made it (or it is empty), and only once the new result is complete (a failed or killed run leaves it untouched); a second run into the same folder is refused.

@@ -106,7 +106,8 @@ pub fn brdf(p: &TexelParams, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
     if n.dot(wi) <= 0.0 || n.dot(wo) <= 0.0 {
         return Vec3::ZERO;
     }
-    Vec3::from(p.rho_d) / PI * base_weight(p, n.dot(wi), n.dot(wo)) + Vec3::splat(p.rho_s * spec_lobe(p, n, wi, wo))
+    Vec3::from(p.rho_d) / PI * base_weight(p, n.dot(wi), n.dot(wo))
+        + Vec3::splat(p.rho_s * spec_lobe(p, n, wi, wo))
 }
 
 /// What texel `p`'s base passes of light arriving at cos θi = `ci` and leaving at `co`: 1 for

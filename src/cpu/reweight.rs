@@ -17,7 +17,8 @@ pub fn reweight(params: &[TexelParams], photons: &[Photon], links: &[PhotonLink]
             for _ in 0..32 {
                 let l = &links[j];
                 let m = &params[(l.texel & !LINK_SPECULAR) as usize];
-                let (n, wi, wo) = (oct_decode(l.normal_oct), oct_decode(l.wi_oct), -Vec3::from(photons[j].dir));
+                let (n, wi, wo) =
+                    (oct_decode(l.normal_oct), oct_decode(l.wi_oct), -Vec3::from(photons[j].dir));
                 if l.texel & LINK_SPECULAR != 0 {
                     w *= m.rho_s * spec_lobe(m, n, wi, wo) * l.g;
                 } else {

@@ -3,10 +3,10 @@
 
 use super::common::{base_weight, basis, oct_encode, pcg, rand, spec_lobe};
 use super::trace_rays::{texel_of, Surface};
+use crate::model::ggx;
 use crate::model::layout::{
     GpuHit, Photon, PhotonLink, PhotonParams, TexelParams, EMIT_DISC, EMIT_SURFACE, LINK_SPECULAR, NONE,
 };
-use crate::model::ggx;
 use crate::model::lobe::LOBE_GGX;
 use crate::scene::bvh::Bvh;
 use glam::Vec3;
@@ -152,7 +152,8 @@ pub fn trace_photons(
             let coated = m.lobe == LOBE_GGX;
             let mut pd = ((m.rho_d[0] + m.rho_d[1] + m.rho_d[2]) / 3.0).max(MIN_PD);
             // The coat reflects about F(θi) of what arrives: choose it that often.
-            let mut ps = if coated { (m.rho_s * ggx::fresnel(m.ior, ci)).max(MIN_PS) } else { m.rho_s.max(MIN_PS) };
+            let mut ps =
+                if coated { (m.rho_s * ggx::fresnel(m.ior, ci)).max(MIN_PS) } else { m.rho_s.max(MIN_PS) };
             let total = pd + ps;
             if total > 1.0 {
                 pd /= total;

@@ -24,10 +24,10 @@
 //! Texels no triangle covers are filled from their neighbours (a few texels) so that filtering
 //! at chart borders does not bleed black in.
 
-use crate::model::layout::TexelParams;
-use crate::model::lobe::Lobe;
 use crate::capture::Capture;
 use crate::error::{Error, Result};
+use crate::model::layout::TexelParams;
+use crate::model::lobe::Lobe;
 use crate::model::maps::ParamMaps;
 use crate::scene::Scene;
 use serde::Serialize;

@@ -412,23 +412,26 @@ fn run_stages(
         // Per candidate light, 2 bytes a texel: the planning is done with them.
         p.candidate_counts = Vec::new();
     }
+    // `--lobe auto`: Method I in the coated lobe too; both are scored on held-out lights once
+    // Method II has gathered the interreflected light (on a concave object, before it, the
+    // light that neither fit explains decides), or here when Method I is the last.
     let mut scores = None;
+    let mut coat = None;
     if opts.lobe == LobeChoice::Auto {
-        let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
-        let (chosen, s) = choose_lobe(measured, local, &fit, opts, &mut progress)?;
-        (local, fit, scores) = (chosen.0, chosen.1, s);
-        lap("lobe_choice", &mut timings)?;
+        progress("choosing the lobe: Method I in the coated (GGX) lobe too");
+        let coat_fit = FitOptions { lobe: Lobe::Ggx { ior: opts.ior }, ..fit };
+        coat = Some((methods::local(scene, &obs, &coat_fit)?, coat_fit));
+        if opts.method == Method::Local {
+            let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
+            let (c, f) = coat.take().expect("fitted above");
+            scores = score_lobes(measured, (&local.estimate, &c.estimate), &[], opts, &mut progress);
+            if scores.is_some_and(|s| s.ggx < s.ward) {
+                (local, fit) = (c, f);
+            }
+        }
+        lap("lobe_method_local", &mut timings)?;
     }
-    let lobe_report = LobeReport {
-        model: fit.lobe.name(),
-        ior: match fit.lobe {
-            Lobe::Ggx { ior } => Some(ior),
-            Lobe::Ward => None,
-        },
-        choice: opts.lobe,
-        scores,
-    };
-    let (mut evals, residual_local, local) = (local.evals, local.residual, local.estimate);
+    let (mut evals, mut residual_local, mut local) = (local.evals, local.residual, local.estimate);
     let mut radiosity = None;
     let mut residual_radiosity = None;
     let mut photon = None;
@@ -452,13 +455,34 @@ fn run_stages(
             stopped = Some(methods::Stop::Convex { hit_share });
         }
         let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
-        let r = methods::radiosity(measured, &links, &local, &fit, &opts.radiosity)?;
+        let mut r = methods::radiosity(measured, &links, &local, &fit, &opts.radiosity)?;
+        lap("method_radiosity", &mut timings)?;
+        if let Some((c, coat_fit)) = coat.take() {
+            // Both lobes' Method I, refitted once against the interreflected light Ward's Method
+            // II gathered (the same start for both); the coat's Method II runs only where it
+            // predicts the held-out lights better.
+            scores = score_lobes(measured, (&local, &c.estimate), &r.indirect, opts, &mut progress);
+            if scores.is_some_and(|s| s.ggx < s.ward) {
+                progress("Method II (inverse radiosity) in the coated lobe");
+                r = methods::radiosity(measured, &links, &c.estimate, &coat_fit, &opts.radiosity)?;
+                (evals, residual_local, local, fit) = (evals + c.evals, c.residual, c.estimate, coat_fit);
+            }
+            lap("lobe_choice", &mut timings)?;
+        }
         evals += r.evals;
         indirect = r.indirect;
         residual_radiosity = Some(r.residual);
         radiosity = Some(r.estimate);
-        lap("method_radiosity", &mut timings)?;
     }
+    let lobe_report = LobeReport {
+        model: fit.lobe.name(),
+        ior: match fit.lobe {
+            Lobe::Ggx { ior } => Some(ior),
+            Lobe::Ward => None,
+        },
+        choice: opts.lobe,
+        scores,
+    };
     if let (Method::Photon, false, Some(start)) = (opts.method, interreflects, radiosity.as_ref()) {
         progress(&format!("Method III {}", stopped.as_ref().map(|s| s.describe()).unwrap_or_default()));
         let r = residual_radiosity.unwrap_or(f64::NAN);
@@ -508,20 +532,12 @@ fn run_stages(
         // loop keeps and stops by that (the windowed rule alone, the paper's, keeps the residual).
         let checked = opts.validate > 0.0 && popts.pass_gain > 0.0 && popts.stop_window > 0;
         let check = checked.then(|| methods::validate::Check::new(measured, opts.validate)).flatten();
-        let r = methods::photon(
-            stages,
-            measured,
-            start,
-            &popts,
-            &fit,
-            check.as_ref(),
-            |done, total, st| {
-                let held = st
-                    .held_out
-                    .map_or(String::new(), |h| format!(", held-out lights predicted at {:.3}%", h * 100.0));
-                progress(&format!("  iteration {done}/{total}: residual {:.4}%{held}", st.residual * 100.0))
-            },
-        )?;
+        let r = methods::photon(stages, measured, start, &popts, &fit, check.as_ref(), |done, total, st| {
+            let held = st
+                .held_out
+                .map_or(String::new(), |h| format!(", held-out lights predicted at {:.3}%", h * 100.0));
+            progress(&format!("  iteration {done}/{total}: residual {:.4}%{held}", st.residual * 100.0))
+        })?;
         drop(check);
         evals += r.evals;
         indirect = r.indirect;
@@ -582,14 +598,8 @@ fn run_stages(
         outcome.report.validation = validation;
     } else if opts.validate > 0.0 {
         let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &outcome.report.lights };
-        let v = check_final(
-            measured,
-            &indirect,
-            outcome.final_estimate(),
-            opts.validate,
-            &fit,
-            &mut progress,
-        );
+        let v =
+            check_final(measured, &indirect, outcome.final_estimate(), opts.validate, &fit, &mut progress);
         if let Some(v) = &v {
             outcome.report.timings.insert("validation".to_string(), v.seconds);
         }
@@ -654,36 +664,36 @@ fn lobe_paragraph(out: &mut String, l: &LobeReport) {
     out.push_str("</p>");
 }
 
-/// `--lobe auto`: Method I again in the coated lobe beside Ward's `ward`, both checked on the
-/// same lights held out of a refit ([`methods::validate`]), and the better with its fit
-/// options; with both scores. Where nothing can be held out, Ward's.
-fn choose_lobe(
+/// `--lobe auto`'s scores: the estimates `(ward, coat)`, each refitted once without the same
+/// held-out lights against the interreflected light `indirect` (none before Method II), and
+/// how well each refit predicts them ([`methods::validate::Check`]). `None` where nothing can
+/// be held out (Ward goes on).
+fn score_lobes(
     m: Measured,
-    ward: methods::MethodResult,
-    fit: &FitOptions,
+    (ward, coat): (&Estimate, &Estimate),
+    indirect: &[methods::Indirect],
     opts: &EstimateOptions,
     progress: &mut impl FnMut(&str),
-) -> Result<((methods::MethodResult, FitOptions), Option<LobeScores>)> {
+) -> Option<LobeScores> {
     let clock = Instant::now();
     let share = if opts.validate > 0.0 { opts.validate } else { methods::validate::SHARE };
-    let Some(check) = methods::validate::Check::new(m, share) else { return Ok(((ward, *fit), None)) };
-    progress("choosing the lobe: Method I in the coated (GGX) lobe, both checked on held-out lights");
-    let coat_fit = FitOptions { lobe: Lobe::Ggx { ior: opts.ior }, ..*fit };
-    let coat = methods::local(m.scene, m.obs, &coat_fit)?;
-    let score = |r: &methods::MethodResult, f: &FitOptions| {
-        check.score(m.scene, m.obs, &[], &r.estimate, f).map(|v| (v.rel_rmse, v.lights.len()))
+    let check = methods::validate::Check::new(m, share)?;
+    let fit_of = |lobe: Lobe| FitOptions { lobe, ..opts.fit };
+    let w = check.score(m.scene, m.obs, indirect, ward, &fit_of(Lobe::Ward))?;
+    let g = check.score(m.scene, m.obs, indirect, coat, &fit_of(Lobe::Ggx { ior: opts.ior }))?;
+    let s = LobeScores {
+        ward: w.rel_rmse,
+        ggx: g.rel_rmse,
+        held_out_lights: w.lights.len(),
+        seconds: clock.elapsed().as_secs_f64(),
     };
-    let (Some((w, held)), Some((g, _))) = (score(&ward, fit), score(&coat, &coat_fit)) else {
-        return Ok(((ward, *fit), None));
-    };
-    let scores = LobeScores { ward: w, ggx: g, held_out_lights: held, seconds: clock.elapsed().as_secs_f64() };
     progress(&format!(
         "lobe: Ward predicts the held-out lights at {:.2}%, the coated lobe at {:.2}%: {}",
-        w * 100.0,
-        g * 100.0,
-        if g < w { "the coated lobe goes on" } else { "Ward goes on" }
+        s.ward * 100.0,
+        s.ggx * 100.0,
+        if s.ggx < s.ward { "the coated lobe goes on" } else { "Ward goes on" }
     ));
-    Ok((if g < w { (coat, coat_fit) } else { (ward, *fit) }, Some(scores)))
+    Some(s)
 }
 
 /// The default validation of the final estimate ([`methods::validate`]): a share of its lights
@@ -1133,17 +1143,21 @@ pub fn stage_name(key: &str) -> String {
         "method_photon" => "Method III".to_string(),
         "method_radiosity" => "Method II".to_string(),
         "method_local" => "Method I".to_string(),
+        "lobe_method_local" => "Method I in the coated lobe".to_string(),
+        "lobe_choice" => "lobe choice".to_string(),
         other => other.replace('_', " "),
     }
 }
 
 /// The stages in the order they run (any other after them).
-const STAGE_ORDER: [&str; 8] = [
+const STAGE_ORDER: [&str; 10] = [
     "plan",
     "visibility",
     "observations",
     "method_local",
+    "lobe_method_local",
     "method_radiosity",
+    "lobe_choice",
     "method_photon",
     "validation",
     "holdout",

@@ -19,10 +19,10 @@
 //! maps' irradiance is gathered once for both models.
 //!
 //! The shaders carry their own copy (`shaders/common.wgsl`); the CPU mirrors in `src/cpu/` call
-//! this module through [`crate::model::lobe`], and the independent path tracer of the synthetic
+//! this module through `model::lobe`, and the independent path tracer of the synthetic
 //! captures keeps its own (`src/truth/pathtrace.rs`).
 
-use super::lobe::LobeGeometry;
+use super::frame::LobeGeometry;
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -122,7 +122,7 @@ pub fn sample_half(n: Vec3, alpha: f32, u1: f32, u2: f32) -> Vec3 {
     let cos_h = 1.0 / (1.0 + tan2).sqrt();
     let sin_h = tan2.sqrt() * cos_h;
     let phi = 2.0 * PI * u2;
-    super::ward::basis(n) * Vec3::new(sin_h * phi.cos(), sin_h * phi.sin(), cos_h)
+    super::frame::basis(n) * Vec3::new(sin_h * phi.cos(), sin_h * phi.sin(), cos_h)
 }
 
 /// Density of [`sample_half`] per steradian of half vectors at cos θh = `cos_h`: D cos θh.
@@ -218,13 +218,18 @@ mod tests {
                         sum += (f * t.cos() * t.sin()) as f64;
                     }
                 }
-                let albedo = sum * (std::f64::consts::FRAC_PI_2 / nt as f64) * (2.0 * std::f64::consts::PI / np as f64);
+                let albedo = sum
+                    * (std::f64::consts::FRAC_PI_2 / nt as f64)
+                    * (2.0 * std::f64::consts::PI / np as f64);
                 let f_o = fresnel(1.5, theta_o.cos()) as f64;
                 assert!(albedo <= 1.0, "α {alpha}, θo {theta_o}: albedo {albedo}");
                 // Near-specular: the coat reflects about its Fresnel reflectance (less the
                 // shadowing's loss at roughness).
                 if alpha <= 0.05 {
-                    assert!((albedo - f_o).abs() < 0.1 * f_o + 0.01, "α {alpha}, θo {theta_o}: {albedo} vs F {f_o}");
+                    assert!(
+                        (albedo - f_o).abs() < 0.1 * f_o + 0.01,
+                        "α {alpha}, θo {theta_o}: {albedo} vs F {f_o}"
+                    );
                 }
             }
         }

@@ -4,6 +4,7 @@
 //! `lobe` and `ior` fields, so the shaders and their CPU twins pick the model per texel; a map
 //! set holds one (`maps.json`).
 
+pub use super::frame::LobeGeometry;
 use super::layout::TexelParams;
 use super::{ggx, ward};
 use glam::Vec3;
@@ -23,21 +24,6 @@ pub enum Lobe {
         /// The coat's refractive index.
         ior: f32,
     },
-}
-
-/// The factors of the ρs = 1 lobe that depend on the directions only. Ward uses `tan2` and `k`
-/// (1 / (4π √(cos θi cos θo))); the coated lobe all four (`k` = F(ωi·h) / (4 cos θi cos θo)).
-/// `k = 0` where either cosine is not positive (no lobe).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct LobeGeometry {
-    /// tan²θh (θh between the normal and the half vector).
-    pub tan2: f32,
-    /// The lobe's direction-only scale.
-    pub k: f32,
-    /// tan²θi (the coated lobe's shadowing).
-    pub ti2: f32,
-    /// tan²θo.
-    pub to2: f32,
 }
 
 impl Lobe {
@@ -148,4 +134,25 @@ impl Lobe {
 /// The full BRDF of texel `p` under the lobe it holds.
 pub fn brdf(p: &TexelParams, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
     Lobe::of(p).brdf(p, n, wi, wo)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The README's worked value of the coated lobe (section "The maps' reflectance models").
+    #[test]
+    fn the_readmes_worked_value() {
+        let c = 30f32.to_radians();
+        let (wi, wo) = (Vec3::new(c.sin(), 0.0, c.cos()), Vec3::new(-c.sin(), 0.0, c.cos()));
+        let mut p = TexelParams { rho_d: [0.5, 0.4, 0.3], rho_s: 1.0, alpha: 0.1, ..Default::default() };
+        Lobe::Ggx { ior: 1.5 }.stamp(&mut p);
+        let f = brdf(&p, Vec3::Z, wi, wo);
+        for (got, want) in f.to_array().into_iter().zip([0.59849, 0.56676, 0.53503]) {
+            assert!((got - want).abs() < 2e-5, "{f} against the README's (0.59849, 0.56676, 0.53503)");
+        }
+        // And the CPU twin of the shaders agrees.
+        let twin = crate::cpu::common::brdf(&p, Vec3::Z, wi, wo);
+        assert!((twin - f).abs().max_element() < 1e-5, "{twin} vs {f}");
+    }
 }

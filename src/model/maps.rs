@@ -104,7 +104,10 @@ impl ParamMaps {
                      F(i.h) D(h) G1(i) G1(o) / (4 cos_i cos_o), GGX D, separable Smith G1, exact Fresnel F, \
                      T = (1 - F) / (1 - F(0))"
                 ),
-                UNITS.replace("alpha: Ward roughness (RMS slope, unitless)", "alpha: GGX alpha (glTF roughness squared)"),
+                UNITS.replace(
+                    "alpha: Ward roughness (RMS slope, unitless)",
+                    "alpha: GGX alpha (glTF roughness squared)",
+                ),
             ),
         };
         let attributes = [("model", model.as_str()), ("units", units.as_str())];
@@ -212,7 +215,10 @@ pub fn read_lobe(path: &Path) -> Result<Lobe> {
     match v.get("lobe").and_then(|l| l.as_str()) {
         Some("ward") => Ok(Lobe::Ward),
         Some("ggx") => {
-            let ior = v.get("ior").and_then(|i| i.as_f64()).ok_or_else(|| bad("lobe \"ggx\" needs \"ior\", a number".into()))?
+            let ior = v
+                .get("ior")
+                .and_then(|i| i.as_f64())
+                .ok_or_else(|| bad("lobe \"ggx\" needs \"ior\", a number".into()))?
                 as f32;
             if !(ior.is_finite() && ior > 1.0 && ior < 4.0) {
                 return Err(bad(format!("ior {ior} is not a dielectric's index (1 < ior < 4)")));

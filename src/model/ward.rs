@@ -10,23 +10,10 @@
 //! formula. The independent path tracer of the synthetic captures (`src/truth/pathtrace.rs`) keeps its
 //! own, on purpose: ground truth must not come from the estimator's code.
 
-use glam::{Mat3, Vec3};
+use glam::Vec3;
 use std::f32::consts::PI;
 
-pub use super::lobe::LobeGeometry;
-
-/// An orthonormal basis with `n` as the third column (Duff et al. 2017): the tangent frame of
-/// the lobe's sampling and of every other sampler (`basis` in common.wgsl).
-pub fn basis(n: Vec3) -> Mat3 {
-    let s = if n.z >= 0.0 { 1.0 } else { -1.0 };
-    let a = -1.0 / (s + n.z);
-    let b = n.x * n.y * a;
-    Mat3::from_cols(
-        Vec3::new(1.0 + s * n.x * n.x * a, s * b, -s * n.x),
-        Vec3::new(b, s + n.y * n.y * a, -n.y),
-        n,
-    )
-}
+pub use super::frame::{basis, LobeGeometry};
 
 /// The lobe's geometry for normal `n`, incident `wi` and outgoing `wo` (both pointing away from
 /// the surface).

@@ -122,6 +122,7 @@ pub const SCENES: &[&str] = &[
     "ball",
     "ball-directional",
     "plastic-ball",
+    "fold-plastic",
 ];
 
 /// Radius of the real-capture look-alike's ball (m).
@@ -779,6 +780,16 @@ pub fn scene(name: &str, size: u32) -> Result<SynthScene> {
             real: true,
             surface: Surface::Coated { ior: COAT_IOR },
             sensor: Some(PHOTO_SENSOR),
+        });
+    }
+    if name == "fold-plastic" {
+        // The glossy fold's shape and rig in one rough plastic: GGX α 0.12 under a coat of
+        // index 1.5 over the glossy fold's base (the maps hold F0 as ρs, as the plastic ball's).
+        let f0 = pathtrace::fresnel(COAT_IOR, 1.0);
+        let truth = ParamMaps::uniform(size, size, [0.72, 0.68, 0.62], f0, 0.12);
+        return Ok(SynthScene {
+            surface: Surface::Coated { ior: COAT_IOR },
+            ..plain(fold(0.2, 16, size), truth, fold_cameras())
         });
     }
     let (mesh, truth) = match name {

@@ -32,7 +32,9 @@
 //!    observations in a lobe's tail takes the material, and the ρd under it, that explains those
 //!    best, rather than its neighbours' ρd.
 
-use super::model::{geometry, indirect_of, irradiance, lobe_sse, specular, specular_terms, Indirect, SpecularTerm};
+use super::model::{
+    geometry, indirect_of, irradiance, lobe_sse, specular, specular_terms, Indirect, SpecularTerm,
+};
 use super::refit::{cv_sse, f_statistic, fit_lobe, Validated};
 use super::{fill_unmeasured, max_rho_s, Fill, FitOptions, Status, MIN_SPECULAR_F};
 use crate::inverse::observe::{classify, Class, Observation, Observations};
@@ -531,7 +533,13 @@ impl<'a> Groups<'a> {
                 all.iter().step_by(all.len().div_ceil(MAX_VALIDATED).max(1)).copied().collect();
             let (rho_s, alpha) = (materials[c].rho_s, materials[c].alpha);
             let cv_own = if rho_s > 0.0 {
-                cv_sse(&pooled, (rho_s, alpha), max_rho_s(materials[c].rho_d, opts.lobe), opts.alpha_guess, opts)
+                cv_sse(
+                    &pooled,
+                    (rho_s, alpha),
+                    max_rho_s(materials[c].rho_d, opts.lobe),
+                    opts.alpha_guess,
+                    opts,
+                )
             } else {
                 Some(Validated::of(&pooled, 0.0, alpha.max(MIN_ALPHA)))
             };
@@ -596,11 +604,19 @@ impl<'a> Groups<'a> {
                 return false;
             }
             let own = (m.rho_s, m.alpha.max(MIN_ALPHA));
-            validated_better(pooled, own, borrowed, max_rho_s(m.rho_d, opts.lobe), min_f, opts.alpha_guess, opts)
-                .unwrap_or_else(|| {
-                    let sse = lobe_sse(pooled, borrowed.0, borrowed.1);
-                    f_statistic(sse, lobe_sse(pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
-                })
+            validated_better(
+                pooled,
+                own,
+                borrowed,
+                max_rho_s(m.rho_d, opts.lobe),
+                min_f,
+                opts.alpha_guess,
+                opts,
+            )
+            .unwrap_or_else(|| {
+                let sse = lobe_sse(pooled, borrowed.0, borrowed.1);
+                f_statistic(sse, lobe_sse(pooled, m.rho_s, m.alpha.max(MIN_ALPHA)), pooled.len()) >= min_f
+            })
         };
         for c in 0..materials.len() {
             if self.decided(c, &materials[c]) {
@@ -805,7 +821,9 @@ fn rho_d_under<'a>(
     m: Option<&Material>,
 ) -> (Vec3, f64) {
     let spec = |o: &Observation, ind: &Indirect| {
-        m.map_or(Vec3::ZERO, |m| m.rho_s * specular(lobe, &geometry(lobe, n, o), m.alpha.max(MIN_ALPHA), o, ind))
+        m.map_or(Vec3::ZERO, |m| {
+            m.rho_s * specular(lobe, &geometry(lobe, n, o), m.alpha.max(MIN_ALPHA), o, ind)
+        })
     };
     let (mut num, mut den) = (Vec3::ZERO, Vec3::ZERO);
     for (o, ind) in observations.clone() {
@@ -816,7 +834,9 @@ fn rho_d_under<'a>(
     let rd =
         Vec3::select(den.cmpgt(Vec3::ZERO), num / den.max(Vec3::splat(1e-30)), Vec3::ZERO).max(Vec3::ZERO);
     let sse = observations
-        .map(|(o, ind)| (o.radiance - rd * irradiance(lobe, n, o, ind) / PI - spec(o, ind)).length_squared() as f64)
+        .map(|(o, ind)| {
+            (o.radiance - rd * irradiance(lobe, n, o, ind) / PI - spec(o, ind)).length_squared() as f64
+        })
         .sum();
     (rd, sse)
 }

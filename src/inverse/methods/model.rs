@@ -12,8 +12,8 @@
 use super::{MAX_ALBEDO, MAX_ALPHA};
 use crate::inverse::observe::{Observation, Observations};
 use crate::model::layout::TexelParams;
-use crate::model::maps::MIN_ALPHA;
 use crate::model::lobe::{Lobe, LobeGeometry};
+use crate::model::maps::MIN_ALPHA;
 use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
