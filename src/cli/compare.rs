@@ -61,6 +61,11 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             }
             None => say!("no truth maps in the capture: parameter errors skipped"),
         }
+        if let Some((est, truth)) = r.lobes_differ {
+            say!(
+                "note: the estimate holds the {est} lobe and the truth the {truth} lobe: their ρs and α measure different things, so only ρd (the base's head-on albedo in both) and the re-rendered shots compare"
+            );
+        }
         let d = &r.images;
         say!(
             "{} shots re-rendered: average {:.3}, variance {:.3} (8-bit units), relative RMSE {:.2}%",

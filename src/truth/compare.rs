@@ -73,6 +73,10 @@ pub struct CompareReport {
     pub shots: usize,
     /// Table-1 figures and relative RMSE of the re-rendered shots against their images.
     pub images: Differences,
+    /// The lobes of the estimate and of the truth (`maps.json`) where they differ: ρs and α then
+    /// measure different things and their errors say nothing (ρd is the base's head-on albedo in
+    /// both).
+    pub lobes_differ: Option<(&'static str, &'static str)>,
 }
 
 /// Compares the estimate in `estimate_dir` with `capture`: its truth maps and, for `shots`
@@ -142,7 +146,10 @@ pub fn compare(
             ));
         }
     }
+    let lobes_differ =
+        truth.as_ref().filter(|t| t.lobe() != est.lobe()).map(|t| (est.lobe().name(), t.lobe().name()));
     Ok(CompareReport {
+        lobes_differ,
         params_all,
         params_by_status,
         shots: list.shots.len(),

@@ -9,6 +9,7 @@ use crate::capture::{
 };
 use crate::error::{Error, Result};
 use crate::model::layout::TexelParams;
+use crate::model::lobe::Lobe;
 use crate::model::maps::ParamMaps;
 use crate::scene::camera::Frame;
 use crate::scene::Scene;
@@ -174,19 +175,18 @@ pub fn ball(size: u32) -> (Mesh, ParamMaps) {
 const COAT_IOR: f32 = 1.5;
 
 /// The look-alike whose truth is not the estimator's model: the ball's shape and colour bands,
-/// painted as a rough plastic ([`Surface::Coated`]: GGX α 0.04 under a coat of index 1.5, so
-/// F0 = 0.04). The maps hold the base's ρd, F0 as ρs, and the GGX α: they are the truth of
-/// that model, not of Ward's.
+/// painted as a rough plastic ([`Surface::Coated`]: GGX α 0.04 under a clear coat of index 1.5,
+/// so F0 = 0.04). The maps are its truth in the coated lobe's terms (`maps.json` `ggx`): the
+/// base's ρd, ρs = 1 (a clear coat), the GGX α; not Ward's.
 pub fn plastic_ball(size: u32) -> (Mesh, ParamMaps) {
     let mesh = hemisphere(BALL_RADIUS, 64, 64);
-    let f0 = pathtrace::fresnel(COAT_IOR, 1.0);
-    let orange = mat([0.65, 0.32, 0.18], f0, 0.04);
-    let blue = mat([0.22, 0.4, 0.68], f0, 0.04);
+    let orange = mat([0.65, 0.32, 0.18], 1.0, 0.04);
+    let blue = mat([0.22, 0.4, 0.68], 1.0, 0.04);
     let regions = vec![Region {
         chart: Chart(Vec2::ZERO, Vec2::ONE),
         material: Box::new(move |u, v| if ((u + 0.5 * v) * 5.0) as i32 % 2 == 0 { orange } else { blue }),
     }];
-    (mesh, paint(size, &regions))
+    (mesh, paint(size, &regions).with_lobe(Lobe::Ggx { ior: COAT_IOR }))
 }
 
 /// How a scene's camera records light, beyond the path tracer's radiance: what makes photographs
@@ -783,10 +783,10 @@ pub fn scene(name: &str, size: u32) -> Result<SynthScene> {
         });
     }
     if name == "fold-plastic" {
-        // The glossy fold's shape and rig in one rough plastic: GGX α 0.12 under a coat of
-        // index 1.5 over the glossy fold's base (the maps hold F0 as ρs, as the plastic ball's).
-        let f0 = pathtrace::fresnel(COAT_IOR, 1.0);
-        let truth = ParamMaps::uniform(size, size, [0.72, 0.68, 0.62], f0, 0.12);
+        // The glossy fold's shape and rig in one rough plastic: GGX α 0.12 under a clear coat of
+        // index 1.5 over the glossy fold's base (the coated lobe's terms, as the plastic ball's).
+        let truth = ParamMaps::uniform(size, size, [0.72, 0.68, 0.62], 1.0, 0.12)
+            .with_lobe(Lobe::Ggx { ior: COAT_IOR });
         return Ok(SynthScene {
             surface: Surface::Coated { ior: COAT_IOR },
             ..plain(fold(0.2, 16, size), truth, fold_cameras())
@@ -955,13 +955,15 @@ pub fn write_capture(
     truth.save(&out.join("truth"))?;
     crate::report::map_figures::save(&truth, &out.join("truth/figures"), &covered, None, None)?;
     if let Surface::Coated { ior } = surface {
+        let f0 = pathtrace::fresnel(ior, 1.0);
         let note = format!(
             "# Truth of a coated surface\n\nThese maps are the truth of the model that rendered the \
              images, not of Ward's, so `capture.json` does not declare them: a dielectric coat of \
              index {ior} (GGX microfacets, Smith shadowing, exact Fresnel) over a Lambertian base.\n\n\
              - `diffuse.exr`: the base's albedo at normal incidence (ρd); at other angles it is \
              weighted by the coat's transmission in and out, (1 − F(θi))(1 − F(θo)) / (1 − F0)².\n\
-             - `specular.exr`: the coat's F0 (not a Ward ρs).\n\
+             - `specular.exr`: ρs = 1, a clear coat of that index (F0 = {f0:.3}), in the coated \
+             lobe's terms (`maps.json` says `ggx`; not a Ward ρs).\n\
              - `roughness.exr`: GGX α (not a Ward α).\n\n\
              Score an estimate on it by relighting (`estimate --holdout`), not by these maps.\n"
         );
