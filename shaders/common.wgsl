@@ -91,9 +91,10 @@ fn fresnel(ior: f32, c_in: f32) -> f32 {
     let rp = (ior * c - ct) / (ior * c + ct);
     return 0.5 * (rs * rs + rp * rp);
 }
-// The coat's transmission at cos θ = c relative to head-on.
-fn transmission(ior: f32, c: f32) -> f32 {
-    return (1.0 - fresnel(ior, c)) / (1.0 - fresnel(ior, 1.0));
+// What a coat of strength ρs (≤ 1) lets through at cos θ = c, relative to head-on.
+fn coat_transmission(ior: f32, rho_s: f32, c: f32) -> f32 {
+    let k = clamp(rho_s, 0.0, 1.0);
+    return (1.0 - k * fresnel(ior, c)) / (1.0 - k * fresnel(ior, 1.0));
 }
 // GGX's D at tan²θh, and Smith's G1 at tan²θ.
 fn ggx_d(tan2: f32, alpha: f32) -> f32 {
@@ -127,11 +128,11 @@ fn list_lobe(m: TexelParams, f: vec2<f32>, co: f32, alpha: f32) -> f32 {
 fn spec_lobe(m: TexelParams, n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> f32 {
     return list_lobe(m, list_factors(m, n, wi, wo), dot(n, wo), m.alpha);
 }
-// What the base passes of light in at cos θi and out at cos θo: 1 for Ward, the coat's
-// transmission in and out.
+// What the base passes of light in at cos θi and out at cos θo: 1 for Ward, what the coat
+// lets through in and out.
 fn base_weight(m: TexelParams, ci: f32, co: f32) -> f32 {
     if (m.lobe != LOBE_GGX) { return 1.0; }
-    return transmission(m.ior, ci) * transmission(m.ior, co);
+    return coat_transmission(m.ior, m.rho_s, ci) * coat_transmission(m.ior, m.rho_s, co);
 }
 fn brdf(p: TexelParams, n: vec3<f32>, wi: vec3<f32>, wo: vec3<f32>) -> vec3<f32> {
     let ci = dot(n, wi);

@@ -80,7 +80,7 @@ fn auto_keeps_ward_on_a_ward_paint() {
 }
 
 /// On a concave plastic the choice waits for Method II's interreflected light: by Method I alone
-/// (where the light that neither lobe explains decides) Ward would win, 11.2% against 13.3%.
+/// (where the light that neither lobe explains decides) Ward would win, 11.2% against 11.8%.
 #[test]
 fn auto_keeps_the_coat_on_a_concave_plastic() {
     let (model, ward, ggx) = auto_choice("fold-plastic", 48, "radiosity");

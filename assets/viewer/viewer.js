@@ -193,7 +193,8 @@ vec3 ramp(float t) {
   return c0 + t * (c1 + t * (c2 + t * (c3 + t * (c4 + t * (c5 + t * c6)))));
 }
 // The Ward BRDF (src/model/ward.rs): ρd/π + ρs·exp(−tan²θh/α²) / (4π α² √(cosθi cosθo)); with
-// u_ior > 0 the coated lobe (src/model/ggx.rs): ρd/π T(θi) T(θo) + ρs F(ωi·h) D G1 G1 / (4 cosθi cosθo).
+// u_ior > 0 the coated lobe (src/model/ggx.rs): ρd/π T(θi) T(θo) + ρs F(ωi·h) D G1 G1 / (4 cosθi cosθo),
+// T = (1 − ρs F) / (1 − ρs F0).
 float fresnel(float c) {
   c = clamp(c, 0.0, 1.0);
   float ct = sqrt(max(0.0, 1.0 - (1.0 - c * c) / (u_ior * u_ior)));
@@ -214,8 +215,8 @@ vec3 brdf(vec3 rd, float rs, float a, vec3 n, vec3 wi, vec3 wo) {
       float d = a2 / (PI * c2 * c2 * s * s);
       lobe = fresnel(dot(wi, h)) * d * g1(tan2(ci), a) * g1(tan2(co), a) / (4.0 * ci * co);
     }
-    float t0 = 1.0 - fresnel(1.0);
-    return rd / PI * ((1.0 - fresnel(ci)) * (1.0 - fresnel(co)) / (t0 * t0)) + vec3(rs * lobe);
+    float k = clamp(rs, 0.0, 1.0), t0 = 1.0 - k * fresnel(1.0);
+    return rd / PI * ((1.0 - k * fresnel(ci)) * (1.0 - k * fresnel(co)) / (t0 * t0)) + vec3(rs * lobe);
   }
   if (ch > 0.0 && a > 0.0) {
     float c2 = ch * ch, ia2 = 1.0 / (a * a);

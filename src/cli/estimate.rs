@@ -111,7 +111,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = LobeArg::Auto)]
     pub lobe: LobeArg,
     /// The coat's refractive index for --lobe ggx or auto (F0 = ((η − 1)/(η + 1))²: 1.5 gives
-    /// 0.04); ρs up to 2 takes a coat with up to twice that F0.
+    /// 0.04, most paints, plastics and varnishes); ρs, 0 to 1, is the coat's strength.
     #[arg(long, default_value_t = gpu_reflect::model::ggx::DEFAULT_IOR, value_parser = ior)]
     pub ior: f32,
     /// Seed.

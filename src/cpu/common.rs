@@ -111,10 +111,10 @@ pub fn brdf(p: &TexelParams, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
 }
 
 /// What texel `p`'s base passes of light arriving at cos θi = `ci` and leaving at `co`: 1 for
-/// Ward, the coat's transmission in and out (as `base_weight` in common.wgsl).
+/// Ward, what its coat lets through in and out (as `base_weight` in common.wgsl).
 pub fn base_weight(p: &TexelParams, ci: f32, co: f32) -> f32 {
     if p.lobe == LOBE_GGX {
-        ggx::transmission(p.ior, ci) * ggx::transmission(p.ior, co)
+        ggx::coat_transmission(p.ior, p.rho_s, ci) * ggx::coat_transmission(p.ior, p.rho_s, co)
     } else {
         1.0
     }

@@ -424,7 +424,7 @@ fn run_stages(
         if opts.method == Method::Local {
             let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
             let (c, f) = coat.take().expect("fitted above");
-            scores = score_lobes(measured, (&local.estimate, &c.estimate), &[], opts, &mut progress);
+            scores = score_lobes(measured, (&local.estimate, &[]), (&c.estimate, &[]), opts, &mut progress);
             if scores.is_some_and(|s| s.ggx < s.ward) {
                 (local, fit) = (c, f);
             }
@@ -458,14 +458,20 @@ fn run_stages(
         let mut r = methods::radiosity(measured, &links, &local, &fit, &opts.radiosity)?;
         lap("method_radiosity", &mut timings)?;
         if let Some((c, coat_fit)) = coat.take() {
-            // Both lobes' Method I, refitted once against the interreflected light Ward's Method
-            // II gathered (the same start for both); the coat's Method II runs only where it
-            // predicts the held-out lights better.
-            scores = score_lobes(measured, (&local, &c.estimate), &r.indirect, opts, &mut progress);
+            // Each lobe's Method II, scored with the interreflected light it gathered (before it,
+            // on a concave object, the light that neither fit explains decides).
+            progress("Method II (inverse radiosity) in the coated lobe, to choose the lobe");
+            let rc = methods::radiosity(measured, &links, &c.estimate, &coat_fit, &opts.radiosity)?;
+            scores = score_lobes(
+                measured,
+                (&r.estimate, &r.indirect),
+                (&rc.estimate, &rc.indirect),
+                opts,
+                &mut progress,
+            );
+            evals += c.evals + rc.evals;
             if scores.is_some_and(|s| s.ggx < s.ward) {
-                progress("Method II (inverse radiosity) in the coated lobe");
-                r = methods::radiosity(measured, &links, &c.estimate, &coat_fit, &opts.radiosity)?;
-                (evals, residual_local, local, fit) = (evals + c.evals, c.residual, c.estimate, coat_fit);
+                (r, residual_local, local, fit) = (rc, c.residual, c.estimate, coat_fit);
             }
             lap("lobe_choice", &mut timings)?;
         }
@@ -664,14 +670,14 @@ fn lobe_paragraph(out: &mut String, l: &LobeReport) {
     out.push_str("</p>");
 }
 
-/// `--lobe auto`'s scores: the estimates `(ward, coat)`, each refitted once without the same
-/// held-out lights against the interreflected light `indirect` (none before Method II), and
+/// `--lobe auto`'s scores: Ward's and the coat's estimate, each refitted once without the same
+/// held-out lights against the interreflected light it gathered (none before Method II), and
 /// how well each refit predicts them ([`methods::validate::Check`]). `None` where nothing can
 /// be held out (Ward goes on).
 fn score_lobes(
     m: Measured,
-    (ward, coat): (&Estimate, &Estimate),
-    indirect: &[methods::Indirect],
+    (ward, ward_indirect): (&Estimate, &[methods::Indirect]),
+    (coat, coat_indirect): (&Estimate, &[methods::Indirect]),
     opts: &EstimateOptions,
     progress: &mut impl FnMut(&str),
 ) -> Option<LobeScores> {
@@ -679,8 +685,8 @@ fn score_lobes(
     let share = if opts.validate > 0.0 { opts.validate } else { methods::validate::SHARE };
     let check = methods::validate::Check::new(m, share)?;
     let fit_of = |lobe: Lobe| FitOptions { lobe, ..opts.fit };
-    let w = check.score(m.scene, m.obs, indirect, ward, &fit_of(Lobe::Ward))?;
-    let g = check.score(m.scene, m.obs, indirect, coat, &fit_of(Lobe::Ggx { ior: opts.ior }))?;
+    let w = check.score(m.scene, m.obs, ward_indirect, ward, &fit_of(Lobe::Ward))?;
+    let g = check.score(m.scene, m.obs, coat_indirect, coat, &fit_of(Lobe::Ggx { ior: opts.ior }))?;
     let s = LobeScores {
         ward: w.rel_rmse,
         ggx: g.rel_rmse,

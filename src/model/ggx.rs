@@ -6,12 +6,13 @@
 //!           + ρs · F(ωi·h) D(θh) G1(θi) G1(θo) / (4 cos θi cos θo)
 //! D(θh)   = α² / (π cos⁴θh (α² + tan²θh)²)          GGX (Trowbridge–Reitz)
 //! G1(θ)   = 2 / (1 + √(1 + α² tan²θ))               Smith, separable
-//! T(θ)    = (1 − F(cos θ)) / (1 − F(1))              the coat's transmission, 1 head-on
+//! T(θ)    = (1 − ρs F(cos θ)) / (1 − ρs F(1))        what the coat lets through, 1 head-on
 //! ```
 //!
 //! with F the unpolarised Fresnel reflectance of a smooth dielectric of index η seen from air.
-//! ρs = 1 is a clear coat; ρd is the base's albedo seen head-on, so a Ward ρd and a coated ρd
-//! mean the same thing where light falls and leaves along the normal. α is GGX's α (glTF's
+//! ρs (0–1) is the coat's strength: it reflects ρs F and lets the rest through, so ρs = 1 is a
+//! clear coat and ρs = 0 leaves a Lambertian base. ρd is the base's albedo seen head-on, so a
+//! Ward ρd and a coated ρd mean the same thing where light falls and leaves along the normal. α is GGX's α (glTF's
 //! roughness squared).
 //!
 //! Indirect light reaches the base through the coat's mean transmission [`mean_transmission`]
@@ -44,6 +45,23 @@ pub fn fresnel(ior: f32, c: f32) -> f32 {
 /// The coat's transmission at cos θ = `c`, relative to head-on: (1 − F(c)) / (1 − F(1)).
 pub fn transmission(ior: f32, c: f32) -> f32 {
     (1.0 - fresnel(ior, c)) / (1.0 - fresnel(ior, 1.0))
+}
+
+/// What a coat of strength ρs (at most 1) lets through at cos θ = `c`, relative to head-on:
+/// (1 − ρs F(c)) / (1 − ρs F(1)). A coat that reflects ρs F transmits the rest; ρs = 0 is no
+/// coat (Lambert's base), ρs = 1 a clear coat ([`transmission`]).
+pub fn coat_transmission(ior: f32, rho_s: f32, c: f32) -> f32 {
+    let k = rho_s.clamp(0.0, 1.0);
+    (1.0 - k * fresnel(ior, c)) / (1.0 - k * fresnel(ior, 1.0))
+}
+
+/// The same for diffusely arriving light, whose cosine-weighted mean Fresnel reflectance is
+/// 1 − [`mean_transmission`] (1 − F(1)).
+pub fn mean_coat_transmission(ior: f32, rho_s: f32) -> f32 {
+    let k = rho_s.clamp(0.0, 1.0);
+    let f0 = fresnel(ior, 1.0);
+    let mean_f = 1.0 - mean_transmission(ior) * (1.0 - f0);
+    (1.0 - k * mean_f) / (1.0 - k * f0)
 }
 
 /// The cosine-weighted mean of [`transmission`] over the hemisphere, ∫ T(θ) 2 cos θ sin θ dθ:

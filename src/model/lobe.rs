@@ -73,21 +73,26 @@ impl Lobe {
         self.eval(&self.geometry(n, wi, wo), alpha)
     }
 
-    /// What the diffuse base's ρd/π is multiplied by for light from `wi` leaving toward `wo`:
-    /// 1 for Ward, the coat's transmission in and out for the coated lobe.
-    pub fn base_weight(self, n: Vec3, wi: Vec3, wo: Vec3) -> f32 {
+    /// What the diffuse base's ρd/π is multiplied by for light from `wi` leaving toward `wo`
+    /// under a lobe of strength `rho_s`: 1 for Ward, what the coat lets through in and out for
+    /// the coated lobe ([`ggx::coat_transmission`]).
+    pub fn base_weight(self, rho_s: f32, n: Vec3, wi: Vec3, wo: Vec3) -> f32 {
         match self {
             Lobe::Ward => 1.0,
-            Lobe::Ggx { ior } => ggx::transmission(ior, n.dot(wi)) * ggx::transmission(ior, n.dot(wo)),
+            Lobe::Ggx { ior } => {
+                ggx::coat_transmission(ior, rho_s, n.dot(wi)) * ggx::coat_transmission(ior, rho_s, n.dot(wo))
+            }
         }
     }
 
     /// The same for indirect irradiance (gathered without its directions) leaving toward `wo`:
-    /// the coat's mean transmission in ([`ggx::mean_transmission`]).
-    pub fn indirect_weight(self, n: Vec3, wo: Vec3) -> f32 {
+    /// the coat's mean transmission in ([`ggx::mean_coat_transmission`]).
+    pub fn indirect_weight(self, rho_s: f32, n: Vec3, wo: Vec3) -> f32 {
         match self {
             Lobe::Ward => 1.0,
-            Lobe::Ggx { ior } => ggx::mean_transmission(ior) * ggx::transmission(ior, n.dot(wo)),
+            Lobe::Ggx { ior } => {
+                ggx::mean_coat_transmission(ior, rho_s) * ggx::coat_transmission(ior, rho_s, n.dot(wo))
+            }
         }
     }
 
@@ -96,7 +101,7 @@ impl Lobe {
         if n.dot(wi) <= 0.0 || n.dot(wo) <= 0.0 {
             return Vec3::ZERO;
         }
-        Vec3::from(p.rho_d) / std::f32::consts::PI * self.base_weight(n, wi, wo)
+        Vec3::from(p.rho_d) / std::f32::consts::PI * self.base_weight(p.rho_s, n, wi, wo)
             + Vec3::splat(p.rho_s * self.at(n, wi, wo, p.alpha))
     }
 

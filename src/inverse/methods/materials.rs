@@ -827,7 +827,7 @@ fn rho_d_under<'a>(
     };
     let (mut num, mut den) = (Vec3::ZERO, Vec3::ZERO);
     for (o, ind) in observations.clone() {
-        let x = irradiance(lobe, n, o, ind) / PI;
+        let x = irradiance(lobe, m.map_or(0.0, |m| m.rho_s), n, o, ind) / PI;
         num += x * (o.radiance - spec(o, ind));
         den += x * x;
     }
@@ -835,7 +835,8 @@ fn rho_d_under<'a>(
         Vec3::select(den.cmpgt(Vec3::ZERO), num / den.max(Vec3::splat(1e-30)), Vec3::ZERO).max(Vec3::ZERO);
     let sse = observations
         .map(|(o, ind)| {
-            (o.radiance - rd * irradiance(lobe, n, o, ind) / PI - spec(o, ind)).length_squared() as f64
+            (o.radiance - rd * irradiance(lobe, m.map_or(0.0, |m| m.rho_s), n, o, ind) / PI - spec(o, ind))
+                .length_squared() as f64
         })
         .sum();
     (rd, sse)

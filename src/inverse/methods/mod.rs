@@ -75,10 +75,9 @@ pub fn max_rho_s(rho_d: [f32; 3], lobe: Lobe) -> f32 {
     }
 }
 
-/// Largest ρs of the coated lobe: 1 is a clear coat of the maps' index; up to 2 lets a coat of a
-/// higher index (F0 up to twice that of the assumed one: η 1.5 → 1.8, lacquers and glazes) be
-/// said without fitting the index per texel.
-pub const MAX_COAT_RHO_S: f32 = 2.0;
+/// Largest ρs of the coated lobe: a clear coat of the maps' index, which reflects F and lets
+/// 1 − F through (a coat of higher index wants `--ior`).
+pub const MAX_COAT_RHO_S: f32 = 1.0;
 
 /// Settings shared by the methods.
 #[derive(Clone, Copy, Debug)]

@@ -60,11 +60,14 @@ pub(crate) fn specular(lobe: Lobe, g: &LobeGeometry, alpha: f32, o: &Observation
 }
 
 /// The diffuse term of one observation for ρd = π (the model's diffuse part is ρd/π times it):
-/// the irradiance that reaches the base and leaves it toward the camera.
-pub(crate) fn irradiance(lobe: Lobe, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 {
+/// the irradiance that reaches the base and leaves it toward the camera, under a lobe of
+/// strength `rho_s` (a coat lets less through the stronger it is).
+pub(crate) fn irradiance(lobe: Lobe, rho_s: f32, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 {
     match lobe {
         Lobe::Ward => o.e_direct + ind.e,
-        _ => lobe.base_weight(n, o.wi, o.wo) * o.e_direct + lobe.indirect_weight(n, o.wo) * ind.e,
+        _ => {
+            lobe.base_weight(rho_s, n, o.wi, o.wo) * o.e_direct + lobe.indirect_weight(rho_s, n, o.wo) * ind.e
+        }
     }
 }
 
@@ -72,7 +75,8 @@ pub(crate) fn irradiance(lobe: Lobe, n: Vec3, o: &Observation, ind: &Indirect) -
 pub fn model(p: &TexelParams, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 {
     let lobe = Lobe::of(p);
     let g = geometry(lobe, n, o);
-    Vec3::from(p.rho_d) / PI * irradiance(lobe, n, o, ind) + p.rho_s * specular(lobe, &g, p.alpha, o, ind)
+    Vec3::from(p.rho_d) / PI * irradiance(lobe, p.rho_s, n, o, ind)
+        + p.rho_s * specular(lobe, &g, p.alpha, o, ind)
 }
 
 /// The normal of texel `t` (+z where no triangle covers it).
@@ -124,10 +128,10 @@ pub(crate) fn specular_terms<'a>(
     let n = normal_of(scene, t);
     let first = obs.start[t] as usize;
     let rd = Vec3::from(p.rho_d) / PI;
-    let lobe = Lobe::of(p);
+    let (lobe, rho_s) = (Lobe::of(p), p.rho_s);
     let term = move |o: &Observation, ind: &Indirect, censored: bool| SpecularTerm {
         lobe,
-        rest: o.radiance - rd * irradiance(lobe, n, o, ind),
+        rest: o.radiance - rd * irradiance(lobe, rho_s, n, o, ind),
         geometry: geometry(lobe, n, o),
         e_direct: o.e_direct,
         s_ind: ind.s,

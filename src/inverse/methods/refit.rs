@@ -94,7 +94,7 @@ pub fn fit_diffuse(
             let ind = indirect_of(indirect, first + k);
             let lobe = Lobe::of(p);
             let spec = p.rho_s * specular(lobe, &geometry(lobe, n, o), p.alpha, o, ind);
-            let x = irradiance(lobe, n, o, ind) / PI;
+            let x = irradiance(lobe, p.rho_s, n, o, ind) / PI;
             num += x * (o.radiance - spec);
             den += x * x;
         }
