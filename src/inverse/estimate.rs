@@ -417,6 +417,8 @@ fn run_stages(
     // light that neither fit explains decides), or here when Method I is the last.
     let mut scores = None;
     let mut coat = None;
+    // The chosen lobe's check: the final estimate's own where Method III does not follow.
+    let mut lobe_validation = None;
     if opts.lobe == LobeChoice::Auto {
         progress("choosing the lobe: Method I in the coated (GGX) lobe too");
         let coat_fit = FitOptions { lobe: Lobe::Ggx { ior: opts.ior }, ..fit };
@@ -424,10 +426,13 @@ fn run_stages(
         if opts.method == Method::Local {
             let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
             let (c, f) = coat.take().expect("fitted above");
-            scores = score_lobes(measured, (&local.estimate, &[]), (&c.estimate, &[]), opts, &mut progress);
-            if scores.is_some_and(|s| s.ggx < s.ward) {
+            let scored =
+                score_lobes(measured, (&local.estimate, &[]), (&c.estimate, &[]), opts, &mut progress);
+            let coat_wins = scored.as_ref().is_some_and(|(s, _)| s.ggx < s.ward);
+            if coat_wins {
                 (local, fit) = (c, f);
             }
+            (scores, lobe_validation) = chosen_check(scored, coat_wins);
         }
         lap("lobe_method_local", &mut timings)?;
     }
@@ -462,7 +467,7 @@ fn run_stages(
             // on a concave object, the light that neither fit explains decides).
             progress("Method II (inverse radiosity) in the coated lobe, to choose the lobe");
             let rc = methods::radiosity(measured, &links, &c.estimate, &coat_fit, &opts.radiosity)?;
-            scores = score_lobes(
+            let scored = score_lobes(
                 measured,
                 (&r.estimate, &r.indirect),
                 (&rc.estimate, &rc.indirect),
@@ -470,9 +475,11 @@ fn run_stages(
                 &mut progress,
             );
             evals += c.evals + rc.evals;
-            if scores.is_some_and(|s| s.ggx < s.ward) {
+            let coat_wins = scored.as_ref().is_some_and(|(s, _)| s.ggx < s.ward);
+            if coat_wins {
                 (r, residual_local, local, fit) = (rc, c.residual, c.estimate, coat_fit);
             }
+            (scores, lobe_validation) = chosen_check(scored, coat_wins);
             lap("lobe_choice", &mut timings)?;
         }
         evals += r.evals;
@@ -556,6 +563,8 @@ fn run_stages(
         photon = Some(r.estimate);
         lap("method_photon", &mut timings)?;
     }
+    // Whether Method III's photon loop ran (not on a convex object, nor below --method photon).
+    let traced = photon_engine.is_some();
     let mut outcome = Outcome {
         local,
         radiosity,
@@ -602,6 +611,10 @@ fn run_stages(
     outcome.report.materials = outcome.final_estimate().materials.clone();
     if validation.is_some() {
         outcome.report.validation = validation;
+    } else if let Some(v) = lobe_validation.filter(|_| opts.validate > 0.0 && !traced) {
+        // Without Method III the final maps are the ones the lobe choice checked: the same
+        // split, the same refit (its seconds are the choice's).
+        outcome.report.validation = Some(v);
     } else if opts.validate > 0.0 {
         let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &outcome.report.lights };
         let v =
@@ -680,7 +693,7 @@ fn score_lobes(
     (coat, coat_indirect): (&Estimate, &[methods::Indirect]),
     opts: &EstimateOptions,
     progress: &mut impl FnMut(&str),
-) -> Option<LobeScores> {
+) -> Option<(LobeScores, [Validation; 2])> {
     let clock = Instant::now();
     let share = if opts.validate > 0.0 { opts.validate } else { methods::validate::SHARE };
     let check = methods::validate::Check::new(m, share)?;
@@ -699,7 +712,18 @@ fn score_lobes(
         s.ggx * 100.0,
         if s.ggx < s.ward { "the coated lobe goes on" } else { "Ward goes on" }
     ));
-    Some(s)
+    Some((s, [w, g]))
+}
+
+/// The scores, and the check of the lobe that goes on.
+fn chosen_check(
+    scored: Option<(LobeScores, [Validation; 2])>,
+    coat_wins: bool,
+) -> (Option<LobeScores>, Option<Validation>) {
+    match scored {
+        Some((s, [w, g])) => (Some(s), Some(if coat_wins { g } else { w })),
+        None => (None, None),
+    }
 }
 
 /// The default validation of the final estimate ([`methods::validate`]): a share of its lights
