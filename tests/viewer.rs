@@ -8,7 +8,7 @@ mod common;
 
 use gpu_reflect::capture::image_io::{self, RgbImage};
 use gpu_reflect::capture::Capture;
-use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, Method};
+use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, LobeChoice, Method};
 use gpu_reflect::model::layout::NONE;
 use gpu_reflect::model::maps::ParamMaps;
 use gpu_reflect::scene::camera::Frame;
@@ -18,12 +18,18 @@ use std::path::{Path, PathBuf};
 /// Synthesises `scene`, estimates it with Method I and writes the estimate folder (with its
 /// viewer); returns the capture and the folder.
 fn estimate_of(scene: &str, name: &str, opts: &SynthOptions) -> (Capture, PathBuf) {
+    estimate_in(scene, name, opts, LobeChoice::Ward)
+}
+
+/// [`estimate_of`] with the maps in `lobe`.
+fn estimate_in(scene: &str, name: &str, opts: &SynthOptions, lobe: LobeChoice) -> (Capture, PathBuf) {
     let dir = common::fresh_dir(name);
     synth::write_capture(scene, &dir.join("capture"), opts, |_, _| {}).expect("synthesise");
     let cap = Capture::load(dir.join("capture")).expect("load");
     let gpu = common::gpu();
     let s = estimate::load_scene(&cap).unwrap();
-    let eopts = EstimateOptions { method: Method::Local, lights: LightChoice::All, ..Default::default() };
+    let eopts =
+        EstimateOptions { method: Method::Local, lights: LightChoice::All, lobe, ..Default::default() };
     let outcome = estimate::run(&gpu, &cap, &s, &eopts, |_| {}).expect("estimate");
     let est = dir.join("estimate");
     estimate::write(&est, &outcome, &cap, &s).expect("write the estimate");
@@ -169,19 +175,31 @@ fn check(a: &Agreement, what: &str) {
     assert!(a.rel_rmse_all < 0.08, "{what}: {:.2}% off over all pixels", a.rel_rmse_all * 100.0);
 }
 
+/// The fold at 32² texels under five of its lights, seen at 96² pixels.
+fn fold_views() -> SynthOptions {
+    SynthOptions { size: 32, image: 96, spp: 4, lights: Some(vec![0, 21, 47, 60, 130]), ..Default::default() }
+}
+
 #[test]
 fn viewer_matches_the_cpu_renderer_under_a_point_light_with_cast_shadows() {
-    let opts = SynthOptions {
-        size: 32,
-        image: 96,
-        spp: 4,
-        lights: Some(vec![0, 21, 47, 60, 130]),
-        ..Default::default()
-    };
+    let opts = fold_views();
     let (cap, est) = estimate_of("fold-glossy", "viewer-fold", &opts);
     for (camera, light) in [("a", 0), ("mid", 47), ("b", 130)] {
         let Some(a) = compare(&cap, &est, camera, light) else { return };
         check(&a, &format!("fold, camera {camera}, light {light}"));
+    }
+}
+
+/// Maps in the coated lobe: the viewer's GLSL coat against the CPU twin of the shaders.
+#[test]
+fn viewer_matches_the_cpu_renderer_in_the_coated_lobe() {
+    let opts = fold_views();
+    let (cap, est) = estimate_in("fold-plastic", "viewer-coat", &opts, LobeChoice::Ggx);
+    let maps = ParamMaps::load(&est, cap.desc.texture.width, cap.desc.texture.height).unwrap();
+    assert!(matches!(maps.lobe(), gpu_reflect::model::lobe::Lobe::Ggx { .. }), "maps.json lost the lobe");
+    for (camera, light) in [("a", 0), ("mid", 47)] {
+        let Some(a) = compare(&cap, &est, camera, light) else { return };
+        check(&a, &format!("coated fold, camera {camera}, light {light}"));
     }
 }
 
@@ -324,3 +342,40 @@ const HARNESS: &str = r#"<!DOCTYPE html><html><head><meta charset="utf-8"></head
 })();
 </script></body></html>
 "#;
+
+/// report.html as a browser builds it: the validation comes first with its figure, the ρs and α
+/// maps say which texels are guessed, the reflectance model is named, and the viewer starts.
+#[test]
+fn report_page_shows_the_validation_first_and_marks_guessed_maps() {
+    let opts = SynthOptions {
+        size: 16,
+        image: 48,
+        spp: 2,
+        lights: Some(vec![0, 21, 47, 60, 130, 7, 67, 120]),
+        ..Default::default()
+    };
+    let (_, est) = estimate_of("fold-glossy", "report-page", &opts);
+    let Some(chromium) = common::chromium() else { return };
+    let out = common::headless(chromium, &est.join("page-profile"))
+        .arg("--virtual-time-budget=10000")
+        .arg("--dump-dom")
+        .arg(format!("file://{}", est.join("report.html").display()))
+        .output()
+        .unwrap();
+    let dom = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && dom.contains("</html>"), "{}", String::from_utf8_lossy(&out.stderr));
+    let at = |needle: &str| dom.find(needle).unwrap_or_else(|| panic!("report.html lacks {needle:?}"));
+    let validation = at("How well the maps predict light they were not fitted to");
+    assert!(validation < at("<h2>Relight</h2>") && validation < at("<h2>Estimated maps</h2>"));
+    for figure in ["figures/validation.svg", "figures/specular.png", "figures/roughness.png"] {
+        at(&format!("src=\"{figure}\""));
+        assert!(est.join(figure).is_file(), "{figure} is named but not written");
+    }
+    assert!(est.join("figures/validation.png").is_file(), "the validation figure's PNG");
+    at("ρs per texel (specular.exr); hatched: not its own fit");
+    at("α per texel (roughness.exr); hatched: not its own fit");
+    at("Reflectance model: the <b>isotropic Ward lobe</b>");
+    // The viewer's script ran: it put its canvas in the page.
+    let viewer = at("id=\"gr-viewer\"");
+    assert!(dom[viewer..].contains("<canvas"), "the viewer did not start");
+}

@@ -1110,7 +1110,11 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
     let st = &report.status;
     let _ = write!(
         out,
-        "<h2>Estimated maps</h2><p>ρd and ρs are albedos (0–1, unitless), α the Ward lobe's width (the RMS slope of the microfacets, unitless). Of the {} texels on the surface, {} have ρd, ρs and α measured from their own views, {} have ρd measured but ρs and α from their material or interpolated, and {} were seen in no diffuse-only view, so everything there is interpolated. On the ρs and α maps the hatched texels are the ones whose lobe is not their own fit.</p><div class=\"maps\">",
+        "<h2>Estimated maps</h2><p>{} Of the {} texels on the surface, {} have ρd, ρs and α measured from their own views, {} have ρd measured but ρs and α from their material or interpolated, and {} were seen in no diffuse-only view, so everything there is interpolated. On the ρs and α maps the hatched texels are the ones whose lobe is not their own fit.</p><div class=\"maps\">",
+        match lobe {
+            Lobe::Ward => "ρd and ρs are albedos (0–1, unitless), α the Ward lobe's width (the RMS slope of the microfacets, unitless).",
+            Lobe::Ggx { .. } => "ρd is the base's albedo seen head-on (0–1, unitless), ρs the coat's strength (0–1: 1 a clear coat, 0 none), α GGX's roughness α (glTF's roughness squared, unitless).",
+        },
         st.full + st.diffuse_only + st.unobserved,
         st.full,
         st.diffuse_only,
