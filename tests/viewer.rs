@@ -273,6 +273,18 @@ fn viewer_controls_orbit_the_view_turn_the_light_and_read_a_texel() {
         assert!((shown - held).abs() <= 0.0015 + held.abs() * 1e-3, "{readout}: {held} in the maps");
     }
     assert!(r["photo"].as_str().unwrap().ends_with(".png") && r["shots"].as_u64().unwrap() == 5, "{r}");
+    // The photograph's caption and the light readout say when the light has left the shot's.
+    let text = |k: &str| r[k].as_str().unwrap_or_default().to_string();
+    assert!(text("caption_at_shot").contains("the same camera, light and exposure"), "{r}");
+    assert!(text("caption_moved").contains("has moved since"), "{r}");
+    assert!(
+        text("legend_at_shot").contains("light toward (") && text("legend_at_shot").contains("the shot's"),
+        "{r}"
+    );
+    assert!(
+        text("legend_moved").contains(", moved") && text("legend_moved") != text("legend_at_shot"),
+        "{r}"
+    );
 }
 
 const HARNESS: &str = r#"<!DOCTYPE html><html><head><meta charset="utf-8"></head><body>
@@ -307,6 +319,10 @@ const HARNESS: &str = r#"<!DOCTYPE html><html><head><meta charset="utf-8"></head
     };
     await frame();
     const a = snap();
+    const caption = () => root.querySelectorAll('.gr-pane')[1].textContent;
+    const legendText = () => root.querySelector('.gr-legend').textContent;
+    out.caption_at_shot = caption();
+    out.legend_at_shot = legendText();
     await drag({});
     const b = snap();
     out.orbit_changed = differs(a, b);
@@ -316,6 +332,8 @@ const HARNESS: &str = r#"<!DOCTYPE html><html><head><meta charset="utf-8"></head
     out.reset_restored = !differs(a, snap());
     await drag({ shiftKey: true });
     const d = snap();
+    out.caption_moved = caption();
+    out.legend_moved = legendText();
     out.light_changed = differs(a, d);
     out.light_moved_silhouette = moved(a, d);
     root.querySelector('button').click();

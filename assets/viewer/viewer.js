@@ -369,7 +369,9 @@ void main() { o_color = vec4(1.0); }`;
   // ---------------------------------------------------------------- state
   const MODES = ['shaded', 'diffuse', 'specular', 'roughness', 'status'];
   const shots = D.shots;
-  const state = { view: null, light: null, power: null, exposure: 1, stops: 0, mode: 0, shot: -1, drag: 'view' };
+  // `moved`: the view or the light has left the chosen shot's (the photograph no longer shows
+  // what the canvas does).
+  const state = { view: null, light: null, power: null, exposure: 1, stops: 0, mode: 0, shot: -1, drag: 'view', moved: false };
 
   const setLight = (k) => {
     const l = D.lights[k];
@@ -382,6 +384,7 @@ void main() { o_color = vec4(1.0); }`;
     state.view = copyView(D.cameras[s.camera]);
     setLight(s.light);
     state.exposure = s.exposure;
+    state.moved = false;
   };
   if (shots.length) setShot(Math.min(Math.max(0, parseInt(hash.get('shot') || '0', 10) || 0), shots.length - 1));
   else {
@@ -565,8 +568,10 @@ void main() { o_color = vec4(1.0); }`;
     const s = shots[state.shot];
     if (!s) { photo.hidden = true; return; }
     photo.hidden = !s.photo;
-    if (s.photo) photo.src = prefix + s.photo;
-    photoCaption.replaceChildren('photograph ' + s.image + ' at the same exposure');
+    if (s.photo && photo.getAttribute('src') !== prefix + s.photo) photo.src = prefix + s.photo;
+    photoCaption.replaceChildren(state.moved
+      ? 'photograph ' + s.image + ' from its own camera and light: the view or the light has moved since (“back to the shot” returns)'
+      : 'photograph ' + s.image + ': the same camera, light and exposure');
     if (s.holdout) {
       photoCaption.append(' · this light was held out of the fit: ',
         el('a', { href: prefix + s.holdout, textContent: 'photo, relit with interreflections, difference' }));
@@ -587,13 +592,23 @@ void main() { o_color = vec4(1.0); }`;
     } else {
       legend.replaceChildren('radiance × exposure, sRGB; ' + (state.light[3] === 0 ? 'directional light' : 'point light') +
         (shadowSetup() ? ', with cast shadows' : ' inside the object\'s bounds: no cast shadows') +
-        '; direct light only; dark red: the back of a surface');
+        '; direct light only; dark red: the back of a surface; ' + lightText());
     }
+  };
+
+  // Where the light is: the unit direction from the object's centre toward it (world frame),
+  // and a point light's distance, in metres as the capture gives them.
+  const lightText = () => {
+    const l = state.light;
+    const to = l[3] === 0 ? norm(l.slice(0, 3)) : norm(sub(l.slice(0, 3), center));
+    const d = l[3] === 0 ? '' : ', ' + Math.hypot(...sub(l.slice(0, 3), center)).toPrecision(3) + ' m away';
+    return 'light toward (' + to.map((x) => x.toFixed(2)).join(', ') + ')' + d + (state.moved ? ', moved' : ', the shot\'s');
   };
 
   // Drawn at once: browsers already deliver pointer moves and wheel turns once per frame.
   const update = () => {
     showLegend();
+    if (state.shot >= 0) showShot();
     draw();
   };
 
@@ -618,6 +633,7 @@ void main() { o_color = vec4(1.0); }`;
     const v = state.view;
     const up = scale(v.y, -1), right = v.x;
     const turn = (p, sign) => rotate(rotate(p, up, sign * dx * k), right, sign * dy * k);
+    state.moved = true;
     if (last.light) {
       if (state.light[3] === 0) state.light = [...norm(turn(state.light.slice(0, 3), 1)), 0];
       else state.light = [...add(center, turn(sub(state.light, center), 1)), 1];
@@ -633,6 +649,7 @@ void main() { o_color = vec4(1.0); }`;
     e.preventDefault();
     const v = state.view;
     v.origin = add(center, scale(sub(v.origin, center), Math.exp(e.deltaY * 0.001)));
+    state.moved = true;
     update();
   }, { passive: false });
 
