@@ -159,30 +159,26 @@ fn scatter(s: Surface, n: vec3<f32>, texel: u32, wi: vec3<f32>, rng: ptr<functio
         if (coated) { *power *= base_weight(m, ci, dot(n, wo)); }
         (*link).texel = texel;
         (*link).g = PI / pd;
-    } else if (xi < pd + ps && coated) {
-        let h = sample_ggx_h(n, m.alpha, v1, v2);
-        let ih = dot(wi, h);
-        if (ih <= 0.0) { return vec4<f32>(0.0); }
-        wo = 2.0 * ih * h - wi;
-        let co = dot(n, wo);
-        if (co <= 0.0) { return vec4<f32>(0.0); }
-        // cos θo / (ps · pdf(wo)), pdf(wo) = D cos θh / (4 wi·h).
-        let ch = dot(n, h);
-        (*link).texel = texel | LINK_SPECULAR;
-        (*link).g = co * 4.0 * ih / (ps * ggx_d(tan2_of(ch), m.alpha) * ch);
-        *power *= m.rho_s * spec_lobe(m, n, wi, wo) * (*link).g;
     } else if (xi < pd + ps) {
-        let h = sample_ward_h(n, m.alpha, v1, v2);
+        var h: vec3<f32>;
+        if (coated) { h = sample_ggx_h(n, m.alpha, v1, v2); } else { h = sample_ward_h(n, m.alpha, v1, v2); }
         let ih = dot(wi, h);
         if (ih <= 0.0) { return vec4<f32>(0.0); }
         wo = 2.0 * ih * h - wi;
         let co = dot(n, wo);
         if (co <= 0.0) { return vec4<f32>(0.0); }
         let ch = dot(n, h);
-        *power *= m.rho_s / ps * ih * ch * ch * ch * sqrt(co / dot(n, wi));
-        // cos θo / (ps · pdf(wo)), pdf(wo) = pdf(h) / (4 wi·h), pdf(h) = (1 − v1) / (π α² cos³θh).
         (*link).texel = texel | LINK_SPECULAR;
-        (*link).g = co * 4.0 * ih * PI * m.alpha * m.alpha * ch * ch * ch / (ps * (1.0 - v1));
+        // g = cos θo / (ps · pdf(wo)), pdf(wo) = pdf(h) / (4 wi·h).
+        if (coated) {
+            // pdf(h) = D cos θh.
+            (*link).g = co * 4.0 * ih / (ps * ggx_d(tan2_of(ch), m.alpha) * ch);
+            *power *= m.rho_s * spec_lobe(m, n, wi, wo) * (*link).g;
+        } else {
+            // pdf(h) = (1 − v1) / (π α² cos³θh).
+            *power *= m.rho_s / ps * ih * ch * ch * ch * sqrt(co / dot(n, wi));
+            (*link).g = co * 4.0 * ih * PI * m.alpha * m.alpha * ch * ch * ch / (ps * (1.0 - v1));
+        }
     } else {
         return vec4<f32>(0.0);
     }

@@ -4,7 +4,6 @@
 
 use super::common::{base_weight, oct_decode, spec_lobe};
 use crate::model::layout::{Photon, PhotonLink, TexelParams, LINK_SPECULAR, NONE};
-use crate::model::lobe::LOBE_WARD;
 use glam::Vec3;
 use std::f32::consts::PI;
 
@@ -22,10 +21,7 @@ pub fn reweight(params: &[TexelParams], photons: &[Photon], links: &[PhotonLink]
                 if l.texel & LINK_SPECULAR != 0 {
                     w *= m.rho_s * spec_lobe(m, n, wi, wo) * l.g;
                 } else {
-                    w *= Vec3::from(m.rho_d) * (l.g / PI);
-                    if m.lobe != LOBE_WARD {
-                        w *= base_weight(m, n.dot(wi), n.dot(wo));
-                    }
+                    w *= Vec3::from(m.rho_d) * (l.g / PI) * base_weight(m, n.dot(wi), n.dot(wo));
                 }
                 if l.prev == NONE {
                     break;

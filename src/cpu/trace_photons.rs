@@ -173,23 +173,12 @@ pub fn trace_photons(
                 }
                 link.texel = texel;
                 link.g = PI / pd;
-            } else if xi < pd + ps && coated {
-                let h = ggx::sample_half(n, m.alpha, v1, v2);
-                let ih = wi.dot(h);
-                if ih <= 0.0 {
-                    break;
-                }
-                wo = 2.0 * ih * h - wi;
-                let co = n.dot(wo);
-                if co <= 0.0 {
-                    break;
-                }
-                // cos θo / (ps · pdf(wo)), pdf(wo) = D cos θh / (4 ωi·h).
-                link.texel = texel | LINK_SPECULAR;
-                link.g = co * 4.0 * ih / (ps * ggx::half_pdf(n.dot(h), m.alpha));
-                power *= m.rho_s * spec_lobe(m, n, wi, wo) * link.g;
             } else if xi < pd + ps {
-                let h = crate::model::ward::sample_half(n, m.alpha, v1, v2);
+                let h = if coated {
+                    ggx::sample_half(n, m.alpha, v1, v2)
+                } else {
+                    crate::model::ward::sample_half(n, m.alpha, v1, v2)
+                };
                 let ih = wi.dot(h);
                 if ih <= 0.0 {
                     break;
@@ -200,9 +189,15 @@ pub fn trace_photons(
                     break;
                 }
                 let ch = n.dot(h);
-                power *= m.rho_s / ps * ih * ch * ch * ch * (co / n.dot(wi)).sqrt();
                 link.texel = texel | LINK_SPECULAR;
-                link.g = co * 4.0 * ih * PI * m.alpha * m.alpha * ch * ch * ch / (ps * (1.0 - v1));
+                // g = cos θo / (ps · pdf(wo)), pdf(wo) = pdf(h) / (4 ωi·h).
+                if coated {
+                    link.g = co * 4.0 * ih / (ps * ggx::half_pdf(ch, m.alpha));
+                    power *= m.rho_s * spec_lobe(m, n, wi, wo) * link.g;
+                } else {
+                    power *= m.rho_s / ps * ih * ch * ch * ch * (co / n.dot(wi)).sqrt();
+                    link.g = co * 4.0 * ih * PI * m.alpha * m.alpha * ch * ch * ch / (ps * (1.0 - v1));
+                }
             } else {
                 break;
             }

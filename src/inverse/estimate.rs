@@ -55,7 +55,8 @@ pub enum LobeChoice {
     Ward,
     /// The coated GGX lobe ([`crate::model::ggx`]).
     Ggx,
-    /// Both fitted by Method I and scored on lights held out of the fit; the better goes on.
+    /// Both fitted by Methods I and II and scored on lights held out of a refit; the better
+    /// goes on.
     Auto,
 }
 
@@ -69,9 +70,25 @@ pub struct LobeReport {
     pub ior: Option<f32>,
     /// What was asked.
     pub choice: LobeChoice,
-    /// With `auto`: Method I's prediction of the lights held out of its fit, relative RMSE, in
-    /// Ward and in the coated lobe, and the seconds the choice took.
+    /// With `auto`: each lobe's prediction of the lights held out of its refit, relative RMSE,
+    /// and the seconds the checks took.
     pub scores: Option<LobeScores>,
+}
+
+impl LobeReport {
+    /// The report of maps in `lobe`, chosen as asked by `choice`.
+    fn new(lobe: Lobe, choice: LobeChoice, scores: Option<LobeScores>) -> LobeReport {
+        let ior = match lobe {
+            Lobe::Ggx { ior } => Some(ior),
+            Lobe::Ward => None,
+        };
+        LobeReport { model: lobe.name(), ior, choice, scores }
+    }
+
+    /// The lobe the maps hold.
+    fn lobe(&self) -> Lobe {
+        self.ior.map_or(Lobe::Ward, |ior| Lobe::Ggx { ior })
+    }
 }
 
 /// The held-out scores `auto` chose by.
@@ -83,7 +100,7 @@ pub struct LobeScores {
     pub ggx: f64,
     /// The lights held out of both fits.
     pub held_out_lights: usize,
-    /// Seconds the second fit and both checks took.
+    /// Seconds both checks took.
     pub seconds: f64,
 }
 
@@ -426,13 +443,12 @@ fn run_stages(
         if opts.method == Method::Local {
             let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
             let (c, f) = coat.take().expect("fitted above");
-            let scored =
+            let verdict =
                 score_lobes(measured, (&local.estimate, &[]), (&c.estimate, &[]), opts, &mut progress);
-            let coat_wins = scored.as_ref().is_some_and(|(s, _)| s.ggx < s.ward);
-            if coat_wins {
+            if verdict.as_ref().is_some_and(|v| v.coat_wins) {
                 (local, fit) = (c, f);
             }
-            (scores, lobe_validation) = chosen_check(scored, coat_wins);
+            (scores, lobe_validation) = verdict.map(|v| (v.scores, v.check)).unzip();
         }
         lap("lobe_method_local", &mut timings)?;
     }
@@ -467,7 +483,7 @@ fn run_stages(
             // on a concave object, the light that neither fit explains decides).
             progress("Method II (inverse radiosity) in the coated lobe, to choose the lobe");
             let rc = methods::radiosity(measured, &links, &c.estimate, &coat_fit, &opts.radiosity)?;
-            let scored = score_lobes(
+            let verdict = score_lobes(
                 measured,
                 (&r.estimate, &r.indirect),
                 (&rc.estimate, &rc.indirect),
@@ -475,11 +491,10 @@ fn run_stages(
                 &mut progress,
             );
             evals += c.evals + rc.evals;
-            let coat_wins = scored.as_ref().is_some_and(|(s, _)| s.ggx < s.ward);
-            if coat_wins {
+            if verdict.as_ref().is_some_and(|v| v.coat_wins) {
                 (r, residual_local, local, fit) = (rc, c.residual, c.estimate, coat_fit);
             }
-            (scores, lobe_validation) = chosen_check(scored, coat_wins);
+            (scores, lobe_validation) = verdict.map(|v| (v.scores, v.check)).unzip();
             lap("lobe_choice", &mut timings)?;
         }
         evals += r.evals;
@@ -487,15 +502,7 @@ fn run_stages(
         residual_radiosity = Some(r.residual);
         radiosity = Some(r.estimate);
     }
-    let lobe_report = LobeReport {
-        model: fit.lobe.name(),
-        ior: match fit.lobe {
-            Lobe::Ggx { ior } => Some(ior),
-            Lobe::Ward => None,
-        },
-        choice: opts.lobe,
-        scores,
-    };
+    let lobe_report = LobeReport::new(fit.lobe, opts.lobe, scores);
     if let (Method::Photon, false, Some(start)) = (opts.method, interreflects, radiosity.as_ref()) {
         progress(&format!("Method III {}", stopped.as_ref().map(|s| s.describe()).unwrap_or_default()));
         let r = residual_radiosity.unwrap_or(f64::NAN);
@@ -693,7 +700,7 @@ fn score_lobes(
     (coat, coat_indirect): (&Estimate, &[methods::Indirect]),
     opts: &EstimateOptions,
     progress: &mut impl FnMut(&str),
-) -> Option<(LobeScores, [Validation; 2])> {
+) -> Option<LobeVerdict> {
     let clock = Instant::now();
     let share = if opts.validate > 0.0 { opts.validate } else { methods::validate::SHARE };
     let check = methods::validate::Check::new(m, share)?;
@@ -706,24 +713,21 @@ fn score_lobes(
         held_out_lights: w.lights.len(),
         seconds: clock.elapsed().as_secs_f64(),
     };
+    let coat_wins = s.ggx < s.ward;
     progress(&format!(
         "lobe: Ward predicts the held-out lights at {:.2}%, the coated lobe at {:.2}%: {}",
         s.ward * 100.0,
         s.ggx * 100.0,
-        if s.ggx < s.ward { "the coated lobe goes on" } else { "Ward goes on" }
+        if coat_wins { "the coated lobe goes on" } else { "Ward goes on" }
     ));
-    Some((s, [w, g]))
+    Some(LobeVerdict { scores: s, check: if coat_wins { g } else { w }, coat_wins })
 }
 
-/// The scores, and the check of the lobe that goes on.
-fn chosen_check(
-    scored: Option<(LobeScores, [Validation; 2])>,
+/// What `--lobe auto` decided: both scores, whether the coat goes on, and its lobe's check.
+struct LobeVerdict {
+    scores: LobeScores,
+    check: Validation,
     coat_wins: bool,
-) -> (Option<LobeScores>, Option<Validation>) {
-    match scored {
-        Some((s, [w, g])) => (Some(s), Some(if coat_wins { g } else { w })),
-        None => (None, None),
-    }
 }
 
 /// The default validation of the final estimate ([`methods::validate`]): a share of its lights
@@ -1100,10 +1104,7 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
         }
         out.push_str("</p>");
     }
-    let lobe = match report.lobe.ior {
-        Some(ior) if report.lobe.model == "ggx" => Lobe::Ggx { ior },
-        _ => Lobe::Ward,
-    };
+    let lobe = report.lobe.lobe();
     lobe_paragraph(out, &report.lobe);
     out.push_str(&viewer::section(prefix, lobe));
     materials_table(out, &report.materials, prefix);

@@ -30,3 +30,16 @@ pub struct LobeGeometry {
     /// tan²θo.
     pub to2: f32,
 }
+
+/// ∫ pdf dω over the hemisphere of a half-vector density given by cos θh, ∫₀^{π/2} pdf(cos θ)
+/// 2π sin θ dθ by the midpoint rule in `steps` (the samplers' tests).
+#[cfg(test)]
+pub(crate) fn hemisphere_integral(pdf: impl Fn(f32) -> f32, steps: usize) -> f64 {
+    let dt = std::f64::consts::FRAC_PI_2 / steps as f64;
+    (0..steps)
+        .map(|i| {
+            let t = (i as f64 + 0.5) * dt;
+            pdf(t.cos() as f32) as f64 * 2.0 * std::f64::consts::PI * t.sin() * dt
+        })
+        .sum()
+}

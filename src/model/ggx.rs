@@ -203,15 +203,8 @@ mod tests {
     #[test]
     fn half_pdf_integrates_to_one() {
         for alpha in [0.05f32, 0.15, 0.4] {
-            // Midpoint rule over θ; GGX's tail is long, so integrate out to π/2 finely.
-            let steps = 400_000;
-            let dt = std::f64::consts::FRAC_PI_2 / steps as f64;
-            let total: f64 = (0..steps)
-                .map(|i| {
-                    let t = (i as f64 + 0.5) * dt;
-                    half_pdf(t.cos() as f32, alpha) as f64 * 2.0 * std::f64::consts::PI * t.sin() * dt
-                })
-                .sum();
+            // GGX's tail is long: finer steps than Ward's.
+            let total = crate::model::frame::hemisphere_integral(|c| half_pdf(c, alpha), 400_000);
             assert!((total - 1.0).abs() < 3e-3, "α = {alpha}: ∫ pdf = {total}");
         }
     }

@@ -104,36 +104,6 @@ impl Lobe {
         Vec3::from(p.rho_d) / std::f32::consts::PI * self.base_weight(p.rho_s, n, wi, wo)
             + Vec3::splat(p.rho_s * self.at(n, wi, wo, p.alpha))
     }
-
-    /// A half vector distributed as the lobe's sampling density ([`Lobe::half_pdf`]).
-    pub fn sample_half(self, n: Vec3, alpha: f32, u1: f32, u2: f32) -> Vec3 {
-        match self {
-            Lobe::Ward => ward::sample_half(n, alpha, u1, u2),
-            Lobe::Ggx { .. } => ggx::sample_half(n, alpha, u1, u2),
-        }
-    }
-
-    /// Density of [`Lobe::sample_half`] per steradian of half vectors at cos θh = `cos_h`.
-    pub fn half_pdf(self, cos_h: f32, alpha: f32) -> f32 {
-        match self {
-            Lobe::Ward => ward::half_pdf(cos_h, alpha),
-            Lobe::Ggx { .. } => ggx::half_pdf(cos_h, alpha),
-        }
-    }
-
-    /// Density per steradian of `wi` reflected about a [`Lobe::sample_half`] half vector from
-    /// `wo`: the half-vector density over the Jacobian 4 |ωo·h|.
-    pub fn reflected_pdf(self, n: Vec3, wo: Vec3, wi: Vec3, alpha: f32) -> f32 {
-        let mut h = (wi + wo).normalize_or_zero();
-        if n.dot(h) < 0.0 {
-            h = -h;
-        }
-        let oh = wo.dot(h).abs();
-        if oh <= 0.0 {
-            return 0.0;
-        }
-        self.half_pdf(n.dot(h), alpha) / (4.0 * oh)
-    }
 }
 
 /// The full BRDF of texel `p` under the lobe it holds.

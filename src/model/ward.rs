@@ -108,15 +108,7 @@ mod tests {
     #[test]
     fn half_pdf_integrates_to_one() {
         for alpha in [0.05f32, 0.15, 0.4] {
-            // ∫ pdf dω = ∫₀^{π/2} pdf(θ) 2π sin θ dθ, by the midpoint rule.
-            let steps = 200_000;
-            let dt = std::f64::consts::FRAC_PI_2 / steps as f64;
-            let total: f64 = (0..steps)
-                .map(|i| {
-                    let t = (i as f64 + 0.5) * dt;
-                    half_pdf(t.cos() as f32, alpha) as f64 * 2.0 * std::f64::consts::PI * t.sin() * dt
-                })
-                .sum();
+            let total = crate::model::frame::hemisphere_integral(|c| half_pdf(c, alpha), 200_000);
             assert!((total - 1.0).abs() < 2e-3, "α = {alpha}: ∫ pdf = {total}");
         }
     }

@@ -63,12 +63,7 @@ pub(crate) fn specular(lobe: Lobe, g: &LobeGeometry, alpha: f32, o: &Observation
 /// the irradiance that reaches the base and leaves it toward the camera, under a lobe of
 /// strength `rho_s` (a coat lets less through the stronger it is).
 pub(crate) fn irradiance(lobe: Lobe, rho_s: f32, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 {
-    match lobe {
-        Lobe::Ward => o.e_direct + ind.e,
-        _ => {
-            lobe.base_weight(rho_s, n, o.wi, o.wo) * o.e_direct + lobe.indirect_weight(rho_s, n, o.wo) * ind.e
-        }
-    }
+    lobe.base_weight(rho_s, n, o.wi, o.wo) * o.e_direct + lobe.indirect_weight(rho_s, n, o.wo) * ind.e
 }
 
 /// Modelled radiance of an observation.
