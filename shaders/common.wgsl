@@ -9,7 +9,7 @@ struct BvhNode { l: vec4<u32>, r: vec4<u32> }
 struct BvhGrid { origin: vec3<f32>, _pad0: u32, scale: vec3<f32>, _pad1: u32 }
 struct GpuTriangle { v0: vec3<f32>, id: u32, e1: vec3<f32>, _pad0: u32, e2: vec3<f32>, _pad1: u32 }
 struct TriangleShading { n0: vec4<f32>, n1: vec4<f32>, n2: vec4<f32>, uv01: vec4<f32>, uv2: vec4<f32> }
-struct TexelParams { rho_d: vec3<f32>, rho_s: f32, alpha: f32, lobe: u32, ior: f32, _pad: f32 }
+struct TexelParams { rho_d: vec3<f32>, rho_s: f32, alpha: f32, lobe: u32, ior: f32, normal: u32 }
 struct Photon { pos: vec3<f32>, texel: u32, dir: vec3<f32>, normal_oct: u32, power: vec3<f32>, key: u32 }
 struct PhotonLink { prev: u32, texel: u32, wi_oct: u32, normal_oct: u32, g: f32 }
 const LINK_SPECULAR: u32 = 0x80000000u;

@@ -23,6 +23,36 @@ struct ShadeParams {
 @group(0) @binding(2) var<storage, read_write> direct: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> queries: array<GatherQuery>;
 
+// The normal a pixel at `uv` shades with, where its nearest texel holds one: the normal map
+// bilinear between the centres of the four texels around uv, of those holding a normal within
+// 25° of the nearest's (not across a chart's seam); else the mesh's `n` (TexelParams.normal = 0).
+// CPU mirror: cpu::shade_direct::shading_normal_at.
+fn shading_normal_at(uv: vec2<f32>, size: vec2<u32>, n: vec3<f32>) -> vec3<f32> {
+    let near = params[texel_of(uv, size)].normal;
+    if (near == 0u) { return n; }
+    let c = oct_decode(near);
+    let f = vec2<f32>(uv.x * f32(size.x) - 0.5, (1.0 - uv.y) * f32(size.y) - 0.5);
+    let i0 = floor(f);
+    let w = f - i0;
+    var sum = vec3<f32>(0.0);
+    for (var k = 0u; k < 4u; k++) {
+        let dx = k & 1u;
+        let dy = k >> 1u;
+        let x = i32(i0.x) + i32(dx);
+        let y = i32(i0.y) + i32(dy);
+        if (x < 0 || y < 0 || x >= i32(size.x) || y >= i32(size.y)) { continue; }
+        let e = params[u32(y) * size.x + u32(x)].normal;
+        if (e == 0u) { continue; }
+        let m = oct_decode(e);
+        if (dot(m, c) < 0.9) { continue; }
+        let wx = select(1.0 - w.x, w.x, dx == 1u);
+        let wy = select(1.0 - w.y, w.y, dy == 1u);
+        sum += wx * wy * m;
+    }
+    if (dot(sum, sum) <= 0.0) { return c; }
+    return normalize(sum);
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = flat_id(gid, nwg, 64u);
@@ -42,12 +72,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             q = GatherQuery(s.pos, texel, s.normal, 0u, wo, 0u);
             let li = light_at(C.light_pos, C.intensity.xyz, s.pos);
             let wl = li.wl;
-            if (dot(s.geo_normal, wl) > 0.0 && dot(s.normal, wl) > 0.0) {
+            // Shaded with the texel's normal map where it has one; visibility and the gather
+            // keep the mesh's geometry (capture-format.md, normal.exr).
+            let n = shading_normal_at(s.uv, vec2<u32>(C.tex_w, C.tex_h), s.normal);
+            if (dot(s.geo_normal, wl) > 0.0 && dot(n, wl) > 0.0) {
                 let eps = C.eps + s.err;
                 let start = s.pos + s.geo_normal * eps;
                 if (!trace_any(start, wl, li.dist * (1.0 - 1e-5) - eps)) {
-                    let e = li.e * dot(s.normal, wl);
-                    l = brdf(params[texel], s.normal, wl, wo) * e;
+                    let e = li.e * dot(n, wl);
+                    l = brdf(params[texel], n, wl, wo) * e;
                 }
             }
         }

@@ -38,19 +38,28 @@ fn fold_view(side: u32) -> (Camera, CaptureLight) {
 
 #[test]
 fn plane_direct_light_equals_the_analytic_ward_value() {
-    plane_direct_light_equals_the_analytic_value(Lobe::Ward, 0.25);
+    plane_direct_light_equals_the_analytic_value(Lobe::Ward, 0.25, None);
 }
 
 /// The same for the coated lobe (shade_direct.wgsl's `brdf` against `model::lobe`).
 #[test]
 fn plane_direct_light_equals_the_analytic_coated_value() {
-    plane_direct_light_equals_the_analytic_value(Lobe::Ggx { ior: 1.5 }, 1.0);
+    plane_direct_light_equals_the_analytic_value(Lobe::Ggx { ior: 1.5 }, 1.0, None);
 }
 
-fn plane_direct_light_equals_the_analytic_value(lobe: Lobe, rho_s: f32) {
+/// The same with a normal map tilted 10° off the plane's normal: the light shades as on a
+/// plane facing that way (capture-format.md, normal.exr), the geometry stays the plane's.
+#[test]
+fn plane_direct_light_follows_a_tilted_normal_map() {
+    let n = glam::Quat::from_rotation_x(10f32.to_radians()) * Vec3::Z;
+    plane_direct_light_equals_the_analytic_value(Lobe::Ward, 0.25, Some(n));
+}
+
+fn plane_direct_light_equals_the_analytic_value(lobe: Lobe, rho_s: f32, normal: Option<Vec3>) {
     let gpu = common::gpu();
     let scene = Scene::new(synth::plane(1.0, 4), 16, 16);
-    let maps = ParamMaps::uniform(16, 16, [0.5, 0.4, 0.3], rho_s, 0.12).with_lobe(lobe);
+    let mut maps = ParamMaps::uniform(16, 16, [0.5, 0.4, 0.3], rho_s, 0.12).with_lobe(lobe);
+    maps.texels.iter_mut().for_each(|t| t.set_normal(normal));
     let cam = Camera::look_at(
         glam::Vec3::from([0.2, 0.3, 1.5]),
         glam::Vec3::from([0.0, 0.0, 0.0]),
@@ -66,7 +75,7 @@ fn plane_direct_light_equals_the_analytic_value(lobe: Lobe, rho_s: f32) {
         .render_shots(&gpu, &scene, &maps, &list, Light::Direct, &PhotonOptions::default(), |_, _| {})
         .unwrap();
     let frame = Frame::new(&cam);
-    let n = Vec3::Z;
+    let n = normal.unwrap_or(Vec3::Z);
     let gpu_reflect::capture::Emitter::Point { position: lp, intensity: li } = light.emitter() else {
         unreachable!()
     };
@@ -86,7 +95,7 @@ fn plane_direct_light_equals_the_analytic_value(lobe: Lobe, rho_s: f32) {
             }
             let to = lp - p;
             let wl = to.normalize();
-            let e = li * n.dot(wl) / to.length_squared();
+            let e = li * n.dot(wl).max(0.0) / to.length_squared();
             let want = lobe.brdf(&maps.texels[0], n, wl, -d) * e;
             for c in 0..3 {
                 assert!(
@@ -154,12 +163,30 @@ fn gpu_render_matches_the_independent_path_tracer_on_a_glossy_fold() {
 
 #[test]
 fn gpu_direct_shading_matches_the_cpu_reference() {
+    gpu_direct_shading_matches_the_cpu_reference_with(false);
+}
+
+/// The same with a normal map (every texel's normal turned off the mesh's by a pattern).
+#[test]
+fn gpu_direct_shading_with_a_normal_map_matches_the_cpu_reference() {
+    gpu_direct_shading_matches_the_cpu_reference_with(true);
+}
+
+fn gpu_direct_shading_matches_the_cpu_reference_with(normal_map: bool) {
     use gpu_reflect::gpu::scene::SceneGpu;
     use gpu_reflect::gpu::shade::{shade_params, DirectShader};
     use gpu_reflect::model::layout::GatherQuery;
     let gpu = common::gpu();
     let scene = Scene::new(synth::fold(0.2, 8, 32), 32, 32);
-    let maps = ParamMaps::uniform(32, 32, [0.6, 0.5, 0.4], 0.3, 0.1);
+    let mut maps = ParamMaps::uniform(32, 32, [0.6, 0.5, 0.4], 0.3, 0.1);
+    if normal_map {
+        for (t, p) in maps.texels.iter_mut().enumerate() {
+            if let Some(x) = scene.atlas.texels[t] {
+                let turn = glam::Quat::from_rotation_y(0.2 * (t as f32 * 0.7).sin());
+                p.set_normal(Some(turn * x.normal));
+            }
+        }
+    }
     let cam = Camera::look_at(
         glam::Vec3::from([0.03, 0.1, 0.45]),
         glam::Vec3::from([0.0, 0.0, 0.06]),

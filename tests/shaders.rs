@@ -54,7 +54,7 @@ fn shared_structs_match_the_host() {
     check_struct!(m, BvhGrid, [origin, _pad0, scale, _pad1]);
     check_struct!(m, GpuTriangle, [v0, id, e1, _pad0, e2, _pad1]);
     check_struct!(m, TriangleShading, [n0, n1, n2, uv01, uv2]);
-    check_struct!(m, TexelParams, [rho_d, rho_s, alpha, lobe, ior, _pad]);
+    check_struct!(m, TexelParams, [rho_d, rho_s, alpha, lobe, ior, normal]);
     check_struct!(m, Photon, [pos, texel, dir, normal_oct, power, key]);
     check_struct!(m, PhotonLink, [prev, texel, wi_oct, normal_oct, g]);
     check_struct!(m, GatherQuery, [pos, texel, normal, _pad0, wo, _pad1]);

@@ -201,6 +201,23 @@ fn decode(path: &Path, bytes: &[u8], encoding: ImageEncoding) -> Result<Decoded>
     Ok(Decoded { image: RgbImage { width, height, pixels }, default_saturation })
 }
 
+/// Reads an image of unit vectors (a normal map) from an OpenEXR file: channels R, G, B, or X,
+/// Y, Z as photometric-stereo benchmarks write them.
+pub fn read_vectors(path: &Path) -> Result<RgbImage> {
+    if extension(path) != "exr" {
+        return Err(Error::invalid(
+            path,
+            "a normal image must be an OpenEXR file (channels R, G, B or X, Y, Z)",
+        ));
+    }
+    let (width, height, mut channels) = read_exr_channels(path, &read_file(path)?)?;
+    let names = if channels.iter().any(|c| c.0 == "X") { ["X", "Y", "Z"] } else { ["R", "G", "B"] };
+    let x = take_channel(path, &mut channels, names[0])?;
+    let y = take_channel(path, &mut channels, names[1])?;
+    let z = take_channel(path, &mut channels, names[2])?;
+    Ok(RgbImage { width, height, pixels: (0..x.len()).map(|i| [x[i], y[i], z[i]]).collect() })
+}
+
 /// Reads a mask PNG (any bit depth; a pixel counts as set where its first channel is non-zero).
 pub fn read_mask(path: &Path) -> Result<GreyImage> {
     if extension(path) != "png" {

@@ -27,6 +27,14 @@ pub struct Args {
     /// Photons expected in a gather disc of the re-render (more: less noise, more blur).
     #[arg(long, default_value_t = 64.0)]
     pub gather: f32,
+    /// A ground-truth normal image of the capture's first camera (world frame, unit, 0 where
+    /// unknown; e.g. `reference/normal_gt.exr`): the estimate's shading normals (normal.exr,
+    /// else the mesh's) are scored against it, as mean and median angle.
+    #[arg(long)]
+    pub normals_truth: Option<PathBuf>,
+    /// A PNG mask of the pixels to score the normals in (e.g. `reference/eval_mask.png`).
+    #[arg(long, requires = "normals_truth")]
+    pub normals_mask: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -34,8 +42,11 @@ pub struct Args {
 
 /// Runs it and prints its output.
 pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
-    let Args { capture, estimate: est, shots, photons, gather, json } = args;
+    let Args { capture, estimate: est, shots, photons, gather, normals_truth, normals_mask, json } = args;
     let cap = Capture::load(capture.capture)?;
+    if let Some(truth) = normals_truth {
+        return score_normals(&cap, &est, &truth, normals_mask.as_deref(), json);
+    }
     let list = shots.as_deref().map(ShotList::load).transpose()?;
     let gpu = GpuContext::new(choice)?;
     estimate::check_texture_fits(&gpu, &cap)?;
@@ -73,6 +84,57 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
             d.average,
             d.variance,
             d.rel_rmse * 100.0
+        );
+    }
+    Ok(())
+}
+
+/// `compare --normals-truth`: the estimate's shading normals against a camera's truth image.
+fn score_normals(
+    cap: &Capture,
+    est: &std::path::Path,
+    truth: &std::path::Path,
+    mask: Option<&std::path::Path>,
+    json: bool,
+) -> Result<()> {
+    use gpu_reflect::capture::image_io;
+    let scene = estimate::load_scene(cap)?;
+    let maps = gpu_reflect::model::maps::ParamMaps::load(est, scene.tex_w(), scene.tex_h())?;
+    let (name, camera) =
+        cap.desc.cameras.iter().next().ok_or_else(|| anyhow::anyhow!("the capture has no camera"))?;
+    let frame = gpu_reflect::scene::camera::Frame::new(camera);
+    let truth_img = image_io::read_vectors(truth)?;
+    let mask_img = mask.map(image_io::read_mask).transpose()?;
+    for (path, (w, h)) in std::iter::once((truth, (truth_img.width, truth_img.height)))
+        .chain(mask.zip(mask_img.as_ref().map(|m| (m.width, m.height))))
+    {
+        if (w, h) != (frame.width, frame.height) {
+            anyhow::bail!(
+                "{}: {w}×{h}, but camera \"{name}\" is {}×{}",
+                path.display(),
+                frame.width,
+                frame.height
+            );
+        }
+    }
+    let e = gpu_reflect::truth::compare::normal_errors(&scene, &frame, &maps, &truth_img, mask_img.as_ref())
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "{}: no pixel to score (none inside the mask sees the mesh with a truth normal)",
+                truth.display()
+            )
+        })?;
+    if json {
+        super::print_json("gpu-reflect/compare-normals@1", &e, None, None)?;
+    } else {
+        say!(
+            "normals over {} pixels of camera \"{name}\": mean {:.2}°, median {:.2}° (the mesh's: mean {:.2}°, median {:.2}°){}",
+            e.pixels,
+            e.mean_deg,
+            e.median_deg,
+            e.mesh_mean_deg,
+            e.mesh_median_deg,
+            if maps.has_normals() { "" } else { "; the estimate holds no normal.exr" }
         );
     }
     Ok(())

@@ -10,6 +10,7 @@ use gpu_reflect::gpu::Engine;
 use gpu_reflect::gpu::{AdapterChoice, GpuContext};
 use gpu_reflect::inverse::estimate::{self, EstimateOptions, LightChoice, LobeChoice, Method};
 use gpu_reflect::inverse::methods::materials::SpecularFill;
+use gpu_reflect::inverse::methods::normals::NormalChoice;
 use gpu_reflect::inverse::photon::PhotonMethodOptions;
 use gpu_reflect::util::fsutil::ResultDir;
 use std::path::PathBuf;
@@ -114,6 +115,12 @@ pub struct Args {
     /// 0.04, most paints, plastics and varnishes); ρs, 0 to 1, is the coat's strength.
     #[arg(long, default_value_t = gpu_reflect::model::ggx::DEFAULT_IOR, value_parser = ior)]
     pub ior: f32,
+    /// Shading normals per texel (normal.exr), for the fine shape a smooth mesh lacks: off (the
+    /// mesh's), on (fitted wherever a texel's views allow, near the mesh's), or auto: fitted
+    /// without a share of the lights and kept only if they predict those lights better than
+    /// the mesh's normals (report.json `normals` gives both scores).
+    #[arg(long, value_enum, default_value_t = NormalChoice::Auto)]
+    pub normals: NormalChoice,
     /// Seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u32,
@@ -146,6 +153,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         validate,
         lobe,
         ior,
+        normals,
         seed,
         json,
     } = args;
@@ -203,6 +211,7 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
         LobeArg::Auto => LobeChoice::Auto,
     };
     opts.ior = ior;
+    opts.normals = normals;
     let outcome = estimate::run(&gpu, &cap, &scene, &opts, gpu_reflect::util::progress::line)?;
     log::info!("writing the results");
     estimate::write(result.path(), &outcome, &cap, &scene)?;
@@ -227,6 +236,24 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
                 ))
                 .unwrap_or_default()
         );
+        if let Some(n) = &r.normals {
+            let scores = n.held_out.map_or(String::new(), |s| {
+                format!(
+                    "; held-out lights: mesh's {:.2}%, fitted {:.2}% ({:.1} s)",
+                    s.mesh * 100.0,
+                    s.fitted * 100.0,
+                    n.seconds
+                )
+            });
+            match n.refined {
+                true => say!(
+                    "normals: fitted for {} texels, {:.2}° from the mesh's on average{scores}",
+                    n.texels,
+                    n.mean_turn_deg
+                ),
+                false => say!("normals: the mesh's{scores}"),
+            }
+        }
         say!(
             "residual: Method I {:.3}%{}",
             r.residual_local * 100.0,

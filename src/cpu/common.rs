@@ -4,7 +4,7 @@
 use crate::model::ggx;
 use crate::model::layout::TexelParams;
 use crate::model::lobe::{Lobe, LobeGeometry, LOBE_GGX};
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 use std::f32::consts::PI;
 
 /// PCG hash (Jarzynski & Olano 2020), as in the shaders.
@@ -21,35 +21,8 @@ pub fn rand(s: &mut u32) -> f32 {
 }
 
 /// The tangent frame, defined beside the lobe it serves.
+pub use crate::model::frame::{oct_decode, oct_encode};
 pub use crate::model::ward::basis;
-
-fn pack_snorm(v: f32) -> u32 {
-    ((v.clamp(-1.0, 1.0) * 32767.0).round() as i32 as u32) & 0xffff
-}
-
-fn unpack_snorm(v: u32) -> f32 {
-    ((v & 0xffff) as u16 as i16 as f32 / 32767.0).max(-1.0)
-}
-
-/// Octahedral normal packing, as `oct_encode` in the shaders.
-pub fn oct_encode(n: Vec3) -> u32 {
-    let mut p = Vec2::new(n.x, n.y) / (n.x.abs() + n.y.abs() + n.z.abs());
-    if n.z < 0.0 {
-        let sign = Vec2::new(if p.x >= 0.0 { 1.0 } else { -1.0 }, if p.y >= 0.0 { 1.0 } else { -1.0 });
-        p = (Vec2::ONE - Vec2::new(p.y.abs(), p.x.abs())) * sign;
-    }
-    pack_snorm(p.x) | (pack_snorm(p.y) << 16)
-}
-
-/// Inverse of [`oct_encode`].
-pub fn oct_decode(e: u32) -> Vec3 {
-    let p = Vec2::new(unpack_snorm(e), unpack_snorm(e >> 16));
-    let mut n = Vec3::new(p.x, p.y, 1.0 - p.x.abs() - p.y.abs());
-    let t = (-n.z).max(0.0);
-    n.x += if n.x >= 0.0 { -t } else { t };
-    n.y += if n.y >= 0.0 { -t } else { t };
-    n.normalize()
-}
 
 /// The Ward specular lobe with ρs = 1.
 pub fn ward_lobe(n: Vec3, wi: Vec3, wo: Vec3, alpha: f32) -> f32 {

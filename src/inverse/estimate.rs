@@ -14,6 +14,7 @@ use crate::gpu::GpuContext;
 use crate::inverse::methods::indirect::photon::PhotonMethodOptions;
 use crate::inverse::methods::indirect::radiosity::{Links, RadiosityOptions};
 use crate::inverse::methods::materials::{Material, SpecularFill};
+use crate::inverse::methods::normals::{NormalChoice, NormalReport};
 use crate::inverse::methods::validate::Validation;
 use crate::inverse::methods::Measured;
 use crate::inverse::methods::{self, Estimate, FitOptions, IterationStats, Status};
@@ -22,6 +23,7 @@ use crate::inverse::photon::PhotonStages;
 use crate::inverse::plan::{self, Plan, PlanOptions};
 use crate::model::layout::TexelParams;
 use crate::model::lobe::Lobe;
+
 use crate::model::maps::ParamMaps;
 use crate::report::html;
 use crate::report::plot::{self, Band, Marker, Plot, Reference, Series, COLORS};
@@ -147,6 +149,8 @@ pub struct EstimateOptions {
     pub lobe: LobeChoice,
     /// The coat's refractive index for the coated lobe (`--ior`).
     pub ior: f32,
+    /// Shading normals (`--normals`); the library's default is off.
+    pub normals: NormalChoice,
 }
 
 impl Default for EstimateOptions {
@@ -163,6 +167,7 @@ impl Default for EstimateOptions {
             validate: methods::validate::SHARE,
             lobe: LobeChoice::Ward,
             ior: crate::model::ggx::DEFAULT_IOR,
+            normals: NormalChoice::Off,
         }
     }
 }
@@ -245,6 +250,9 @@ pub struct Report {
     pub validation: Option<Validation>,
     /// The lobe the maps hold and how it was chosen.
     pub lobe: LobeReport,
+    /// Whether the maps hold fitted shading normals and how that was decided (`None` where no
+    /// Method II ran or `--normals off`).
+    pub normals: Option<NormalReport>,
 }
 
 /// All methods' results of one run.
@@ -503,6 +511,34 @@ fn run_stages(
         radiosity = Some(r.estimate);
     }
     let lobe_report = LobeReport::new(fit.lobe, opts.lobe, scores);
+    // `--normals`: shading normals fitted from Method II's estimate and its interreflected
+    // light; where they are kept, every later fit sees the observations turned to them.
+    let mut normals_report = None;
+    let mut normals = None;
+    if let (Some(start), true) = (radiosity.as_ref(), opts.normals != NormalChoice::Off) {
+        let measured = Measured { scene, capture, geo: &geo, obs: &obs, lights: &lights };
+        let share = if opts.validate > 0.0 { opts.validate } else { methods::validate::SHARE };
+        let mesh_score = lobe_validation.as_ref().map(|v| v.rel_rmse);
+        let refined = methods::normals::refine(
+            measured,
+            &indirect,
+            start,
+            opts.normals,
+            &fit,
+            share,
+            mesh_score,
+            &mut progress,
+        );
+        normals_report = Some(refined.report);
+        if let Some((turned, estimate, n)) = refined.kept {
+            obs = turned;
+            radiosity = Some(estimate);
+            // The lobe choice's check was of the mesh's normals.
+            lobe_validation = None;
+            normals = Some(n);
+        }
+        lap("normals", &mut timings)?;
+    }
     if let (Method::Photon, false, Some(start)) = (opts.method, interreflects, radiosity.as_ref()) {
         progress(&format!("Method III {}", stopped.as_ref().map(|s| s.describe()).unwrap_or_default()));
         let r = residual_radiosity.unwrap_or(f64::NAN);
@@ -570,6 +606,9 @@ fn run_stages(
         photon = Some(r.estimate);
         lap("method_photon", &mut timings)?;
     }
+    if let (Some(n), Some(p)) = (&normals, photon.as_mut()) {
+        methods::normals::stamp(scene, &mut p.maps, n);
+    }
     // Whether Method III's photon loop ran (not on a convex object, nor below --method photon).
     let traced = photon_engine.is_some();
     let mut outcome = Outcome {
@@ -604,6 +643,7 @@ fn run_stages(
             simplex_evals: evals,
             specular_fill: fit.specular_fill,
             lobe: lobe_report,
+            normals: normals_report,
             materials: Vec::new(),
             holdout: None,
             validation: None,

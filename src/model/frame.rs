@@ -1,7 +1,7 @@
 //! What the lobes share: the tangent frame every sampler uses and the direction-only factors of
 //! a ρs = 1 lobe (Ward's and the coated one).
 
-use glam::{Mat3, Vec3};
+use glam::{Mat3, Vec2, Vec3};
 
 /// An orthonormal basis with `n` as the third column (Duff et al. 2017): the tangent frame of
 /// the lobe's sampling and of every other sampler (`basis` in common.wgsl).
@@ -14,6 +14,34 @@ pub fn basis(n: Vec3) -> Mat3 {
         Vec3::new(b, s + n.y * n.y * a, -n.y),
         n,
     )
+}
+
+fn pack_snorm(v: f32) -> u32 {
+    ((v.clamp(-1.0, 1.0) * 32767.0).round() as i32 as u32) & 0xffff
+}
+
+fn unpack_snorm(v: u32) -> f32 {
+    ((v & 0xffff) as u16 as i16 as f32 / 32767.0).max(-1.0)
+}
+
+/// Octahedral normal packing, as `oct_encode` in the shaders.
+pub fn oct_encode(n: Vec3) -> u32 {
+    let mut p = Vec2::new(n.x, n.y) / (n.x.abs() + n.y.abs() + n.z.abs());
+    if n.z < 0.0 {
+        let sign = Vec2::new(if p.x >= 0.0 { 1.0 } else { -1.0 }, if p.y >= 0.0 { 1.0 } else { -1.0 });
+        p = (Vec2::ONE - Vec2::new(p.y.abs(), p.x.abs())) * sign;
+    }
+    pack_snorm(p.x) | (pack_snorm(p.y) << 16)
+}
+
+/// Inverse of [`oct_encode`].
+pub fn oct_decode(e: u32) -> Vec3 {
+    let p = Vec2::new(unpack_snorm(e), unpack_snorm(e >> 16));
+    let mut n = Vec3::new(p.x, p.y, 1.0 - p.x.abs() - p.y.abs());
+    let t = (-n.z).max(0.0);
+    n.x += if n.x >= 0.0 { -t } else { t };
+    n.y += if n.y >= 0.0 { -t } else { t };
+    n.normalize()
 }
 
 /// The factors of the ρs = 1 lobe that depend on the directions only. Ward uses `tan2` and `k`

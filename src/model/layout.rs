@@ -1,6 +1,7 @@
 //! Structs shared bit-for-bit between the host and the WGSL shaders (`shaders/common.wgsl`).
 //! `tests/shaders.rs` checks every size and field offset against naga's reflection of the WGSL.
 
+use super::frame::{oct_decode, oct_encode};
 use bytemuck::{Pod, Zeroable};
 
 /// A node of the GPU's BVH: the boxes of both children of one inner node of the binary tree, so
@@ -82,8 +83,25 @@ pub struct TexelParams {
     pub lobe: u32,
     /// The coat's refractive index (the GGX lobe only).
     pub ior: f32,
-    /// Padding.
-    pub _pad: f32,
+    /// The texel's shading normal (world frame), octahedral as [`oct_encode`] packs it; 0 where
+    /// it is the mesh's (capture-format.md, `normal.exr`).
+    pub normal: u32,
+}
+
+impl TexelParams {
+    /// The normal the texel shades with: its own where it holds one, else `mesh`.
+    pub fn shading_normal(&self, mesh: glam::Vec3) -> glam::Vec3 {
+        match self.normal {
+            0 => mesh,
+            e => oct_decode(e),
+        }
+    }
+
+    /// Sets its shading normal (`None`: the mesh's). The packing of +z (0) is moved by one step
+    /// of the 16-bit code (0.002°), since 0 stands for "the mesh's".
+    pub fn set_normal(&mut self, n: Option<glam::Vec3>) {
+        self.normal = n.map_or(0, |n| oct_encode(n.normalize()).max(1));
+    }
 }
 
 /// A photon stored on a surface after at least one bounce.

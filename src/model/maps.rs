@@ -34,6 +34,10 @@ alpha interpolated, 255 fully estimated";
 const LAYERS_NOTE: &str = "gpu-reflect parameter maps in the texel layout of the capture's \
 mesh UVs (row 0 at the top, v = 1); texels no triangle covers hold 0";
 
+/// The shading-normal map's file (capture-format.md, Parameter maps): written where the maps hold
+/// normals of their own, read wherever it lies beside `diffuse.exr`.
+pub const NORMAL_MAP: &str = "normal.exr";
+
 /// Smallest roughness accepted: below it the Ward lobe is a spike no texel can resolve.
 pub const MIN_ALPHA: f32 = 0.01;
 
@@ -132,7 +136,8 @@ impl ParamMaps {
         )
     }
 
-    /// Reads three named map files, in the lobe that `maps.json` beside the diffuse map names.
+    /// Reads three named map files, in the lobe that `maps.json` beside the diffuse map names,
+    /// with the shading normals of a `normal.exr` beside it.
     pub fn load_files(
         diffuse: &Path,
         specular: &Path,
@@ -170,8 +175,49 @@ impl ParamMaps {
             }
             texels.push(TexelParams { rho_d: rd, rho_s: rs, alpha: a.max(MIN_ALPHA), ..Default::default() });
         }
-        let lobe = read_lobe(&diffuse.parent().unwrap_or(Path::new(".")).join("maps.json"))?;
-        Ok(ParamMaps { width, height, texels }.with_lobe(lobe))
+        let dir = diffuse.parent().unwrap_or(Path::new("."));
+        let lobe = read_lobe(&dir.join("maps.json"))?;
+        let mut maps = ParamMaps { width, height, texels }.with_lobe(lobe);
+        maps.read_normals(&dir.join(NORMAL_MAP))?;
+        Ok(maps)
+    }
+
+    /// Whether any texel holds a shading normal of its own (`normal.exr` is written).
+    pub fn has_normals(&self) -> bool {
+        self.texels.iter().any(|t| t.normal != 0)
+    }
+
+    /// Reads `normal.exr` at `path` into the texels' shading normals, where there is one: 0
+    /// (uncovered) leaves a texel on the mesh's normal; any other value must be a unit vector.
+    fn read_normals(&mut self, path: &Path) -> Result<()> {
+        if !path.exists() {
+            return Ok(());
+        }
+        let img = image_io::read_rgb(path, Default::default())?;
+        if (img.width, img.height) != (self.width, self.height) {
+            return Err(Error::invalid(
+                path,
+                format!(
+                    "normal map is {}×{} but the other maps are {}×{}",
+                    img.width, img.height, self.width, self.height
+                ),
+            ));
+        }
+        for (i, (t, n)) in self.texels.iter_mut().zip(&img.pixels).enumerate() {
+            let n = glam::Vec3::from(*n);
+            if n == glam::Vec3::ZERO {
+                continue;
+            }
+            if !n.is_finite() || (n.length() - 1.0).abs() > 1e-2 {
+                let (x, y) = (i as u32 % self.width, i as u32 / self.width);
+                return Err(Error::invalid(
+                    path,
+                    format!("texel ({x}, {y}) holds ({:.4}, {:.4}, {:.4}): a shading normal must be a unit vector, or 0 where uncovered", n.x, n.y, n.z),
+                ));
+            }
+            t.set_normal(Some(n));
+        }
+        Ok(())
     }
 
     /// Writes the three maps into `dir` as float32 EXR (`diffuse.exr`, `specular.exr`,
@@ -184,6 +230,14 @@ impl ParamMaps {
         image_io::write_rgb_exr(&dir.join("diffuse.exr"), &diffuse)?;
         image_io::write_grey_exr(&dir.join("specular.exr"), &spec)?;
         image_io::write_grey_exr(&dir.join("roughness.exr"), &rough)?;
+        if self.has_normals() {
+            let normal = |t: &TexelParams| match t.normal {
+                0 => [0.0; 3],
+                _ => t.shading_normal(glam::Vec3::Z).into(),
+            };
+            let normals = RgbImage { width: w, height: h, pixels: self.texels.iter().map(normal).collect() };
+            image_io::write_rgb_exr(&dir.join(NORMAL_MAP), &normals)?;
+        }
         write_lobe(&dir.join("maps.json"), self.lobe())
     }
 }

@@ -463,3 +463,72 @@ mod tests {
         assert!(holdout_lights(&lights, &[3, 9, 40], 0.5, Vec3::ZERO).iter().all(|l| [3, 9, 40].contains(l)));
     }
 }
+
+/// How far a normal map lies from a camera's ground-truth normal image (a photometric-stereo
+/// benchmark's, as `reference/normal_gt.exr` of the DiLiGenT captures).
+#[derive(Clone, Debug, Serialize)]
+pub struct NormalErrors {
+    /// Pixels scored: inside the mask, with a truth normal, seeing the mesh.
+    pub pixels: usize,
+    /// Mean angle of the shading normals (the maps' where they hold them, else the mesh's) to
+    /// the truth, degrees.
+    pub mean_deg: f64,
+    /// Their median angle, degrees.
+    pub median_deg: f64,
+    /// The mesh's own normals' mean angle to the truth, degrees.
+    pub mesh_mean_deg: f64,
+    /// The mesh's median, degrees.
+    pub mesh_median_deg: f64,
+}
+
+/// Scores the shading normals of `maps` on `scene` against `truth` (per pixel of `frame`, world
+/// frame, unit; 0 where unknown), inside `mask` where given: each pixel's camera ray meets the
+/// mesh, and the normal there is the one rendering shades with (the normal map bilinear between
+/// texel centres, `cpu::shade_direct::shading_normal_at`). `None` where no
+/// pixel is scored.
+pub fn normal_errors(
+    scene: &crate::scene::Scene,
+    frame: &crate::scene::camera::Frame,
+    maps: &ParamMaps,
+    truth: &RgbImage,
+    mask: Option<&image_io::GreyImage>,
+) -> Option<NormalErrors> {
+    use glam::Vec3;
+    let angle = |a: Vec3, b: Vec3| (a.dot(b).clamp(-1.0, 1.0) as f64).acos().to_degrees();
+    let (mut shaded, mut mesh) = (Vec::new(), Vec::new());
+    for i in 0..(frame.width * frame.height) as usize {
+        let (px, py) = (i as u32 % frame.width, i as u32 / frame.width);
+        if mask.is_some_and(|m| m.values.get(i).is_none_or(|v| *v <= 0.0)) {
+            continue;
+        }
+        let Some(t) = truth.pixels.get(i).map(|p| Vec3::from(*p)).filter(|t| t.length() > 0.5) else {
+            continue;
+        };
+        let d = frame.ray(px, py);
+        let hit = scene.bvh.trace_closest(frame.origin, d, 3.0e38);
+        if hit.tri == crate::model::layout::NONE {
+            continue;
+        }
+        let s = scene.bvh.surface_at(frame.origin, d, &hit);
+        let n = crate::cpu::shade_direct::shading_normal_at(
+            &maps.texels,
+            s.uv,
+            (maps.width, maps.height),
+            s.normal,
+        );
+        shaded.push(angle(n, t.normalize()));
+        mesh.push(angle(s.normal, t.normalize()));
+    }
+    if shaded.is_empty() {
+        return None;
+    }
+    let stats = |v: &mut Vec<f64>| {
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        v.sort_by(f64::total_cmp);
+        (mean, v[v.len() / 2])
+    };
+    let pixels = shaded.len();
+    let (mean_deg, median_deg) = stats(&mut shaded);
+    let (mesh_mean_deg, mesh_median_deg) = stats(&mut mesh);
+    Some(NormalErrors { pixels, mean_deg, median_deg, mesh_mean_deg, mesh_median_deg })
+}

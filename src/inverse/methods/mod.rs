@@ -19,6 +19,7 @@ pub mod fill;
 pub mod indirect;
 pub mod materials;
 pub mod model;
+pub mod normals;
 pub mod refit;
 pub mod validate;
 

@@ -23,7 +23,7 @@ use std::time::Instant;
 pub const SHARE: f32 = 0.25;
 
 /// The refit's step: a full pass (classes, stage (a), the fill, stage (b), the materials).
-const STEP: Step =
+pub(crate) const STEP: Step =
     Step { source: false, classify: true, diffuse: true, specular: true, follow_materials: true };
 
 /// How one held-out shot's observations are predicted.
@@ -89,6 +89,17 @@ impl Check {
         }
         let shots = capture.desc.shots.iter().map(|s| (s.image.clone(), s.camera.clone(), s.light)).collect();
         Some(Check { share, held, kept, index, shots })
+    }
+
+    /// The observations a refit sees (those under the lights not held out), with where each sits
+    /// in the whole list.
+    pub fn kept(&self) -> (&Observations, &[u32]) {
+        (&self.kept, &self.index)
+    }
+
+    /// The lights held out.
+    pub fn held_lights(&self) -> &[usize] {
+        &self.held
     }
 
     /// Refits `estimate` (found from every observation `obs` with their indirect light
