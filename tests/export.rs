@@ -351,3 +351,58 @@ fn the_pbr_texture_set_holds_each_map_in_its_slots_convention() {
     }
     assert!(checked > 100, "{checked} texels checked");
 }
+
+/// Maps with shading normals: the glb carries MikkTSpace tangents and a tangent-space
+/// `normalTexture`, which read back by glTF's rule (n = T x + B y + N z, B = (N × T)·w, from the
+/// file's own tangents and normals) give the maps' normals; the validator passes it.
+#[test]
+fn the_export_carries_the_normal_map_in_tangent_space() {
+    let d = std::env::temp_dir().join(format!("gpu-reflect-export-normals-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let opts = SynthOptions { size: 32, plan_only: true, ..Default::default() };
+    synth::write_capture("pig", &d, &opts, |_, _| {}).unwrap();
+    let cap = Capture::load(&d).unwrap();
+    let scene = gpu_reflect::scene::load_scene(&cap).unwrap();
+    let mut maps = ParamMaps::load(&d.join("truth"), 32, 32).unwrap();
+    for (i, p) in maps.texels.iter_mut().enumerate() {
+        if let Some(x) = scene.atlas.texels[i] {
+            let turn = glam::Quat::from_rotation_x(0.25 * (i as f32 * 0.7).sin());
+            p.set_normal(Some(turn * x.normal));
+        }
+    }
+    let (bytes, _) = glb(&scene, &maps, "pig", Some(&cap)).unwrap();
+    let (json, bin) = glb_parts(&bytes);
+    let prim = &json["meshes"][0]["primitives"][0];
+    let tangent_accessor = prim["attributes"]["TANGENT"].as_u64().expect("a TANGENT attribute") as usize;
+    let texture = json["materials"][0]["normalTexture"]["index"].as_u64().expect("a normalTexture") as usize;
+    let view = |accessor: usize| {
+        let v = &json["bufferViews"][json["accessors"][accessor]["bufferView"].as_u64().unwrap() as usize];
+        let (o, l) = (v["byteOffset"].as_u64().unwrap() as usize, v["byteLength"].as_u64().unwrap() as usize);
+        bytemuck::pod_collect_to_vec::<u8, f32>(&bin[o..o + l])
+    };
+    let tangents: Vec<[f32; 4]> =
+        view(tangent_accessor).chunks(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
+    assert_eq!(tangents.len(), 3 * scene.mesh.triangles.len());
+    let image = &json["images"][json["textures"][texture]["source"].as_u64().unwrap() as usize];
+    let v = &json["bufferViews"][image["bufferView"].as_u64().unwrap() as usize];
+    let (o, l) = (v["byteOffset"].as_u64().unwrap() as usize, v["byteLength"].as_u64().unwrap() as usize);
+    let png = image::load_from_memory(&bin[o..o + l]).unwrap().to_rgb8();
+    let mut checked = 0;
+    for (i, x) in scene.atlas.texels.iter().enumerate() {
+        let Some(x) = x else { continue };
+        let c = png.get_pixel(i as u32 % 32, i as u32 / 32).0.map(|v| v as f32 / 255.0 * 2.0 - 1.0);
+        let (t, b, n) = gpu_reflect::export::normal_map::frame_at(&scene, &tangents, x.tri as usize, x.pos);
+        let back = (t * c[0] + b * c[1] + n * c[2]).normalize();
+        let want = maps.texels[i].shading_normal(x.normal);
+        let err = back.dot(want).clamp(-1.0, 1.0).acos().to_degrees();
+        assert!(err < 1.0, "texel {i}: {err:.2}° off");
+        checked += 1;
+    }
+    assert!(checked > 100, "only {checked} texels");
+    let path = d.with_extension("normals.glb");
+    std::fs::write(&path, &bytes).unwrap();
+    if let Some(report) = validate(&path) {
+        assert_eq!(report["errors"], 0, "validator: {report}");
+        assert_eq!(report["warnings"], 0, "validator: {report}");
+    }
+}

@@ -203,6 +203,34 @@ fn viewer_matches_the_cpu_renderer_in_the_coated_lobe() {
     }
 }
 
+/// Maps with a normal map (every texel's normal turned off the mesh's by a pattern that changes
+/// from texel to texel): the viewer's bilinear normal against the CPU twin of shade_direct.
+#[test]
+fn viewer_matches_the_cpu_renderer_with_a_normal_map() {
+    let opts = fold_views();
+    let dir = common::fresh_dir("viewer-normals");
+    synth::write_capture("fold-glossy", &dir.join("capture"), &opts, |_, _| {}).expect("synthesise");
+    let cap = Capture::load(dir.join("capture")).expect("load");
+    let gpu = common::gpu();
+    let s = estimate::load_scene(&cap).unwrap();
+    let eopts = EstimateOptions { method: Method::Local, lights: LightChoice::All, ..Default::default() };
+    let mut outcome = estimate::run(&gpu, &cap, &s, &eopts, |_| {}).expect("estimate");
+    for (t, p) in outcome.local.maps.texels.iter_mut().enumerate() {
+        if let Some(x) = s.atlas.texels[t] {
+            let turn = glam::Quat::from_rotation_y(0.15 * (t as f32 * 0.37).sin());
+            p.set_normal(Some(turn * x.normal));
+        }
+    }
+    let est = dir.join("estimate");
+    estimate::write(&est, &outcome, &cap, &s).expect("write the estimate");
+    let maps = ParamMaps::load(&est, cap.desc.texture.width, cap.desc.texture.height).unwrap();
+    assert!(maps.has_normals(), "normal.exr was not written");
+    for (camera, light) in [("a", 0), ("mid", 47)] {
+        let Some(a) = compare(&cap, &est, camera, light) else { return };
+        check(&a, &format!("fold with a normal map, camera {camera}, light {light}"));
+    }
+}
+
 #[test]
 fn viewer_matches_the_cpu_renderer_under_a_directional_light_through_a_long_lens() {
     // Sixteen lights, so that the highlight is measured (two specular conditions per texel).

@@ -50,6 +50,8 @@
     height: D.maps.height,
     params: new Uint16Array(buffer(D.maps.params)), // ρd R, G, B, ρs per texel (half floats)
     extra: new Uint16Array(buffer(D.maps.extra)), // α, status per texel (half floats)
+    // The shading normal per texel (x, y, z, 0; 0 where none), where the maps hold normal.exr.
+    normals: D.maps.normals ? new Uint16Array(buffer(D.maps.normals)) : null,
   };
   const half = (h) => {
     const e = (h >> 10) & 31, m = h & 1023, s = h & 32768 ? -1 : 1;
@@ -161,6 +163,8 @@ precision highp sampler2D;
 uniform sampler2D u_params;
 uniform sampler2D u_extra;
 uniform sampler2D u_shadow;
+uniform sampler2D u_normals;
+uniform bool u_normal_map;
 uniform ivec2 u_size;
 uniform vec3 u_eye;
 uniform vec4 u_light;
@@ -224,6 +228,29 @@ vec3 brdf(vec3 rd, float rs, float a, vec3 n, vec3 wi, vec3 wo) {
   }
   return rd / PI + vec3(rs * lobe);
 }
+// The normal a pixel shades with where the maps hold normals and its nearest texel has one: the
+// normal map bilinear between the centres of the four texels around it, of those within 25° of
+// the nearest's (shade_direct.wgsl's shading_normal_at); else the mesh's n.
+vec3 shading_normal(vec3 n, ivec2 near) {
+  if (!u_normal_map) return n;
+  vec3 c = texelFetch(u_normals, near, 0).xyz;
+  if (dot(c, c) < 0.25) return n;
+  c = normalize(c);
+  vec2 f = vec2(v_uv.x * float(u_size.x), (1.0 - v_uv.y) * float(u_size.y)) - 0.5;
+  vec2 i0 = floor(f), w = f - i0;
+  vec3 sum = vec3(0.0);
+  for (int k = 0; k < 4; k++) {
+    ivec2 d = ivec2(k & 1, k >> 1);
+    ivec2 q = ivec2(i0) + d;
+    if (q.x < 0 || q.y < 0 || q.x >= u_size.x || q.y >= u_size.y) continue;
+    vec3 m = texelFetch(u_normals, q, 0).xyz;
+    if (dot(m, m) < 0.25) continue;
+    m = normalize(m);
+    if (dot(m, c) < 0.9) continue;
+    sum += (d.x == 1 ? w.x : 1.0 - w.x) * (d.y == 1 ? w.y : 1.0 - w.y) * m;
+  }
+  return dot(sum, sum) > 0.0 ? normalize(sum) : c;
+}
 bool lit(vec3 p) {
   if (!u_shadows) return true;
   vec4 c = u_light_clip * vec4(p, 1.0);
@@ -265,7 +292,7 @@ void main() {
     o_color = vec4(u_status[k], 1.0);
     return;
   }
-  vec3 n = normalize(v_nrm);
+  vec3 n = shading_normal(normalize(v_nrm), t);
   vec3 gn = normalize(cross(dFdx(v_pos), dFdy(v_pos)));
   vec3 wo = normalize(u_eye - v_pos);
   if (dot(gn, wo) < 0.0) gn = -gn;
@@ -348,6 +375,9 @@ void main() { o_color = vec4(1.0); }`;
   // Row j of the maps is the image file's row j from the top; texelFetch(ivec2(i, j)) reads it.
   const paramsTex = texture(gl.RGBA16F, gl.RGBA, gl.HALF_FLOAT, maps.width, maps.height, maps.params);
   const extraTex = texture(gl.RG16F, gl.RG, gl.HALF_FLOAT, maps.width, maps.height, maps.extra);
+  const normalsTex = maps.normals
+    ? texture(gl.RGBA16F, gl.RGBA, gl.HALF_FLOAT, maps.width, maps.height, maps.normals)
+    : texture(gl.RGBA16F, gl.RGBA, gl.HALF_FLOAT, 1, 1, new Uint16Array(4));
   const SHADOW_SIZE = Math.min(4096, gl.getParameter(gl.MAX_TEXTURE_SIZE));
   const shadowTex = texture(gl.DEPTH_COMPONENT24, gl.DEPTH_COMPONENT, gl.UNSIGNED_INT, SHADOW_SIZE, SHADOW_SIZE, null);
   const shadowFbo = gl.createFramebuffer();
@@ -458,7 +488,8 @@ void main() { o_color = vec4(1.0); }`;
     gl.uniform2f(u.u_range, D.maps.rho_s_max || 1, D.maps.alpha_max || 1);
     gl.uniform1f(u.u_ior, D.maps.ior || 0);
     gl.uniform3fv(u.u_status, D.status.flatMap((c) => c.color.map((x) => x / 255)));
-    [[paramsTex, 'u_params'], [extraTex, 'u_extra'], [shadowTex, 'u_shadow']].forEach(([t, name], unit) => {
+    gl.uniform1i(u.u_normal_map, maps.normals ? 1 : 0);
+    [[paramsTex, 'u_params'], [extraTex, 'u_extra'], [shadowTex, 'u_shadow'], [normalsTex, 'u_normals']].forEach(([t, name], unit) => {
       gl.activeTexture(gl.TEXTURE0 + unit);
       gl.bindTexture(gl.TEXTURE_2D, t);
       gl.uniform1i(u[name], unit);

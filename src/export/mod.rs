@@ -36,6 +36,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 pub mod mitsuba;
+pub mod normal_map;
 pub mod pbr;
 
 /// Beckmann normal distribution (the Ward lobe's shape) with width `a` at θh (per steradian).
@@ -314,14 +315,21 @@ pub fn glb(
     }
     let count = tris.len() * 3;
     let mut bin = Vec::new();
-    let views: Vec<(usize, usize)> = vec![
+    let mut views: Vec<(usize, usize)> = vec![
         push(&mut bin, bytemuck::cast_slice(&pos)),
         push(&mut bin, bytemuck::cast_slice(&nrm)),
         push(&mut bin, bytemuck::cast_slice(&uv)),
     ];
     // ρs = F0 = F0(ior) · A with F0(ior) the largest ρs (see the module's note).
     let f0_max = maps.texels.iter().map(f0_of).fold(0.0f32, f32::max).min(0.99);
-    let pngs = textures(scene, maps, &table, f0_max)?;
+    let mut pngs = textures(scene, maps, &table, f0_max)?.to_vec();
+    // The shading normals as a tangent-space normal map, with the tangents it is in.
+    let normal_map = maps.has_normals().then(|| normal_map::tangents(scene));
+    if let Some(tangents) = &normal_map {
+        let img = normal_map::bake(scene, maps, tangents).expect("the maps hold normals");
+        views.push(push(&mut bin, bytemuck::cast_slice(tangents)));
+        pngs.push(png(image::DynamicImage::ImageRgb8(img))?);
+    }
     let image_views: Vec<(usize, usize)> = pngs.iter().map(|p| push(&mut bin, p)).collect();
     while !bin.len().is_multiple_of(4) {
         bin.push(0);
@@ -363,9 +371,9 @@ pub fn glb(
         "buffers": [{"byteLength": bin.len()}],
         "samplers": [{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}],
         "images": [
-            {"bufferView": 3, "mimeType": "image/png", "name": "baseColor (rho_d, sRGB)"},
-            {"bufferView": 4, "mimeType": "image/png", "name": "metallicRoughness (G: sqrt(alpha_GGX))"},
-            {"bufferView": 5, "mimeType": "image/png", "name": "specular (A: rho_s / F0(ior))"}
+            {"bufferView": views.len(), "mimeType": "image/png", "name": "baseColor (rho_d, sRGB)"},
+            {"bufferView": views.len() + 1, "mimeType": "image/png", "name": "metallicRoughness (G: sqrt(alpha_GGX))"},
+            {"bufferView": views.len() + 2, "mimeType": "image/png", "name": "specular (A: rho_s / F0(ior))"}
         ],
         "textures": [{"sampler": 0, "source": 0}, {"sampler": 0, "source": 1}, {"sampler": 0, "source": 2}],
         "materials": [{
@@ -379,6 +387,19 @@ pub fn glb(
             "extensions": material_extensions
         }]
     });
+    if normal_map.is_some() {
+        doc["meshes"][0]["primitives"][0]["attributes"]["TANGENT"] = json!(3);
+        doc["accessors"]
+            .as_array_mut()
+            .expect("a list")
+            .push(json!({"bufferView": 3, "componentType": 5126, "count": count, "type": "VEC4"}));
+        doc["images"].as_array_mut().expect("a list").push(json!({
+            "bufferView": views.len() + 3, "mimeType": "image/png",
+            "name": "normal (tangent space, MikkTSpace; from normal.exr)"
+        }));
+        doc["textures"].as_array_mut().expect("a list").push(json!({"sampler": 0, "source": 3}));
+        doc["materials"][0]["normalTexture"] = json!({"index": 3});
+    }
     if !cameras.is_empty() {
         doc["cameras"] = cameras.into();
     }

@@ -68,11 +68,24 @@ pub fn write(capture: &Capture, estimate_dir: &Path, out: &Path) -> Result<PbrRe
     let tex = capture.desc.texture;
     let maps = ParamMaps::load(estimate_dir, tex.width, tex.height)?;
     let covered: Vec<bool> = scene.atlas.texels.iter().map(Option::is_some).collect();
-    write_maps(&maps, &covered, out)
+    let normal = super::normal_map::bake(&scene, &maps, &super::normal_map::tangents(&scene));
+    write_maps(&maps, &covered, normal.as_ref(), out)
 }
 
-/// [`write()`] from the maps and which texels have surface.
-pub fn write_maps(maps: &ParamMaps, covered: &[bool], out: &Path) -> Result<PbrReport> {
+/// The normal map's entry in the README's table, where the maps hold normals.
+const NORMAL_FILE: (&str, &str) = (
+    "normal.png",
+    "Normal: the shading normals of normal.exr in tangent space (MikkTSpace tangents of the mesh, +Y up: OpenGL's and glTF's convention), 8-bit linear. Non-Color, through a Normal Map node.",
+);
+
+/// [`write()`] from the maps, which texels have surface and the tangent-space normal map (where
+/// the maps hold normals).
+pub fn write_maps(
+    maps: &ParamMaps,
+    covered: &[bool],
+    normal: Option<&image::RgbImage>,
+    out: &Path,
+) -> Result<PbrReport> {
     let (w, h) = (maps.width, maps.height);
     let table = RoughnessTable::new();
     let (mut texels, mut known) = (maps.texels.clone(), covered.to_vec());
@@ -96,12 +109,24 @@ pub fn write_maps(maps: &ParamMaps, covered: &[bool], out: &Path) -> Result<PbrR
         image::DynamicImage::ImageLuma8(metallic),
         PngColour::Linear,
     )?;
+    if let Some(img) = normal {
+        image_io::write_png(
+            &out.join(NORMAL_FILE.0),
+            image::DynamicImage::ImageRgb8(img.clone()),
+            PngColour::Linear,
+        )?;
+    }
     let on: Vec<usize> = (0..texels.len()).filter(|&i| covered.get(i).copied().unwrap_or(false)).collect();
     let mean = on.iter().map(|&i| errors[i] as f64).sum::<f64>() / on.len().max(1) as f64;
     let most = on.iter().map(|&i| errors[i] as f64).fold(0.0, f64::max);
     let level_clamped = on.iter().filter(|&&i| super::f0_of(&texels[i]) / F0_PER_LEVEL > 1.0).count();
     let report = PbrReport {
-        files: FILES.iter().map(|(f, _)| *f).chain(["README.md"]).collect(),
+        files: FILES
+            .iter()
+            .chain(normal.map(|_| &NORMAL_FILE))
+            .map(|(f, _)| *f)
+            .chain(["README.md"])
+            .collect(),
         texture: [w, h],
         roughness_fit_error: [mean, most],
         level_clamped,
@@ -123,7 +148,7 @@ fn readme(r: &PbrReport) -> String {
          fit (its error 0), F0 is ρs · F(0°) of the coat's index.\n\n\
          | file | what it is |\n| --- | --- |\n",
     );
-    for (file, what) in FILES {
+    for (file, what) in FILES.iter().chain(r.files.contains(&NORMAL_FILE.0).then_some(&NORMAL_FILE)) {
         s.push_str(&format!("| `{file}` | {what} |\n"));
     }
     s.push_str(&format!(

@@ -521,12 +521,10 @@ fn run_stages(
         let mesh_score = lobe_validation.as_ref().map(|v| v.rel_rmse);
         let refined = methods::normals::refine(
             measured,
-            &indirect,
-            start,
+            (start, &indirect),
             opts.normals,
             &fit,
-            share,
-            mesh_score,
+            (share, mesh_score),
             &mut progress,
         );
         normals_report = Some(refined.report);
@@ -725,6 +723,31 @@ fn lobe_paragraph(out: &mut String, l: &LobeReport) {
             s.ward * 100.0,
             s.ggx * 100.0,
             s.seconds
+        );
+    }
+    out.push_str("</p>");
+}
+
+/// What `--normals` did, in words.
+fn normals_paragraph(out: &mut String, n: &NormalReport) {
+    let _ = write!(out, "<h2>Shading normals</h2><p>");
+    if n.refined {
+        let _ = write!(
+            out,
+            "The maps hold a <b>shading normal per texel</b> (normal.exr, world frame): {} texels have one fitted to their own views with the reflectance, {:.2}° from the mesh's normal on average; the others keep the mesh's. Rendering shades with them; light transport keeps the mesh's geometry.",
+            n.texels, n.mean_turn_deg
+        );
+    } else {
+        out.push_str("The maps shade with the <b>mesh's normals</b>.");
+    }
+    if let Some(s) = n.held_out {
+        let _ = write!(
+            out,
+            " Decided by <code>--normals auto</code> on {} lights held out of the fit: predicted at <b>{:.2}%</b> with the mesh's normals and <b>{:.2}%</b> with normals fitted on the other lights ({:.1} s). <code>--normals on</code> or <code>off</code> skips the check.",
+            s.lights,
+            s.mesh * 100.0,
+            s.fitted * 100.0,
+            n.seconds
         );
     }
     out.push_str("</p>");
@@ -1169,7 +1192,17 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
     ] {
         html::figure(out, &format!("{prefix}{file}"), caption);
     }
+    if report.normals.as_ref().is_some_and(|n| n.refined) {
+        html::figure(
+            out,
+            &format!("{prefix}figures/normals.png"),
+            "the shading normal per texel (normal.exr)",
+        );
+    }
     out.push_str("</div>");
+    if let Some(n) = &report.normals {
+        normals_paragraph(out, n);
+    }
     if !report.residuals.is_empty() {
         out.push_str("<h2>Residual on the fitted photographs, per iteration (the paper's Fig. 9)</h2><p>How far the maps, rendered under the lights they were fitted to, are from those photographs: √(Σ(model − photo)² / Σ photo²) over every observation, in percent. Methods I and II are the dashed lines, each method's time is in the legend, and the band is the pass-to-pass noise around the kept iteration: a difference inside it is noise. This is not a prediction for new lights (the validation on held-out lights is).</p><div class=\"plot\">");
         html::figure(
@@ -1220,12 +1253,13 @@ pub fn stage_name(key: &str) -> String {
         "method_local" => "Method I".to_string(),
         "lobe_method_local" => "Method I in the coated lobe".to_string(),
         "lobe_choice" => "lobe choice".to_string(),
+        "normals" => "shading normals".to_string(),
         other => other.replace('_', " "),
     }
 }
 
 /// The stages in the order they run (any other after them).
-const STAGE_ORDER: [&str; 10] = [
+const STAGE_ORDER: [&str; 11] = [
     "plan",
     "visibility",
     "observations",
@@ -1233,6 +1267,7 @@ const STAGE_ORDER: [&str; 10] = [
     "lobe_method_local",
     "method_radiosity",
     "lobe_choice",
+    "normals",
     "method_photon",
     "validation",
     "holdout",

@@ -85,7 +85,7 @@ impl ParamMaps {
     }
 
     /// Writes `maps.exr`: one float32 EXR with every map as a named layer (`rho_d.R`, `rho_d.G`,
-    /// `rho_d.B`, `rho_s`, `alpha`, and `status` where given: 0, 64, 128 or 255, as
+    /// `rho_d.B`, `rho_s`, `alpha`, `normal.X/Y/Z` where the maps hold normals, and `status` where given: 0, 64, 128 or 255, as
     /// `status.png`), and what they mean in its header (`comments`, and the attributes `model`,
     /// `units`, `software`).
     pub fn save_layers(&self, path: &Path, status: Option<&[u8]>, software: &str) -> Result<()> {
@@ -97,6 +97,17 @@ impl ParamMaps {
             ("rho_s", ch(&|t| t.rho_s)),
             ("alpha", ch(&|t| t.alpha)),
         ];
+        if self.has_normals() {
+            let n = |k: usize| {
+                move |t: &TexelParams| match t.normal {
+                    0 => 0.0,
+                    _ => t.shading_normal(glam::Vec3::Z)[k],
+                }
+            };
+            channels.push(("normal.X", ch(&n(0))));
+            channels.push(("normal.Y", ch(&n(1))));
+            channels.push(("normal.Z", ch(&n(2))));
+        }
         if let Some(s) = status {
             channels.push(("status", s.iter().map(|&v| v as f32).collect()));
         }

@@ -34,6 +34,26 @@ pub fn save(
     let img = plot::colour_figure("ρd (diffuse albedo, shown in sRGB)", size, &rgb, &note)
         .map_err(|e| Error::invalid(&path, e.to_string()))?;
     image_io::write_png(&path, image::DynamicImage::ImageRgb8(img), image_io::PngColour::Srgb)?;
+    if maps.has_normals() {
+        // The usual picture of a normal map: (n + 1) / 2 as the displayed colour (x red, y
+        // green, z blue), so the figure's sRGB encoding is undone first.
+        let shown: Vec<Option<[f32; 3]>> = maps
+            .texels
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                (on(i) && t.normal != 0).then(|| {
+                    let n = t.shading_normal(glam::Vec3::Z);
+                    n.to_array().map(|c| image_io::srgb_to_linear(0.5 * (c + 1.0)))
+                })
+            })
+            .collect();
+        let path = dir.join("normals.png");
+        let note = "(n + 1) / 2 as RGB, world frame\ngrey: no surface";
+        let img = plot::colour_figure("shading normal (normal.exr)", size, &shown, note)
+            .map_err(|e| Error::invalid(&path, e.to_string()))?;
+        image_io::write_png(&path, image::DynamicImage::ImageRgb8(img), image_io::PngColour::Srgb)?;
+    }
     for (file, title, symbol, get) in [
         (
             "specular.png",

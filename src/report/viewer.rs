@@ -85,6 +85,8 @@ struct MapData {
     alpha_max: f32,
     /// The coat's index of the coated lobe; 0 for Ward.
     ior: f32,
+    /// Where the maps hold shading normals: x, y, z, 0 per texel (half floats; 0 where none).
+    normals: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -163,22 +165,29 @@ fn indexed(scene: &Scene) -> (Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>) {
     (pos, nrm, uv, index)
 }
 
-/// The maps at most [`MAX_TEXELS`] large: per texel ρd, ρs, α, status. Averaging 2×2 keeps
-/// covered texels only; the status kept is the least of the four.
-fn fitted(maps: &ParamMaps, status: &[u8]) -> (u32, u32, Vec<[f32; 6]>) {
+/// The maps at most [`MAX_TEXELS`] large: per texel ρd, ρs, α, status, and the shading normal
+/// (0 where the texel holds none). Averaging 2×2 keeps covered texels only; the status kept is
+/// the least of the four, the normal their mean (renormalised).
+fn fitted(maps: &ParamMaps, status: &[u8]) -> (u32, u32, Vec<[f32; 9]>) {
     let (mut w, mut h) = (maps.width, maps.height);
-    let mut t: Vec<[f32; 6]> = maps
+    let mut t: Vec<[f32; 9]> = maps
         .texels
         .iter()
         .zip(status)
-        .map(|(p, s)| [p.rho_d[0], p.rho_d[1], p.rho_d[2], p.rho_s, p.alpha, *s as f32])
+        .map(|(p, s)| {
+            let n = match p.normal {
+                0 => [0.0; 3],
+                _ => p.shading_normal(glam::Vec3::Z).to_array(),
+            };
+            [p.rho_d[0], p.rho_d[1], p.rho_d[2], p.rho_s, p.alpha, *s as f32, n[0], n[1], n[2]]
+        })
         .collect();
     while (w as usize * h as usize) > MAX_TEXELS {
         let (nw, nh) = (w.div_ceil(2), h.div_ceil(2));
-        let mut next = vec![[0.0f32; 6]; nw as usize * nh as usize];
+        let mut next = vec![[0.0f32; 9]; nw as usize * nh as usize];
         for (k, out) in next.iter_mut().enumerate() {
             let (i, j) = (k as u32 % nw, k as u32 / nw);
-            let (mut sum, mut n, mut least) = ([0.0f32; 5], 0.0f32, f32::MAX);
+            let (mut sum, mut n, mut least) = ([0.0f32; 9], 0.0f32, f32::MAX);
             for (di, dj) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
                 let (x, y) = (2 * i + di, 2 * j + dj);
                 if x >= w || y >= h {
@@ -186,13 +195,14 @@ fn fitted(maps: &ParamMaps, status: &[u8]) -> (u32, u32, Vec<[f32; 6]>) {
                 }
                 let v = &t[(y * w + x) as usize];
                 if v[5] > 0.0 {
-                    (0..5).for_each(|c| sum[c] += v[c]);
+                    (0..9).for_each(|c| sum[c] += v[c]);
                     n += 1.0;
                     least = least.min(v[5]);
                 }
             }
             if n > 0.0 {
-                *out = [sum[0] / n, sum[1] / n, sum[2] / n, sum[3] / n, sum[4] / n, least];
+                let m = glam::Vec3::new(sum[6], sum[7], sum[8]).normalize_or_zero();
+                *out = [sum[0] / n, sum[1] / n, sum[2] / n, sum[3] / n, sum[4] / n, least, m.x, m.y, m.z];
             }
         }
         (w, h, t) = (nw, nh, next);
@@ -297,6 +307,10 @@ pub fn write(out: &Path, input: &ViewerInput) -> Result<()> {
                 crate::model::lobe::Lobe::Ggx { ior } => ior,
                 crate::model::lobe::Lobe::Ward => 0.0,
             },
+            normals: input
+                .maps
+                .has_normals()
+                .then(|| halves(texels.iter().flat_map(|t| [t[6], t[7], t[8], 0.0]))),
         },
         bounds: Bounds { center: input.scene.center.into(), radius: input.scene.radius },
         cameras,

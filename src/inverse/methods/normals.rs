@@ -325,75 +325,38 @@ const REFIT: super::Step =
 /// Rounds of (fit the normals, refit the parameters on the turned observations).
 const ROUNDS: usize = 2;
 
+impl NormalReport {
+    /// The mesh's normals kept, as `choice` asked, after `held_out`'s check where one ran.
+    fn mesh(choice: NormalChoice, held_out: Option<NormalScores>, seconds: f64) -> NormalReport {
+        NormalReport { choice, refined: false, texels: 0, mean_turn_deg: 0.0, held_out, seconds }
+    }
+}
+
 /// Fits shading normals from `start` (found from `m`'s observations with their indirect light
-/// `indirect`) as `choice` asks. With `Auto` the normals are first fitted without a share of the
-/// lights, and kept only if the parameters refitted on the turned observations predict those
-/// lights better than the mesh's normals do (`mesh_score`: the mesh's check where one was
+/// `indirect`) as `choice` asks. With `Auto` the normals are first fitted without a `share` of
+/// the lights, and kept only if the parameters refitted on the turned observations predict
+/// those lights better than the mesh's normals do (`mesh_score`: the mesh's check where one was
 /// made already, e.g. by the lobe choice on the same estimate and split).
 pub fn refine(
     m: super::Measured,
-    indirect: &[Indirect],
-    start: &Estimate,
+    (start, indirect): (&Estimate, &[Indirect]),
     choice: NormalChoice,
     fit: &super::FitOptions,
-    share: f32,
-    mesh_score: Option<f64>,
+    (share, mesh_score): (f32, Option<f64>),
     progress: &mut impl FnMut(&str),
 ) -> Refined {
     let clock = std::time::Instant::now();
     let opts = NormalOptions::default();
     let mut held_out = None;
     if choice == NormalChoice::Auto {
-        let Some(check) = super::validate::Check::new(m, share) else {
-            let report = NormalReport {
-                choice,
-                refined: false,
-                texels: 0,
-                mean_turn_deg: 0.0,
-                held_out: None,
-                seconds: clock.elapsed().as_secs_f64(),
-            };
-            return Refined { report, kept: None };
-        };
-        progress("normals: fitting them without the check's lights, to decide whether they pay");
-        let mesh = mesh_score
-            .or_else(|| check.score(m.scene, m.obs, indirect, start, fit).map(|v| v.rel_rmse))
-            .unwrap_or(f64::INFINITY);
-        let (kept, index) = check.kept();
-        let kept_indirect: Vec<Indirect> = if indirect.is_empty() {
-            Vec::new()
-        } else {
-            index.iter().map(|&i| indirect[i as usize]).collect()
-        };
-        let normals = fit_normals(m.scene, kept, &kept_indirect, start, &opts);
-        drop(kept_indirect);
-        let turned = turn(m.scene, m.obs, &normals);
-        let fitted = super::validate::Check::new(super::Measured { obs: &turned, ..m }, share)
-            .and_then(|c| c.score(m.scene, &turned, indirect, start, fit))
-            .map_or(f64::INFINITY, |v| v.rel_rmse);
-        progress(&format!(
-            "normals: held-out lights predicted at {:.2}% with the mesh's normals, {:.2}% with fitted ones: {}",
-            mesh * 100.0,
-            fitted * 100.0,
-            if fitted < mesh { "fitted normals go on" } else { "the mesh's normals stay" }
-        ));
-        held_out = Some(NormalScores { mesh, fitted, lights: check.held_lights().len() });
-        if fitted >= mesh {
-            let report = NormalReport {
-                choice,
-                refined: false,
-                texels: 0,
-                mean_turn_deg: 0.0,
-                held_out,
-                seconds: clock.elapsed().as_secs_f64(),
-            };
+        held_out = check(m, (start, indirect), fit, (share, mesh_score), &opts, progress);
+        if held_out.is_none_or(|s| s.fitted >= s.mesh) {
+            let report = NormalReport::mesh(choice, held_out, clock.elapsed().as_secs_f64());
             return Refined { report, kept: None };
         }
     }
     if choice == NormalChoice::Off {
-        let report =
-            NormalReport { choice, refined: false, texels: 0, mean_turn_deg: 0.0, held_out, seconds: 0.0 };
-        return Refined { report, kept: None };
+        return Refined { report: NormalReport::mesh(choice, None, 0.0), kept: None };
     }
     let mut estimate = start.clone();
     let mut normals = Vec::new();
@@ -423,6 +386,40 @@ pub fn refine(
         seconds: clock.elapsed().as_secs_f64(),
     };
     Refined { report, kept: turned.map(|o| (o, estimate, normals)) }
+}
+
+/// `--normals auto`'s check: normals fitted without a `share` of the lights, and how the
+/// refits with the mesh's normals (`mesh_score` where known) and with those predict them;
+/// `None` where nothing can be held out.
+fn check(
+    m: super::Measured,
+    (start, indirect): (&Estimate, &[Indirect]),
+    fit: &super::FitOptions,
+    (share, mesh_score): (f32, Option<f64>),
+    opts: &NormalOptions,
+    progress: &mut impl FnMut(&str),
+) -> Option<NormalScores> {
+    let check = super::validate::Check::new(m, share)?;
+    progress("normals: fitting them without the check's lights, to decide whether they pay");
+    let mesh = mesh_score
+        .or_else(|| check.score(m.scene, m.obs, indirect, start, fit).map(|v| v.rel_rmse))
+        .unwrap_or(f64::INFINITY);
+    let (kept, index) = check.kept();
+    let kept_indirect: Vec<Indirect> =
+        if indirect.is_empty() { Vec::new() } else { index.iter().map(|&i| indirect[i as usize]).collect() };
+    let normals = fit_normals(m.scene, kept, &kept_indirect, start, opts);
+    drop(kept_indirect);
+    let turned = turn(m.scene, m.obs, &normals);
+    let fitted = super::validate::Check::new(super::Measured { obs: &turned, ..m }, share)
+        .and_then(|c| c.score(m.scene, &turned, indirect, start, fit))
+        .map_or(f64::INFINITY, |v| v.rel_rmse);
+    progress(&format!(
+        "normals: held-out lights predicted at {:.2}% with the mesh's normals, {:.2}% with fitted ones: {}",
+        mesh * 100.0,
+        fitted * 100.0,
+        if fitted < mesh { "fitted normals go on" } else { "the mesh's normals stay" }
+    ));
+    Some(NormalScores { mesh, fitted, lights: check.held_lights().len() })
 }
 
 #[cfg(test)]
