@@ -322,7 +322,9 @@ pub struct Refined {
 const REFIT: super::Step =
     super::Step { source: false, classify: true, diffuse: true, specular: true, follow_materials: false };
 
-/// Rounds of (fit the normals, refit the parameters on the turned observations).
+/// Rounds of (fit the normals, refit the parameters on the turned observations). On the real
+/// bear relit on held-out lights, and on its blurred-mesh twin: one round 4.81% and 6.12%, two
+/// 4.75% and 6.07%, three 4.76% and 6.15%.
 const ROUNDS: usize = 2;
 
 impl NormalReport {
