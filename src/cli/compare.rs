@@ -77,6 +77,14 @@ pub fn run(args: Args, choice: &AdapterChoice) -> Result<()> {
                 "note: the estimate holds the {est} lobe and the truth the {truth} lobe: their ρs and α measure different things, so only ρd (the base's head-on albedo in both) and the re-rendered shots compare"
             );
         }
+        if let Some(n) = &r.normals {
+            say!(
+                "shading normals over {} texels: mean {:.2}° from the truth's (the mesh's: {:.2}°)",
+                n.texels,
+                n.mean_deg,
+                n.mesh_mean_deg
+            );
+        }
         let d = &r.images;
         say!(
             "{} shots re-rendered: average {:.3}, variance {:.3} (8-bit units), relative RMSE {:.2}%",

@@ -41,11 +41,17 @@ pub struct Args {
     /// cameras keep their image size; `--image` is then not used.
     #[arg(long, value_name = "CAPTURE")]
     pub rig: Option<PathBuf>,
+    /// Fine relief that the written mesh lacks, in degrees: the images are rendered with the
+    /// shading normals turned by up to this angle in smooth bumps, `mesh.obj` keeps the smooth
+    /// ones, and the truth's normal.exr holds the turned ones (`estimate --normals` finds them;
+    /// `compare` scores them).
+    #[arg(long, default_value_t = 0.0, value_parser = non_negative)]
+    pub relief: f32,
 }
 
 /// Runs it and prints its output.
 pub fn run(args: Args) -> Result<()> {
-    let Args { scene, out, size, image, spp, noise, png, lights, rig } = args;
+    let Args { scene, out, size, image, spp, noise, png, lights, rig, relief } = args;
     let images = match png {
         None => gpu_reflect::truth::synth::ImageKind::Exr,
         Some(8) => gpu_reflect::truth::synth::ImageKind::Png8,
@@ -65,6 +71,7 @@ pub fn run(args: Args) -> Result<()> {
         images,
         lights,
         rig,
+        relief: relief.to_radians(),
         ..Default::default()
     };
     let result = ResultDir::begin("--out", &out, &inputs)?;

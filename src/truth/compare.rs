@@ -77,6 +77,44 @@ pub struct CompareReport {
     /// measure different things and their errors say nothing (ρd is the base's head-on albedo in
     /// both).
     pub lobes_differ: Option<(&'static str, &'static str)>,
+    /// Where the truth holds shading normals (`synth --relief`): the mean angle (degrees) of the
+    /// estimate's shading normals and of the mesh's to them, over the covered texels.
+    pub normals: Option<TexelNormalErrors>,
+}
+
+/// The mean angle of the estimate's shading normals (its normal map's, else the mesh's) and of
+/// the mesh's own to the truth's, per texel.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct TexelNormalErrors {
+    /// Texels compared.
+    pub texels: usize,
+    /// The estimate's, degrees.
+    pub mean_deg: f64,
+    /// The mesh's, degrees.
+    pub mesh_mean_deg: f64,
+}
+
+/// [`TexelNormalErrors`] of `est` against `truth` on `scene` over the texels `mask` picks; `None`
+/// where the truth holds no normals or no texel is compared.
+pub fn texel_normal_errors(
+    scene: &crate::scene::Scene,
+    est: &ParamMaps,
+    truth: &ParamMaps,
+    mask: impl Fn(usize) -> bool,
+) -> Option<TexelNormalErrors> {
+    if !truth.has_normals() || truth.texels.len() != est.texels.len() {
+        return None;
+    }
+    let angle = |a: glam::Vec3, b: glam::Vec3| (a.dot(b).clamp(-1.0, 1.0) as f64).acos().to_degrees();
+    let (mut n, mut sum, mut mesh) = (0usize, 0.0f64, 0.0f64);
+    for (i, x) in scene.atlas.texels.iter().enumerate() {
+        let (Some(x), true) = (x, mask(i) && truth.texels[i].normal != 0) else { continue };
+        let t = truth.texels[i].shading_normal(x.normal);
+        sum += angle(est.texels[i].shading_normal(x.normal), t);
+        mesh += angle(x.normal, t);
+        n += 1;
+    }
+    (n > 0).then(|| TexelNormalErrors { texels: n, mean_deg: sum / n as f64, mesh_mean_deg: mesh / n as f64 })
 }
 
 /// Compares the estimate in `estimate_dir` with `capture`: its truth maps and, for `shots`
@@ -148,7 +186,9 @@ pub fn compare(
     }
     let lobes_differ =
         truth.as_ref().filter(|t| t.lobe() != est.lobe()).map(|t| (est.lobe().name(), t.lobe().name()));
+    let normals = truth.as_ref().and_then(|t| texel_normal_errors(&scene, &est, t, covered));
     Ok(CompareReport {
+        normals,
         lobes_differ,
         params_all,
         params_by_status,

@@ -268,6 +268,36 @@ pub struct SynthOptions {
     /// instead of the scene's own: the object in the rig of a real capture. The cameras keep
     /// their own image size.
     pub rig: Option<std::path::PathBuf>,
+    /// Fine relief the mesh lacks (radians, 0: none): the images are rendered with the mesh's
+    /// shading normals turned by up to this angle in a smooth pattern ([`relief`]), a bump map,
+    /// while `mesh.obj` keeps the smooth normals; the truth's `normal.exr` holds the turned ones.
+    pub relief: f32,
+}
+
+/// `mesh` with its shading normals turned by up to `amplitude` radians in a smooth pattern of
+/// about one and a half bumps per bounding radius: the relief of `SynthOptions::relief`.
+pub fn relief(mesh: &Mesh, amplitude: f32) -> Mesh {
+    let (lo, hi) = mesh
+        .triangles
+        .iter()
+        .flat_map(|t| t.p)
+        .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(p), hi.max(p)));
+    let (centre, radius) = (0.5 * (lo + hi), (0.5 * (hi - lo).length()).max(1e-6));
+    let f = 8.0 / radius;
+    let turn = |p: Vec3, n: Vec3| {
+        let q = p - centre;
+        let axis = Vec3::new((f * q.y).sin(), (f * q.z).sin(), (f * q.x).sin());
+        let axis = axis - n * axis.dot(n);
+        match axis.try_normalize() {
+            // The turn grows with the pattern's strength there: smooth bumps, not a constant tilt.
+            Some(a) => (glam::Quat::from_axis_angle(a, amplitude * axis.length().min(1.0)) * n).normalize(),
+            None => n,
+        }
+    };
+    Mesh::from_triangles(mesh.triangles.iter().map(|t| {
+        let n = [0, 1, 2].map(|k| turn(t.p[k], t.n[k].normalize_or(t.face_normal())));
+        Triangle { n, ..*t }
+    }))
 }
 
 /// Image files of a synthetic capture.
@@ -295,6 +325,7 @@ impl Default for SynthOptions {
             plan_only: false,
             perturb: 0,
             rig: None,
+            relief: 0.0,
         }
     }
 }
@@ -899,7 +930,15 @@ pub fn write_capture(
 ) -> Result<()> {
     let SynthScene { mesh, truth, cameras: stations, rig: shared_rig, real, surface, sensor } =
         scene(name, opts.size)?;
+    // With relief, the images see the turned normals and the capture the smooth mesh.
+    let shaded = (opts.relief > 0.0).then(|| Scene::new(relief(&mesh, opts.relief), opts.size, opts.size));
     let scene = Scene::new(mesh, opts.size, opts.size);
+    let mut truth = truth;
+    if let Some(s) = &shaded {
+        for (p, x) in truth.texels.iter_mut().zip(&s.atlas.texels) {
+            p.set_normal(x.map(|x| x.normal));
+        }
+    }
     let mut cameras = BTreeMap::new();
     let mut lights = Vec::new();
     let mut shots = Vec::new();
@@ -989,7 +1028,7 @@ pub fn write_capture(
             pixel_samples: sensor.map_or(1, |s| s.pixel_samples),
             ..Default::default()
         };
-        let mut img = pathtrace::render(&scene, &truth, &frame, &light, &popts);
+        let mut img = pathtrace::render(shaded.as_ref().unwrap_or(&scene), &truth, &frame, &light, &popts);
         if let (Some(s), Some(level)) = (sensor, saturation) {
             expose(&mut img, &s, level, opts.seed + k as u64);
         }
