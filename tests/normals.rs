@@ -97,6 +97,10 @@ fn normals_recover_the_relief_the_mesh_lacks() {
         assert!(e.texels > 300, "only {} texels", e.texels);
         assert!(e.mesh_mean_deg > 0.4 * amplitude_deg as f64, "the relief is too weak to test: {e:?}");
         assert!(e.mean_deg < 0.4 * e.mesh_mean_deg, "{amplitude_deg}°: {e:?}");
+        // report.json says the same, and report.html shows the error map.
+        let t = &auto["normals"]["truth"];
+        assert!((t["mean_deg"].as_f64().unwrap() - e.mean_deg).abs() < 1e-6, "{t} against {e:?}");
+        assert!(auto_out.join("figures/normal_error.png").exists());
         // And relit under lights held out of everything, the maps with normals do better. (Not
         // by much here: the texels under the sharp highlight keep normals further off, since
         // their few diffuse views fix them less well, and the lobe fitted there is off with them.)

@@ -690,6 +690,13 @@ fn run_stages(
         outcome.holdout_images = images;
         outcome.report.timings.insert("holdout".to_string(), clock.elapsed().as_secs_f64());
     }
+    // A truth with normals (a relief look-alike) scores the final normals, as the figures
+    // mark the truth's means: never used by the estimate.
+    if let (Some(n), Some(t)) = (outcome.report.normals.as_mut(), outcome.truth.as_ref()) {
+        let e = outcome.photon.as_ref().or(outcome.radiosity.as_ref()).unwrap_or(&outcome.local);
+        let measured = |i: usize| matches!(e.status[i], Status::DiffuseOnly | Status::Full);
+        n.truth = compare::texel_normal_errors(scene, &e.maps, t, measured);
+    }
     let c = outcome.final_estimate().status_counts();
     outcome.report.status =
         StatusCounts { uncovered: c[0], unobserved: c[1], diffuse_only: c[2], full: c[3] };
@@ -728,6 +735,39 @@ fn lobe_paragraph(out: &mut String, l: &LobeReport) {
     out.push_str("</p>");
 }
 
+/// `figures/normal_error.png`: per measured texel, the angle between the estimate's shading
+/// normal and the truth's.
+fn normal_error_figure(out: &Path, scene: &Scene, e: &Estimate, truth: &ParamMaps) -> Result<()> {
+    let values: Vec<Option<f32>> = (0..e.maps.texels.len())
+        .map(|i| {
+            let x = scene.atlas.texels[i]?;
+            let measured = matches!(e.status[i], Status::DiffuseOnly | Status::Full);
+            (measured && truth.texels[i].normal != 0).then(|| {
+                let (a, b) =
+                    (e.maps.texels[i].shading_normal(x.normal), truth.texels[i].shading_normal(x.normal));
+                a.dot(b).clamp(-1.0, 1.0).acos().to_degrees()
+            })
+        })
+        .collect();
+    let n = values.iter().flatten().count();
+    let mean = values.iter().flatten().map(|&v| v as f64).sum::<f64>() / n.max(1) as f64;
+    let hi = values.iter().flatten().fold(1.0f32, |m, &v| m.max(v)) as f64;
+    let path = out.join("figures/normal_error.png");
+    let note = format!("mean {mean:.2}° over {n} measured texels\ngrey: no surface or not measured");
+    let img = plot::scalar_figure(
+        "angle to the truth's normal (°)",
+        (e.maps.width, e.maps.height),
+        &values,
+        (0.0, hi),
+        plot::Gradient::Viridis,
+        &note,
+        None,
+        None,
+    )
+    .map_err(|err| Error::invalid(&path, err.to_string()))?;
+    image_io::write_png(&path, image::DynamicImage::ImageRgb8(img), image_io::PngColour::Srgb)
+}
+
 /// What `--normals` did, in words.
 fn normals_paragraph(out: &mut String, n: &NormalReport) {
     let _ = write!(out, "<h2>Shading normals</h2><p>");
@@ -739,6 +779,13 @@ fn normals_paragraph(out: &mut String, n: &NormalReport) {
         );
     } else {
         out.push_str("The maps shade with the <b>mesh's normals</b>.");
+    }
+    if let Some(t) = n.truth {
+        let _ = write!(
+            out,
+            " Against the capture's truth normals (normal.exr of its truth maps), over {} measured texels: <b>{:.2}°</b> on average, where the mesh's are {:.2}° off (figures/normal_error.png).",
+            t.texels, t.mean_deg, t.mesh_mean_deg
+        );
     }
     if let Some(s) = n.held_out {
         let _ = write!(
@@ -1082,6 +1129,9 @@ pub fn write(out: &Path, outcome: &Outcome, capture: &Capture, scene: &Scene) ->
     if let Some(h) = &outcome.report.holdout {
         write_holdout_images(out, h, &outcome.holdout_images)?;
     }
+    if let (Some(t), true) = (truth, outcome.report.normals.as_ref().is_some_and(|n| n.truth.is_some())) {
+        normal_error_figure(out, scene, outcome.final_estimate(), t)?;
+    }
     let last = outcome.final_estimate();
     crate::inverse::swatch::write(
         out,
@@ -1197,6 +1247,13 @@ pub fn html_body(out: &mut String, report: &Report, prefix: &str) {
             out,
             &format!("{prefix}figures/normals.png"),
             "the shading normal per texel (normal.exr)",
+        );
+    }
+    if report.normals.as_ref().is_some_and(|n| n.truth.is_some()) {
+        html::figure(
+            out,
+            &format!("{prefix}figures/normal_error.png"),
+            "angle to the truth's normal per texel",
         );
     }
     out.push_str("</div>");

@@ -8,7 +8,7 @@
 //! min over n′   Σ ‖L − L̂(n′)‖² / s²  +  θ(n′, n₀)² / σ²
 //! ```
 //!
-//! with L̂ the forward model ([`super::model`]) shaded with n′ (the direct irradiance
+//! with L̂ the forward model ([`model`](mod@super::model)) shaded with n′ (the direct irradiance
 //! I·cos θ′i/d², the lobe at n′), ρd refitted in closed form for each n′ (so that a ρd found
 //! with the wrong normal does not pull the normal toward the bright lights), s² the
 //! observations' residual variance at n₀ and σ the mesh's expected error ([`NormalOptions`]).
@@ -222,7 +222,7 @@ pub(crate) fn turned_to(o: &Observation, n: Vec3, n0: Vec3) -> Observation {
     }
 }
 
-/// The observations as texels shaded with `normals` see them ([`turned_to`]); texels without a
+/// The observations as texels shaded with `normals` see them (each turned to its normal); texels without a
 /// normal keep theirs. The order, and so every list that runs beside them, is unchanged.
 pub fn turn(scene: &Scene, obs: &Observations, normals: &[Option<Vec3>]) -> Observations {
     let turn_range = |t: usize, list: &[Observation]| -> Vec<Observation> {
@@ -295,6 +295,9 @@ pub struct NormalReport {
     pub held_out: Option<NormalScores>,
     /// Seconds the fits and checks took.
     pub seconds: f64,
+    /// Where the capture's truth maps hold normals (`synth --relief`): how far the final maps'
+    /// and the mesh's are from them over the measured texels.
+    pub truth: Option<crate::truth::compare::TexelNormalErrors>,
 }
 
 /// The held-out scores `--normals auto` decides by.
@@ -330,7 +333,7 @@ const ROUNDS: usize = 2;
 impl NormalReport {
     /// The mesh's normals kept, as `choice` asked, after `held_out`'s check where one ran.
     fn mesh(choice: NormalChoice, held_out: Option<NormalScores>, seconds: f64) -> NormalReport {
-        NormalReport { choice, refined: false, texels: 0, mean_turn_deg: 0.0, held_out, seconds }
+        NormalReport { choice, refined: false, texels: 0, mean_turn_deg: 0.0, held_out, seconds, truth: None }
     }
 }
 
@@ -386,6 +389,7 @@ pub fn refine(
         mean_turn_deg,
         held_out,
         seconds: clock.elapsed().as_secs_f64(),
+        truth: None,
     };
     Refined { report, kept: turned.map(|o| (o, estimate, normals)) }
 }
