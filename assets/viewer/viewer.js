@@ -623,6 +623,7 @@ void main() { o_color = vec4(1.0); }`;
     } else {
       legend.replaceChildren('radiance × exposure, sRGB; ' + (state.light[3] === 0 ? 'directional light' : 'point light') +
         (shadowSetup() ? ', with cast shadows' : ' inside the object\'s bounds: no cast shadows') +
+        (maps.normals ? ', shaded with the normal map (normal.exr)' : '') +
         '; direct light only; dark red: the back of a surface; ' + lightText());
     }
   };

@@ -514,9 +514,9 @@ impl std::fmt::Display for WorkloadReport {
 }
 
 /// A scratch folder removed when dropped.
-struct Scratch(PathBuf);
+struct ScratchDir(PathBuf);
 
-impl Drop for Scratch {
+impl Drop for ScratchDir {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);
     }
@@ -530,7 +530,7 @@ pub fn workload(
     mut progress: impl FnMut(&str),
 ) -> Result<WorkloadReport> {
     let t0 = Instant::now();
-    let root = Scratch(std::env::temp_dir().join(format!("gpu-reflect-bench-{}", std::process::id())));
+    let root = ScratchDir(std::env::temp_dir().join(format!("gpu-reflect-bench-{}", std::process::id())));
     let _ = std::fs::remove_dir_all(&root.0);
     let dir = root.0.join("capture");
     let synth_opts = SynthOptions {

@@ -164,7 +164,7 @@ pub fn ball(size: u32) -> (Mesh, ParamMaps) {
     let mesh = hemisphere(BALL_RADIUS, 64, 64);
     let orange = mat([0.65, 0.32, 0.18], 0.25, 0.08);
     let blue = mat([0.22, 0.4, 0.68], 0.25, 0.08);
-    let regions = vec![Region {
+    let regions = vec![ChartPaint {
         chart: Chart(Vec2::ZERO, Vec2::ONE),
         material: Box::new(move |u, v| if ((u + 0.5 * v) * 5.0) as i32 % 2 == 0 { orange } else { blue }),
     }];
@@ -182,7 +182,7 @@ pub fn plastic_ball(size: u32) -> (Mesh, ParamMaps) {
     let mesh = hemisphere(BALL_RADIUS, 64, 64);
     let orange = mat([0.65, 0.32, 0.18], 1.0, 0.04);
     let blue = mat([0.22, 0.4, 0.68], 1.0, 0.04);
-    let regions = vec![Region {
+    let regions = vec![ChartPaint {
         chart: Chart(Vec2::ZERO, Vec2::ONE),
         material: Box::new(move |u, v| if ((u + 0.5 * v) * 5.0) as i32 % 2 == 0 { orange } else { blue }),
     }];
@@ -445,7 +445,7 @@ fn ground(size: f32, n: u32, ch: Chart) -> Vec<Triangle> {
 
 /// Regions of a non-uniform object: which chart (by UV rectangle) gets which material, with an
 /// optional pattern inside the chart.
-struct Region {
+struct ChartPaint {
     chart: Chart,
     /// (u, v) within the chart in [0, 1]² → parameters.
     material: Box<dyn Fn(f32, f32) -> TexelParams>,
@@ -455,7 +455,7 @@ fn mat(rho_d: [f32; 3], rho_s: f32, alpha: f32) -> TexelParams {
     TexelParams { rho_d, rho_s, alpha, ..Default::default() }
 }
 
-fn paint(size: u32, regions: &[Region]) -> ParamMaps {
+fn paint(size: u32, regions: &[ChartPaint]) -> ParamMaps {
     let mut maps = ParamMaps::uniform(size, size, [0.0; 3], 0.0, 0.1);
     for j in 0..size {
         for i in 0..size {
@@ -493,7 +493,7 @@ pub fn duck(size: u32) -> (Mesh, ParamMaps) {
     tris.extend(cylinder_y(0.0, -0.028, 0.011, 0.0, 0.05, (12, 4), leg2_c));
     tris.extend(ground(0.32, 8, ground_c));
     let regions = vec![
-        Region {
+        ChartPaint {
             chart: body_c,
             material: Box::new(|_, t| {
                 if ((t * 6.0) as i32) % 2 == 0 {
@@ -503,11 +503,11 @@ pub fn duck(size: u32) -> (Mesh, ParamMaps) {
                 }
             }),
         },
-        Region { chart: head_c, material: Box::new(|_, _| mat([0.18, 0.45, 0.25], 0.12, 0.07)) },
-        Region { chart: beak_c, material: Box::new(|_, _| mat([0.9, 0.5, 0.1], 0.15, 0.1)) },
-        Region { chart: leg1_c, material: Box::new(|_, _| mat([0.9, 0.55, 0.15], 0.03, 0.25)) },
-        Region { chart: leg2_c, material: Box::new(|_, _| mat([0.9, 0.55, 0.15], 0.03, 0.25)) },
-        Region { chart: ground_c, material: Box::new(|_, _| mat([0.6, 0.6, 0.62], 0.05, 0.2)) },
+        ChartPaint { chart: head_c, material: Box::new(|_, _| mat([0.18, 0.45, 0.25], 0.12, 0.07)) },
+        ChartPaint { chart: beak_c, material: Box::new(|_, _| mat([0.9, 0.5, 0.1], 0.15, 0.1)) },
+        ChartPaint { chart: leg1_c, material: Box::new(|_, _| mat([0.9, 0.55, 0.15], 0.03, 0.25)) },
+        ChartPaint { chart: leg2_c, material: Box::new(|_, _| mat([0.9, 0.55, 0.15], 0.03, 0.25)) },
+        ChartPaint { chart: ground_c, material: Box::new(|_, _| mat([0.6, 0.6, 0.62], 0.05, 0.2)) },
     ];
     (Mesh::from_triangles(tris), paint(size, &regions))
 }
@@ -534,7 +534,7 @@ pub fn pig(size: u32) -> (Mesh, ParamMaps) {
     }
     tris.extend(ground(0.34, 8, ground_c));
     let mut regions = vec![
-        Region {
+        ChartPaint {
             chart: body_c,
             material: Box::new(|s, t| {
                 let spot = [(0.3, 0.4), (0.6, 0.55), (0.8, 0.3)]
@@ -547,13 +547,13 @@ pub fn pig(size: u32) -> (Mesh, ParamMaps) {
                 }
             }),
         },
-        Region { chart: head_c, material: Box::new(|_, _| mat([0.92, 0.62, 0.6], 0.08, 0.12)) },
-        Region { chart: snout_c, material: Box::new(|_, _| mat([0.8, 0.45, 0.45], 0.12, 0.08)) },
-        Region { chart: cap_c, material: Box::new(|_, _| mat([0.7, 0.35, 0.38], 0.12, 0.08)) },
-        Region { chart: ground_c, material: Box::new(|_, _| mat([0.5, 0.55, 0.5], 0.04, 0.25)) },
+        ChartPaint { chart: head_c, material: Box::new(|_, _| mat([0.92, 0.62, 0.6], 0.08, 0.12)) },
+        ChartPaint { chart: snout_c, material: Box::new(|_, _| mat([0.8, 0.45, 0.45], 0.12, 0.08)) },
+        ChartPaint { chart: cap_c, material: Box::new(|_, _| mat([0.7, 0.35, 0.38], 0.12, 0.08)) },
+        ChartPaint { chart: ground_c, material: Box::new(|_, _| mat([0.5, 0.55, 0.5], 0.04, 0.25)) },
     ];
     for c in legs_c {
-        regions.push(Region { chart: c, material: Box::new(|_, _| mat([0.6, 0.4, 0.4], 0.03, 0.25)) });
+        regions.push(ChartPaint { chart: c, material: Box::new(|_, _| mat([0.6, 0.4, 0.4], 0.03, 0.25)) });
     }
     (Mesh::from_triangles(tris), paint(size, &regions))
 }
@@ -582,7 +582,7 @@ pub fn corner(size: u32) -> (Mesh, ParamMaps) {
     let green = mat([0.25, 0.6, 0.3], 0.12, 0.12);
     let grey = mat([0.55, 0.55, 0.55], 0.05, 0.2);
     let regions = vec![
-        Region {
+        ChartPaint {
             chart: floor_c,
             material: Box::new(
                 move |u, v| {
@@ -594,11 +594,11 @@ pub fn corner(size: u32) -> (Mesh, ParamMaps) {
                 },
             ),
         },
-        Region {
+        ChartPaint {
             chart: wall_x_c,
             material: Box::new(move |u, _| if ((u * 5.0) as i32) % 2 == 0 { blue } else { cream }),
         },
-        Region {
+        ChartPaint {
             chart: wall_z_c,
             material: Box::new(
                 move |u, v| {
@@ -657,10 +657,10 @@ pub fn open_box(size: u32) -> (Mesh, ParamMaps) {
         Box::new(move |u: f32, _: f32| m[12 + ((u * 3.0) as usize).min(2)])
     };
     let regions = vec![
-        Region { chart: floor_c, material: quarters(0) },
-        Region { chart: back_c, material: quarters(4) },
-        Region { chart: left_c, material: quarters(8) },
-        Region { chart: right_c, material: stripes },
+        ChartPaint { chart: floor_c, material: quarters(0) },
+        ChartPaint { chart: back_c, material: quarters(4) },
+        ChartPaint { chart: left_c, material: quarters(8) },
+        ChartPaint { chart: right_c, material: stripes },
     ];
     (Mesh::from_triangles(tris), paint(size, &regions))
 }

@@ -312,7 +312,7 @@ pub fn fill_specular(
     opts: &FitOptions,
     prior: Prior,
 ) -> Filled {
-    let measured = Measured { scene, obs, indirect, status, opts };
+    let measured = MaterialInputs { scene, obs, indirect, status, opts };
     let points =
         clustered_points((0..status.len()).filter(|&t| measured.rho_d(t)).map(|t| maps.texels[t].rho_d));
     if opts.specular_fill == SpecularFill::Rows || points.is_empty() {
@@ -347,7 +347,7 @@ pub fn fill_specular(
 
 /// What the materials are fitted from.
 #[derive(Clone, Copy)]
-struct Measured<'a> {
+struct MaterialInputs<'a> {
     scene: &'a Scene,
     obs: &'a Observations,
     indirect: &'a [Indirect],
@@ -355,7 +355,7 @@ struct Measured<'a> {
     opts: &'a FitOptions,
 }
 
-impl Measured<'_> {
+impl MaterialInputs<'_> {
     /// Whether texel `t` has a measured ρd.
     fn rho_d(&self, t: usize) -> bool {
         matches!(self.status[t], Status::DiffuseOnly | Status::Full)
@@ -365,7 +365,7 @@ impl Measured<'_> {
 /// One pass's materials: their centres, which texels each holds, and what the previous pass
 /// decided of each.
 struct Groups<'a> {
-    m: Measured<'a>,
+    m: MaterialInputs<'a>,
     prior: Prior<'a>,
     centres: Vec<Vec3>,
     /// Per centre, the prior material it follows.
@@ -380,7 +380,7 @@ struct Groups<'a> {
 
 impl<'a> Groups<'a> {
     /// The materials of `points` (the measured ρd): clustered afresh, or the prior's followed.
-    fn new(m: Measured<'a>, prior: Prior<'a>, points: &[Vec3], maps: &ParamMaps) -> Groups<'a> {
+    fn new(m: MaterialInputs<'a>, prior: Prior<'a>, points: &[Vec3], maps: &ParamMaps) -> Groups<'a> {
         let (centres, origin, into) = if prior.materials.is_empty() {
             let centres = cluster(points);
             let origin = (0..centres.len()).collect();
@@ -447,7 +447,7 @@ impl<'a> Groups<'a> {
     /// The observations of material `c`'s texels with a measured ρd, each with its ρd taken
     /// off (an even subsample of at most [`MAX_POOLED`]).
     fn pooled_of(&self, c: usize, maps: &ParamMaps) -> Vec<SpecularTerm> {
-        let Measured { scene, obs, indirect, .. } = self.m;
+        let MaterialInputs { scene, obs, indirect, .. } = self.m;
         let measured: Vec<usize> = self.members[c].iter().copied().filter(|&t| self.m.rho_d(t)).collect();
         let count: usize = measured.iter().map(|&t| obs.of(t).len()).sum();
         measured
@@ -662,7 +662,7 @@ impl<'a> Groups<'a> {
     /// stands against it; an unobserved one also its material's ρd. Returns, per texel, whether
     /// it kept its own lobe.
     fn give_lobes(&self, materials: &[Material], maps: &mut ParamMaps) -> Vec<bool> {
-        let Measured { scene, obs, indirect, status, opts } = self.m;
+        let MaterialInputs { scene, obs, indirect, status, opts } = self.m;
         let own_before = |t: usize| self.prior.own_lobe.get(t).copied().unwrap_or(false);
         maps.texels
             .par_iter_mut()
