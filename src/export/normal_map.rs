@@ -96,8 +96,7 @@ pub fn bake(scene: &Scene, maps: &ParamMaps, tangents: &[[f32; 4]]) -> Option<im
     let byte = |v: f32| ((0.5 * (v.clamp(-1.0, 1.0) + 1.0)) * 255.0).round() as u8;
     let mut img = image::RgbImage::from_pixel(maps.width, maps.height, image::Rgb([128, 128, 255]));
     for (i, (p, x)) in maps.texels.iter().zip(&scene.atlas.texels).enumerate() {
-        let (Some(x), true) = (x, p.normal != 0) else { continue };
-        let n = p.shading_normal(x.normal);
+        let (Some(x), Some(n)) = (x, p.own_normal()) else { continue };
         let (t, b, m) = frame_at(scene, tangents, x.tri as usize, x.pos);
         let local = Vec3::new(n.dot(t), n.dot(b), n.dot(m).max(0.0)).normalize_or(Vec3::Z);
         img.put_pixel(i as u32 % maps.width, i as u32 / maps.width, image::Rgb(local.to_array().map(byte)));

@@ -23,7 +23,6 @@ use crate::inverse::photon::PhotonStages;
 use crate::inverse::plan::{self, Plan, PlanOptions};
 use crate::model::layout::TexelParams;
 use crate::model::lobe::Lobe;
-
 use crate::model::maps::ParamMaps;
 use crate::report::html;
 use crate::report::plot::{self, Band, Marker, Plot, Reference, Series, COLORS};
@@ -692,10 +691,10 @@ fn run_stages(
     }
     // A truth with normals (a relief look-alike) scores the final normals, as the figures
     // mark the truth's means: never used by the estimate.
-    if let (Some(n), Some(t)) = (outcome.report.normals.as_mut(), outcome.truth.as_ref()) {
-        let e = outcome.photon.as_ref().or(outcome.radiosity.as_ref()).unwrap_or(&outcome.local);
-        let measured = |i: usize| matches!(e.status[i], Status::DiffuseOnly | Status::Full);
-        n.truth = compare::texel_normal_errors(scene, &e.maps, t, measured);
+    if let (Some(t), true) = (outcome.truth.as_ref(), outcome.report.normals.is_some()) {
+        let e = outcome.final_estimate();
+        let errors = compare::texel_normal_errors(scene, &e.maps, t, |i| measured(e, i));
+        outcome.report.normals.as_mut().expect("checked above").truth = errors;
     }
     let c = outcome.final_estimate().status_counts();
     outcome.report.status =
@@ -738,16 +737,9 @@ fn lobe_paragraph(out: &mut String, l: &LobeReport) {
 /// `figures/normal_error.png`: per measured texel, the angle between the estimate's shading
 /// normal and the truth's.
 fn normal_error_figure(out: &Path, scene: &Scene, e: &Estimate, truth: &ParamMaps) -> Result<()> {
-    let values: Vec<Option<f32>> = (0..e.maps.texels.len())
-        .map(|i| {
-            let x = scene.atlas.texels[i]?;
-            let measured = matches!(e.status[i], Status::DiffuseOnly | Status::Full);
-            (measured && truth.texels[i].normal != 0).then(|| {
-                let (a, b) =
-                    (e.maps.texels[i].shading_normal(x.normal), truth.texels[i].shading_normal(x.normal));
-                a.dot(b).clamp(-1.0, 1.0).acos().to_degrees()
-            })
-        })
+    let values: Vec<Option<f32>> = compare::texel_normal_angles(scene, &e.maps, truth, |i| measured(e, i))
+        .into_iter()
+        .map(|a| a.map(|(est, _)| est as f32))
         .collect();
     let n = values.iter().flatten().count();
     let mean = values.iter().flatten().map(|&v| v as f64).sum::<f64>() / n.max(1) as f64;
@@ -766,6 +758,12 @@ fn normal_error_figure(out: &Path, scene: &Scene, e: &Estimate, truth: &ParamMap
     )
     .map_err(|err| Error::invalid(&path, err.to_string()))?;
     image_io::write_png(&path, image::DynamicImage::ImageRgb8(img), image_io::PngColour::Srgb)
+}
+
+/// Whether texel `i` of `e` has ρd measured (status diffuse-only or full): the texels the
+/// normals are scored over.
+fn measured(e: &Estimate, i: usize) -> bool {
+    matches!(e.status[i], Status::DiffuseOnly | Status::Full)
 }
 
 /// What `--normals` did, in words.

@@ -89,12 +89,14 @@ pub struct TexelParams {
 }
 
 impl TexelParams {
+    /// The texel's own shading normal, where it holds one.
+    pub fn own_normal(&self) -> Option<glam::Vec3> {
+        (self.normal != 0).then(|| oct_decode(self.normal))
+    }
+
     /// The normal the texel shades with: its own where it holds one, else `mesh`.
     pub fn shading_normal(&self, mesh: glam::Vec3) -> glam::Vec3 {
-        match self.normal {
-            0 => mesh,
-            e => oct_decode(e),
-        }
+        self.own_normal().unwrap_or(mesh)
     }
 
     /// Sets its shading normal (`None`: the mesh's). The packing of +z (0) is moved by one step

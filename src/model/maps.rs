@@ -98,12 +98,7 @@ impl ParamMaps {
             ("alpha", ch(&|t| t.alpha)),
         ];
         if self.has_normals() {
-            let n = |k: usize| {
-                move |t: &TexelParams| match t.normal {
-                    0 => 0.0,
-                    _ => t.shading_normal(glam::Vec3::Z)[k],
-                }
-            };
+            let n = |k: usize| move |t: &TexelParams| t.own_normal().map_or(0.0, |n| n[k]);
             channels.push(("normal.X", ch(&n(0))));
             channels.push(("normal.Y", ch(&n(1))));
             channels.push(("normal.Z", ch(&n(2))));
@@ -242,10 +237,7 @@ impl ParamMaps {
         image_io::write_grey_exr(&dir.join("specular.exr"), &spec)?;
         image_io::write_grey_exr(&dir.join("roughness.exr"), &rough)?;
         if self.has_normals() {
-            let normal = |t: &TexelParams| match t.normal {
-                0 => [0.0; 3],
-                _ => t.shading_normal(glam::Vec3::Z).into(),
-            };
+            let normal = |t: &TexelParams| t.own_normal().map_or([0.0; 3], Into::into);
             let normals = RgbImage { width: w, height: h, pixels: self.texels.iter().map(normal).collect() };
             image_io::write_rgb_exr(&dir.join(NORMAL_MAP), &normals)?;
         }

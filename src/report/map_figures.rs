@@ -42,10 +42,8 @@ pub fn save(
             .iter()
             .enumerate()
             .map(|(i, t)| {
-                (on(i) && t.normal != 0).then(|| {
-                    let n = t.shading_normal(glam::Vec3::Z);
-                    n.to_array().map(|c| image_io::srgb_to_linear(0.5 * (c + 1.0)))
-                })
+                let n = t.own_normal().filter(|_| on(i))?;
+                Some(n.to_array().map(|c| image_io::srgb_to_linear(0.5 * (c + 1.0))))
             })
             .collect();
         let path = dir.join("normals.png");

@@ -175,10 +175,7 @@ fn fitted(maps: &ParamMaps, status: &[u8]) -> (u32, u32, Vec<[f32; 9]>) {
         .iter()
         .zip(status)
         .map(|(p, s)| {
-            let n = match p.normal {
-                0 => [0.0; 3],
-                _ => p.shading_normal(glam::Vec3::Z).to_array(),
-            };
+            let n = p.own_normal().map_or([0.0; 3], |n| n.to_array());
             [p.rho_d[0], p.rho_d[1], p.rho_d[2], p.rho_s, p.alpha, *s as f32, n[0], n[1], n[2]]
         })
         .collect();

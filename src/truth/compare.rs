@@ -94,27 +94,39 @@ pub struct TexelNormalErrors {
     pub mesh_mean_deg: f64,
 }
 
-/// [`TexelNormalErrors`] of `est` against `truth` on `scene` over the texels `mask` picks; `None`
-/// where the truth holds no normals or no texel is compared.
+/// Per texel of `scene` that `mask` picks and where `truth` holds a normal: the angles (degrees)
+/// of `est`'s shading normal and of the mesh's to it; `None` elsewhere (and everywhere where the
+/// maps' sizes differ).
+pub fn texel_normal_angles(
+    scene: &crate::scene::Scene,
+    est: &ParamMaps,
+    truth: &ParamMaps,
+    mask: impl Fn(usize) -> bool,
+) -> Vec<Option<(f64, f64)>> {
+    let angle = |a: glam::Vec3, b: glam::Vec3| (a.dot(b).clamp(-1.0, 1.0) as f64).acos().to_degrees();
+    let same = truth.texels.len() == est.texels.len();
+    (0..scene.atlas.texels.len())
+        .map(|i| {
+            let x = scene.atlas.texels[i].filter(|_| same && mask(i))?;
+            let t = truth.texels[i].own_normal()?;
+            Some((angle(est.texels[i].shading_normal(x.normal), t), angle(x.normal, t)))
+        })
+        .collect()
+}
+
+/// [`TexelNormalErrors`] of `est` against `truth` on `scene` over the texels `mask` picks
+/// ([`texel_normal_angles`]); `None` where the truth holds no normals or no texel is compared.
 pub fn texel_normal_errors(
     scene: &crate::scene::Scene,
     est: &ParamMaps,
     truth: &ParamMaps,
     mask: impl Fn(usize) -> bool,
 ) -> Option<TexelNormalErrors> {
-    if !truth.has_normals() || truth.texels.len() != est.texels.len() {
-        return None;
-    }
-    let angle = |a: glam::Vec3, b: glam::Vec3| (a.dot(b).clamp(-1.0, 1.0) as f64).acos().to_degrees();
-    let (mut n, mut sum, mut mesh) = (0usize, 0.0f64, 0.0f64);
-    for (i, x) in scene.atlas.texels.iter().enumerate() {
-        let (Some(x), true) = (x, mask(i) && truth.texels[i].normal != 0) else { continue };
-        let t = truth.texels[i].shading_normal(x.normal);
-        sum += angle(est.texels[i].shading_normal(x.normal), t);
-        mesh += angle(x.normal, t);
-        n += 1;
-    }
-    (n > 0).then(|| TexelNormalErrors { texels: n, mean_deg: sum / n as f64, mesh_mean_deg: mesh / n as f64 })
+    let angles: Vec<(f64, f64)> =
+        texel_normal_angles(scene, est, truth, mask).into_iter().flatten().collect();
+    let n = angles.len();
+    let mean = |f: fn(&(f64, f64)) -> f64| angles.iter().map(f).sum::<f64>() / n as f64;
+    (n > 0).then(|| TexelNormalErrors { texels: n, mean_deg: mean(|a| a.0), mesh_mean_deg: mean(|a| a.1) })
 }
 
 /// Compares the estimate in `estimate_dir` with `capture`: its truth maps and, for `shots`

@@ -66,6 +66,14 @@ pub(crate) fn irradiance(lobe: Lobe, rho_s: f32, n: Vec3, o: &Observation, ind: 
     lobe.base_weight(rho_s, n, o.wi, o.wo) * o.e_direct + lobe.indirect_weight(rho_s, n, o.wo) * ind.e
 }
 
+/// An observation's model as stage (a) solves it, L = spec + ρd·x: the specular part under
+/// `p`'s lobe (direct and indirect), and the diffuse part `x` for ρd = 1 in every channel.
+pub(crate) fn diffuse_split(p: &TexelParams, n: Vec3, o: &Observation, ind: &Indirect) -> (Vec3, Vec3) {
+    let lobe = Lobe::of(p);
+    let spec = p.rho_s * specular(lobe, &geometry(lobe, n, o), p.alpha, o, ind);
+    (spec, irradiance(lobe, p.rho_s, n, o, ind) / PI)
+}
+
 /// Modelled radiance of an observation.
 pub fn model(p: &TexelParams, n: Vec3, o: &Observation, ind: &Indirect) -> Vec3 {
     let lobe = Lobe::of(p);

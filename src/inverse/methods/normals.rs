@@ -21,17 +21,15 @@
 //! irradiance, so that every angle to n₀ is the angle to n′ (as `observe` turns a pixel's
 //! directions into its texel's frame).
 
-use super::model::{indirect_of, irradiance, model, normal_of, Indirect};
+use super::model::{diffuse_split, indirect_of, normal_of, Indirect};
 use super::{Estimate, Status};
 use crate::inverse::observe::{Observation, Observations};
 use crate::model::frame::basis;
 use crate::model::layout::TexelParams;
-use crate::model::lobe::Lobe;
 use crate::model::maps::ParamMaps;
 use crate::scene::Scene;
 use glam::{Quat, Vec3};
 use rayon::prelude::*;
-use std::f32::consts::PI;
 
 /// How shading normals are fitted.
 #[derive(Clone, Copy, Debug)]
@@ -147,7 +145,8 @@ pub(crate) fn fit_texel(
             if len > max_t {
                 y = [y[0] * max_t / len, y[1] * max_t / len];
             }
-            if let Some(ry) = residuals(normal(y), n0, p, views).filter(|_| faces_views(normal(y), views)) {
+            let ny = normal(y);
+            if let Some(ry) = residuals(ny, n0, p, views).filter(|_| faces_views(ny, views)) {
                 let cy = cost(y, &ry);
                 if cy < c {
                     let step = ((y[0] - x[0]).powi(2) + (y[1] - x[1]).powi(2)).sqrt();
@@ -180,15 +179,12 @@ fn faces_views(n: Vec3, views: &[(&Observation, &Indirect)]) -> bool {
 /// frame its observations are in), with ρd refitted in closed form; `None` where ρd has no
 /// light to rest on.
 fn residuals(n: Vec3, n0: Vec3, p: &TexelParams, views: &[(&Observation, &Indirect)]) -> Option<Vec<f32>> {
-    let lobe = Lobe::of(p);
     let turned: Vec<Observation> = views.iter().map(|(o, _)| turned_to(o, n, n0)).collect();
-    // ρd per channel by least squares, the specular part held: L − spec = ρd/π · x.
+    // ρd per channel by least squares, the specular part held, as stage (a): L − spec = ρd·x.
     let (mut num, mut den) = (Vec3::ZERO, Vec3::ZERO);
     let mut spec = Vec::with_capacity(views.len());
     for (o, (_, ind)) in turned.iter().zip(views) {
-        let bare = TexelParams { rho_d: [0.0; 3], ..*p };
-        let s = model(&bare, n0, o, ind);
-        let x = irradiance(lobe, p.rho_s, n0, o, ind) / PI;
+        let (s, x) = diffuse_split(p, n0, o, ind);
         num += x * (o.radiance - s);
         den += x * x;
         spec.push((s, x));
@@ -431,6 +427,7 @@ fn check(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f32::consts::PI;
 
     /// A Lambertian texel whose true normal is tilted 8° from the mesh's, seen under lights
     /// around it: the fit finds the tilt (to well under the prior's pull) and ρd with it.

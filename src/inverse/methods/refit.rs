@@ -3,20 +3,17 @@
 //! test against ρs = 0) and the residual of Eq. (5).
 
 use super::model::{
-    geometry, indirect_of, irradiance, lobe_sse, model, normal_of, specular, specular_terms, Indirect,
-    SpecularTerm,
+    diffuse_split, indirect_of, lobe_sse, model, normal_of, specular_terms, Indirect, SpecularTerm,
 };
 use super::{max_rho_s, FitOptions, Status, MAX_ALPHA, MIN_SPECULAR_F};
 use crate::inverse::observe::{classify, Class, Observation, Observations};
 use crate::inverse::plan::{NEED_DIFFUSE, NEED_SPECULAR};
 use crate::model::layout::TexelParams;
-use crate::model::lobe::Lobe;
 use crate::model::maps::{ParamMaps, MIN_ALPHA};
 use crate::scene::Scene;
 use crate::util::simplex;
 use glam::Vec3;
 use rayon::prelude::*;
-use std::f32::consts::PI;
 
 /// Class of every observation, and the status each texel's class counts give it.
 ///
@@ -91,10 +88,7 @@ pub fn fit_diffuse(
             if classes[first + k] != Class::Diffuse {
                 continue;
             }
-            let ind = indirect_of(indirect, first + k);
-            let lobe = Lobe::of(p);
-            let spec = p.rho_s * specular(lobe, &geometry(lobe, n, o), p.alpha, o, ind);
-            let x = irradiance(lobe, p.rho_s, n, o, ind) / PI;
+            let (spec, x) = diffuse_split(p, n, o, indirect_of(indirect, first + k));
             num += x * (o.radiance - spec);
             den += x * x;
         }
@@ -390,7 +384,7 @@ fn relative(
 mod tests {
     use super::*;
     use crate::inverse::methods::MAX_RHO_S;
-    use crate::model::lobe::LobeGeometry;
+    use crate::model::lobe::{Lobe, LobeGeometry};
 
     /// A view for the lobe fits: tan²θh `tan2`, under light `light`, with the radiance the lobe
     /// (ρs, α) gives it, or for a censored view the level it clipped at.
